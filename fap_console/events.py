@@ -1,0 +1,56 @@
+"""Events the client emits, stamped by its injectable wall clock (unix seconds).
+
+Small frozen dataclasses, one module (as wsproto's events.py). A view drains
+them in batches (`BoardClient.events_since`), never one call per byte.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal, Union
+
+from .protocol import Event as FrameEvent
+from .state import ArmState, Control, ErrorKind, LinkState
+
+
+@dataclass(frozen=True)
+class Traffic:
+    """Bytes that crossed the wire, with the frame they made when one was decoded."""
+
+    t: float
+    dir: Literal["tx", "rx"]
+    data: bytes
+    frame: FrameEvent | None = None
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A counted error: a board error frame, a timeout, a mismatch, garbage, ..."""
+
+    t: float
+    kind: ErrorKind
+    message: str
+
+
+@dataclass(frozen=True)
+class ControlChanged:
+    t: float
+    old: Control
+    new: Control
+
+
+@dataclass(frozen=True)
+class LinkChanged:
+    t: float
+    state: LinkState
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class ArmChanged:
+    t: float
+    state: ArmState
+    reason: str
+
+
+ClientEvent = Union[Traffic, Problem, ControlChanged, LinkChanged, ArmChanged]

@@ -1,0 +1,114 @@
+"""What the client reports: link/control/arm states and an immutable Snapshot.
+
+Any UI is a view of these. The client builds a new Snapshot whenever something
+changes (its `seq` grows), so a view repaints only when `seq` moved.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+from .protocol import ServoRange
+
+
+class LinkState(StrEnum):
+    CONNECTING = "CONNECTING"
+    CONNECTED = "CONNECTED"
+    NO_RESPONSE = "NO RESPONSE"
+    """The port is open but the board answers nothing (timeouts)."""
+    DISCONNECTED = "DISCONNECTED"
+
+
+class Control(StrEnum):
+    """Who drives the servos, as inferred from the board's answers."""
+
+    UNKNOWN = "UNKNOWN"
+    AUTOPILOT = "AUTOPILOT"
+    SAFETY_PILOT = "SAFETY PILOT"
+
+
+class ArmState(StrEnum):
+    DISARMED = "DISARMED"
+    ARMED = "ARMED"
+
+
+class ErrorKind(StrEnum):
+    """Every kind of trouble the client counts."""
+
+    GENERAL = "general error (0xFF)"
+    SAFETY_PILOT = "safety pilot (0xFE)"
+    CHECKSUM = "checksum (0xFD)"
+    UNKNOWN_CODE = "unknown board error"
+    TIMEOUT = "timeout"
+    ECHO_MISMATCH = "echo mismatch"
+    UNMATCHED = "unmatched reply"
+    GARBAGE = "skipped garbage"
+    DISCONNECT = "disconnect"
+    REFUSED = "refused by console"
+    """A servo intent the console itself did not send (disarmed)."""
+
+
+@dataclass(frozen=True)
+class ServoView:
+    name: str
+    range: ServoRange
+    failsafe: int
+    commanded: int | None = None
+    """Latest value the user asked for (queued or sent)."""
+    acknowledged: int | None = None
+    """Latest value the board echoed."""
+    readback: int | None = None
+    """Latest value the board reported on a read (safety pilot's input in MANUAL)."""
+
+
+@dataclass(frozen=True)
+class RoundTrip:
+    """Request -> reply times in seconds; None until the first reply."""
+
+    last: float | None = None
+    mean: float | None = None
+    p99: float | None = None
+    count: int = 0
+
+
+@dataclass(frozen=True)
+class Counters:
+    tx_bytes: int = 0
+    rx_bytes: int = 0
+    tx_frames: int = 0
+    rx_frames: int = 0
+    errors: dict[ErrorKind, int] = field(default_factory=dict)
+
+    def error_count(self, kind: ErrorKind) -> int:
+        return self.errors.get(kind, 0)
+
+
+@dataclass(frozen=True)
+class ControlChange:
+    t: float
+    """Wall-clock time (unix seconds, from the client's injectable wall clock)."""
+    control: Control
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    seq: int
+    port: str
+    baud: int
+    link: LinkState
+    link_detail: str
+    """One line saying why, when the link is not CONNECTED (empty otherwise)."""
+    control: Control
+    arm: ArmState
+    servos: tuple[ServoView, ...]
+    rtt: RoundTrip
+    counters: Counters
+    wire_share: float
+    """Share of the sending wire in use over the last second, 0.0-1.0."""
+    polling: bool
+    poll_hz: float
+    fast_write: bool
+    """Servo 1-3 changes go out as one 0x05 frame instead of single commands."""
+    capture_path: str | None
+    control_timeline: tuple[ControlChange, ...] = ()
