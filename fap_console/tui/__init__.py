@@ -1,0 +1,1 @@
+"""The Textual console: app, screens, widgets and styles (a view of client state)."""
