@@ -1,0 +1,37 @@
+"""Errors the console raises to its callers; `str(e)` is one line that says what to do.
+
+Bad bytes from the board never raise (they are counted and reported as events);
+these are for callers: a port that cannot be opened, a link that is down, a
+request that got no answer or a wrong one.
+"""
+
+from __future__ import annotations
+
+
+class FapError(Exception):
+    """Base of every console error; the CLI prints `str(e)` and exits 1."""
+
+
+class PortError(FapError):
+    """The port cannot be opened: no such port, permission denied, busy, bad URL."""
+
+
+class LinkDown(FapError):
+    """The link to the board is down (unplugged, closed, not started)."""
+
+
+class RequestTimeout(FapError):
+    """The board (or a state the caller waited for) did not answer in time."""
+
+
+class EchoMismatch(FapError):
+    """The board echoed something other than what was sent."""
+
+    def __init__(self, message: str, sent: object, received: object) -> None:
+        super().__init__(message)
+        self.sent = sent
+        self.received = received
+
+
+class CaptureError(FapError):
+    """A capture file cannot be written, or a line of one cannot be read."""

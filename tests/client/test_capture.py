@@ -1,0 +1,106 @@
+"""Capture files: writer/reader round trip, bad lines reported by line number, default place."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from fap_console.capture import (
+    CaptureWriter,
+    captures_dir,
+    default_capture_path,
+    encode_record,
+    parse_record,
+    read_capture,
+)
+from fap_console.errors import CaptureError
+
+records = st.lists(
+    st.tuples(
+        st.floats(min_value=0, max_value=4e9, allow_nan=False),
+        st.sampled_from(["tx", "rx"]),
+        st.binary(max_size=64),
+    ),
+    max_size=30,
+)
+
+
+@given(records)
+def test_every_record_written_is_read_back_in_order(tmp_path_factory, recs) -> None:
+    path = tmp_path_factory.mktemp("cap") / "c.jsonl"
+    w = CaptureWriter(path)
+    for t, d, data in recs:
+        w.write(t, d, data)
+    w.close()
+    got = [(r.t, r.dir, r.data) for r in read_capture(path)]
+    assert got == [(round(t, 6), d, data) for t, d, data in recs]
+
+
+def test_lines_are_on_disk_before_close(tmp_path: Path) -> None:
+    path = tmp_path / "c.jsonl"
+    w = CaptureWriter(path)
+    w.write(1.5, "tx", b"\x00\x3a\xaa", frame="SetServo")
+    line = path.read_text()  # read while the writer is still open
+    assert json.loads(line) == {"t": 1.5, "dir": "tx", "hex": "003aaa", "frame": "SetServo"}
+    w.close()
+
+
+@pytest.mark.parametrize(
+    "line, why",
+    [
+        ("not json", "not a JSON object"),
+        ("[1, 2]", "not a JSON object"),
+        ('{"dir": "tx", "hex": "00"}', '"t" must be a number'),
+        ('{"t": 1, "dir": "up", "hex": "00"}', '"dir" must be "tx" or "rx"'),
+        ('{"t": 1, "dir": "rx", "hex": "0g"}', '"hex" is not hex digits'),
+        ('{"t": 1, "dir": "rx"}', '"hex" must be a string'),
+        ('{"t": 1, "dir": "rx", "hex": "00', "not a JSON object"),
+    ],
+)
+def test_a_bad_line_is_reported_with_file_and_line_number(
+    tmp_path: Path, line: str, why: str
+) -> None:
+    path = tmp_path / "c.jsonl"
+    path.write_text(encode_record(1.0, "tx", b"\x00\x01\xaa") + "\n\n" + line + "\n")
+    it = read_capture(path)
+    assert next(it).data == b"\x00\x01\xaa"
+    with pytest.raises(CaptureError) as e:
+        next(it)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}:3: ") and why in msg and "\n" not in msg
+
+
+def test_extra_keys_are_kept() -> None:
+    r = parse_record('{"t": 2, "dir": "rx", "hex": "ff", "note": "x"}', 7)
+    assert (r.t, r.dir, r.data, r.line, r.extra) == (2.0, "rx", b"\xff", 7, {"note": "x"})
+
+
+def test_missing_and_unwritable_files_are_one_line_errors(tmp_path: Path) -> None:
+    with pytest.raises(CaptureError, match="cannot read capture file"):
+        list(read_capture(tmp_path / "nope.jsonl"))
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(CaptureError, match="--no-record"):
+        CaptureWriter(blocker / "sub" / "c.jsonl")
+
+
+def test_binary_file_is_not_a_capture(tmp_path: Path) -> None:
+    path = tmp_path / "c.bin"
+    path.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(CaptureError, match="not a capture file"):
+        list(read_capture(path))
+
+
+def test_default_place_is_under_xdg_state_home(_isolated_state_dir: Path) -> None:
+    assert captures_dir() == _isolated_state_dir / "fap-console" / "captures"
+    p = default_capture_path("fapemu://bench?baud=0", 0.0)
+    assert p.parent == captures_dir() and p.suffix == ".jsonl" and "fapemu-bench" in p.name
+
+
+def test_relative_xdg_state_home_is_ignored(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("XDG_STATE_HOME", "relative/dir")
+    assert captures_dir() == Path.home() / ".local" / "state" / "fap-console" / "captures"
