@@ -6,7 +6,13 @@ permitted angle": value 0 is the low end of the range, 255 the high end.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from numbers import Real
+
+
+def _is_number(x: object) -> bool:
+    return isinstance(x, Real) and not isinstance(x, bool) and math.isfinite(x)
 
 
 @dataclass(frozen=True)
@@ -17,16 +23,25 @@ class ServoRange:
     high: float = 80.0
 
     def __post_init__(self) -> None:
+        if not (_is_number(self.low) and _is_number(self.high)):
+            raise ValueError(
+                f"permitted angle needs two finite numbers, got {self.low!r}-{self.high!r}"
+            )
         if not self.low < self.high:
             raise ValueError(f"permitted angle needs low < high, got {self.low}-{self.high}")
 
     def angle(self, value: int) -> float:
         """Degrees for `value`: low + value * (high - low) / 255 (0x3A over 20-80 is 33.6)."""
-        if not 0 <= value <= 255:
-            raise ValueError(f"value must be 0-255, got {value!r}")
+        if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 255:
+            raise ValueError(f"value must be an integer 0-255, got {value!r}")
         return self.low + value * (self.high - self.low) / 255
 
     def value(self, angle: float) -> int:
         """The nearest value for `angle`, clamped to the permitted range."""
-        span = self.high - self.low
-        return max(0, min(255, round((angle - self.low) * 255 / span)))
+        if not (isinstance(angle, Real) and not isinstance(angle, bool)) or math.isnan(angle):
+            raise ValueError(f"angle must be a number of degrees, got {angle!r}")
+        if angle <= self.low:
+            return 0
+        if angle >= self.high:
+            return 255
+        return round((angle - self.low) * 255 / (self.high - self.low))

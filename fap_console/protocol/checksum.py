@@ -25,6 +25,14 @@ class FixedChecksum:
 
     value: int = 0xAA
 
+    def __post_init__(self) -> None:
+        if (
+            not isinstance(self.value, int)
+            or isinstance(self.value, bool)
+            or not 0 <= self.value <= 255
+        ):
+            raise ValueError(f"a checksum byte must be an integer 0-255, got {self.value!r}")
+
     def compute(self, body: bytes) -> int:
         return self.value
 

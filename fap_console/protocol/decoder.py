@@ -5,17 +5,21 @@ One decoder per direction: `ReplyDecoder` for the console (board -> console),
 a false start (a byte that cannot begin a frame, or a candidate whose checksum
 byte is wrong) is skipped ONE byte at a time and the search starts again at the
 next byte, so a real frame hidden inside the false one is never lost (the
-lesson of rust-mavlink #225 / node-mavlink #3). Consecutive skipped bytes are
-reported as one `Skipped` event so callers can count and log them.
+lesson of rust-mavlink #225 / node-mavlink #3).
+
+Consecutive skipped bytes are one run, reported as one `Skipped` event when the
+run ends: when a frame follows it, when it reaches MAX_RUN bytes, or at
+`flush()`. So the events depend only on the bytes, never on how they were cut
+into chunks, and a caller counting runs counts the same on a fast or slow link.
+A caller that sees an idle gap with bytes pending calls `flush()`.
 
 Bytes from the wire never make a decoder raise; every byte fed ends up in a
-frame, in a `Skipped` run, or in `pending` (a partial frame still waiting).
+frame, in a `Skipped` run, or in `pending`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 from .checksum import FIXED_AA, ChecksumPolicy
 from .codes import SERVO_COUNT, Command, frame_length
@@ -42,44 +46,42 @@ class Skipped:
     data: bytes
 
 
-Event = Union[Request, InvalidRequest, Reply, Skipped]
+Event = Request | InvalidRequest | Reply | Skipped
 
 MAX_RUN = 256
-"""A skipped run longer than this is reported in pieces, so a stream of pure
-garbage is still reported promptly and memory stays bounded."""
+"""A skipped run is reported in pieces of at most this many bytes, so a stream
+of pure garbage is still reported and memory stays bounded."""
+
+_CACHE_MAX = 4096
+"""Decoded 3-byte frames remembered per decoder (real traffic uses a few dozen)."""
 
 
 class _StreamDecoder:
     """Shared buffering and resync; subclasses say what starts and what parses."""
 
+    _LENGTHS: bytes
+    """Frame length for each possible first byte; 0 = cannot start a frame."""
+
     def __init__(self, checksum: ChecksumPolicy = FIXED_AA) -> None:
         self._checksum = checksum
         self._buf = bytearray()
         self._run = bytearray()
-        # 3-byte frames have only 256 values per command byte: decoding one is a
-        # dict lookup keyed on the whole frame (checksum included), which keeps
-        # the decoder far faster than the wire and returns shared frame objects.
-        self._table3: dict[bytes, Event] = {}
-        for first in range(256):
-            if self._length(first) != 3:
-                continue
-            for value in range(256):
-                body = bytes([first, value])
-                frame = self._parse3(body)
-                if frame is not None:
-                    self._table3[body + bytes([checksum.compute(body)])] = frame
+        # Most traffic is a few distinct 3-byte frames: remembering them turns
+        # decoding into one dict lookup (and frames are frozen, so sharing is safe).
+        self._cache: dict[bytes, Event] = {}
 
-    # -- subclass hooks ------------------------------------------------------------
-    def _length(self, first: int) -> int | None:
+    def _parse(self, frame: bytes) -> Event:
+        """The event for a complete frame whose checksum is right."""
         raise NotImplementedError
 
-    def _parse3(self, body: bytes) -> Event | None:
-        raise NotImplementedError
+    def _decode(self, cand: bytes) -> Event | None:
+        if cand[-1] != self._checksum.compute(cand[:-1]):
+            return None
+        frame = self._parse(cand)
+        if len(cand) == 3 and len(self._cache) < _CACHE_MAX:
+            self._cache[cand] = frame
+        return frame
 
-    def _parse5(self, first: int, a: int, b: int, c: int) -> Event:
-        raise NotImplementedError
-
-    # -- public API ----------------------------------------------------------------
     @property
     def pending(self) -> int:
         """Bytes held back: a partial frame plus a skipped run not yet reported."""
@@ -87,73 +89,69 @@ class _StreamDecoder:
 
     def feed(self, data: bytes) -> list[Event]:
         """Add bytes from the wire; return every event they complete, in order."""
-        buf = self._buf
+        buf, run, out = self._buf, self._run, []
         buf += data
-        run = self._run
-        out: list[Event] = []
-        table3 = self._table3
-        n = len(buf)
-        i = 0
+        lengths, cache = self._LENGTHS, self._cache
+        n, i = len(buf), 0
         while i < n:
-            length = self._length(buf[i])
-            if length is not None and n - i < length:
-                break  # a partial frame: wait for more bytes
-            frame: Event | None = None
-            if length == 3:
-                frame = table3.get(bytes(buf[i : i + 3]))
-            elif length == 5:
-                cand = buf[i : i + 5]
-                if cand[4] == self._checksum.compute(bytes(cand[:4])):
-                    frame = self._parse5(cand[0], cand[1], cand[2], cand[3])
-            if frame is None:
-                run.append(buf[i])
-                i += 1
-                if len(run) >= MAX_RUN:
-                    out.append(Skipped(bytes(run)))
-                    run.clear()
-                continue
-            if run:
+            length = lengths[buf[i]]
+            if length:
+                end = i + length
+                if end > n:
+                    break  # a partial frame: wait for the rest
+                cand = bytes(buf[i:end])
+                frame = cache.get(cand)
+                if frame is None:
+                    frame = self._decode(cand)
+                if frame is not None:
+                    if run:
+                        out.append(Skipped(bytes(run)))
+                        run.clear()
+                    out.append(frame)
+                    i = end
+                    continue
+            # A false start: skip this one byte only, then look again.
+            run.append(buf[i])
+            i += 1
+            if len(run) == MAX_RUN:
                 out.append(Skipped(bytes(run)))
                 run.clear()
-            out.append(frame)
-            i += length  # type: ignore[operator]
         del buf[:i]
-        if run and not buf:
-            # Nothing left that could extend the run: report it now, not later.
-            out.append(Skipped(bytes(run)))
-            run.clear()
         return out
 
     def flush(self) -> list[Event]:
-        """Declare everything pending garbage (e.g. after a silence); return it."""
+        """Declare everything pending one skipped run (e.g. after an idle gap); return it.
+
+        The partial frame is given up whole, even if a shorter frame could be
+        read inside it: at an idle gap the run is what callers answer or count.
+        """
         data = bytes(self._run) + bytes(self._buf)
         self._run.clear()
         self._buf.clear()
-        return [Skipped(data)] if data else []
+        return [Skipped(data[i : i + MAX_RUN]) for i in range(0, len(data), MAX_RUN)]
 
 
 class ReplyDecoder(_StreamDecoder):
-    """Decodes what the board sends: echoes, read replies and error frames."""
+    """Decodes what the board sends: echoes, read replies and error frames.
 
-    _STARTS = frozenset(range(Command.FAST_READ + 1)) | {Command.ERROR}
+    Only 0x00-0x06 and 0xFF can start a reply; any other byte is skipped at once.
+    """
 
-    def _length(self, first: int) -> int | None:
-        return frame_length(first) if first in self._STARTS else None
+    _LENGTHS = bytes(
+        frame_length(b) if b <= Command.FAST_READ or b == Command.ERROR else 0 for b in range(256)
+    )
 
-    def _parse3(self, body: bytes) -> Event | None:
-        first, value = body
+    def _parse(self, frame: bytes) -> Event:
+        first = frame[0]
         if first < SERVO_COUNT:
-            return ServoEcho(first + 1, value)
+            return ServoEcho(first + 1, frame[1])
         if first == Command.READ_IN:
-            return ReadInReply(value)
-        if first == Command.ERROR:
-            return ErrorReply(value)
-        return None
-
-    def _parse5(self, first: int, a: int, b: int, c: int) -> Event:
+            return ReadInReply(frame[1])
         if first == Command.FAST_WRITE:
-            return FastWriteEcho((a, b, c))
-        return FastReadReply((a, b, c))
+            return FastWriteEcho(frame[1:4])
+        if first == Command.FAST_READ:
+            return FastReadReply(frame[1:4])
+        return ErrorReply(frame[1])
 
 
 class RequestDecoder(_StreamDecoder):
@@ -164,18 +162,16 @@ class RequestDecoder(_StreamDecoder):
     checksum failure.
     """
 
-    def _length(self, first: int) -> int | None:
-        return frame_length(first)
+    _LENGTHS = bytes(frame_length(b) for b in range(256))
 
-    def _parse3(self, body: bytes) -> Event | None:
-        first, value = body
+    def _parse(self, frame: bytes) -> Event:
+        first = frame[0]
         if first < SERVO_COUNT:
-            return SetServo(first + 1, value)
-        if first == Command.READ_IN and value < SERVO_COUNT:
-            return ReadIn(value)
-        return InvalidRequest(body + bytes([self._checksum.compute(body)]))
-
-    def _parse5(self, first: int, a: int, b: int, c: int) -> Event:
+            return SetServo(first + 1, frame[1])
+        if first == Command.READ_IN and frame[1] < SERVO_COUNT:
+            return ReadIn(frame[1])
         if first == Command.FAST_WRITE:
-            return FastWrite((a, b, c))
-        return FastRead()
+            return FastWrite(frame[1:4])
+        if first == Command.FAST_READ:
+            return FastRead()  # the board ignores the three middle bytes
+        return InvalidRequest(frame)

@@ -9,27 +9,40 @@ from the peer never do - see decoder.py).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Union
 
 from .checksum import FIXED_AA, ChecksumPolicy
-from .codes import FAST_SERVOS, SERVO_COUNT, Command, ErrorCode
+from .codes import FAST_SERVOS, SERVO_COUNT, Command, ErrorCode, frame_length
+
+
+def _is_int(x: object) -> bool:
+    # bool is an int to Python, but True is never a servo value the user meant.
+    return isinstance(x, int) and not isinstance(x, bool)
 
 
 def _check_value(value: int, what: str = "value") -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or not 0 <= value <= 255:
+    if not _is_int(value) or not 0 <= value <= 255:
         raise ValueError(f"{what} must be an integer 0-255, got {value!r}")
 
 
 def _check_servo(servo: int) -> None:
-    if not isinstance(servo, int) or isinstance(servo, bool) or not 1 <= servo <= SERVO_COUNT:
-        raise ValueError(f"servo must be 1-{SERVO_COUNT}, got {servo!r}")
+    if not _is_int(servo) or not 1 <= servo <= SERVO_COUNT:
+        raise ValueError(f"servo must be an integer 1-{SERVO_COUNT}, got {servo!r}")
 
 
-def _check_triple(values: tuple[int, ...]) -> None:
-    if len(values) != FAST_SERVOS:
-        raise ValueError(f"fast frames carry {FAST_SERVOS} values, got {len(values)}")
-    for i, v in enumerate(values, start=1):
+def _triple(values: object) -> tuple[int, int, int]:
+    """`values` as a checked 3-tuple (any sequence of three values 0-255 is accepted)."""
+    if isinstance(values, bytes) and len(values) == FAST_SERVOS:
+        # Every byte is 0-255 already: the decoder's fast path needs no checks.
+        return tuple(values)  # type: ignore[return-value]
+    try:
+        items = tuple(values)  # type: ignore[call-overload]
+    except TypeError:
+        raise ValueError(f"fast frames carry {FAST_SERVOS} values, got {values!r}") from None
+    if len(items) != FAST_SERVOS:
+        raise ValueError(f"fast frames carry {FAST_SERVOS} values, got {len(items)}: {values!r}")
+    for i, v in enumerate(items, start=1):
         _check_value(v, f"servo {i} value")
+    return items  # type: ignore[return-value]
 
 
 def _frame(body: bytes, checksum: ChecksumPolicy) -> bytes:
@@ -61,11 +74,20 @@ class ReadIn:
     index: int
 
     def __post_init__(self) -> None:
-        if not isinstance(self.index, int) or not 0 <= self.index < SERVO_COUNT:
-            raise ValueError(f"read-in index must be 0-{SERVO_COUNT - 1}, got {self.index!r}")
+        if not _is_int(self.index) or not 0 <= self.index < SERVO_COUNT:
+            raise ValueError(
+                f"read-in index must be an integer 0-{SERVO_COUNT - 1}, got {self.index!r}"
+            )
+
+    @classmethod
+    def of_servo(cls, servo: int) -> ReadIn:
+        """The read-in request for servo 1-4 (INDEX = servo - 1)."""
+        _check_servo(servo)
+        return cls(servo - 1)
 
     @property
     def servo(self) -> int:
+        """The servo (1-4) this request reads."""
         return self.index + 1
 
     def encode(self, checksum: ChecksumPolicy = FIXED_AA) -> bytes:
@@ -79,8 +101,7 @@ class FastWrite:
     values: tuple[int, int, int]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "values", tuple(self.values))
-        _check_triple(self.values)
+        object.__setattr__(self, "values", _triple(self.values))
 
     def encode(self, checksum: ChecksumPolicy = FIXED_AA) -> bytes:
         return _frame(bytes([Command.FAST_WRITE, *self.values]), checksum)
@@ -104,11 +125,17 @@ class InvalidRequest:
 
     raw: bytes
 
+    def __post_init__(self) -> None:
+        raw = self.raw
+        if not isinstance(raw, bytes | bytearray) or not raw or len(raw) != frame_length(raw[0]):
+            raise ValueError(f"an invalid request is a whole frame as received, got {raw!r}")
+        object.__setattr__(self, "raw", bytes(raw))
+
     def encode(self, checksum: ChecksumPolicy = FIXED_AA) -> bytes:
         return self.raw
 
 
-Request = Union[SetServo, ReadIn, FastWrite, FastRead]
+Request = SetServo | ReadIn | FastWrite | FastRead
 """A request the console can build and the board can serve."""
 
 # --- replies (board -> console) --------------------------------------------------
@@ -149,8 +176,7 @@ class FastWriteEcho:
     values: tuple[int, int, int]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "values", tuple(self.values))
-        _check_triple(self.values)
+        object.__setattr__(self, "values", _triple(self.values))
 
     def encode(self, checksum: ChecksumPolicy = FIXED_AA) -> bytes:
         return _frame(bytes([Command.FAST_WRITE, *self.values]), checksum)
@@ -163,8 +189,7 @@ class FastReadReply:
     values: tuple[int, int, int]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "values", tuple(self.values))
-        _check_triple(self.values)
+        object.__setattr__(self, "values", _triple(self.values))
 
     def encode(self, checksum: ChecksumPolicy = FIXED_AA) -> bytes:
         return _frame(bytes([Command.FAST_READ, *self.values]), checksum)
@@ -199,7 +224,7 @@ class ErrorReply:
         return _frame(bytes([Command.ERROR, self.code]), checksum)
 
 
-Reply = Union[ServoEcho, ReadInReply, FastWriteEcho, FastReadReply, ErrorReply]
+Reply = ServoEcho | ReadInReply | FastWriteEcho | FastReadReply | ErrorReply
 """A frame the board sends."""
 
 
@@ -207,4 +232,6 @@ def echo_of(request: SetServo | FastWrite) -> ServoEcho | FastWriteEcho:
     """The echo a healthy board sends back for a write request."""
     if isinstance(request, SetServo):
         return ServoEcho(request.servo, request.value)
-    return FastWriteEcho(request.values)
+    if isinstance(request, FastWrite):
+        return FastWriteEcho(request.values)
+    raise TypeError(f"only SetServo and FastWrite are echoed, got {request!r}")
