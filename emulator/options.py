@@ -1,0 +1,132 @@
+"""Board options as text (URL query, command line, control lines): parsers and `BoardConfig`.
+
+Every parser raises `OptionError` (a ValueError) with a one-line message that
+names the option, so each front end can show it as is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from urllib.parse import parse_qsl
+
+from .faults import ALL, FAULT_NAMES, MAX_SECONDS, check_fault
+from .firmware import Mode
+from .sticks import check_rc
+
+DEFAULT_BAUD = 9600
+DEFAULT_TURNAROUND = 0.0003
+MAX_BAUD = 4_000_000
+
+
+class OptionError(ValueError):
+    """A bad option value; the message names the option."""
+
+
+@dataclass
+class BoardConfig:
+    """Options for a board; None means "not given" (keep the default or current value)."""
+
+    mode: Mode | None = None
+    baud: int | None = None
+    rc: tuple[int, int, int, int] | None = None
+    rc_given: bool = False
+    """True when `rc` was given (so a given "drift", None, differs from "not given")."""
+    turnaround: float | None = None
+    faults: dict[str, int | float] = field(default_factory=dict)
+
+
+def parse_mode(text: str) -> Mode:
+    try:
+        return Mode(text.strip().lower())
+    except ValueError:
+        raise OptionError(f"mode: expected auto or manual, got {text!r}") from None
+
+
+def _whole(name: str, text: str) -> int:
+    t = text.strip()
+    if not t.isdigit() or not t.isascii():
+        raise OptionError(f"{name}: expected a whole number >= 0, got {text!r}")
+    return int(t)
+
+
+def parse_baud(text: str) -> int:
+    baud = _whole("baud", text)
+    if baud > MAX_BAUD:
+        raise OptionError(f"baud: at most {MAX_BAUD}, got {baud}")
+    return baud
+
+
+def parse_seconds(name: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or not 0 <= value <= MAX_SECONDS:
+        raise OptionError(f"{name}: expected seconds 0-{MAX_SECONDS:g}, got {text!r}")
+    return value
+
+
+def parse_rc(text: str) -> tuple[int, int, int, int] | None:
+    """Four stick values from "V1,V2,V3,V4"; None for "drift" (let the sticks drift)."""
+    if text.strip().lower() == "drift":
+        return None
+    parts = text.split(",")
+    try:
+        return check_rc([_whole("rc", p) for p in parts])
+    except OptionError:
+        raise OptionError(f"rc: expected V1,V2,V3,V4 (each 0-255) or drift, got {text!r}") from None
+    except ValueError as e:
+        raise OptionError(f"{e}, got {text!r}") from None
+
+
+def parse_fault(name: str, text: str) -> int | float:
+    """A fault value: counts for drop/corrupt/garbage (drop also "all"), seconds for the rest."""
+    if name not in FAULT_NAMES:
+        raise OptionError(f"unknown fault {name!r} (choose from {', '.join(FAULT_NAMES)})")
+    t = text.strip().lower()
+    if t == "off":
+        return 0
+    if name == "drop" and t == "all":
+        return ALL
+    if name in ("split", "latency"):
+        return parse_seconds(name, text)
+    value = _whole(name, text)
+    try:
+        return check_fault(name, value)
+    except ValueError as e:
+        raise OptionError(str(e)) from None
+
+
+def parse_query(query: str) -> BoardConfig:
+    """A `fapemu://` query string ("mode=manual&baud=0&drop=all") as a BoardConfig."""
+    config = BoardConfig()
+    if not query:
+        return config
+    seen: set[str] = set()
+    for key, value in parse_qsl(query, keep_blank_values=True, strict_parsing=False):
+        if key in seen:
+            raise OptionError(f"{key}: given twice")
+        seen.add(key)
+        apply_option(config, key, value)
+    return config
+
+
+OPTION_NAMES = ("mode", "baud", "rc", "turnaround", *FAULT_NAMES)
+
+
+def apply_option(config: BoardConfig, key: str, value: str) -> None:
+    """Parse option `key` = `value` into `config`."""
+    if key == "mode":
+        config.mode = parse_mode(value)
+    elif key == "baud":
+        config.baud = parse_baud(value)
+    elif key == "rc":
+        config.rc = parse_rc(value)
+        config.rc_given = True
+    elif key == "turnaround":
+        config.turnaround = parse_seconds("turnaround", value)
+    elif key in FAULT_NAMES:
+        config.faults[key] = parse_fault(key, value)
+    else:
+        raise OptionError(f"unknown option {key!r} (choose from {', '.join(OPTION_NAMES)})")

@@ -1,0 +1,147 @@
+"""pyserial handler for `fapemu://[NAME][?options]`: an emulated board, in process.
+
+Options: mode=auto|manual, baud=9600 (0 = instant), rc=V1,V2,V3,V4|drift,
+turnaround=S, drop=N|all, corrupt=N, garbage=N, split=S, latency=S. A named
+board is shared (see `emulator.get_board`); its options apply on its first
+open only, so a reconnect finds the board as it was. pyserial's own `baudrate`
+setting is ignored: the board's `baud` option paces the bytes.
+"""
+
+from __future__ import annotations
+
+import re
+from urllib.parse import urlsplit
+
+from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
+
+from ..board import Board, get_board
+from ..options import BoardConfig, OptionError, parse_query
+
+_NAME = re.compile(r"[A-Za-z0-9_.-]*")
+
+
+def parse_url(url: str) -> tuple[str, BoardConfig]:
+    """`fapemu://NAME?opts` -> (NAME, config); SerialException naming what is wrong."""
+    parts = urlsplit(url)
+    if parts.scheme.lower() != "fapemu":
+        raise SerialException(f"expected a fapemu:// URL, got {url!r}")
+    if parts.path not in ("", "/") or parts.fragment or not _NAME.fullmatch(parts.netloc):
+        raise SerialException(
+            f"bad fapemu URL {url!r}: expected fapemu://[NAME][?option=value&...], "
+            "NAME of letters, digits, '.', '_' or '-'"
+        )
+    try:
+        return parts.netloc, parse_query(parts.query)
+    except OptionError as e:
+        raise SerialException(f"bad fapemu URL option: {e}") from None
+
+
+class Serial(SerialBase):
+    """A serial port whose other end is an emulated interface board."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        self._board: Board | None = None
+        self._session = 0
+        self._cancel_read = False
+        super().__init__(*args, **kwargs)
+
+    def open(self) -> None:
+        if self.is_open:
+            raise SerialException("Port is already open.")
+        if self._port is None:
+            raise SerialException("Port must be configured before it can be used.")
+        name, config = parse_url(self.portstr)
+        board = get_board(name) if name else Board("", config)
+        self._session = board.attach(config)
+        self._board = board
+        self._cancel_read = False
+        self.is_open = True
+
+    def close(self) -> None:
+        if self.is_open and self._board is not None:
+            self._board.detach(self._session)
+        self.is_open = False
+
+    def _reconfigure_port(self, *args: object, **kwargs: object) -> None:
+        """Nothing to configure: the board paces at its own `baud` option."""
+
+    @property
+    def board(self) -> Board:
+        """The board on the other end of this port."""
+        if self._board is None:
+            raise PortNotOpenError()
+        return self._board
+
+    def _live(self) -> Board:
+        if not self.is_open or self._board is None:
+            raise PortNotOpenError()
+        return self._board
+
+    @property
+    def in_waiting(self) -> int:
+        return self._live().in_waiting(self._session)
+
+    @property
+    def out_waiting(self) -> int:
+        return self._live().out_waiting(self._session)
+
+    def read(self, size: int = 1) -> bytes:
+        board = self._live()
+        if size <= 0:
+            return b""
+
+        def cancelled() -> bool:
+            return self._cancel_read or not self.is_open
+
+        data = board.read(self._session, size, self._timeout, cancelled)
+        self._cancel_read = False
+        return data
+
+    def cancel_read(self) -> None:
+        self._cancel_read = True
+        if self._board is not None:
+            self._board.wake()
+
+    def cancel_write(self) -> None:
+        """Writes never block, so there is nothing to cancel."""
+
+    def write(self, data: bytes) -> int:
+        return self._live().write(self._session, to_bytes(data))
+
+    def flush(self) -> None:
+        self._live().drain(self._session)
+
+    def reset_input_buffer(self) -> None:
+        self._live().reset_input(self._session)
+
+    def reset_output_buffer(self) -> None:
+        self._live().reset_output(self._session)
+
+    def _update_break_state(self) -> None:
+        pass
+
+    def _update_rts_state(self) -> None:
+        pass
+
+    def _update_dtr_state(self) -> None:
+        pass
+
+    @property
+    def cts(self) -> bool:
+        self._live()
+        return True
+
+    @property
+    def dsr(self) -> bool:
+        self._live()
+        return True
+
+    @property
+    def ri(self) -> bool:
+        self._live()
+        return False
+
+    @property
+    def cd(self) -> bool:
+        self._live()
+        return True
