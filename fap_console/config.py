@@ -6,8 +6,14 @@ bad file is reported in one place, naming the file, the line and the key.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 
+from .errors import FapError
 from .protocol import SERVO_COUNT, ServoRange
 
 
@@ -55,3 +61,275 @@ class ConsoleConfig:
     @property
     def failsafe(self) -> tuple[int, ...]:
         return tuple(s.failsafe for s in self.servos)
+
+
+# --- loading a TOML file ----------------------------------------------------------
+#
+# Schema (docs/example-config.toml):
+#   port = "/dev/ttyUSB0"   baud = 9600   poll_hz = 10.0   window = 1   probe_hz = 2.0
+#   [servo.1] name = "rudder"  low = 20.0  high = 80.0  failsafe = 128      (servos 1-4)
+# Every key is optional; what a file leaves out keeps its default.
+
+
+class ConfigError(FapError):
+    """A config file that cannot be used; the message names the file, the line and the key."""
+
+    def __init__(self, path: str, problem: str, *, key: str | None = None, line: int | None = None):
+        self.path = path
+        self.key = key
+        self.line = line
+        self.problem = problem
+        where = path
+        if line is not None:
+            where += f", line {line}"
+        if key:
+            where += f", key {key}"
+        super().__init__(f"bad config {where}: {problem}")
+
+
+_TOP_KEYS = {"port", "baud", "poll_hz", "window", "probe_hz", "servo"}
+_SERVO_KEYS = {"name", "low", "high", "failsafe"}
+MAX_WINDOW = 8
+"""More frames in flight than this buys nothing at 9600 baud and hides a silent board."""
+MAX_POLL_HZ = 50.0
+MAX_PROBE_HZ = 2.0
+MAX_NAME = 16
+
+
+def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None) -> ConsoleConfig:
+    """Read a TOML config file over `base` (defaults) and return a new ConsoleConfig.
+
+    Raises ConfigError for a missing or unreadable file, bad TOML, an unknown key,
+    a wrong type or a value out of range. Nothing is half-applied: either every
+    key in the file is valid and a new config comes back, or nothing does.
+    """
+    base = base if base is not None else ConsoleConfig()
+    name = os.fspath(path)
+    try:
+        raw = Path(name).read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(name, "no such file") from None
+    except IsADirectoryError:
+        raise ConfigError(name, "is a directory, not a file") from None
+    except OSError as e:
+        raise ConfigError(name, f"cannot read it: {e.strerror or e}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = raw[: e.start].count(b"\n") + 1
+        raise ConfigError(name, "not UTF-8 text (is it a TOML file?)", line=line) from None
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise _syntax_error(name, text, e) from None
+    return _Checker(name, text).build(doc, base)
+
+
+def _syntax_error(name: str, text: str, e: tomllib.TOMLDecodeError) -> ConfigError:
+    msg = str(e)
+    m = re.search(r"\s*\(at line (\d+), column \d+\)$", msg)
+    if m is None:
+        m = re.search(r"\s*\(at end of document\)$", msg)
+        line = text.count("\n") + 1 if m else None
+    else:
+        line = int(m.group(1))
+    problem = msg[: m.start()] if m else msg
+    key = None
+    if line is not None:
+        lines = text.splitlines()
+        if 0 < line <= len(lines):
+            km = _KEY_LINE.match(lines[line - 1])
+            key = _dotted(km.group(1)) if km else None
+    return ConfigError(
+        name, f"not valid TOML: {problem[:1].lower()}{problem[1:]}", key=key, line=line
+    )
+
+
+_HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
+_KEY_LINE = re.compile(
+    r"""^\s*((?:[A-Za-z0-9_\-]+|"[^"]*"|'[^']*')(?:\s*\.\s*(?:[A-Za-z0-9_\-]+|"[^"]*"|'[^']*'))*)\s*="""
+)
+
+
+def _split_key(key: str) -> tuple[str, ...]:
+    parts = re.findall(r"""[A-Za-z0-9_\-]+|"[^"]*"|'[^']*'""", key)
+    return tuple(p[1:-1] if p[:1] in "\"'" else p for p in parts)
+
+
+def _dotted(key: str) -> str:
+    return ".".join(_split_key(key))
+
+
+def _locate(text: str, path: tuple[str, ...]) -> int | None:
+    """The line where the key (or table) at `path` is written, found in the text.
+
+    tomllib gives no positions for values, so the loader finds them itself: table
+    headers set the current table, `a.b = ...` lines add to it. Inline tables are
+    not looked into (the line of their outer key is returned instead).
+    """
+    table: tuple[str, ...] = ()
+    best: int | None = None
+    for number, line in enumerate(text.splitlines(), start=1):
+        header = _HEADER.match(line)
+        if header and not _KEY_LINE.match(line):
+            table = _split_key(header.group(1))
+            if table == path:
+                return number
+            continue
+        km = _KEY_LINE.match(line)
+        if km is None:
+            continue
+        full = table + _split_key(km.group(1))
+        if full == path:
+            return number
+        if best is None and len(full) < len(path) and path[: len(full)] == full:
+            best = number  # the key lives inside an inline table on this line
+    return best
+
+
+class _Checker:
+    """Validates a parsed document key by key, with positions for every complaint."""
+
+    def __init__(self, name: str, text: str) -> None:
+        self.name = name
+        self.text = text
+
+    def fail(self, path: tuple[str, ...], problem: str) -> ConfigError:
+        return ConfigError(
+            self.name, problem, key=".".join(path) or None, line=_locate(self.text, path)
+        )
+
+    def unknown(self, path: tuple[str, ...], known: set[str]) -> ConfigError:
+        choices = ", ".join(sorted(known))
+        return self.fail(path, f"unknown key (known keys: {choices})")
+
+    def integer(self, path: tuple[str, ...], value: object, low: int, high: int | None) -> int:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise self.fail(path, f"must be an integer, got {_show(value)}")
+        if value < low or (high is not None and value > high):
+            span = f"{low}-{high}" if high is not None else f">= {low}"
+            raise self.fail(path, f"must be {span}, got {value}")
+        return value
+
+    def number(self, path: tuple[str, ...], value: object, low: float, high: float) -> float:
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise self.fail(path, f"must be a number, got {_show(value)}")
+        if not math.isfinite(value) or not low <= value <= high:
+            raise self.fail(path, f"must be {low:g}-{high:g}, got {value:g}")
+        return float(value)
+
+    def positive(self, path: tuple[str, ...], value: object, high: float) -> float:
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            raise self.fail(path, f"must be a number, got {_show(value)}")
+        if not math.isfinite(value) or not 0 < value <= high:
+            raise self.fail(path, f"must be above 0 and at most {high:g}, got {value:g}")
+        return float(value)
+
+    def build(self, doc: dict[str, object], base: ConsoleConfig) -> ConsoleConfig:
+        for key in doc:
+            if key not in _TOP_KEYS:
+                raise self.unknown((key,), _TOP_KEYS)
+        changes: dict[str, object] = {}
+        if "port" in doc:
+            port = doc["port"]
+            if not isinstance(port, str) or not port.strip():
+                raise self.fail(
+                    ("port",), f"must be a device path or URL string, got {_show(port)}"
+                )
+            changes["port"] = port.strip()
+        if "baud" in doc:
+            changes["baud"] = self.integer(("baud",), doc["baud"], 1, 4_000_000)
+        if "poll_hz" in doc:
+            changes["poll_hz"] = self.positive(("poll_hz",), doc["poll_hz"], MAX_POLL_HZ)
+        if "probe_hz" in doc:
+            changes["probe_hz"] = self.positive(("probe_hz",), doc["probe_hz"], MAX_PROBE_HZ)
+        if "window" in doc:
+            changes["window"] = self.integer(("window",), doc["window"], 1, MAX_WINDOW)
+        if "servo" in doc:
+            changes["servos"] = self.servos(doc["servo"], base.servos)
+        return replace(base, **changes)
+
+    def servos(self, table: object, base: tuple[ServoConfig, ...]) -> tuple[ServoConfig, ...]:
+        if not isinstance(table, dict):
+            raise self.fail(("servo",), "must be tables [servo.1] ... [servo.4]")
+        servos = list(base)
+        for key, entry in table.items():
+            path = ("servo", key)
+            if key not in {str(n) for n in range(1, SERVO_COUNT + 1)}:
+                raise self.fail(
+                    path,
+                    f"servos are numbered 1-{SERVO_COUNT}: use [servo.1] ... [servo.{SERVO_COUNT}]",
+                )
+            if not isinstance(entry, dict):
+                raise self.fail(path, f"must be a table [servo.{key}], got {_show(entry)}")
+            index = int(key) - 1
+            servos[index] = self.servo(path, entry, servos[index])
+        named = {int(k) - 1 for k, v in table.items() if isinstance(v, dict) and "name" in v}
+        for index, servo in enumerate(servos):
+            for other in range(index + 1, len(servos)):
+                if servos[other].name == servo.name:
+                    # Blame the servo whose name the file set (the later one if both).
+                    culprit, first = (
+                        (index, other) if index in named and other not in named else (other, index)
+                    )
+                    path = ("servo", str(culprit + 1), "name")
+                    raise self.fail(path, f"name {servo.name!r} is already servo {first + 1}'s")
+        return tuple(servos)
+
+    def servo(
+        self, path: tuple[str, ...], entry: dict[str, object], old: ServoConfig
+    ) -> ServoConfig:
+        for key in entry:
+            if key not in _SERVO_KEYS:
+                raise self.unknown((*path, key), _SERVO_KEYS)
+        name = old.name
+        if "name" in entry:
+            value = entry["name"]
+            if not isinstance(value, str) or not value.strip() or len(value.strip()) > MAX_NAME:
+                raise self.fail(
+                    (*path, "name"),
+                    f"must be a name of 1-{MAX_NAME} characters, got {_show(value)}",
+                )
+            name = value.strip()
+        low = (
+            self.number((*path, "low"), entry["low"], -360, 360)
+            if "low" in entry
+            else old.range.low
+        )
+        high = (
+            self.number((*path, "high"), entry["high"], -360, 360)
+            if "high" in entry
+            else old.range.high
+        )
+        if not low < high:
+            where = (*path, "high") if "high" in entry else (*path, "low")
+            raise self.fail(
+                where, f"permitted angle needs low < high, got low {low:g}, high {high:g}"
+            )
+        failsafe = old.failsafe
+        if "failsafe" in entry:
+            failsafe = self.integer((*path, "failsafe"), entry["failsafe"], 0, 255)
+        return ServoConfig(name, ServoRange(low, high), failsafe)
+
+
+def _show(value: object) -> str:
+    """A value as the user wrote it, with its TOML type, for error messages."""
+    kinds = {
+        bool: "boolean",
+        int: "integer",
+        float: "number",
+        str: "string",
+        list: "array",
+        dict: "table",
+    }
+    kind = kinds.get(type(value), type(value).__name__)
+    if isinstance(value, dict | list):
+        return f"a {kind}"
+    text = (
+        repr(value)
+        if isinstance(value, str)
+        else str(value).lower()
+        if isinstance(value, bool)
+        else str(value)
+    )
+    return f"{kind} {text}"

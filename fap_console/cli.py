@@ -1,0 +1,230 @@
+"""The `fap-console` command: the TUI with no subcommand, headless subcommands for scripts and CI.
+
+Exit codes: 0 success, 1 a runtime failure (port, board, file), 2 a usage
+error, 130 interrupted. Every failure is one line on stderr; --debug adds the
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import replace
+from typing import NoReturn
+
+from .commands.args import at_least, port_url, seconds, servo_number, servo_value
+
+PROG = "fap-console"
+EXIT_FAILURE = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+MAX_WINDOW = 8  # same bound as a config file's `window`
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (with where to look), not usage + error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: {message} (see '{self.prog} --help')\n")
+
+
+def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
+    """Options accepted before or after the subcommand.
+
+    Below the top level their defaults are SUPPRESS, so `fap-console --port X send`
+    is not undone by the subcommand's own (unset) --port.
+    """
+    default = None if top else argparse.SUPPRESS
+    flag = False if top else argparse.SUPPRESS
+    group = parser.add_argument_group("common options")
+    group.add_argument("--config", metavar="FILE", default=default, help="TOML config file")
+    group.add_argument(
+        "--debug", action="store_true", default=flag, help="show tracebacks and debug logs"
+    )
+    if not board:
+        return
+    group.add_argument(
+        "--port",
+        metavar="URL",
+        type=port_url,
+        default=default,
+        help="device path or pyserial URL (/dev/ttyUSB0, COM3, socket://host:port, fapemu://)",
+    )
+    group.add_argument(
+        "--baud", type=at_least(1, "baud", 4_000_000), default=default, help="default 9600"
+    )
+    rec = group.add_mutually_exclusive_group()
+    rec.add_argument(
+        "--record", metavar="FILE", default=default, help="capture every byte to FILE (JSON lines)"
+    )
+    rec.add_argument("--no-record", action="store_true", default=flag, help="no capture file")
+
+
+def _json(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="one JSON object per line on stdout")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog=PROG,
+        description="Ground-test console for the Flying Android Project's interface board. "
+        "With no subcommand, starts the terminal console (on the built-in emulator if no port "
+        "is given).",
+    )
+    _common(parser, board=True, top=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    def command(name: str, help: str, *, board: bool = True) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help, description=help)
+        _common(p, board=board, top=False)
+        _json(p)
+        return p
+
+    command("ports", "list serial ports (and the built-in emulator)", board=False)
+
+    p = command("send", "set one servo, check its echo")
+    p.add_argument("servo", metavar="SERVO", type=servo_number, help="servo 1-4")
+    p.add_argument("value", metavar="VALUE", type=servo_value, help="value 0-255")
+
+    p = command("fast-write", "set servos 1-3 in one 0x05 frame, check the echo")
+    for n in (1, 2, 3):
+        p.add_argument(f"v{n}", metavar=f"V{n}", type=servo_value, help=f"servo {n} value 0-255")
+
+    p = command("read", "read the board's servo values (0x04 each, or 0x06 with --fast)")
+    p.add_argument("--fast", action="store_true", help="one 0x06 frame for servos 1-3")
+
+    p = command("sweep", "servo bench test: min -> max -> min, every echo verified")
+    p.add_argument("--servo", type=servo_number, required=True, help="servo 1-4")
+    p.add_argument("--step", type=at_least(1, "step", 255), default=1, help="value step (1)")
+    p.add_argument("--repeat", type=at_least(1, "repeat"), default=1, help="sweeps (1)")
+    p.add_argument(
+        "--window",
+        type=at_least(1, "window", MAX_WINDOW),
+        default=None,
+        help="frames in flight (default: the config's, 1 = stop-and-wait)",
+    )
+
+    p = command("check", "board self-test: every command and error path, pass/fail table")
+    p.add_argument("--junit", metavar="FILE", help="also write a JUnit XML report to FILE")
+
+    p = command("decode", "show a capture file as decoded frames", board=False)
+    p.add_argument("file", metavar="FILE", help="capture file (JSON lines)")
+    p.add_argument(
+        "--gap",
+        type=seconds,
+        default=1.0,
+        metavar="SECONDS",
+        help="report silences longer than this (1.0)",
+    )
+    return parser
+
+
+_COMMANDS = {
+    "ports": "ports",
+    "send": "single",
+    "fast-write": "single",
+    "read": "single",
+    "sweep": "sweep",
+    "check": "check",
+    "decode": "decode",
+}
+
+
+def _runner(command: str) -> Callable[..., int]:
+    # Imported on demand: `decode` never loads serial, and no subcommand loads textual.
+    module = importlib.import_module(f".commands.{_COMMANDS[command]}", __package__)
+    return module.run
+
+
+def _config(args: argparse.Namespace):  # noqa: ANN202 - ConsoleConfig, imported lazily
+    from .config import ConsoleConfig, load_config
+
+    config = load_config(args.config) if args.config else ConsoleConfig()
+    changes = {}
+    if getattr(args, "baud", None):
+        changes["baud"] = args.baud
+    if getattr(args, "port", None):
+        changes["port"] = args.port
+    if getattr(args, "window", None):
+        changes["window"] = args.window
+    return replace(config, **changes) if changes else config
+
+
+def _tui(args: argparse.Namespace, config) -> int:  # noqa: ANN001
+    from .commands.common import record_arg
+    from .tui.app import create_app
+
+    port = config.port or "fapemu://"
+    create_app(port, config, record=record_arg(args)).run()
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .commands.common import Output
+
+    config = _config(args)
+    if args.command is None:
+        return _tui(args, config)
+    out = Output(json_mode=getattr(args, "json", False))
+    return _runner(args.command)(args, config, out)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code (the console script exits with it)."""
+    parser = build_parser()
+    debug = "--debug" in (sys.argv[1:] if argv is None else argv)
+    try:
+        args = parser.parse_args(argv)
+        if args.debug:
+            import logging
+
+            logging.basicConfig(
+                level=logging.DEBUG, format="%(relativeCreated)8.1f %(name)s %(message)s"
+            )
+        return _run(args)
+    except SystemExit as e:  # argparse: --help (0) and usage errors (2)
+        return e.code if isinstance(e.code, int) else EXIT_USAGE
+    except KeyboardInterrupt:
+        _fail("interrupted", debug)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader went away (`| head`): not an error worth a message.
+        _silence_stdout()
+        return EXIT_FAILURE
+    except Exception as e:
+        from .commands.common import UsageError
+        from .errors import FapError
+
+        if isinstance(e, UsageError):
+            _fail(str(e), debug)
+            return EXIT_USAGE
+        if isinstance(e, FapError):
+            _fail(str(e), debug)
+            return EXIT_FAILURE
+        _fail(f"internal error: {type(e).__name__}: {e} (rerun with --debug for details)", debug)
+        return EXIT_FAILURE
+
+
+def _fail(message: str, debug: bool) -> None:
+    if debug:
+        traceback.print_exc()
+    sys.stderr.write(f"{PROG}: {message}\n")
+    sys.stderr.flush()
+
+
+def _silence_stdout() -> None:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""The headless subcommands of `fap-console`, one module each, loaded on demand by cli.py."""

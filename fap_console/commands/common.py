@@ -1,0 +1,129 @@
+"""What every subcommand shares: output (text or JSON lines), progress bars, opening the board."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import sys
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any, TextIO
+
+from ..config import ConsoleConfig
+from ..errors import FapError
+
+if TYPE_CHECKING:
+    from rich.console import Console
+
+    from ..client import BoardClient
+
+
+class CommandFailed(FapError):
+    """The command ran but its outcome is a failure (exit 1); the message says what failed."""
+
+
+class UsageError(Exception):
+    """The command line asks for something impossible (exit 2), found after parsing."""
+
+
+class Output:
+    """Where results go: JSON objects one per line with --json, text and tables without.
+
+    stdout carries results only; notes (the capture path) go to stderr so
+    `--json` output stays machine-readable.
+    """
+
+    def __init__(self, json_mode: bool, out: TextIO | None = None, err: TextIO | None = None):
+        self.json = json_mode
+        self.out = out if out is not None else sys.stdout
+        self.err = err if err is not None else sys.stderr
+        self._console: Console | None = None
+
+    def emit(self, obj: dict[str, Any]) -> None:
+        """One JSON object on one line (only with --json)."""
+        if self.json:
+            self.out.write(json.dumps(obj, ensure_ascii=False) + "\n")
+            self.out.flush()
+
+    def line(self, text: str = "") -> None:
+        """A line of human-readable text (only without --json)."""
+        if not self.json:
+            self.out.write(text + "\n")
+            self.out.flush()
+
+    def note(self, text: str) -> None:
+        self.err.write(text + "\n")
+        self.err.flush()
+
+    @property
+    def console(self) -> Console:
+        """A rich console on stdout, for tables (plain text when stdout is not a terminal)."""
+        if self._console is None:
+            from rich.console import Console
+
+            self._console = Console(file=self.out, highlight=False)
+        return self._console
+
+    @property
+    def interactive(self) -> bool:
+        isatty = getattr(self.out, "isatty", None)
+        return not self.json and bool(isatty and isatty())
+
+    @contextlib.contextmanager
+    def progress(self, total: int, label: str) -> Iterator[Callable[[int], None]]:
+        """Yields `advance(n)`; a rich progress bar only when a person is watching."""
+        if not self.interactive:
+            yield lambda n=1: None
+            return
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+        with Progress(
+            "[progress.description]{task.description}",
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeRemainingColumn(),
+            console=self.console,
+            transient=True,
+        ) as bar:
+            task = bar.add_task(label, total=total)
+            yield lambda n=1: bar.advance(task, n)
+
+
+def resolve_port(args: argparse.Namespace, config: ConsoleConfig) -> str:
+    """--port, else the config file's port; a headless command never guesses a board."""
+    port = getattr(args, "port", None) or config.port
+    if not port:
+        raise UsageError(
+            "no port given: use --port URL (a device such as /dev/ttyUSB0, or fapemu:// for the "
+            "built-in emulator), or set port in the --config file"
+        )
+    return port
+
+
+def record_arg(args: argparse.Namespace) -> Any:
+    """The client's `record` argument: a path, False for --no-record, None for the default."""
+    if getattr(args, "no_record", False):
+        return False
+    return getattr(args, "record", None)
+
+
+@contextlib.contextmanager
+def open_client(
+    args: argparse.Namespace, config: ConsoleConfig, out: Output
+) -> Iterator[BoardClient]:
+    """A started BoardClient on the chosen port, closed (failsafe first if armed) on exit.
+
+    Headless commands do not reconnect: a board that goes away fails the run
+    with a one-line reason instead of hanging it.
+    """
+    from ..client import BoardClient
+
+    port = resolve_port(args, config)
+    client = BoardClient(port, config, record=record_arg(args), reconnect=False)
+    try:
+        client.start()
+        if client.capture_path is not None:
+            out.note(f"capture: {client.capture_path}")
+        yield client
+    finally:
+        client.close()
