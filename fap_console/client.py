@@ -1,0 +1,382 @@
+"""`BoardClient`: the board client any UI or script uses; thread-safe intents, snapshots, events.
+
+The logic lives in the sans-I/O `ClientCore`; this module runs it on the link
+thread (the only code that touches the port), turns intents from any thread
+into wake-ups of that thread, records every byte to the capture file, and
+offers blocking one-shot requests for the command line.
+"""
+
+from __future__ import annotations
+
+import atexit
+import concurrent.futures
+import contextlib
+import os
+import signal
+import threading
+import time
+import weakref
+from collections import deque
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from types import FrameType
+from typing import Literal
+
+from .capture import CaptureWriter, default_capture_path
+from .config import ConsoleConfig
+from .core import ClientCore, parse_raw
+from .errors import FapError, LinkDown, RequestTimeout
+from .events import ClientEvent, Problem
+from .link import Link
+from .protocol import Reply, Request
+from .scheduler import Origin, Outgoing
+from .state import ArmState, ErrorKind, Snapshot
+
+EVENT_HISTORY = 4096
+"""Events kept for `events_since`; a view that falls further behind skips ahead."""
+
+CLOSE_FAILSAFE_WAIT = 1.0
+"""Seconds `close()` waits for the failsafe frames to be answered before closing anyway."""
+
+REQUEST_GRACE = 30.0
+"""Extra seconds a blocking request waits for its future beyond its own deadline
+(it may queue behind others); only a stalled link thread ever reaches it."""
+
+Record = str | os.PathLike[str] | None | Literal[False]
+
+
+class BoardClient:
+    """A client of one board on one port; see the module docstring."""
+
+    def __init__(
+        self,
+        port: str,
+        config: ConsoleConfig = ConsoleConfig(),  # noqa: B008 - frozen, shared default is safe
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        wall_clock: Callable[[], float] = time.time,
+        record: Record = None,
+        reconnect: bool = True,
+    ) -> None:
+        self.port = port
+        self.config = config
+        self._clock = clock
+        self._wall = wall_clock
+        self._reconnect = reconnect
+        self._lock = threading.RLock()
+        self._cond = threading.Condition(self._lock)
+        self._events: deque[ClientEvent] = deque(maxlen=EVENT_HISTORY)
+        self._event_count = 0
+        self._core = ClientCore(config, self._emit, port)
+        self._snap: Snapshot | None = None
+        if record is False:
+            self._capture_path: Path | None = None
+        elif record is None:
+            self._capture_path = default_capture_path(port, wall_clock())
+        else:
+            self._capture_path = Path(record)
+        self._capture: CaptureWriter | None = None
+        self._capture_failed_reported = False
+        self._link = Link(port, _Handler(self), baud=config.baud, reconnect=reconnect)
+        self._started = False
+        self._closed = False
+
+    # -- life cycle ---------------------------------------------------------------
+    def start(self) -> None:
+        """Open the capture file and start the link thread; link trouble never raises here.
+
+        Raises CaptureError (one line) if the capture file cannot be written.
+        """
+        with self._lock:
+            if self._started:
+                return
+            if self._capture_path is not None:
+                self._capture = CaptureWriter(self._capture_path)
+            self._started = True
+        _live_clients.add(self)
+        self._link.start()
+
+    def close(self) -> None:
+        """Failsafe first if armed (bounded wait for it to go out), then close; idempotent."""
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            started = self._started
+            armed = self._core.arm is ArmState.ARMED
+            if armed:
+                self._core.stop(self._clock(), self._wall(), "console closing: failsafe sent")
+                self._changed()
+        if started and armed:
+            self._link.wake()
+            deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
+            with self._cond:
+                while self._core.failsafe_pending and self._link.running:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        break
+                    self._cond.wait(left)
+        self._link.stop()
+        with self._lock:
+            self._core.fail_all(LinkDown(f"client for {self.port} is closed"))
+            if self._capture is not None:
+                self._capture.close()
+            self._changed()
+        _live_clients.discard(self)
+
+    def __enter__(self) -> BoardClient:
+        self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def capture_path(self) -> Path | None:
+        return self._capture_path
+
+    # -- intents (any thread, non-blocking) ---------------------------------------
+    def arm(self) -> None:
+        """Arm from the failsafe values, which are sent first (a known starting point)."""
+        self._intent(lambda now, wall: self._core.arm_now(now, wall))
+
+    def disarm(self) -> None:
+        self._intent(lambda now, wall: self._core.disarm(now, wall))
+
+    def stop(self) -> None:
+        """STOP: failsafe values ahead of everything queued, then disarm."""
+        self._intent(lambda now, wall: self._core.stop(now, wall))
+
+    def set_servo(self, servo: int, value: int) -> bool:
+        """Ask for servo 1-4 at `value` (latest wins); False when refused (disarmed)."""
+        return bool(self._intent(lambda now, wall: self._core.set_servo(servo, value, now, wall)))
+
+    def set_fast_write(self, on: bool) -> None:
+        """Servo 1-3 changes go out as one 0x05 frame."""
+        self._intent(lambda now, wall: self._core.set_fast_write(on))
+
+    def read_once(self) -> None:
+        """One read-back now (0x06 for servos 1-3, 0x04 for servo 4)."""
+        self._intent(lambda now, wall: self._core.read_once())
+
+    def set_polling(self, on: bool) -> None:
+        self._intent(lambda now, wall: self._core.set_polling(on, now))
+
+    # -- one-shot requests (explicit commands: they bypass arming) ---------------
+    def submit(
+        self, frame: Request, timeout: float | None = None
+    ) -> concurrent.futures.Future[Reply]:
+        """Queue `frame` in order with other explicit requests; the future gets its reply.
+
+        The future's result is the reply (an ErrorReply is a value); its
+        exception is RequestTimeout, LinkDown or EchoMismatch.
+        """
+        return self._submit(frame, frame.encode(), timeout)
+
+    def request(self, frame: Request, timeout: float | None = None) -> Reply:
+        """Send `frame`, wait for its reply and return it (ErrorReply included).
+
+        Raises RequestTimeout, LinkDown, or EchoMismatch (an echo that differs).
+        """
+        return self._wait(self._submit(frame, frame.encode(), timeout), timeout)
+
+    def request_raw(self, data: bytes, timeout: float | None = None) -> Reply:
+        """Send bytes as they are (deliberately bad frames for `check`); the next reply answers.
+
+        Bytes that make exactly one valid request are treated as that request
+        (its echo is verified).
+        """
+        return self._wait(self._submit(parse_raw(bytes(data)), bytes(data), timeout), timeout)
+
+    def _submit(
+        self, frame: Request | None, data: bytes, timeout: float | None
+    ) -> concurrent.futures.Future[Reply]:
+        fut: concurrent.futures.Future[Reply] = concurrent.futures.Future()
+
+        def done(reply: Reply | None, error: BaseException | None) -> None:
+            if fut.done():
+                return
+            if error is not None:
+                fut.set_exception(error)
+            else:
+                fut.set_result(reply)  # type: ignore[arg-type]
+
+        with self._lock:
+            if self._closed or not self._started:
+                state = "closed" if self._closed else "not started (call start() first)"
+                done(None, LinkDown(f"client for {self.port} is {state}"))
+                return fut
+            self._core.submit(Outgoing(Origin.EXPLICIT, frame, data, done, timeout))
+            self._changed()
+        self._link.wake()
+        return fut
+
+    def _wait(self, fut: concurrent.futures.Future[Reply], timeout: float | None) -> Reply:
+        limit = (timeout if timeout is not None else 1.0) + REQUEST_GRACE
+        try:
+            return fut.result(timeout=limit)
+        except concurrent.futures.TimeoutError:
+            raise RequestTimeout(f"no answer from {self.port}: the link is stalled") from None
+
+    # -- observation --------------------------------------------------------------
+    def snapshot(self) -> Snapshot:
+        """The client's state now (immutable; `seq` grows on every change)."""
+        with self._lock:
+            snap = self._snap
+            if snap is None or snap.seq != self._core.seq:
+                path = str(self._capture_path) if self._capture is not None else None
+                snap = self._snap = self._core.snapshot(self._clock(), path)
+            return snap
+
+    def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
+        """Events after `cursor` (start with 0) and the cursor to pass next time.
+
+        History is bounded: a caller that fell further behind than the history
+        gets the oldest events still kept.
+        """
+        with self._lock:
+            total = self._event_count
+            oldest = total - len(self._events)
+            start = max(cursor, oldest)
+            if start >= total:
+                return total, []
+            events = list(self._events)[start - oldest :]
+            return total, events
+
+    def wait_for(self, predicate: Callable[[Snapshot], bool], timeout: float) -> Snapshot:
+        """Block until `predicate(snapshot)` holds; RequestTimeout after `timeout` seconds."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while True:
+                snap = self.snapshot()
+                if predicate(snap):
+                    return snap
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise RequestTimeout(
+                        f"state not reached within {timeout:g} s "
+                        f"(link {snap.link}, {snap.control}, {snap.arm})"
+                    )
+                self._cond.wait(left)
+
+    # -- internals ----------------------------------------------------------------
+    def _intent(self, action: Callable[[float, float], object]) -> object:
+        with self._lock:
+            if self._closed:
+                # After close nothing may reach the wire; say so instead of failing silently.
+                self._emit(Problem(self._wall(), ErrorKind.REFUSED, "client is closed"))
+                self._changed()
+                return False
+            result = action(self._clock(), self._wall())
+            self._changed()
+        self._link.wake()
+        return result
+
+    def _emit(self, event: ClientEvent) -> None:
+        self._events.append(event)
+        self._event_count += 1
+
+    def _changed(self) -> None:
+        self._cond.notify_all()
+
+    def _record(self, direction: Literal["tx", "rx"], data: bytes, wall: float) -> None:
+        cap = self._capture
+        if cap is None:
+            return
+        cap.write(wall, direction, data)
+        if cap.failed and not self._capture_failed_reported:
+            self._capture_failed_reported = True
+            self._emit(Problem(wall, ErrorKind.GENERAL, cap.failed))
+
+
+class _Handler:
+    """The link thread's side: every call runs the core under the client's lock."""
+
+    def __init__(self, client: BoardClient) -> None:
+        self._client = client
+
+    def link_up(self) -> None:
+        c = self._client
+        with c._lock:
+            c._core.link_up(c._clock(), c._wall())
+            c._changed()
+
+    def link_down(self, detail: str) -> None:
+        c = self._client
+        if c._reconnect and not c._closed:
+            detail += "; retrying"
+        with c._lock:
+            c._core.link_down(detail, c._clock(), c._wall())
+            c._changed()
+
+    def service(self) -> bytes:
+        c = self._client
+        with c._lock:
+            seq = c._core.seq
+            out = c._core.service(c._clock(), c._wall())
+            if c._core.seq != seq:
+                c._changed()
+            return out
+
+    def sent(self, data: bytes) -> None:
+        c = self._client
+        with c._lock:
+            wall = c._wall()
+            c._record("tx", data, wall)
+            c._core.sent(data, c._clock(), wall)
+            c._changed()
+
+    def received(self, data: bytes) -> None:
+        c = self._client
+        with c._lock:
+            wall = c._wall()
+            c._record("rx", data, wall)
+            c._core.received(data, c._clock(), wall)
+            c._changed()
+
+
+# -- process-level safety nets ----------------------------------------------------
+
+_live_clients: set[BoardClient] = set()
+"""Started, not yet closed clients (held until close, so the link thread's client stays alive)."""
+
+
+@atexit.register
+def _close_live_clients() -> None:
+    """A script that forgets close() still sends failsafe before the process ends."""
+    for client in list(_live_clients):
+        client.close()
+
+
+def install_signal_handlers(
+    client: BoardClient,
+    signals: Iterable[signal.Signals] | None = None,
+) -> None:
+    """On SIGTERM / SIGHUP (an SSH drop): failsafe if armed, close, then exit.
+
+    Call from the main thread (Python runs signal handlers there). A handler
+    that was installed before is called after the client closed; otherwise the
+    process exits with status 128 + signal number (SystemExit, so `finally`
+    blocks and terminal restoration still run).
+    """
+    if signals is None:
+        signals = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    ref = weakref.ref(client)
+    for sig in signals:
+        previous = signal.getsignal(sig)
+
+        def handler(
+            signum: int,
+            frame: FrameType | None,
+            previous: object = previous,
+        ) -> None:
+            c = ref()
+            if c is not None:
+                with contextlib.suppress(FapError):
+                    c.close()
+            if callable(previous):
+                previous(signum, frame)
+            elif previous != signal.SIG_IGN:
+                raise SystemExit(128 + signum)
+
+        signal.signal(sig, handler)

@@ -1,0 +1,589 @@
+"""The board client's logic, sans-I/O: intents and bytes in, bytes and events out.
+
+No port, thread or clock here: every call gets `now` (monotonic seconds, for
+deadlines, round trips and rates) and `wall` (unix seconds, for event stamps),
+so the same core runs on the link thread or on virtual time in a test.
+
+What it decides, in one place: replies matched to requests in order, timeouts
+from wire time, echo verification, latest-value-wins writes through the
+scheduler, arming and failsafe, and who has control (AUTO / SAFETY PILOT).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .config import ConsoleConfig
+from .errors import EchoMismatch, FapError, LinkDown, RequestTimeout
+from .events import ArmChanged, ClientEvent, ControlChanged, LinkChanged, Problem, Traffic
+from .protocol import (
+    SERVO_COUNT,
+    ErrorCode,
+    ErrorReply,
+    FastRead,
+    FastReadReply,
+    FastWrite,
+    FastWriteEcho,
+    ReadIn,
+    ReadInReply,
+    Reply,
+    ReplyDecoder,
+    Request,
+    RequestDecoder,
+    ServoEcho,
+    SetServo,
+    Skipped,
+    echo_of,
+)
+from .scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
+from .state import (
+    ArmState,
+    Control,
+    ControlChange,
+    Counters,
+    ErrorKind,
+    LinkState,
+    ServoView,
+    Snapshot,
+)
+from .stats import RttStats, WireMeter
+
+REPLY_MARGIN = 0.25
+"""Seconds added to every reply deadline: USB-serial latency timers, OS
+scheduling and the board's turnaround. A healthy board is far inside it; a
+silent one is still reported well within a second."""
+
+WIRE_FACTOR = 3.0
+"""Round trips of wire time allowed per request ahead in the window."""
+
+NO_RESPONSE_AFTER = 2
+"""Timeouts in a row that make the link NO RESPONSE (one lost reply does not)."""
+
+TIMELINE = 8
+"""Control changes kept in `Snapshot.control_timeline`."""
+
+_ERROR_KINDS = {
+    ErrorCode.GENERAL: ErrorKind.GENERAL,
+    ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
+    ErrorCode.CHECKSUM: ErrorKind.CHECKSUM,
+}
+
+_UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+
+
+def describe(frame: Request | None, data: bytes = b"") -> str:
+    """A request as the user reads it in a message."""
+    if isinstance(frame, SetServo):
+        return f"servo {frame.servo} = {frame.value}"
+    if isinstance(frame, ReadIn):
+        return f"read servo {frame.servo}"
+    if isinstance(frame, FastWrite):
+        return "fast write " + ",".join(map(str, frame.values))
+    if isinstance(frame, FastRead):
+        return "fast read"
+    return f"raw bytes {data.hex(' ')}"
+
+
+def parse_raw(data: bytes) -> Request | None:
+    """The request `data` encodes, or None if it is no single valid request."""
+    events = RequestDecoder().feed(data)
+    if len(events) == 1 and isinstance(events[0], SetServo | ReadIn | FastWrite | FastRead):
+        return events[0]
+    return None
+
+
+def describe_reply(reply: Reply) -> str:
+    """A reply as the user reads it: its kind and its bytes."""
+    if isinstance(reply, ErrorReply):
+        return f"{reply.label} error ({reply.encode().hex(' ')})"
+    name = type(reply).__name__
+    return f"{name} ({reply.encode().hex(' ')})"
+
+
+def _fits(request: Request, reply: Reply) -> bool:
+    """Could `reply` be the answer to `request`? (An error frame answers anything.)"""
+    if isinstance(reply, ErrorReply):
+        return True
+    if isinstance(request, SetServo):
+        return isinstance(reply, ServoEcho)
+    if isinstance(request, FastWrite):
+        return isinstance(reply, FastWriteEcho)
+    if isinstance(request, ReadIn):
+        return isinstance(reply, ReadInReply)
+    return isinstance(reply, FastReadReply)
+
+
+def _reply_length(frame: Request | None) -> int:
+    return 5 if isinstance(frame, FastWrite | FastRead) else 3
+
+
+@dataclass(eq=False)
+class _Pending:
+    out: Outgoing
+    sent_at: float
+    deadline: float
+
+
+class ClientCore:
+    """State and decisions of one board client; see the module docstring."""
+
+    def __init__(
+        self,
+        config: ConsoleConfig,
+        emit: Callable[[ClientEvent], None],
+        port: str = "",
+    ) -> None:
+        self.config = config
+        self.port = port
+        self._emit = emit
+        self.seq = 0
+        self.link = LinkState.CONNECTING
+        self.link_detail = ""
+        self.control = Control.UNKNOWN
+        self.arm = ArmState.DISARMED
+        self.commanded: list[int | None] = [None] * SERVO_COUNT
+        self.acknowledged: list[int | None] = [None] * SERVO_COUNT
+        self.readback: list[int | None] = [None] * SERVO_COUNT
+        # What a read-back should show in AUTO: the last echo, or the value
+        # adopted on return to AUTO. Probes re-send it, so they never move a servo.
+        self._expected: list[int | None] = [None] * SERVO_COUNT
+        self.polling = config.poll_hz > 0
+        self.fast_write = False
+        self.sched = Scheduler()
+        self.in_flight: deque[_Pending] = deque()
+        self._decoder = ReplyDecoder()
+        self._unsent: list[Outgoing] = []
+        self.rtt = RttStats()
+        self.wire = WireMeter(config.baud)
+        self.tx_bytes = self.rx_bytes = self.tx_frames = self.rx_frames = 0
+        self.errors: dict[ErrorKind, int] = {}
+        self.timeline: deque[ControlChange] = deque(maxlen=TIMELINE)
+        self._next_poll = -math.inf
+        self._last_probe = -math.inf
+        self._last_evidence = -math.inf
+        self._probe_wanted = False
+        self._adopt: set[int] = set()
+        self._timeouts_in_row = 0
+        self._share = 0.0
+
+    # -- intents ------------------------------------------------------------------
+    def arm_now(self, now: float, wall: float) -> bool:
+        """Arm from the failsafe values (sent first); False if the link is not up."""
+        if self.arm is ArmState.ARMED:
+            return True
+        if self.link not in _UP:
+            self._problem(wall, ErrorKind.REFUSED, f"cannot arm: link is {self.link}")
+            return False
+        self.arm = ArmState.ARMED
+        self._queue_failsafe()
+        self._emit(ArmChanged(wall, ArmState.ARMED, "armed: failsafe values sent first"))
+        self._changed()
+        return True
+
+    def disarm(self, now: float, wall: float, reason: str = "disarmed by user") -> None:
+        if self.arm is ArmState.DISARMED:
+            return
+        self.arm = ArmState.DISARMED
+        self.sched.drop_writes()
+        self._adopt.clear()
+        self._probe_wanted = False
+        self._emit(ArmChanged(wall, ArmState.DISARMED, reason))
+        self._changed()
+
+    def stop(self, now: float, wall: float, reason: str = "STOP: failsafe sent") -> None:
+        """Failsafe values ahead of everything queued, then disarm.
+
+        Queued explicit writes are cancelled too (they would move servos after
+        the failsafe); queued reads stay.
+        """
+        if self.link in _UP:
+            self._queue_failsafe()
+            kept: deque[Outgoing] = deque()
+            for out in self.sched.explicit:
+                if isinstance(out.frame, SetServo | FastWrite) or out.frame is None:
+                    self._resolve(out, None, FapError("cancelled by STOP"))
+                else:
+                    kept.append(out)
+            self.sched.explicit = kept
+        self.disarm(now, wall, reason)
+        self._changed()
+
+    def set_servo(self, servo: int, value: int, now: float, wall: float) -> bool:
+        """Ask for servo 1-4 at `value`; False (and nothing sent) while disarmed."""
+        SetServo(servo, value)  # raises ValueError on a bad servo or value
+        if self.arm is not ArmState.ARMED:
+            self._problem(
+                wall, ErrorKind.REFUSED, f"servo {servo} = {value} not sent: console is DISARMED"
+            )
+            return False
+        self.commanded[servo - 1] = value
+        key = FAST if self.fast_write and servo <= 3 else servo
+        wanted = write_frame(key, self.commanded)
+        if wanted is not None and wanted == self._in_flight_write(key):
+            # The frame already on the wire carries exactly this: nothing newer to send.
+            self.sched.unqueue_write(key)
+        else:
+            self.sched.queue_write(key)
+        self._changed()
+        return True
+
+    def set_fast_write(self, on: bool) -> None:
+        if on == self.fast_write:
+            return
+        self.fast_write = on
+        queued = self.sched.writes
+        if on and any(k in queued for k in (1, 2, 3)):
+            for k in (1, 2, 3):
+                self.sched.unqueue_write(k)
+            self.sched.queue_write(FAST)
+        elif not on and FAST in queued:
+            self.sched.unqueue_write(FAST)
+            for k in (1, 2, 3):
+                self.sched.queue_write(k)
+        self._changed()
+
+    def set_polling(self, on: bool, now: float) -> None:
+        if on != self.polling:
+            self.polling = on
+            self._next_poll = now
+            self._changed()
+
+    def read_once(self) -> None:
+        """One read-back now: 0x06 for servos 1-3 and 0x04 for servo 4."""
+        if not self.sched.polls:
+            self._queue_poll()
+
+    def submit(self, out: Outgoing) -> None:
+        """An explicit request (bypasses arming); fails at once if the link is down."""
+        if self.link is LinkState.DISCONNECTED:
+            self._resolve(out, None, LinkDown(f"link is down: {self.link_detail}"))
+            return
+        self.sched.explicit.append(out)
+
+    def fail_all(self, error: FapError) -> None:
+        """End every queued and in-flight request with `error` (closing, link lost)."""
+        pending = [p.out for p in self.in_flight]
+        pending += list(self.sched.failsafe) + list(self.sched.explicit) + list(self.sched.polls)
+        self.in_flight.clear()
+        self.sched.failsafe.clear()
+        self.sched.explicit.clear()
+        self.sched.polls.clear()
+        self.sched.drop_writes()
+        self._unsent.clear()
+        for out in pending:
+            self._resolve(out, None, error)
+
+    @property
+    def failsafe_pending(self) -> bool:
+        """Failsafe frames still queued or unanswered."""
+        return bool(self.sched.failsafe) or any(
+            p.out.origin is Origin.FAILSAFE for p in self.in_flight
+        )
+
+    # -- the link thread ----------------------------------------------------------
+    def link_up(self, now: float, wall: float) -> None:
+        self._decoder = ReplyDecoder()
+        self._timeouts_in_row = 0
+        self._next_poll = now
+        self._set_link(wall, LinkState.CONNECTED, "")
+
+    def link_down(self, detail: str, now: float, wall: float) -> None:
+        self.fail_all(LinkDown(f"link is down: {detail}"))
+        self._decoder = ReplyDecoder()
+        self._adopt.clear()
+        self._probe_wanted = False
+        self.disarm(now, wall, "link lost")
+        self._set_control(now, wall, Control.UNKNOWN)
+        if self.link is not LinkState.DISCONNECTED:
+            self._count(ErrorKind.DISCONNECT)
+            self._emit(Problem(wall, ErrorKind.DISCONNECT, detail))
+        self._set_link(wall, LinkState.DISCONNECTED, detail)
+
+    def service(self, now: float, wall: float) -> bytes:
+        """Expire deadlines, then hand out as many frames as the window allows."""
+        self._expire(now, wall)
+        share = round(self.wire.share(now), 3)
+        if share != self._share:
+            self._share = share
+            self._changed()
+        if self.link not in _UP:
+            return b""
+        self._schedule_poll(now)
+        out = bytearray()
+        while len(self.in_flight) < self.config.window:
+            o = self._next_frame(now)
+            if o is None:
+                break
+            timeout = o.timeout
+            if timeout is None:
+                timeout = self.auto_timeout(o, ahead=len(self.in_flight))
+            self.in_flight.append(_Pending(o, now, now + timeout))
+            self._unsent.append(o)
+            out += o.data
+        return bytes(out)
+
+    def sent(self, data: bytes, now: float, wall: float) -> None:
+        self.tx_bytes += len(data)
+        self.wire.add(now, len(data))
+        for o in self._unsent:
+            self.tx_frames += 1
+            self._emit(Traffic(wall, "tx", o.data, o.frame))
+        self._unsent.clear()
+        self._changed()
+
+    def received(self, data: bytes, now: float, wall: float) -> None:
+        self.rx_bytes += len(data)
+        for ev in self._decoder.feed(data):
+            if isinstance(ev, Skipped):
+                self._garbage(wall, ev.data)
+            else:
+                self.rx_frames += 1
+                self._emit(Traffic(wall, "rx", ev.encode(), ev))  # type: ignore[union-attr]
+                self._answer(ev, now, wall)  # type: ignore[arg-type]
+        self._changed()
+
+    def auto_timeout(self, out: Outgoing, ahead: int = 0) -> float:
+        """Seconds to wait for the reply: wire time at the baud, a few round trips, a margin."""
+        baud = self.config.baud
+        if baud <= 0:
+            return REPLY_MARGIN
+        wire = (len(out.data) + _reply_length(out.frame)) * 10 / baud
+        return REPLY_MARGIN + WIRE_FACTOR * wire * (ahead + 1)
+
+    # -- observation --------------------------------------------------------------
+    def snapshot(self, now: float, capture_path: str | None) -> Snapshot:
+        servos = tuple(
+            ServoView(
+                name=cfg.name,
+                range=cfg.range,
+                failsafe=cfg.failsafe,
+                commanded=self.commanded[i],
+                acknowledged=self.acknowledged[i],
+                readback=self.readback[i],
+            )
+            for i, cfg in enumerate(self.config.servos)
+        )
+        return Snapshot(
+            seq=self.seq,
+            port=self.port,
+            baud=self.config.baud,
+            link=self.link,
+            link_detail=self.link_detail,
+            control=self.control,
+            arm=self.arm,
+            servos=servos,
+            rtt=self.rtt.view(),
+            counters=Counters(
+                self.tx_bytes, self.rx_bytes, self.tx_frames, self.rx_frames, dict(self.errors)
+            ),
+            wire_share=self.wire.share(now),
+            polling=self.polling,
+            poll_hz=self.config.poll_hz,
+            fast_write=self.fast_write,
+            capture_path=capture_path,
+            control_timeline=tuple(self.timeline),
+        )
+
+    # -- internals ----------------------------------------------------------------
+    def _changed(self) -> None:
+        self.seq += 1
+
+    def _count(self, kind: ErrorKind, n: int = 1) -> None:
+        self.errors[kind] = self.errors.get(kind, 0) + n
+
+    def _problem(self, wall: float, kind: ErrorKind, message: str) -> None:
+        self._count(kind)
+        self._emit(Problem(wall, kind, message))
+        self._changed()
+
+    def _garbage(self, wall: float, data: bytes) -> None:
+        # Counted in bytes: "skipped garbage: 17" says how much of the stream was lost.
+        self._count(ErrorKind.GARBAGE, len(data))
+        self._emit(Traffic(wall, "rx", data, Skipped(data)))
+        self._emit(Problem(wall, ErrorKind.GARBAGE, f"skipped {len(data)} bytes: {data.hex(' ')}"))
+
+    def _set_link(self, wall: float, state: LinkState, detail: str) -> None:
+        if state is self.link and detail == self.link_detail:
+            return
+        self.link, self.link_detail = state, detail
+        self._emit(LinkChanged(wall, state, detail))
+        self._changed()
+
+    def _set_control(self, now: float, wall: float, new: Control) -> None:
+        if new is not Control.UNKNOWN:
+            self._last_evidence = now
+        old = self.control
+        if new is old:
+            return
+        self.control = new
+        self.timeline.append(ControlChange(wall, new))
+        self._emit(ControlChanged(wall, old, new))
+        if new is Control.SAFETY_PILOT:
+            self.sched.drop_writes()  # refused now, and never replayed later
+        elif old is Control.SAFETY_PILOT and new is Control.AUTOPILOT:
+            # Control came back: adopt what the board reports instead of
+            # replaying anything, so board and screen agree and nothing moves.
+            self.sched.drop_writes()
+            self._adopt = set(range(SERVO_COUNT))
+            self.read_once()
+        self._changed()
+
+    def _queue_failsafe(self) -> None:
+        self.sched.drop_writes()
+        self.sched.failsafe.clear()
+        for i, value in enumerate(self.config.failsafe):
+            self.commanded[i] = value
+            frame = SetServo(i + 1, value)
+            self.sched.failsafe.append(Outgoing(Origin.FAILSAFE, frame, frame.encode()))
+
+    def _queue_poll(self) -> None:
+        for frame in (FastRead(), ReadIn(SERVO_COUNT - 1)):
+            self.sched.polls.append(Outgoing(Origin.POLL, frame, frame.encode()))
+
+    def _schedule_poll(self, now: float) -> None:
+        hz = self.config.poll_hz
+        if not self.polling or hz <= 0 or now < self._next_poll:
+            return
+        if self.sched.polls or any(p.out.origin is Origin.POLL for p in self.in_flight):
+            return  # the last poll is still out: polling never builds a backlog
+        self._queue_poll()
+        period = 1.0 / hz
+        self._next_poll = (
+            self._next_poll + period if self._next_poll + period > now else now + period
+        )
+
+    def _in_flight_write(self, key: int) -> Request | None:
+        """The newest write for slot `key` on the wire, if any."""
+        for p in reversed(self.in_flight):
+            f = p.out.frame
+            if key == FAST and isinstance(f, FastWrite):
+                return f
+            if key != FAST and isinstance(f, SetServo) and f.servo == key:
+                return f
+        return None
+
+    def _next_frame(self, now: float) -> Outgoing | None:
+        armed = self.arm is ArmState.ARMED
+        out = self.sched.next(self._build_write if armed else None)
+        if out is None and armed:
+            out = self._probe(now)
+        return out
+
+    def _build_write(self, key: int) -> Outgoing | None:
+        frame = write_frame(key, self.commanded)
+        if frame is None:
+            return None
+        return Outgoing(Origin.WRITE, frame, frame.encode())
+
+    def _probe(self, now: float) -> Outgoing | None:
+        """Re-send one servo's expected value, at most probe_hz, to learn who has control."""
+        hz = self.config.probe_hz
+        if hz <= 0:
+            return None
+        spacing = 1.0 / hz
+        if now - self._last_probe < spacing:
+            return None
+        if not self._probe_wanted and now - self._last_evidence < spacing:
+            return None  # an echo or a refusal told us recently
+        known = [i for i in range(SERVO_COUNT) if self._expected[i] is not None]
+        i = known[0] if known else 0
+        value = self._expected[i]
+        frame = SetServo(i + 1, self.config.failsafe[i] if value is None else value)
+        self._last_probe = now
+        self._probe_wanted = False
+        return Outgoing(Origin.PROBE, frame, frame.encode())
+
+    def _expire(self, now: float, wall: float) -> None:
+        while self.in_flight and self.in_flight[0].deadline <= now:
+            p = self.in_flight.popleft()
+            what = describe(p.out.frame, p.out.data)
+            ms = (p.deadline - p.sent_at) * 1000
+            message = f"no answer to {what} within {ms:.0f} ms"
+            self._problem(wall, ErrorKind.TIMEOUT, message)
+            # Whatever part of a reply came in is stale now: start the next exchange clean.
+            for ev in self._decoder.flush():
+                self._garbage(wall, ev.data)  # type: ignore[union-attr]
+            self._timeouts_in_row += 1
+            if self._timeouts_in_row >= NO_RESPONSE_AFTER and self.link is LinkState.CONNECTED:
+                self._set_link(
+                    wall,
+                    LinkState.NO_RESPONSE,
+                    f"the board does not answer ({self._timeouts_in_row} timeouts in a row)",
+                )
+            self._resolve(p.out, None, RequestTimeout(f"{message}: {self.port}"))
+
+    def _answer(self, reply: Reply, now: float, wall: float) -> None:
+        """Match a decoded reply to the oldest request in flight."""
+        if not self.in_flight:
+            self._problem(
+                wall, ErrorKind.UNMATCHED, f"reply {describe_reply(reply)} matches no request"
+            )
+            return
+        p = self.in_flight[0]
+        req = p.out.frame
+        if req is not None and not _fits(req, reply):
+            self._problem(
+                wall,
+                ErrorKind.UNMATCHED,
+                f"reply {describe_reply(reply)} does not answer {describe(req)}",
+            )
+            return
+        self.in_flight.popleft()
+        self.rtt.add(now - p.sent_at)
+        self._timeouts_in_row = 0
+        if self.link is LinkState.NO_RESPONSE:
+            self._set_link(wall, LinkState.CONNECTED, "")
+        error: FapError | None = None
+        if isinstance(reply, ErrorReply):
+            self._board_error(p.out, reply, now, wall)
+        elif isinstance(req, SetServo | FastWrite):
+            if reply == echo_of(req):
+                servos = [req.servo - 1] if isinstance(req, SetServo) else [0, 1, 2]
+                values = [req.value] if isinstance(req, SetServo) else list(req.values)
+                for i, v in zip(servos, values, strict=True):
+                    self.acknowledged[i] = v
+                    self._expected[i] = v
+                    self._adopt.discard(i)
+                self._set_control(now, wall, Control.AUTOPILOT)
+            else:
+                message = (
+                    f"echo mismatch: sent {describe(req)}, board echoed {describe_reply(reply)}"
+                )
+                self._problem(wall, ErrorKind.ECHO_MISMATCH, message)
+                error = EchoMismatch(message, sent=req, received=reply)
+        elif isinstance(reply, ReadInReply) and isinstance(req, ReadIn):
+            self._read_back(req.index, reply.value, now)
+        elif isinstance(reply, FastReadReply):
+            for i, v in enumerate(reply.values):
+                self._read_back(i, v, now)
+        self._resolve(p.out, reply, error)
+
+    def _board_error(self, out: Outgoing, reply: ErrorReply, now: float, wall: float) -> None:
+        kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)  # type: ignore[arg-type]
+        self._problem(
+            wall, kind, f"board answered {reply.label} to {describe(out.frame, out.data)}"
+        )
+        if reply.kind is ErrorCode.SAFETY_PILOT:
+            self._set_control(now, wall, Control.SAFETY_PILOT)
+
+    def _read_back(self, i: int, value: int, now: float) -> None:
+        self.readback[i] = value
+        if i in self._adopt and self.control is Control.AUTOPILOT:
+            self._adopt.discard(i)
+            self.commanded[i] = value
+            self._expected[i] = value
+        elif (
+            self.arm is ArmState.ARMED
+            and self.control is Control.AUTOPILOT
+            and self._expected[i] is not None
+            and value != self._expected[i]
+        ):
+            # The board reports something we did not command: maybe a takeover.
+            self._probe_wanted = True
+
+    def _resolve(self, out: Outgoing, reply: Reply | None, error: BaseException | None) -> None:
+        if out.done is not None:
+            out.done(reply, error)

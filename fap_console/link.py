@@ -1,0 +1,256 @@
+"""The serial link: open any port or pyserial URL, and one thread that owns it.
+
+Every port goes through `serial.serial_for_url`, so a device path, `socket://`,
+`rfc2217://`, `loop://` and the emulator's `fapemu://` are all the same to the
+console. The link thread is the only code that touches an open port: it writes
+what its handler hands it, reads with `read(in_waiting or 1)` and a short
+timeout, turns any kind of link loss into a `link_down` call (never a
+traceback), and reopens the same path with backoff.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import threading
+from collections.abc import Callable
+from typing import Protocol
+
+import serial
+import serial.tools.list_ports
+
+from .errors import PortError
+
+try:  # POSIX only; on Windows link loss arrives as SerialException/OSError
+    import termios
+
+    _TermiosError: type[BaseException] = termios.error
+except ImportError:  # pragma: no cover - Windows
+    _TermiosError = OSError
+
+try:
+    # A URL scheme registration (fapemu://), not an emulator branch: afterwards
+    # the emulator is opened exactly like any other pyserial URL.
+    import emulator as _emulator
+
+    _emulator.register()
+except ImportError:  # pragma: no cover - the emulator is optional
+    pass
+
+LINK_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError, _TermiosError)
+"""What a lost link raises from read/write/in_waiting: an unplugged USB adapter
+(SerialException "device reports readiness to read but returned no data", EIO),
+a closed pseudo-terminal, a closed socket."""
+
+READ_TIMEOUT = 0.02
+"""Seconds a read waits for a byte: the link thread's tick when nothing arrives.
+Intents do not wait for it: they wake the thread with `cancel_read()`."""
+
+BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0)
+"""Seconds between reopen attempts; the last value repeats."""
+
+
+def is_url(port: str) -> bool:
+    return "://" in port
+
+
+def available_ports() -> list[tuple[str, str]]:
+    """(device, description) of every serial port the OS lists."""
+    try:
+        ports = serial.tools.list_ports.comports()
+    except Exception:  # listing is advisory; never let it hide the real error
+        return []
+    return sorted((p.device, p.description or "") for p in ports)
+
+
+def _ports_hint() -> str:
+    ports = available_ports()
+    if not ports:
+        return "no serial ports found (is the board plugged in?)"
+    listed = ", ".join(f"{dev} ({desc})" if desc and desc != "n/a" else dev for dev, desc in ports)
+    return f"ports that exist: {listed}"
+
+
+def _open_error(url: str, e: BaseException) -> PortError:
+    """The one-line message for a port that would not open."""
+    code = getattr(e, "errno", None)
+    text = str(e)
+    if code == errno.ENOENT or "No such file or directory" in text:
+        return PortError(f"no such port {url}; {_ports_hint()}")
+    if code == errno.EACCES or "Permission denied" in text:
+        return PortError(
+            f"permission denied on {url}: add yourself to the dialout group "
+            "(sudo usermod -aG dialout $USER, then log in again)"
+        )
+    if (
+        code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK)
+        or "exclusively lock" in text
+        or "busy" in text.lower()
+    ):
+        return PortError(f"port {url} is busy: another program has it open; close that program")
+    reason = text.splitlines()[0] if text else type(e).__name__
+    return PortError(f"could not open {url}: {reason}")
+
+
+def open_port(url: str, baud: int = 9600, timeout: float = READ_TIMEOUT) -> serial.SerialBase:
+    """Open a device path or pyserial URL at `baud` 8N1; raise PortError with one line.
+
+    Local device paths are opened with `exclusive=True`, so two consoles cannot
+    share a board. `baud` 0 means "unpaced" to the console's timing; the port
+    itself is then opened at 9600.
+    """
+    if not isinstance(url, str) or not url.strip():
+        raise PortError("no port given: name a device (e.g. /dev/ttyUSB0) or a URL (fapemu://)")
+    kwargs: dict[str, object] = {
+        "baudrate": baud if baud > 0 else 9600,
+        "bytesize": serial.EIGHTBITS,
+        "parity": serial.PARITY_NONE,
+        "stopbits": serial.STOPBITS_ONE,
+        "timeout": timeout,
+    }
+    if not is_url(url):
+        kwargs["exclusive"] = True
+    try:
+        return serial.serial_for_url(url, **kwargs)
+    except ValueError as e:
+        text = str(e)
+        if "protocol" in text and "not known" in text:
+            scheme = url.split("://", 1)[0]
+            return_error = PortError(
+                f"bad port URL {url}: unknown scheme {scheme!r} "
+                "(use a device path, fapemu://, socket://, rfc2217:// or loop://)"
+            )
+        else:
+            return_error = PortError(f"bad port URL {url}: {text.splitlines()[0] if text else e}")
+        raise return_error from None
+    except LINK_ERRORS as e:
+        raise _open_error(url, e) from None
+
+
+class LinkHandler(Protocol):
+    """What the link thread calls; every call comes from the link thread."""
+
+    def link_up(self) -> None:
+        """The port is open (first time or after a reconnect)."""
+
+    def link_down(self, detail: str) -> None:
+        """The port is closed or would not open; `detail` is one line saying why."""
+
+    def received(self, data: bytes) -> None:
+        """Bytes read from the port."""
+
+    def service(self) -> bytes:
+        """Called every tick and after every wake: bytes to write now (may be empty)."""
+
+    def sent(self, data: bytes) -> None:
+        """`data` was written to the port."""
+
+
+class Link:
+    """One thread that owns a port: open, write, read, detect loss, reopen.
+
+    `stop()` sets a flag, wakes the thread with `cancel_read()` and joins; the
+    port is only ever closed by the link thread itself.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        handler: LinkHandler,
+        *,
+        baud: int = 9600,
+        reconnect: bool = True,
+        opener: Callable[[str, int], serial.SerialBase] = open_port,
+        name: str = "fap-link",
+    ) -> None:
+        self.url = url
+        self.baud = baud
+        self.reconnect = reconnect
+        self._handler = handler
+        self._opener = opener
+        self._lock = threading.Lock()
+        self._port: serial.SerialBase | None = None
+        self._wake_pending = False
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+
+    # -- any thread ---------------------------------------------------------------
+    def start(self) -> None:
+        self._thread.start()
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()
+
+    def wake(self) -> None:
+        """Make the link thread call `service()` now instead of after its read timeout."""
+        with self._lock:
+            if self._wake_pending:
+                return  # one cancel_read is enough until the thread has looked
+            self._wake_pending = True
+            port = self._port
+            if port is not None:
+                # A cancel on a port being lost is harmless: the thread sees the loss.
+                with contextlib.suppress(Exception):
+                    port.cancel_read()
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the thread (it closes the port) and wait for it, at most `timeout` s."""
+        self._stop.set()
+        self.wake()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    # -- the link thread ----------------------------------------------------------
+    def _run(self) -> None:
+        attempt = 0
+        while not self._stop.is_set():
+            try:
+                port = self._opener(self.url, self.baud)
+            except PortError as e:
+                self._handler.link_down(str(e))
+                if not self.reconnect:
+                    return
+                self._stop.wait(BACKOFF[min(attempt, len(BACKOFF) - 1)])
+                attempt += 1
+                continue
+            attempt = 0
+            with self._lock:
+                self._port = port
+            self._handler.link_up()
+            detail = self._serve(port)
+            with self._lock:
+                self._port = None
+                self._wake_pending = False
+            with contextlib.suppress(Exception):
+                port.close()
+            self._handler.link_down(detail)
+            if not self.reconnect:
+                return
+            if detail != "closed":
+                self._stop.wait(BACKOFF[0])
+
+    def _serve(self, port: serial.SerialBase) -> str:
+        """Pump bytes until the link is lost or stop is asked; return why it ended."""
+        handler = self._handler
+        try:
+            while not self._stop.is_set():
+                with self._lock:
+                    self._wake_pending = False
+                out = handler.service()
+                if out:
+                    port.write(out)
+                    handler.sent(out)
+                data = port.read(port.in_waiting or 1)
+                if data:
+                    handler.received(data)
+                elif not port.is_open:
+                    return "port closed"
+        except LINK_ERRORS as e:
+            return _loss_detail(self.url, e)
+        return "closed"
+
+
+def _loss_detail(url: str, e: BaseException) -> str:
+    text = str(e).splitlines()[0] if str(e) else type(e).__name__
+    return f"lost {url}: {text}"

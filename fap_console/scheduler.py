@@ -1,0 +1,106 @@
+"""The link budget: what goes on the sending wire next, highest priority first.
+
+Priorities: STOP/failsafe frames, then explicit one-shot requests (the CLI's,
+in order), then servo writes (latest value wins: at most one queued write per
+servo, its value read at send time), then read-back polls. Probes are the
+lowest and decided by the client core, which asks only when this is empty.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+from .protocol import FastWrite, Reply, Request, SetServo
+
+FAST = 0
+"""Write-slot key for a 0x05 frame carrying servos 1-3."""
+
+
+class Origin(StrEnum):
+    """Why a frame is on the wire."""
+
+    FAILSAFE = "failsafe"
+    EXPLICIT = "explicit"
+    WRITE = "write"
+    POLL = "poll"
+    PROBE = "probe"
+
+
+Done = Callable[[Reply | None, BaseException | None], None]
+"""Called once with the reply (ErrorReply included) or the error that ended a request."""
+
+
+@dataclass(eq=False)
+class Outgoing:
+    """One frame to send, and whom to tell when it is answered."""
+
+    origin: Origin
+    frame: Request | None
+    """The request, or None for raw bytes that are no valid request (any reply answers)."""
+    data: bytes
+    done: Done | None = None
+    timeout: float | None = None
+    """Seconds to wait for the reply, from when it is sent; None = derived from the baud."""
+
+
+class Scheduler:
+    """Queues by priority; nothing here sends, times or reads a clock."""
+
+    def __init__(self) -> None:
+        self.failsafe: deque[Outgoing] = deque()
+        self.explicit: deque[Outgoing] = deque()
+        self.polls: deque[Outgoing] = deque()
+        self._writes: dict[int, None] = {}  # insertion-ordered set of slot keys
+
+    # -- servo writes (latest value wins) -----------------------------------------
+    def queue_write(self, key: int) -> None:
+        """Mark servo `key` (1-4, or FAST) as having a newer value to send."""
+        self._writes.setdefault(key, None)
+
+    def unqueue_write(self, key: int) -> None:
+        self._writes.pop(key, None)
+
+    def write_queued(self, key: int) -> bool:
+        return key in self._writes
+
+    def drop_writes(self) -> None:
+        self._writes.clear()
+
+    @property
+    def writes(self) -> tuple[int, ...]:
+        return tuple(self._writes)
+
+    # -- the next frame -----------------------------------------------------------
+    def next(self, build_write: Callable[[int], Outgoing | None] | None) -> Outgoing | None:
+        """Take the highest-priority frame; `build_write` None means writes are held."""
+        if self.failsafe:
+            return self.failsafe.popleft()
+        if self.explicit:
+            return self.explicit.popleft()
+        if build_write is not None:
+            while self._writes:
+                key = next(iter(self._writes))
+                del self._writes[key]
+                out = build_write(key)
+                if out is not None:
+                    return out
+        if self.polls:
+            return self.polls.popleft()
+        return None
+
+    def pending(self) -> int:
+        return len(self.failsafe) + len(self.explicit) + len(self._writes) + len(self.polls)
+
+
+def write_frame(key: int, commanded: list[int | None]) -> Request | None:
+    """The frame for write slot `key` from the current commanded values."""
+    if key == FAST:
+        a, b, c = commanded[0], commanded[1], commanded[2]
+        if a is None or b is None or c is None:
+            return None
+        return FastWrite((a, b, c))
+    value = commanded[key - 1]
+    return None if value is None else SetServo(key, value)
