@@ -18,6 +18,10 @@ if TYPE_CHECKING:
     from ..client import BoardClient
 
 
+OPEN_TIMEOUT = 10.0
+"""Seconds to wait for a port to open (a slow rfc2217:// server, a USB adapter waking)."""
+
+
 class CommandFailed(FapError):
     """The command ran but its outcome is a failure (exit 1); the message says what failed."""
 
@@ -117,13 +121,49 @@ def open_client(
     with a one-line reason instead of hanging it.
     """
     from ..client import BoardClient
+    from ..errors import PortError
+    from ..state import LinkState
 
     port = resolve_port(args, config)
     client = BoardClient(port, config, record=record_arg(args), reconnect=False)
+    restore = _install_signal_handlers(client)
     try:
         client.start()
+        # The link opens the port on its own thread; a port that will not open
+        # is reported here, in the link's own words, before any request.
+        snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
+        if snap.link is LinkState.DISCONNECTED:
+            raise PortError(snap.link_detail or f"could not open {port}")
+        # Headless commands are explicit requests only: read-back polling would
+        # share the wire with them and skew a sweep's timing.
+        client.set_polling(False)
         if client.capture_path is not None:
             out.note(f"capture: {client.capture_path}")
         yield client
     finally:
         client.close()
+        restore()
+
+
+def _install_signal_handlers(client: BoardClient) -> Callable[[], None]:
+    """SIGTERM/SIGHUP close the client (failsafe if armed) and exit 128+N; returns an undo.
+
+    The undo matters when `main()` is called in-process (tests, scripts): the
+    handlers must not outlive the command.
+    """
+    import signal
+    import threading
+
+    from ..client import install_signal_handlers
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    sigs = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    previous = {s: signal.getsignal(s) for s in sigs}
+    install_signal_handlers(client, sigs)
+
+    def restore() -> None:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+    return restore

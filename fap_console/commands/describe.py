@@ -78,6 +78,8 @@ def reply_word(frame: object) -> str:
     """A short name for what came back, for tables: "echo 00 80 aa", "safety pilot (0xFE)"."""
     if isinstance(frame, ErrorReply):
         return frame.label
-    if hasattr(frame, "encode"):
-        return f"{type(frame).__name__} {hexs(frame.encode())}"
+    if isinstance(frame, ServoEcho | FastWriteEcho):
+        return f"echo {hexs(frame.encode())}"
+    if isinstance(frame, ReadInReply | FastReadReply):
+        return f"reply {hexs(frame.encode())}"
     return repr(frame)

@@ -1,0 +1,268 @@
+"""`fap-console check`: a board self-test of every command and error path, table and JUnit."""
+
+from __future__ import annotations
+
+import argparse
+import socket
+import time
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from typing import Any
+
+from ..config import ConsoleConfig
+from ..errors import EchoMismatch, LinkDown, RequestTimeout
+from ..protocol import (
+    SERVO_COUNT,
+    ErrorCode,
+    ErrorReply,
+    FastRead,
+    FastReadReply,
+    FastWrite,
+    FastWriteEcho,
+    ReadIn,
+    ReadInReply,
+    Reply,
+    ServoEcho,
+    SetServo,
+    echo_of,
+)
+from .common import CommandFailed, Output, open_client, resolve_port
+from .describe import hexs, servo_name
+
+AUTO, MANUAL, UNKNOWN = "AUTO", "MANUAL", "UNKNOWN"
+
+BAD_CHECKSUM = bytes([0x04, 0x00, 0x55])
+"""A read of servo 1 with a wrong checksum byte: harmless even if a board accepted it."""
+UNKNOWN_COMMAND = bytes([0x07, 0x00, 0xAA])
+BAD_READ_INDEX = bytes([0x04, 0x04, 0xAA])
+
+
+@dataclass
+class Result:
+    name: str
+    sent: bytes
+    expected: str
+    got: str
+    passed: bool
+    seconds: float
+
+
+Expect = Callable[[Reply], bool]
+
+
+class SelfTest:
+    """Runs the checks in order against a started client, collecting one Result each."""
+
+    def __init__(self, client: Any, config: ConsoleConfig) -> None:
+        self.client = client
+        self.config = config
+        self.results: list[Result] = []
+        self.mode = UNKNOWN
+        self.link_down: str | None = None
+
+    def ask(
+        self, name: str, sent: bytes, send: Callable[[], Reply], expected: str, ok: Expect
+    ) -> Reply | None:
+        if self.link_down is not None:
+            self.results.append(Result(name, sent, expected, "not run (link down)", False, 0.0))
+            return None
+        start = time.perf_counter()
+        reply: Reply | None = None
+        try:
+            reply = send()
+            got = words(reply)
+        except EchoMismatch as e:
+            reply = e.received if isinstance(e.received, _REPLY_TYPES) else None
+            got = words(reply) if reply is not None else f"echo mismatch: {e}"
+        except RequestTimeout:
+            got = "no reply (timeout)"
+        except LinkDown as e:
+            self.link_down = str(e)
+            got = "link down"
+        seconds = time.perf_counter() - start
+        passed = reply is not None and ok(reply)
+        self.results.append(Result(name, sent, expected, got, passed, seconds))
+        return reply
+
+    def write_expectation(self, frame: SetServo | FastWrite) -> tuple[str, Expect]:
+        echo = echo_of(frame)
+        refused = ErrorReply(ErrorCode.SAFETY_PILOT)
+        if self.mode == AUTO:
+            return words(echo), lambda r: r == echo
+        if self.mode == MANUAL:
+            return refused.label, lambda r: r == refused
+        return f"{words(echo)} or 0xFE", lambda r: r in (echo, refused)
+
+    def run(self) -> None:
+        failsafe = self.config.failsafe
+        request = self.client.request
+        raw = self.client.request_raw
+        # Servo commands carry the failsafe values: the one setting that is safe to
+        # leave on a real aircraft. The first answer tells who has control.
+        for servo in range(1, SERVO_COUNT + 1):
+            frame = SetServo(servo, failsafe[servo - 1])
+            expected, ok = self.write_expectation(frame)
+            name = f"set {servo_name(self.config, servo)}"
+            reply = self.ask(name, frame.encode(), lambda f=frame: request(f), expected, ok)
+            if servo == 1 and self.mode == UNKNOWN:
+                if reply == echo_of(frame):
+                    self.mode = AUTO
+                elif reply == ErrorReply(ErrorCode.SAFETY_PILOT):
+                    self.mode = MANUAL
+        fast = FastWrite(tuple(failsafe[:3]))
+        expected, ok = self.write_expectation(fast)
+        self.ask("fast write servos 1-3", fast.encode(), lambda: request(fast), expected, ok)
+        # In AUTO a read returns what the autopilot commanded (just now); in MANUAL
+        # the safety pilot's sticks, which can be anything.
+        for index in range(SERVO_COUNT):
+            read = ReadIn(index)
+            name = f"read {servo_name(self.config, index + 1)}"
+            if self.mode == AUTO:
+                want = ReadInReply(failsafe[index])
+                text, ok = words(want), (lambda r, w=want: r == w)
+            else:
+                text, ok = "any value", (lambda r: isinstance(r, ReadInReply))
+            self.ask(name, read.encode(), lambda r=read: request(r), text, ok)
+        if self.mode == AUTO:
+            want3 = FastReadReply(tuple(failsafe[:3]))
+            text, ok = words(want3), (lambda r: r == want3)
+        else:
+            text, ok = "any values", (lambda r: isinstance(r, FastReadReply))
+        self.ask("fast read servos 1-3", FastRead().encode(), lambda: request(FastRead()), text, ok)
+        for name, data, code in (
+            ("bad checksum", BAD_CHECKSUM, ErrorCode.CHECKSUM),
+            ("unknown command", UNKNOWN_COMMAND, ErrorCode.GENERAL),
+            ("bad read index", BAD_READ_INDEX, ErrorCode.GENERAL),
+        ):
+            want = ErrorReply(code)
+            self.ask(name, data, lambda d=data: raw(d), want.label, lambda r, w=want: r == w)
+
+
+_REPLY_TYPES = (ServoEcho, ReadInReply, FastWriteEcho, FastReadReply, ErrorReply)
+
+
+def words(reply: Reply) -> str:
+    """A reply as the table shows it: "echo 128", "value 51", "checksum (0xFD)"."""
+    if isinstance(reply, ErrorReply):
+        return reply.label
+    if isinstance(reply, ServoEcho):
+        return f"echo {reply.value}"
+    if isinstance(reply, FastWriteEcho):
+        return "echo " + " ".join(map(str, reply.values))
+    if isinstance(reply, ReadInReply):
+        return f"value {reply.value}"
+    if isinstance(reply, FastReadReply):
+        return "values " + " ".join(map(str, reply.values))
+    return repr(reply)
+
+
+def write_junit(path: str, port: str, mode: str, results: list[Result], started: datetime) -> None:
+    """A JUnit XML report: one testcase per check, a <failure> for each that failed."""
+    failures = sum(not r.passed for r in results)
+    total_time = f"{sum(r.seconds for r in results):.6f}"
+    suites = ET.Element(
+        "testsuites",
+        name="fap-console check",
+        tests=str(len(results)),
+        failures=str(failures),
+        errors="0",
+        time=total_time,
+    )
+    suite = ET.SubElement(
+        suites,
+        "testsuite",
+        name=f"fap-console check {port}",
+        tests=str(len(results)),
+        failures=str(failures),
+        errors="0",
+        skipped="0",
+        time=total_time,
+        timestamp=started.isoformat(timespec="seconds"),
+        hostname=socket.gethostname(),
+    )
+    props = ET.SubElement(suite, "properties")
+    ET.SubElement(props, "property", name="port", value=port)
+    ET.SubElement(props, "property", name="mode", value=mode)
+    for r in results:
+        case = ET.SubElement(
+            suite, "testcase", classname="fap_console.check", name=r.name, time=f"{r.seconds:.6f}"
+        )
+        if not r.passed:
+            failure = ET.SubElement(
+                case, "failure", message=f"expected {r.expected}, got {r.got}", type="CheckFailed"
+            )
+            failure.text = f"sent: {hexs(r.sent)}\nexpected: {r.expected}\ngot: {r.got}\n"
+    tree = ET.ElementTree(suites)
+    ET.indent(tree)
+    try:
+        tree.write(path, encoding="utf-8", xml_declaration=True)
+    except OSError as e:
+        raise CommandFailed(f"cannot write the JUnit report {path}: {e.strerror or e}") from None
+
+
+def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
+    port = resolve_port(args, config)
+    started = datetime.now(UTC)
+    with open_client(args, config, out) as client:
+        test = SelfTest(client, config)
+        test.run()
+    results = test.results
+    passed = sum(r.passed for r in results)
+    failed = len(results) - passed
+    for r in results:
+        out.emit(
+            {
+                "check": r.name,
+                "sent": r.sent.hex(),
+                "expected": r.expected,
+                "got": r.got,
+                "pass": r.passed,
+                "seconds": round(r.seconds, 6),
+            }
+        )
+    out.emit(
+        {
+            "command": "check",
+            "port": port,
+            "mode": test.mode,
+            "passed": passed,
+            "failed": failed,
+            "ok": failed == 0,
+        }
+    )
+    if not out.json:
+        from rich import box
+        from rich.table import Table
+
+        table = Table(
+            title=f"board self-test on {port} (control: {test.mode})",
+            title_justify="left",
+            box=box.SIMPLE_HEAD,
+            pad_edge=False,
+        )
+        table.add_column("#", justify="right")
+        for column in ("check", "sent", "expected", "got"):
+            table.add_column(column)
+        table.add_column("result", no_wrap=True)
+        for n, r in enumerate(results, start=1):
+            verdict = "[green]PASS[/]" if r.passed else "[bold red]FAIL[/]"
+            table.add_row(str(n), r.name, hexs(r.sent), r.expected, r.got, verdict)
+        out.console.print(table)
+        out.line(f"{len(results)} checks: {passed} passed, {failed} failed")
+        if test.mode == AUTO:
+            out.line("reads in AUTO must return the values just commanded (the failsafe values)")
+        elif test.mode == MANUAL:
+            out.line(
+                "MANUAL: servo commands must be refused; reads return the safety pilot's inputs"
+            )
+    if args.junit:
+        write_junit(args.junit, port, test.mode, results, started)
+        out.note(f"JUnit report: {args.junit}")
+    if test.link_down is not None:
+        raise CommandFailed(f"check stopped: {test.link_down}")
+    if failed:
+        names = ", ".join(r.name for r in results if not r.passed)
+        raise CommandFailed(f"check failed: {failed} of {len(results)} checks ({names})")
+    return 0

@@ -1,0 +1,118 @@
+"""`send`, `fast-write` and `read`: one explicit request each, its reply checked and reported."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..config import ConsoleConfig
+from ..protocol import (
+    SERVO_COUNT,
+    ErrorReply,
+    FastRead,
+    FastReadReply,
+    FastWrite,
+    ReadIn,
+    ReadInReply,
+    Reply,
+    Request,
+    SetServo,
+    echo_of,
+)
+from .common import CommandFailed, Output, open_client, resolve_port
+from .describe import angle, hexs, reply_word, servo_name, value_text
+
+
+def _rtt_ms(client: Any) -> float | None:
+    last = client.snapshot().rtt.last
+    return round(last * 1000, 3) if last is not None else None
+
+
+def _refused(reply: ErrorReply, what: str) -> CommandFailed:
+    hint = " (the safety pilot has control)" if reply.code == 0xFE else ""
+    return CommandFailed(f"{what}: the board answered {reply.label}{hint}")
+
+
+def _write(
+    args: argparse.Namespace, config: ConsoleConfig, out: Output, frame: SetServo | FastWrite
+) -> int:
+    """Send one write, demand its exact echo (an explicit command is its own intent: no arming)."""
+    with open_client(args, config, out) as client:
+        reply = client.request(frame)
+        rtt = _rtt_ms(client)
+    servos = [frame.servo] if isinstance(frame, SetServo) else [1, 2, 3]
+    values = [frame.value] if isinstance(frame, SetServo) else list(frame.values)
+    record: dict[str, Any] = {
+        "command": args.command,
+        "port": resolve_port(args, config),
+        "servos": servos,
+        "names": [config.servos[s - 1].name for s in servos],
+        "values": values,
+        "angles": [angle(config, s, v) for s, v in zip(servos, values, strict=True)],
+        "sent": frame.encode().hex(),
+        "reply": reply.encode().hex(),
+        "rtt_ms": rtt,
+    }
+    what = ", ".join(
+        f"{servo_name(config, s)} to {value_text(config, s, v)}"
+        for s, v in zip(servos, values, strict=True)
+    )
+    if isinstance(reply, ErrorReply):
+        out.emit({**record, "ok": False, "error": reply.label, "code": reply.code})
+        raise _refused(reply, f"set {what}")
+    if reply != echo_of(frame):
+        # The client raises EchoMismatch for a wrong echo; any other reply is wrong too.
+        out.emit({**record, "ok": False, "error": f"unexpected reply {reply_word(reply)}"})
+        raise CommandFailed(
+            f"set {what}: expected the echo {hexs(frame.encode())}, got {reply_word(reply)}"
+        )
+    out.emit({**record, "ok": True})
+    took = f" in {rtt:.1f} ms" if rtt is not None else ""
+    out.line(f"set {what}: echoed{took}")
+    return 0
+
+
+def _read(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
+    requests: list[Request] = [FastRead()] if args.fast else [ReadIn(i) for i in range(SERVO_COUNT)]
+    replies: list[Reply] = []
+    with open_client(args, config, out) as client:
+        for request in requests:
+            reply = client.request(request)
+            if isinstance(reply, ErrorReply):
+                raise _refused(reply, f"read ({hexs(request.encode())})")
+            expected = FastReadReply if args.fast else ReadInReply
+            if not isinstance(reply, expected):
+                raise CommandFailed(f"read ({hexs(request.encode())}): got {reply_word(reply)}")
+            replies.append(reply)
+        rtt = _rtt_ms(client)
+    first = replies[0]
+    values = list(first.values) if isinstance(first, FastReadReply) else [r.value for r in replies]  # type: ignore[union-attr]
+    servos = list(range(1, len(values) + 1))
+    out.emit(
+        {
+            "command": "read",
+            "port": resolve_port(args, config),
+            "fast": bool(args.fast),
+            "values": values,
+            "names": [config.servos[s - 1].name for s in servos],
+            "angles": [angle(config, s, v) for s, v in zip(servos, values, strict=True)],
+            "rtt_ms": rtt,
+        }
+    )
+    if not out.json:
+        from rich.table import Table
+
+        table = Table("servo", "name", "value", "angle", box=None, pad_edge=False)
+        for s, v in zip(servos, values, strict=True):
+            table.add_row(str(s), config.servos[s - 1].name, str(v), f"{angle(config, s, v):.1f}°")
+        out.console.print(table)
+        out.line("(in MANUAL these are the safety pilot's inputs; in AUTO, the last commands)")
+    return 0
+
+
+def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
+    if args.command == "send":
+        return _write(args, config, out, SetServo(args.servo, args.value))
+    if args.command == "fast-write":
+        return _write(args, config, out, FastWrite((args.v1, args.v2, args.v3)))
+    return _read(args, config, out)

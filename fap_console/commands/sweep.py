@@ -1,0 +1,172 @@
+"""`fap-console sweep`: the servo bench test, min -> max -> min with every echo verified."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import Counter, deque
+from concurrent.futures import Future
+from typing import Any
+
+from ..config import ConsoleConfig
+from ..errors import EchoMismatch, LinkDown, RequestTimeout
+from ..protocol import ErrorReply, Reply, SetServo, echo_of
+from .common import CommandFailed, Output, open_client
+from .describe import reply_word, servo_name
+
+MAX_TIMEOUTS_IN_A_ROW = 5
+"""A board silent for this many frames is gone: stop instead of timing out every frame."""
+
+
+def sweep_values(step: int, repeat: int) -> list[int]:
+    """0 -> 255 -> 0 in steps of `step` (both ends always included), `repeat` times."""
+    up = list(range(0, 256, step))
+    if up[-1] != 255:
+        up.append(255)
+    once = up + up[-2::-1]
+    values = list(once)
+    for _ in range(repeat - 1):
+        values += once[1:]  # the next sweep starts where the last one ended, at 0
+    return values
+
+
+def theoretical_rate(baud: int, window: int) -> float:
+    """Frames/s the wire allows: 3 bytes out + 3 back stop-and-wait, else the sending wire."""
+    bytes_per_s = baud / 10  # 8N1: ten bits a byte
+    return bytes_per_s / (6 if window == 1 else 3)
+
+
+class Tally:
+    """What happened to each frame of the sweep."""
+
+    def __init__(self, out: Output) -> None:
+        self.out = out
+        self.verified = 0
+        self.failures: Counter[str] = Counter()
+        self.timeouts_in_a_row = 0
+
+    def judge(self, frame: SetServo, outcome: Reply | BaseException) -> None:
+        why: str | None = None
+        if isinstance(outcome, RequestTimeout):
+            why = "timeout"
+        elif isinstance(outcome, EchoMismatch):
+            why = "echo mismatch"
+        elif isinstance(outcome, BaseException):
+            raise outcome
+        elif isinstance(outcome, ErrorReply):
+            why = outcome.label
+        elif outcome != echo_of(frame):
+            why = "echo mismatch"
+        self.timeouts_in_a_row = self.timeouts_in_a_row + 1 if why == "timeout" else 0
+        if why is None:
+            self.verified += 1
+            return
+        self.failures[why] += 1
+        got = reply_word(outcome) if not isinstance(outcome, BaseException) else str(outcome)
+        self.out.emit({"event": "failure", "value": frame.value, "error": why, "detail": got})
+        if self.timeouts_in_a_row >= MAX_TIMEOUTS_IN_A_ROW:
+            raise CommandFailed(
+                f"sweep stopped: no answer to {self.timeouts_in_a_row} frames in a row "
+                f"({self.verified} verified before that); is the board powered and on this port?"
+            )
+
+
+def _outcome(future: Future[Reply]) -> Reply | BaseException:
+    try:
+        return future.result()
+    except (RequestTimeout, EchoMismatch, LinkDown) as e:
+        return e
+
+
+def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
+    values = sweep_values(args.step, args.repeat)
+    window = config.window
+    frames = [SetServo(args.servo, v) for v in values]
+    tally = Tally(out)
+    label = servo_name(config, args.servo)
+    out.line(
+        f"sweep {label} 0 -> 255 -> 0, step {args.step}, {args.repeat} time"
+        f"{'s' if args.repeat != 1 else ''}, window {window}: {len(frames)} frames"
+    )
+    with open_client(args, config, out) as client, out.progress(len(frames), "sweep") as advance:
+        start = time.perf_counter()
+        if window == 1:
+            for frame in frames:
+                try:
+                    outcome: Reply | BaseException = client.request(frame)
+                except (RequestTimeout, EchoMismatch) as e:
+                    outcome = e
+                tally.judge(frame, outcome)
+                advance(1)
+        else:
+            in_flight: deque[tuple[SetServo, Future[Reply]]] = deque()
+            for frame in frames:
+                if len(in_flight) >= window:
+                    sent, future = in_flight.popleft()
+                    tally.judge(sent, _outcome(future))
+                    advance(1)
+                in_flight.append((frame, client.submit(frame)))
+            while in_flight:
+                sent, future = in_flight.popleft()
+                tally.judge(sent, _outcome(future))
+                advance(1)
+        elapsed = time.perf_counter() - start
+        snap = client.snapshot()
+    return _report(args, config, out, len(frames), tally, elapsed, snap)
+
+
+def _ms(seconds: float | None) -> float | None:
+    return round(seconds * 1000, 3) if seconds is not None else None
+
+
+def _report(
+    args: argparse.Namespace,
+    config: ConsoleConfig,
+    out: Output,
+    total: int,
+    tally: Tally,
+    elapsed: float,
+    snap: Any,
+) -> int:
+    rate = tally.verified / elapsed if elapsed > 0 else 0.0
+    limit = theoretical_rate(config.baud, config.window)
+    errors = {str(kind): n for kind, n in snap.counters.errors.items() if n}
+    rtt = snap.rtt
+    ok = tally.verified == total
+    out.emit(
+        {
+            "command": "sweep",
+            "servo": args.servo,
+            "name": config.servos[args.servo - 1].name,
+            "step": args.step,
+            "repeat": args.repeat,
+            "window": config.window,
+            "frames": total,
+            "verified": tally.verified,
+            "failed": dict(tally.failures),
+            "seconds": round(elapsed, 6),
+            "frames_per_s": round(rate, 3),
+            "theoretical_per_s": round(limit, 3),
+            "ratio": round(rate / limit, 4) if limit else None,
+            "rtt_ms": {"last": _ms(rtt.last), "mean": _ms(rtt.mean), "p99": _ms(rtt.p99)},
+            "errors": errors,
+            "ok": ok,
+        }
+    )
+    kind = "stop-and-wait" if config.window == 1 else "sending-wire"
+    out.line(
+        f"verified {tally.verified}/{total} frames in {elapsed:.3f} s: {rate:.1f} frames/s "
+        f"({rate / limit:.1%} of {limit:.1f}/s, the {config.baud}-baud {kind} limit)"
+    )
+    if rtt.count:
+        out.line(
+            f"round trip: last {rtt.last * 1000:.2f} ms, mean {rtt.mean * 1000:.2f} ms, "
+            f"p99 {rtt.p99 * 1000:.2f} ms over {rtt.count} replies"
+        )
+    out.line("errors: " + (", ".join(f"{k} x{n}" for k, n in sorted(errors.items())) or "none"))
+    if not ok:
+        failed = ", ".join(f"{k} x{n}" for k, n in tally.failures.most_common())
+        raise CommandFailed(
+            f"sweep failed: {total - tally.verified} of {total} frames not verified ({failed})"
+        )
+    return 0
