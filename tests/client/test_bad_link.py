@@ -1,0 +1,156 @@
+"""A bad board or line: silence, wrong echoes, garbage, corrupted, split and late replies."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+import tty
+from collections.abc import Callable, Iterator
+
+import pytest
+from benches import connected
+
+from fap_console.config import ConsoleConfig
+from fap_console.errors import EchoMismatch, RequestTimeout
+from fap_console.events import Problem
+from fap_console.protocol import ReadIn, ReadInReply, RequestDecoder, ServoEcho, SetServo
+from fap_console.state import ErrorKind, LinkState
+
+
+def test_a_silent_board_times_out_in_bounded_time(fapemu, make_client) -> None:
+    c = make_client(fapemu("drop=all").url)
+    c.wait_for(connected, 5)
+    t0 = time.monotonic()
+    with pytest.raises(RequestTimeout, match="no answer to servo 1 = 5 within"):
+        c.request(SetServo(1, 5))
+    elapsed = time.monotonic() - t0
+    # Longer than any healthy round trip at 9600 baud (6.25 ms), reported within a second.
+    assert 0.1 < elapsed < 1.0
+    assert c.snapshot().counters.error_count(ErrorKind.TIMEOUT) == 1
+
+
+def test_silence_makes_the_link_no_response_and_an_answer_clears_it(fapemu, make_client) -> None:
+    bench = fapemu("drop=all")
+    c = make_client(bench.url, ConsoleConfig(poll_hz=10))
+    s = c.wait_for(lambda s: s.link is LinkState.NO_RESPONSE, 3)
+    assert "does not answer" in s.link_detail
+    bench.board.clear_faults()
+    s = c.wait_for(lambda s: s.link is LinkState.CONNECTED, 3)
+    assert s.link_detail == "" and s.servos[0].readback is not None
+
+
+@pytest.fixture
+def scripted_board() -> Iterator[Callable[[Callable[[object], bytes]], str]]:
+    """A real pty whose far end answers each request with `answer(request)` (a broken board)."""
+    stop = threading.Event()
+    fds: list[int] = []
+
+    def make(answer: Callable[[object], bytes]) -> str:
+        master, slave = os.openpty()
+        fds.extend((master, slave))
+        tty.setraw(master)
+        tty.setraw(slave)
+        os.set_blocking(master, False)
+
+        def serve() -> None:
+            decoder = RequestDecoder()
+            while not stop.is_set():
+                try:
+                    data = os.read(master, 256)
+                except BlockingIOError:
+                    stop.wait(0.001)
+                    continue
+                except OSError:
+                    return
+                for request in decoder.feed(data):
+                    os.write(master, answer(request))
+
+        threading.Thread(target=serve, daemon=True).start()
+        return os.ttyname(slave)
+
+    yield make
+    stop.set()
+    for fd in fds:
+        os.close(fd)
+
+
+def test_an_echo_that_differs_is_an_error(scripted_board, make_client) -> None:
+    def wrong_echo(req: object) -> bytes:
+        assert isinstance(req, SetServo)
+        return ServoEcho(req.servo, (req.value + 1) % 256).encode()
+
+    c = make_client(scripted_board(wrong_echo))
+    c.wait_for(connected, 5)
+    with pytest.raises(EchoMismatch) as e:
+        c.request(SetServo(2, 40))
+    assert e.value.sent == SetServo(2, 40) and e.value.received == ServoEcho(2, 41)
+    assert "sent servo 2 = 40" in str(e.value) and "\n" not in str(e.value)
+    s = c.snapshot()
+    assert s.counters.error_count(ErrorKind.ECHO_MISMATCH) == 1
+    assert s.servos[1].acknowledged is None  # a wrong echo acknowledges nothing
+    _, events = c.events_since(0)
+    assert any(isinstance(ev, Problem) and ev.kind is ErrorKind.ECHO_MISMATCH for ev in events)
+
+
+def test_a_reply_that_matches_no_request_is_counted_not_fatal(scripted_board, make_client) -> None:
+    def two_replies(req: object) -> bytes:
+        # An extra read reply after each echo: nobody asked for it.
+        return ServoEcho(1, 1).encode() + ReadInReply(9).encode()
+
+    c = make_client(scripted_board(two_replies))
+    c.wait_for(connected, 5)
+    assert c.request(SetServo(1, 1)) == ServoEcho(1, 1)
+    c.wait_for(lambda s: s.counters.error_count(ErrorKind.UNMATCHED) == 1, 2)
+    assert c.request(SetServo(1, 1)) == ServoEcho(1, 1)
+
+
+def test_garbage_before_replies_is_skipped_and_counted(fapemu, make_client) -> None:
+    c = make_client(fapemu("garbage=3").url)
+    c.wait_for(connected, 5)
+    for i in range(5):
+        assert c.request(SetServo(1, i)) == ServoEcho(1, i)
+    assert c.snapshot().counters.error_count(ErrorKind.GARBAGE) == 15
+
+
+def test_after_a_corrupted_reply_the_next_exchange_starts_clean(fapemu, make_client) -> None:
+    # Every 2nd reply has a bad checksum. Its leftover bytes (05 55: the start of
+    # a 5-byte frame) must not be glued to the next echo.
+    c = make_client(fapemu("corrupt=2").url)
+    c.wait_for(connected, 5)
+    results = []
+    for i in range(4):
+        try:
+            results.append(c.request(SetServo(1, i)))
+        except RequestTimeout:
+            results.append(None)
+    assert results == [ServoEcho(1, 0), None, ServoEcho(1, 2), None]
+    errors = c.snapshot().counters.errors
+    assert errors[ErrorKind.TIMEOUT] == 2 and errors[ErrorKind.GARBAGE] == 6
+    assert ErrorKind.ECHO_MISMATCH not in errors and ErrorKind.UNMATCHED not in errors
+
+
+def test_split_replies_are_reassembled(bench_split_url: str, make_client) -> None:
+    c = make_client(bench_split_url)
+    c.wait_for(connected, 10)
+    for i in range(4):
+        assert c.request(ReadIn(i)) == ReadInReply(0)
+    assert c.snapshot().rtt.last > 0.004  # the 2 ms gaps really were there
+
+
+@pytest.fixture(params=["fapemu", "pty"])
+def bench_split_url(request: pytest.FixtureRequest, fapemu, pty_emulator) -> str:
+    if request.param == "fapemu":
+        return fapemu("split=0.002").url
+    return pty_emulator("--split", "0.002").url
+
+
+def test_a_late_reply_is_unmatched_and_the_link_goes_on(fapemu, make_client) -> None:
+    bench = fapemu("latency=0.6")
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    with pytest.raises(RequestTimeout):
+        c.request(SetServo(3, 7))
+    c.wait_for(lambda s: s.counters.error_count(ErrorKind.UNMATCHED) == 1, 2)
+    bench.board.clear_faults()
+    assert c.request(SetServo(3, 8)) == ServoEcho(3, 8)

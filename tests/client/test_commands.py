@@ -1,0 +1,78 @@
+"""Every command through the client, on the in-process board and on a real pseudo-terminal."""
+
+from __future__ import annotations
+
+import pytest
+from benches import Bench, connected
+
+from fap_console.protocol import (
+    ErrorCode,
+    ErrorReply,
+    FastRead,
+    FastReadReply,
+    FastWrite,
+    FastWriteEcho,
+    ReadIn,
+    ReadInReply,
+    ServoEcho,
+    SetServo,
+)
+from fap_console.state import Control, ErrorKind
+
+
+def test_every_command_in_auto(bench: Bench, make_client) -> None:
+    c = make_client(bench.url)
+    c.wait_for(connected, 10)
+    for servo in range(1, 5):
+        assert c.request(SetServo(servo, 0x10 * servo)) == ServoEcho(servo, 0x10 * servo)
+    assert bench.commanded() == (0x10, 0x20, 0x30, 0x40)
+    for index in range(4):
+        assert c.request(ReadIn(index)) == ReadInReply(0x10 * (index + 1))
+    assert c.request(FastWrite((7, 8, 9))) == FastWriteEcho((7, 8, 9))
+    assert c.request(FastRead()) == FastReadReply((7, 8, 9))
+    s = c.snapshot()
+    assert [v.acknowledged for v in s.servos] == [7, 8, 9, 0x40]
+    assert [v.readback for v in s.servos] == [7, 8, 9, 0x40]
+    assert s.control is Control.AUTOPILOT
+    assert s.rtt.count == 10 and s.rtt.p99 is not None and s.rtt.p99 < 0.25
+    assert (s.counters.tx_frames, s.counters.rx_frames) == (10, 10)
+    assert s.counters.tx_bytes == s.counters.rx_bytes == 8 * 3 + 2 * 5
+    assert s.counters.errors == {}
+
+
+def test_error_paths_return_error_replies_as_values(bench: Bench, make_client) -> None:
+    c = make_client(bench.url)
+    c.wait_for(connected, 10)
+    assert c.request_raw(bytes([0x00, 0x3A, 0x00])) == ErrorReply(ErrorCode.CHECKSUM)
+    assert c.request_raw(bytes([0x07, 0x00, 0xAA])) == ErrorReply(ErrorCode.GENERAL)
+    assert c.request_raw(bytes([0x04, 0x04, 0xAA])) == ErrorReply(ErrorCode.GENERAL)
+    # A raw frame that is a valid request is that request, echo checked.
+    assert c.request_raw(SetServo(2, 9).encode()) == ServoEcho(2, 9)
+    errors = c.snapshot().counters.errors
+    assert errors == {ErrorKind.CHECKSUM: 1, ErrorKind.GENERAL: 2}
+
+
+def test_manual_refuses_writes_and_reads_the_sticks(bench: Bench, make_client) -> None:
+    c = make_client(bench.url)
+    c.wait_for(connected, 10)
+    assert c.request(SetServo(1, 5)) == ServoEcho(1, 5)
+    bench.set_mode("manual")
+    assert c.request(SetServo(1, 0x3A)) == ErrorReply(ErrorCode.SAFETY_PILOT)
+    assert c.request(FastWrite((1, 2, 3))) == ErrorReply(ErrorCode.SAFETY_PILOT)
+    assert c.request(FastRead()) == FastReadReply((11, 22, 33))
+    assert c.request(ReadIn(3)) == ReadInReply(44)
+    s = c.snapshot()
+    assert s.control is Control.SAFETY_PILOT
+    assert s.counters.error_count(ErrorKind.SAFETY_PILOT) == 2
+    assert [ch.control for ch in s.control_timeline] == [Control.AUTOPILOT, Control.SAFETY_PILOT]
+    assert bench.commanded()[0] == 5  # the refused command changed nothing
+
+
+@pytest.mark.parametrize("window", [1, 2, 4])
+def test_pipelined_requests_are_answered_in_order(fapemu, make_client, window: int) -> None:
+    from fap_console.config import ConsoleConfig
+
+    c = make_client(fapemu("baud=0").url, ConsoleConfig(poll_hz=0, window=window))
+    c.wait_for(connected, 5)
+    futures = [c.submit(SetServo(1 + i % 4, i)) for i in range(200)]
+    assert [f.result(5) for f in futures] == [ServoEcho(1 + i % 4, i) for i in range(200)]
