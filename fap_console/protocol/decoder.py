@@ -74,14 +74,6 @@ class _StreamDecoder:
         """The event for a complete frame whose checksum is right."""
         raise NotImplementedError
 
-    def _decode(self, cand: bytes) -> Event | None:
-        if cand[-1] != self._checksum.compute(cand[:-1]):
-            return None
-        frame = self._parse(cand)
-        if len(cand) == 3 and len(self._cache) < _CACHE_MAX:
-            self._cache[cand] = frame
-        return frame
-
     @property
     def pending(self) -> int:
         """Bytes held back: a partial frame plus a skipped run not yet reported."""
@@ -91,7 +83,7 @@ class _StreamDecoder:
         """Add bytes from the wire; return every event they complete, in order."""
         buf, run, out = self._buf, self._run, []
         buf += data
-        lengths, cache = self._LENGTHS, self._cache
+        lengths, cache, compute = self._LENGTHS, self._cache, self._checksum.compute
         n, i = len(buf), 0
         while i < n:
             length = lengths[buf[i]]
@@ -101,8 +93,10 @@ class _StreamDecoder:
                     break  # a partial frame: wait for the rest
                 cand = bytes(buf[i:end])
                 frame = cache.get(cand)
-                if frame is None:
-                    frame = self._decode(cand)
+                if frame is None and cand[-1] == compute(cand[:-1]):
+                    frame = self._parse(cand)
+                    if length == 3 and len(cache) < _CACHE_MAX:
+                        cache[cand] = frame
                 if frame is not None:
                     if run:
                         out.append(Skipped(bytes(run)))
