@@ -186,8 +186,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 level=logging.DEBUG, format="%(relativeCreated)8.1f %(name)s %(message)s"
             )
         return _run(args)
-    except SystemExit as e:  # argparse: --help (0) and usage errors (2)
-        return e.code if isinstance(e.code, int) else EXIT_USAGE
+    except SystemExit as e:
+        # argparse exits 0 (--help) or 2 (usage); the client's SIGTERM/SIGHUP
+        # handler exits 128 + N after closing the port (failsafe first if armed).
+        code = e.code if isinstance(e.code, int) else EXIT_USAGE
+        if code > 128:
+            _fail(f"stopped by {_signal_name(code - 128)}", debug=False)
+        return code
     except KeyboardInterrupt:
         _fail("interrupted", debug)
         return EXIT_INTERRUPTED
@@ -214,6 +219,15 @@ def _fail(message: str, debug: bool) -> None:
         traceback.print_exc()
     sys.stderr.write(f"{PROG}: {message}\n")
     sys.stderr.flush()
+
+
+def _signal_name(number: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
 
 
 def _silence_stdout() -> None:

@@ -1,0 +1,125 @@
+"""Runtime failures: one line on stderr, exit 1 (130 interrupted), a traceback only with --debug."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+FAST = "fapemu://?baud=0"
+
+
+@pytest.mark.parametrize(
+    ("port", "words"),
+    [
+        ("/dev/ttyFAP-does-not-exist", "no such port /dev/ttyFAP-does-not-exist"),
+        ("nosuch://board", "bad port URL nosuch://board: unknown scheme 'nosuch'"),
+        ("fapemu://?mode=sideways", "mode: expected auto or manual"),
+        ("fapemu://bad name", "bad fapemu URL"),
+    ],
+)
+@pytest.mark.parametrize("command", [["send", "1", "2"], ["read"], ["check"]])
+def test_a_port_that_cannot_be_opened_is_one_line_exit_1(
+    cli, port: str, words: str, command: list[str]
+) -> None:
+    run = cli(command[0], "--port", port, "--no-record", *command[1:])
+    assert run.code == 1
+    assert run.out == ""
+    assert words in run.error_line()
+
+
+def test_a_silent_board_is_reported_within_a_second(cli) -> None:
+    start = time.monotonic()
+    run = cli("send", "--port", "fapemu://?drop=all", "--no-record", "1", "2")
+    assert time.monotonic() - start < 3
+    assert run.code == 1
+    assert "no answer" in run.error_line()
+
+
+def test_an_unwritable_capture_file_is_one_line(cli, tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    run = cli("read", "--port", FAST, "--record", str(blocker / "capture.jsonl"))
+    assert run.code == 1
+    assert "cannot write capture file" in run.error_line()
+
+
+def test_an_unwritable_junit_file_is_one_line_after_the_table(cli, tmp_path: Path) -> None:
+    target = tmp_path / "no" / "such" / "dir" / "report.xml"
+    run = cli("check", "--port", FAST, "--no-record", "--junit", str(target))
+    assert run.code == 1
+    assert "13 checks: 13 passed" in run.out
+    assert f"cannot write the JUnit report {target}" in run.error_line()
+
+
+def test_debug_adds_the_traceback(cli) -> None:
+    run = cli("read", "--port", "/dev/ttyFAP-does-not-exist", "--no-record", "--debug")
+    assert run.code == 1
+    assert "Traceback" in run.err
+    assert run.err.splitlines()[-1].startswith("fap-console: no such port")
+
+
+def _console(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "fap_console.cli", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def _wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            pytest.fail(f"console exited early: {proc.communicate()}")
+        if path.exists() and path.read_text().count("\n") >= count:
+            return
+        time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
+    proc.kill()
+    pytest.fail(f"{path} never had {count} lines")
+
+
+@pytest.mark.parametrize(
+    ("sig", "code", "message"),
+    [
+        (signal.SIGINT, 130, "fap-console: interrupted\n"),
+        (signal.SIGTERM, 143, "fap-console: stopped by SIGTERM\n"),
+    ],
+)
+def test_a_long_sweep_stopped_by_a_signal_exits_cleanly(
+    tmp_path: Path, sig: signal.Signals, code: int, message: str
+) -> None:
+    capture = tmp_path / "c.jsonl"
+    proc = _console(
+        "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
+    )
+    try:
+        _wait_for_lines(capture, 10, proc, timeout=20)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == code
+    assert err.splitlines()[1:] == message.splitlines()  # line 0 is the capture path
+    assert "Traceback" not in err
+
+
+def test_the_real_entry_point_runs_a_command() -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "fap_console.cli", "read", "--port", FAST, "--no-record", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (proc.returncode, proc.stderr) == (0, "")
+    assert json.loads(proc.stdout)["values"] == [0, 0, 0, 0]
