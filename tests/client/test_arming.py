@@ -1,0 +1,129 @@
+"""Arming rules: nothing before arming, failsafe first, STOP ahead of everything, disarm."""
+
+from __future__ import annotations
+
+import pytest
+from benches import connected
+
+from fap_console.events import ArmChanged, Problem, Traffic
+from fap_console.protocol import ReadIn, ServoEcho, SetServo
+from fap_console.state import ArmState, ErrorKind, LinkState
+
+FAILSAFE = (128, 128, 0, 128)
+
+
+def tx_frames(client) -> list:
+    _, events = client.events_since(0)
+    return [e.frame for e in events if isinstance(e, Traffic) and e.dir == "tx"]
+
+
+def failsafe_acked(s) -> bool:
+    return tuple(v.acknowledged for v in s.servos) == FAILSAFE
+
+
+def test_disarmed_at_start_and_servo_intents_send_nothing(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    s = c.wait_for(connected, 5)
+    assert s.arm is ArmState.DISARMED
+    assert c.set_servo(3, 200) is False
+    s = c.snapshot()
+    assert s.counters.tx_bytes == 0 and s.servos[2].commanded is None
+    assert s.counters.error_count(ErrorKind.REFUSED) == 1
+    _, events = c.events_since(0)
+    assert [e.message for e in events if isinstance(e, Problem)] == [
+        "servo 3 = 200 not sent: console is DISARMED"
+    ]
+    assert bench.commanded() == (0, 0, 0, 0)
+
+
+def test_arming_sends_failsafe_before_any_servo_command(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    assert c.request(SetServo(3, 200)) == ServoEcho(3, 200)  # throttle left high
+    c.arm()
+    assert c.set_servo(3, 255) is True  # asked at once: still goes after the failsafe
+    c.wait_for(lambda s: s.servos[2].acknowledged == 255, 2)
+    assert tx_frames(c)[1:] == [SetServo(i + 1, v) for i, v in enumerate(FAILSAFE)] + [
+        SetServo(3, 255)
+    ]
+    s = c.snapshot()
+    assert s.arm is ArmState.ARMED
+    assert [v.commanded for v in s.servos] == [128, 128, 255, 128]
+    _, events = c.events_since(0)
+    assert [e.state for e in events if isinstance(e, ArmChanged)] == [ArmState.ARMED]
+
+
+def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
+    c = make_client(fapemu().url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.wait_for(failsafe_acked, 2)
+    c.disarm()
+    assert c.snapshot().arm is ArmState.DISARMED
+    assert c.set_servo(1, 1) is False
+
+
+def test_stop_goes_ahead_of_everything_queued_then_disarms(fapemu, make_client) -> None:
+    bench = fapemu("latency=0.03")  # a slow board, so requests really queue
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.wait_for(failsafe_acked, 2)
+    reads = [c.submit(ReadIn(i % 4)) for i in range(5)]
+    assert c.set_servo(1, 10) is True  # queued behind the reads
+    c.stop()
+    for f in reads:
+        f.result(3)
+    s = c.wait_for(failsafe_acked, 2)
+    assert s.arm is ArmState.DISARMED
+    after = tx_frames(c)[4:]  # past the arming failsafe
+    first_failsafe = after.index(SetServo(1, 128))
+    assert first_failsafe <= 1  # only the read already on the wire went before it
+    assert after[first_failsafe : first_failsafe + 4] == [
+        SetServo(i + 1, v) for i, v in enumerate(FAILSAFE)
+    ]
+    assert SetServo(1, 10) not in after  # the queued write was dropped, never sent
+    assert sum(isinstance(f, ReadIn) for f in after) == 5
+    assert bench.commanded() == FAILSAFE
+
+
+def test_stop_sends_failsafe_even_when_disarmed(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.request(SetServo(3, 250))
+    c.stop()
+    c.wait_for(failsafe_acked, 2)
+    assert bench.commanded() == FAILSAFE
+
+
+def test_close_while_armed_sends_failsafe_first(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.set_servo(3, 240)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 240, 2)
+    c.close()
+    assert bench.commanded() == FAILSAFE
+    assert c.set_servo(3, 250) is False  # nothing reaches the wire after close
+
+
+def test_bad_servo_intents_are_caller_errors(fapemu, make_client) -> None:
+    c = make_client(fapemu().url)
+    c.wait_for(connected, 5)
+    c.arm()
+    with pytest.raises(ValueError, match="servo must be"):
+        c.set_servo(5, 1)
+    with pytest.raises(ValueError, match="0-255"):
+        c.set_servo(1, 256)
+
+
+def test_arming_needs_a_link(make_client, tmp_path) -> None:
+    c = make_client(str(tmp_path / "no-such-port"), reconnect=False)
+    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    c.arm()
+    s = c.snapshot()
+    assert s.arm is ArmState.DISARMED and s.counters.error_count(ErrorKind.REFUSED) == 1

@@ -1,0 +1,228 @@
+"""The client core on virtual time against the emulator's board model (sans-I/O both sides)."""
+
+from __future__ import annotations
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from emulator import BoardConfig, BoardModel, Mode
+from fap_console.config import ConsoleConfig
+from fap_console.core import REPLY_MARGIN, ClientCore
+from fap_console.events import Problem, Traffic
+from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
+from fap_console.scheduler import FAST, Origin, Outgoing, Scheduler
+from fap_console.state import Control, ErrorKind, LinkState
+from fap_console.stats import RttStats, WireMeter
+
+STEP = 0.0002
+"""Virtual seconds per tick: finer than a byte time at 9600 baud (1.04 ms)."""
+
+DEFAULT = ConsoleConfig()
+
+
+class VirtualBench:
+    """A core and a board model on one virtual clock, wired together."""
+
+    def __init__(self, config: ConsoleConfig = DEFAULT, board: BoardConfig | None = None):
+        self.events: list = []
+        self.core = ClientCore(config, self.events.append, "virtual")
+        self.model = BoardModel(board)
+        self.t = 0.0
+        self.on_send = None
+        self.core.link_up(0.0, 0.0)
+
+    def run(self, seconds: float, each_tick=None) -> None:
+        end = self.t + seconds
+        core, model = self.core, self.model
+        while self.t < end:
+            t = self.t
+            if each_tick is not None:
+                each_tick(t)
+            out = core.service(t, t)
+            if out:
+                if self.on_send is not None:
+                    self.on_send(t)
+                model.write(out, t)
+                core.sent(out, t, t)
+            data = model.read(t)
+            if data:
+                core.received(data, t, t)
+            self.t = round(t + STEP, 9)
+
+    def tx(self, since: float = 0.0) -> list:
+        return [
+            e.frame
+            for e in self.events
+            if isinstance(e, Traffic) and e.dir == "tx" and e.t >= since
+        ]
+
+
+def test_a_healthy_9600_board_never_times_out_and_polls_at_10_hz() -> None:
+    v = VirtualBench()
+    v.core.arm_now(0.0, 0.0)
+    v.run(10.0)
+    assert v.core.errors == {}
+    polls = sum(isinstance(f, FastRead) for f in v.tx())
+    assert 99 <= polls <= 101
+    assert sum(isinstance(f, ReadIn) for f in v.tx()) == polls
+
+
+def test_probes_stay_at_or_below_2_hz_while_armed() -> None:
+    v = VirtualBench()
+    v.core.arm_now(0.0, 0.0)
+    v.run(10.0)
+    probes = [f for f in v.tx() if isinstance(f, SetServo)][4:]  # after the arming failsafe
+    assert 15 <= len(probes) <= 21
+    assert v.core.control is Control.AUTOPILOT
+
+
+def test_no_probes_while_disarmed() -> None:
+    v = VirtualBench()
+    v.run(3.0)
+    assert not any(isinstance(f, SetServo) for f in v.tx())
+
+
+def test_wire_share_counts_the_last_second_of_sending() -> None:
+    v = VirtualBench()
+    v.core.arm_now(0.0, 0.0)
+    v.run(5.0)
+    # Polls: (5 + 3) bytes x 10 Hz; probes: 3 bytes x 2 Hz -> 86 B/s of 960.
+    share = v.core.snapshot(v.t, None).wire_share
+    assert abs(share - 86 / 960) < 0.01
+    v.core.set_polling(False, v.t)
+    v.core.disarm(v.t, v.t)
+    v.run(1.5)
+    assert v.core.snapshot(v.t, None).wire_share == 0.0
+
+
+def test_takeover_while_idle_is_seen_within_half_a_second() -> None:
+    worst = 0.0
+    for offset in [i * 0.037 for i in range(14)]:  # takeovers at many phases of the timers
+        v = VirtualBench(board=BoardConfig(rc=(11, 22, 33, 44), rc_given=True))
+        v.core.arm_now(0.0, 0.0)
+        v.run(1.0 + offset)
+        assert v.core.control is Control.AUTOPILOT
+        v.model.firmware.set_mode(Mode.MANUAL)
+        t0 = v.t
+        while v.core.control is not Control.SAFETY_PILOT:
+            v.run(0.001)
+            assert v.t - t0 < 1.0
+        worst = max(worst, v.t - t0)
+    assert worst <= 0.5 + 0.02  # half a second plus one round trip
+
+
+def test_a_1000_per_second_drag_sends_no_stale_command() -> None:
+    v = VirtualBench(ConsoleConfig(poll_hz=0, probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.1)
+    stale = []
+
+    def drag(t: float) -> None:
+        if t < 2.1 and round(t / STEP) % 5 == 0:  # a change every millisecond
+            v.core.set_servo(1, int(t * 1000) % 256, t, t)
+
+    def check_send(t: float) -> None:
+        frame = v.core.in_flight[-1].out.frame
+        if isinstance(frame, SetServo) and frame.value != v.core.commanded[0]:
+            stale.append(frame)
+
+    v.on_send = check_send
+    v.run(2.0, drag)
+    last = v.core.commanded[0]
+    end = v.t
+    rtt = 6 * 10 / 9600 + 0.0003
+    while v.core.acknowledged[0] != last:
+        v.run(STEP)
+    assert stale == []
+    assert v.t - end <= 2 * rtt
+    writes = [f for f in v.tx() if isinstance(f, SetServo)][4:]
+    assert len(writes) <= 2.0 / (6 * 10 / 9600) + 2  # at most one per round trip
+
+
+def test_a_silent_board_is_reported_within_a_second() -> None:
+    for baud in (9600, 0):
+        v = VirtualBench(ConsoleConfig(baud=baud, poll_hz=0), BoardConfig(faults={"drop": 1}))
+        out = Outgoing(Origin.EXPLICIT, SetServo(1, 1), SetServo(1, 1).encode())
+        v.core.submit(out)
+        v.run(1.0)
+        timeouts = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.TIMEOUT]
+        assert len(timeouts) == 1
+        assert REPLY_MARGIN <= timeouts[0].t < REPLY_MARGIN + 0.05
+
+
+def test_two_timeouts_in_a_row_mean_no_response() -> None:
+    v = VirtualBench(board=BoardConfig(faults={"drop": 1}))
+    v.run(0.8)
+    assert v.core.link is LinkState.NO_RESPONSE
+    v.model.injector.clear()
+    v.run(0.5)
+    assert v.core.link is LinkState.CONNECTED
+
+
+def test_a_window_keeps_that_many_requests_in_flight() -> None:
+    v = VirtualBench(ConsoleConfig(poll_hz=0, window=3))
+    for i in range(10):
+        f = SetServo(1, i)
+        v.core.submit(Outgoing(Origin.EXPLICIT, f, f.encode()))
+    v.core.service(0.0, 0.0)
+    assert len(v.core.in_flight) == 3
+
+
+def test_scheduler_priorities() -> None:
+    s = Scheduler()
+    made = []
+
+    def write(key: int) -> Outgoing:
+        made.append(key)
+        return Outgoing(Origin.WRITE, None, b"w")
+
+    s.polls.append(Outgoing(Origin.POLL, None, b"p"))
+    s.queue_write(2)
+    s.queue_write(FAST)
+    s.queue_write(2)  # latest value wins: still one slot
+    s.explicit.append(Outgoing(Origin.EXPLICIT, None, b"e"))
+    s.failsafe.append(Outgoing(Origin.FAILSAFE, None, b"f"))
+    order = [s.next(write).origin for _ in range(5)]
+    assert order == ["failsafe", "explicit", "write", "write", "poll"]
+    assert made == [2, FAST] and s.next(write) is None
+    s.queue_write(1)
+    assert s.next(None) is None and s.write_queued(1)  # writes held while disarmed
+
+
+def test_rtt_stats_are_bounded_with_nearest_rank_p99() -> None:
+    r = RttStats(window=100)
+    for i in range(1, 1001):
+        r.add(i / 1000)
+    v = r.view()
+    assert v.count == 1000 and v.last == 1.0
+    assert abs(v.mean - 0.9505) < 1e-9 and v.p99 == 0.999
+
+
+def test_wire_meter_at_baud_zero_is_zero() -> None:
+    w = WireMeter(0)
+    w.add(0.0, 1000)
+    assert w.share(0.5) == 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.binary(max_size=12), max_size=20), st.integers(0, 3))
+def test_any_bytes_from_the_board_are_accounted_for_and_never_raise(chunks, n_requests) -> None:
+    events: list = []
+    core = ClientCore(ConsoleConfig(poll_hz=0), events.append, "prop")
+    core.link_up(0.0, 0.0)
+    for i in range(n_requests):
+        f = [SetServo(1, 5), ReadIn(2), FastRead()][i % 3]
+        core.submit(Outgoing(Origin.EXPLICIT, f, f.encode()))
+    t = 0.0
+    for chunk in chunks:
+        out = core.service(t, t)
+        if out:
+            core.sent(out, t, t)
+        core.received(chunk, t, t)
+        t += 0.05  # long enough for some requests to time out on the way
+    seen = sum(len(e.data) for e in events if isinstance(e, Traffic) and e.dir == "rx")
+    assert seen + core._decoder.pending == core.rx_bytes == sum(map(len, chunks))
+    garbage = sum(
+        len(e.data) for e in events if isinstance(e, Traffic) and isinstance(e.frame, Skipped)
+    )
+    assert core.errors.get(ErrorKind.GARBAGE, 0) == garbage
