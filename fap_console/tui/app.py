@@ -1,0 +1,336 @@
+"""ConsoleApp, the Textual console, and `create_app`, the factory the CLI and tests call.
+
+The app is a view of a BoardClient: one timer reads `client.snapshot()` and drains
+`client.events_since()`, each pane repaints only its own changed slice, and keys
+become client intents (all non-blocking). The app never touches the port.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING, Any, ClassVar
+
+from textual import events
+from textual.app import App, ComposeResult, SystemCommand
+from textual.binding import Binding, BindingType
+from textual.containers import Horizontal
+from textual.screen import Screen
+from textual.widgets import Footer
+
+from ..config import ConsoleConfig
+from ..state import ArmState
+from .screens.confirm import ArmConfirm
+from .screens.help import HelpScreen
+from .screens.ports import BUILTIN, PortPicker
+from .screens.value_entry import ValueEntry
+from .session import Opener, Record, Session
+from .widgets.errorlog import ErrorLog
+from .widgets.mode import ModeBar
+from .widgets.readback import ReadbackPane
+from .widgets.servos import ServoPane
+from .widgets.slider import ServoSlider
+from .widgets.status import StatusLine
+from .widgets.traffic import TrafficPane
+
+if TYPE_CHECKING:
+    from ..client import BoardClient
+
+STOP_KEY = "space"
+REFRESH_HZ = 20.0
+"""Screen refreshes from the client's state per second (bounded at 30)."""
+SPARK_HZ = 2.0
+"""Sparkline samples per second: slower, so a moving stick costs few bytes."""
+WIDE = 110
+"""From this many columns the traffic pane opens beside the log instead of below it."""
+TALL = 32
+"""From this many rows the read-back sparklines get two lines."""
+
+PALETTE: tuple[tuple[str, str, str], ...] = (
+    ("STOP", "failsafe to every servo, then disarm (space)", "stop"),
+    ("Arm / disarm", "arming asks for y (a)", "arm"),
+    ("Fast write on/off", "servos 1-3 as one 0x05 frame (f)", "fast_write"),
+    ("Read once", "read every servo now (r)", "read_once"),
+    ("Polling on/off", "read-back polling (p)", "polling"),
+    ("Traffic pane", "TX/RX hex, decoded (t)", "traffic"),
+    ("Flip safety pilot switch", "built-in emulator only (m)", "flip_mode"),
+    ("Pick a port", "serial ports and the built-in emulator (o)", "pick_port"),
+    ("Clear the log", "(ctrl+l)", "clear_log"),
+    ("Keys", "the help screen (?)", "help"),
+    ("Quit", "failsafe first if armed (q)", "quit"),
+)
+
+
+class ConsoleApp(App[None]):
+    """The console. Build it with `create_app`; it starts its client on mount, closes it on exit."""
+
+    CSS_PATH = "app.tcss"
+    TITLE = "fap-console"
+    HORIZONTAL_BREAKPOINTS: ClassVar[list[tuple[int, str]]] = [(0, "-narrow"), (WIDE, "-wide")]
+    VERTICAL_BREAKPOINTS: ClassVar[list[tuple[int, str]]] = [(0, "-short"), (TALL, "-tall")]
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding(STOP_KEY, "stop", "STOP", priority=True),
+        Binding("a", "arm", "Arm"),
+        Binding("f", "fast_write", "Fast"),
+        Binding("r", "read_once", "Read"),
+        Binding("p", "polling", "Poll"),
+        Binding("t", "traffic", "Traffic"),
+        Binding("m", "flip_mode", "Switch", show=False),
+        Binding("o", "pick_port", "Port", show=False),
+        Binding("ctrl+l", "clear_log", "Clear log", show=False),
+        Binding("question_mark", "help", "Help"),
+        Binding("q", "quit", "Quit"),
+    ]
+
+    def __init__(
+        self,
+        session: Session,
+        opener: Opener,
+        *,
+        wall_clock: Callable[[], float] = time.time,
+        refresh_hz: float = REFRESH_HZ,
+        spark_hz: float = SPARK_HZ,
+        steady: bool = False,
+    ) -> None:
+        super().__init__()
+        self.session = session
+        self._opener = opener
+        self._wall_clock = wall_clock
+        self._refresh_hz = min(refresh_hz, 30.0)
+        self._spark_hz = spark_hz
+        self.steady = steady
+        """No animation, no cursor blink: what snapshot tests need."""
+        self._cursor = 0
+        self._seq: int | None = None
+        self._closed = False
+        if steady:
+            self.animation_level = "none"
+
+    @property
+    def client(self) -> BoardClient:
+        return self.session.client
+
+    @property
+    def config(self) -> ConsoleConfig:
+        return self._opener.config
+
+    # -- layout ---------------------------------------------------------------------
+    def compose(self) -> ComposeResult:
+        snapshot = self.client.snapshot()
+        yield ModeBar(snapshot, emulator=self.session.emulator, port_label=self.session.label)
+        yield ServoPane(snapshot, id="servos")
+        yield ReadbackPane(snapshot, id="readback")
+        with Horizontal(id="panes"):
+            yield ErrorLog(id="log")
+            yield TrafficPane(id="traffic")
+        yield StatusLine(id="status")
+        yield Footer(compact=True)
+
+    def on_mount(self) -> None:
+        self._mode = self.query_one(ModeBar)
+        self._servos = self.query_one(ServoPane)
+        self._readback = self.query_one(ReadbackPane)
+        self._log = self.query_one(ErrorLog)
+        self._traffic = self.query_one(TrafficPane)
+        self._status = self.query_one(StatusLine)
+        self._traffic.set_open(False)
+        self._servos.sliders[0].focus()
+        self.client.start()
+        self.refresh_from_client()
+        self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
+        if self._spark_hz > 0:
+            self.set_interval(1 / self._spark_hz, self.sample_sparklines)
+
+    def sample_sparklines(self) -> None:
+        """Advance every read-back sparkline by one sample (the timer calls this)."""
+        self._readback.sample()
+
+    def refresh_from_client(self) -> None:
+        """Mirror the client once: panes take the new snapshot, the log takes new events."""
+        if self._closed:
+            return
+        snapshot = self.client.snapshot()
+        if snapshot.seq != self._seq:
+            self._seq = snapshot.seq
+            self._mode.show(snapshot)
+            self._servos.show(snapshot)
+            self._readback.show(snapshot)
+            self._log.show(snapshot)
+        self._status.show(snapshot, time.monotonic())
+        self._cursor, events = self.client.events_since(self._cursor)
+        if events:
+            self._log.add_events(events)
+            self._traffic.add_events(events)
+
+    def note(self, message: str) -> None:
+        """A line in the log from the console itself."""
+        self._log.note(self._wall_clock(), message)
+
+    async def on_event(self, event: events.Event) -> None:
+        # Space is STOP on every screen, even where a text field would type it (the
+        # value entry, the port URL, the command palette): textual hands printable
+        # keys to a focused Input before any binding, priority or not.
+        if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
+            self.action_stop()
+            return
+        await super().on_event(event)
+
+    # -- intents ----------------------------------------------------------------------
+    def action_stop(self) -> None:
+        """STOP: failsafe values ahead of anything queued, then disarm."""
+        self.client.stop()
+        if isinstance(self.screen, ArmConfirm):
+            self.screen.dismiss(False)
+        self.refresh_from_client()
+
+    def action_arm(self) -> None:
+        if self.client.snapshot().arm is ArmState.ARMED:
+            self.client.disarm()
+            return
+        if isinstance(self.screen, ArmConfirm):
+            return
+
+        def answered(yes: bool | None) -> None:
+            if yes:
+                self.client.arm()
+            else:
+                self.note("arming cancelled (only y arms)")
+
+        self.push_screen(ArmConfirm(self.config), answered)
+
+    def action_fast_write(self) -> None:
+        on = not self.client.snapshot().fast_write
+        self.client.set_fast_write(on)
+        self.note("fast write 0x05 for servos 1-3" if on else "single servo commands")
+
+    def action_read_once(self) -> None:
+        self.client.read_once()
+
+    def action_polling(self) -> None:
+        self.client.set_polling(not self.client.snapshot().polling)
+
+    def action_traffic(self) -> None:
+        self._traffic.set_open(not self._traffic.is_open)
+
+    def action_flip_mode(self) -> None:
+        board = self.session.board()
+        if board is None:
+            self.note("m flips the safety pilot's switch on the built-in emulator only")
+            return
+        new = "manual" if str(board.mode) == "auto" else "auto"
+        board.set_mode(new)
+        who = "SAFETY PILOT" if new == "manual" else "AUTOPILOT"
+        self.note(f"emulator: switch flipped towards {who}; the board's answers will show it")
+
+    def action_clear_log(self) -> None:
+        self._log.clear()
+
+    def action_help(self) -> None:
+        if not isinstance(self.screen, HelpScreen):
+            self.push_screen(HelpScreen())
+
+    def action_pick_port(self) -> None:
+        if not isinstance(self.screen, PortPicker):
+            self.push_screen(PortPicker(), self._picked)
+
+    async def action_quit(self) -> None:
+        """Quit; the client sends failsafe values first if armed."""
+        self._close()
+        self.exit()
+
+    def on_unmount(self) -> None:
+        self._close()
+
+    def _close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.session.close()
+
+    # -- messages from the panes ---------------------------------------------------------
+    def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
+        # Refused only in a race with a disarm; the client logs and counts that itself.
+        self.client.set_servo(event.slider.number, event.value)
+
+    def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
+        # Through the client all the same, so the refusal is logged and counted in one place.
+        self.client.set_servo(event.slider.number, event.value)
+
+    def on_servo_pane_value_wanted(self, event: ServoPane.ValueWanted) -> None:
+        slider = event.slider
+
+        def entered(value: int | None) -> None:
+            if value is not None:
+                slider.request(value)
+
+        self.push_screen(
+            ValueEntry(slider.number, slider.servo_name, slider.servo_range, slider.value), entered
+        )
+
+    def _picked(self, port: str | None) -> None:
+        if port is None:
+            return
+        from ..errors import FapError
+
+        try:
+            session = self._opener(None if port == BUILTIN else port)
+        except (FapError, ValueError, OSError) as error:
+            self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
+            return
+        old, self.session = self.session, session
+        self._cursor, self._seq = 0, None
+        self._mode.set_port(session.label, emulator=session.emulator)
+        self._traffic.reset()
+        self.client.start()
+        self.note(f"switched to {session.label}")
+        # Closing may wait for a failsafe echo: never on the UI thread.
+        self.run_worker(old.close, thread=True, exit_on_error=False)
+
+    # -- command palette -------------------------------------------------------------------
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        for title, help_text, action in PALETTE:
+            yield SystemCommand(title, help_text, getattr(self, f"action_{action}"))
+        yield from super().get_system_commands(screen)
+
+
+def create_app(
+    port: str | None = None,
+    config: ConsoleConfig | None = None,
+    *,
+    clock: Callable[[], float] | None = None,
+    wall_clock: Callable[[], float] | None = None,
+    record: Record = None,
+    client: BoardClient | None = None,
+    emulator: str = "",
+    refresh_hz: float = REFRESH_HZ,
+    spark_hz: float = SPARK_HZ,
+    steady: bool = False,
+    **client_options: Any,
+) -> ConsoleApp:
+    """The console on `port` (None: the config's port, else the built-in emulator).
+
+    Args:
+        port: Device path or pyserial URL; None for `config.port` or the built-in emulator.
+        config: Servo names, ranges, failsafe values, rates; defaults if None.
+        clock: Monotonic clock for the client (timeouts, round trips), default time.monotonic.
+        wall_clock: Unix-time clock stamping events and log lines, default time.time.
+        record: Capture file path, None for the default location, False for none.
+        client: A BoardClient you built; the app starts it and closes it on exit.
+        emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
+        refresh_hz: Screen refreshes per second from the client's state (at most 30).
+        spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
+        steady: No animation and no cursor blink (for snapshot tests).
+        client_options: Passed on to BoardClient (e.g. reconnect=False).
+    """
+    config = config or ConsoleConfig()
+    if port is None:
+        port = config.port
+    opener = Opener(config, clock, wall_clock, record, emulator, client_options)
+    session = opener.adopt(client) if client is not None else opener(port)
+    return ConsoleApp(
+        session,
+        opener,
+        wall_clock=wall_clock or time.time,
+        refresh_hz=refresh_hz,
+        spark_hz=spark_hz,
+        steady=steady,
+    )

@@ -1,0 +1,46 @@
+"""The console's keys in one table: the help screen, the README and a test all read it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class KeyHelp:
+    keys: str
+    """As the user types them, e.g. `shift+left / pgdn`."""
+    what: str
+    group: str
+
+
+KEYS: tuple[KeyHelp, ...] = (
+    KeyHelp(
+        "space", "STOP: failsafe values to every servo, then disarm (works everywhere)", "Safety"
+    ),
+    KeyHelp("a", "arm / disarm (arming asks for y)", "Safety"),
+    KeyHelp("q", "quit (failsafe first if armed)", "Safety"),
+    KeyHelp("1-4, up / down", "select a servo", "Servos"),
+    KeyHelp("left / right", "selected servo -1 / +1", "Servos"),
+    KeyHelp("shift+left / shift+right", "selected servo -16 / +16", "Servos"),
+    KeyHelp("pgdn / pgup", "selected servo -16 / +16", "Servos"),
+    KeyHelp("home / end", "selected servo to 0 / 255", "Servos"),
+    KeyHelp("c", "selected servo to centre (128)", "Servos"),
+    KeyHelp("=", "type an exact value (0-255, 0x3A or 45°)", "Servos"),
+    KeyHelp("mouse", "click or drag on a track (never needed)", "Servos"),
+    KeyHelp("f", "fast write: servos 1-3 as one 0x05 frame, or single commands", "Board"),
+    KeyHelp("r", "read every servo once", "Board"),
+    KeyHelp("p", "read-back polling on / off", "Board"),
+    KeyHelp("m", "emulator only: flip the safety pilot's switch", "Board"),
+    KeyHelp("o", "pick another port", "Board"),
+    KeyHelp("t", "traffic pane (TX/RX hex, decoded) on / off", "Screen"),
+    KeyHelp("ctrl+l", "clear the log", "Screen"),
+    KeyHelp("?", "this help", "Screen"),
+    KeyHelp("ctrl+p", "command palette (every action above)", "Screen"),
+)
+
+
+def markdown_table() -> str:
+    """The key table as Markdown, for the README."""
+    rows = ["| Key | What it does |", "| :- | :- |"]
+    rows += [f"| `{k.keys}` | {k.what} |" for k in KEYS]
+    return "\n".join(rows)

@@ -1,0 +1,1 @@
+"""Dialogs over the main screen: help, arm confirmation, exact value entry, port picker."""

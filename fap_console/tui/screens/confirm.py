@@ -1,0 +1,38 @@
+"""ArmConfirm: arming moves real servos, so it waits for a deliberate `y`."""
+
+from __future__ import annotations
+
+from textual import events
+from textual.app import ComposeResult
+from textual.containers import Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Static
+
+from ...config import ConsoleConfig
+
+
+def arm_question(config: ConsoleConfig) -> str:
+    moves = ", ".join(f"{s.name} {s.failsafe}" for s in config.servos)
+    return (
+        "ARM? The servos go to their failsafe values first:\n"
+        f"{moves}.\n\n"
+        "Press y to arm. Any other key cancels."
+    )
+
+
+class ArmConfirm(ModalScreen[bool]):
+    """Dismisses with True on `y`, False on any other key (space still STOPs)."""
+
+    def __init__(self, config: ConsoleConfig) -> None:
+        super().__init__()
+        self._config = config
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="arm-box") as box:
+            box.border_title = "Arm"
+            yield Static(arm_question(self._config), markup=False)
+
+    def on_key(self, event: events.Key) -> None:
+        event.stop()
+        event.prevent_default()
+        self.dismiss(event.key == "y")

@@ -1,0 +1,48 @@
+"""HelpScreen: every key, from the one key table (keys.py)."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from rich.table import Table
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import Static
+
+from ..keys import KEYS
+
+
+def key_table() -> Table:
+    table = Table(box=None, show_header=False, pad_edge=False, expand=True)
+    table.add_column("key", style="bold", no_wrap=True)
+    table.add_column("what", ratio=1)
+    group = None
+    for key in KEYS:
+        if key.group != group:
+            if group is not None:
+                table.add_row("", "")
+            group = key.group
+            table.add_row(f"[u]{group}[/u]", "")
+        table.add_row(key.keys, key.what)
+    return table
+
+
+class HelpScreen(ModalScreen[None]):
+    """The key table; escape, enter or ? closes it."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("escape,enter,question_mark", "dismiss", "Close", show=True),
+        Binding("up", "scroll(-1)", show=False),
+        Binding("down", "scroll(1)", show=False),
+    ]
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="help-box") as box:
+            box.border_title = "Keys (escape closes)"
+            box.can_focus = False
+            yield Static(key_table())
+
+    def action_scroll(self, lines: int) -> None:
+        self.query_one("#help-box", VerticalScroll).scroll_relative(y=lines, animate=False)

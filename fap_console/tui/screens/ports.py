@@ -1,0 +1,72 @@
+"""PortPicker: choose the serial ports pyserial lists, the built-in emulator, or type a URL."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Input, OptionList, Static
+from textual.widgets.option_list import Option
+
+BUILTIN = ""
+"""The choice that means "the built-in emulator" (create_app's port=None)."""
+
+
+@dataclass(frozen=True)
+class PortChoice:
+    port: str
+    """Device path or pyserial URL; BUILTIN for the built-in emulator."""
+    label: str
+
+
+def list_choices() -> list[PortChoice]:
+    """The built-in emulator first, then what `serial.tools.list_ports.comports()` finds."""
+    from serial.tools import list_ports
+
+    choices = [PortChoice(BUILTIN, "built-in emulator (fapemu://)")]
+    for info in sorted(list_ports.comports(), key=lambda p: p.device):
+        description = info.description if info.description not in ("", "n/a") else ""
+        choices.append(PortChoice(info.device, f"{info.device}  {description}".rstrip()))
+    return choices
+
+
+class PortPicker(ModalScreen[str | None]):
+    """Dismisses with the chosen port (BUILTIN for the emulator) or None (escape)."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
+
+    def __init__(self, choices: list[PortChoice] | None = None) -> None:
+        super().__init__()
+        self._choices = list_choices() if choices is None else choices
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="ports-box") as box:
+            box.border_title = "Pick a port (enter connects, escape cancels)"
+            yield OptionList(
+                *(Option(c.label, id=str(i)) for i, c in enumerate(self._choices)),
+                id="ports-list",
+            )
+            yield Static("or type a device path or pyserial URL:", markup=False)
+            yield Input(placeholder="/dev/ttyUSB0, socket://host:port, ...", id="ports-url")
+
+    def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
+        event.stop()
+        self.dismiss(self._choices[event.option_index].port)
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        url = event.value.strip()
+        if url:
+            self.dismiss(url)
+
+    def on_mount(self) -> None:
+        if getattr(self.app, "steady", False):
+            for field in self.query(Input):
+                field.cursor_blink = False
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)

@@ -1,0 +1,102 @@
+"""ModeBar: link, control and arming as badges in text and colour, plus the control timeline."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Static
+
+from ...state import ArmState, Control, LinkState, Snapshot
+from ..format import clock_time
+
+TIMELINE_LENGTH = 4
+"""Control changes shown on the timeline line (the log keeps all of them)."""
+
+_LINK_CLASS = {
+    LinkState.CONNECTING: "-connecting",
+    LinkState.CONNECTED: "-connected",
+    LinkState.NO_RESPONSE: "-no-response",
+    LinkState.DISCONNECTED: "-disconnected",
+}
+_CONTROL_CLASS = {
+    Control.UNKNOWN: "-unknown",
+    Control.AUTOPILOT: "-autopilot",
+    Control.SAFETY_PILOT: "-safety-pilot",
+}
+_ARM_CLASS = {ArmState.DISARMED: "-disarmed", ArmState.ARMED: "-armed"}
+
+
+class Badge(Static):
+    """A word in a coloured box; the word alone carries the meaning (NO_COLOR, 16 colours)."""
+
+    def __init__(self, *, id: str) -> None:
+        super().__init__("", markup=False, id=id)
+        self._shown: tuple[str, str] | None = None
+
+    def show(self, text: str, state_class: str) -> None:
+        if self._shown == (text, state_class):
+            return
+        if self._shown is not None:
+            self.remove_class(self._shown[1])
+        self._shown = (text, state_class)
+        self.add_class(state_class)
+        self.update(f" {text} ")
+
+
+class ModeBar(Vertical):
+    """Two lines: badges (EMULATOR, link, control, arming) and the port; then why or when."""
+
+    def __init__(self, snapshot: Snapshot, *, emulator: bool, port_label: str) -> None:
+        super().__init__(id="mode")
+        self._emulator = emulator
+        self._port_label = port_label
+        self._port_text: str | None = None
+        self._detail: str | None = None
+        self._emulator_badge = Static(" EMULATOR ", id="emulator-badge", markup=False)
+        self._emulator_badge.display = emulator
+        self._link = Badge(id="link-badge")
+        self._control = Badge(id="control-badge")
+        self._arm = Badge(id="arm-badge")
+        self._port = Static("", id="port", markup=False)
+        self._detail_line = Static("", id="mode-detail", markup=False)
+        self.show(snapshot)
+
+    def compose(self) -> ComposeResult:
+        with Horizontal(id="badges"):
+            yield self._emulator_badge
+            yield self._link
+            yield self._control
+            yield self._arm
+            yield self._port
+        yield self._detail_line
+
+    def set_port(self, label: str, *, emulator: bool) -> None:
+        """After the user picked another port."""
+        self._port_label = label
+        self._port_text = None
+        self._emulator_badge.display = emulator
+
+    def show(self, snapshot: Snapshot) -> None:
+        """Mirror link, control and arming; repaints only the parts that changed."""
+        self._link.show(snapshot.link.value, _LINK_CLASS[snapshot.link])
+        self._control.show(snapshot.control.value, _CONTROL_CLASS[snapshot.control])
+        self._arm.show(snapshot.arm.value, _ARM_CLASS[snapshot.arm])
+        port_text = f"{self._port_label} @ {snapshot.baud} baud"
+        if port_text != self._port_text:
+            self._port_text = port_text
+            self._port.update(port_text)
+        detail = self._detail_text(snapshot)
+        if detail != self._detail:
+            self._detail = detail
+            self._detail_line.update(detail)
+            self._detail_line.set_class(snapshot.link is not LinkState.CONNECTED, "-trouble")
+
+    @staticmethod
+    def _detail_text(snapshot: Snapshot) -> str:
+        if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
+            return f"{snapshot.link.value}: {snapshot.link_detail}"
+        changes = snapshot.control_timeline[-TIMELINE_LENGTH:]
+        if not changes:
+            return "control: no change seen yet"
+        steps = " → ".join(f"{clock_time(c.t, millis=False)} {c.control.value}" for c in changes)
+        return f"control: {steps}"

@@ -1,0 +1,135 @@
+"""ReadbackPane: what the board reports for each servo, with a sparkline of recent history."""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import ClassVar
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.reactive import reactive
+from textual.widget import Widget
+from textual.widgets import Static
+
+from ...state import Control, ServoView, Snapshot
+from ..format import angle_text, value_text
+
+HISTORY = 120
+"""Samples kept per servo (at the sampling rate the app chooses, 2 Hz by default)."""
+
+_BARS = " ▁▂▃▄▅▆▇█"
+
+
+class Sparkline(Widget):
+    """Recent read-backs on a fixed 0-255 scale, newest on the right, one cell per sample.
+
+    Not textual's Sparkline: that one rescales to the data's min and max (a one-count
+    jitter would fill the cell) and blends a colour per bar, which costs bytes on a
+    slow SSH link. Here a constant stick draws a flat line and repaints nothing.
+    """
+
+    DEFAULT_CSS = """
+    Sparkline { height: 1; width: 1fr; color: $warning; }
+    Sparkline:ansi { color: ansi_yellow; }
+    """
+
+    samples: reactive[tuple[int, ...]] = reactive(())
+    """The values drawn, oldest first."""
+
+    def _visible(self, samples: tuple[int, ...]) -> tuple[int, ...]:
+        width = self.size.width
+        return samples[-width:] if width else ()
+
+    def push(self, samples: tuple[int, ...]) -> None:
+        """Take a new history; repaint only if the cells on screen change."""
+        if self._visible(samples) != self._visible(self.samples):
+            self.samples = samples
+        else:
+            self.set_reactive(Sparkline.samples, samples)
+
+    def render(self) -> Text:
+        width = self.size.width
+        shown = self._visible(self.samples)
+        bars = "".join(_BARS[round(v * 8 / 255)] for v in shown)
+        return Text(bars.rjust(width), no_wrap=True, end="")
+
+
+class ReadbackRow(Horizontal):
+    """One servo: name, read-back value and angle, and its sparkline."""
+
+    DEFAULT_CSS = """
+    ReadbackRow { height: 1; }
+    ReadbackRow > Static { width: 24; }
+    """
+
+    def __init__(self, number: int, servo: ServoView) -> None:
+        super().__init__(id=f"readback-{number}")
+        self.number = number
+        self._servo = servo
+        self._text: str | None = None
+        self._history: deque[int] = deque(maxlen=HISTORY)
+        self._value = Static("", markup=False)
+        self._spark = Sparkline()
+        self.show(servo)
+
+    def compose(self) -> ComposeResult:
+        yield self._value
+        yield self._spark
+
+    def _label(self, servo: ServoView) -> str:
+        return (
+            f"{self.number} {servo.name[:9]:<9} "
+            f"{value_text(servo.readback)}{angle_text(servo.readback, servo.range)}"
+        )
+
+    def show(self, servo: ServoView) -> None:
+        self._servo = servo
+        text = self._label(servo)
+        if text != self._text:
+            self._text = text
+            self._value.update(text)
+
+    def sample(self) -> None:
+        """Append the latest read-back to the history (called at the sparkline rate)."""
+        if self._servo.readback is None:
+            return
+        self._history.append(self._servo.readback)
+        self._spark.push(tuple(self._history))
+
+
+class ReadbackPane(Vertical):
+    """The board's read-backs; in SAFETY PILOT it says these are the safety pilot's inputs."""
+
+    DEFAULT_CSS = """
+    ReadbackPane { height: auto; }
+    """
+
+    TITLES: ClassVar[dict[Control, str]] = {
+        Control.UNKNOWN: "Board read-back",
+        Control.AUTOPILOT: "Board read-back: the autopilot's commands",
+        Control.SAFETY_PILOT: "Board read-back: the SAFETY PILOT's inputs (sticks)",
+    }
+
+    def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self._control: Control | None = None
+        self._rows = [ReadbackRow(n, servo) for n, servo in enumerate(snapshot.servos, start=1)]
+        self.show(snapshot)
+
+    def compose(self) -> ComposeResult:
+        yield from self._rows
+
+    def show(self, snapshot: Snapshot) -> None:
+        """Mirror the client's read-backs; repaints only rows whose text changed."""
+        for row, servo in zip(self._rows, snapshot.servos, strict=True):
+            row.show(servo)
+        if snapshot.control is not self._control:
+            self._control = snapshot.control
+            self.border_title = self.TITLES[snapshot.control]
+            self.set_class(snapshot.control is Control.SAFETY_PILOT, "-safety-pilot")
+
+    def sample(self) -> None:
+        """Advance every sparkline by one sample."""
+        for row in self._rows:
+            row.sample()

@@ -1,0 +1,103 @@
+"""ServoPane: the four servo sliders, which one is selected, and whether they are locked."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import Vertical
+from textual.message import Message
+
+from ...state import ArmState, Control, Snapshot
+from .slider import LEGEND, ServoSlider
+
+
+class ServoPane(Vertical):
+    """Four ServoSliders; `1`-`4` or up/down select one, `=` asks for an exact value."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("up", "select(-1)", "Previous servo", show=False),
+        Binding("down", "select(1)", "Next servo", show=False),
+        Binding("1", "pick(1)", "Servo 1", show=False),
+        Binding("2", "pick(2)", "Servo 2", show=False),
+        Binding("3", "pick(3)", "Servo 3", show=False),
+        Binding("4", "pick(4)", "Servo 4", show=False),
+        Binding("equals_sign", "enter_value", "Exact value", show=False),
+    ]
+    """
+    | Key(s) | Description |
+    | :- | :- |
+    | 1-4 | Select that servo. |
+    | up / down | Select the previous / next servo. |
+    | = | Type an exact value (or angle) for the selected servo. |
+    """
+
+    DEFAULT_CSS = """
+    ServoPane { height: auto; }
+    """
+
+    class ValueWanted(Message):
+        """The user asked to type an exact value for `slider` (key `=`)."""
+
+        def __init__(self, slider: ServoSlider) -> None:
+            super().__init__()
+            self.slider = slider
+
+    def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self._title: str | None = None
+        self._sliders = [
+            ServoSlider(number, servo.name, servo.range, id=f"servo-{number}")
+            for number, servo in enumerate(snapshot.servos, start=1)
+        ]
+        self.show(snapshot)
+
+    def compose(self) -> ComposeResult:
+        yield from self._sliders
+
+    @property
+    def sliders(self) -> list[ServoSlider]:
+        return list(self._sliders)
+
+    @property
+    def selected(self) -> ServoSlider:
+        """The slider the keys act on (the focused one, else servo 1)."""
+        focused = self.screen.focused
+        if isinstance(focused, ServoSlider) and focused.parent is self:
+            return focused
+        return self.sliders[0]
+
+    def action_select(self, delta: int) -> None:
+        sliders = self.sliders
+        index = (sliders.index(self.selected) + delta) % len(sliders)
+        sliders[index].focus()
+
+    def action_pick(self, number: int) -> None:
+        self.sliders[number - 1].focus()
+
+    def action_enter_value(self) -> None:
+        self.post_message(self.ValueWanted(self.selected))
+
+    def show(self, snapshot: Snapshot) -> None:
+        """Mirror the client's state; sets only what changed."""
+        locked = snapshot.arm is not ArmState.ARMED
+        for slider, servo in zip(self.sliders, snapshot.servos, strict=True):
+            if slider.locked != locked:
+                slider.locked = locked
+            if slider.value != servo.commanded:
+                slider.value = servo.commanded
+            if slider.acknowledged != servo.acknowledged:
+                slider.acknowledged = servo.acknowledged
+            if slider.readback != servo.readback:
+                slider.readback = servo.readback
+        if locked:
+            title = "Servos: LOCKED while DISARMED (a arms)"
+        elif snapshot.control is Control.SAFETY_PILOT:
+            title = "Servos: ARMED, but the SAFETY PILOT has control"
+        else:
+            title = "Servos: ARMED"
+        if title != self._title:
+            self._title = title
+            self.border_title = title
+            self.border_subtitle = LEGEND

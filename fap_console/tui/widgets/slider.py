@@ -1,0 +1,308 @@
+"""ServoSlider: one servo's 0-255 slider showing command, echo and read-back on one track.
+
+Textual has no slider (the third-party one is GPL-3.0 and one-step only), so this
+one is modelled on textual's `Switch`: documented BINDINGS, a reactive `value`,
+a nested `Changed` message, `-state` CSS classes and DEFAULT_CSS for its look.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from rich.text import Text
+from textual import events
+from textual.binding import Binding, BindingType
+from textual.geometry import Size
+from textual.message import Message
+from textual.reactive import reactive
+from textual.widget import Widget
+
+from ...protocol import ServoRange
+from ..format import angle_text, value_text
+
+VALUE_MIN = 0
+VALUE_MAX = 255
+VALUE_CENTRE = 128
+BIG_STEP = 16
+
+COMMAND_GLYPH = "●"
+ACK_GLYPH = "◆"
+READBACK_GLYPH = "▲"
+LEGEND = f"{COMMAND_GLYPH} sent  {ACK_GLYPH} echoed  {READBACK_GLYPH} board"
+"""What the three marks on a track mean (shown in the servo pane's title)."""
+
+_NAME_WIDTH = 9
+_PREFIX = 3 + _NAME_WIDTH + 1  # "▶1 " + name + gap
+_SUFFIX = 1 + 3 + 7 + 7  # gap + value + angle + " LOCKED"
+_MIN_TRACK = 5
+
+
+class ServoSlider(Widget, can_focus=True):
+    """A servo output as a slider: the commanded value, its echo and the board's read-back.
+
+    Keys move the commanded value (see [BINDINGS][ServoSlider.BINDINGS]); so do a
+    click or a drag on the track. Every move the user makes posts
+    [ServoSlider.Changed][]; a move while locked posts [ServoSlider.Refused][] and
+    changes nothing. Setting the reactives from code (the app mirroring the
+    client's state) posts nothing.
+    """
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("left", "nudge(-1)", "-1", show=False),
+        Binding("right", "nudge(1)", "+1", show=False),
+        Binding("shift+left,pagedown", "nudge(-16)", "-16", show=False),
+        Binding("shift+right,pageup", "nudge(16)", "+16", show=False),
+        Binding("home", "jump(0)", "Min", show=False),
+        Binding("end", "jump(255)", "Max", show=False),
+        Binding("c", "jump(128)", "Centre", show=False),
+    ]
+    """
+    | Key(s) | Description |
+    | :- | :- |
+    | left / right | Commanded value -1 / +1. |
+    | shift+left, pgdn / shift+right, pgup | Commanded value -16 / +16. |
+    | home / end | Minimum (0) / maximum (255). |
+    | c | Centre (128). |
+    """
+
+    COMPONENT_CLASSES: ClassVar[set[str]] = {
+        "slider--name",
+        "slider--track",
+        "slider--command",
+        "slider--ack",
+        "slider--readback",
+        "slider--value",
+        "slider--locked",
+    }
+    """
+    | Class | Description |
+    | :- | :- |
+    | `slider--name` | The servo's number and name. |
+    | `slider--track` | The empty track. |
+    | `slider--command` | The commanded value's mark (●). |
+    | `slider--ack` | The echoed value's mark (◆). |
+    | `slider--readback` | The board's read-back mark (▲). |
+    | `slider--value` | The value and angle text. |
+    | `slider--locked` | The LOCKED word while disarmed. |
+    """
+
+    ALLOW_SELECT = False
+
+    DEFAULT_CSS = """
+    ServoSlider {
+        height: 1;
+        width: 1fr;
+        pointer: pointer;
+        & > .slider--name { text-style: bold; }
+        & > .slider--track { color: $foreground-muted; }
+        & > .slider--command { color: $text; text-style: bold; }
+        & > .slider--ack { color: $success; text-style: bold; }
+        & > .slider--readback { color: $warning; text-style: bold; }
+        & > .slider--value { color: $foreground; }
+        & > .slider--locked { color: $error; text-style: bold; }
+        &:focus { background: $boost; }
+        &.-locked > .slider--track { color: $foreground-disabled; }
+        &.-pending > .slider--value { text-style: italic; }
+        &:ansi {
+            & > .slider--track { color: ansi_bright_black; }
+            & > .slider--command { color: ansi_bright_white; }
+            & > .slider--ack { color: ansi_green; }
+            & > .slider--readback { color: ansi_yellow; }
+            & > .slider--locked { color: ansi_red; }
+            &:focus { background: ansi_blue; }
+        }
+    }
+    """
+
+    value: reactive[int | None] = reactive(None)
+    """The commanded value 0-255 (None until the client has commanded one)."""
+
+    acknowledged: reactive[int | None] = reactive(None)
+    """The value the board last echoed, drawn as ◆ on the same track."""
+
+    readback: reactive[int | None] = reactive(None)
+    """The value the board last reported on a read, drawn as ▲."""
+
+    locked: reactive[bool] = reactive(True)
+    """While True (disarmed) every move is refused and the slider says LOCKED."""
+
+    class Changed(Message):
+        """Posted when the user moves the slider (keys, mouse or an exact entry).
+
+        Attributes:
+            slider: The slider that moved.
+            value: The new commanded value, 0-255.
+        """
+
+        def __init__(self, slider: ServoSlider, value: int) -> None:
+            super().__init__()
+            self.slider: ServoSlider = slider
+            self.value: int = value
+
+        @property
+        def control(self) -> ServoSlider:
+            """Alias for self.slider."""
+            return self.slider
+
+    class Refused(Message):
+        """Posted when the user tries to move a locked slider; nothing was changed.
+
+        Attributes:
+            slider: The locked slider.
+            value: The value the user asked for.
+        """
+
+        def __init__(self, slider: ServoSlider, value: int) -> None:
+            super().__init__()
+            self.slider: ServoSlider = slider
+            self.value: int = value
+
+        @property
+        def control(self) -> ServoSlider:
+            """Alias for self.slider."""
+            return self.slider
+
+    def __init__(
+        self,
+        number: int,
+        servo_name: str,
+        servo_range: ServoRange | None = None,
+        *,
+        name: str | None = None,
+        id: str | None = None,
+        classes: str | None = None,
+        disabled: bool = False,
+    ) -> None:
+        """Initialise the slider.
+
+        Args:
+            number: The servo's number, 1-4 (shown, and used by the app to address it).
+            servo_name: What the user calls it, e.g. "rudder".
+            servo_range: Permitted angle, for the degrees shown beside the value.
+        """
+        super().__init__(name=name, id=id, classes=classes, disabled=disabled)
+        self.number = number
+        self.servo_name = servo_name
+        self.servo_range = servo_range or ServoRange()
+        self._dragging = False
+
+    # -- user intents -------------------------------------------------------------
+    def request(self, value: int) -> bool:
+        """Move to `value` on the user's behalf; False (and Refused posted) if locked."""
+        value = max(VALUE_MIN, min(VALUE_MAX, int(value)))
+        if self.locked:
+            self.post_message(self.Refused(self, value))
+            return False
+        self.value = value
+        self.post_message(self.Changed(self, value))
+        return True
+
+    def _base(self) -> int:
+        for candidate in (self.value, self.acknowledged, self.readback):
+            if candidate is not None:
+                return candidate
+        return VALUE_CENTRE
+
+    def action_nudge(self, delta: int) -> None:
+        """Move the commanded value by `delta` (clamped to 0-255)."""
+        self.request(self._base() + delta)
+
+    def action_jump(self, value: int) -> None:
+        """Move the commanded value straight to `value`."""
+        self.request(value)
+
+    # -- state -> look ------------------------------------------------------------
+    def watch_locked(self, locked: bool) -> None:
+        self.set_class(locked, "-locked")
+
+    def _update_pending(self) -> None:
+        self.set_class(
+            self.value is not None and self.value != self.acknowledged,
+            "-pending",
+        )
+
+    def watch_value(self) -> None:
+        self._update_pending()
+
+    def watch_acknowledged(self) -> None:
+        self._update_pending()
+
+    def on_focus(self) -> None:
+        self.refresh()
+
+    def on_blur(self) -> None:
+        self.refresh()
+
+    def get_content_height(self, container: Size, viewport: Size, width: int) -> int:
+        return 1
+
+    def _track_width(self) -> int:
+        return max(_MIN_TRACK, self.size.width - _PREFIX - _SUFFIX)
+
+    @staticmethod
+    def _cell(value: int, cells: int) -> int:
+        return round(value * (cells - 1) / VALUE_MAX)
+
+    def render(self) -> Text:
+        style = self.get_component_rich_style
+        cells = self._track_width()
+        marker = "▶" if self.has_focus else " "
+        text = Text(no_wrap=True, overflow="crop", end="")
+        text.append(f"{marker}{self.number} {self.servo_name[:_NAME_WIDTH]:<{_NAME_WIDTH}} ")
+        text.stylize(style("slider--name"), 0, 2 + _NAME_WIDTH)
+        track = ["┄" if self.locked else "─"] * cells
+        kinds: list[str | None] = [None] * cells
+        # Later marks win a shared cell: the command sits on top of its echo.
+        for value, glyph, kind in (
+            (self.readback, READBACK_GLYPH, "slider--readback"),
+            (self.acknowledged, ACK_GLYPH, "slider--ack"),
+            (self.value, COMMAND_GLYPH, "slider--command"),
+        ):
+            if value is not None:
+                cell = self._cell(value, cells)
+                track[cell] = glyph
+                kinds[cell] = kind
+        track_style = style("slider--track")
+        start = 0
+        while start < cells:
+            end = start
+            while end < cells and kinds[end] == kinds[start]:
+                end += 1
+            kind = kinds[start]
+            text.append("".join(track[start:end]), style(kind) if kind else track_style)
+            start = end
+        text.append(
+            f" {value_text(self.value)}{angle_text(self.value, self.servo_range)}",
+            style("slider--value"),
+        )
+        text.append(" LOCKED" if self.locked else "       ", style("slider--locked"))
+        return text
+
+    # -- mouse ----------------------------------------------------------------------
+    def _value_at(self, x: int) -> int | None:
+        cells = self._track_width()
+        offset = x - _PREFIX
+        if not 0 <= offset < cells:
+            return None
+        return round(offset * VALUE_MAX / (cells - 1))
+
+    def on_mouse_down(self, event: events.MouseDown) -> None:
+        self.focus()
+        value = self._value_at(event.x)
+        if value is not None and self.request(value):
+            self._dragging = True
+            self.capture_mouse()
+
+    def on_mouse_move(self, event: events.MouseMove) -> None:
+        if not self._dragging:
+            return
+        cells = self._track_width()
+        offset = max(0, min(cells - 1, event.x - _PREFIX))
+        value = round(offset * VALUE_MAX / (cells - 1))
+        if value != self.value:
+            self.request(value)
+
+    def on_mouse_up(self, event: events.MouseUp) -> None:
+        if self._dragging:
+            self._dragging = False
+            self.release_mouse()

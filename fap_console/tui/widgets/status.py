@@ -1,0 +1,81 @@
+"""StatusLine: round trip, wire share, poll rate, write mode and the capture file, on one line."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widget import Widget
+
+from ...state import Snapshot
+from ..format import millis_text
+
+VOLATILE_PERIOD = 0.5
+"""Seconds between repaints caused only by round-trip or wire-share jitter."""
+
+
+@dataclass(frozen=True)
+class StatusFields:
+    """What the line says, split into the jittery part and the rest."""
+
+    volatile: str
+    steady: str
+    capture: str
+
+
+def status_fields(snapshot: Snapshot) -> StatusFields:
+    rtt = snapshot.rtt
+    volatile = f"RTT {millis_text(rtt.last)}"
+    if rtt.p99 is not None:
+        volatile += f" (p99 {millis_text(rtt.p99)})"
+    volatile += f" │ wire {snapshot.wire_share * 100:.0f}%"
+    poll = f"poll {snapshot.poll_hz:g} Hz" if snapshot.polling else "poll off"
+    writes = "fast write 0x05" if snapshot.fast_write else "single writes"
+    capture = snapshot.capture_path or "off"
+    home = os.path.expanduser("~")
+    if capture.startswith(home + os.sep):
+        capture = "~" + capture[len(home) :]
+    return StatusFields(volatile, f"{poll} │ {writes}", capture)
+
+
+class StatusLine(Widget):
+    """The status line. Jitter-only changes repaint at most every VOLATILE_PERIOD seconds."""
+
+    DEFAULT_CSS = """
+    StatusLine { height: 1; background: $panel; color: $foreground; }
+    """
+
+    fields: reactive[StatusFields | None] = reactive(None)
+    """The text shown; set through `show` so jitter is throttled."""
+
+    def __init__(self, *, id: str | None = None) -> None:
+        super().__init__(id=id)
+        self._painted_at = float("-inf")
+
+    def show(self, snapshot: Snapshot, now: float) -> None:
+        """Take the latest snapshot; `now` is the UI's monotonic time, for the throttle."""
+        fields = status_fields(snapshot)
+        old = self.fields
+        if fields == old:
+            return
+        jitter_only = old is not None and (fields.steady, fields.capture) == (
+            old.steady,
+            old.capture,
+        )
+        if jitter_only and now - self._painted_at < VOLATILE_PERIOD:
+            return
+        self._painted_at = now
+        self.fields = fields
+
+    def render(self) -> Text:
+        fields = self.fields
+        if fields is None:
+            return Text("")
+        head = f" {fields.volatile} │ {fields.steady} │ capture "
+        room = self.size.width - len(head)
+        capture = fields.capture
+        if len(capture) > room:
+            capture = "…" + capture[-(room - 1) :] if room > 1 else ""
+        return Text(head + capture, no_wrap=True, overflow="crop", end="")

@@ -1,0 +1,174 @@
+"""Arming from the console: the y confirmation, locked sliders, STOP from dialogs, quit."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from textual.pilot import Pilot
+from tui_support import armed, badge, cursor_now, drive, fast_app, log_text, sent_writes, until
+
+from fap_console.protocol import SetServo
+from fap_console.state import ArmState
+from fap_console.tui.screens.confirm import ArmConfirm
+from fap_console.tui.screens.help import HelpScreen
+from fap_console.tui.screens.value_entry import ValueEntry
+from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.slider import ServoSlider
+
+
+def test_starts_disarmed_and_only_y_arms() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        assert badge(app, "arm") == "DISARMED"
+        board = app.session.board()
+        assert board is not None
+        for cancel in ("n", "escape", "q", "enter"):
+            await pilot.press("a")
+            assert isinstance(app.screen, ArmConfirm)
+            await pilot.press(cancel)
+            assert not isinstance(app.screen, ArmConfirm), cancel
+            assert app.client.snapshot().arm is ArmState.DISARMED, cancel
+        assert "arming cancelled" in log_text(app.query_one(ErrorLog))
+        assert sent_writes(app) == []
+        await armed(pilot)
+        assert tuple(board.commanded) == app.config.failsafe
+        # `a` again disarms at once: no question when making things safer.
+        await pilot.press("a")
+        await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED after a")
+
+    drive(app, scenario)
+
+
+def test_locked_sliders_send_nothing_and_say_so() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        slider = app.query_one("#servo-1", ServoSlider)
+        assert "LOCKED" in slider.render().plain
+        assert "LOCKED" in str(app.query_one("#servos").border_title)
+        start = cursor_now(app)
+        await pilot.press("right", "pageup", "end", "c", "2", "left")
+        log = app.query_one(ErrorLog)
+        await until(pilot, lambda: "console is DISARMED" in log_text(log), "refusal in the log")
+        await until(pilot, lambda: "refused by console" in str(log.border_title), "refusal count")
+        assert sent_writes(app, start) == []
+        assert slider.value is None
+
+    drive(app, scenario)
+
+
+def test_slider_keys_send_the_right_frames() -> None:
+    app = fast_app()
+    steps = [
+        (("right",), 1, 129),
+        (("left", "left"), 1, 127),
+        (("shift+right",), 1, 143),
+        (("pagedown",), 1, 127),
+        (("pageup",), 1, 143),
+        (("home",), 1, 0),
+        (("end",), 1, 255),
+        (("c",), 1, 128),
+        (("down", "right"), 2, 129),
+        (("3", "shift+right"), 3, 16),
+        (("up", "shift+left"), 2, 113),
+        (("4", "equals_sign", *"42", "enter"), 4, 42),
+    ]
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        assert board is not None
+        for keys, servo, value in steps:
+            start = cursor_now(app)
+            await pilot.press(*keys)
+            await until(
+                pilot,
+                lambda s=servo, v=value: board.commanded[s - 1] == v,
+                f"board servo {servo} at {value} after {keys}",
+            )
+            assert SetServo(servo, value) in sent_writes(app, start), keys
+            slider = app.query_one(f"#servo-{servo}", ServoSlider)
+            await until(pilot, lambda s=slider, v=value: s.acknowledged == v, "echo on the slider")
+            assert f"{value:3d}" in slider.render().plain
+
+    drive(app, scenario)
+
+
+def test_value_entry_refuses_bad_text_in_one_line() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        for text, reason in (
+            ("300", "out of range"),
+            ("abc", "is not a value"),
+            ("99deg", "outside"),
+        ):
+            await pilot.press("equals_sign", *text, "enter")
+            assert isinstance(app.screen, ValueEntry), text
+            error = str(app.screen.query_one("#entry-error").content)
+            assert reason in error and "\n" not in error, text
+            await pilot.press("escape")
+            assert not isinstance(app.screen, ValueEntry)
+        assert app.client.snapshot().servos[0].commanded == app.config.failsafe[0]
+
+    drive(app, scenario)
+
+
+def test_stop_from_a_dialog_sends_failsafe_and_disarms() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        assert board is not None
+        await pilot.press("end")
+        await until(pilot, lambda: board.commanded[0] == 255, "servo 1 at 255")
+        for dialog_keys, dialog in (
+            (("equals_sign",), ValueEntry),
+            (("question_mark",), HelpScreen),
+        ):
+            await pilot.press(*dialog_keys)
+            assert isinstance(app.screen, dialog)
+            await pilot.press("space")
+            await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED after STOP")
+            await until(
+                pilot,
+                lambda: tuple(board.commanded) == app.config.failsafe,
+                "failsafe values on the board",
+            )
+            await pilot.press("escape")
+            await armed(pilot)
+            await pilot.press("end")
+            await until(pilot, lambda: board.commanded[0] == 255, "servo 1 at 255 again")
+        # STOP also answers the arm question with no.
+        await pilot.press("space")
+        await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED")
+        await pilot.press("a")
+        assert isinstance(app.screen, ArmConfirm)
+        await pilot.press("space")
+        assert not isinstance(app.screen, ArmConfirm)
+        assert app.client.snapshot().arm is ArmState.DISARMED
+
+    drive(app, scenario)
+
+
+def test_quit_while_armed_sends_failsafe_first() -> None:
+    app = fast_app()
+    seen: dict[str, Any] = {}
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        seen["board"] = board
+        assert board is not None
+        await pilot.press("home", "down", "end")
+        await until(pilot, lambda: tuple(board.commanded[:2]) == (0, 255), "servos moved")
+        await pilot.press("q")
+
+    drive(app, scenario)
+    assert app.return_code == 0
+    assert tuple(seen["board"].commanded) == app.config.failsafe
