@@ -15,6 +15,7 @@ import errno
 import threading
 from collections.abc import Callable
 from typing import Protocol
+from urllib.parse import urlsplit
 
 import serial
 import serial.tools.list_ports
@@ -89,7 +90,28 @@ def _open_error(url: str, e: BaseException) -> PortError:
     ):
         return PortError(f"port {url} is busy: another program has it open; close that program")
     reason = text.splitlines()[0] if text else type(e).__name__
+    if is_url(url) and ("url" in text.lower() or "expected a string in the form" in text):
+        # The URL handler rejected the URL itself (a bad option, a malformed address).
+        return PortError(f"bad port URL {url}: {reason}")
     return PortError(f"could not open {url}: {reason}")
+
+
+_NEEDS_HOST_PORT = ("socket", "rfc2217")
+
+
+def _check_url(url: str) -> None:
+    """Catch what pyserial reports badly: socket:// and rfc2217:// need HOST:PORT."""
+    scheme = url.split("://", 1)[0].lower()
+    if scheme not in _NEEDS_HOST_PORT:
+        return
+    try:
+        parts = urlsplit(url)
+        port = parts.port
+    except ValueError:
+        port = None
+        parts = None
+    if parts is None or not parts.hostname or port is None:
+        raise PortError(f"bad port URL {url}: expected {scheme}://HOST:PORT")
 
 
 def open_port(url: str, baud: int = 9600, timeout: float = READ_TIMEOUT) -> serial.SerialBase:
@@ -108,7 +130,9 @@ def open_port(url: str, baud: int = 9600, timeout: float = READ_TIMEOUT) -> seri
         "stopbits": serial.STOPBITS_ONE,
         "timeout": timeout,
     }
-    if not is_url(url):
+    if is_url(url):
+        _check_url(url)
+    else:
         kwargs["exclusive"] = True
     try:
         return serial.serial_for_url(url, **kwargs)

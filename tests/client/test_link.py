@@ -1,0 +1,179 @@
+"""The link: one-line open errors, and disconnect/reconnect on fapemu:// and a real pty."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import tty
+
+import pytest
+from benches import connected
+
+from fap_console.errors import PortError
+from fap_console.events import LinkChanged
+from fap_console.link import open_port
+from fap_console.protocol import ServoEcho, SetServo
+from fap_console.state import ArmState, ErrorKind, LinkState
+
+
+def one_line(e: pytest.ExceptionInfo[BaseException]) -> str:
+    msg = str(e.value)
+    assert "\n" not in msg and "Traceback" not in msg
+    return msg
+
+
+def test_no_such_port_lists_the_ports_that_exist(tmp_path) -> None:
+    with pytest.raises(PortError) as e:
+        open_port(str(tmp_path / "ttyUSB9"))
+    msg = one_line(e)
+    assert msg.startswith(f"no such port {tmp_path / 'ttyUSB9'}; ")
+    assert "ports that exist:" in msg or "no serial ports found" in msg
+
+
+@pytest.mark.parametrize(
+    "url, says",
+    [
+        ("nosuch://x", "bad port URL nosuch://x: unknown scheme 'nosuch'"),
+        ("socket://no-port-here", "bad port URL socket://no-port-here"),
+        ("fapemu://?baud=fast", "bad port URL fapemu://?baud=fast"),
+        ("", "no port given"),
+    ],
+)
+def test_bad_urls(url: str, says: str) -> None:
+    with pytest.raises(PortError) as e:
+        open_port(url)
+    assert one_line(e).startswith(says)
+
+
+def test_a_port_another_console_holds_is_busy() -> None:
+    master, slave = os.openpty()
+    try:
+        tty.setraw(slave)
+        path = os.ttyname(slave)
+        first = open_port(path)
+        try:
+            with pytest.raises(PortError) as e:
+                open_port(path)
+            assert one_line(e).startswith(f"port {path} is busy")
+        finally:
+            first.close()
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def test_permission_denied_names_the_dialout_group(tmp_path) -> None:
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    os.chmod(path, 0)
+    script = textwrap.dedent(
+        f"""
+        from fap_console.errors import PortError
+        from fap_console.link import open_port
+        try:
+            open_port({path!r})
+        except PortError as e:
+            print(e)
+        """
+    )
+    try:
+        if os.geteuid() != 0:
+            with pytest.raises(PortError) as e:
+                open_port(path)
+            msg = one_line(e)
+        else:
+            # Root opens anything: ask as an unprivileged user instead.
+            out = _run_unprivileged(script, tmp_path)
+            msg = out.stdout.strip()
+        assert msg.startswith(f"permission denied on {path}: add yourself to the dialout group")
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
+def _run_unprivileged(script: str, cwd) -> subprocess.CompletedProcess[str]:
+    """Run `script` as nobody (uid 65534), or skip saying why that is not possible here."""
+    import serial
+
+    site = os.path.dirname(os.path.dirname(serial.__file__))
+    repo = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    env = {"PYTHONPATH": os.pathsep.join([repo, site]), "PATH": "/usr/bin:/bin"}
+    why = ""
+    # The venv's interpreter may live under /root; a system one of the same version will do.
+    for python in (sys.executable, f"/usr/bin/python{sys.version_info[0]}.{sys.version_info[1]}"):
+        try:
+            out = subprocess.run(
+                [python, "-c", script],
+                capture_output=True,
+                text=True,
+                timeout=30,
+                user=65534,
+                group=65534,
+                extra_groups=[],
+                cwd=cwd,
+                env=env,
+            )
+        except (OSError, subprocess.SubprocessError) as err:
+            why = str(err)
+            continue
+        if out.returncode == 0 and out.stdout:
+            return out
+        why = out.stderr.strip()[-200:]
+    pytest.skip(f"running as root and cannot run python as an unprivileged user: {why}")
+
+
+def test_fapemu_unplug_and_replug(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.wait_for(lambda s: s.servos[2].acknowledged == 0, 2)
+    bench.board.unplug()
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 3)
+    assert s.arm is ArmState.DISARMED and "retrying" in s.link_detail
+    assert s.counters.error_count(ErrorKind.DISCONNECT) == 1
+    assert c.set_servo(1, 9) is False  # disarmed by the loss
+    bench.board.replug()
+    s = c.wait_for(connected, 5)
+    assert s.arm is ArmState.DISARMED  # a reconnect never re-arms
+    assert c.request(SetServo(1, 3)) == ServoEcho(1, 3)
+    _, events = c.events_since(0)
+    states = [e.state for e in events if isinstance(e, LinkChanged)]
+    assert states[:2] == [LinkState.CONNECTED, LinkState.DISCONNECTED]
+    assert states[-1] is LinkState.CONNECTED
+
+
+@pytest.mark.pty
+def test_pty_killed_and_recreated_at_the_same_path(pty_emulator, make_client) -> None:
+    emu = pty_emulator()
+    c = make_client(emu.url)
+    c.wait_for(connected, 10)
+    c.arm()
+    c.wait_for(lambda s: s.servos[2].acknowledged == 0, 3)
+    emu.kill()  # kill -9: the pty vanishes under the open port
+    # kill -9 leaves the symlink pointing at a dead /dev/pts/N, and N may be handed
+    # to any other process's new pty; a real device node vanishes with its device.
+    os.unlink(emu.path)
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    assert s.arm is ArmState.DISARMED
+    emu.start()  # a new pty, symlinked at the same path
+    s = c.wait_for(connected, 10)
+    assert s.arm is ArmState.DISARMED
+    assert c.request(SetServo(4, 77)) == ServoEcho(4, 77)
+    assert emu.commanded()[3] == 77
+
+
+def test_without_reconnect_a_lost_link_stays_down(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url, reconnect=False)
+    c.wait_for(connected, 5)
+    bench.board.unplug()
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 3)
+    assert "retrying" not in s.link_detail
+    bench.board.replug()
+    from fap_console.errors import LinkDown
+
+    with pytest.raises(LinkDown, match="link is down"):
+        c.request(SetServo(1, 1))
