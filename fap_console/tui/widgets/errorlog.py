@@ -28,18 +28,18 @@ def count_title(snapshot: Snapshot) -> str:
     return "Log: " + " · ".join(f"{kind.value} {n}" for kind, n in counts)
 
 
-def event_line(event: ClientEvent) -> Text | None:
-    """The log line for a client event, or None for events the log does not show."""
+def event_entry(event: ClientEvent) -> tuple[float, str, str] | None:
+    """(time, text, kind) of the log entry for a client event; None if the log skips it."""
     match event:
         case Problem(t=t, kind=kind, message=message):
-            body = message if message.startswith(kind.value) else f"{kind.value}: {message}"
-            return _line(t, body, "log-error")
+            body = message if kind.value in message else f"{kind.value}: {message}"
+            return t, body, "log-error"
         case ControlChanged(t=t, old=old, new=new):
-            return _line(t, f"control {old.value} → {new.value}", "log-control")
+            return t, f"control {old.value} → {new.value}", "log-control"
         case LinkChanged(t=t, state=state, detail=detail):
-            return _line(t, f"link {state.value}" + (f": {detail}" if detail else ""), "log-link")
+            return t, f"link {state.value}" + (f": {detail}" if detail else ""), "log-link"
         case ArmChanged(t=t, state=state, reason=reason):
-            return _line(t, state.value + (f" ({reason})" if reason else ""), "log-arm")
+            return t, state.value + (f" ({reason})" if reason else ""), "log-arm"
     return None
 
 
@@ -52,25 +52,33 @@ _STYLES = {
 }
 
 
-def _line(t: float, body: str, kind: str) -> Text:
-    text = Text(no_wrap=True, overflow="ellipsis", end="")
+def entry_text(t: float, body: str, kind: str, repeats: int = 1) -> Text:
+    """`12:00:00.123 body`, and ` (×N)` when the same entry came N times in a row."""
+    text = Text(overflow="fold", end="")
     text.append(clock_time(t), "dim")
     text.append(" ")
     text.append(body, _STYLES[kind])
+    if repeats > 1:
+        text.append(f" (×{repeats})", "bold")
     return text
 
 
 class ErrorLog(RichLog):
-    """The console's log pane. Not focusable: keys always reach the sliders."""
+    """The console's log pane. Long entries wrap; the same entry again and again (a probe
+    refused every half second) stays one line with a count. Not focusable: keys always
+    reach the sliders."""
 
     DEFAULT_CSS = """
     ErrorLog { height: 1fr; overflow-x: hidden; }
     """
 
     def __init__(self, *, id: str | None = None) -> None:
-        super().__init__(max_lines=MAX_LINES, min_width=20, wrap=False, markup=False, id=id)
+        super().__init__(max_lines=MAX_LINES, min_width=20, wrap=True, markup=False, id=id)
         self.can_focus = False
         self._title: str | None = None
+        self._last: tuple[str, str] | None = None
+        self._repeats = 0
+        self._last_lines = 0
 
     def show(self, snapshot: Snapshot) -> None:
         """Update the counts in the title if they changed."""
@@ -81,10 +89,28 @@ class ErrorLog(RichLog):
 
     def add_events(self, events: Iterable[ClientEvent]) -> None:
         for event in events:
-            line = event_line(event)
-            if line is not None:
-                self.write(line)
+            entry = event_entry(event)
+            if entry is not None:
+                self.add(*entry)
 
     def note(self, t: float, message: str) -> None:
         """A line from the console itself (e.g. a refused key), not from the client."""
-        self.write(_line(t, message, "log-note"))
+        self.add(t, message, "log-note")
+
+    def add(self, t: float, body: str, kind: str) -> None:
+        """Append an entry, or count it on the last line if it is the same again."""
+        if self._last == (body, kind) and self._size_known and self._last_lines:
+            self._repeats += 1
+            # Drop the previous rendering of this entry and write it again with its count.
+            del self.lines[-self._last_lines :]
+            self._line_cache.clear()
+        else:
+            self._last, self._repeats = (body, kind), 1
+        before, start = len(self.lines), self._start_line
+        self.write(entry_text(t, body, kind, self._repeats))
+        self._last_lines = (len(self.lines) - before) + (self._start_line - start)
+
+    def clear(self) -> ErrorLog:
+        self._last, self._repeats, self._last_lines = None, 0, 0
+        super().clear()
+        return self

@@ -1,0 +1,217 @@
+"""What the board does reaches the screen: safety pilot, errors, unplug, bad ports."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+from typing import Any
+
+from textual.pilot import Pilot
+from textual.widgets import OptionList
+from tui_support import (
+    armed,
+    badge,
+    cursor_now,
+    drive,
+    fast_app,
+    log_text,
+    sent_writes,
+    shown,
+    until,
+)
+
+import emulator
+from fap_console.events import Traffic
+from fap_console.protocol import ErrorReply, FastReadReply, FastWrite, SetServo
+from fap_console.state import ErrorKind
+from fap_console.tui.screens.ports import PortPicker
+from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.readback import ReadbackPane
+from fap_console.tui.widgets.traffic import TrafficPane
+
+STICKS = (40, 200, 90, 160)
+
+
+def test_switch_to_safety_pilot_and_back() -> None:
+    app = fast_app(emulator=f"baud=0&rc={','.join(map(str, STICKS))}")
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        log = app.query_one(ErrorLog)
+        await pilot.press("m")
+        await until(pilot, lambda: badge(app, "control") == "SAFETY PILOT", "SAFETY PILOT badge")
+        readback = app.query_one(ReadbackPane)
+        assert "SAFETY PILOT" in str(readback.border_title)
+        # The read-back pane shows the safety pilot's sticks.
+        await until(
+            pilot,
+            lambda: tuple(s.readback for s in app.client.snapshot().servos) == STICKS,
+            "stick values read back",
+        )
+        await until(pilot, lambda: f"{STICKS[0]:3d}" in shown(readback._rows[0]._value), "row")
+        assert "ARMED, but the SAFETY PILOT has control" in str(
+            app.query_one("#servos").border_title
+        )
+        # Servo keys go to the board, which refuses them: the log says so.
+        await pilot.press("right")
+        refused = "board answered safety pilot (0xFE) to servo 1 = 129"
+        await until(pilot, lambda: refused in log_text(log), "the key's refusal in the log")
+        assert "safety pilot (0xFE)" in str(log.border_title)
+        # Back to the autopilot: the screen learns it from the board's answers.
+        await pilot.press("m")
+        await until(pilot, lambda: badge(app, "control") == "AUTOPILOT", "AUTOPILOT again")
+        assert "AUTOPILOT → SAFETY PILOT" in log_text(log)
+        assert "SAFETY PILOT → AUTOPILOT" in log_text(log)
+        assert "autopilot" in str(readback.border_title)
+
+    drive(app, scenario)
+
+
+def test_m_on_a_board_that_is_not_the_builtin_emulator_says_why(tmp_path: Path) -> None:
+    app = fast_app("socket://127.0.0.1:1", reconnect=False)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press("m")
+        await until(
+            pilot,
+            lambda: "built-in emulator only" in log_text(app.query_one(ErrorLog)),
+            "explanation in the log",
+        )
+        assert not app.query_one("#emulator-badge").display
+
+    drive(app, scenario)
+
+
+def test_errors_reach_the_log_with_counts() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        board = app.session.board()
+        assert board is not None
+        log = app.query_one(ErrorLog)
+        board.set_fault("garbage", 2)
+        await until(pilot, lambda: "skipped garbage" in str(log.border_title), "garbage count")
+        board.clear_faults()
+        # A frame with a bad checksum: the board answers 0xFD (as `fap-console check` does).
+        reply = await asyncio.to_thread(app.client.request_raw, bytes([0x00, 0x80, 0x55]))
+        assert reply == ErrorReply(0xFD)
+        await until(pilot, lambda: "checksum (0xFD) 1" in str(log.border_title), "0xFD count")
+        text = log_text(log)
+        assert "skipped 2 bytes" in text
+        assert "checksum (0xFD)" in text
+        counts = app.client.snapshot().counters
+        garbage = counts.error_count(ErrorKind.GARBAGE)
+        await until(
+            pilot,
+            lambda: (
+                f"skipped garbage {app.client.snapshot().counters.error_count(ErrorKind.GARBAGE)}"
+                in str(log.border_title)
+            ),
+            f"title to match the client's count ({garbage})",
+        )
+        await pilot.press("ctrl+l")
+        await until(pilot, lambda: log_text(log) == "", "log cleared")
+
+    drive(app, scenario)
+
+
+def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        assert board is not None
+        board.unplug()
+        await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED badge")
+        detail = shown(app.query_one("#mode-detail"))
+        assert detail.startswith("DISCONNECTED: ") and "retrying" in detail
+        assert badge(app, "arm") == "DISARMED"
+        log = app.query_one(ErrorLog)
+        await until(pilot, lambda: "disconnect 1" in str(log.border_title), "disconnect count")
+        board.replug()
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")
+        assert badge(app, "arm") == "DISARMED"
+        assert "link lost" in log_text(log)
+
+    drive(app, scenario)
+
+
+def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
+    app = fast_app("/dev/ttyFAP-NO-SUCH-PORT")
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED")
+        await until(
+            pilot,
+            lambda: "no such port /dev/ttyFAP-NO-SUCH-PORT" in shown(app.query_one("#mode-detail")),
+            "why, on the mode bar",
+        )
+        assert "retrying" in shown(app.query_one("#mode-detail"))
+        await pilot.press("o")
+        assert isinstance(app.screen, PortPicker)
+        options = app.screen.query_one(OptionList)
+        assert "built-in emulator" in str(options.get_option_at_index(0).prompt)
+        await pilot.press("enter")
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED on the emulator")
+        assert app.query_one("#emulator-badge").display
+        assert app.session.board() is not None
+        await armed(pilot)
+
+    drive(app, scenario)
+
+
+def test_port_picker_takes_a_typed_url() -> None:
+    name = "tui-picked"
+    app = fast_app("/dev/ttyFAP-NO-SUCH-PORT")
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press("o", "tab", *f"fapemu://{name}?baud=0", "enter")
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        assert f"fapemu://{name}" in shown(app.query_one("#port"))
+        assert app.session.board() is emulator.get_board(name)
+
+    try:
+        drive(app, scenario)
+    finally:
+        emulator.forget_board(name)
+
+
+def test_fast_write_read_once_polling_and_traffic() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        await pilot.press("f")
+        await until(pilot, lambda: app.client.snapshot().fast_write, "fast write on")
+        assert "fast write 0x05" in app.query_one("#status").render().plain
+        start = cursor_now(app)
+        await pilot.press("right")
+        await until(pilot, lambda: FastWrite((129, 128, 0)) in sent_writes(app, start), "0x05")
+        await pilot.press("f", "p")
+        await until(pilot, lambda: not app.client.snapshot().polling, "polling off")
+        assert "poll off" in app.query_one("#status").render().plain
+        start = cursor_now(app)
+        await pilot.press("r")
+        await until(
+            pilot,
+            lambda: any(
+                isinstance(e, Traffic) and isinstance(e.frame, FastReadReply)
+                for e in app.client.events_since(start)[1]
+            ),
+            "a read after r",
+        )
+        traffic = app.query_one(TrafficPane)
+        assert not traffic.display
+        await pilot.press("t")
+        assert traffic.display
+        await until(pilot, lambda: "TX 06 00 00 00 AA" in log_text(traffic), "0x06 in traffic")
+        assert "fast read" in log_text(traffic)
+        await pilot.press("left")
+        await until(pilot, lambda: "set servo 1 = 128" in log_text(traffic), "decoded write")
+        assert SetServo(1, 128) in sent_writes(app, start)
+        await pilot.press("t")
+        assert not traffic.display
+
+    drive(app, scenario)
