@@ -34,6 +34,8 @@ class Board:
     ) -> None:
         self.name = name
         self._clock = clock
+        self.clock = clock
+        """The board's clock (seconds): servers compare `next_deadline()` with it."""
         self._cond = threading.Condition(threading.RLock())
         self._model = BoardModel(config)
         self._plugged = True

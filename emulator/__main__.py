@@ -1,0 +1,7 @@
+"""`python -m emulator`: the same as `fap-emulator`."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

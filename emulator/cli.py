@@ -1,0 +1,135 @@
+"""`fap-emulator`: serve an emulated interface board on a pseudo-terminal or a TCP port."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from typing import NoReturn
+
+from .board import Board
+from .faults import FAULT_NAMES
+from .options import (
+    BoardConfig,
+    OptionError,
+    parse_baud,
+    parse_fault,
+    parse_mode,
+    parse_rc,
+    parse_seconds,
+)
+from .serve import PtyTransport, Server, Stop, TcpTransport, Transport, stop_on_signals
+
+DEFAULT_HOST = "127.0.0.1"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        # One line, not usage + error: scripts show it as is.
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _typed(parse: Callable[[str], object]) -> Callable[[str], object]:
+    def convert(text: str) -> object:
+        try:
+            return parse(text)
+        except OptionError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+
+    return convert
+
+
+def parse_address(text: str) -> tuple[str, int]:
+    """HOST:PORT, :PORT or PORT (host 127.0.0.1); [v6]:PORT for IPv6. Port 0 = pick one."""
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        host = ""
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    if not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise OptionError(f"tcp: expected HOST:PORT with PORT 0-65535, got {text!r}")
+    return host or DEFAULT_HOST, int(port)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="fap-emulator",
+        description="Serve an emulated interface board. Control it with lines on stdin "
+        "(mode auto|manual, rc V1,V2,V3,V4|drift, fault NAME VALUE, fault clear, status, quit).",
+    )
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--pty", metavar="PATH", help="make a pseudo-terminal, symlinked at PATH")
+    where.add_argument(
+        "--tcp",
+        metavar="HOST:PORT",
+        type=_typed(parse_address),
+        help="serve raw bytes over TCP for socket:// (host 127.0.0.1 unless given; port 0 picks)",
+    )
+    p.add_argument("--mode", type=_typed(parse_mode), help="auto (default) or manual")
+    p.add_argument(
+        "--baud", type=_typed(parse_baud), help="pace bytes at this baud (9600; 0=instant)"
+    )
+    p.add_argument(
+        "--rc", type=_typed(parse_rc), help="hold the sticks at V1,V2,V3,V4 (default: drift)"
+    )
+    p.add_argument(
+        "--turnaround",
+        type=_typed(lambda t: parse_seconds("turnaround", t)),
+        help="seconds (0.0003)",
+    )
+    helps = {
+        "drop": "drop every Nth reply (all = a hung board)",
+        "corrupt": "corrupt the checksum of every Nth reply",
+        "garbage": "send N garbage bytes before every reply",
+        "split": "seconds of silence between reply bytes",
+        "latency": "extra seconds before every reply",
+    }
+    for name in FAULT_NAMES:
+        p.add_argument(
+            f"--{name}",
+            type=_typed(lambda t, n=name: parse_fault(n, t)),
+            metavar="N|all" if name == "drop" else ("S" if name in ("split", "latency") else "N"),
+            help=helps[name],
+        )
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> BoardConfig:
+    config = BoardConfig(mode=args.mode, baud=args.baud, turnaround=args.turnaround)
+    if args.rc is not None:
+        config.rc, config.rc_given = args.rc, True
+    config.faults = {n: getattr(args, n) for n in FAULT_NAMES if getattr(args, n) is not None}
+    return config
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `fap-emulator` and `python -m emulator`."""
+    args = build_parser().parse_args(argv)
+    board = Board("pty" if args.pty else "tcp", config_from_args(args))
+    transport: Transport
+    try:
+        with stop_on_signals():
+            try:
+                if args.pty:
+                    transport = PtyTransport(board, args.pty)
+                    announce = transport.device
+                else:
+                    transport = TcpTransport(board, *args.tcp)
+                    announce = transport.url
+            except OSError as e:
+                where = args.pty or "{}:{}".format(*args.tcp)
+                print(f"fap-emulator: cannot serve on {where}: {e.strerror or e}", file=sys.stderr)
+                return 1
+            try:
+                server = Server(board, transport)
+                server.say(announce)
+                server.run()
+            finally:
+                transport.close()
+    except (Stop, KeyboardInterrupt):
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,253 @@
+"""Serving a board over a pseudo-terminal or a TCP port, with line control on stdin.
+
+One thread: `select` waits on the transport, stdin and the board's next deadline
+(the board paces its bytes itself, since baud means nothing on a pty or a socket).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import select
+import signal
+import socket
+import sys
+import tty
+from collections.abc import Iterator
+from typing import TextIO
+
+from .board import Board
+from .control import ControlError, Quit, handle
+
+READ_CHUNK = 4096
+
+
+class Stop(Exception):
+    """Raised from a signal handler to leave the serving loop."""
+
+
+def _raise_stop(signum: int, frame: object) -> None:
+    raise Stop
+
+
+@contextlib.contextmanager
+def stop_on_signals() -> Iterator[None]:
+    """SIGINT, SIGTERM and SIGHUP stop serving (so the finally-blocks clean up)."""
+    sigs = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
+    old = {s: signal.signal(s, _raise_stop) for s in sigs}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+class Transport:
+    """Where the console's bytes come from and go to."""
+
+    def fds(self) -> list[int]:
+        raise NotImplementedError
+
+    def readable(self, fd: int) -> None:
+        raise NotImplementedError
+
+    def send(self, data: bytes) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+
+class PtyTransport(Transport):
+    """A pseudo-terminal: the console opens the slave (via the symlink), we hold the master.
+
+    The emulator keeps its own slave descriptor open, so the console closing and
+    re-opening the device never hangs up the master: serving just goes on.
+    """
+
+    def __init__(self, board: Board, link: str) -> None:
+        self.board = board
+        self.link = link
+        if os.path.lexists(link) and not os.path.islink(link):
+            raise OSError(f"{link} exists and is not a symlink; not replacing it")
+        self.master, self.slave = os.openpty()
+        try:
+            tty.setraw(self.master)
+            tty.setraw(self.slave)
+            os.set_blocking(self.master, False)
+            self.device = os.ttyname(self.slave)
+            if os.path.islink(link):
+                os.unlink(link)  # a stale link from an earlier run
+            os.symlink(self.device, link)
+        except BaseException:
+            os.close(self.master)
+            os.close(self.slave)
+            raise
+        self.session = board.attach()
+
+    def fds(self) -> list[int]:
+        return [self.master]
+
+    def readable(self, fd: int) -> None:
+        try:
+            data = os.read(self.master, READ_CHUNK)
+        except BlockingIOError:
+            return
+        except OSError as e:
+            if e.errno == errno.EIO:  # no slave open; cannot happen while we hold one
+                return
+            raise
+        if data:
+            self.board.write(self.session, data)
+
+    def send(self, data: bytes) -> None:
+        # Nobody reading and the pty buffer full: the bytes are lost, as on a real line.
+        with contextlib.suppress(BlockingIOError):
+            os.write(self.master, data)
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            if os.readlink(self.link) == self.device:
+                os.unlink(self.link)
+        os.close(self.master)
+        os.close(self.slave)
+
+
+class TcpTransport(Transport):
+    """Raw bytes over TCP, one client at a time; the next waits in the listen queue."""
+
+    def __init__(self, board: Board, host: str, port: int) -> None:
+        self.board = board
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        self.listener = socket.create_server((host, port), family=family, backlog=8)
+        self.address = self.listener.getsockname()[:2]
+        self.client: socket.socket | None = None
+        self.session = 0
+
+    @property
+    def url(self) -> str:
+        host, port = self.address
+        return f"socket://[{host}]:{port}" if ":" in host else f"socket://{host}:{port}"
+
+    def fds(self) -> list[int]:
+        return [self.client.fileno() if self.client else self.listener.fileno()]
+
+    def readable(self, fd: int) -> None:
+        if self.client is None:
+            client, _ = self.listener.accept()
+            client.setblocking(False)
+            client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.client = client
+            self.session = self.board.attach()
+            return
+        try:
+            data = self.client.recv(READ_CHUNK)
+        except BlockingIOError:
+            return
+        except OSError:
+            data = b""
+        if data:
+            self.board.write(self.session, data)
+        else:
+            self._drop_client()
+
+    def _drop_client(self) -> None:
+        if self.client is not None:
+            self.client.close()
+            self.client = None
+            self.board.detach(self.session)
+
+    def send(self, data: bytes) -> None:
+        if self.client is None:
+            return
+        try:
+            self.client.send(data)
+        except BlockingIOError:
+            pass  # the client is not reading: lost, as on a real line
+        except OSError:
+            self._drop_client()
+
+    def close(self) -> None:
+        self._drop_client()
+        self.listener.close()
+
+
+class Server:
+    """Runs one board on one transport until `quit` or a signal."""
+
+    def __init__(
+        self,
+        board: Board,
+        transport: Transport,
+        *,
+        control_fd: int | None = 0,
+        out: TextIO = sys.stdout,
+        err: TextIO = sys.stderr,
+    ) -> None:
+        self.board = board
+        self.transport = transport
+        self.control_fd = control_fd
+        self.out = out
+        self.err = err
+        self._pending = b""
+
+    def say(self, line: str, stream: TextIO | None = None) -> None:
+        stream = stream or self.out
+        with contextlib.suppress(OSError, ValueError):
+            print(line, file=stream, flush=True)
+
+    def run(self) -> None:
+        """Serve until `quit` (returns) or a signal (raises Stop)."""
+        board, transport = self.board, self.transport
+        while True:
+            fds = transport.fds()
+            if self.control_fd is not None:
+                fds.append(self.control_fd)
+            deadline = board.next_deadline()
+            now = board.clock()
+            timeout = None if deadline is None else max(0.0, deadline - now)
+            ready, _, _ = select.select(fds, [], [], timeout)
+            for fd in ready:
+                if fd == self.control_fd:
+                    if self._control() is Quit:
+                        return
+                else:
+                    transport.readable(fd)
+            self._pump()
+
+    def _pump(self) -> None:
+        t = self.transport
+        session = getattr(t, "session", 0)
+        if isinstance(t, TcpTransport) and t.client is None:
+            return
+        data = self.board.read(session, 1 << 16, 0)
+        if data:
+            t.send(data)
+
+    def _control(self) -> object:
+        assert self.control_fd is not None
+        try:
+            chunk = os.read(self.control_fd, READ_CHUNK)
+        except OSError:
+            chunk = b""
+        if not chunk:
+            # EOF on stdin (CI, a closed pipe) does not stop serving; only quit or a signal.
+            self.control_fd = None
+            lines = [self._pending] if self._pending else []
+            self._pending = b""
+        else:
+            *lines, self._pending = (self._pending + chunk).split(b"\n")
+        for raw in lines:
+            line = raw.decode("utf-8", errors="replace").strip()
+            try:
+                reply = handle(self.board, line)
+            except Quit:
+                self.say("quit")
+                return Quit
+            except ControlError as e:
+                self.say(f"error: {e}", self.err)
+                continue
+            if reply is not None:
+                self.say(reply)
+        return None
