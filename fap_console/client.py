@@ -35,8 +35,9 @@ from .state import ArmState, ErrorKind, Snapshot
 EVENT_HISTORY = 4096
 """Events kept for `events_since`; a view that falls further behind skips ahead."""
 
-CLOSE_FAILSAFE_WAIT = 1.0
-"""Seconds `close()` waits for the failsafe frames to be answered before closing anyway."""
+CLOSE_FAILSAFE_WAIT = 1.5
+"""Seconds `close()` waits for the failsafe frames to be answered before closing anyway
+(long enough for all four to go out one by one even if every echo times out)."""
 
 REQUEST_GRACE = 30.0
 """Extra seconds a blocking request waits for its future beyond its own deadline

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import re
 import threading
 from collections.abc import Callable
 from typing import Protocol
@@ -72,6 +73,9 @@ def _ports_hint() -> str:
     return f"ports that exist: {listed}"
 
 
+_OPEN_PREFIX = re.compile(r"^(could not open (port )?\S+: ?)+", re.IGNORECASE)
+
+
 def _open_error(url: str, e: BaseException) -> PortError:
     """The one-line message for a port that would not open."""
     code = getattr(e, "errno", None)
@@ -90,6 +94,8 @@ def _open_error(url: str, e: BaseException) -> PortError:
     ):
         return PortError(f"port {url} is busy: another program has it open; close that program")
     reason = text.splitlines()[0] if text else type(e).__name__
+    # pyserial and URL handlers repeat "could not open <port>:"; say it once.
+    reason = _OPEN_PREFIX.sub("", reason) or reason
     if is_url(url) and ("url" in text.lower() or "expected a string in the form" in text):
         # The URL handler rejected the URL itself (a bad option, a malformed address).
         return PortError(f"bad port URL {url}: {reason}")

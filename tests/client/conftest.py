@@ -44,7 +44,7 @@ def pty_emulator(tmp_path: Path) -> Iterator[Callable[..., PtyEmulator]]:
         emu.stop()
 
 
-@pytest.fixture(params=["fapemu", "pty"])
+@pytest.fixture(params=["fapemu", pytest.param("pty", marks=pytest.mark.pty)])
 def bench(
     request: pytest.FixtureRequest,
     fapemu: Callable[..., FapemuBench],

@@ -138,7 +138,7 @@ def test_split_replies_are_reassembled(bench_split_url: str, make_client) -> Non
     assert c.snapshot().rtt.last > 0.004  # the 2 ms gaps really were there
 
 
-@pytest.fixture(params=["fapemu", "pty"])
+@pytest.fixture(params=["fapemu", pytest.param("pty", marks=pytest.mark.pty)])
 def bench_split_url(request: pytest.FixtureRequest, fapemu, pty_emulator) -> str:
     if request.param == "fapemu":
         return fapemu("split=0.002").url
