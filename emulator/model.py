@@ -104,7 +104,13 @@ class BoardModel:
 
     # -- time ---------------------------------------------------------------------------
     def next_deadline(self) -> float | None:
-        """The next time anything happens on the cable or in the firmware, or None."""
+        """The next time anything happens on the cable or in the firmware, or None.
+
+        Bytes already waiting for the console are due at once: a server that
+        advanced the model (any call does) must not sleep on them.
+        """
+        if self._rx:
+            return self._now
         times = [
             t
             for t in (

@@ -207,3 +207,13 @@ def test_configure_applies_only_what_is_given() -> None:
     assert m.firmware.mode == "manual" and m.firmware.sticks.fixed == (1, 2, 3, 4)
     m.configure(parse_query("rc=drift&baud=0"))
     assert m.firmware.sticks.fixed is None and m.baud == 0
+
+
+def test_unread_bytes_are_due_at_once() -> None:
+    """A server that advanced the model for another reason must not sleep on bytes it holds."""
+    m = model()
+    m.write(SetServo(1, 1).encode(), 0.0)
+    m.advance(1.0)  # e.g. a status() call moved the reply into the console's buffer
+    assert m.next_deadline() == 1.0
+    assert m.read(1.0) == SetServo(1, 1).encode()
+    assert m.next_deadline() is None

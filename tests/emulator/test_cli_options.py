@@ -1,0 +1,53 @@
+"""`fap-emulator` command-line errors: exit 2 with one line, before serving anything."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from emulator_procs import EmulatorProcess
+
+from emulator.cli import parse_address
+from emulator.options import OptionError
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        ([], "--pty"),
+        (["--pty", "P", "--tcp", ":0"], "not allowed"),
+        (["--pty", "P", "--mode", "sideways"], "mode"),
+        (["--pty", "P", "--baud", "fast"], "baud"),
+        (["--pty", "P", "--rc", "1,2,3"], "rc"),
+        (["--pty", "P", "--turnaround", "x"], "turnaround"),
+        (["--pty", "P", "--drop", "some"], "drop"),
+        (["--pty", "P", "--corrupt", "-1"], "corrupt"),
+        (["--pty", "P", "--garbage", "x"], "garbage"),
+        (["--pty", "P", "--split", "-0.1"], "split"),
+        (["--pty", "P", "--latency", "soon"], "latency"),
+        (["--tcp", "localhost:99999"], "tcp"),
+        (["--pty", "P", "--colour", "blue"], "--colour"),
+    ],
+)
+def test_bad_options_exit_2_with_one_line(
+    start_emulator: Callable[..., EmulatorProcess], tmp_path: Path, args: list[str], says: str
+) -> None:
+    args = [str(tmp_path / "board") if a == "P" else a for a in args]
+    emu = start_emulator(*args, module=True)
+    assert emu.wait() == 2
+    out, err = emu.proc.stdout.read(), emu.proc.stderr.read().decode()
+    assert out == b""
+    assert err.count("\n") == 1 and says in err and err.startswith("fap-emulator: error: ")
+    assert not (tmp_path / "board").exists()
+
+
+def test_addresses() -> None:
+    assert parse_address("127.0.0.1:0") == ("127.0.0.1", 0)
+    assert parse_address(":5000") == ("127.0.0.1", 5000)
+    assert parse_address("5000") == ("127.0.0.1", 5000)
+    assert parse_address("0.0.0.0:1") == ("0.0.0.0", 1)
+    assert parse_address("[::1]:7") == ("::1", 7)
+    for bad in ("host:", "host:port", "h:70000", ""):
+        with pytest.raises(OptionError, match="tcp"):
+            parse_address(bad)

@@ -1,0 +1,204 @@
+"""`fap-emulator --pty PATH` in a subprocess, reached through a real pseudo-terminal."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+import serial
+from emulator_procs import EmulatorProcess
+
+from fap_console.protocol import FastRead, FastWrite, ReadIn, SetServo
+
+pytestmark = pytest.mark.pty
+
+FD = bytes([0xFF, 0xFD, 0xAA])
+FE = bytes([0xFF, 0xFE, 0xAA])
+FF = bytes([0xFF, 0xFF, 0xAA])
+
+Start = Callable[..., EmulatorProcess]
+
+
+def serve_pty(start: Start, path: Path, *options: str, module: bool = False) -> EmulatorProcess:
+    emu = start("--pty", str(path), *options, module=module)
+    device = emu.line()
+    assert device.startswith("/dev/") and os.path.realpath(path) == device
+    return emu
+
+
+def exchange(port: serial.SerialBase, request: bytes, size: int) -> bytes:
+    port.write(request)
+    return port.read(size)
+
+
+def test_raw_pyserial_script_gets_the_specs_answers(start_emulator: Start, tmp_path: Path) -> None:
+    """Issue 2's "done when": plain bytes in, the spec's answers out, byte for byte."""
+    link = tmp_path / "board"
+    serve_pty(start_emulator, link)
+    port = serial.Serial(str(link), 9600, timeout=2)
+    script = [
+        (b"\x00\x3a\xaa", b"\x00\x3a\xaa"),  # servo 1 to 0x3A (33.6 deg over 20-80): echoed
+        (b"\x01\xff\xaa", b"\x01\xff\xaa"),
+        (b"\x02\x00\xaa", b"\x02\x00\xaa"),
+        (b"\x03\x80\xaa", b"\x03\x80\xaa"),
+        (b"\x04\x00\xaa", b"\x04\x3a\xaa"),  # read in servo 1: what the autopilot commanded
+        (b"\x04\x03\xaa", b"\x04\x80\xaa"),
+        (b"\x05\x10\x20\x30\xaa", b"\x05\x10\x20\x30\xaa"),  # fast write: echoed
+        (b"\x06\x00\x00\x00\xaa", b"\x06\x10\x20\x30\xaa"),  # fast read
+        (b"\x04\x04\xaa", b"\xff\xff\xaa"),  # read index out of range: general error
+        (b"\x42\x00\xaa", b"\xff\xff\xaa"),  # unknown command: general error
+        (b"\x00\x3a\x00", b"\xff\xfd\xaa"),  # wrong checksum byte: checksum error
+        (b"\x01\x01\xaa", b"\x01\x01\xaa"),  # and the board is still in step
+    ]
+    for request, answer in script:
+        assert exchange(port, request, len(answer)) == answer, request.hex(" ")
+    port.timeout = 0.1
+    assert port.read(1) == b"", "nothing extra on the line"
+    port.close()
+
+
+def test_every_command_in_both_modes_with_mode_switched_from_stdin(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--rc", "11,22,33,44")
+    with serial.Serial(str(link), 9600, timeout=2) as p:
+        for servo in range(1, 5):
+            assert (
+                exchange(p, SetServo(servo, servo).encode(), 3) == SetServo(servo, servo).encode()
+            )
+        assert exchange(p, FastWrite((7, 8, 9)).encode(), 5) == FastWrite((7, 8, 9)).encode()
+        for index, value in enumerate((7, 8, 9, 4)):
+            assert exchange(p, ReadIn(index).encode(), 3) == bytes([0x04, value, 0xAA])
+        assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 7, 8, 9, 0xAA])
+
+        assert emu.control("mode manual") == "mode manual"
+        for servo in range(1, 5):
+            assert exchange(p, SetServo(servo, 0x3A).encode(), 3) == FE
+        assert exchange(p, FastWrite((1, 2, 3)).encode(), 3) == FE
+        for index, stick in enumerate((11, 22, 33, 44)):
+            assert exchange(p, ReadIn(index).encode(), 3) == bytes([0x04, stick, 0xAA])
+        assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 11, 22, 33, 0xAA])
+        assert exchange(p, bytes([0x04, 0x05, 0xAA]), 3) == FF
+        assert exchange(p, bytes([0x99, 0x00, 0xAA]), 3) == FF
+        assert exchange(p, bytes([0x06, 0, 0, 0, 0x00]), 3) == FD
+        assert emu.control("rc 1,2,3,4") == "rc 1,2,3,4"
+        assert exchange(p, ReadIn(3).encode(), 3) == bytes([0x04, 4, 0xAA])
+
+        assert emu.control("mode auto") == "mode auto"
+        # The refused commands changed nothing.
+        assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 7, 8, 9, 0xAA])
+        assert exchange(p, bytes([0x04, 0x05, 0xAA]), 3) == FF
+        assert exchange(p, bytes([0x05, 1, 2, 3, 0x00]), 3) == FD
+        status = emu.control("status")
+        assert status.startswith("status mode=auto outputs=7,8,9,4")
+
+
+def test_exchange_is_paced_like_a_9600_baud_cable(start_emulator: Start, tmp_path: Path) -> None:
+    link = tmp_path / "board"
+    serve_pty(start_emulator, link)
+    expected = 6 * 10 / 9600 + 0.0003
+    with serial.Serial(str(link), 9600, timeout=2) as p:
+        times = []
+        for i in range(10):
+            t0 = time.perf_counter()
+            assert exchange(p, SetServo(1, i).encode(), 3) == SetServo(1, i).encode()
+            times.append(time.perf_counter() - t0)
+    # Never early; a loaded machine only adds, so only the lower bound is tight.
+    assert min(times) >= expected * 0.9, times
+    assert min(times) < expected * 4, times
+
+
+def test_console_closing_and_reopening_finds_the_same_board(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    serve_pty(start_emulator, link, "--baud", "0")
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, SetServo(2, 0x55).encode(), 3) == SetServo(2, 0x55).encode()
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, ReadIn(1).encode(), 3) == bytes([0x04, 0x55, 0xAA])
+
+
+def test_faults_from_the_command_line_and_stdin(start_emulator: Start, tmp_path: Path) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--baud", "0", "--drop", "all")
+    with serial.Serial(str(link), timeout=0.2) as p:
+        assert exchange(p, SetServo(1, 1).encode(), 3) == b""
+        assert emu.control("fault drop off") == "fault drop off"
+        assert emu.control("fault garbage 2") == "fault garbage 2"
+        p.timeout = 2
+        assert exchange(p, SetServo(1, 1).encode(), 5) == b"\x3c\x99" + SetServo(1, 1).encode()
+        assert emu.control("fault corrupt 1") == "fault corrupt 1"
+        assert exchange(p, SetServo(1, 1).encode(), 5) == b"\x3c\x99\x00\x01\x55"
+        assert emu.control("fault clear") == "fault clear"
+        assert exchange(p, SetServo(1, 1).encode(), 3) == SetServo(1, 1).encode()
+
+
+def test_bad_control_lines_get_one_line_errors_and_serving_goes_on(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--baud", "0")
+    for line, says in [
+        ("launch", "unknown command"),
+        ("mode sideways", "mode"),
+        ("rc 1,2", "rc"),
+        ("fault drop lots", "drop"),
+        ("fault melt 1", "unknown fault"),
+    ]:
+        emu.send(line)
+        error = emu.err_line()
+        assert error.startswith("error: ") and says in error
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 0, 0, 0, 0xAA])
+    assert emu.control("mode manual") == "mode manual"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_removes_the_symlink_and_exits_0(
+    start_emulator: Start, tmp_path: Path, sig: signal.Signals
+) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link)
+    emu.proc.send_signal(sig)
+    assert emu.wait() == 0
+    assert not os.path.lexists(link)
+
+
+def test_eof_on_stdin_keeps_serving_and_quit_stops(start_emulator: Start, tmp_path: Path) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--baud", "0")
+    emu.proc.stdin.close()
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, SetServo(4, 4).encode(), 3) == SetServo(4, 4).encode()
+    assert emu.proc.poll() is None
+    emu.proc.terminate()
+    assert emu.wait() == 0
+
+    emu = serve_pty(start_emulator, link, module=True)  # python -m emulator, and a stale-free path
+    assert emu.control("quit") == "quit"
+    assert emu.wait() == 0
+    assert not os.path.lexists(link)
+
+
+def test_a_stale_symlink_is_replaced_and_other_files_are_left_alone(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    link.symlink_to("/dev/pts/nonexistent")
+    emu = serve_pty(start_emulator, link)
+    emu.proc.terminate()
+    assert emu.wait() == 0
+
+    precious = tmp_path / "notes.txt"
+    precious.write_text("keep me")
+    emu = start_emulator("--pty", str(precious))
+    assert emu.wait() == 1
+    error = emu.err_line()
+    assert "notes.txt" in error and "not a symlink" in error
+    assert precious.read_text() == "keep me"
