@@ -287,14 +287,21 @@ _boards: dict[str, Board] = {}
 _boards_lock = threading.Lock()
 
 
-def get_board(name: str) -> Board:
-    """The live board behind `fapemu://NAME`, created now if nothing has used the name yet."""
+def get_board(name: str, *, clock: Clock | None = None) -> Board:
+    """The live board behind `fapemu://NAME`, created now if nothing has used the name yet.
+
+    `clock` (seconds, monotonic) replaces time.monotonic for a board created by
+    this call, so tests can run the board on virtual time; a port on such a board
+    should read with timeout=0, since waiting is done in real seconds.
+    """
     if not name:
         raise ValueError("get_board needs a name (unnamed fapemu:// boards are private)")
     with _boards_lock:
         board = _boards.get(name)
         if board is None:
-            board = _boards[name] = Board(name)
+            board = _boards[name] = Board(name, clock=clock or time.monotonic)
+        elif clock is not None and board.clock is not clock:
+            raise ValueError(f"board {name!r} already exists with another clock")
         return board
 
 

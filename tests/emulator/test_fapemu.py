@@ -308,3 +308,17 @@ def test_bad_url_options_name_the_option(url: str, names: str) -> None:
         serial.serial_for_url(url)
     message = str(info.value)
     assert names in message and "\n" not in message
+
+
+def test_a_named_board_on_virtual_time(board_name: str) -> None:
+    """The handler paces by the board's clock: with a virtual one, time moves only when told."""
+    now = [1000.0]
+    emulator.get_board(board_name, clock=lambda: now[0])
+    with serial.serial_for_url(f"fapemu://{board_name}", timeout=0) as p:
+        p.write(SetServo(1, 9).encode())
+        now[0] += 6 * 10 / 9600 + 0.0003 - 1e-6
+        assert p.read(3) == bytes([0x00, 0x09])
+        now[0] += 1e-6
+        assert p.read(3) == bytes([0xAA])
+    with pytest.raises(ValueError, match="another clock"):
+        emulator.get_board(board_name, clock=lambda: 0.0)
