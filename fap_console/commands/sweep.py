@@ -14,6 +14,9 @@ from ..protocol import ErrorReply, Reply, SetServo, echo_of
 from .common import CommandFailed, Output, open_client
 from .describe import reply_word, servo_name
 
+LOOKAHEAD = 2
+"""Frames queued in the client beyond its window: enough that it never waits for us."""
+
 MAX_TIMEOUTS_IN_A_ROW = 5
 """A board silent for this many frames is gone: stop instead of timing out every frame."""
 
@@ -90,26 +93,21 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     )
     with open_client(args, config, out) as client, out.progress(len(frames), "sweep") as advance:
         start = time.perf_counter()
-        if window == 1:
-            for frame in frames:
-                try:
-                    outcome: Reply | BaseException = client.request(frame)
-                except (RequestTimeout, EchoMismatch) as e:
-                    outcome = e
-                tally.judge(frame, outcome)
-                advance(1)
-        else:
-            in_flight: deque[tuple[SetServo, Future[Reply]]] = deque()
-            for frame in frames:
-                if len(in_flight) >= window:
-                    sent, future = in_flight.popleft()
-                    tally.judge(sent, _outcome(future))
-                    advance(1)
-                in_flight.append((frame, client.submit(frame)))
-            while in_flight:
-                sent, future = in_flight.popleft()
+        # Frames are queued in the client ahead of the window it keeps on the
+        # wire, so the link thread sends the next frame the moment a reply frees
+        # a slot, with no round trip through this thread (stop-and-wait stays
+        # stop-and-wait on the wire). Timeouts start when a frame is sent.
+        queued: deque[tuple[SetServo, Future[Reply]]] = deque()
+        for frame in frames:
+            if len(queued) >= window + LOOKAHEAD:
+                sent, future = queued.popleft()
                 tally.judge(sent, _outcome(future))
                 advance(1)
+            queued.append((frame, client.submit(frame)))
+        while queued:
+            sent, future = queued.popleft()
+            tally.judge(sent, _outcome(future))
+            advance(1)
         elapsed = time.perf_counter() - start
         snap = client.snapshot()
     return _report(args, config, out, len(frames), tally, elapsed, snap)
