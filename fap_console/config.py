@@ -240,7 +240,8 @@ class _Checker:
         if "baud" in doc:
             changes["baud"] = self.integer(("baud",), doc["baud"], 1, 4_000_000)
         if "poll_hz" in doc:
-            changes["poll_hz"] = self.positive(("poll_hz",), doc["poll_hz"], MAX_POLL_HZ)
+            # 0 is allowed: polling off until the user turns it on.
+            changes["poll_hz"] = self.number(("poll_hz",), doc["poll_hz"], 0.0, MAX_POLL_HZ)
         if "probe_hz" in doc:
             changes["probe_hz"] = self.positive(("probe_hz",), doc["probe_hz"], MAX_PROBE_HZ)
         if "window" in doc:

@@ -7,6 +7,7 @@ import contextlib
 import json
 import sys
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..config import ConsoleConfig
@@ -125,7 +126,11 @@ def open_client(
     from ..state import LinkState
 
     port = resolve_port(args, config)
-    client = BoardClient(port, config, record=record_arg(args), reconnect=False)
+    # Headless commands are explicit requests only: read-back polling (poll_hz 0
+    # turns it off from the first byte) would share the wire with the requests
+    # and skew a sweep's timing.
+    quiet = replace(config, poll_hz=0.0)
+    client = BoardClient(port, quiet, record=record_arg(args), reconnect=False)
     restore = _install_signal_handlers(client)
     try:
         client.start()
@@ -134,9 +139,6 @@ def open_client(
         snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
         if snap.link is LinkState.DISCONNECTED:
             raise PortError(snap.link_detail or f"could not open {port}")
-        # Headless commands are explicit requests only: read-back polling would
-        # share the wire with them and skew a sweep's timing.
-        client.set_polling(False)
         if client.capture_path is not None:
             out.note(f"capture: {client.capture_path}")
         yield client

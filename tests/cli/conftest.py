@@ -44,3 +44,38 @@ def cli(capsys: pytest.CaptureFixture[str]):  # noqa: ANN201 - a callable fixtur
         return Run(code, out, err)
 
     return run
+
+
+@pytest.fixture
+def pty_board(tmp_path):  # noqa: ANN001, ANN201 - yields the pty's path
+    """`fap-emulator --pty PATH` at 9600 baud in a subprocess: a real serial device."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    link = tmp_path / "board"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "emulator", "--pty", str(link), "--rc", "10,20,30,40"],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        deadline = time.monotonic() + 20
+        while not os.path.exists(link):
+            if proc.poll() is not None:
+                pytest.fail(f"fap-emulator exited: {proc.stderr.read().decode()}")
+            if time.monotonic() > deadline:
+                pytest.fail("fap-emulator never made its pseudo-terminal")
+            time.sleep(0.01)  # waiting on another process's symlink: no event to wait on
+        yield str(link)
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        proc.stderr.close()
+        proc.stdin.close()
