@@ -158,8 +158,8 @@ def _tui(args: argparse.Namespace, config) -> int:  # noqa: ANN001
     from .commands.common import record_arg
     from .tui.app import create_app
 
-    port = config.port or "fapemu://"
-    create_app(port, config, record=record_arg(args)).run()
+    # No port anywhere: create_app starts on its built-in emulator (fapemu://).
+    create_app(config.port, config, record=record_arg(args)).run()
     return 0
 
 
