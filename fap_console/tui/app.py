@@ -30,7 +30,7 @@ from .widgets.mode import ModeBar
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
-from .widgets.status import StatusLine
+from .widgets.status import StatusLine, status_fields
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
@@ -43,8 +43,7 @@ SPARK_HZ = 2.0
 """Sparkline samples per second: slower, so a moving stick costs few bytes."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
-TALL = 32
-"""From this many rows the read-back sparklines get two lines."""
+
 
 PALETTE: tuple[tuple[str, str, str], ...] = (
     ("STOP", "failsafe to every servo, then disarm (space)", "stop"),
@@ -67,7 +66,6 @@ class ConsoleApp(App[None]):
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
     HORIZONTAL_BREAKPOINTS: ClassVar[list[tuple[int, str]]] = [(0, "-narrow"), (WIDE, "-wide")]
-    VERTICAL_BREAKPOINTS: ClassVar[list[tuple[int, str]]] = [(0, "-short"), (TALL, "-tall")]
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
@@ -102,7 +100,7 @@ class ConsoleApp(App[None]):
         """No animation, no cursor blink: what snapshot tests need."""
         self._cursor = 0
         self._seq: int | None = None
-        self._closed = False
+        self._session_closed = False
         if steady:
             self.animation_level = "none"
 
@@ -117,7 +115,12 @@ class ConsoleApp(App[None]):
     # -- layout ---------------------------------------------------------------------
     def compose(self) -> ComposeResult:
         snapshot = self.client.snapshot()
-        yield ModeBar(snapshot, emulator=self.session.emulator, port_label=self.session.label)
+        yield ModeBar(
+            snapshot,
+            emulator=self.session.emulator,
+            port_label=self.session.label,
+            aliases=self.session.aliases,
+        )
         yield ServoPane(snapshot, id="servos")
         yield ReadbackPane(snapshot, id="readback")
         with Horizontal(id="panes"):
@@ -127,14 +130,15 @@ class ConsoleApp(App[None]):
         yield Footer(compact=True)
 
     def on_mount(self) -> None:
-        self._mode = self.query_one(ModeBar)
-        self._servos = self.query_one(ServoPane)
-        self._readback = self.query_one(ReadbackPane)
-        self._log = self.query_one(ErrorLog)
-        self._traffic = self.query_one(TrafficPane)
-        self._status = self.query_one(StatusLine)
-        self._traffic.set_open(False)
-        self._servos.sliders[0].focus()
+        self._modebar = self.query_one(ModeBar)
+        self._servopane = self.query_one(ServoPane)
+        self._readbackpane = self.query_one(ReadbackPane)
+        self._errorlog = self.query_one(ErrorLog)
+        self._trafficpane = self.query_one(TrafficPane)
+        self._statusline = self.query_one(StatusLine)
+        self._trafficpane.set_open(False)
+        self._errorlog.aliases = self.session.aliases
+        self._servopane.sliders[0].focus()
         self.client.start()
         self.refresh_from_client()
         self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
@@ -143,28 +147,37 @@ class ConsoleApp(App[None]):
 
     def sample_sparklines(self) -> None:
         """Advance every read-back sparkline by one sample (the timer calls this)."""
-        self._readback.sample()
+        self._readbackpane.sample()
 
     def refresh_from_client(self) -> None:
         """Mirror the client once: panes take the new snapshot, the log takes new events."""
-        if self._closed:
+        if self._session_closed:
             return
         snapshot = self.client.snapshot()
         if snapshot.seq != self._seq:
             self._seq = snapshot.seq
-            self._mode.show(snapshot)
-            self._servos.show(snapshot)
-            self._readback.show(snapshot)
-            self._log.show(snapshot)
-        self._status.show(snapshot, time.monotonic())
+            self._modebar.show(snapshot)
+            self._servopane.show(snapshot)
+            self._readbackpane.show(snapshot)
+            self._errorlog.show(snapshot)
+        self._statusline.show(snapshot, time.monotonic())
         self._cursor, events = self.client.events_since(self._cursor)
         if events:
-            self._log.add_events(events)
-            self._traffic.add_events(events)
+            self._errorlog.add_events(events)
+            self._trafficpane.add_events(events)
+
+    def is_current(self) -> bool:
+        """True when every pane shows the client's latest snapshot and events (for tests)."""
+        snapshot = self.client.snapshot()
+        return (
+            self._seq == snapshot.seq
+            and self._cursor == self.client.events_since(self._cursor)[0]
+            and self._statusline.fields == status_fields(snapshot)
+        )
 
     def note(self, message: str) -> None:
         """A line in the log from the console itself."""
-        self._log.note(self._wall_clock(), message)
+        self._errorlog.note(self._wall_clock(), message)
 
     async def on_event(self, event: events.Event) -> None:
         # Space is STOP on every screen, even where a text field would type it (the
@@ -210,7 +223,7 @@ class ConsoleApp(App[None]):
         self.client.set_polling(not self.client.snapshot().polling)
 
     def action_traffic(self) -> None:
-        self._traffic.set_open(not self._traffic.is_open)
+        self._trafficpane.set_open(not self._trafficpane.is_open)
 
     def action_flip_mode(self) -> None:
         board = self.session.board()
@@ -219,11 +232,10 @@ class ConsoleApp(App[None]):
             return
         new = "manual" if str(board.mode) == "auto" else "auto"
         board.set_mode(new)
-        who = "SAFETY PILOT" if new == "manual" else "AUTOPILOT"
-        self.note(f"emulator: switch flipped towards {who}; the board's answers will show it")
+        self.note(f"emulator: switch set to {new}; the board's answers will show it")
 
     def action_clear_log(self) -> None:
-        self._log.clear()
+        self._errorlog.clear()
 
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpScreen):
@@ -242,8 +254,8 @@ class ConsoleApp(App[None]):
         self._close()
 
     def _close(self) -> None:
-        if not self._closed:
-            self._closed = True
+        if not self._session_closed:
+            self._session_closed = True
             self.session.close()
 
     # -- messages from the panes ---------------------------------------------------------
@@ -278,8 +290,9 @@ class ConsoleApp(App[None]):
             return
         old, self.session = self.session, session
         self._cursor, self._seq = 0, None
-        self._mode.set_port(session.label, emulator=session.emulator)
-        self._traffic.reset()
+        self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
+        self._errorlog.aliases = session.aliases
+        self._trafficpane.reset()
         self.client.start()
         self.note(f"switched to {session.label}")
         # Closing may wait for a failsafe echo: never on the UI thread.

@@ -77,6 +77,13 @@ def describe_frame(frame: FrameEvent | None) -> str:
     return type(frame).__name__
 
 
+def shorten(text: str, aliases: tuple[tuple[str, str], ...]) -> str:
+    """`text` with long names (a port URL and its query) replaced by what the screen calls them."""
+    for long, short in aliases:
+        text = text.replace(long, short)
+    return text
+
+
 def millis_text(seconds: float | None) -> str:
     """A duration in milliseconds for the status line, `--` when unknown."""
     return "--" if seconds is None else f"{seconds * 1000:.1f} ms"

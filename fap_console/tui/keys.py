@@ -14,28 +14,26 @@ class KeyHelp:
 
 
 KEYS: tuple[KeyHelp, ...] = (
-    KeyHelp(
-        "space", "STOP: failsafe values to every servo, then disarm (works everywhere)", "Safety"
-    ),
-    KeyHelp("a", "arm / disarm (arming asks for y)", "Safety"),
+    KeyHelp("space", "STOP, on any screen: failsafe, then disarm", "Safety"),
+    KeyHelp("a", "arm (asks for y) / disarm", "Safety"),
     KeyHelp("q", "quit (failsafe first if armed)", "Safety"),
-    KeyHelp("1-4, up / down", "select a servo", "Servos"),
-    KeyHelp("left / right", "selected servo -1 / +1", "Servos"),
-    KeyHelp("shift+left / shift+right", "selected servo -16 / +16", "Servos"),
-    KeyHelp("pgdn / pgup", "selected servo -16 / +16", "Servos"),
-    KeyHelp("home / end", "selected servo to 0 / 255", "Servos"),
+    KeyHelp("1-4, up/down", "select a servo", "Servos"),
+    KeyHelp("left/right", "selected servo -1 / +1", "Servos"),
+    KeyHelp("shift+left/right", "selected servo -16 / +16", "Servos"),
+    KeyHelp("pgdn/pgup", "selected servo -16 / +16", "Servos"),
+    KeyHelp("home/end", "selected servo to 0 / 255", "Servos"),
     KeyHelp("c", "selected servo to centre (128)", "Servos"),
-    KeyHelp("=", "type an exact value (0-255, 0x3A or 45°)", "Servos"),
-    KeyHelp("mouse", "click or drag on a track (never needed)", "Servos"),
-    KeyHelp("f", "fast write: servos 1-3 as one 0x05 frame, or single commands", "Board"),
+    KeyHelp("=", "type an exact value: 0-255, 0x3A or 45°", "Servos"),
+    KeyHelp("mouse", "click or drag a track (never needed)", "Servos"),
+    KeyHelp("f", "fast write on/off: servos 1-3 in one 0x05 frame", "Board"),
     KeyHelp("r", "read every servo once", "Board"),
-    KeyHelp("p", "read-back polling on / off", "Board"),
+    KeyHelp("p", "read-back polling on/off", "Board"),
     KeyHelp("m", "emulator only: flip the safety pilot's switch", "Board"),
     KeyHelp("o", "pick another port", "Board"),
-    KeyHelp("t", "traffic pane (TX/RX hex, decoded) on / off", "Screen"),
+    KeyHelp("t", "traffic pane on/off", "Screen"),
     KeyHelp("ctrl+l", "clear the log", "Screen"),
-    KeyHelp("?", "this help", "Screen"),
-    KeyHelp("ctrl+p", "command palette (every action above)", "Screen"),
+    KeyHelp("?", "this help (escape closes)", "Screen"),
+    KeyHelp("ctrl+p", "command palette: every action by name", "Screen"),
 )
 
 

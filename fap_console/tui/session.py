@@ -49,6 +49,12 @@ class Session:
     """True when the board was made for this session and is dropped with it."""
     _board: Board | None = field(default=None, repr=False)
 
+    @property
+    def aliases(self) -> tuple[tuple[str, str], ...]:
+        """How messages that name the port should name it: the label, not the full URL."""
+        pairs = [(self.port, self.label), (self.port.split("?", 1)[0], self.label)]
+        return tuple((long, short) for long, short in pairs if long != short)
+
     def board(self) -> Board | None:
         """The live emulated board behind the port, or None on a real board."""
         if self.board_name is None:
@@ -95,7 +101,7 @@ class Opener:
             url = f"fapemu://{name}" + (f"?{options}" if options else "")
             label, own = BUILTIN_LABEL, True
         else:
-            url, name, label = port, emulator_name(port), port
+            url, name, label = port, emulator_name(port), port.split("?", 1)[0]
         kwargs: dict[str, Any] = dict(self.client_options)
         if self.clock is not None:
             kwargs["clock"] = self.clock
@@ -108,4 +114,4 @@ class Opener:
         """A session around a client the caller built."""
         port = client.snapshot().port
         name = emulator_name(port)
-        return Session(client, port, port, is_emulator(port), name)
+        return Session(client, port, port.split("?", 1)[0], is_emulator(port), name)

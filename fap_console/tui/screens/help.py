@@ -15,17 +15,15 @@ from ..keys import KEYS
 
 
 def key_table() -> Table:
+    """Group, key, what it does: one row per entry of the key table."""
     table = Table(box=None, show_header=False, pad_edge=False, expand=True)
+    table.add_column("group", style="dim", no_wrap=True)
     table.add_column("key", style="bold", no_wrap=True)
     table.add_column("what", ratio=1)
     group = None
     for key in KEYS:
-        if key.group != group:
-            if group is not None:
-                table.add_row("", "")
-            group = key.group
-            table.add_row(f"[u]{group}[/u]", "")
-        table.add_row(key.keys, key.what)
+        table.add_row(key.group if key.group != group else "", key.keys, key.what)
+        group = key.group
     return table
 
 

@@ -9,7 +9,7 @@ from textual.widgets import RichLog
 
 from ...events import ArmChanged, ClientEvent, ControlChanged, LinkChanged, Problem
 from ...state import ErrorKind, Snapshot
-from ..format import clock_time
+from ..format import clock_time, shorten
 
 MAX_LINES = 500
 """Lines kept; older ones scroll away (the capture file keeps everything)."""
@@ -28,11 +28,18 @@ def count_title(snapshot: Snapshot) -> str:
     return "Log: " + " · ".join(f"{kind.value} {n}" for kind, n in counts)
 
 
+_SELF_EXPLAINED = frozenset({ErrorKind.GARBAGE})
+"""Kinds whose messages say what they are ("skipped 2 bytes: 3c 99") without the kind's name."""
+
+
 def event_entry(event: ClientEvent) -> tuple[float, str, str] | None:
     """(time, text, kind) of the log entry for a client event; None if the log skips it."""
     match event:
         case Problem(t=t, kind=kind, message=message):
-            body = message if kind.value in message else f"{kind.value}: {message}"
+            if kind.value in message or kind in _SELF_EXPLAINED:
+                body = message
+            else:
+                body = f"{kind.value}: {message}"
             return t, body, "log-error"
         case ControlChanged(t=t, old=old, new=new):
             return t, f"control {old.value} → {new.value}", "log-control"
@@ -79,6 +86,9 @@ class ErrorLog(RichLog):
         self._last: tuple[str, str] | None = None
         self._repeats = 0
         self._last_lines = 0
+        self._last_problem = ""
+        self.aliases: tuple[tuple[str, str], ...] = ()
+        """Long names (the port URL) and what to call them instead."""
 
     def show(self, snapshot: Snapshot) -> None:
         """Update the counts in the title if they changed."""
@@ -89,6 +99,11 @@ class ErrorLog(RichLog):
 
     def add_events(self, events: Iterable[ClientEvent]) -> None:
         for event in events:
+            if isinstance(event, LinkChanged) and event.detail == self._last_problem:
+                # The disconnect itself was just logged with this reason: say it once.
+                event = LinkChanged(event.t, event.state)
+            if isinstance(event, Problem):
+                self._last_problem = event.message
             entry = event_entry(event)
             if entry is not None:
                 self.add(*entry)
@@ -99,6 +114,7 @@ class ErrorLog(RichLog):
 
     def add(self, t: float, body: str, kind: str) -> None:
         """Append an entry, or count it on the last line if it is the same again."""
+        body = shorten(body, self.aliases)
         if self._last == (body, kind) and self._size_known and self._last_lines:
             self._repeats += 1
             # Drop the previous rendering of this entry and write it again with its count.
@@ -107,7 +123,9 @@ class ErrorLog(RichLog):
         else:
             self._last, self._repeats = (body, kind), 1
         before, start = len(self.lines), self._start_line
-        self.write(entry_text(t, body, kind, self._repeats))
+        # Wrap at the pane's own width (RichLog would measure against the console's).
+        width = self.scrollable_content_region.width if self._size_known else None
+        self.write(entry_text(t, body, kind, self._repeats), width=width or None)
         self._last_lines = (len(self.lines) - before) + (self._start_line - start)
 
     def clear(self) -> ErrorLog:

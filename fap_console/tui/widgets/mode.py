@@ -7,7 +7,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
 from ...state import ArmState, Control, LinkState, Snapshot
-from ..format import clock_time
+from ..format import clock_time, shorten
 
 TIMELINE_LENGTH = 4
 """Control changes shown on the timeline line (the log keeps all of them)."""
@@ -29,6 +29,20 @@ _ARM_CLASS = {ArmState.DISARMED: "-disarmed", ArmState.ARMED: "-armed"}
 class Badge(Static):
     """A word in a coloured box; the word alone carries the meaning (NO_COLOR, 16 colours)."""
 
+    DEFAULT_CSS = """
+    Badge {
+        &.-connected     { background: $success; color: $background; }
+        &.-connecting    { background: $primary; color: $text; }
+        &.-no-response   { background: $warning; color: $background; }
+        &.-disconnected  { background: $error;   color: $text; }
+        &.-unknown       { background: $panel;   color: $foreground; }
+        &.-autopilot     { background: $success; color: $background; }
+        &.-safety-pilot  { background: $warning; color: $background; }
+        &.-disarmed      { background: $panel;   color: $foreground; }
+        &.-armed         { background: $error;   color: $text; }
+    }
+    """
+
     def __init__(self, *, id: str) -> None:
         super().__init__("", markup=False, id=id)
         self._shown: tuple[str, str] | None = None
@@ -46,12 +60,20 @@ class Badge(Static):
 class ModeBar(Vertical):
     """Two lines: badges (EMULATOR, link, control, arming) and the port; then why or when."""
 
-    def __init__(self, snapshot: Snapshot, *, emulator: bool, port_label: str) -> None:
+    def __init__(
+        self,
+        snapshot: Snapshot,
+        *,
+        emulator: bool,
+        port_label: str,
+        aliases: tuple[tuple[str, str], ...] = (),
+    ) -> None:
         super().__init__(id="mode")
+        self._aliases = aliases
         self._emulator = emulator
         self._port_label = port_label
         self._port_text: str | None = None
-        self._detail: str | None = None
+        self._detail: tuple[str, bool] | None = None
         self._emulator_badge = Static(" EMULATOR ", id="emulator-badge", markup=False)
         self._emulator_badge.display = emulator
         self._link = Badge(id="link-badge")
@@ -70,9 +92,12 @@ class ModeBar(Vertical):
             yield self._port
         yield self._detail_line
 
-    def set_port(self, label: str, *, emulator: bool) -> None:
+    def set_port(
+        self, label: str, *, emulator: bool, aliases: tuple[tuple[str, str], ...] = ()
+    ) -> None:
         """After the user picked another port."""
         self._port_label = label
+        self._aliases = aliases
         self._port_text = None
         self._emulator_badge.display = emulator
 
@@ -85,11 +110,12 @@ class ModeBar(Vertical):
         if port_text != self._port_text:
             self._port_text = port_text
             self._port.update(port_text)
-        detail = self._detail_text(snapshot)
+        trouble = snapshot.link is not LinkState.CONNECTED and bool(snapshot.link_detail)
+        detail = (shorten(self._detail_text(snapshot), self._aliases), trouble)
         if detail != self._detail:
             self._detail = detail
-            self._detail_line.update(detail)
-            self._detail_line.set_class(snapshot.link is not LinkState.CONNECTED, "-trouble")
+            self._detail_line.update(detail[0])
+            self._detail_line.set_class(trouble, "-trouble")
 
     @staticmethod
     def _detail_text(snapshot: Snapshot) -> str:

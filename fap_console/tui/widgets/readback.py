@@ -18,7 +18,7 @@ from ..format import angle_text, value_text
 HISTORY = 120
 """Samples kept per servo (at the sampling rate the app chooses, 2 Hz by default)."""
 
-_BARS = " ▁▂▃▄▅▆▇█"
+_BARS = "▁▂▃▄▅▆▇█"
 
 
 class Sparkline(Widget):
@@ -51,7 +51,7 @@ class Sparkline(Widget):
     def render(self) -> Text:
         width = self.size.width
         shown = self._visible(self.samples)
-        bars = "".join(_BARS[round(v * 8 / 255)] for v in shown)
+        bars = "".join(_BARS[round(v * 7 / 255)] for v in shown)
         return Text(bars.rjust(width), no_wrap=True, end="")
 
 
