@@ -9,10 +9,12 @@ from ..protocol import SERVO_COUNT
 
 
 def _integer(text: str, what: str) -> int:
-    try:
-        return int(text, 0)  # 0 base: 128, 0x80 and 0b10000000 all work
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{what} must be an integer, got {text!r}") from None
+    for base in (10, 0):  # 128 and 010 in decimal; 0x80 and 0b10000000 by their prefix
+        try:
+            return int(text, base)
+        except ValueError:
+            continue
+    raise argparse.ArgumentTypeError(f"{what} must be an integer, got {text!r}")
 
 
 def servo_number(text: str) -> int:

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from fap_console.cli import main
+from fap_console.commands.args import servo_number, servo_value
 
 URL = "fapemu://?baud=0"
 
@@ -76,3 +80,23 @@ def test_headless_commands_never_import_textual() -> None:
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0
     assert proc.stderr == "False"
+
+
+@given(st.integers(-1000, 1000), st.sampled_from(["{}", "0x{:x}", "{:03d}"]))
+def test_a_value_is_accepted_exactly_when_it_is_0_to_255(number: int, form: str) -> None:
+    text = form.format(number) if number >= 0 else str(number)
+    if 0 <= number <= 255:
+        assert servo_value(text) == number
+    else:
+        with pytest.raises(argparse.ArgumentTypeError, match="value must be 0-255"):
+            servo_value(text)
+
+
+@given(st.text(max_size=12))
+def test_any_text_is_a_servo_number_or_a_one_line_reason(text: str) -> None:
+    try:
+        servo = servo_number(text)
+    except argparse.ArgumentTypeError as e:
+        assert "\n" not in str(e) and str(e).startswith("servo must be")
+    else:
+        assert 1 <= servo <= 4
