@@ -215,3 +215,35 @@ def test_fast_write_read_once_polling_and_traffic() -> None:
         assert not traffic.display
 
     drive(app, scenario)
+
+
+def test_a_silent_board_shows_no_response_then_recovers() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        board = app.session.board()
+        assert board is not None
+        board.set_fault("drop", "all")
+        await until(pilot, lambda: badge(app, "link") == "NO RESPONSE", "NO RESPONSE badge")
+        assert "does not answer" in shown(app.query_one("#mode-detail"))
+        assert "timeout" in str(app.query_one(ErrorLog).border_title)
+        board.clear_faults()
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")
+
+    drive(app, scenario)
+
+
+def test_a_click_on_a_track_moves_the_servo() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        assert board is not None
+        slider = app.query_one("#servo-2")
+        await pilot.click(slider, offset=(13, 0))
+        await until(pilot, lambda: board.commanded[1] == 0, "servo 2 at 0 after a click")
+        assert app.screen.focused is slider
+
+    drive(app, scenario)

@@ -1,0 +1,286 @@
+"""The console's parts on their own: value parsing, slider drawing, log and status text, keys."""
+
+from __future__ import annotations
+
+import asyncio
+from dataclasses import replace
+from typing import Any
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from textual.app import App, ComposeResult
+
+from fap_console.config import ConsoleConfig
+from fap_console.events import LinkChanged, Problem
+from fap_console.protocol import ServoRange
+from fap_console.state import (
+    ArmState,
+    Control,
+    Counters,
+    ErrorKind,
+    LinkState,
+    RoundTrip,
+    ServoView,
+    Snapshot,
+)
+from fap_console.tui.app import PALETTE, ConsoleApp
+from fap_console.tui.keys import KEYS, markdown_table
+from fap_console.tui.screens.value_entry import parse_value
+from fap_console.tui.widgets.errorlog import count_title, event_entry
+from fap_console.tui.widgets.readback import ReadbackPane
+from fap_console.tui.widgets.servos import ServoPane
+from fap_console.tui.widgets.slider import ACK_GLYPH, COMMAND_GLYPH, READBACK_GLYPH, ServoSlider
+from fap_console.tui.widgets.status import StatusLine, status_fields
+
+RANGE = ServoRange(20.0, 80.0)
+PREFIX = 13
+"""Cells before the track: marker, number, name, gap."""
+TRACK_CELLS = 80 - PREFIX - 18
+"""Track cells on an 80-column slider (18 cells of value, angle and LOCKED follow)."""
+
+
+def snapshot(**changes: Any) -> Snapshot:
+    """A hand-made client state: disarmed, connected, nothing known about the servos."""
+    servos = tuple(ServoView(s.name, s.range, s.failsafe) for s in ConsoleConfig().servos)
+    base = Snapshot(
+        seq=1,
+        port="fapemu://x",
+        baud=9600,
+        link=LinkState.CONNECTED,
+        link_detail="",
+        control=Control.UNKNOWN,
+        arm=ArmState.DISARMED,
+        servos=servos,
+        rtt=RoundTrip(),
+        counters=Counters(),
+        wire_share=0.0,
+        polling=True,
+        poll_hz=10.0,
+        fast_write=False,
+        capture_path=None,
+    )
+    return replace(base, **changes)
+
+
+# -- exact value entry -------------------------------------------------------------
+
+
+@given(st.integers(0, 255), st.sampled_from(["", " ", "  "]))
+def test_decimal_and_hex_values_parse_to_themselves(value: int, pad: str) -> None:
+    assert parse_value(f"{pad}{value}{pad}", RANGE) == value
+    assert parse_value(f"0x{value:02X}", RANGE) == value
+    assert parse_value(f"0x{value:02x}", RANGE) == value
+
+
+@given(st.floats(20.0, 80.0), st.sampled_from(["°", "deg", "d", " °", "DEG"]))
+def test_angles_in_the_permitted_range_map_like_the_protocol(angle: float, unit: str) -> None:
+    text = f"{angle:.2f}{unit}"
+    assert parse_value(text, RANGE) == RANGE.value(round(angle, 2))
+
+
+@given(st.text(max_size=12))
+def test_any_text_is_a_value_or_a_one_line_value_error(text: str) -> None:
+    try:
+        value = parse_value(text, RANGE)
+    except ValueError as error:
+        message = str(error)
+        assert message and "\n" not in message
+    else:
+        assert 0 <= value <= 255
+
+
+@pytest.mark.parametrize("text", ["256", "-1", "0x100", "19°", "81deg", "", "12.5", "1e3"])
+def test_out_of_range_or_malformed_values_are_refused(text: str) -> None:
+    with pytest.raises(ValueError):
+        parse_value(text, RANGE)
+
+
+# -- the slider ----------------------------------------------------------------------
+
+
+class Host(App[None]):
+    """One slider alone, to pin exact states."""
+
+    def __init__(self, slider: ServoSlider) -> None:
+        super().__init__()
+        self.slider = slider
+        self.changes: list[int] = []
+        self.refusals: list[int] = []
+
+    def compose(self) -> ComposeResult:
+        yield self.slider
+
+    def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
+        self.changes.append(event.value)
+
+    def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
+        self.refusals.append(event.value)
+
+
+def rendered(**state: Any) -> str:
+    slider = ServoSlider(1, "rudder", RANGE)
+    host = Host(slider)
+    out: list[str] = []
+
+    async def main() -> None:
+        async with host.run_test(size=(80, 3)) as pilot:
+            for name, value in state.items():
+                setattr(slider, name, value)
+            await pilot.pause()
+            out.append(slider.render().plain)
+
+    asyncio.run(main())
+    return out[0]
+
+
+def test_marks_sit_at_the_ends_and_the_command_covers_its_echo() -> None:
+    line = rendered(locked=False, value=0, acknowledged=0, readback=255)
+    track = line[PREFIX : PREFIX + TRACK_CELLS]
+    assert track[0] == COMMAND_GLYPH
+    assert ACK_GLYPH not in line  # same cell as the command, drawn under it
+    assert track[-1] == READBACK_GLYPH
+    assert "  0  20.0°" in line
+    assert "LOCKED" not in line
+
+
+def test_three_distinct_marks_and_locked_says_so() -> None:
+    line = rendered(locked=True, value=200, acknowledged=100, readback=30)
+    assert line.count(COMMAND_GLYPH) == line.count(ACK_GLYPH) == line.count(READBACK_GLYPH) == 1
+    assert line.index(READBACK_GLYPH) < line.index(ACK_GLYPH) < line.index(COMMAND_GLYPH)
+    assert line.rstrip().endswith("LOCKED")
+    assert "200  67.1°" in line
+
+
+def test_unknown_values_show_dashes() -> None:
+    line = rendered()
+    assert "---  --.-°" in line
+    assert COMMAND_GLYPH not in line
+
+
+def test_keys_and_clicks_move_an_unlocked_slider_and_only_report_when_locked() -> None:
+    slider = ServoSlider(2, "elevator", RANGE)
+    host = Host(slider)
+
+    async def main() -> None:
+        async with host.run_test(size=(80, 3)) as pilot:
+            slider.focus()
+            await pilot.press("right")
+            assert host.refusals == [129] and host.changes == [] and slider.value is None
+            slider.locked = False
+            slider.value = 100
+            await pilot.press("right", "pageup", "shift+left", "end", "right", "home", "left", "c")
+            assert host.changes == [101, 117, 101, 255, 255, 0, 0, 128]
+            # A click on the track's first and last cells: 0 and 255.
+            await pilot.click(slider, offset=(PREFIX, 0))
+            await pilot.click(slider, offset=(PREFIX + TRACK_CELLS - 1, 0))
+            assert host.changes[-2:] == [0, 255]
+            await pilot.click(slider, offset=(2, 0))  # the name: not a value
+            assert len(host.changes) == 10
+
+    asyncio.run(main())
+
+
+# -- panes from hand-made states ---------------------------------------------------------
+
+
+def test_panes_follow_the_client_state() -> None:
+    servos_pane: list[ServoPane] = []
+    readback_pane: list[ReadbackPane] = []
+
+    class Panes(App[None]):
+        def compose(self) -> ComposeResult:
+            servos_pane.append(ServoPane(snapshot()))
+            readback_pane.append(ReadbackPane(snapshot()))
+            yield servos_pane[0]
+            yield readback_pane[0]
+
+    async def main() -> None:
+        async with Panes().run_test() as pilot:
+            servos, readback = servos_pane[0], readback_pane[0]
+            assert "LOCKED" in str(servos.border_title)
+            assert all(s.locked for s in servos.sliders)
+            state = snapshot(arm=ArmState.ARMED, control=Control.SAFETY_PILOT)
+            servos.show(state)
+            readback.show(state)
+            await pilot.pause()
+            assert not any(s.locked for s in servos.sliders)
+            assert "SAFETY PILOT has control" in str(servos.border_title)
+            assert "SAFETY PILOT's inputs" in str(readback.border_title)
+            readback.show(snapshot(control=Control.AUTOPILOT))
+            assert "autopilot's commands" in str(readback.border_title)
+
+    asyncio.run(main())
+
+
+# -- log and status text ------------------------------------------------------------------
+
+
+def test_log_title_counts_in_a_fixed_order() -> None:
+    errors = {ErrorKind.GARBAGE: 4, ErrorKind.TIMEOUT: 2, ErrorKind.CHECKSUM: 1}
+    title = count_title(snapshot(counters=Counters(errors=errors)))
+    assert title == "Log: checksum (0xFD) 1 · timeout 2 · skipped garbage 4"
+    assert count_title(snapshot()) == "Log: no errors"
+
+
+def test_log_entries_name_the_error_once() -> None:
+    message = "board answered safety pilot (0xFE) to servo 1 = 129"
+    assert event_entry(Problem(0.0, ErrorKind.SAFETY_PILOT, message)) == (0.0, message, "log-error")
+    entry = event_entry(Problem(0.0, ErrorKind.TIMEOUT, "no answer to read servo 4 within 104 ms"))
+    assert entry is not None and entry[1] == "timeout: no answer to read servo 4 within 104 ms"
+    link = event_entry(LinkChanged(0.0, LinkState.NO_RESPONSE, "2 timeouts in a row"))
+    assert link is not None and link[1] == "link NO RESPONSE: 2 timeouts in a row"
+
+
+def test_status_line_says_every_field_and_throttles_only_jitter(monkeypatch: Any) -> None:
+    monkeypatch.setenv("HOME", "/home/pilot")
+    state = snapshot(
+        rtt=RoundTrip(0.0063, 0.0064, 0.0071, 10),
+        wire_share=0.123,
+        capture_path="/home/pilot/.local/state/fap-console/a.jsonl",
+    )
+    fields = status_fields(state)
+    assert fields.volatile == "RTT 6.3 ms (p99 7.1 ms) │ wire 12%"
+    assert fields.steady == "poll 10 Hz │ single writes"
+    assert fields.capture == "~/.local/state/fap-console/a.jsonl"
+    line = StatusLine()
+    line.show(state, now=0.0)
+    jitter = replace(state, rtt=RoundTrip(0.0070, 0.0064, 0.0071, 11))
+    line.show(jitter, now=0.1)
+    assert line.fields == fields  # jitter alone waits
+    line.show(replace(jitter, polling=False), now=0.2)
+    assert line.fields is not None and line.fields.steady.startswith("poll off")
+    line.show(replace(jitter, polling=False, wire_share=0.5), now=0.8)
+    assert line.fields.volatile.endswith("wire 50%")
+
+
+# -- keys -----------------------------------------------------------------------------
+
+
+def _help_keys() -> set[str]:
+    names = {"pgdn": "pagedown", "pgup": "pageup", "=": "equals_sign", "?": "question_mark"}
+    keys: set[str] = set()
+    for entry in KEYS:
+        for part in entry.keys.replace(",", " ").split():
+            for key in part.split("/"):
+                if key == "1-4":
+                    keys.update("1234")
+                elif key.startswith("shift+"):
+                    keys.add(key)
+                else:
+                    keys.add(names.get(key, key))
+    keys.update({"shift+right", "shift+left"})
+    return keys
+
+
+def test_every_binding_is_in_the_help_and_every_app_action_in_the_palette() -> None:
+    help_keys = _help_keys()
+    bindings = [*ConsoleApp.BINDINGS, *ServoSlider.BINDINGS, *ServoPane.BINDINGS]
+    for binding in bindings:
+        for key in binding.key.split(","):  # type: ignore[union-attr]
+            assert key in help_keys, key
+    palette_actions = {action for _, _, action in PALETTE}
+    for binding in ConsoleApp.BINDINGS:
+        assert binding.action in palette_actions, binding.action  # type: ignore[union-attr]
+    table = markdown_table()
+    assert table.count("\n") == len(KEYS) + 1
