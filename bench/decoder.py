@@ -12,13 +12,10 @@ from __future__ import annotations
 import random
 import sys
 import time
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import emit, table
 
-from report import emit, table  # noqa: E402
-
-from fap_console.protocol import (  # noqa: E402
+from fap_console.protocol import (
     ErrorReply,
     FastReadReply,
     FastWrite,

@@ -21,18 +21,15 @@ from __future__ import annotations
 import sys
 import time
 from bisect import bisect_right
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pty_board import pty_board
+from report import emit, table
 
-from pty_board import pty_board  # noqa: E402
-from report import emit, table  # noqa: E402
-
-from fap_console.client import BoardClient  # noqa: E402
-from fap_console.config import ConsoleConfig  # noqa: E402
-from fap_console.events import Traffic  # noqa: E402
-from fap_console.protocol import ServoEcho, SetServo  # noqa: E402
-from fap_console.state import ArmState, LinkState  # noqa: E402
+from fap_console.client import BoardClient
+from fap_console.config import ConsoleConfig
+from fap_console.events import Traffic
+from fap_console.protocol import ServoEcho, SetServo
+from fap_console.state import ArmState, LinkState
 
 SERVO = 2
 RATE = 1000.0

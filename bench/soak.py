@@ -20,19 +20,17 @@ import os
 import sys
 import time
 from collections import deque
+from collections.abc import Iterator
 from concurrent.futures import Future
 from dataclasses import replace
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from report import emit, table
 
-from report import emit, table  # noqa: E402
-
-from emulator import forget_board, get_board  # noqa: E402
-from fap_console.client import BoardClient  # noqa: E402
-from fap_console.config import ConsoleConfig  # noqa: E402
-from fap_console.errors import FapError  # noqa: E402
-from fap_console.protocol import (  # noqa: E402
+from emulator import forget_board, get_board
+from fap_console.client import BoardClient
+from fap_console.config import ConsoleConfig
+from fap_console.errors import FapError
+from fap_console.protocol import (
     FastRead,
     FastReadReply,
     FastWrite,
@@ -43,7 +41,7 @@ from fap_console.protocol import (  # noqa: E402
     SetServo,
     echo_of,
 )
-from fap_console.state import LinkState  # noqa: E402
+from fap_console.state import LinkState
 
 FRAMES = 1_000_000
 WINDOW = 32
@@ -64,7 +62,7 @@ def rss() -> int:
         return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def requests(count: int):  # noqa: ANN201 - a generator of (request, expected reply)
+def requests(count: int) -> Iterator[tuple[Request, Reply]]:
     """Every command in a fixed mix, with the reply a healthy board in AUTO sends."""
     commanded = [0, 0, 0, 0]
     for i in range(count):

@@ -15,14 +15,11 @@ import contextlib
 import io
 import json
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from pty_board import pty_board
+from report import emit, table
 
-from pty_board import pty_board  # noqa: E402
-from report import emit, table  # noqa: E402
-
-from fap_console.cli import main  # noqa: E402
+from fap_console.cli import main
 
 TARGET = 0.95
 BAUD = 9600

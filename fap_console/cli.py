@@ -13,9 +13,12 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from .commands.args import at_least, port_url, seconds, servo_number, servo_value
+
+if TYPE_CHECKING:
+    from .config import ConsoleConfig
 
 PROG = "fap-console"
 EXIT_FAILURE = 1
@@ -140,7 +143,7 @@ def _runner(command: str) -> Callable[..., int]:
     return module.run
 
 
-def _config(args: argparse.Namespace):  # noqa: ANN202 - ConsoleConfig, imported lazily
+def _config(args: argparse.Namespace) -> ConsoleConfig:
     from .config import ConsoleConfig, load_config
 
     config = load_config(args.config) if args.config else ConsoleConfig()
@@ -154,7 +157,7 @@ def _config(args: argparse.Namespace):  # noqa: ANN202 - ConsoleConfig, imported
     return replace(config, **changes) if changes else config
 
 
-def _tui(args: argparse.Namespace, config) -> int:  # noqa: ANN001
+def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     from .commands.common import record_arg
     from .tui.app import create_app
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 
 from ..protocol import SERVO_COUNT
 
@@ -33,7 +34,7 @@ def servo_value(text: str) -> int:
     return n
 
 
-def at_least(low: int, what: str, high: int | None = None):  # noqa: ANN201 - argparse type
+def at_least(low: int, what: str, high: int | None = None) -> Callable[[str], int]:
     """An integer >= low (and <= high when given)."""
 
     def parse(text: str) -> int:

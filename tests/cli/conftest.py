@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import pytest
 
@@ -34,7 +36,7 @@ class Run:
 
 
 @pytest.fixture
-def cli(capsys: pytest.CaptureFixture[str]):  # noqa: ANN201 - a callable fixture
+def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., Run]:
     """`cli("send", "--port", URL, "1", "2")` -> Run(code, out, err)."""
 
     def run(*argv: str) -> Run:
@@ -47,7 +49,7 @@ def cli(capsys: pytest.CaptureFixture[str]):  # noqa: ANN201 - a callable fixtur
 
 
 @pytest.fixture
-def pty_board(tmp_path):  # noqa: ANN001, ANN201 - yields the pty's path
+def pty_board(tmp_path: Path) -> Iterator[str]:
     """`fap-emulator --pty PATH` at 9600 baud in a subprocess: a real serial device."""
     import os
     import subprocess
