@@ -14,7 +14,7 @@ import signal
 import socket
 import sys
 import tty
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import TextIO
 
 from .board import Board
@@ -115,14 +115,29 @@ class PtyTransport(Transport):
 
 
 class TcpTransport(Transport):
-    """Raw bytes over TCP, one client at a time; the next waits in the listen queue."""
+    """Raw bytes over TCP, one client at a time; the next waits in the listen queue.
 
-    def __init__(self, board: Board, host: str, port: int) -> None:
+    A client that waited (it connected while another was served) gets a clean
+    start: whatever it sent while it waited is discarded when it is taken up, so
+    a command that timed out in the queue is never applied late. A client that
+    finds the board free is served from its first byte.
+    """
+
+    DISCARD_LIMIT = 1 << 20
+    """Most bytes discarded at take-up; more means the client is still sending, so serve it."""
+
+    def __init__(
+        self, board: Board, host: str, port: int, say: Callable[[str], None] = lambda line: None
+    ) -> None:
         self.board = board
+        self.say = say
+        """Where connect/disconnect/discard lines go (the server sets it)."""
         family = socket.AF_INET6 if ":" in host else socket.AF_INET
         self.listener = socket.create_server((host, port), family=family, backlog=8)
+        self.listener.setblocking(False)
         self.address = self.listener.getsockname()[:2]
         self.client: socket.socket | None = None
+        self.client_name = ""
         self.session = 0
 
     @property
@@ -135,11 +150,7 @@ class TcpTransport(Transport):
 
     def readable(self, fd: int) -> None:
         if self.client is None:
-            client, _ = self.listener.accept()
-            client.setblocking(False)
-            client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.client = client
-            self.session = self.board.attach()
+            self._take_next(waited=False)
             return
         try:
             data = self.client.recv(READ_CHUNK)
@@ -151,12 +162,37 @@ class TcpTransport(Transport):
             self.board.write(self.session, data)
         else:
             self._drop_client()
+            self._take_next(waited=True)
+
+    def _take_next(self, *, waited: bool) -> None:
+        """Serve the next client in the listen queue, if any (clients that waited start clean)."""
+        while self.client is None:
+            try:
+                client, peer = self.listener.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError as e:
+                self.say(f"accept failed: {e.strerror or e}")
+                return
+            client.setblocking(False)
+            client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.client = client
+            self.client_name = _peer_name(peer)
+            self.session = self.board.attach()
+            self.say(f"{self.client_name} connected")
+            if not waited:
+                return
+            discarded, closed = _discard_pending(client, self.DISCARD_LIMIT)
+            self.say(f"{self.client_name}: discarded {discarded} bytes sent while it waited")
+            if closed:  # it gave up while it waited: on to the next one in the queue
+                self._drop_client()
 
     def _drop_client(self) -> None:
         if self.client is not None:
             self.client.close()
             self.client = None
             self.board.detach(self.session)
+            self.say(f"{self.client_name} disconnected")
 
     def send(self, data: bytes) -> None:
         if self.client is None:
@@ -167,10 +203,32 @@ class TcpTransport(Transport):
             pass  # the client is not reading: lost, as on a real line
         except OSError:
             self._drop_client()
+            self._take_next(waited=True)
 
     def close(self) -> None:
         self._drop_client()
         self.listener.close()
+
+
+def _peer_name(peer: tuple) -> str:
+    host, port = peer[:2]
+    return f"client [{host}]:{port}" if ":" in host else f"client {host}:{port}"
+
+
+def _discard_pending(sock: socket.socket, limit: int) -> tuple[int, bool]:
+    """Read and drop what `sock` holds right now, without blocking: (bytes, peer closed)."""
+    discarded = 0
+    while discarded < limit:
+        try:
+            chunk = sock.recv(min(READ_CHUNK, limit - discarded))
+        except (BlockingIOError, InterruptedError):
+            return discarded, False
+        except OSError:
+            return discarded, True
+        if not chunk:
+            return discarded, True
+        discarded += len(chunk)
+    return discarded, False
 
 
 class Server:
@@ -191,6 +249,9 @@ class Server:
         self.out = out
         self.err = err
         self._pending = b""
+        if isinstance(transport, TcpTransport):
+            # Connection events are diagnostics: stderr keeps stdout one reply per control line.
+            transport.say = lambda line: self.say(line, self.err)
 
     def say(self, line: str, stream: TextIO | None = None) -> None:
         stream = stream or self.out
