@@ -7,10 +7,13 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
+
+from emulator import forget_board, get_board
 
 FAST = "fapemu://?baud=0"
 
@@ -123,3 +126,30 @@ def test_the_real_entry_point_runs_a_command() -> None:
     )
     assert (proc.returncode, proc.stderr) == (0, "")
     assert json.loads(proc.stdout)["values"] == [0, 0, 0, 0]
+
+
+def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
+    name = f"cli-unplug-{os.getpid()}"
+    board = get_board(name)
+    unplugged = threading.Event()
+
+    def pull_the_cable() -> None:
+        deadline = time.monotonic() + 20
+        while board.status()["counters"]["requests"] < 20 and time.monotonic() < deadline:
+            time.sleep(0.005)  # watching another thread's progress: no event to wait on
+        board.unplug()
+        unplugged.set()
+
+    puller = threading.Thread(target=pull_the_cable, daemon=True)
+    puller.start()
+    try:
+        start = time.monotonic()
+        run = cli("sweep", "--port", f"fapemu://{name}", "--no-record", "--servo", "1")
+        puller.join(20)
+        assert unplugged.is_set()
+        assert time.monotonic() - start < 15
+        assert run.code == 1
+        line = run.error_line()
+        assert "lost" in line or "disconnected" in line or "closed" in line, line
+    finally:
+        forget_board(name)
