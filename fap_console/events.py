@@ -7,7 +7,7 @@ them in batches (`BoardClient.events_since`), never one call per byte.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, Union
+from typing import Literal
 
 from .protocol import Event as FrameEvent
 from .state import ArmState, Control, ErrorKind, LinkState
@@ -53,4 +53,4 @@ class ArmChanged:
     reason: str
 
 
-ClientEvent = Union[Traffic, Problem, ControlChanged, LinkChanged, ArmChanged]
+ClientEvent = Traffic | Problem | ControlChanged | LinkChanged | ArmChanged
