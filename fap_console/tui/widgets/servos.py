@@ -68,13 +68,17 @@ class ServoPane(Vertical):
             return focused
         return self.sliders[0]
 
+    def _select(self, slider: ServoSlider) -> None:
+        # Focus at once, not via focus()'s call_later: keys typed ahead ("down pgup")
+        # must reach the servo they were aimed at.
+        self.screen.set_focus(slider)
+
     def action_select(self, delta: int) -> None:
         sliders = self.sliders
-        index = (sliders.index(self.selected) + delta) % len(sliders)
-        sliders[index].focus()
+        self._select(sliders[(sliders.index(self.selected) + delta) % len(sliders)])
 
     def action_pick(self, number: int) -> None:
-        self.sliders[number - 1].focus()
+        self._select(self.sliders[number - 1])
 
     def action_enter_value(self) -> None:
         self.post_message(self.ValueWanted(self.selected))
