@@ -58,7 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
         "(mode auto|manual, rc V1,V2,V3,V4|drift, fault NAME VALUE, fault clear, status, quit).",
     )
     where = p.add_mutually_exclusive_group(required=True)
-    where.add_argument("--pty", metavar="PATH", help="make a pseudo-terminal, symlinked at PATH")
+    where.add_argument(
+        "--pty",
+        metavar="PATH",
+        help="make a pseudo-terminal, symlinked at PATH (PATH.lock marks it as ours; "
+        "refused while another fap-emulator serves PATH)",
+    )
     where.add_argument(
         "--tcp",
         metavar="HOST:PORT",

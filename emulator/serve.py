@@ -19,6 +19,7 @@ from typing import TextIO
 
 from .board import Board
 from .control import ControlError, Quit, handle
+from .linklock import LinkLock
 
 READ_CHUNK = 4096
 
@@ -64,14 +65,23 @@ class PtyTransport(Transport):
 
     The emulator keeps its own slave descriptor open, so the console closing and
     re-opening the device never hangs up the master: serving just goes on.
+    `LINK.lock` (see linklock) says which live emulator owns the link, so a second
+    emulator on the same PATH is refused instead of orphaning the first.
     """
 
     def __init__(self, board: Board, link: str) -> None:
         self.board = board
         self.link = link
-        if os.path.lexists(link) and not os.path.islink(link):
-            raise OSError(f"{link} exists and is not a symlink; not replacing it")
-        self.master, self.slave = os.openpty()
+        # Another live emulator's link is refused before anything is touched; a
+        # link left by a dead one (its lock is free) is replaced below.
+        self.lock = LinkLock(link)
+        try:
+            if os.path.lexists(link) and not os.path.islink(link):
+                raise OSError(f"{link} exists and is not a symlink; not replacing it")
+            self.master, self.slave = os.openpty()
+        except BaseException:
+            self.lock.release()
+            raise
         try:
             tty.setraw(self.master)
             tty.setraw(self.slave)
@@ -83,6 +93,7 @@ class PtyTransport(Transport):
         except BaseException:
             os.close(self.master)
             os.close(self.slave)
+            self.lock.release()
             raise
         self.session = board.attach()
 
@@ -107,11 +118,13 @@ class PtyTransport(Transport):
             os.write(self.master, data)
 
     def close(self) -> None:
+        # Only our own link goes; one re-pointed elsewhere meanwhile is someone else's.
         with contextlib.suppress(OSError):
             if os.readlink(self.link) == self.device:
                 os.unlink(self.link)
         os.close(self.master)
         os.close(self.slave)
+        self.lock.release()
 
 
 class TcpTransport(Transport):

@@ -202,3 +202,53 @@ def test_a_stale_symlink_is_replaced_and_other_files_are_left_alone(
     error = emu.err_line()
     assert "notes.txt" in error and "not a symlink" in error
     assert precious.read_text() == "keep me"
+    assert not (tmp_path / "notes.txt.lock").exists()
+
+
+def test_a_second_emulator_on_a_live_link_is_refused_and_the_first_keeps_serving(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    first = serve_pty(start_emulator, link, "--baud", "0")
+    device = os.readlink(link)
+    second = start_emulator("--pty", str(link), "--baud", "0")
+    assert second.wait() == 1
+    error = second.err_line()
+    assert error.startswith("fap-emulator: cannot serve on ") and str(link) in error
+    assert f"pid {first.proc.pid}" in error
+    assert second.proc.stdout.read() == b""
+    assert os.readlink(link) == device
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, SetServo(1, 7).encode(), 3) == SetServo(1, 7).encode()
+    first.proc.terminate()
+    assert first.wait() == 0
+    assert not os.path.lexists(link)
+    assert not os.path.lexists(f"{link}.lock")
+
+
+def test_a_link_left_by_a_killed_emulator_is_taken_over(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    dead = serve_pty(start_emulator, link, "--baud", "0")
+    dead.proc.kill()
+    dead.wait()
+    assert os.path.lexists(link)  # kill -9 leaves the link (and its lock file) behind
+    emu = serve_pty(start_emulator, link, "--baud", "0")
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, ReadIn(0).encode(), 3) == bytes([0x04, 0, 0xAA])
+    emu.proc.terminate()
+    assert emu.wait() == 0
+    assert not os.path.lexists(link)
+
+
+def test_exit_leaves_a_link_that_no_longer_points_at_its_pty(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link)
+    os.unlink(link)
+    link.symlink_to("/dev/null")  # someone re-pointed the link while it served
+    emu.proc.terminate()
+    assert emu.wait() == 0
+    assert os.readlink(link) == "/dev/null"
