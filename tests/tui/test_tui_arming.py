@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from textual import events
 from textual.pilot import Pilot
 from tui_support import armed, badge, cursor_now, drive, fast_app, log_text, sent_writes, until
 
@@ -172,3 +173,22 @@ def test_quit_while_armed_sends_failsafe_first() -> None:
     drive(app, scenario)
     assert app.return_code == 0
     assert tuple(seen["board"].commanded) == app.config.failsafe
+
+
+def test_keys_typed_ahead_reach_the_servo_they_were_aimed_at() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        assert board is not None
+        # As a fast typist or a laggy SSH link delivers them: all queued at once.
+        for key in ("down", "pageup", "4", "end", "up", "up", "home"):
+            app.post_message(events.Key(key, None))
+        await until(
+            pilot,
+            lambda: tuple(board.commanded) == (128, 0, 0, 255),
+            "servo 2 at 0, servo 4 at 255",
+        )
+
+    drive(app, scenario)
