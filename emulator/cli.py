@@ -29,12 +29,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _typed(parse: Callable[[str], object]) -> Callable[[str], object]:
+def _typed(name: str, parse: Callable[[str], object]) -> Callable[[str], object]:
     def convert(text: str) -> object:
         try:
             return parse(text)
         except OptionError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
+            # argparse says "argument --NAME: " itself; do not name the option twice.
+            raise argparse.ArgumentTypeError(str(e).removeprefix(f"{name}: ")) from None
 
     return convert
 
@@ -67,19 +68,19 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument(
         "--tcp",
         metavar="HOST:PORT",
-        type=_typed(parse_address),
+        type=_typed("tcp", parse_address),
         help="serve raw bytes over TCP for socket:// (host 127.0.0.1 unless given; port 0 picks)",
     )
-    p.add_argument("--mode", type=_typed(parse_mode), help="auto (default) or manual")
+    p.add_argument("--mode", type=_typed("mode", parse_mode), help="auto (default) or manual")
     p.add_argument(
-        "--baud", type=_typed(parse_baud), help="pace bytes at this baud (9600; 0=instant)"
+        "--baud", type=_typed("baud", parse_baud), help="pace bytes at this baud (9600; 0=instant)"
     )
     p.add_argument(
-        "--rc", type=_typed(parse_rc), help="hold the sticks at V1,V2,V3,V4 (default: drift)"
+        "--rc", type=_typed("rc", parse_rc), help="hold the sticks at V1,V2,V3,V4 (default: drift)"
     )
     p.add_argument(
         "--turnaround",
-        type=_typed(lambda t: parse_seconds("turnaround", t)),
+        type=_typed("turnaround", lambda t: parse_seconds("turnaround", t)),
         help="seconds (0.0003)",
     )
     helps = {
@@ -92,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name in FAULT_NAMES:
         p.add_argument(
             f"--{name}",
-            type=_typed(lambda t, n=name: parse_fault(n, t)),
+            type=_typed(name, lambda t, n=name: parse_fault(n, t)),
             metavar="N|all" if name == "drop" else ("S" if name in ("split", "latency") else "N"),
             help=helps[name],
         )

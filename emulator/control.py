@@ -35,44 +35,51 @@ def handle(board: Board, line: str) -> str | None:
     if not words:
         return None
     cmd, args = words[0].lower(), words[1:]
+    line = " ".join(words)
     try:
         if cmd == "quit":
-            _arity(cmd, args, 0)
+            _nothing_after(cmd, args, line)
             raise Quit
         if cmd == "status":
-            _arity(cmd, args, 0)
+            _nothing_after(cmd, args, line)
             return "status " + describe(board.status())
         if cmd == "help":
             return HELP
         if cmd == "mode":
-            _arity(cmd, args, 1, "auto|manual")
+            if len(args) != 1:
+                raise ControlError(f"mode: expected 'mode auto' or 'mode manual', got {line!r}")
             mode = parse_mode(args[0])
             board.set_mode(mode)
             return f"mode {mode}"
         if cmd == "rc":
-            _arity(cmd, args, 1, "V1,V2,V3,V4|drift")
-            rc = parse_rc(args[0])
+            if not args:
+                raise ControlError(f"rc: expected 'rc V1,V2,V3,V4' or 'rc drift', got {line!r}")
+            # "rc 1, 2, 3, 4" is one list typed with spaces after the commas.
+            rc = parse_rc(" ".join(args))
             board.set_rc(rc)
             return "rc drift" if rc is None else "rc " + ",".join(map(str, rc))
         if cmd == "fault":
-            return _fault(board, args)
+            return _fault(board, args, line)
     except OptionError as e:
         raise ControlError(str(e)) from None
     raise ControlError(f"unknown command {words[0]!r} ({HELP})")
 
 
-def _arity(cmd: str, args: list[str], n: int, usage: str = "") -> None:
-    if len(args) != n:
-        raise ControlError(f"usage: {cmd} {usage}".rstrip())
+def _nothing_after(cmd: str, args: list[str], line: str) -> None:
+    if args:
+        raise ControlError(f"{cmd}: takes nothing after it, got {line!r}")
 
 
-def _fault(board: Board, args: list[str]) -> str:
+def _fault(board: Board, args: list[str], line: str) -> str:
     if args and args[0].lower() == "clear":
-        _arity("fault clear", args[1:], 0)
+        _nothing_after("fault clear", args[1:], line)
         board.clear_faults()
         return "fault clear"
     if len(args) != 2:
-        raise ControlError(f"usage: fault {'|'.join(FAULT_NAMES)} VALUE|off, or fault clear")
+        raise ControlError(
+            f"fault: expected 'fault NAME VALUE' or 'fault clear'"
+            f" (NAME {'|'.join(FAULT_NAMES)}, VALUE or off), got {line!r}"
+        )
     name = args[0].lower()
     value = parse_fault(name, args[1])
     board.set_fault(name, value)

@@ -68,16 +68,18 @@ def parse_seconds(name: str, text: str) -> float:
 
 
 def parse_rc(text: str) -> tuple[int, int, int, int] | None:
-    """Four stick values from "V1,V2,V3,V4"; None for "drift" (let the sticks drift)."""
+    """Four stick values from "V1,V2,V3,V4" (spaces around commas allowed); None for "drift"."""
     if text.strip().lower() == "drift":
         return None
-    parts = text.split(",")
     try:
-        return check_rc([_whole("rc", p) for p in parts])
+        values = [_whole("rc", p) for p in text.split(",")]
     except OptionError:
         raise OptionError(f"rc: expected V1,V2,V3,V4 (each 0-255) or drift, got {text!r}") from None
+    try:
+        return check_rc(values)
     except ValueError as e:
-        raise OptionError(f"{e}, got {text!r}") from None
+        # check_rc says what is wrong ("got 3"); add which text it was, not a second "got".
+        raise OptionError(f"{e} in {text!r}") from None
 
 
 def parse_fault(name: str, text: str) -> int | float:

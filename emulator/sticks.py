@@ -26,10 +26,10 @@ def check_rc(values: tuple[int, ...] | list[int]) -> tuple[int, int, int, int]:
     """`values` as four stick values 0-255, or ValueError saying what is wrong."""
     values = tuple(values)
     if len(values) != SERVO_COUNT:
-        raise ValueError(f"rc needs {SERVO_COUNT} values, got {len(values)}")
+        raise ValueError(f"rc: expected {SERVO_COUNT} values, got {len(values)}")
     for v in values:
         if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= 255:
-            raise ValueError(f"rc values must be whole numbers 0-255, got {v!r}")
+            raise ValueError(f"rc: values must be whole numbers 0-255, got {v!r}")
     return values  # type: ignore[return-value]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -18,15 +19,16 @@ from emulator.options import OptionError
         ([], "--pty"),
         (["--pty", "P", "--tcp", ":0"], "not allowed"),
         (["--pty", "P", "--mode", "sideways"], "mode"),
-        (["--pty", "P", "--baud", "fast"], "baud"),
-        (["--pty", "P", "--rc", "1,2,3"], "rc"),
+        (["--pty", "P", "--baud", "fast"], "argument --baud: expected a whole number"),
+        (["--pty", "P", "--rc", "1,2,3"], "argument --rc: expected 4 values, got 3 in '1,2,3'"),
+        (["--pty", "P", "--rc", "300,1,2,3"], "argument --rc: values must be whole numbers 0-255"),
         (["--pty", "P", "--turnaround", "x"], "turnaround"),
         (["--pty", "P", "--drop", "some"], "drop"),
         (["--pty", "P", "--corrupt", "-1"], "corrupt"),
         (["--pty", "P", "--garbage", "x"], "garbage"),
         (["--pty", "P", "--split", "-0.1"], "split"),
         (["--pty", "P", "--latency", "soon"], "latency"),
-        (["--tcp", "localhost:99999"], "tcp"),
+        (["--tcp", "localhost:99999"], "argument --tcp: expected HOST:PORT"),
         (["--pty", "P", "--colour", "blue"], "--colour"),
     ],
 )
@@ -39,6 +41,9 @@ def test_bad_options_exit_2_with_one_line(
     out, err = emu.proc.stdout.read(), emu.proc.stderr.read().decode()
     assert out == b""
     assert err.count("\n") == 1 and says in err and err.startswith("fap-emulator: error: ")
+    assert err.count("got") <= 1
+    # argparse already names the option: the message does not name it again.
+    assert not re.search(r"argument --(\w+): \1:", err), err
     assert not (tmp_path / "board").exists()
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import contextlib
 
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from emulator import Board
@@ -83,14 +83,14 @@ def test_control_lines(board: Board) -> None:
     ("line", "says"),
     [
         ("mode sideways", "mode"),
-        ("mode", "usage: mode"),
+        ("mode", "mode: expected"),
         ("rc 1,2,3", "rc"),
         ("rc 1,2,3,999", "rc"),
         ("fault drop lots", "drop"),
         ("fault melt 3", "unknown fault"),
-        ("fault split", "usage: fault"),
-        ("fault clear now", "usage"),
-        ("status please", "usage: status"),
+        ("fault split", "fault: expected 'fault NAME VALUE'"),
+        ("fault clear now", "takes nothing"),
+        ("status please", "status: takes nothing"),
         ("launch", "unknown command"),
     ],
 )
@@ -103,6 +103,46 @@ def test_bad_control_lines_change_nothing(board: Board, line: str, says: str) ->
     assert {k: before[k] for k in ("mode", "rc", "faults")} == {
         k: after[k] for k in ("mode", "rc", "faults")
     }
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("rc 1,2,3", "rc: expected 4 values, got 3 in '1,2,3'"),
+        ("rc 1,2,3,4,5", "rc: expected 4 values, got 5 in '1,2,3,4,5'"),
+        ("rc 300,1,2,3", "rc: values must be whole numbers 0-255, got 300 in '300,1,2,3'"),
+        ("rc a,b,c,d", "rc: expected V1,V2,V3,V4 (each 0-255) or drift, got 'a,b,c,d'"),
+        ("rc", "rc: expected 'rc V1,V2,V3,V4' or 'rc drift', got 'rc'"),
+        ("mode", "mode: expected 'mode auto' or 'mode manual', got 'mode'"),
+        ("mode auto now", "mode: expected 'mode auto' or 'mode manual', got 'mode auto now'"),
+        ("status please", "status: takes nothing after it, got 'status please'"),
+        ("fault clear now", "fault clear: takes nothing after it, got 'fault clear now'"),
+    ],
+)
+def test_control_errors_are_one_clean_sentence(board: Board, line: str, message: str) -> None:
+    with pytest.raises(ControlError) as info:
+        handle(board, line)
+    assert str(info.value) == message
+
+
+def test_rc_accepts_spaces_after_commas(board: Board) -> None:
+    assert handle(board, "rc 1, 2, 3, 4") == "rc 1,2,3,4"
+    assert board.sticks == (1, 2, 3, 4)
+    assert handle(board, "rc 5 ,6 , 7,8") == "rc 5,6,7,8"
+    assert parse_rc("9, 10, 11, 12") == (9, 10, 11, 12)
+    assert parse_query("rc=1,%202,%203,%204").rc == (1, 2, 3, 4)
+
+
+@given(st.booleans(), st.text(max_size=20))
+def test_every_rc_error_says_got_once(as_control_line: bool, text: str) -> None:
+    assume("got" not in text)
+    try:
+        if as_control_line:
+            handle(Board("prop"), f"rc {text}")
+        else:
+            parse_rc(text)  # what rc= in a URL and --rc on the command line call
+    except (ControlError, OptionError) as e:
+        assert str(e).count("got") == 1, str(e)
 
 
 _WORDS = st.sampled_from(["mode", "rc", "fault", "status", "quit", "drop", "all", "clear", "off"])
