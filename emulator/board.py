@@ -264,7 +264,7 @@ class Board:
 
 
 def describe(status: dict[str, Any]) -> str:
-    """A board status as one line, for the `status` control line."""
+    """A board status as one line, for the `status` control line (no `client=` if unknown)."""
     faults = " ".join(
         f"{n}={format_fault(n, v)}" for n, v in status["faults"].items() if v and n in FAULT_NAMES
     )
@@ -279,7 +279,12 @@ def describe(status: dict[str, Any]) -> str:
         f" rc={'drift' if status['rc'] is None else join(status['rc'])}"
         f" faults={faults.replace(' ', ',') if faults else 'none'}"
         f" baud={status['baud']} requests={c['requests']} replies={c['replies']}"
-        f" checksum_errors={c['checksum_errors']} client={'yes' if status['connected'] else 'no'}"
+        f" checksum_errors={c['checksum_errors']}"
+        + (
+            ""
+            if status["connected"] is None
+            else f" client={'yes' if status['connected'] else 'no'}"
+        )
     )
 
 

@@ -130,6 +130,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 server = Server(board, transport)
                 server.say(announce)
                 server.run()
+            except OSError as e:
+                print(f"fap-emulator: stopped serving: {e.strerror or e}", file=sys.stderr)
+                return 1
             finally:
                 transport.close()
     except (Stop, KeyboardInterrupt):

@@ -11,6 +11,8 @@ Each accepted line returns one short confirmation; a bad line raises
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from .board import Board, describe
 from .faults import FAULT_NAMES, format_fault
 from .options import OptionError, parse_fault, parse_mode, parse_rc
@@ -29,8 +31,15 @@ class Quit(Exception):
     """The `quit` line: the server should stop."""
 
 
-def handle(board: Board, line: str) -> str | None:
-    """Apply one control line to `board`; the confirmation, or None for a blank line."""
+def handle(
+    board: Board, line: str, *, client_present: Callable[[], bool | None] | None = None
+) -> str | None:
+    """Apply one control line to `board`; the confirmation, or None for a blank line.
+
+    `client_present` tells `status` whether a console is on the other end, when
+    the board's own port session cannot (a pty's session lasts as long as the
+    server); None from it drops the `client=` field rather than guess.
+    """
     words = line.split()
     if not words:
         return None
@@ -42,7 +51,10 @@ def handle(board: Board, line: str) -> str | None:
             raise Quit
         if cmd == "status":
             _nothing_after(cmd, args, line)
-            return "status " + describe(board.status())
+            status = board.status()
+            if client_present is not None:
+                status["connected"] = client_present()
+            return "status " + describe(status)
         if cmd == "help":
             return HELP
         if cmd == "mode":

@@ -56,6 +56,10 @@ class Transport:
     def send(self, data: bytes) -> None:
         raise NotImplementedError
 
+    def client_present(self) -> bool | None:
+        """Whether a console is on the other end now; None when that cannot be told."""
+        return None
+
     def close(self) -> None:
         raise NotImplementedError
 
@@ -117,13 +121,37 @@ class PtyTransport(Transport):
         with contextlib.suppress(BlockingIOError):
             os.write(self.master, data)
 
+    def client_present(self) -> bool | None:
+        """Whether anyone but us has the slave open (Linux; elsewhere None: unknown).
+
+        Our keep-alive descriptor hides a console's close from the master, so let
+        go of it for a moment: Linux marks the master hung up exactly when no slave
+        descriptor is left, and clears that when one is opened. The pair, its raw
+        termios and queued bytes survive while we hold the master.
+        """
+        if not sys.platform.startswith("linux"):
+            return None
+        os.close(self.slave)
+        self.slave = -1
+        try:
+            poller = select.poll()
+            poller.register(self.master, select.POLLHUP)
+            hung_up = any(ev & select.POLLHUP for _, ev in poller.poll(0))
+        finally:
+            try:
+                self.slave = os.open(self.device, os.O_RDWR | os.O_NOCTTY)
+            except OSError as e:
+                raise OSError(f"lost hold of {self.device}: {e.strerror or e}") from None
+        return not hung_up
+
     def close(self) -> None:
         # Only our own link goes; one re-pointed elsewhere meanwhile is someone else's.
         with contextlib.suppress(OSError):
             if os.readlink(self.link) == self.device:
                 os.unlink(self.link)
         os.close(self.master)
-        os.close(self.slave)
+        if self.slave >= 0:
+            os.close(self.slave)
         self.lock.release()
 
 
@@ -217,6 +245,9 @@ class TcpTransport(Transport):
         except OSError:
             self._drop_client()
             self._take_next(waited=True)
+
+    def client_present(self) -> bool:
+        return self.client is not None
 
     def close(self) -> None:
         self._drop_client()
@@ -315,7 +346,7 @@ class Server:
         for raw in lines:
             line = raw.decode("utf-8", errors="replace").strip()
             try:
-                reply = handle(self.board, line)
+                reply = handle(self.board, line, client_present=self.transport.client_present)
             except Quit:
                 self.say("quit")
                 return Quit

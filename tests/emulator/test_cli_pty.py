@@ -252,3 +252,28 @@ def test_exit_leaves_a_link_that_no_longer_points_at_its_pty(
     emu.proc.terminate()
     assert emu.wait() == 0
     assert os.readlink(link) == "/dev/null"
+
+
+def status_field(emu: EmulatorProcess, name: str) -> str:
+    status = emu.control("status")
+    fields = dict(w.split("=", 1) for w in status.split()[1:])
+    return fields[name]
+
+
+def test_status_says_whether_a_client_has_the_device_open(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--baud", "0")
+    assert status_field(emu, "client") == "no"
+    with serial.Serial(str(link), timeout=2) as p:
+        assert status_field(emu, "client") == "yes"
+        # Asking does not disturb the open port: it is still in step and raw.
+        assert exchange(p, SetServo(2, 0x0A).encode(), 3) == SetServo(2, 0x0A).encode()
+        assert exchange(p, bytes([0x04, 0x01, 0x0A]), 3) == FD  # 0x0A is no newline here
+        assert status_field(emu, "client") == "yes"
+    assert status_field(emu, "client") == "no"
+    with serial.Serial(str(link), timeout=2) as p:
+        assert exchange(p, ReadIn(1).encode(), 3) == bytes([0x04, 0x0A, 0xAA])
+        assert status_field(emu, "client") == "yes"
+    assert status_field(emu, "client") == "no"

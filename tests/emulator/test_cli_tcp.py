@@ -88,3 +88,14 @@ def test_a_busy_port_is_a_one_line_error(start_emulator: Start) -> None:
     other = start_emulator("--tcp", f"127.0.0.1:{port}")
     assert other.wait() == 1
     assert "cannot serve on 127.0.0.1:" in other.err_line()
+
+
+def test_status_says_whether_a_client_is_connected(start_emulator: Start) -> None:
+    emu = start_emulator("--tcp", "127.0.0.1:0", "--baud", "0")
+    url = emu.line()
+    assert " client=no" in emu.control("status")
+    with serial.serial_for_url(url, timeout=2) as p:
+        assert exchange(p, ReadIn(0).encode(), 3) == bytes([0x04, 0, 0xAA])
+        assert " client=yes" in emu.control("status")
+    emu.err_line(), emu.err_line()  # connected, disconnected
+    assert " client=no" in emu.control("status")
