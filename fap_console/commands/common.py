@@ -131,7 +131,7 @@ def open_client(
     # and skew a sweep's timing.
     quiet = replace(config, poll_hz=0.0)
     client = BoardClient(port, quiet, record=record_arg(args), reconnect=False)
-    restore = _install_signal_handlers(client)
+    restore = _install_signal_handlers()
     try:
         client.start()
         # The link opens the port on its own thread; a port that will not open
@@ -147,25 +147,71 @@ def open_client(
         restore()
 
 
-def _install_signal_handlers(client: BoardClient) -> Callable[[], None]:
-    """SIGTERM/SIGHUP close the client (failsafe if armed) and exit 128+N; returns an undo.
+class Signals:
+    """SIGTERM/SIGHUP end a command like Ctrl-C does: an exception in the main thread.
+
+    The command's `finally` blocks then run (a sweep sends its failsafe frame,
+    the client closes the port) before the process exits 128 + N. While
+    `shielded()` is active (the failsafe going out) a signal is held back and
+    raised when the shield lifts, so a second Ctrl-C cannot cut the failsafe off.
+    """
+
+    def __init__(self) -> None:
+        self._shield = 0
+        self._held: BaseException | None = None
+
+    def raise_or_hold(self, exc: BaseException) -> None:
+        if self._shield:
+            if self._held is None:
+                self._held = exc
+            return
+        raise exc
+
+    @contextlib.contextmanager
+    def shielded(self) -> Iterator[None]:
+        self._shield += 1
+        try:
+            yield
+        finally:
+            self._shield -= 1
+        held, self._held = self._held, None
+        if held is not None and not self._shield:
+            raise held
+
+
+SIGNALS = Signals()
+"""The process's guard; commands use `SIGNALS.shielded()` around what must not be cut short."""
+
+
+def _install_signal_handlers() -> Callable[[], None]:
+    """SIGINT, SIGTERM and SIGHUP raise in the main thread (see Signals); returns an undo.
 
     The undo matters when `main()` is called in-process (tests, scripts): the
     handlers must not outlive the command.
     """
     import signal
     import threading
-
-    from ..client import install_signal_handlers
+    from types import FrameType
 
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
-    sigs = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
+    names = ("SIGINT", "SIGTERM", "SIGHUP")
+    sigs = [getattr(signal, n) for n in names if hasattr(signal, n)]
     previous = {s: signal.getsignal(s) for s in sigs}
-    install_signal_handlers(client, sigs)
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if signum == signal.SIGINT:
+            SIGNALS.raise_or_hold(KeyboardInterrupt())
+        else:
+            # main() turns an exit status above 128 into "stopped by SIGTERM".
+            SIGNALS.raise_or_hold(SystemExit(128 + signum))
+
+    for sig in sigs:
+        if previous[sig] is not signal.SIG_IGN:  # `nohup` asked us to ignore SIGHUP
+            signal.signal(sig, handler)
 
     def restore() -> None:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
 
     return restore

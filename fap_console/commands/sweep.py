@@ -5,14 +5,16 @@ from __future__ import annotations
 import argparse
 import time
 from collections import Counter, deque
+from collections.abc import Callable
 from concurrent.futures import Future
+from dataclasses import dataclass
 from typing import Any
 
 from ..config import ConsoleConfig
-from ..errors import EchoMismatch, LinkDown, RequestTimeout
+from ..errors import EchoMismatch, FapError, LinkDown, RequestTimeout
 from ..protocol import ErrorReply, Reply, SetServo, echo_of
-from .common import CommandFailed, Output, open_client
-from .describe import reply_word, servo_name
+from .common import SIGNALS, CommandFailed, Output, open_client
+from .describe import reply_word, servo_name, value_text
 
 LOOKAHEAD = 2
 """Frames queued in the client beyond its window: enough that it never waits for us."""
@@ -84,33 +86,84 @@ def _outcome(future: Future[Reply]) -> Reply | BaseException:
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     values = sweep_values(args.step, args.repeat)
     window = config.window
-    frames = [SetServo(args.servo, v) for v in values]
+    servo = args.servo
+    frames = [SetServo(servo, v) for v in values]
     tally = Tally(out)
-    label = servo_name(config, args.servo)
+    label = servo_name(config, servo)
     out.line(
         f"sweep {label} 0 -> 255 -> 0, step {args.step}, {args.repeat} time"
         f"{'s' if args.repeat != 1 else ''}, window {window}: {len(frames)} frames"
     )
-    with open_client(args, config, out) as client, out.progress(len(frames), "sweep") as advance:
+    ended: BaseException | None = None
+    with open_client(args, config, out) as client:
         start = time.perf_counter()
-        # Frames are queued in the client ahead of the window it keeps on the
-        # wire, so the link thread sends the next frame the moment a reply frees
-        # a slot, with no round trip through this thread (stop-and-wait stays
-        # stop-and-wait on the wire). Timeouts start when a frame is sent.
-        queued: deque[tuple[SetServo, Future[Reply]]] = deque()
-        for frame in frames:
-            if len(queued) >= window + LOOKAHEAD:
-                sent, future = queued.popleft()
-                tally.judge(sent, _outcome(future))
-                advance(1)
-            queued.append((frame, client.submit(frame)))
-        while queued:
+        try:
+            with out.progress(len(frames), "sweep") as advance:
+                _sweep(client, frames, window, tally, advance)
+        except BaseException as e:  # a failure, Ctrl-C or a signal: failsafe first, then report
+            ended = e
+        elapsed = time.perf_counter() - start
+        failsafe = return_to_failsafe(client, config, servo)
+        snap = client.snapshot()
+    return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
+
+
+def _sweep(
+    client: Any,
+    frames: list[SetServo],
+    window: int,
+    tally: Tally,
+    advance: Callable[[int], None],
+) -> None:
+    # Frames are queued in the client ahead of the window it keeps on the
+    # wire, so the link thread sends the next frame the moment a reply frees
+    # a slot, with no round trip through this thread (stop-and-wait stays
+    # stop-and-wait on the wire). Timeouts start when a frame is sent.
+    queued: deque[tuple[SetServo, Future[Reply]]] = deque()
+    for frame in frames:
+        if len(queued) >= window + LOOKAHEAD:
             sent, future = queued.popleft()
             tally.judge(sent, _outcome(future))
             advance(1)
-        elapsed = time.perf_counter() - start
-        snap = client.snapshot()
-    return _report(args, config, out, len(frames), tally, elapsed, snap)
+        queued.append((frame, client.submit(frame)))
+    while queued:
+        sent, future = queued.popleft()
+        tally.judge(sent, _outcome(future))
+        advance(1)
+
+
+@dataclass(frozen=True)
+class Failsafe:
+    """How the swept servo's return to its failsafe value went."""
+
+    servo: int
+    value: int
+    ok: bool
+    line: str
+    """One line for people: what was sent and what came of it."""
+
+
+def return_to_failsafe(client: Any, config: ConsoleConfig, servo: int) -> Failsafe:
+    """Send the servo's failsafe value (from the config) and wait for its echo; never raises.
+
+    It goes out behind the few sweep frames already queued in the client (at
+    most window + LOOKAHEAD), so it is the last thing the servo is told. A
+    signal arriving meanwhile is held until the answer is in.
+    """
+    value = config.failsafe[servo - 1]
+    frame = SetServo(servo, value)
+    what = f"{servo_name(config, servo)} to {value_text(config, servo, value)}"
+    with SIGNALS.shielded():
+        try:
+            reply = client.request(frame)
+        except FapError as e:  # no answer, a wrong echo, the link gone
+            return Failsafe(servo, value, False, f"failsafe NOT confirmed: {what}: {e}")
+    if reply == echo_of(frame):
+        return Failsafe(servo, value, True, f"failsafe: {what} sent and echoed")
+    if isinstance(reply, ErrorReply):
+        hint = ": the safety pilot has control" if reply.code == 0xFE else ""
+        return Failsafe(servo, value, False, f"failsafe {what} refused ({reply.label}){hint}")
+    return Failsafe(servo, value, False, f"failsafe NOT confirmed: {what}: got {reply_word(reply)}")
 
 
 def _ms(seconds: float | None) -> float | None:
@@ -125,12 +178,14 @@ def _report(
     tally: Tally,
     elapsed: float,
     snap: Any,
+    failsafe: Failsafe,
+    ended: BaseException | None,
 ) -> int:
     rate = tally.verified / elapsed if elapsed > 0 else 0.0
     limit = theoretical_rate(config.baud, config.window)
     errors = {str(kind): n for kind, n in snap.counters.errors.items() if n}
     rtt = snap.rtt
-    ok = tally.verified == total
+    ok = tally.verified == total and ended is None and failsafe.ok
     out.emit(
         {
             "command": "sweep",
@@ -148,6 +203,7 @@ def _report(
             "ratio": round(rate / limit, 4) if limit else None,
             "rtt_ms": {"last": _ms(rtt.last), "mean": _ms(rtt.mean), "p99": _ms(rtt.p99)},
             "errors": errors,
+            "failsafe": {"servo": failsafe.servo, "value": failsafe.value, "ok": failsafe.ok},
             "ok": ok,
         }
     )
@@ -162,9 +218,14 @@ def _report(
             f"p99 {rtt.p99 * 1000:.2f} ms over {rtt.count} replies"
         )
     out.line("errors: " + (", ".join(f"{k} x{n}" for k, n in sorted(errors.items())) or "none"))
-    if not ok:
+    out.line(failsafe.line)
+    if ended is not None:
+        raise ended
+    if tally.verified != total:
         failed = ", ".join(f"{k} x{n}" for k, n in tally.failures.most_common())
         raise CommandFailed(
             f"sweep failed: {total - tally.verified} of {total} frames not verified ({failed})"
         )
+    if not failsafe.ok:
+        raise CommandFailed(failsafe.line)
     return 0

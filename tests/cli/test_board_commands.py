@@ -175,7 +175,7 @@ def test_decode_a_capture_made_by_a_real_sweep(cli, tmp_path: Path) -> None:
     records = [json.loads(line) for line in decoded.out.splitlines()]
     sets = [r for r in records if r.get("frame") == "SetServo"]
     echoes = [r for r in records if r.get("frame") == "ServoEcho"]
-    values = [0, 64, 128, 192, 255, 192, 128, 64, 0]
+    values = [0, 64, 128, 192, 255, 192, 128, 64, 0, 128]  # then its failsafe, 128
     assert [int(r["hex"][2:4], 16) for r in sets] == values
     assert [r["hex"] for r in echoes] == [r["hex"] for r in sets]
     assert records[-1]["bad_lines"] == 0
