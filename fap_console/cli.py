@@ -100,15 +100,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = command("read", "read the board's servo values (0x04 each, or 0x06 with --fast)")
     p.add_argument("--fast", action="store_true", help="one 0x06 frame for servos 1-3")
 
-    p = command("sweep", "servo bench test: min -> max -> min, every echo verified")
+    p = command(
+        "sweep",
+        "servo bench test: from its failsafe value to 0, 0 -> 255 -> 0, back to failsafe; "
+        "every echo verified",
+    )
     p.add_argument("--servo", type=servo_number, required=True, help="servo 1-4")
     p.add_argument("--step", type=at_least(1, "step", 255), default=1, help="value step (1)")
-    p.add_argument("--repeat", type=at_least(1, "repeat"), default=1, help="sweeps (1)")
+    p.add_argument(
+        "--repeat", type=at_least(1, "repeat"), default=1, help="times through 0 -> 255 -> 0 (1)"
+    )
     p.add_argument(
         "--window",
         type=at_least(1, "window", MAX_WINDOW),
         default=None,
         help="frames in flight (default: the config's, 1 = stop-and-wait)",
+    )
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help="sweep a servo whose failsafe is 0 (the throttle, by default) without asking",
+    )
+    p.epilog = (
+        "Whatever ends the sweep (the end, a failure, Ctrl-C, SIGTERM, SIGHUP), the servo is "
+        "sent its failsafe value (from the config) before the port closes. A servo whose "
+        "failsafe is 0 runs to 255 only with --yes, or a 'y' typed at the prompt."
     )
 
     p = command("check", "board self-test: every command and error path, pass/fail table")

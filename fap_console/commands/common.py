@@ -94,6 +94,27 @@ class Output:
             yield lambda n=1: bar.advance(task, n)
 
 
+def is_terminal(stream: object) -> bool:
+    """Is `stream` a terminal a person types at? (False for pipes, files, pytest's stand-ins.)"""
+    try:
+        return bool(stream.isatty())  # type: ignore[attr-defined]
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def ask_yes_no(question: str) -> bool:
+    """Ask on stderr, read one line from stdin; only "y" or "yes" is a yes."""
+    sys.stderr.write(question)
+    sys.stderr.flush()
+    try:
+        answer = sys.stdin.readline()
+    except (OSError, ValueError):
+        answer = ""
+    if not answer.endswith("\n"):
+        sys.stderr.write("\n")  # end of input: keep the next line off the prompt
+    return answer.strip().lower() in ("y", "yes")
+
+
 def resolve_port(args: argparse.Namespace, config: ConsoleConfig) -> str:
     """--port, else the config file's port; a headless command never guesses a board."""
     port = getattr(args, "port", None) or config.port

@@ -1,8 +1,9 @@
-"""`fap-console sweep`: the servo bench test, min -> max -> min with every echo verified."""
+"""`fap-console sweep`: the servo bench test, failsafe -> 0 -> 255 -> 0 -> failsafe, verified."""
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections import Counter, deque
 from collections.abc import Callable
@@ -13,7 +14,15 @@ from typing import Any
 from ..config import ConsoleConfig
 from ..errors import EchoMismatch, FapError, LinkDown, RequestTimeout
 from ..protocol import ErrorReply, Reply, SetServo, echo_of
-from .common import SIGNALS, CommandFailed, Output, open_client
+from .common import (
+    SIGNALS,
+    CommandFailed,
+    Output,
+    UsageError,
+    ask_yes_no,
+    is_terminal,
+    open_client,
+)
 from .describe import reply_word, servo_name, value_text
 
 LOOKAHEAD = 2
@@ -23,16 +32,32 @@ MAX_TIMEOUTS_IN_A_ROW = 5
 """A board silent for this many frames is gone: stop instead of timing out every frame."""
 
 
-def sweep_values(step: int, repeat: int) -> list[int]:
-    """0 -> 255 -> 0 in steps of `step` (both ends always included), `repeat` times."""
-    up = list(range(0, 256, step))
-    if up[-1] != 255:
-        up.append(255)
-    once = up + up[-2::-1]
-    values = list(once)
-    for _ in range(repeat - 1):
-        values += once[1:]  # the next sweep starts where the last one ended, at 0
-    return values
+def _ramp(start: int, end: int, step: int) -> list[int]:
+    """start -> end in steps of `step`, both ends included; down is up reversed (same values)."""
+    if end < start:
+        return _ramp(end, start, step)[::-1]
+    return [*range(start, end, step), end]
+
+
+def sweep_values(failsafe: int, step: int, repeat: int) -> list[int]:
+    """The bench test's path: failsafe -> 0, (0 -> 255 -> 0) `repeat` times, 0 -> failsafe.
+
+    Steps of `step`, every turning point included, never the same value twice
+    in a row (so a throttle, failsafe 0, sweeps exactly 0 -> 255 -> 0).
+    """
+    path = _ramp(failsafe, 0, step)
+    for _ in range(repeat):
+        path += _ramp(0, 255, step) + _ramp(255, 0, step)
+    path += _ramp(0, failsafe, step)
+    return [v for i, v in enumerate(path) if i == 0 or v != path[i - 1]]
+
+
+def path_text(failsafe: int, repeat: int) -> str:
+    """The path in words: "128 (failsafe) -> 0 -> 255 -> 0 -> 128 (failsafe)"."""
+    core = "0 -> 255 -> 0" + (f" (x{repeat})" if repeat > 1 else "")
+    if failsafe == 0:
+        return f"{core}, from and back to its failsafe 0"
+    return f"{failsafe} (failsafe) -> {core} -> {failsafe} (failsafe)"
 
 
 def theoretical_rate(baud: int, window: int) -> float:
@@ -84,15 +109,18 @@ def _outcome(future: Future[Reply]) -> Reply | BaseException:
 
 
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
-    values = sweep_values(args.step, args.repeat)
-    window = config.window
     servo = args.servo
+    failsafe_value = config.failsafe[servo - 1]
+    label = servo_name(config, servo)
+    if failsafe_value == 0 and not args.yes:
+        _confirm_full_travel(label)  # before the port is even opened
+    values = sweep_values(failsafe_value, args.step, args.repeat)
+    window = config.window
     frames = [SetServo(servo, v) for v in values]
     tally = Tally(out)
-    label = servo_name(config, servo)
     out.line(
-        f"sweep {label} 0 -> 255 -> 0, step {args.step}, {args.repeat} time"
-        f"{'s' if args.repeat != 1 else ''}, window {window}: {len(frames)} frames"
+        f"sweep {label}: {path_text(failsafe_value, args.repeat)}, step {args.step}, "
+        f"window {window}: {len(frames)} frames"
     )
     ended: BaseException | None = None
     with open_client(args, config, out) as client:
@@ -106,6 +134,15 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         failsafe = return_to_failsafe(client, config, servo)
         snap = client.snapshot()
     return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
+
+
+def _confirm_full_travel(label: str) -> None:
+    """A servo whose failsafe is 0 (a throttle, a release) is swept to 255 only when asked."""
+    why = f"sweep runs {label} up to 255 and its failsafe is 0 (a motor or a release?)"
+    if not is_terminal(sys.stdin):
+        raise UsageError(f"{why}: add --yes to confirm")
+    if not ask_yes_no(f"{why}. Sweep it? [y/N] "):
+        raise CommandFailed(f"sweep of {label} not confirmed: nothing was sent")
 
 
 def _sweep(

@@ -82,7 +82,9 @@ def test_config_names_and_default_port_reach_the_commands(cli, tmp_path: Path) -
 
 
 def test_sweep_verifies_every_frame(cli) -> None:
-    run = cli("sweep", "--port", FAST, "--no-record", "--json", "--servo", "3", "--step", "16")
+    run = cli(
+        "sweep", "--port", FAST, "--no-record", "--json", "--servo", "3", "--step", "16", "--yes"
+    )
     assert run.code == 0
     record = json.loads(run.out)
     # 0, 16, ..., 240, 255 and back down: 17 up, 16 down.
@@ -98,8 +100,9 @@ def test_sweep_text_repeat_and_window(cli) -> None:
         "--repeat", "3", "--window", "2",
     )  # fmt: skip
     assert run.code == 0, run.err
-    assert "window 2: 49 frames" in run.out
-    assert "verified 49/49 frames" in run.out and "sending-wire limit" in run.out
+    # 128 -> 0 in 4 steps, 0 -> 255 -> 0 three times (48), 0 -> 128 in 4 steps.
+    assert "window 2: 57 frames" in run.out
+    assert "verified 57/57 frames" in run.out and "sending-wire limit" in run.out
     assert "errors: none" in run.out
 
 
@@ -175,7 +178,8 @@ def test_decode_a_capture_made_by_a_real_sweep(cli, tmp_path: Path) -> None:
     records = [json.loads(line) for line in decoded.out.splitlines()]
     sets = [r for r in records if r.get("frame") == "SetServo"]
     echoes = [r for r in records if r.get("frame") == "ServoEcho"]
-    values = [0, 64, 128, 192, 255, 192, 128, 64, 0, 128]  # then its failsafe, 128
+    # From its failsafe (128) down, up, down, back to failsafe, then failsafe once more.
+    values = [128, 64, 0, 64, 128, 192, 255, 192, 128, 64, 0, 64, 128, 128]
     assert [int(r["hex"][2:4], 16) for r in sets] == values
     assert [r["hex"] for r in echoes] == [r["hex"] for r in sets]
     assert records[-1]["bad_lines"] == 0

@@ -42,9 +42,9 @@ def test_sweep_draws_a_progress_bar_on_a_terminal(tmp_path: Path) -> None:
             proc.kill()
             proc.wait()
         os.close(master)
-    assert b"/129" in seen  # the bar's "done/total" column
+    assert b"/193" in seen  # the bar's "done/total" column
     assert "━".encode() in seen
-    assert b"verified 129/129 frames" in seen
+    assert b"verified 193/193 frames" in seen
 
 
 def test_no_progress_bar_when_stdout_is_not_a_terminal() -> None:
@@ -57,4 +57,4 @@ def test_no_progress_bar_when_stdout_is_not_a_terminal() -> None:
     )
     assert proc.returncode == 0
     assert "\x1b" not in proc.stdout and "━" not in proc.stdout
-    assert proc.stdout.splitlines()[1].startswith("verified 129/129 frames")
+    assert proc.stdout.splitlines()[1].startswith("verified 193/193 frames")

@@ -32,7 +32,7 @@ def test_sweep_and_check_through_a_pty(cli, pty_board: str, tmp_path: Path) -> N
     )  # fmt: skip
     assert sweep.code == 0, sweep.err
     record = json.loads(sweep.out)
-    assert record["verified"] == record["frames"] == 17
+    assert record["verified"] == record["frames"] == 25
     junit = tmp_path / "check.xml"
     check = cli("check", "--port", pty_board, "--no-record", "--junit", str(junit))
     assert check.code == 0, check.out + check.err

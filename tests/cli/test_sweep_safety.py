@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 import signal
 import subprocess
@@ -11,9 +12,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from emulator import forget_board, get_board
 from fap_console.capture import read_capture
+from fap_console.commands.sweep import sweep_values
 
 ELEVATOR_FAILSAFE = 77
 CONFIG = f"[servo.2]\nfailsafe = {ELEVATOR_FAILSAFE}\n"
@@ -80,7 +84,7 @@ def test_a_sweep_stopped_by_a_signal_sends_the_failsafe_value_last(
     sent = _frames(capture, "tx")
     assert sent[-1] == failsafe  # the last thing the elevator was told
     assert b"".join(_frames(capture, "rx")).endswith(failsafe)  # and the board echoed it
-    lines = [line for line in out.splitlines() if "failsafe" in line]
+    lines = [line for line in out.splitlines() if line.startswith("failsafe")]
     assert lines == [f"failsafe: servo 2 (elevator) to {ELEVATOR_FAILSAFE} (38.1°) sent and echoed"]
 
 
@@ -115,5 +119,82 @@ def test_a_sweep_that_completes_ends_at_failsafe(cli, tmp_path: Path, board_name
 def test_a_failsafe_that_gets_no_answer_fails_the_run_and_says_so(cli) -> None:
     run = cli("sweep", "--port", "fapemu://?drop=all", "--no-record", "--servo", "1")
     assert run.code == 1
-    (line,) = [x for x in run.out.splitlines() if "failsafe" in x]
+    (line,) = [x for x in run.out.splitlines() if x.startswith("failsafe")]
     assert line.startswith("failsafe NOT confirmed: servo 1 (rudder) to 128")
+
+
+@given(st.integers(0, 255), st.integers(1, 255), st.integers(1, 3))
+def test_the_sweep_path_runs_from_failsafe_through_0_and_255_back_to_failsafe(
+    failsafe: int, step: int, repeat: int
+) -> None:
+    path = sweep_values(failsafe, step, repeat)
+    assert path[0] == failsafe and path[-1] == failsafe
+    assert all(0 <= v <= 255 for v in path)
+    assert all(0 < abs(b - a) <= step for a, b in itertools.pairwise(path))
+    turns = [v for a, v, b in zip(path, path[1:], path[2:], strict=False) if (v - a) * (b - v) < 0]
+    # The turning points: min and max `repeat` times (from a failsafe of 0 the
+    # path starts at min, so the first and last min are its ends, not turns).
+    expected = [255, 0] * (repeat - 1) + [255] if failsafe == 0 else [0, 255] * repeat + [0]
+    assert turns == expected
+
+
+def test_the_throttle_path_is_exactly_0_to_255_to_0() -> None:
+    assert sweep_values(0, 64, 1) == [0, 64, 128, 192, 255, 192, 128, 64, 0]
+    assert sweep_values(128, 64, 1) == [128, 64, 0, 64, 128, 192, 255, 192, 128, 64, 0, 64, 128]
+
+
+def test_sweeping_the_throttle_needs_yes_and_sends_nothing_without_it(cli, board_name: str) -> None:
+    board = get_board(board_name)
+    run = cli("sweep", "--port", f"fapemu://{board_name}?baud=0", "--no-record", "--servo", "3")
+    assert run.code == 2
+    assert run.error_line() == (
+        "fap-console: sweep runs servo 3 (throttle) up to 255 and its failsafe is 0 "
+        "(a motor or a release?): add --yes to confirm"
+    )
+    assert board.status()["counters"]["requests"] == 0
+    yes = cli("sweep", "--port", f"fapemu://{board_name}?baud=0", "--no-record", "--servo", "3",
+              "--step", "64", "--yes")  # fmt: skip
+    assert yes.code == 0, yes.err
+
+
+def test_a_servo_whose_failsafe_is_not_0_needs_no_yes(cli, tmp_path: Path) -> None:
+    config = tmp_path / "c.toml"
+    config.write_text("[servo.3]\nfailsafe = 40\n[servo.1]\nfailsafe = 0\n")
+    throttle = cli("sweep", "--port", "fapemu://?baud=0", "--config", str(config),
+                   "--no-record", "--servo", "3", "--step", "64")  # fmt: skip
+    assert throttle.code == 0, throttle.err
+    rudder = cli("sweep", "--port", "fapemu://?baud=0", "--config", str(config),
+                 "--no-record", "--servo", "1", "--step", "64")  # fmt: skip
+    assert rudder.code == 2 and "servo 1 (rudder)" in rudder.error_line()
+
+
+@pytest.mark.pty
+@pytest.mark.parametrize(("answer", "code"), [(b"y\n", 0), (b"n\n", 1), (b"\n", 1)])
+def test_on_a_terminal_the_throttle_sweep_asks_first(answer: bytes, code: int) -> None:
+    master, slave = os.openpty()
+    argv = ["sweep", "--port", "fapemu://?baud=0", "--servo", "3", "--step", "64", "--no-record"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fap_console.cli", *argv],
+        stdin=slave,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    os.close(slave)
+    try:
+        os.write(master, answer)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        os.close(master)
+    assert proc.returncode == code, err
+    assert b"Sweep it? [y/N]" in err
+    if code == 0:
+        assert b"verified 9/9 frames" in out
+    else:
+        assert out == b""
+        # The prompt and the answer share a line on a terminal; the error follows.
+        assert err.endswith(
+            b"fap-console: sweep of servo 3 (throttle) not confirmed: nothing was sent\n"
+        )
