@@ -4,9 +4,26 @@ No port, thread or clock here: every call gets `now` (monotonic seconds, for
 deadlines, round trips and rates) and `wall` (unix seconds, for event stamps),
 so the same core runs on the link thread or on virtual time in a test.
 
-What it decides, in one place: replies matched to requests in order, timeouts
-from wire time, echo verification, latest-value-wins writes through the
-scheduler, arming and failsafe, and who has control (AUTO / SAFETY PILOT).
+What it decides, in one place: replies matched to requests (in order, by type
+and content), timeouts from wire time and the quiet guard after one, echo
+verification, latest-value-wins writes through the scheduler, arming and
+failsafe, and who has control (AUTO / SAFETY PILOT).
+
+Matching. The board answers in order, but a reply can be lost, corrupted or
+late (after its request was given up). A 0x04 reply does not say which servo
+it is for, so the client never lets a late reply answer a later request:
+- a reply that cannot answer the oldest request in flight (a read reply while a
+  write is oldest) is UNMATCHED and consumes nothing;
+- an echo names its servo and value: one that equals a later write in flight
+  means the replies before it were lost (those fail at once), one that equals a
+  write that timed out is that write's late reply (UNMATCHED);
+- after a timeout nothing but failsafe is sent until the line has been quiet
+  for a guard (two reply frames + turnaround, longer once late replies have
+  been seen), and what arrives meanwhile is counted as late, not matched;
+- then, before the next read (whose reply could be mistaken for a late one), a
+  sync read of the other kind goes out (0x06 before a 0x04, 0x04 before a
+  0x06); only its own kind of reply answers it, and as the board answers in
+  order, once it is in no late reply can still be on its way.
 """
 
 from __future__ import annotations
@@ -65,6 +82,26 @@ NO_RESPONSE_AFTER = 2
 TIMELINE = 8
 """Control changes kept in `Snapshot.control_timeline`."""
 
+GUARD_TURNAROUND = 0.05
+"""Seconds of the post-timeout guard beyond two reply-frame times: the board's
+turnaround, USB-serial latency timers (16 ms on FTDI) and OS scheduling, so a
+reply that was only just late lands inside the guard. Also the guard at baud 0."""
+
+GUARD_LATE_FACTOR = 1.5
+"""Once late replies have been seen, the guard also covers this many times the
+latest lateness (seconds after the timeout) among the last few."""
+
+MAX_GUARD = 1.0
+"""The guard never holds the next request longer than this (seconds of quiet)."""
+
+LATE_HORIZON = 3.0
+"""Seconds after a timeout in which a stray reply is taken for its late reply;
+a board silent for longer than that is taken to be silent, not slow (no more syncs)."""
+
+LATE_MEMORY = 8
+"""Late replies remembered: writes that timed out (their echo may still come) and
+how late recent late replies were."""
+
 _ERROR_KINDS = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,
     ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
@@ -120,6 +157,10 @@ def _reply_length(frame: Request | None) -> int:
     return 5 if isinstance(frame, FastWrite | FastRead) else 3
 
 
+def _is_write(frame: Request | None) -> bool:
+    return isinstance(frame, SetServo | FastWrite)
+
+
 @dataclass(eq=False)
 class _Pending:
     out: Outgoing
@@ -168,6 +209,24 @@ class ClientCore:
         self._adopt: set[int] = set()
         self._timeouts_in_row = 0
         self._share = 0.0
+        self._reset_matching()
+
+    def _reset_matching(self) -> None:
+        self._guard_from: float | None = None
+        """When the last timeout started the quiet guard (None: no guard)."""
+        self._last_rx = -math.inf
+        self._last_expiry: float | None = None
+        """When the last request timed out, until a reply is matched again."""
+        self._expired: deque[tuple[Request | None, float]] = deque(maxlen=LATE_MEMORY)
+        """(request, when) of requests that timed out, oldest first: their
+        replies may still come, in this order."""
+        self._lateness: deque[float] = deque(maxlen=LATE_MEMORY)
+        self._sync_due = False
+        """A request (not a sync) timed out and no reply has been matched since."""
+        self._episode_start = -math.inf
+        """When the first of the timeouts since the last matched reply happened."""
+        self._episode_rx = False
+        """Bytes came in since then (late replies): syncs go on past LATE_HORIZON."""
 
     # -- intents ------------------------------------------------------------------
     def arm_now(self, now: float, wall: float) -> bool:
@@ -287,6 +346,7 @@ class ClientCore:
     def link_up(self, now: float, wall: float) -> None:
         self._decoder = ReplyDecoder()
         self._timeouts_in_row = 0
+        self._reset_matching()
         self._next_poll = now
         self._set_link(wall, LinkState.CONNECTED, "")
 
@@ -312,9 +372,12 @@ class ClientCore:
         if self.link not in _UP:
             return b""
         self._schedule_poll(now)
+        # After a timeout only failsafe may go until the line is quiet: its echo
+        # names servo and value, so even a late reply cannot be taken for it.
+        hold = self._guarding(now)
         out = bytearray()
         while len(self.in_flight) < self.config.window:
-            o = self._next_frame(now)
+            o = self._next_frame(now, failsafe_only=hold)
             if o is None:
                 break
             timeout = o.timeout
@@ -336,14 +399,25 @@ class ClientCore:
 
     def received(self, data: bytes, now: float, wall: float) -> None:
         self.rx_bytes += len(data)
+        guarding = self._guarding(now)  # as the line was before these bytes
         for ev in self._decoder.feed(data):
             if isinstance(ev, Skipped):
                 self._garbage(wall, ev.data)
             else:
                 self.rx_frames += 1
                 self._emit(Traffic(wall, "rx", ev.encode(), ev))  # type: ignore[union-attr]
-                self._answer(ev, now, wall)  # type: ignore[arg-type]
+                self._answer(ev, now, wall, guarding)  # type: ignore[arg-type]
+        self._last_rx = now
+        if self._last_expiry is not None:
+            self._episode_rx = True
         self._changed()
+
+    def guard_time(self) -> float:
+        """Seconds of quiet line wanted after a timeout before the next request goes out."""
+        baud = self.config.baud
+        frames = 2 * 5 * 10 / baud if baud > 0 else 0.0  # two of the longest reply
+        late = max(self._lateness, default=0.0) * GUARD_LATE_FACTOR
+        return min(MAX_GUARD, frames + GUARD_TURNAROUND + late)
 
     def auto_timeout(self, out: Outgoing, ahead: int = 0) -> float:
         """Seconds to wait for the reply: wire time at the baud, a few round trips, a margin."""
@@ -465,11 +539,34 @@ class ClientCore:
                 return f
         return None
 
-    def _next_frame(self, now: float) -> Outgoing | None:
+    def _guarding(self, now: float) -> bool:
+        if self._guard_from is None:
+            return False
+        if now < max(self._guard_from, self._last_rx) + self.guard_time():
+            return True
+        self._guard_from = None
+        return False
+
+    def _next_frame(self, now: float, failsafe_only: bool = False) -> Outgoing | None:
+        if failsafe_only:
+            return self.sched.failsafe.popleft() if self.sched.failsafe else None
         armed = self.arm is ArmState.ARMED
         out = self.sched.next(self._build_write if armed else None)
         if out is None and armed:
             out = self._probe(now)
+        if (
+            out is not None
+            and self._sync_due
+            and (self._episode_rx or now - self._episode_start <= LATE_HORIZON)
+            and not _is_write(out.frame)
+        ):
+            # Its reply could not be told from a late one: sync first (module docstring).
+            if out.origin is Origin.POLL:
+                self.sched.polls.appendleft(out)
+            else:
+                self.sched.explicit.appendleft(out)
+            frame: Request = ReadIn(0) if isinstance(out.frame, FastRead) else FastRead()
+            out = Outgoing(Origin.SYNC, frame, frame.encode())
         return out
 
     def _build_write(self, key: int) -> Outgoing | None:
@@ -503,9 +600,17 @@ class ClientCore:
             ms = (p.deadline - p.sent_at) * 1000
             message = f"no answer to {what} within {ms:.0f} ms"
             self._problem(wall, ErrorKind.TIMEOUT, message)
-            # Whatever part of a reply came in is stale now: start the next exchange clean.
-            for ev in self._decoder.flush():
-                self._garbage(wall, ev.data)  # type: ignore[union-attr]
+            if not self.in_flight:
+                # Whatever part of a reply came in is stale now: start the next
+                # exchange clean. (With requests still in flight it may be theirs.)
+                for ev in self._decoder.flush():
+                    self._garbage(wall, ev.data)  # type: ignore[union-attr]
+            # Its reply may still come: hold the next request until the line is quiet.
+            if self._last_expiry is None:
+                self._episode_start = now
+            self._guard_from = self._last_expiry = now
+            self._sync_due = p.out.origin is not Origin.SYNC
+            self._expired.append((p.out.frame, now))
             self._timeouts_in_row += 1
             if self._timeouts_in_row >= NO_RESPONSE_AFTER and self.link is LinkState.CONNECTED:
                 self._set_link(
@@ -515,23 +620,101 @@ class ClientCore:
                 )
             self._resolve(p.out, None, RequestTimeout(f"{message}: {self.port}"))
 
-    def _answer(self, reply: Reply, now: float, wall: float) -> None:
-        """Match a decoded reply to the oldest request in flight."""
-        if not self.in_flight:
+    def _answer(self, reply: Reply, now: float, wall: float, guarding: bool) -> None:
+        """Match a decoded reply to the request it answers, if any (module docstring)."""
+        flight = self.in_flight
+        if isinstance(reply, ServoEcho | FastWriteEcho):
+            for i, p in enumerate(flight):
+                if _is_write(p.out.frame) and echo_of(p.out.frame) == reply:  # type: ignore[arg-type]
+                    for _ in range(i):
+                        self._lost(flight.popleft(), wall)
+                    self._match(flight.popleft(), reply, now, wall)
+                    return
+            if guarding or self._find_expired(reply) is not None:
+                self._late(reply, now, wall)
+                return
+            if flight and (flight[0].out.frame is None or _fits(flight[0].out.frame, reply)):
+                # The oldest write's echo, wrong: a board or line fault (the
+                # fixed checksum cannot catch a damaged value byte).
+                self._match(flight.popleft(), reply, now, wall)
+                return
+        elif guarding or (
+            flight and flight[0].out.origin is Origin.SYNC and isinstance(reply, ErrorReply)
+        ):
+            # A sync is answered by its own kind of reply only: an error frame could be late.
+            self._late(reply, now, wall)
+            return
+        elif flight and (flight[0].out.frame is None or _fits(flight[0].out.frame, reply)):
+            self._match(flight.popleft(), reply, now, wall)
+            return
+        if self._since_expiry(now) is not None:
+            self._late(reply, now, wall)
+        elif not flight:
             self._problem(
                 wall, ErrorKind.UNMATCHED, f"reply {describe_reply(reply)} matches no request"
             )
-            return
-        p = self.in_flight[0]
-        req = p.out.frame
-        if req is not None and not _fits(req, reply):
+        else:
             self._problem(
                 wall,
                 ErrorKind.UNMATCHED,
-                f"reply {describe_reply(reply)} does not answer {describe(req)}",
+                f"reply {describe_reply(reply)} does not answer "
+                f"{describe(flight[0].out.frame, flight[0].out.data)}",
             )
-            return
-        self.in_flight.popleft()
+
+    def _since_expiry(self, now: float) -> float | None:
+        """Seconds since the last timeout, if a reply now can still be its late one."""
+        if self._last_expiry is None or now - self._last_expiry > LATE_HORIZON:
+            return None
+        return now - self._last_expiry
+
+    def _find_expired(self, reply: Reply) -> int | None:
+        """Index of the oldest timed-out request `reply` can be the late answer to."""
+        for i, (frame, _) in enumerate(self._expired):
+            if isinstance(reply, ServoEcho | FastWriteEcho):
+                if _is_write(frame) and echo_of(frame) == reply:  # type: ignore[arg-type]
+                    return i
+            elif frame is None or _fits(frame, reply):
+                return i
+        return None
+
+    def _late(self, reply: Reply, now: float, wall: float) -> None:
+        """A reply to a request that already timed out: counted, never matched.
+
+        How late it was (from the request it most likely answers, in order)
+        lengthens the guard after later timeouts.
+        """
+        i = self._find_expired(reply)
+        if i is not None:
+            lateness: float | None = now - self._expired[i][1]
+            for _ in range(i + 1):  # in order: the ones before it will not answer now
+                self._expired.popleft()
+        else:
+            lateness = self._since_expiry(now)
+        if lateness is not None:
+            self._lateness.append(lateness)
+            after = f" {lateness * 1000:.0f} ms after a timeout"
+        else:
+            after = ""
+        self._problem(
+            wall,
+            ErrorKind.UNMATCHED,
+            f"late reply {describe_reply(reply)}{after}: not taken as an answer",
+        )
+
+    def _lost(self, p: _Pending, wall: float) -> None:
+        """`p`'s reply never came: the board has already answered a later request."""
+        what = describe(p.out.frame, p.out.data)
+        message = f"no answer to {what}: its reply was lost (the board answered the next request)"
+        self._problem(wall, ErrorKind.TIMEOUT, message)
+        self._resolve(p.out, None, RequestTimeout(f"{message}: {self.port}"))
+
+    def _match(self, p: _Pending, reply: Reply, now: float, wall: float) -> None:
+        """`reply` answers `p` (already taken out of the window)."""
+        req = p.out.frame
+        # The board answers in order: nothing sent before `p` can still answer.
+        self._last_expiry = None
+        self._expired.clear()
+        self._sync_due = self._episode_rx = False
         self.rtt.add(now - p.sent_at)
         self._timeouts_in_row = 0
         if self.link is LinkState.NO_RESPONSE:

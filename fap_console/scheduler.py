@@ -27,6 +27,8 @@ class Origin(StrEnum):
     WRITE = "write"
     POLL = "poll"
     PROBE = "probe"
+    SYNC = "sync"
+    """A read sent after a timeout, before the next read, to prove no late reply is left."""
 
 
 Done = Callable[[Reply | None, BaseException | None], None]

@@ -37,7 +37,8 @@ def test_silence_makes_the_link_no_response_and_an_answer_clears_it(fapemu, make
     assert "does not answer" in s.link_detail
     bench.board.clear_faults()
     s = c.wait_for(lambda s: s.link is LinkState.CONNECTED, 3)
-    assert s.link_detail == "" and s.servos[0].readback is not None
+    # The first reply that answers clears it (a read-back of some servo).
+    assert s.link_detail == "" and any(v.readback is not None for v in s.servos)
 
 
 @pytest.fixture

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from virtual import STEP, VirtualBench
 
-from emulator import BoardConfig, BoardModel, Mode
+from emulator import BoardConfig, Mode
 from fap_console.config import ConsoleConfig
 from fap_console.core import REPLY_MARGIN, ClientCore
 from fap_console.events import Problem, Traffic
@@ -13,48 +14,6 @@ from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
 from fap_console.scheduler import FAST, Origin, Outgoing, Scheduler
 from fap_console.state import Control, ErrorKind, LinkState
 from fap_console.stats import RttStats, WireMeter
-
-STEP = 0.0002
-"""Virtual seconds per tick: finer than a byte time at 9600 baud (1.04 ms)."""
-
-DEFAULT = ConsoleConfig()
-
-
-class VirtualBench:
-    """A core and a board model on one virtual clock, wired together."""
-
-    def __init__(self, config: ConsoleConfig = DEFAULT, board: BoardConfig | None = None):
-        self.events: list = []
-        self.core = ClientCore(config, self.events.append, "virtual")
-        self.model = BoardModel(board)
-        self.t = 0.0
-        self.on_send = None
-        self.core.link_up(0.0, 0.0)
-
-    def run(self, seconds: float, each_tick=None) -> None:
-        end = self.t + seconds
-        core, model = self.core, self.model
-        while self.t < end:
-            t = self.t
-            if each_tick is not None:
-                each_tick(t)
-            out = core.service(t, t)
-            if out:
-                if self.on_send is not None:
-                    self.on_send(t)
-                model.write(out, t)
-                core.sent(out, t, t)
-            data = model.read(t)
-            if data:
-                core.received(data, t, t)
-            self.t = round(t + STEP, 9)
-
-    def tx(self, since: float = 0.0) -> list:
-        return [
-            e.frame
-            for e in self.events
-            if isinstance(e, Traffic) and e.dir == "tx" and e.t >= since
-        ]
 
 
 def test_a_healthy_9600_board_never_times_out_and_polls_at_10_hz() -> None:
