@@ -161,6 +161,7 @@ class Board:
                 "sticks": list(fw.sticks.at(now)),
                 "outputs": list(fw.outputs(now)),
                 "angles": [round(a, 2) for a in fw.angles(now)],
+                "ranges": [[r.low, r.high] for r in fw.ranges],
                 "faults": dict(m.injector.faults.items()),
                 "counters": {**fw.counters, **m.injector.counters, **m.counters},
             }
@@ -276,6 +277,7 @@ def describe(status: dict[str, Any]) -> str:
     return (
         f"mode={status['mode']} outputs={join(status['outputs'])}"
         f" commanded={join(status['commanded'])} sticks={join(status['sticks'])}"
+        f" angles={','.join(f'{a:g}' for a in status['angles'])}"
         f" rc={'drift' if status['rc'] is None else join(status['rc'])}"
         f" faults={faults.replace(' ', ',') if faults else 'none'}"
         f" baud={status['baud']} requests={c['requests']} replies={c['replies']}"

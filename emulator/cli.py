@@ -15,6 +15,7 @@ from .options import (
     parse_baud,
     parse_fault,
     parse_mode,
+    parse_ranges,
     parse_rc,
     parse_seconds,
 )
@@ -83,6 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=_typed("turnaround", lambda t: parse_seconds("turnaround", t)),
         help="seconds (0.0003)",
     )
+    p.add_argument(
+        "--ranges",
+        metavar="L:H,L:H,L:H,L:H",
+        type=_typed("ranges", parse_ranges),
+        help="permitted angle of servos 1-4 in degrees (20:80 each)",
+    )
     helps = {
         "drop": "drop every Nth reply (all = a hung board)",
         "corrupt": "corrupt the checksum of every Nth reply",
@@ -101,7 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def config_from_args(args: argparse.Namespace) -> BoardConfig:
-    config = BoardConfig(mode=args.mode, baud=args.baud, turnaround=args.turnaround)
+    config = BoardConfig(
+        mode=args.mode, baud=args.baud, turnaround=args.turnaround, ranges=args.ranges
+    )
     if args.rc is not None:
         config.rc, config.rc_given = args.rc, True
     config.faults = {n: getattr(args, n) for n in FAULT_NAMES if getattr(args, n) is not None}

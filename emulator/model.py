@@ -32,6 +32,7 @@ class BoardModel:
             mode=config.mode or Mode.AUTO,
             rc=config.rc,
             idle_gap=idle_gap_for(self.baud),
+            ranges=config.ranges,
             checksum=checksum,
         )
         self.injector = FaultInjector()
@@ -44,7 +45,7 @@ class BoardModel:
         self.counters = {"rx_bytes": 0, "tx_bytes": 0, "replies": 0, "overrun": 0}
 
     def configure(self, config: BoardConfig) -> None:
-        """Apply the options `config` gives (mode, rc, faults; baud/turnaround reset the wires)."""
+        """Apply the options `config` gives (mode, rc, ranges, faults; baud resets the wires)."""
         if config.mode is not None:
             self.firmware.set_mode(config.mode)
         if config.rc_given:
@@ -56,6 +57,8 @@ class BoardModel:
             self.to_console = Wire(self.baud)
         if config.turnaround is not None:
             self.turnaround = config.turnaround
+        if config.ranges is not None:
+            self.firmware.ranges = config.ranges
         for name, value in config.faults.items():
             self.injector.set(name, value)
 

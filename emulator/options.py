@@ -10,6 +10,8 @@ import math
 from dataclasses import dataclass, field
 from urllib.parse import parse_qsl
 
+from fap_console.protocol import SERVO_COUNT, ServoRange
+
 from .faults import ALL, FAULT_NAMES, MAX_SECONDS, check_fault
 from .firmware import Mode
 from .sticks import check_rc
@@ -17,6 +19,8 @@ from .sticks import check_rc
 DEFAULT_BAUD = 9600
 DEFAULT_TURNAROUND = 0.0003
 MAX_BAUD = 4_000_000
+MAX_DEGREES = 360.0
+"""Bound on a permitted angle's ends: beyond a full turn is surely a typo."""
 
 
 class OptionError(ValueError):
@@ -33,6 +37,8 @@ class BoardConfig:
     rc_given: bool = False
     """True when `rc` was given (so a given "drift", None, differs from "not given")."""
     turnaround: float | None = None
+    ranges: tuple[ServoRange, ...] | None = None
+    """Each servo's permitted angle in degrees (default 20-80 each)."""
     faults: dict[str, int | float] = field(default_factory=dict)
 
 
@@ -82,6 +88,29 @@ def parse_rc(text: str) -> tuple[int, int, int, int] | None:
         raise OptionError(f"{e} in {text!r}") from None
 
 
+def parse_ranges(text: str) -> tuple[ServoRange, ...]:
+    """Four permitted angles "LOW:HIGH,LOW:HIGH,LOW:HIGH,LOW:HIGH" in degrees, servos 1-4."""
+    parts = text.split(",")
+    if len(parts) != SERVO_COUNT:
+        raise OptionError(
+            f"ranges: expected {SERVO_COUNT} LOW:HIGH ranges, got {len(parts)} in {text!r}"
+        )
+    return tuple(_range(part.strip()) for part in parts)
+
+
+def _range(text: str) -> ServoRange:
+    low, sep, high = text.partition(":")
+    try:
+        ends = (float(low), float(high))
+    except ValueError:
+        ends = (math.nan, math.nan)
+    if not sep or not all(math.isfinite(d) and abs(d) <= MAX_DEGREES for d in ends):
+        raise OptionError(f"ranges: expected LOW:HIGH degrees, got {text!r}")
+    if not ends[0] < ends[1]:
+        raise OptionError(f"ranges: expected LOW below HIGH, got {text!r}")
+    return ServoRange(*ends)
+
+
 def parse_fault(name: str, text: str) -> int | float:
     """A fault value: counts for drop/corrupt/garbage (drop also "all"), seconds for the rest."""
     if name not in FAULT_NAMES:
@@ -114,7 +143,7 @@ def parse_query(query: str) -> BoardConfig:
     return config
 
 
-OPTION_NAMES = ("mode", "baud", "rc", "turnaround", *FAULT_NAMES)
+OPTION_NAMES = ("mode", "baud", "rc", "turnaround", "ranges", *FAULT_NAMES)
 
 
 def apply_option(config: BoardConfig, key: str, value: str) -> None:
@@ -128,6 +157,8 @@ def apply_option(config: BoardConfig, key: str, value: str) -> None:
         config.rc_given = True
     elif key == "turnaround":
         config.turnaround = parse_seconds("turnaround", value)
+    elif key == "ranges":
+        config.ranges = parse_ranges(value)
     elif key in FAULT_NAMES:
         config.faults[key] = parse_fault(key, value)
     else:

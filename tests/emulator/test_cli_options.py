@@ -28,6 +28,7 @@ from emulator.options import OptionError
         (["--pty", "P", "--garbage", "x"], "garbage"),
         (["--pty", "P", "--split", "-0.1"], "split"),
         (["--pty", "P", "--latency", "soon"], "latency"),
+        (["--pty", "P", "--ranges", "0:90"], "argument --ranges: expected 4 LOW:HIGH ranges"),
         (["--tcp", "localhost:99999"], "argument --tcp: expected HOST:PORT"),
         (["--pty", "P", "--colour", "blue"], "--colour"),
     ],

@@ -277,3 +277,13 @@ def test_status_says_whether_a_client_has_the_device_open(
         assert exchange(p, ReadIn(1).encode(), 3) == bytes([0x04, 0x0A, 0xAA])
         assert status_field(emu, "client") == "yes"
     assert status_field(emu, "client") == "no"
+
+
+def test_ranges_from_the_command_line_show_in_status(start_emulator: Start, tmp_path: Path) -> None:
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--baud", "0", "--ranges", "20:80,20:80,0:90,20:80")
+    with serial.Serial(str(link), timeout=2) as p:
+        assert (
+            exchange(p, FastWrite((0x3A, 0, 255)).encode(), 5) == FastWrite((0x3A, 0, 255)).encode()
+        )
+    assert status_field(emu, "angles") == "33.65,20,90,20"

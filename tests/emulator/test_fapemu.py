@@ -200,6 +200,18 @@ def test_options_given_before_first_open_configure_the_board(board_name: str) ->
     assert board.status()["baud"] == 0
 
 
+def test_ranges_set_each_servos_permitted_angles(board_name: str) -> None:
+    board = emulator.get_board(board_name)
+    url = f"fapemu://{board_name}?baud=0&ranges=20:80,20:80,0:90,-45:45"
+    with serial.serial_for_url(url, timeout=1) as p:
+        assert (
+            exchange(p, FastWrite((0x3A, 255, 0)).encode(), 5) == FastWrite((0x3A, 255, 0)).encode()
+        )
+        assert exchange(p, SetServo(4, 51).encode(), 3) == SetServo(4, 51).encode()
+    assert board.angles == pytest.approx((33.65, 80.0, 0.0, -45 + 51 * 90 / 255), abs=0.01)
+    assert board.status()["ranges"] == [[20, 80], [20, 80], [0, 90], [-45, 45]]
+
+
 def test_unnamed_boards_are_private() -> None:
     with (
         serial.serial_for_url("fapemu://?baud=0", timeout=1) as a,
@@ -297,6 +309,8 @@ def test_faults_at_run_time(board_name: str) -> None:
         ("fapemu://?garbage=1.5", "garbage"),
         ("fapemu://?split=nan", "split"),
         ("fapemu://?latency=-1", "latency"),
+        ("fapemu://?ranges=20:80", "ranges"),
+        ("fapemu://?ranges=80:20,20:80,20:80,20:80", "ranges"),
         ("fapemu://?colour=blue", "colour"),
         ("fapemu://?baud=0&baud=1", "baud"),
         ("fapemu://bad name", "NAME"),

@@ -11,7 +11,15 @@ from hypothesis import strategies as st
 from emulator import Board
 from emulator.control import ControlError, Quit, handle
 from emulator.faults import ALL
-from emulator.options import OPTION_NAMES, OptionError, parse_fault, parse_query, parse_rc
+from emulator.options import (
+    OPTION_NAMES,
+    OptionError,
+    parse_fault,
+    parse_query,
+    parse_ranges,
+    parse_rc,
+)
+from fap_console.protocol import ServoRange
 
 
 def test_query_options() -> None:
@@ -20,6 +28,46 @@ def test_query_options() -> None:
     assert c.faults == {"drop": ALL, "split": 0.002}
     assert parse_query("rc=drift").rc_given and parse_query("rc=drift").rc is None
     assert parse_query("").faults == {}
+
+
+def test_ranges() -> None:
+    assert parse_ranges("20:80,20:80,0:90,20:80") == (
+        ServoRange(20, 80),
+        ServoRange(20, 80),
+        ServoRange(0, 90),
+        ServoRange(20, 80),
+    )
+    assert parse_ranges(" -45:45, 0.5:10 ,0:1,1:2")[1] == ServoRange(0.5, 10)
+    for text, message in [
+        ("20:80", "ranges: expected 4 LOW:HIGH ranges, got 1 in '20:80'"),
+        ("20:80,20:80,0:90,20", "ranges: expected LOW:HIGH degrees, got '20'"),
+        ("20:80,20:80,0:90,-400:1", "ranges: expected LOW:HIGH degrees, got '-400:1'"),
+        ("20:80,20:80,0:90,x:1", "ranges: expected LOW:HIGH degrees, got 'x:1'"),
+        ("20:80,20:80,0:90,inf:1", "ranges: expected LOW:HIGH degrees, got 'inf:1'"),
+        ("20:80,20:80,0:90,80:20", "ranges: expected LOW below HIGH, got '80:20'"),
+    ]:
+        with pytest.raises(OptionError) as info:
+            parse_ranges(text)
+        assert str(info.value) == message
+
+
+_DEGREES = st.floats(-360, 360, allow_nan=False).map(lambda x: round(x, 3))
+
+
+@given(
+    st.lists(st.tuples(_DEGREES, _DEGREES).filter(lambda r: r[0] < r[1]), min_size=4, max_size=4)
+)
+def test_ranges_round_trip(pairs: list[tuple[float, float]]) -> None:
+    text = ",".join(f"{low}:{high}" for low, high in pairs)
+    assert parse_ranges(text) == tuple(ServoRange(low, high) for low, high in pairs)
+
+
+@given(st.text(max_size=30))
+def test_ranges_parser_never_fails_any_other_way(text: str) -> None:
+    try:
+        parse_ranges(text)
+    except OptionError as e:
+        assert "\n" not in str(e) and str(e).startswith("ranges: ")
 
 
 def test_fault_values() -> None:
