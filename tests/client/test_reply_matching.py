@@ -107,6 +107,36 @@ def test_a_reply_of_the_wrong_type_does_not_consume_the_request() -> None:
     assert answers == [ServoEcho(1, 5)]
 
 
+def test_an_echo_for_a_later_request_fails_the_earlier_ones_and_matches() -> None:
+    core = ClientCore(ConsoleConfig(poll_hz=0, window=3), [].append, "t")
+    core.link_up(0.0, 0.0)
+    answers: dict[int, object] = {}
+    for v in (1, 2, 3):
+        f = SetServo(1, v)
+        core.submit(
+            Outgoing(
+                Origin.EXPLICIT, f, f.encode(), lambda r, e, v=v: answers.__setitem__(v, r or e)
+            )
+        )
+    core.sent(core.service(0.0, 0.0), 0.0, 0.0)
+    core.received(ServoEcho(1, 3).encode(), 0.01, 0.01)  # the echoes of 1 and 2 were lost
+    assert answers[3] == ServoEcho(1, 3)
+    assert isinstance(answers[1], RequestTimeout) and isinstance(answers[2], RequestTimeout)
+    assert "lost" in str(answers[1]) and not core.in_flight
+    assert core.errors == {ErrorKind.TIMEOUT: 2}
+
+
+@pytest.mark.parametrize("window", [2, 4])
+def test_a_lost_reply_in_a_window_fails_only_its_own_frame(window: int) -> None:
+    v = VirtualBench(ConsoleConfig(poll_hz=0, window=window), BoardConfig(faults={"drop": 10}))
+    frames = [SetServo(1, i) for i in range(60)]
+    outcomes = v.ask(frames)
+    failed = [i for i, o in enumerate(outcomes) if o != echo_of(frames[i])]
+    assert failed == list(range(9, 60, 10))
+    assert all(isinstance(outcomes[i], RequestTimeout) for i in failed)
+    assert ErrorKind.ECHO_MISMATCH not in v.core.errors
+
+
 # -- the same through fapemu:// -------------------------------------------------------------
 
 
@@ -127,3 +157,23 @@ def test_fapemu_late_replies_give_no_false_answers(fapemu, make_client) -> None:
     assert [true_or_timeout(f, o) for f, o in zip(frames, outcomes, strict=True)] == [True] * 4
     errors = c.snapshot().counters.errors
     assert ErrorKind.ECHO_MISMATCH not in errors and errors[ErrorKind.UNMATCHED] >= 2
+
+
+@pytest.mark.parametrize("window", [2, 4])
+def test_fapemu_drop_in_a_window_fails_only_the_dropped_frames(
+    fapemu, make_client, window: int
+) -> None:
+    c = make_client(fapemu("baud=0&drop=10").url, ConsoleConfig(poll_hz=0, window=window))
+    c.wait_for(connected, 5)
+    frames = [SetServo(1 + i % 4, i) for i in range(100)]
+    futures = [c.submit(f) for f in frames]
+    outcomes = []
+    for f in futures:
+        try:
+            outcomes.append(f.result(10))
+        except (RequestTimeout, EchoMismatch) as e:
+            outcomes.append(e)
+    failed = [i for i, o in enumerate(outcomes) if o != echo_of(frames[i])]
+    assert failed == list(range(9, 100, 10))
+    assert all(isinstance(outcomes[i], RequestTimeout) for i in failed)
+    assert ErrorKind.ECHO_MISMATCH not in c.snapshot().counters.errors
