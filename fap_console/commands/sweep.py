@@ -13,7 +13,7 @@ from typing import Any
 
 from ..config import ConsoleConfig
 from ..errors import EchoMismatch, FapError, LinkDown, RequestTimeout
-from ..protocol import ErrorReply, Reply, SetServo, echo_of
+from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from .common import (
     SIGNALS,
     CommandFailed,
@@ -74,8 +74,10 @@ class Tally:
         self.verified = 0
         self.failures: Counter[str] = Counter()
         self.timeouts_in_a_row = 0
+        self.judged = 0
 
     def judge(self, frame: SetServo, outcome: Reply | BaseException) -> None:
+        self.judged += 1
         why: str | None = None
         if isinstance(outcome, RequestTimeout):
             why = "timeout"
@@ -93,7 +95,19 @@ class Tally:
             return
         self.failures[why] += 1
         got = reply_word(outcome) if not isinstance(outcome, BaseException) else str(outcome)
-        self.out.emit({"event": "failure", "value": frame.value, "error": why, "detail": got})
+        self.out.emit(
+            {
+                "event": "failure",
+                "frame": self.judged,
+                "value": frame.value,
+                "error": why,
+                "detail": got,
+            }
+        )
+        if isinstance(outcome, ErrorReply) and outcome.code == ErrorCode.SAFETY_PILOT:
+            # The safety pilot's hands are on the sticks: the bench test is over,
+            # even if control comes back a moment later.
+            raise CommandFailed(f"safety pilot took control at frame {self.judged}: sweep stopped")
         if self.timeouts_in_a_row >= MAX_TIMEOUTS_IN_A_ROW:
             raise CommandFailed(
                 f"sweep stopped: no answer to {self.timeouts_in_a_row} frames in a row "

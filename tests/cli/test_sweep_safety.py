@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -198,3 +199,34 @@ def test_on_a_terminal_the_throttle_sweep_asks_first(answer: bytes, code: int) -
         assert err.endswith(
             b"fap-console: sweep of servo 3 (throttle) not confirmed: nothing was sent\n"
         )
+
+
+def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) -> None:
+    board = get_board(board_name)
+    took_over = threading.Event()
+
+    def take_over_then_hand_back() -> None:
+        deadline = time.monotonic() + 20
+        while board.status()["counters"]["requests"] < 20 and time.monotonic() < deadline:
+            time.sleep(0.002)  # watching another thread's progress: no event to wait on
+        board.set_mode("manual")
+        took_over.set()
+        seen = board.status()["counters"]["requests"]
+        while board.status()["counters"]["requests"] < seen + 1 and time.monotonic() < deadline:
+            time.sleep(0.002)
+        board.set_mode("auto")  # control comes back: the sweep must not carry on
+
+    pilot = threading.Thread(target=take_over_then_hand_back, daemon=True)
+    pilot.start()
+    run = cli("sweep", "--port", f"fapemu://{board_name}", "--no-record", "--servo", "1")
+    pilot.join(20)
+    assert took_over.is_set()
+    assert run.code == 1
+    line = run.error_line()
+    assert line.startswith("fap-console: safety pilot took control at frame ")
+    assert line.endswith(": sweep stopped")
+    frame = int(line.split("at frame ")[1].split(":")[0])
+    assert 20 <= frame <= 30
+    # Only the frames already queued behind the refused one, and the failsafe, went out.
+    assert board.status()["counters"]["requests"] <= frame + 4 + 1
+    assert board.commanded[0] == 128
