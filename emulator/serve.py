@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import os
 import select
 import signal
 import socket
+import struct
 import sys
+import termios
 import tty
 from collections.abc import Callable, Iterator
 from typing import TextIO
@@ -22,6 +25,8 @@ from .control import ControlError, Quit, handle
 from .linklock import LinkLock
 
 READ_CHUNK = 4096
+_TIOCGEXCL = getattr(termios, "TIOCGEXCL", 0x80045440)
+"""Linux's "is this tty exclusive?" ioctl (Python's termios lacks it before 3.12)."""
 
 
 class Stop(Exception):
@@ -129,7 +134,9 @@ class PtyTransport(Transport):
         descriptor is left, and clears that when one is opened. The pair, its raw
         termios and queued bytes survive while we hold the master.
         """
-        if not sys.platform.startswith("linux"):
+        if not sys.platform.startswith("linux") or self._exclusive() is not False:
+            # Under TIOCEXCL our reopen could fail (EBUSY unless root) and lose the
+            # keep-alive: rather not know than risk serving.
             return None
         os.close(self.slave)
         self.slave = -1
@@ -143,6 +150,14 @@ class PtyTransport(Transport):
             except OSError as e:
                 raise OSError(f"lost hold of {self.device}: {e.strerror or e}") from None
         return not hung_up
+
+    def _exclusive(self) -> bool | None:
+        """Whether the slave is in exclusive mode (TIOCEXCL, which outlives its setter)."""
+        try:
+            flag = fcntl.ioctl(self.slave, _TIOCGEXCL, b"\0" * 4)
+        except OSError:
+            return None
+        return struct.unpack("i", flag)[0] != 0
 
     def close(self) -> None:
         # Only our own link goes; one re-pointed elsewhere meanwhile is someone else's.

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import fcntl
 import os
 import signal
+import termios
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -287,3 +289,18 @@ def test_ranges_from_the_command_line_show_in_status(start_emulator: Start, tmp_
             exchange(p, FastWrite((0x3A, 0, 255)).encode(), 5) == FastWrite((0x3A, 0, 255)).encode()
         )
     assert status_field(emu, "angles") == "33.65,20,90,20"
+
+
+def test_status_on_an_exclusive_device_drops_the_client_field_and_keeps_serving(
+    start_emulator: Start, tmp_path: Path
+) -> None:
+    """TIOCEXCL would make the probe's reopen fail (EBUSY for non-root): do not probe."""
+    link = tmp_path / "board"
+    emu = serve_pty(start_emulator, link, "--baud", "0")
+    with serial.Serial(str(link), timeout=2) as p:
+        fcntl.ioctl(p.fd, termios.TIOCEXCL)
+        status = emu.control("status")
+        assert status.startswith("status mode=auto") and "client=" not in status
+        assert exchange(p, ReadIn(0).encode(), 3) == bytes([0x04, 0, 0xAA])
+        fcntl.ioctl(p.fd, termios.TIOCNXCL)
+        assert status_field(emu, "client") == "yes"
