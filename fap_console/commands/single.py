@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 from typing import Any
 
 from ..config import ConsoleConfig
+from ..errors import RequestTimeout
 from ..protocol import (
     SERVO_COUNT,
     ErrorReply,
@@ -37,14 +39,27 @@ def _write(
     args: argparse.Namespace, config: ConsoleConfig, out: Output, frame: SetServo | FastWrite
 ) -> int:
     """Send one write, demand its exact echo (an explicit command is its own intent: no arming)."""
-    with open_client(args, config, out) as client:
-        reply = client.request(frame)
-        rtt = _rtt_ms(client)
     servos = [frame.servo] if isinstance(frame, SetServo) else [1, 2, 3]
     values = [frame.value] if isinstance(frame, SetServo) else list(frame.values)
+    what = ", ".join(
+        f"{servo_name(config, s)} to {value_text(config, s, v)}"
+        for s, v in zip(servos, values, strict=True)
+    )
+    port = resolve_port(args, config)
+    with open_client(args, config, out) as client:
+        try:
+            reply = client.request(frame)
+        except RequestTimeout as e:
+            # No echo is not "not done": the command may have reached the board
+            # and only its echo been lost or garbled on the way back.
+            raise CommandFailed(
+                f"set {what}: {e}; it may still have taken effect: "
+                f"check with: fap-console read --port {shlex.quote(port)}"
+            ) from None
+        rtt = _rtt_ms(client)
     record: dict[str, Any] = {
         "command": args.command,
-        "port": resolve_port(args, config),
+        "port": port,
         "servos": servos,
         "names": [config.servos[s - 1].name for s in servos],
         "values": values,
@@ -53,10 +68,6 @@ def _write(
         "reply": reply.encode().hex(),
         "rtt_ms": rtt,
     }
-    what = ", ".join(
-        f"{servo_name(config, s)} to {value_text(config, s, v)}"
-        for s, v in zip(servos, values, strict=True)
-    )
     if isinstance(reply, ErrorReply):
         out.emit({**record, "ok": False, "error": reply.label, "code": reply.code})
         raise _refused(reply, f"set {what}")

@@ -45,6 +45,23 @@ def test_a_silent_board_is_reported_within_a_second(cli) -> None:
     assert "no answer" in run.error_line()
 
 
+@pytest.mark.parametrize("fault", ["drop=all", "corrupt=1"])
+@pytest.mark.parametrize("command", [["send", "3", "200"], ["fast-write", "1", "2", "3"]])
+def test_a_write_without_its_echo_says_it_may_still_have_taken_effect(
+    cli, fault: str, command: list[str]
+) -> None:
+    url = f"fapemu://?baud=0&{fault}"
+    run = cli(command[0], "--port", url, "--no-record", *command[1:])
+    assert run.code == 1
+    line = run.error_line()
+    # The board may have obeyed and only the echo been lost or garbled: say so,
+    # and say how to find out.
+    assert "no answer" in line or "checksum" in line, line
+    assert line.endswith(
+        f"it may still have taken effect: check with: fap-console read --port '{url}'"
+    )
+
+
 def test_an_unwritable_capture_file_is_one_line(cli, tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
