@@ -34,10 +34,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from .config import ConsoleConfig
-from .errors import EchoMismatch, FapError, LinkDown, RequestTimeout
+from .errors import CorruptReply, EchoMismatch, FapError, LinkDown, RequestTimeout
 from .events import ArmChanged, ClientEvent, ControlChanged, LinkChanged, Problem, Traffic
 from .protocol import (
     SERVO_COUNT,
+    Command,
     ErrorCode,
     ErrorReply,
     FastRead,
@@ -54,6 +55,7 @@ from .protocol import (
     SetServo,
     Skipped,
     echo_of,
+    frame_length,
 )
 from .scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
 from .state import (
@@ -166,6 +168,25 @@ class _Pending:
     out: Outgoing
     sent_at: float
     deadline: float
+    skipped: int = 0
+    """Bytes that came while this was the oldest request and made no frame."""
+    skipped_head: bytes = b""
+    """The first SKIPPED_SHOWN of them, for the message."""
+
+
+SKIPPED_SHOWN = 16
+"""Skipped bytes quoted in a corrupted-reply message."""
+
+
+def _corruption(p: _Pending) -> str:
+    """What the bytes that came instead of `p`'s reply were, in words."""
+    data = p.skipped_head
+    shown = data.hex(" ") + (" ..." if p.skipped > len(data) else "")
+    for i, b in enumerate(data):
+        if (b <= Command.FAST_READ or b == Command.ERROR) and len(data) - i >= frame_length(b):
+            return f"the reply had a bad checksum ({shown})"
+    n = p.skipped
+    return f"{n} byte{'s' if n != 1 else ''} came but made no frame ({shown})"
 
 
 class ClientCore:
@@ -473,9 +494,16 @@ class ClientCore:
         self._emit(Problem(wall, kind, message))
         self._changed()
 
-    def _garbage(self, wall: float, data: bytes) -> None:
+    def _garbage(self, wall: float, data: bytes, during: _Pending | None = None) -> None:
+        """Count skipped bytes; they came while `during` (default: the oldest request) waited."""
         # Counted in bytes: "skipped garbage: 17" says how much of the stream was lost.
         self._count(ErrorKind.GARBAGE, len(data))
+        p = during if during is not None else (self.in_flight[0] if self.in_flight else None)
+        if p is not None:
+            room = SKIPPED_SHOWN - len(p.skipped_head)
+            p.skipped += len(data)
+            if room > 0:
+                p.skipped_head += data[:room]
         self._emit(Traffic(wall, "rx", data, Skipped(data)))
         self._emit(Problem(wall, ErrorKind.GARBAGE, f"skipped {len(data)} bytes: {data.hex(' ')}"))
 
@@ -596,20 +624,20 @@ class ClientCore:
     def _expire(self, now: float, wall: float) -> None:
         while self.in_flight and self.in_flight[0].deadline <= now:
             p = self.in_flight.popleft()
-            what = describe(p.out.frame, p.out.data)
-            ms = (p.deadline - p.sent_at) * 1000
-            message = f"no answer to {what} within {ms:.0f} ms"
-            self._problem(wall, ErrorKind.TIMEOUT, message)
             if not self.in_flight:
                 # Whatever part of a reply came in is stale now: start the next
                 # exchange clean. (With requests still in flight it may be theirs.)
                 for ev in self._decoder.flush():
-                    self._garbage(wall, ev.data)  # type: ignore[union-attr]
+                    self._garbage(wall, ev.data, p)  # type: ignore[union-attr]
+            ms = (p.deadline - p.sent_at) * 1000
+            self._unanswered(p, wall, f" within {ms:.0f} ms")
             # Its reply may still come: hold the next request until the line is quiet.
             if self._last_expiry is None:
                 self._episode_start = now
             self._guard_from = self._last_expiry = now
             self._sync_due = p.out.origin is not Origin.SYNC
+            if p.skipped:
+                continue  # the board answered (badly): not a silent board, no late reply
             self._expired.append((p.out.frame, now))
             self._timeouts_in_row += 1
             if self._timeouts_in_row >= NO_RESPONSE_AFTER and self.link is LinkState.CONNECTED:
@@ -618,7 +646,29 @@ class ClientCore:
                     LinkState.NO_RESPONSE,
                     f"the board does not answer ({self._timeouts_in_row} timeouts in a row)",
                 )
-            self._resolve(p.out, None, RequestTimeout(f"{message}: {self.port}"))
+
+    def _unanswered(self, p: _Pending, wall: float, within: str = "") -> None:
+        """End `p` without a valid reply: none came in time (`within`), or it was lost.
+
+        Bytes that came but made no frame make it a corrupted reply, not a timeout.
+        A write may still take effect (it may have reached the board), and the
+        message says so.
+        """
+        what = describe(p.out.frame, p.out.data)
+        effect = "; the command may still take effect" if _is_write(p.out.frame) else ""
+        if p.skipped:
+            head, why = f"no valid answer to {what}{within}", _corruption(p)
+            self._problem(wall, ErrorKind.CORRUPT_REPLY, f"{head}: {why}")
+            error: RequestTimeout = CorruptReply(f"{head} from {self.port}: {why}{effect}")
+        elif within:
+            message = f"no answer to {what}{within}: no reply"
+            self._problem(wall, ErrorKind.TIMEOUT, message)
+            error = RequestTimeout(f"{message} from {self.port}{effect}")
+        else:
+            why = "its reply was lost (the board answered the next request)"
+            self._problem(wall, ErrorKind.TIMEOUT, f"no answer to {what}: {why}")
+            error = RequestTimeout(f"no answer to {what} from {self.port}: {why}{effect}")
+        self._resolve(p.out, None, error)
 
     def _answer(self, reply: Reply, now: float, wall: float, guarding: bool) -> None:
         """Match a decoded reply to the request it answers, if any (module docstring)."""
@@ -703,10 +753,7 @@ class ClientCore:
 
     def _lost(self, p: _Pending, wall: float) -> None:
         """`p`'s reply never came: the board has already answered a later request."""
-        what = describe(p.out.frame, p.out.data)
-        message = f"no answer to {what}: its reply was lost (the board answered the next request)"
-        self._problem(wall, ErrorKind.TIMEOUT, message)
-        self._resolve(p.out, None, RequestTimeout(f"{message}: {self.port}"))
+        self._unanswered(p, wall)
 
     def _match(self, p: _Pending, reply: Reply, now: float, wall: float) -> None:
         """`reply` answers `p` (already taken out of the window)."""

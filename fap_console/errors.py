@@ -24,6 +24,13 @@ class RequestTimeout(FapError):
     """The board (or a state the caller waited for) did not answer in time."""
 
 
+class CorruptReply(RequestTimeout):
+    """The board answered in time, but with bytes that made no valid frame (a bad checksum).
+
+    A RequestTimeout, so callers that treat "no valid answer" alike need no change.
+    """
+
+
 class EchoMismatch(FapError):
     """The board echoed something other than what was sent."""
 

@@ -12,7 +12,7 @@ import pytest
 from benches import connected
 
 from fap_console.config import ConsoleConfig
-from fap_console.errors import EchoMismatch, RequestTimeout
+from fap_console.errors import CorruptReply, EchoMismatch, RequestTimeout
 from fap_console.events import Problem
 from fap_console.protocol import ReadIn, ReadInReply, RequestDecoder, ServoEcho, SetServo
 from fap_console.state import ErrorKind, LinkState
@@ -127,8 +127,63 @@ def test_after_a_corrupted_reply_the_next_exchange_starts_clean(fapemu, make_cli
             results.append(None)
     assert results == [ServoEcho(1, 0), None, ServoEcho(1, 2), None]
     errors = c.snapshot().counters.errors
-    assert errors[ErrorKind.TIMEOUT] == 2 and errors[ErrorKind.GARBAGE] == 6
+    assert errors[ErrorKind.CORRUPT_REPLY] == 2 and errors[ErrorKind.GARBAGE] == 6
     assert ErrorKind.ECHO_MISMATCH not in errors and ErrorKind.UNMATCHED not in errors
+
+
+def test_a_reply_with_a_bad_checksum_is_reported_as_such(fapemu, make_client) -> None:
+    c = make_client(fapemu("corrupt=2").url)
+    c.wait_for(connected, 5)
+    assert c.request(ReadIn(0)) == ReadInReply(0)
+    with pytest.raises(CorruptReply) as e:
+        c.request(SetServo(1, 7))
+    msg = str(e.value)
+    assert "reply had a bad checksum (00 07 55)" in msg and "\n" not in msg
+    assert "may still take effect" in msg  # it was a write
+    assert isinstance(e.value, RequestTimeout)  # callers that catch timeouts still do
+    errors = c.snapshot().counters.errors
+    assert errors[ErrorKind.CORRUPT_REPLY] == 1 and ErrorKind.TIMEOUT not in errors
+    assert c.snapshot().link is LinkState.CONNECTED  # the board is answering
+    _, events = c.events_since(0)
+    assert any(
+        isinstance(ev, Problem)
+        and ev.kind is ErrorKind.CORRUPT_REPLY
+        and "bad checksum" in ev.message
+        for ev in events
+    )
+
+
+def test_a_timeout_says_no_reply_and_a_write_may_still_take_effect(fapemu, make_client) -> None:
+    c = make_client(fapemu("drop=all").url)
+    c.wait_for(connected, 5)
+    with pytest.raises(RequestTimeout) as e:
+        c.request(SetServo(2, 9))
+    assert "no reply" in str(e.value) and "may still take effect" in str(e.value)
+    with pytest.raises(RequestTimeout) as e:
+        c.request(ReadIn(1))
+    assert "no reply" in str(e.value) and "take effect" not in str(e.value)
+    assert not isinstance(e.value, CorruptReply)
+
+
+@pytest.mark.parametrize("window", [1, 2])
+def test_corrupted_replies_in_a_stream_fail_only_their_frames(
+    fapemu, make_client, window: int
+) -> None:
+    c = make_client(fapemu("baud=0&corrupt=10").url, ConsoleConfig(poll_hz=0, window=window))
+    c.wait_for(connected, 5)
+    frames = [SetServo(1, i) for i in range(40)]
+    futures = [c.submit(f) for f in frames]
+    outcomes = []
+    for f in futures:
+        try:
+            outcomes.append(f.result(10))
+        except RequestTimeout as e:
+            outcomes.append(e)
+    failed = [i for i, o in enumerate(outcomes) if o != ServoEcho(1, i)]
+    assert failed == [9, 19, 29, 39]
+    assert all(isinstance(outcomes[i], CorruptReply) for i in failed)
+    errors = c.snapshot().counters.errors
+    assert errors[ErrorKind.CORRUPT_REPLY] == 4 and ErrorKind.TIMEOUT not in errors
 
 
 def test_split_replies_are_reassembled(bench_split_url: str, make_client) -> None:
