@@ -2,13 +2,15 @@
 
 A line is `{"t": <unix seconds>, "dir": "tx"|"rx", "hex": "003aaa"}` plus any
 extra keys. The writer flushes each line as it is written, so a crash or a
-`kill -9` loses at most the line being written; the reader reports a bad line
-by file and line number, in one line.
+`kill -9` loses at most the line being written, and creates the file with its
+first line, so a run that never talked to a board (a bad port) leaves no
+empty file behind; the reader reports a bad line by file and line number.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
@@ -63,32 +65,47 @@ def encode_record(t: float, direction: Direction, data: bytes, **extra: Any) -> 
 
 
 class CaptureWriter:
-    """Appends capture records to a file, one flushed line each; thread-safe."""
+    """Appends capture records to a file, one flushed line each; thread-safe.
+
+    The directory is made and checked at once (CaptureError, one line); the
+    file itself is created by the first record.
+    """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            # Line buffering: every record reaches the OS as soon as it is written.
-            self._file: IO[str] | None = open(  # noqa: SIM115 - closed in close()
-                self.path, "a", encoding="utf-8", buffering=1
-            )
+            if self.path.is_dir():
+                raise IsADirectoryError(errno.EISDIR, "is a directory")
+            target = self.path if self.path.exists() else self.path.parent
+            if not os.access(target, os.W_OK):
+                raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
         except OSError as e:
-            raise CaptureError(
-                f"cannot write capture file {self.path}: {e.strerror or e}; "
-                "name another with --record FILE or turn capture off with --no-record"
-            ) from None
+            raise self._error(e) from None
         self._lock = threading.Lock()
+        self._file: IO[str] | None = None
+        self._closed = False
         self.failed: str | None = None
         """Why writing stopped (disk full, ...), or None while all is well."""
+
+    def _error(self, e: OSError) -> CaptureError:
+        return CaptureError(
+            f"cannot write capture file {self.path}: {e.strerror or e}; "
+            "name another with --record FILE or turn capture off with --no-record"
+        )
 
     def write(self, t: float, direction: Direction, data: bytes, **extra: Any) -> None:
         """Append one record; a write failure stops the capture instead of raising."""
         line = encode_record(t, direction, data, **extra) + "\n"
         with self._lock:
-            if self._file is None:
+            if self._closed:
                 return
             try:
+                if self._file is None:
+                    # Line buffering: every record reaches the OS as soon as it is written.
+                    self._file = open(  # noqa: SIM115 - closed in close()
+                        self.path, "a", encoding="utf-8", buffering=1
+                    )
                 self._file.write(line)
             except OSError as e:
                 self.failed = f"capture stopped: cannot write {self.path}: {e.strerror or e}"
@@ -99,6 +116,7 @@ class CaptureWriter:
             self._close_locked()
 
     def _close_locked(self) -> None:
+        self._closed = True
         if self._file is not None:
             with contextlib.suppress(OSError):
                 self._file.close()

@@ -36,7 +36,8 @@ def test_every_record_written_is_read_back_in_order(tmp_path_factory, recs) -> N
     for t, d, data in recs:
         w.write(t, d, data)
     w.close()
-    got = [(r.t, r.dir, r.data) for r in read_capture(path)]
+    assert path.exists() == bool(recs)  # created by the first record
+    got = [(r.t, r.dir, r.data) for r in read_capture(path)] if recs else []
     assert got == [(round(t, 6), d, data) for t, d, data in recs]
 
 
@@ -104,3 +105,40 @@ def test_default_place_is_under_xdg_state_home(_isolated_state_dir: Path) -> Non
 def test_relative_xdg_state_home_is_ignored(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_STATE_HOME", "relative/dir")
     assert captures_dir() == Path.home() / ".local" / "state" / "fap-console" / "captures"
+
+
+def test_the_file_is_created_on_the_first_record_only(tmp_path: Path) -> None:
+    path = tmp_path / "sub" / "c.jsonl"
+    w = CaptureWriter(path)
+    assert path.parent.is_dir() and not path.exists()
+    w.write(1.0, "rx", b"\xff")
+    assert path.exists()
+    w.close()
+    w2 = CaptureWriter(tmp_path / "never.jsonl")
+    w2.close()
+    assert not (tmp_path / "never.jsonl").exists()
+
+
+def test_a_directory_is_not_a_capture_file(tmp_path: Path) -> None:
+    with pytest.raises(CaptureError, match="is a directory"):
+        CaptureWriter(tmp_path)
+
+
+@pytest.mark.parametrize("port", ["nosuch://x", "/nonexistent/ttyUSB9", "{tmp}"])
+def test_a_run_that_never_opens_its_port_leaves_no_capture(
+    tmp_path: Path, _isolated_state_dir: Path, port: str
+) -> None:
+    from fap_console.client import BoardClient
+    from fap_console.config import ConsoleConfig
+    from fap_console.state import LinkState
+
+    port = port.format(tmp=tmp_path)  # a directory is no serial port
+    client = BoardClient(port, ConsoleConfig(poll_hz=0), reconnect=False)
+    client.start()
+    try:
+        client.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    finally:
+        client.close()
+    assert client.capture_path is not None
+    assert not client.capture_path.exists()
+    assert list(captures_dir().glob("*")) == []
