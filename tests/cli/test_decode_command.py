@@ -20,6 +20,7 @@ def capture(path: Path, records: list[tuple[float, str, str]]) -> Path:
     for t, direction, hexdata in records:
         writer.write(T0 + t, direction, bytes.fromhex(hexdata))  # type: ignore[arg-type]
     writer.close()
+    path.touch()  # the writer creates the file with its first record; keep empty captures
     return path
 
 
