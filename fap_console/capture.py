@@ -2,9 +2,10 @@
 
 A line is `{"t": <unix seconds>, "dir": "tx"|"rx", "hex": "003aaa"}` plus any
 extra keys. The writer flushes each line as it is written, so a crash or a
-`kill -9` loses at most the line being written, and creates the file with its
-first line, so a run that never talked to a board (a bad port) leaves no
-empty file behind; the reader reports a bad line by file and line number.
+`kill -9` loses at most the line being written; a lazy writer (the client's)
+creates the file with its first line, so a run that never talked to a board
+(a bad port) leaves no empty file behind. The reader reports a bad line by
+file and line number.
 """
 
 from __future__ import annotations
@@ -67,12 +68,13 @@ def encode_record(t: float, direction: Direction, data: bytes, **extra: Any) -> 
 class CaptureWriter:
     """Appends capture records to a file, one flushed line each; thread-safe.
 
-    The directory is made and checked at once (CaptureError, one line); the
-    file itself is created by the first record.
+    The directory is made and checked at once (CaptureError, one line). The
+    file is opened at once too, or with `lazy=True` by the first record.
     """
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], *, lazy: bool = False) -> None:
         self.path = Path(path)
+        self._file: IO[str] | None = None
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             if self.path.is_dir():
@@ -80,13 +82,18 @@ class CaptureWriter:
             target = self.path if self.path.exists() else self.path.parent
             if not os.access(target, os.W_OK):
                 raise PermissionError(errno.EACCES, os.strerror(errno.EACCES))
+            if not lazy:
+                self._file = self._open()
         except OSError as e:
             raise self._error(e) from None
         self._lock = threading.Lock()
-        self._file: IO[str] | None = None
         self._closed = False
         self.failed: str | None = None
         """Why writing stopped (disk full, ...), or None while all is well."""
+
+    def _open(self) -> IO[str]:
+        # Line buffering: every record reaches the OS as soon as it is written.
+        return open(self.path, "a", encoding="utf-8", buffering=1)  # noqa: SIM115 - close()
 
     def _error(self, e: OSError) -> CaptureError:
         return CaptureError(
@@ -102,10 +109,7 @@ class CaptureWriter:
                 return
             try:
                 if self._file is None:
-                    # Line buffering: every record reaches the OS as soon as it is written.
-                    self._file = open(  # noqa: SIM115 - closed in close()
-                        self.path, "a", encoding="utf-8", buffering=1
-                    )
+                    self._file = self._open()
                 self._file.write(line)
             except OSError as e:
                 self.failed = f"capture stopped: cannot write {self.path}: {e.strerror or e}"

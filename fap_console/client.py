@@ -92,7 +92,8 @@ class BoardClient:
             if self._started:
                 return
             if self._capture_path is not None:
-                self._capture = CaptureWriter(self._capture_path)
+                # Lazy: a run whose port never opens leaves no empty file behind.
+                self._capture = CaptureWriter(self._capture_path, lazy=True)
             self._started = True
         _live_clients.add(self)
         self._link.start()

@@ -36,8 +36,7 @@ def test_every_record_written_is_read_back_in_order(tmp_path_factory, recs) -> N
     for t, d, data in recs:
         w.write(t, d, data)
     w.close()
-    assert path.exists() == bool(recs)  # created by the first record
-    got = [(r.t, r.dir, r.data) for r in read_capture(path)] if recs else []
+    got = [(r.t, r.dir, r.data) for r in read_capture(path)]
     assert got == [(round(t, 6), d, data) for t, d, data in recs]
 
 
@@ -107,21 +106,23 @@ def test_relative_xdg_state_home_is_ignored(monkeypatch: pytest.MonkeyPatch) -> 
     assert captures_dir() == Path.home() / ".local" / "state" / "fap-console" / "captures"
 
 
-def test_the_file_is_created_on_the_first_record_only(tmp_path: Path) -> None:
+def test_a_lazy_writer_creates_the_file_with_its_first_record(tmp_path: Path) -> None:
     path = tmp_path / "sub" / "c.jsonl"
-    w = CaptureWriter(path)
+    w = CaptureWriter(path, lazy=True)
     assert path.parent.is_dir() and not path.exists()
     w.write(1.0, "rx", b"\xff")
-    assert path.exists()
+    assert [r.data for r in read_capture(path)] == [b"\xff"]
     w.close()
-    w2 = CaptureWriter(tmp_path / "never.jsonl")
-    w2.close()
+    CaptureWriter(tmp_path / "never.jsonl", lazy=True).close()
     assert not (tmp_path / "never.jsonl").exists()
+    CaptureWriter(tmp_path / "eager.jsonl").close()
+    assert (tmp_path / "eager.jsonl").read_text() == ""  # not lazy: made at once
 
 
 def test_a_directory_is_not_a_capture_file(tmp_path: Path) -> None:
-    with pytest.raises(CaptureError, match="is a directory"):
-        CaptureWriter(tmp_path)
+    for lazy in (False, True):
+        with pytest.raises(CaptureError, match="is a directory"):
+            CaptureWriter(tmp_path, lazy=lazy)
 
 
 @pytest.mark.parametrize("port", ["nosuch://x", "/nonexistent/ttyUSB9", "{tmp}"])
