@@ -58,7 +58,10 @@ class BoardClient:
         wall_clock: Callable[[], float] = time.time,
         record: Record = None,
         reconnect: bool = True,
+        polling: bool | None = None,
     ) -> None:
+        """`polling` None: read-back polling on when `config.poll_hz` > 0; False: start
+        with it off (nothing but what the caller asks goes out); `set_polling` later."""
         self.port = port
         self.config = config
         self._clock = clock
@@ -68,7 +71,7 @@ class BoardClient:
         self._cond = threading.Condition(self._lock)
         self._events: deque[ClientEvent] = deque(maxlen=EVENT_HISTORY)
         self._event_count = 0
-        self._core = ClientCore(config, self._emit, port)
+        self._core = ClientCore(config, self._emit, port, polling=polling)
         self._snap: Snapshot | None = None
         if record is False:
             self._capture_path: Path | None = None

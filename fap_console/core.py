@@ -197,6 +197,7 @@ class ClientCore:
         config: ConsoleConfig,
         emit: Callable[[ClientEvent], None],
         port: str = "",
+        polling: bool | None = None,
     ) -> None:
         self.config = config
         self.port = port
@@ -212,7 +213,7 @@ class ClientCore:
         # What a read-back should show in AUTO: the last echo, or the value
         # adopted on return to AUTO. Probes re-send it, so they never move a servo.
         self._expected: list[int | None] = [None] * SERVO_COUNT
-        self.polling = config.poll_hz > 0
+        self.polling = config.poll_hz > 0 if polling is None else polling
         self.fast_write = False
         self.sched = Scheduler()
         self.in_flight: deque[_Pending] = deque()
