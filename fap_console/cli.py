@@ -8,6 +8,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import traceback
@@ -18,6 +19,7 @@ from typing import TYPE_CHECKING, NoReturn
 from .commands.args import at_least, port_url, seconds, servo_number, servo_value
 
 if TYPE_CHECKING:
+    from .commands.common import Output
     from .config import ConsoleConfig
 
 PROG = "fap-console"
@@ -28,11 +30,19 @@ EXIT_INTERRUPTED = 130
 MAX_WINDOW = 8  # same bound as a config file's `window`
 
 
+class _UsageExit(SystemExit):
+    """argparse found a usage error; `message` is the one line to print."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(EXIT_USAGE)
+        self.message = message
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line (with where to look), not usage + error."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_USAGE, f"{self.prog}: {message} (see '{self.prog} --help')\n")
+        raise _UsageExit(f"{self.prog}: {message} (see '{self.prog} --help')")
 
 
 def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
@@ -182,38 +192,50 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     return 0
 
 
-def _run(args: argparse.Namespace) -> int:
-    from .commands.common import Output
-
+def _run(args: argparse.Namespace, out: Output) -> int:
     config = _config(args)
     if args.command is None:
         return _tui(args, config)
-    out = Output(json_mode=getattr(args, "json", False))
     return _runner(args.command)(args, config, out)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
+    from .commands.common import Output
+
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    debug = "--debug" in (sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    # Until the arguments are parsed, a usage error is answered in JSON if asked for.
+    out = Output(json_mode="--json" in argv)
+    command = next((a for a in argv if a in _COMMANDS), None)
     try:
         args = parser.parse_args(argv)
+        command = args.command
+        out = Output(json_mode=bool(getattr(args, "json", False)))
         if args.debug:
             import logging
 
             logging.basicConfig(
                 level=logging.DEBUG, format="%(relativeCreated)8.1f %(name)s %(message)s"
             )
-        return _run(args)
+        return _run(args, out)
+    except _UsageExit as e:
+        _fail(e.message, debug=False, prefix=False)
+        _json_failure(out, command, e.message)
+        return EXIT_USAGE
     except SystemExit as e:
-        # argparse exits 0 (--help) or 2 (usage); the client's SIGTERM/SIGHUP
-        # handler exits 128 + N after closing the port (failsafe first if armed).
+        # argparse exits 0 for --help; the SIGTERM/SIGHUP handlers exit 128 + N
+        # once the command's cleanup (a sweep's failsafe, closing the port) ran.
         code = e.code if isinstance(e.code, int) else EXIT_USAGE
         if code > 128:
-            _fail(f"stopped by {_signal_name(code - 128)}", debug=False)
+            message = f"stopped by {_signal_name(code - 128)}"
+            _fail(message, debug=False)
+            _json_failure(out, command, message)
         return code
     except KeyboardInterrupt:
         _fail("interrupted", debug)
+        _json_failure(out, command, "interrupted")
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (`| head`): not an error worth a message.
@@ -224,19 +246,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .errors import FapError
 
         if isinstance(e, UsageError):
-            _fail(str(e), debug)
-            return EXIT_USAGE
-        if isinstance(e, FapError):
-            _fail(str(e), debug)
-            return EXIT_FAILURE
-        _fail(f"internal error: {type(e).__name__}: {e} (rerun with --debug for details)", debug)
-        return EXIT_FAILURE
+            code, message = EXIT_USAGE, str(e)
+        elif isinstance(e, FapError):
+            code, message = EXIT_FAILURE, str(e)
+        else:
+            code = EXIT_FAILURE
+            message = f"internal error: {type(e).__name__}: {e} (rerun with --debug for details)"
+        _fail(message, debug)
+        _json_failure(out, command, message)
+        return code
 
 
-def _fail(message: str, debug: bool) -> None:
+def _json_failure(out: Output, command: str | None, message: str) -> None:
+    """With --json, every failure ends in one object: the command's own fields, ok, error."""
+    if not out.json or out.finished:
+        return
+    with contextlib.suppress(OSError, ValueError):
+        out.result({"command": command, **(out.partial or {}), "ok": False, "error": message})
+
+
+def _fail(message: str, debug: bool, prefix: bool = True) -> None:
     if debug:
         traceback.print_exc()
-    sys.stderr.write(f"{PROG}: {message}\n")
+    sys.stderr.write(f"{PROG}: {message}\n" if prefix else f"{message}\n")
     sys.stderr.flush()
 
 

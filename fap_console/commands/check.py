@@ -222,16 +222,17 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 "seconds": round(r.seconds, 6),
             }
         )
-    out.emit(
-        {
-            "command": "check",
-            "port": port,
-            "mode": test.mode,
-            "passed": passed,
-            "failed": failed,
-            "ok": failed == 0,
-        }
-    )
+    summary = {
+        "command": "check",
+        "port": port,
+        "mode": test.mode,
+        "passed": passed,
+        "failed": failed,
+    }
+    if failed == 0 and test.link_down is None:
+        out.result({**summary, "ok": True})
+    else:
+        out.partial = summary
     if not out.json:
         from rich import box
         from rich.table import Table

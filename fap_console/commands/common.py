@@ -43,6 +43,16 @@ class Output:
         self.out = out if out is not None else sys.stdout
         self.err = err if err is not None else sys.stderr
         self._console: Console | None = None
+        self.partial: dict[str, Any] | None = None
+        """The command's fields for its final object should it fail: the entry point
+        adds "ok": false and "error" (the same line as on stderr) and prints it."""
+        self.finished = False
+        """The command's final object (see `result`) is out."""
+
+    def result(self, obj: dict[str, Any]) -> None:
+        """The command's final JSON object (only with --json); at most one per run."""
+        self.emit(obj)
+        self.finished = True
 
     def emit(self, obj: dict[str, Any]) -> None:
         """One JSON object on one line (only with --json)."""

@@ -159,7 +159,10 @@ class Decoding:
             "gaps": self.gaps,
             "bad_lines": self.bad,
         }
-        self.out.emit(summary)
+        if self.bad:
+            self.out.partial = summary
+        else:
+            self.out.result({**summary, "ok": True})
         errors = ", ".join(f"{k} x{n}" for k, n in sorted(self.errors.items())) or "none"
         self.out.line(
             f"summary: {duration:.3f} s, {self.frames['tx']} frames tx, {self.frames['rx']} rx; "

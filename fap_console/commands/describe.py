@@ -74,12 +74,45 @@ def describe(frame: FrameEvent, config: ConsoleConfig, request: object = None) -
     return repr(frame)
 
 
+def frame_hex(data: bytes) -> str:
+    """Bytes as the board spec writes them, for messages: "00 28 AA"."""
+    return data.hex(" ").upper()
+
+
 def reply_word(frame: object) -> str:
-    """A short name for what came back, for tables: "echo 00 80 aa", "safety pilot (0xFE)"."""
+    """What came back, in words and bytes: "echo of servo 1 = 40 (00 28 AA)"."""
     if isinstance(frame, ErrorReply):
-        return frame.label
-    if isinstance(frame, ServoEcho | FastWriteEcho):
-        return f"echo {hexs(frame.encode())}"
-    if isinstance(frame, ReadInReply | FastReadReply):
-        return f"reply {hexs(frame.encode())}"
-    return repr(frame)
+        return f"{frame.label} ({frame_hex(frame.encode())})"
+    if isinstance(frame, ServoEcho):
+        return f"echo of servo {frame.servo} = {frame.value} ({frame_hex(frame.encode())})"
+    if isinstance(frame, FastWriteEcho):
+        values = ", ".join(map(str, frame.values))
+        return f"fast write echo {values} ({frame_hex(frame.encode())})"
+    if isinstance(frame, ReadInReply):
+        return f"read reply {frame.value} ({frame_hex(frame.encode())})"
+    if isinstance(frame, FastReadReply):
+        values = ", ".join(map(str, frame.values))
+        return f"fast read reply {values} ({frame_hex(frame.encode())})"
+    return "an unexpected frame"
+
+
+def request_word(frame: object) -> str:
+    """A request in words and bytes: "servo 1 = 128 (00 80 AA)"."""
+    if isinstance(frame, SetServo):
+        text = f"servo {frame.servo} = {frame.value}"
+    elif isinstance(frame, FastWrite):
+        text = "fast write " + ", ".join(map(str, frame.values))
+    elif isinstance(frame, ReadIn):
+        text = f"read servo {frame.servo}"
+    elif isinstance(frame, FastRead):
+        text = "fast read"
+    else:
+        return "a request"
+    return f"{text} ({frame_hex(frame.encode())})"
+
+
+def mismatch_text(error: object) -> str:
+    """An EchoMismatch in words, never class names: "sent ..., the board echoed ..."."""
+    sent = getattr(error, "sent", None)
+    received = getattr(error, "received", None)
+    return f"sent {request_word(sent)}, the board echoed {reply_word(received)}"

@@ -7,7 +7,7 @@ import shlex
 from typing import Any
 
 from ..config import ConsoleConfig
-from ..errors import RequestTimeout
+from ..errors import EchoMismatch, RequestTimeout
 from ..protocol import (
     SERVO_COUNT,
     ErrorReply,
@@ -22,7 +22,7 @@ from ..protocol import (
     echo_of,
 )
 from .common import CommandFailed, Output, open_client, resolve_port
-from .describe import angle, hexs, reply_word, servo_name, value_text
+from .describe import angle, frame_hex, mismatch_text, reply_word, servo_name, value_text
 
 
 def _rtt_ms(client: Any) -> float | None:
@@ -46,6 +46,18 @@ def _write(
         for s, v in zip(servos, values, strict=True)
     )
     port = resolve_port(args, config)
+    record: dict[str, Any] = {
+        "command": args.command,
+        "port": port,
+        "servos": servos,
+        "names": [config.servos[s - 1].name for s in servos],
+        "values": values,
+        "angles": [angle(config, s, v) for s, v in zip(servos, values, strict=True)],
+        "sent": frame.encode().hex(),
+        "reply": None,
+        "rtt_ms": None,
+    }
+    out.partial = record
     with open_client(args, config, out) as client:
         try:
             reply = client.request(frame)
@@ -56,28 +68,21 @@ def _write(
                 f"set {what}: {e}; it may still have taken effect: "
                 f"check with: fap-console read --port {shlex.quote(port)}"
             ) from None
-        rtt = _rtt_ms(client)
-    record: dict[str, Any] = {
-        "command": args.command,
-        "port": port,
-        "servos": servos,
-        "names": [config.servos[s - 1].name for s in servos],
-        "values": values,
-        "angles": [angle(config, s, v) for s, v in zip(servos, values, strict=True)],
-        "sent": frame.encode().hex(),
-        "reply": reply.encode().hex(),
-        "rtt_ms": rtt,
-    }
+        except EchoMismatch as e:
+            if isinstance(e.received, Reply):
+                record["reply"] = e.received.encode().hex()
+            raise CommandFailed(f"set {what}: {mismatch_text(e)}") from None
+        record.update(reply=reply.encode().hex(), rtt_ms=_rtt_ms(client))
     if isinstance(reply, ErrorReply):
-        out.emit({**record, "ok": False, "error": reply.label, "code": reply.code})
+        record["code"] = reply.code
         raise _refused(reply, f"set {what}")
     if reply != echo_of(frame):
         # The client raises EchoMismatch for a wrong echo; any other reply is wrong too.
-        out.emit({**record, "ok": False, "error": f"unexpected reply {reply_word(reply)}"})
         raise CommandFailed(
-            f"set {what}: expected the echo {hexs(frame.encode())}, got {reply_word(reply)}"
+            f"set {what}: expected the echo {frame_hex(frame.encode())}, got {reply_word(reply)}"
         )
-    out.emit({**record, "ok": True})
+    out.result({**record, "ok": True})
+    rtt = record["rtt_ms"]
     took = f" in {rtt:.1f} ms" if rtt is not None else ""
     out.line(f"set {what}: echoed{took}")
     return 0
@@ -86,28 +91,33 @@ def _write(
 def _read(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     requests: list[Request] = [FastRead()] if args.fast else [ReadIn(i) for i in range(SERVO_COUNT)]
     replies: list[Reply] = []
+    port = resolve_port(args, config)
+    out.partial = {"command": "read", "port": port, "fast": bool(args.fast)}
     with open_client(args, config, out) as client:
         for request in requests:
             reply = client.request(request)
             if isinstance(reply, ErrorReply):
-                raise _refused(reply, f"read ({hexs(request.encode())})")
+                raise _refused(reply, f"read ({frame_hex(request.encode())})")
             expected = FastReadReply if args.fast else ReadInReply
             if not isinstance(reply, expected):
-                raise CommandFailed(f"read ({hexs(request.encode())}): got {reply_word(reply)}")
+                raise CommandFailed(
+                    f"read ({frame_hex(request.encode())}): got {reply_word(reply)}"
+                )
             replies.append(reply)
         rtt = _rtt_ms(client)
     first = replies[0]
     values = list(first.values) if isinstance(first, FastReadReply) else [r.value for r in replies]  # type: ignore[union-attr]
     servos = list(range(1, len(values) + 1))
-    out.emit(
+    out.result(
         {
             "command": "read",
-            "port": resolve_port(args, config),
+            "port": port,
             "fast": bool(args.fast),
             "values": values,
             "names": [config.servos[s - 1].name for s in servos],
             "angles": [angle(config, s, v) for s, v in zip(servos, values, strict=True)],
             "rtt_ms": rtt,
+            "ok": True,
         }
     )
     if not out.json:

@@ -237,27 +237,28 @@ def _report(
     errors = {str(kind): n for kind, n in snap.counters.errors.items() if n}
     rtt = snap.rtt
     ok = tally.verified == total and ended is None and failsafe.ok
-    out.emit(
-        {
-            "command": "sweep",
-            "servo": args.servo,
-            "name": config.servos[args.servo - 1].name,
-            "step": args.step,
-            "repeat": args.repeat,
-            "window": config.window,
-            "frames": total,
-            "verified": tally.verified,
-            "failed": dict(tally.failures),
-            "seconds": round(elapsed, 6),
-            "frames_per_s": round(rate, 3),
-            "theoretical_per_s": round(limit, 3),
-            "ratio": round(rate / limit, 4) if limit else None,
-            "rtt_ms": {"last": _ms(rtt.last), "mean": _ms(rtt.mean), "p99": _ms(rtt.p99)},
-            "errors": errors,
-            "failsafe": {"servo": failsafe.servo, "value": failsafe.value, "ok": failsafe.ok},
-            "ok": ok,
-        }
-    )
+    summary = {
+        "command": "sweep",
+        "servo": args.servo,
+        "name": config.servos[args.servo - 1].name,
+        "step": args.step,
+        "repeat": args.repeat,
+        "window": config.window,
+        "frames": total,
+        "verified": tally.verified,
+        "failed": dict(tally.failures),
+        "seconds": round(elapsed, 6),
+        "frames_per_s": round(rate, 3),
+        "theoretical_per_s": round(limit, 3),
+        "ratio": round(rate / limit, 4) if limit else None,
+        "rtt_ms": {"last": _ms(rtt.last), "mean": _ms(rtt.mean), "p99": _ms(rtt.p99)},
+        "errors": errors,
+        "failsafe": {"servo": failsafe.servo, "value": failsafe.value, "ok": failsafe.ok},
+    }
+    if ok:
+        out.result({**summary, "ok": True})
+    else:
+        out.partial = summary  # printed with "ok": false and the error by the entry point
     kind = "stop-and-wait" if config.window == 1 else "sending-wire"
     out.line(
         f"verified {tally.verified}/{total} frames in {elapsed:.3f} s: {rate:.1f} frames/s "

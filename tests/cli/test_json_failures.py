@@ -1,0 +1,85 @@
+"""With --json, every failure ends in one JSON object on stdout: "ok": false and the error line."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+FAILURES = [
+    ["send", "--port", "fapemu://?baud=0&drop=all", "1", "2"],
+    ["send", "--port", "fapemu://?baud=0&mode=manual", "1", "2"],
+    ["fast-write", "--port", "fapemu://?baud=0&drop=all", "1", "2", "3"],
+    ["read", "--port", "/dev/ttyFAP-does-not-exist"],
+    ["read", "--port", "fapemu://?baud=0&drop=all", "--fast"],
+    ["sweep", "--port", "fapemu://?baud=0&drop=all", "--servo", "1"],
+    ["sweep", "--port", "fapemu://?baud=0&corrupt=5", "--servo", "1", "--step", "32"],
+    ["sweep", "--port", "fapemu://?baud=0&mode=manual", "--servo", "1"],
+    ["sweep", "--port", "fapemu://?baud=0", "--servo", "3"],
+    ["check", "--port", "fapemu://?baud=0&drop=3"],
+    ["decode", "/no/such/capture.jsonl"],
+    ["send", "--port", "fapemu://?baud=0", "9", "2"],
+]
+
+
+@pytest.mark.parametrize("argv", FAILURES, ids=[" ".join(a) for a in FAILURES])
+def test_a_failure_ends_in_a_json_object_with_ok_false_and_the_error(cli, argv: list[str]) -> None:
+    flags = ["--json"] if argv[0] == "decode" else ["--json", "--no-record"]
+    run = cli(argv[0], *flags, *argv[1:])
+    assert run.code in (1, 2)
+    final = json.loads(run.out.splitlines()[-1])
+    assert final["ok"] is False
+    assert run.error_line().endswith(final["error"])  # the same words as on stderr
+    assert final["command"] == argv[0]
+
+
+def test_send_json_without_an_answer_still_says_what_was_sent(cli) -> None:
+    run = cli("send", "--json", "--no-record", "--port", "fapemu://?baud=0&drop=all", "2", "9")
+    (record,) = [json.loads(line) for line in run.out.splitlines()]
+    assert (record["sent"], record["reply"], record["servos"], record["values"]) == (
+        "0109aa",
+        None,
+        [2],
+        [9],
+    )
+
+
+def test_a_sweep_that_stops_early_prints_its_summary(cli) -> None:
+    run = cli("sweep", "--json", "--no-record", "--port", "fapemu://?baud=0&mode=manual",
+              "--servo", "2")  # fmt: skip
+    final = json.loads(run.out.splitlines()[-1])
+    assert final["error"] == "safety pilot took control at frame 1: sweep stopped"
+    assert (final["verified"], final["frames"]) == (0, 767)
+    assert final["failsafe"] == {"servo": 2, "value": 128, "ok": False}
+
+
+def test_an_interrupted_sweep_prints_its_partial_summary(tmp_path: Path) -> None:
+    capture = tmp_path / "c.jsonl"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fap_console.cli", "sweep", "--json", "--port", "fapemu://",
+         "--record", str(capture), "--servo", "1", "--repeat", "50"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 20
+        while not (capture.exists() and capture.read_text().count("\n") >= 20):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.02)  # another process's file: nothing to wait on but time
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130
+    final = json.loads(out.splitlines()[-1])
+    assert (final["ok"], final["error"]) == (False, "interrupted")
+    assert 0 < final["verified"] < final["frames"]
+    assert final["failsafe"] == {"servo": 1, "value": 128, "ok": True}
