@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from textual import events
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal
+from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Footer
 
@@ -22,6 +22,7 @@ from ..config import ConsoleConfig
 from ..state import ArmState
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
+from .screens.main import MainScreen
 from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
 from .session import Opener, Record, Session
@@ -39,8 +40,11 @@ if TYPE_CHECKING:
 STOP_KEY = "space"
 REFRESH_HZ = 20.0
 """Screen refreshes from the client's state per second (bounded at 30)."""
-SPARK_HZ = 2.0
-"""Sparkline samples per second: slower, so a moving stick costs few bytes."""
+READBACK_HZ = 2.0
+"""Read-back repaints per second: a stick moves them at the poll rate, and every
+repaint costs bytes on a slow SSH link; two a second is what a person can read."""
+SPARK_HZ = 1.0
+"""Sparkline samples per second: each sample shifts the whole line."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
 
@@ -100,6 +104,8 @@ class ConsoleApp(App[None]):
         """No animation, no cursor blink: what snapshot tests need."""
         self._cursor = 0
         self._seq: int | None = None
+        self._shown_readbacks: tuple[int | None, ...] | None = None
+        self._next_readback = float("-inf")
         self._session_closed = False
         if steady:
             self.animation_level = "none"
@@ -113,6 +119,9 @@ class ConsoleApp(App[None]):
         return self._opener.config
 
     # -- layout ---------------------------------------------------------------------
+    def get_default_screen(self) -> Screen:
+        return MainScreen()
+
     def compose(self) -> ComposeResult:
         snapshot = self.client.snapshot()
         yield ModeBar(
@@ -123,8 +132,11 @@ class ConsoleApp(App[None]):
         )
         yield ServoPane(snapshot, id="servos")
         yield ReadbackPane(snapshot, id="readback")
+        log = ErrorLog(id="log")
         with Horizontal(id="panes"):
-            yield ErrorLog(id="log")
+            with Vertical(id="log-pane"):
+                yield log.title_line
+                yield log
             yield TrafficPane(id="traffic")
         yield StatusLine(id="status")
         yield Footer(compact=True)
@@ -160,7 +172,14 @@ class ConsoleApp(App[None]):
             self._servopane.show(snapshot)
             self._readbackpane.show(snapshot)
             self._errorlog.show(snapshot)
-        self._statusline.show(snapshot, time.monotonic())
+        now = time.monotonic()
+        readbacks = tuple(s.readback for s in snapshot.servos)
+        if readbacks != self._shown_readbacks and now >= self._next_readback:
+            self._next_readback = now + 1 / READBACK_HZ
+            self._shown_readbacks = readbacks
+            self._servopane.show_readback(snapshot)
+            self._readbackpane.show_readback(snapshot)
+        self._statusline.show(snapshot, now)
         self._cursor, events = self.client.events_since(self._cursor)
         if events:
             self._errorlog.add_events(events)
@@ -171,6 +190,7 @@ class ConsoleApp(App[None]):
         snapshot = self.client.snapshot()
         return (
             self._seq == snapshot.seq
+            and self._shown_readbacks == tuple(s.readback for s in snapshot.servos)
             and self._cursor == self.client.events_since(self._cursor)[0]
             and self._statusline.fields == status_fields(snapshot)
         )
@@ -289,7 +309,7 @@ class ConsoleApp(App[None]):
             self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
             return
         old, self.session = self.session, session
-        self._cursor, self._seq = 0, None
+        self._cursor, self._seq, self._shown_readbacks = 0, None, None
         self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
         self._errorlog.aliases = session.aliases
         self._trafficpane.reset()

@@ -54,7 +54,7 @@ def test_locked_sliders_send_nothing_and_say_so() -> None:
         await pilot.press("right", "pageup", "end", "c", "2", "left")
         log = app.query_one(ErrorLog)
         await until(pilot, lambda: "console is DISARMED" in log_text(log), "refusal in the log")
-        await until(pilot, lambda: "refused by console" in str(log.border_title), "refusal count")
+        await until(pilot, lambda: "refused by console" in log.title_line.text, "refusal count")
         assert sent_writes(app, start) == []
         assert slider.value is None
 

@@ -48,7 +48,7 @@ def test_switch_to_safety_pilot_and_back() -> None:
             lambda: tuple(s.readback for s in app.client.snapshot().servos) == STICKS,
             "stick values read back",
         )
-        await until(pilot, lambda: f"{STICKS[0]:3d}" in shown(readback._rows[0]._value), "row")
+        await until(pilot, lambda: f"{STICKS[0]:3d}" in readback._rows[0]._value.text, "row")
         assert "ARMED, but the SAFETY PILOT has control" in str(
             app.query_one("#servos").border_title
         )
@@ -56,7 +56,7 @@ def test_switch_to_safety_pilot_and_back() -> None:
         await pilot.press("right")
         refused = "board answered safety pilot (0xFE) to servo 1 = 129"
         await until(pilot, lambda: refused in log_text(log), "the key's refusal in the log")
-        assert "safety pilot (0xFE)" in str(log.border_title)
+        assert "safety pilot (0xFE)" in log.title_line.text
         # Back to the autopilot: the screen learns it from the board's answers.
         await pilot.press("m")
         await until(pilot, lambda: badge(app, "control") == "AUTOPILOT", "AUTOPILOT again")
@@ -91,12 +91,12 @@ def test_errors_reach_the_log_with_counts() -> None:
         assert board is not None
         log = app.query_one(ErrorLog)
         board.set_fault("garbage", 2)
-        await until(pilot, lambda: "skipped garbage" in str(log.border_title), "garbage count")
+        await until(pilot, lambda: "skipped garbage" in log.title_line.text, "garbage count")
         board.clear_faults()
         # A frame with a bad checksum: the board answers 0xFD (as `fap-console check` does).
         reply = await asyncio.to_thread(app.client.request_raw, bytes([0x00, 0x80, 0x55]))
         assert reply == ErrorReply(0xFD)
-        await until(pilot, lambda: "checksum (0xFD) 1" in str(log.border_title), "0xFD count")
+        await until(pilot, lambda: "checksum (0xFD) 1" in log.title_line.text, "0xFD count")
         text = log_text(log)
         assert "skipped 2 bytes" in text
         assert "checksum (0xFD)" in text
@@ -106,7 +106,7 @@ def test_errors_reach_the_log_with_counts() -> None:
             pilot,
             lambda: (
                 f"skipped garbage {app.client.snapshot().counters.error_count(ErrorKind.GARBAGE)}"
-                in str(log.border_title)
+                in log.title_line.text
             ),
             f"title to match the client's count ({garbage})",
         )
@@ -129,7 +129,7 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
         assert detail.startswith("DISCONNECTED: ") and "retrying" in detail
         assert badge(app, "arm") == "DISARMED"
         log = app.query_one(ErrorLog)
-        await until(pilot, lambda: "disconnect 1" in str(log.border_title), "disconnect count")
+        await until(pilot, lambda: "disconnect 1" in log.title_line.text, "disconnect count")
         board.replug()
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")
         assert badge(app, "arm") == "DISARMED"
@@ -227,7 +227,7 @@ def test_a_silent_board_shows_no_response_then_recovers() -> None:
         board.set_fault("drop", "all")
         await until(pilot, lambda: badge(app, "link") == "NO RESPONSE", "NO RESPONSE badge")
         assert "does not answer" in shown(app.query_one("#mode-detail"))
-        assert "timeout" in str(app.query_one(ErrorLog).border_title)
+        assert "timeout" in app.query_one(ErrorLog).title_line.text
         board.clear_faults()
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")
 

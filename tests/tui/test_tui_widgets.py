@@ -31,7 +31,7 @@ from fap_console.tui.widgets.errorlog import count_title, event_entry
 from fap_console.tui.widgets.readback import ReadbackPane
 from fap_console.tui.widgets.servos import ServoPane
 from fap_console.tui.widgets.slider import ACK_GLYPH, COMMAND_GLYPH, READBACK_GLYPH, ServoSlider
-from fap_console.tui.widgets.status import StatusLine, status_fields
+from fap_console.tui.widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 
 RANGE = ServoRange(20.0, 80.0)
 PREFIX = 13
@@ -250,7 +250,10 @@ def test_status_line_says_every_field_and_throttles_only_jitter(monkeypatch: Any
     assert line.fields == fields  # jitter alone waits
     line.show(replace(jitter, polling=False), now=0.2)
     assert line.fields is not None and line.fields.steady.startswith("poll off")
-    line.show(replace(jitter, polling=False, wire_share=0.5), now=0.8)
+    busy = replace(jitter, polling=False, wire_share=0.5)
+    line.show(busy, now=0.2 + VOLATILE_PERIOD / 2)
+    assert line.fields.volatile.endswith("wire 12%")  # jitter again, too soon
+    line.show(busy, now=0.2 + VOLATILE_PERIOD)
     assert line.fields.volatile.endswith("wire 50%")
 
 

@@ -3,13 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import ClassVar
 
+from rich.segment import Segment
 from rich.text import Text
+from textual.geometry import Region
+from textual.strip import Strip
 from textual.widgets import RichLog
 
 from ...events import ArmChanged, ClientEvent, ControlChanged, LinkChanged, Problem
 from ...state import ErrorKind, Snapshot
 from ..format import clock_time, shorten
+from .textline import TextLine, changed_spans
 
 MAX_LINES = 500
 """Lines kept; older ones scroll away (the capture file keeps everything)."""
@@ -70,6 +75,31 @@ def entry_text(t: float, body: str, kind: str, repeats: int = 1) -> Text:
     return text
 
 
+class LogTitle(TextLine):
+    """The log's title line with the counts: `─Log: timeout 2 · checksum (0xFD) 1───…`.
+
+    A line of its own rather than the log's border title: changing a border title
+    repaints the whole pane, and the counts change with every refused probe.
+    """
+
+    DEFAULT_CSS = """
+    LogTitle { color: $foreground; }
+    LogTitle > .log-title--rule { color: $primary; }
+    """
+
+    COMPONENT_CLASSES: ClassVar[set[str]] = {"log-title--rule"}
+
+    def line(self, text: str) -> str:
+        return f"─{text}".ljust(self.size.width, "─")
+
+    def render(self) -> Text:
+        rule = self.get_component_rich_style("log-title--rule")
+        line = Text(self.line(self.text), no_wrap=True, overflow="crop", end="")
+        line.stylize(rule, 0, 1)
+        line.stylize(rule, 1 + len(self.text))
+        return line
+
+
 class ErrorLog(RichLog):
     """The console's log pane. Long entries wrap; the same entry again and again (a probe
     refused every half second) stays one line with a count. Not focusable: keys always
@@ -82,7 +112,8 @@ class ErrorLog(RichLog):
     def __init__(self, *, id: str | None = None) -> None:
         super().__init__(max_lines=MAX_LINES, min_width=20, wrap=True, markup=False, id=id)
         self.can_focus = False
-        self._title: str | None = None
+        self.title_line = LogTitle("Log: no errors")
+        """Where the counts go; the app places it above the log."""
         self._last: tuple[str, str] | None = None
         self._repeats = 0
         self._last_lines = 0
@@ -91,11 +122,8 @@ class ErrorLog(RichLog):
         """Long names (the port URL) and what to call them instead."""
 
     def show(self, snapshot: Snapshot) -> None:
-        """Update the counts in the title if they changed."""
-        title = count_title(snapshot)
-        if title != self._title:
-            self._title = title
-            self.border_title = title
+        """Update the counts in the title line if they changed."""
+        self.title_line.text = count_title(snapshot)
 
     def add_events(self, events: Iterable[ClientEvent]) -> None:
         for event in events:
@@ -117,7 +145,9 @@ class ErrorLog(RichLog):
         body = shorten(body, self.aliases)
         if self._last == (body, kind) and self._size_known and self._last_lines:
             self._repeats += 1
-            # Drop the previous rendering of this entry and write it again with its count.
+            if self._rewrite_last(entry_text(t, body, kind, self._repeats)):
+                return
+            # It needs another number of lines now: drop it and write it again.
             del self.lines[-self._last_lines :]
             self._line_cache.clear()
         else:
@@ -127,6 +157,32 @@ class ErrorLog(RichLog):
         width = self.scrollable_content_region.width if self._size_known else None
         self.write(entry_text(t, body, kind, self._repeats), width=width or None)
         self._last_lines = (len(self.lines) - before) + (self._start_line - start)
+
+    def _strips(self, text: Text, width: int) -> list[Strip]:
+        options = self.app.console.options.update_width(width)
+        lines = Segment.split_lines(self.app.console.render(text, options))
+        strips = Strip.from_lines(list(lines))
+        for strip in strips:
+            strip.adjust_cell_length(width)
+        return strips
+
+    def _rewrite_last(self, text: Text) -> bool:
+        """Put `text` in place of the last entry and repaint only its lines, if it fits."""
+        width = self.scrollable_content_region.width
+        strips = self._strips(text, width) if width else []
+        n = self._last_lines
+        if len(strips) != n or len(self.lines) < n:
+            return False
+        first = len(self.lines) - n
+        old = self.lines[-n:]
+        self.lines[-n:] = strips
+        self._line_cache.clear()
+        # Repaint only what changed (the time and the count), line by line.
+        for i, (before, after) in enumerate(zip(old, strips, strict=True)):
+            y = first + i - self.scroll_offset.y
+            for start, end in changed_spans(before.text, after.text):
+                self.refresh(Region(start, y, end - start, 1))
+        return True
 
     def clear(self) -> ErrorLog:
         self._last, self._repeats, self._last_lines = None, 0, 0

@@ -10,13 +10,13 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.reactive import reactive
 from textual.widget import Widget
-from textual.widgets import Static
 
 from ...state import Control, ServoView, Snapshot
 from ..format import angle_text, value_text
+from .textline import TextLine
 
 HISTORY = 120
-"""Samples kept per servo (at the sampling rate the app chooses, 2 Hz by default)."""
+"""Samples kept per servo (at the sampling rate the app chooses, 1 Hz by default)."""
 
 _BARS = "▁▂▃▄▅▆▇█"
 
@@ -60,7 +60,7 @@ class ReadbackRow(Horizontal):
 
     DEFAULT_CSS = """
     ReadbackRow { height: 1; }
-    ReadbackRow > Static { width: 24; }
+    ReadbackRow > TextLine { width: 24; }
     """
 
     def __init__(self, number: int, servo: ServoView) -> None:
@@ -69,7 +69,7 @@ class ReadbackRow(Horizontal):
         self._servo = servo
         self._text: str | None = None
         self._history: deque[int] = deque(maxlen=HISTORY)
-        self._value = Static("", markup=False)
+        self._value = TextLine()
         self._spark = Sparkline()
         self.show(servo)
 
@@ -88,7 +88,7 @@ class ReadbackRow(Horizontal):
         text = self._label(servo)
         if text != self._text:
             self._text = text
-            self._value.update(text)
+            self._value.text = text
 
     def sample(self) -> None:
         """Append the latest read-back to the history (called at the sparkline rate)."""
@@ -116,14 +116,18 @@ class ReadbackPane(Vertical):
         self._control: Control | None = None
         self._rows = [ReadbackRow(n, servo) for n, servo in enumerate(snapshot.servos, start=1)]
         self.show(snapshot)
+        self.show_readback(snapshot)
 
     def compose(self) -> ComposeResult:
         yield from self._rows
 
-    def show(self, snapshot: Snapshot) -> None:
-        """Mirror the client's read-backs; repaints only rows whose text changed."""
+    def show_readback(self, snapshot: Snapshot) -> None:
+        """The latest read-backs (the app calls this at the read-back rate)."""
         for row, servo in zip(self._rows, snapshot.servos, strict=True):
             row.show(servo)
+
+    def show(self, snapshot: Snapshot) -> None:
+        """Say whose values these are; changes with the control, at once."""
         if snapshot.control is not self._control:
             self._control = snapshot.control
             self.border_title = self.TITLES[snapshot.control]

@@ -52,6 +52,7 @@ class ServoPane(Vertical):
             for number, servo in enumerate(snapshot.servos, start=1)
         ]
         self.show(snapshot)
+        self.show_readback(snapshot)
 
     def compose(self) -> ComposeResult:
         yield from self._sliders
@@ -93,8 +94,6 @@ class ServoPane(Vertical):
                 slider.value = servo.commanded
             if slider.acknowledged != servo.acknowledged:
                 slider.acknowledged = servo.acknowledged
-            if slider.readback != servo.readback:
-                slider.readback = servo.readback
         if locked:
             title = "Servos: LOCKED while DISARMED (a arms)"
         elif snapshot.control is Control.SAFETY_PILOT:
@@ -105,3 +104,9 @@ class ServoPane(Vertical):
             self._title = title
             self.border_title = title
             self.border_subtitle = LEGEND
+
+    def show_readback(self, snapshot: Snapshot) -> None:
+        """Move the board's read-back marks (the app calls this at the read-back rate)."""
+        for slider, servo in zip(self.sliders, snapshot.servos, strict=True):
+            if slider.readback != servo.readback:
+                slider.readback = servo.readback

@@ -12,7 +12,7 @@ from typing import ClassVar
 from rich.text import Text
 from textual import events
 from textual.binding import Binding, BindingType
-from textual.geometry import Size
+from textual.geometry import Region, Size
 from textual.message import Message
 from textual.reactive import reactive
 from textual.widget import Widget
@@ -117,11 +117,14 @@ class ServoSlider(Widget, can_focus=True):
     value: reactive[int | None] = reactive(None)
     """The commanded value 0-255 (None until the client has commanded one)."""
 
-    acknowledged: reactive[int | None] = reactive(None)
+    acknowledged: reactive[int | None] = reactive(None, repaint=False)
     """The value the board last echoed, drawn as ◆ on the same track."""
 
-    readback: reactive[int | None] = reactive(None)
-    """The value the board last reported on a read, drawn as ▲."""
+    readback: reactive[int | None] = reactive(None, repaint=False)
+    """The value the board last reported on a read, drawn as ▲.
+
+    A moving stick changes it at the poll rate: only the two cells its mark
+    leaves and enters are repainted, not the whole line."""
 
     locked: reactive[bool] = reactive(True)
     """While True (disarmed) every move is refused and the slider says LOCKED."""
@@ -224,8 +227,22 @@ class ServoSlider(Widget, can_focus=True):
     def watch_value(self) -> None:
         self._update_pending()
 
-    def watch_acknowledged(self) -> None:
+    def watch_acknowledged(self, old: int | None, new: int | None) -> None:
         self._update_pending()
+        self._refresh_marks(old, new)
+
+    def watch_readback(self, old: int | None, new: int | None) -> None:
+        self._refresh_marks(old, new)
+
+    def _refresh_marks(self, *values: int | None) -> None:
+        """Repaint just the track cells a mark left and entered."""
+        if not self.size.width:
+            self.refresh()
+            return
+        cells = self._track_width()
+        regions = [Region(_PREFIX + self._cell(v, cells), 0, 1, 1) for v in values if v is not None]
+        if regions:
+            self.refresh(*regions)
 
     def on_focus(self) -> None:
         self.refresh()

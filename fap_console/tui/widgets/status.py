@@ -6,13 +6,15 @@ import os
 from dataclasses import dataclass
 
 from rich.text import Text
+from textual.geometry import Region
 from textual.reactive import reactive
 from textual.widget import Widget
 
 from ...state import Snapshot
 from ..format import millis_text
+from .textline import changed_span
 
-VOLATILE_PERIOD = 0.5
+VOLATILE_PERIOD = 1.0
 """Seconds between repaints caused only by round-trip or wire-share jitter."""
 
 
@@ -47,7 +49,7 @@ class StatusLine(Widget):
     StatusLine { height: 1; background: $panel; color: $foreground; }
     """
 
-    fields: reactive[StatusFields | None] = reactive(None)
+    fields: reactive[StatusFields | None] = reactive(None, repaint=False)
     """The text shown; set through `show` so jitter is throttled."""
 
     def __init__(self, *, id: str | None = None) -> None:
@@ -69,13 +71,20 @@ class StatusLine(Widget):
         self._painted_at = now
         self.fields = fields
 
-    def render(self) -> Text:
-        fields = self.fields
+    def _line(self, fields: StatusFields | None) -> str:
         if fields is None:
-            return Text("")
+            return ""
         head = f" {fields.volatile} │ {fields.steady} │ capture "
         room = self.size.width - len(head)
         capture = fields.capture
         if len(capture) > room:
             capture = "…" + capture[-(room - 1) :] if room > 1 else ""
-        return Text(head + capture, no_wrap=True, overflow="crop", end="")
+        return head + capture
+
+    def watch_fields(self, old: StatusFields | None, new: StatusFields | None) -> None:
+        span = changed_span(self._line(old), self._line(new))
+        if span is not None:
+            self.refresh(Region(span[0], 0, span[1] - span[0], 1))
+
+    def render(self) -> Text:
+        return Text(self._line(self.fields), no_wrap=True, overflow="crop", end="")
