@@ -45,40 +45,104 @@ class _Parser(argparse.ArgumentParser):
         raise _UsageExit(f"{self.prog}: {message} (see '{self.prog} --help')")
 
 
+SUB = "sub_"
+"""Prefix of the dest of a common option given after the subcommand (see `_merge_levels`)."""
+
+_VALUED = ("config", "port", "baud", "record")
+_FLAGS = ("debug", "json", "no_record")
+
+
 def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
     """Options accepted before or after the subcommand.
 
-    Below the top level their defaults are SUPPRESS, so `fap-console --port X send`
-    is not undone by the subcommand's own (unset) --port.
+    After the subcommand they land in their own `sub_*` dests (default
+    SUPPRESS), so `_merge_levels` can tell `fap-console --port X send` from a
+    conflict such as `fap-console --no-record send --record FILE`.
     """
     default = None if top else argparse.SUPPRESS
     flag = False if top else argparse.SUPPRESS
-    group = parser.add_argument_group("common options")
-    group.add_argument("--config", metavar="FILE", default=default, help="TOML config file")
+    pre = "" if top else SUB
+    group = parser.add_argument_group("common options (before or after the subcommand)")
     group.add_argument(
-        "--debug", action="store_true", default=flag, help="show tracebacks and debug logs"
+        "--config", dest=f"{pre}config", metavar="FILE", default=default, help="TOML config file"
+    )
+    group.add_argument(
+        "--debug",
+        dest=f"{pre}debug",
+        action="store_true",
+        default=flag,
+        help="show tracebacks and debug logs",
+    )
+    group.add_argument(
+        "--json",
+        dest=f"{pre}json",
+        action="store_true",
+        default=flag,
+        help="one JSON object per line on stdout" + (" (with a subcommand)" if top else ""),
     )
     if not board:
         return
     group.add_argument(
         "--port",
+        dest=f"{pre}port",
         metavar="URL",
         type=port_url,
         default=default,
         help="device path or pyserial URL (/dev/ttyUSB0, COM3, socket://host:port, fapemu://)",
     )
     group.add_argument(
-        "--baud", type=at_least(1, "baud", 4_000_000), default=default, help="default 9600"
+        "--baud",
+        dest=f"{pre}baud",
+        metavar="BAUD",
+        type=at_least(1, "baud", 4_000_000),
+        default=default,
+        help="default 9600",
     )
     rec = group.add_mutually_exclusive_group()
     rec.add_argument(
-        "--record", metavar="FILE", default=default, help="capture every byte to FILE (JSON lines)"
+        "--record",
+        dest=f"{pre}record",
+        metavar="FILE",
+        default=default,
+        help="capture every byte to FILE (JSON lines)",
     )
-    rec.add_argument("--no-record", action="store_true", default=flag, help="no capture file")
+    rec.add_argument(
+        "--no-record",
+        dest=f"{pre}no_record",
+        action="store_true",
+        default=flag,
+        help="no capture file",
+    )
 
 
-def _json(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true", help="one JSON object per line on stdout")
+def _merge_levels(args: argparse.Namespace) -> None:
+    """Fold common options given after the subcommand into the top-level ones.
+
+    The same option at both levels with different values, or --record at one
+    level and --no-record at the other, is a usage error: silently picking one
+    would write (or not write) a capture the user did not ask for.
+    """
+    from .commands.common import UsageError
+
+    for name in _VALUED:
+        if not hasattr(args, SUB + name):
+            continue
+        before, after = getattr(args, name), getattr(args, SUB + name)
+        delattr(args, SUB + name)
+        if before is not None and before != after:
+            flag = "--" + name.replace("_", "-")
+            raise UsageError(
+                f"{flag} given twice: {before} before the subcommand, {after} after it; give one"
+            )
+        setattr(args, name, after)
+    for name in _FLAGS:
+        if hasattr(args, SUB + name):
+            setattr(args, name, getattr(args, name) or getattr(args, SUB + name))
+            delattr(args, SUB + name)
+    if args.record is not None and args.no_record:
+        raise UsageError("--record and --no-record conflict: give one")
+    if args.json and args.command is None:
+        raise UsageError("--json needs a subcommand: the terminal console has no JSON output")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -94,7 +158,6 @@ def build_parser() -> argparse.ArgumentParser:
     def command(name: str, help: str, *, board: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help, description=help)
         _common(p, board=board, top=False)
-        _json(p)
         return p
 
     command("ports", "list serial ports (and the built-in emulator)", board=False)
@@ -212,7 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         command = args.command
-        out = Output(json_mode=bool(getattr(args, "json", False)))
+        _merge_levels(args)
+        out = Output(json_mode=args.json)
         if args.debug:
             import logging
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from hypothesis import given
@@ -35,6 +37,19 @@ USAGE = [
     (["decode"], "required: FILE"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
     (["read"], "no port given: use --port URL"),
+    (
+        ["--no-record", "send", "--port", URL, "--record", "sub.jsonl", "1", "2"],
+        "--record and --no-record conflict: give one",
+    ),
+    (
+        ["--record", "top.jsonl", "read", "--port", URL, "--no-record"],
+        "--record and --no-record conflict: give one",
+    ),
+    (
+        ["--port", URL, "read", "--port", "fapemu://other"],
+        f"--port given twice: {URL} before the subcommand, fapemu://other after it; give one",
+    ),
+    (["--json"], "--json needs a subcommand"),
 ]
 
 
@@ -44,10 +59,39 @@ def test_usage_errors_are_one_line_exit_2(
 ) -> None:
     assert main(argv) == 2
     out, err = capsys.readouterr()
-    assert out == ""
+    if "--json" in argv:  # asked for JSON: the failure comes as an object too
+        assert json.loads(out)["ok"] is False
+    else:
+        assert out == ""
     assert err.count("\n") == 1, err
     assert words in err
     assert err.startswith("fap-console")
+
+
+def test_a_conflict_across_levels_writes_no_capture(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    capture = tmp_path / "sub.jsonl"
+    argv = ["--no-record", "send", "--port", URL, "--record", str(capture), "1", "2"]
+    assert main(argv) == 2
+    assert not capture.exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--json", "--port", URL, "--no-record", "read"],
+        ["--port", URL, "read", "--json", "--no-record"],
+        ["--port", URL, "--no-record", "read", "--port", URL, "--json"],
+    ],
+)
+def test_common_options_work_before_or_after_the_subcommand(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(argv) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    assert json.loads(out)["values"] == [0, 0, 0, 0]
 
 
 def test_the_real_entry_point_reports_usage_in_one_line() -> None:
