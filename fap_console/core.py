@@ -159,6 +159,13 @@ def _reply_length(frame: Request | None) -> int:
     return 5 if isinstance(frame, FastWrite | FastRead) else 3
 
 
+def _link_down(detail: str) -> LinkDown:
+    # The link says "board disconnected: PORT (why)" itself; other details need a lead.
+    return LinkDown(
+        detail if detail.startswith("board disconnected") else f"link is down: {detail}"
+    )
+
+
 def _is_write(frame: Request | None) -> bool:
     return isinstance(frame, SetServo | FastWrite)
 
@@ -340,7 +347,7 @@ class ClientCore:
     def submit(self, out: Outgoing) -> None:
         """An explicit request (bypasses arming); fails at once if the link is down."""
         if self.link is LinkState.DISCONNECTED:
-            self._resolve(out, None, LinkDown(f"link is down: {self.link_detail}"))
+            self._resolve(out, None, _link_down(self.link_detail))
             return
         self.sched.explicit.append(out)
 
@@ -373,7 +380,7 @@ class ClientCore:
         self._set_link(wall, LinkState.CONNECTED, "")
 
     def link_down(self, detail: str, now: float, wall: float) -> None:
-        self.fail_all(LinkDown(f"link is down: {detail}"))
+        self.fail_all(_link_down(detail))
         self._decoder = ReplyDecoder()
         self._adopt.clear()
         self._probe_wanted = False

@@ -87,6 +87,12 @@ def _open_error(url: str, e: BaseException) -> PortError:
             f"permission denied on {url}: add yourself to the dialout group "
             "(sudo usermod -aG dialout $USER, then log in again)"
         )
+    if code == errno.EISDIR or "Is a directory" in text:
+        return PortError(f"could not open {url}: it is a directory, not a serial port")
+    if code == errno.ENOTTY or "Inappropriate ioctl" in text:
+        return PortError(
+            f"could not open {url}: it is not a serial port (it takes no serial settings)"
+        )
     if (
         code in (errno.EBUSY, errno.EAGAIN, errno.EWOULDBLOCK)
         or "exclusively lock" in text
@@ -275,12 +281,37 @@ class Link:
                 if data:
                     handler.received(data)
                 elif not port.is_open:
-                    return "port closed"
+                    return f"board disconnected: {self.url} (the port was closed)"
         except LINK_ERRORS as e:
-            return _loss_detail(self.url, e)
+            return loss_detail(self.url, e)
         return "closed"
 
 
-def _loss_detail(url: str, e: BaseException) -> str:
-    text = str(e).splitlines()[0] if str(e) else type(e).__name__
-    return f"lost {url}: {text}"
+_ERRNO = re.compile(r"\[Errno \d+\]\s*")
+_FAILED = re.compile(r"^(read|write) failed( \(select\))?:?\s*", re.IGNORECASE)
+
+
+def loss_detail(url: str, e: BaseException) -> str:
+    """One plain line for a link lost under an open port: "board disconnected: URL (why)"."""
+    return f"board disconnected: {url} ({_loss_reason(url, e)})"
+
+
+def _loss_reason(url: str, e: BaseException) -> str:
+    code = getattr(e, "errno", None)
+    if code is None and e.args and isinstance(e.args[0], int):
+        code = e.args[0]  # termios.error(errno, text)
+    text = str(e).splitlines()[0] if str(e) else ""
+    # pyserial's words for a USB adapter pulled out; the user needs the cause, not them.
+    if "returned no data" in text:
+        return "the device returned no data: unplugged, or another program opened the port"
+    if code == errno.EIO or "Input/output error" in text:
+        return "input/output error: unplugged?"
+    if "socket disconnected" in text or isinstance(e, ConnectionError):
+        return "the connection was closed"
+    reason = _FAILED.sub("", _ERRNO.sub("", text))
+    for name in (url, url.split("?", 1)[0]):  # the line names the port once already
+        reason = reason.replace(name, "")
+    reason = reason.strip(" :")
+    if reason.lower() in ("", "disconnected"):
+        return "the port went away"
+    return reason[0].lower() + reason[1:]

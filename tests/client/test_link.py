@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import subprocess
 import sys
+import termios
 import textwrap
 import tty
 
 import pytest
+import serial
 from benches import connected
 
 from fap_console.errors import PortError
 from fap_console.events import LinkChanged
-from fap_console.link import open_port
+from fap_console.link import loss_detail, open_port
 from fap_console.protocol import ServoEcho, SetServo
 from fap_console.state import ArmState, ErrorKind, LinkState
 
@@ -71,7 +74,7 @@ def test_permission_denied_names_the_dialout_group(tmp_path) -> None:
     script = textwrap.dedent(
         f"""
         from fap_console.errors import PortError
-        from fap_console.link import open_port
+        from fap_console.link import loss_detail, open_port
         try:
             open_port({path!r})
         except PortError as e:
@@ -175,5 +178,67 @@ def test_without_reconnect_a_lost_link_stays_down(fapemu, make_client) -> None:
     bench.board.replug()
     from fap_console.errors import LinkDown
 
-    with pytest.raises(LinkDown, match="link is down"):
+    with pytest.raises(LinkDown, match=f"^board disconnected: {bench.url} "):
         c.request(SetServo(1, 1))
+
+
+def test_a_directory_is_not_a_serial_port(tmp_path) -> None:
+    with pytest.raises(PortError) as e:
+        open_port(str(tmp_path))
+    assert one_line(e) == f"could not open {tmp_path}: it is a directory, not a serial port"
+
+
+def test_a_device_that_is_no_tty_is_not_a_serial_port() -> None:
+    with pytest.raises(PortError) as e:
+        open_port("/dev/null")
+    assert one_line(e).startswith("could not open /dev/null: it is not a serial port")
+
+
+READINESS = (
+    "device reports readiness to read but returned no data "
+    "(device disconnected or multiple access on port?)"
+)
+
+
+@pytest.mark.parametrize(
+    "error, reason",
+    [
+        (
+            serial.SerialException(READINESS),
+            "the device returned no data: unplugged, or another program opened the port",
+        ),
+        (OSError(errno.EIO, "Input/output error"), "input/output error: unplugged?"),
+        (
+            serial.SerialException("write failed: [Errno 5] Input/output error"),
+            "input/output error: unplugged?",
+        ),
+        (termios.error(errno.EIO, "Input/output error"), "input/output error: unplugged?"),
+        (serial.SerialException("socket disconnected"), "the connection was closed"),
+        (serial.SerialException("/dev/ttyUSB0 disconnected"), "the port went away"),
+        (
+            serial.SerialException("read failed: [Errno 9] Bad file descriptor"),
+            "bad file descriptor",
+        ),
+    ],
+)
+def test_link_loss_is_one_plain_line(error: BaseException, reason: str) -> None:
+    assert loss_detail("/dev/ttyUSB0", error) == f"board disconnected: /dev/ttyUSB0 ({reason})"
+
+
+def test_a_request_in_flight_when_the_board_goes_says_board_disconnected(
+    fapemu, make_client
+) -> None:
+    from fap_console.errors import LinkDown
+
+    bench = fapemu("latency=2")
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    future = c.submit(SetServo(1, 5))
+    c.wait_for(lambda s: s.counters.tx_frames == 1, 2)
+    bench.board.unplug()
+    with pytest.raises(LinkDown) as e:
+        future.result(5)
+    assert one_line(e).startswith(f"board disconnected: {bench.url} (")
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 2)
+    assert s.link_detail.startswith(f"board disconnected: {bench.url} (the port went away)")
+    assert bench.url not in s.link_detail.split("(", 1)[1]  # the port is named once
