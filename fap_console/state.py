@@ -82,6 +82,11 @@ class Counters:
     tx_frames: int = 0
     rx_frames: int = 0
     errors: dict[ErrorKind, int] = field(default_factory=dict)
+    """Events of each kind, never bytes: one per board error frame, timeout,
+    corrupted reply, echo mismatch, unmatched (or late) reply, skipped-garbage
+    run, disconnect and refused intent. Kinds that never happened are absent."""
+    garbage_bytes: int = 0
+    """Bytes in all the skipped-garbage runs (so a UI can say "3 runs (132 bytes)")."""
 
     def error_count(self, kind: ErrorKind) -> int:
         return self.errors.get(kind, 0)
