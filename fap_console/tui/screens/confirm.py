@@ -26,6 +26,7 @@ class ArmConfirm(ModalScreen[bool]):
     def __init__(self, config: ConsoleConfig) -> None:
         super().__init__()
         self._config = config
+        self._answered = False
 
     def compose(self) -> ComposeResult:
         with Vertical(id="arm-box") as box:
@@ -35,4 +36,6 @@ class ArmConfirm(ModalScreen[bool]):
     def on_key(self, event: events.Key) -> None:
         event.stop()
         event.prevent_default()
-        self.dismiss(event.key == "y")
+        if not self._answered:  # keys typed ahead while the dialog closes answer nothing
+            self._answered = True
+            self.dismiss(event.key == "y")

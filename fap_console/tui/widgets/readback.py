@@ -8,12 +8,13 @@ from typing import ClassVar
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
+from textual.geometry import Region
 from textual.reactive import reactive
 from textual.widget import Widget
 
 from ...state import Control, ServoView, Snapshot
 from ..format import angle_text, value_text
-from .textline import TextLine
+from .textline import TextLine, changed_span
 
 HISTORY = 120
 """Samples kept per servo (at the sampling rate the app chooses, 1 Hz by default)."""
@@ -34,25 +35,25 @@ class Sparkline(Widget):
     Sparkline:ansi { color: ansi_yellow; }
     """
 
-    samples: reactive[tuple[int, ...]] = reactive(())
+    samples: reactive[tuple[int, ...]] = reactive((), repaint=False)
     """The values drawn, oldest first."""
 
-    def _visible(self, samples: tuple[int, ...]) -> tuple[int, ...]:
+    def _bars(self, samples: tuple[int, ...]) -> str:
         width = self.size.width
-        return samples[-width:] if width else ()
+        shown = samples[-width:] if width else ()
+        return "".join(_BARS[round(v * 7 / 255)] for v in shown).rjust(width)
 
     def push(self, samples: tuple[int, ...]) -> None:
-        """Take a new history; repaint only if the cells on screen change."""
-        if self._visible(samples) != self._visible(self.samples):
-            self.samples = samples
-        else:
-            self.set_reactive(Sparkline.samples, samples)
+        """Take a new history; cells that do not change are not repainted."""
+        self.samples = samples
+
+    def watch_samples(self, old: tuple[int, ...], new: tuple[int, ...]) -> None:
+        span = changed_span(self._bars(old), self._bars(new))
+        if span is not None:
+            self.refresh(Region(span[0], 0, span[1] - span[0], 1))
 
     def render(self) -> Text:
-        width = self.size.width
-        shown = self._visible(self.samples)
-        bars = "".join(_BARS[round(v * 7 / 255)] for v in shown)
-        return Text(bars.rjust(width), no_wrap=True, end="")
+        return Text(self._bars(self.samples), no_wrap=True, end="")
 
 
 class ReadbackRow(Horizontal):

@@ -1,0 +1,344 @@
+"""The console's weight: key press -> first byte on the wire, CPU share, terminal bytes/s.
+
+Run: python bench/tui_latency.py [--presses N] [--seconds S]   (about 45 s)
+
+The real console (`python -m fap_console.cli`) runs in a subprocess on a
+pseudo-terminal of its own, 80x24, TERM=xterm-256color, exactly as over SSH.
+Its port is a second pseudo-terminal whose other end is this script: the
+emulator's sans-I/O board model paced at 9600 baud answers every request, and
+each byte the console writes is stamped as it comes out of the pty.
+
+- key -> wire: a right/left arrow written to the console's terminal, to the
+  first byte of the servo frame it causes (armed, autopilot, polling at the
+  console's default rate, so a press may wait behind a poll on the wire).
+  The console's share is the part before the console handed the frame to its
+  port (the capture file's "tx" stamp); the rest is the pty and the wire.
+- CPU: user + system time of the console process over each phase, as a share
+  of one core (/proc/PID/stat, Linux).
+- terminal bytes/s: everything the console writes to its terminal, per phase;
+  the target (<= 2 KB/s, issue 4) is for the safety pilot's sticks moving.
+
+Targets: key -> wire p50 <= 30 ms and p99 <= 100 ms (a human notices about
+100 ms); CPU <= 25 % of a core while the sticks move; terminal <= 2048 B/s.
+Ratios are target / measured, so >= 1 meets the target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import os
+import random
+import select
+import statistics
+import struct
+import subprocess
+import sys
+import tempfile
+import termios
+import threading
+import time
+import tty
+from collections.abc import Callable
+from pathlib import Path
+
+from report import emit, table
+
+from emulator import BoardConfig, BoardModel, Mode
+from fap_console.protocol import RequestDecoder, SetServo
+
+RIGHT = b"\x1b[C"
+LEFT = b"\x1b[D"
+TARGET_P50 = 0.030
+TARGET_P99 = 0.100
+TARGET_CPU = 0.25
+TARGET_BYTES = 2048.0
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+
+
+class Board(threading.Thread):
+    """The board end of the console's serial port: a paced model behind a pty master."""
+
+    def __init__(self) -> None:
+        super().__init__(name="board", daemon=True)
+        self.master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        self.path = os.ttyname(self._slave)
+        self.model = BoardModel(BoardConfig(baud=9600))
+        self._decoder = RequestDecoder()
+        self._stamps: list[float] = []  # wall time each byte from the console arrived
+        self._consumed = 0
+        self.frames: list[tuple[float, object]] = []
+        """(wall time of its first byte, decoded request), in order."""
+        self._lock = threading.Lock()
+        self._mode: Mode | None = None
+        self._halt = threading.Event()
+
+    def set_mode(self, mode: Mode) -> None:
+        with self._lock:
+            self._mode = mode
+
+    def frames_since(self, t: float) -> list[tuple[float, object]]:
+        with self._lock:
+            return [f for f in self.frames if f[0] >= t]
+
+    def run(self) -> None:
+        model = self.model
+        while not self._halt.is_set():
+            now = time.monotonic()
+            due = model.next_deadline()
+            wait = 0.05 if due is None else min(0.05, max(0.0, due - now))
+            ready, _, _ = select.select([self.master], [], [], wait)
+            wall, now = time.time(), time.monotonic()
+            with self._lock:
+                if self._mode is not None:
+                    model.firmware.set_mode(self._mode)
+                    self._mode = None
+            if ready:
+                try:
+                    data = os.read(self.master, 4096)
+                except OSError:
+                    return
+                model.write(data, now)
+                self._decode(data, wall)
+            out = model.read(now)
+            if out:
+                os.write(self.master, out)
+
+    def _decode(self, data: bytes, wall: float) -> None:
+        self._stamps.extend([wall] * len(data))
+        for event in self._decoder.feed(data):
+            size = len(event.data) if hasattr(event, "data") else len(event.encode())
+            with self._lock:
+                self.frames.append((self._stamps[self._consumed], event))
+            self._consumed += size
+
+    def stop(self) -> None:
+        self._halt.set()
+        self.join(2)
+        os.close(self.master)
+        os.close(self._slave)
+
+
+class Terminal(threading.Thread):
+    """The console's terminal: keys in, every byte it draws counted with its time."""
+
+    def __init__(self) -> None:
+        super().__init__(name="terminal", daemon=True)
+        self.master, self.slave = os.openpty()
+        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))
+        self.chunks: list[tuple[float, int]] = []
+        self.screen = bytearray()
+        self._lock = threading.Lock()
+
+    def run(self) -> None:
+        while True:
+            try:
+                data = os.read(self.master, 65536)
+            except OSError:  # EIO: the console closed the terminal
+                return
+            if not data:
+                return
+            with self._lock:
+                self.chunks.append((time.monotonic(), len(data)))
+                self.screen += data
+
+    def bytes_between(self, start: float, end: float) -> int:
+        with self._lock:
+            return sum(n for t, n in self.chunks if start <= t < end)
+
+    def seen(self, text: bytes, since: int = 0) -> bool:
+        with self._lock:
+            return text in self.screen[since:]
+
+    def mark(self) -> int:
+        with self._lock:
+            return len(self.screen)
+
+    def press(self, key: bytes) -> float:
+        wall = time.time()
+        os.write(self.master, key)
+        return wall
+
+
+def wait(condition: Callable[[], object], what: str, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise SystemExit(f"tui_latency: timed out waiting for {what}")
+        time.sleep(0.005)
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+def phase(term: Terminal, pid: int, seconds: float) -> tuple[float, float]:
+    """(terminal bytes per second, CPU share of one core) over the next `seconds`."""
+    start, cpu0 = time.monotonic(), cpu_seconds(pid)
+    time.sleep(seconds)  # measuring a steady state: the interval is the point
+    end, cpu1 = time.monotonic(), cpu_seconds(pid)
+    return term.bytes_between(start, end) / (end - start), (cpu1 - cpu0) / (end - start)
+
+
+def pct(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presses", type=int, default=100)
+    parser.add_argument("--seconds", type=float, default=8.0, help="length of each steady phase")
+    args = parser.parse_args()
+
+    board, term = Board(), Terminal()
+    board.start()
+    term.start()
+    tmp = tempfile.TemporaryDirectory(prefix="fap-tui-bench-")
+    capture = Path(tmp.name) / "capture.jsonl"
+    env = {**os.environ, "TERM": "xterm-256color", "COLORTERM": "", "XDG_STATE_HOME": tmp.name}
+    env.pop("NO_COLOR", None)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fap_console.cli", "--port", board.path, "--record", str(capture)],
+        stdin=term.slave,
+        stdout=term.slave,
+        stderr=term.slave,
+        env=env,
+        start_new_session=True,
+    )
+    os.close(term.slave)
+    rng = random.Random(4)
+    try:
+        wait(lambda: board.frames_since(0), "the console's first poll")
+        wait(lambda: term.seen(b"CONNECTED"), "CONNECTED on the screen")
+        time.sleep(1.0)  # let start-up drawing finish before measuring the idle screen
+        idle_bytes, idle_cpu = phase(term, proc.pid, args.seconds)
+
+        mark = term.mark()
+        term.press(b"a")
+        wait(lambda: term.seen(b"Press y to arm", mark), "the arm question")
+        armed_at = term.press(b"y")
+        wait(
+            lambda: sum(isinstance(f, SetServo) for _, f in board.frames_since(armed_at)) >= 4,
+            "the failsafe frames",
+        )
+        wait(lambda: term.seen(b" ARMED ", mark), "ARMED on the screen")
+        time.sleep(0.5)  # the dialog is gone before the first arrow
+
+        totals: list[float] = []
+        pressed_at: list[float] = []
+        value = 128
+        for i in range(args.presses):
+            key, value = (RIGHT, value + 1) if i % 2 == 0 else (LEFT, value - 1)
+            t0 = term.press(key)
+            want = SetServo(1, value)
+            found: list[float] = []
+
+            def arrived(want: SetServo = want, t0: float = t0, found: list[float] = found) -> bool:
+                hits = [t for t, f in board.frames_since(t0) if f == want]
+                found[:] = hits[:1]
+                return bool(hits)
+
+            wait(arrived, f"servo 1 = {value} on the wire")
+            totals.append(found[0] - t0)
+            pressed_at.append(t0)
+            time.sleep(rng.uniform(0.06, 0.14))  # a human's pace, never in step with polls
+
+        board.set_mode(Mode.MANUAL)
+        mark = term.mark()
+        wait(lambda: term.seen(b"SAFETY PILOT", mark), "SAFETY PILOT on the screen")
+        time.sleep(1.0)
+        manual_armed_bytes, manual_armed_cpu = phase(term, proc.pid, args.seconds)
+        mark = term.mark()
+        term.press(b" ")
+        wait(lambda: term.seen(b"DISARMED", mark), "DISARMED after STOP")
+        time.sleep(1.0)
+        manual_bytes, manual_cpu = phase(term, proc.pid, args.seconds)
+
+        term.press(b"q")
+        proc.wait(20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        board.stop()
+        term.join(2)
+
+    # The console's share: key press -> its own "tx" stamp for that frame.
+    tx = [json.loads(line) for line in capture.read_text().splitlines()]
+    tx = [(rec["t"], rec["hex"]) for rec in tx if rec.get("dir") == "tx"]
+    console: list[float] = []
+    value = 128
+    for i, t0 in enumerate(pressed_at):
+        value = value + 1 if i % 2 == 0 else value - 1
+        wanted = SetServo(1, value).encode().hex()
+        stamp = next((t for t, h in tx if t >= t0 and wanted in h), None)
+        if stamp is not None:
+            console.append(stamp - t0)
+    tmp.cleanup()
+
+    p50, p99 = pct(totals, 0.5), pct(totals, 0.99)
+    c50, c99 = pct(console, 0.5), pct(console, 0.99)
+    share = statistics.mean(c / t for c, t in zip(console, totals, strict=False) if t > 0)
+    ms = 1000.0
+    rows = [
+        [
+            "key -> first byte on the wire, p50",
+            f"{p50 * ms:.1f} ms",
+            f"<= {TARGET_P50 * ms:.0f} ms",
+        ],
+        [
+            "key -> first byte on the wire, p99",
+            f"{p99 * ms:.1f} ms",
+            f"<= {TARGET_P99 * ms:.0f} ms",
+        ],
+        ["  console's part, p50 / p99", f"{c50 * ms:.1f} / {c99 * ms:.1f} ms", ""],
+        ["  console's share of the total (mean)", f"{share * 100:.0f} %", ""],
+        ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", ""],
+        ["CPU, sticks moving (armed, SAFETY PILOT)", f"{manual_armed_cpu * 100:.1f} %", ""],
+        ["CPU, sticks moving (disarmed)", f"{manual_cpu * 100:.1f} %", f"<= {TARGET_CPU:.0%}"],
+        ["terminal, idle", f"{idle_bytes:.0f} B/s", ""],
+        ["terminal, sticks moving (armed)", f"{manual_armed_bytes:.0f} B/s", "<= 2048 B/s"],
+        ["terminal, sticks moving (disarmed)", f"{manual_bytes:.0f} B/s", "<= 2048 B/s"],
+    ]
+    table(
+        f"tui_latency: {len(totals)} presses, 80x24, board at 9600 baud on a pty",
+        ["measure", "value", "target"],
+        rows,
+    )
+    worst_bytes = max(manual_armed_bytes, manual_bytes)
+    worst_cpu = max(manual_armed_cpu, manual_cpu)
+    ratios = {
+        "key_to_wire_p50": TARGET_P50 / p50,
+        "key_to_wire_p99": TARGET_P99 / p99,
+        "cpu_sticks_moving": TARGET_CPU / worst_cpu,
+        "terminal_bytes_sticks_moving": TARGET_BYTES / worst_bytes,
+    }
+    ok = all(r >= 1 for r in ratios.values())
+    emit(
+        "tui_latency",
+        ratios,
+        presses=len(totals),
+        key_to_wire_ms={"p50": round(p50 * ms, 2), "p99": round(p99 * ms, 2)},
+        console_ms={"p50": round(c50 * ms, 2), "p99": round(c99 * ms, 2)},
+        console_share=round(share, 3),
+        cpu={
+            "idle": round(idle_cpu, 4),
+            "sticks_armed": round(manual_armed_cpu, 4),
+            "sticks_disarmed": round(manual_cpu, 4),
+        },
+        terminal_bytes_per_s={
+            "idle": round(idle_bytes),
+            "sticks_armed": round(manual_armed_bytes),
+            "sticks_disarmed": round(manual_bytes),
+        },
+        **{"pass": ok},
+    )
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
