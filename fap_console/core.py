@@ -230,6 +230,7 @@ class ClientCore:
         self.wire = WireMeter(config.baud)
         self.tx_bytes = self.rx_bytes = self.tx_frames = self.rx_frames = 0
         self.errors: dict[ErrorKind, int] = {}
+        self.garbage_bytes = 0
         self.timeline: deque[ControlChange] = deque(maxlen=TIMELINE)
         self._next_poll = -math.inf
         self._last_probe = -math.inf
@@ -480,7 +481,12 @@ class ClientCore:
             servos=servos,
             rtt=self.rtt.view(),
             counters=Counters(
-                self.tx_bytes, self.rx_bytes, self.tx_frames, self.rx_frames, dict(self.errors)
+                self.tx_bytes,
+                self.rx_bytes,
+                self.tx_frames,
+                self.rx_frames,
+                dict(self.errors),
+                self.garbage_bytes,
             ),
             wire_share=self.wire.share(now),
             polling=self.polling,
@@ -504,8 +510,9 @@ class ClientCore:
 
     def _garbage(self, wall: float, data: bytes, during: _Pending | None = None) -> None:
         """Count skipped bytes; they came while `during` (default: the oldest request) waited."""
-        # Counted in bytes: "skipped garbage: 17" says how much of the stream was lost.
-        self._count(ErrorKind.GARBAGE, len(data))
+        # One event per run, like every other kind; the bytes are counted apart.
+        self._count(ErrorKind.GARBAGE)
+        self.garbage_bytes += len(data)
         p = during if during is not None else (self.in_flight[0] if self.in_flight else None)
         if p is not None:
             room = SKIPPED_SHOWN - len(p.skipped_head)

@@ -111,7 +111,9 @@ def test_garbage_before_replies_is_skipped_and_counted(fapemu, make_client) -> N
     c.wait_for(connected, 5)
     for i in range(5):
         assert c.request(SetServo(1, i)) == ServoEcho(1, i)
-    assert c.snapshot().counters.error_count(ErrorKind.GARBAGE) == 15
+    counters = c.snapshot().counters
+    # Counted like every other kind, in events (runs); the bytes are counted apart.
+    assert counters.error_count(ErrorKind.GARBAGE) == 5 and counters.garbage_bytes == 15
 
 
 def test_after_a_corrupted_reply_the_next_exchange_starts_clean(fapemu, make_client) -> None:
@@ -126,8 +128,10 @@ def test_after_a_corrupted_reply_the_next_exchange_starts_clean(fapemu, make_cli
         except RequestTimeout:
             results.append(None)
     assert results == [ServoEcho(1, 0), None, ServoEcho(1, 2), None]
-    errors = c.snapshot().counters.errors
-    assert errors[ErrorKind.CORRUPT_REPLY] == 2 and errors[ErrorKind.GARBAGE] == 6
+    counters = c.snapshot().counters
+    errors = counters.errors
+    assert errors[ErrorKind.CORRUPT_REPLY] == 2
+    assert errors[ErrorKind.GARBAGE] == 2 and counters.garbage_bytes == 6
     assert ErrorKind.ECHO_MISMATCH not in errors and ErrorKind.UNMATCHED not in errors
 
 

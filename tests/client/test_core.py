@@ -181,7 +181,7 @@ def test_any_bytes_from_the_board_are_accounted_for_and_never_raise(chunks, n_re
         t += 0.05  # long enough for some requests to time out on the way
     seen = sum(len(e.data) for e in events if isinstance(e, Traffic) and e.dir == "rx")
     assert seen + core._decoder.pending == core.rx_bytes == sum(map(len, chunks))
-    garbage = sum(
-        len(e.data) for e in events if isinstance(e, Traffic) and isinstance(e.frame, Skipped)
-    )
-    assert core.errors.get(ErrorKind.GARBAGE, 0) == garbage
+    runs = [e.data for e in events if isinstance(e, Traffic) and isinstance(e.frame, Skipped)]
+    counters = core.snapshot(t, None).counters
+    assert counters.error_count(ErrorKind.GARBAGE) == len(runs)
+    assert counters.garbage_bytes == sum(map(len, runs))
