@@ -7,6 +7,7 @@ become client intents (all non-blocking). The app never touches the port.
 
 from __future__ import annotations
 
+import asyncio
 import time
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -19,7 +20,7 @@ from textual.screen import Screen
 from textual.widgets import Footer
 
 from ..config import ConsoleConfig
-from ..state import ArmState
+from ..state import ArmState, Snapshot
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen
@@ -194,6 +195,25 @@ class ConsoleApp(App[None]):
             and self._cursor == self.client.events_since(self._cursor)[0]
             and self._statusline.fields == status_fields(snapshot)
         )
+
+    async def wait_until(
+        self, predicate: Callable[[Snapshot], object], timeout: float = 5.0
+    ) -> Snapshot:
+        """Let the app run until `predicate(client.snapshot())` holds (for headless tests).
+
+        Raises TimeoutError naming the state reached if it does not within `timeout` s.
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            snapshot = self.client.snapshot()
+            if predicate(snapshot):
+                return snapshot
+            if time.monotonic() > deadline:
+                raise TimeoutError(
+                    f"state not reached within {timeout:g} s "
+                    f"(link {snapshot.link}, {snapshot.control}, {snapshot.arm})"
+                )
+            await asyncio.sleep(0.01)
 
     def note(self, message: str) -> None:
         """A line in the log from the console itself."""

@@ -6,6 +6,7 @@ import asyncio
 from pathlib import Path
 from typing import Any
 
+import pytest
 from textual.pilot import Pilot
 from textual.widgets import OptionList
 from tui_support import (
@@ -149,6 +150,8 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
             "why, on the mode bar",
         )
         assert "retrying" in shown(app.query_one("#mode-detail"))
+        with pytest.raises(TimeoutError, match="link DISCONNECTED"):
+            await app.wait_until(lambda s: s.link == "CONNECTED", timeout=0.2)
         await pilot.press("o")
         assert isinstance(app.screen, PortPicker)
         options = app.screen.query_one(OptionList)
