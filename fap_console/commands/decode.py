@@ -76,6 +76,10 @@ class Decoding:
         self.out = out
         self.gap = gap
         self.decoders = {"tx": RequestDecoder(), "rx": ReplyDecoder()}
+        self.unshown = {"tx": bytearray(), "rx": bytearray()}
+        """Bytes fed to each decoder and not yet shown: events consume them in order,
+        so a frame is shown as the bytes that crossed the wire (a fast read's three
+        don't-care bytes too), not as the frame re-encoded."""
         self.pending: deque[tuple[float, FrameEvent]] = deque(maxlen=64)
         self.start: float | None = None
         self.last_t: float | None = None
@@ -104,6 +108,7 @@ class Decoding:
             self.out.line(f"--- {silence:.3f} s of silence ---")
             self.out.emit({"kind": "gap", "t": self.last_t, "seconds": round(silence, 6)})
         self.last_t = item.t if self.last_t is None else max(self.last_t, item.t)
+        self.unshown[item.dir] += item.data
         events = self.decoders[item.dir].feed(item.data)
         if item.dir == "tx":
             # The console writes whole requests, so a tx line never ends mid-frame:
@@ -125,7 +130,9 @@ class Decoding:
         elif not isinstance(event, Skipped) and self.pending:
             sent_at, request = self.pending.popleft()
             rtt = t - sent_at
-        data = event.data if isinstance(event, Skipped) else event.encode()
+        size = len(event.data if isinstance(event, Skipped) else event.encode())
+        data = bytes(self.unshown[direction][:size])
+        del self.unshown[direction][:size]
         text = describe(event, self.config, request)
         record: dict[str, Any] = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
         if isinstance(event, Skipped):

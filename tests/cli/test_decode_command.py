@@ -116,6 +116,20 @@ def test_bad_lines_are_reported_with_their_numbers_and_fail_the_run(
     assert "echo servo 1 (rudder) 128" in out  # the good lines are still decoded
 
 
+def test_frames_are_shown_as_the_bytes_that_crossed_the_wire(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # A fast read's three middle bytes are don't-care: shown as sent, not as zeros.
+    path = capture(tmp_path / "c.jsonl", [(0.0, "tx", "065aa53caa"), (0.006, "rx", "06010203aa")])
+    code, out, _ = run(["decode", "--json", str(path)], capsys)
+    assert code == 0
+    frames = [json.loads(line) for line in out.splitlines()][:2]
+    assert [(r["dir"], r["hex"], r["frame"]) for r in frames] == [
+        ("tx", "065aa53caa", "FastRead"),
+        ("rx", "06010203aa", "FastReadReply"),
+    ]
+
+
 @pytest.mark.parametrize(
     ("make", "message"),
     [
@@ -131,10 +145,14 @@ def test_an_unreadable_capture_is_one_line_exit_1(
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+# Random bytes, and fast reads with random don't-care bytes (whole frames a decoder
+# could show re-encoded instead of as sent).
+data = st.one_of(
+    st.binary(max_size=12),
+    st.binary(min_size=3, max_size=3).map(lambda b: b"\x06" + b + b"\xaa"),
+)
 chunks = st.lists(
-    st.tuples(
-        st.floats(0, 3, allow_nan=False), st.sampled_from(["tx", "rx"]), st.binary(max_size=12)
-    ),
+    st.tuples(st.floats(0, 3, allow_nan=False), st.sampled_from(["tx", "rx"]), data),
     max_size=30,
 )
 
