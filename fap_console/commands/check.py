@@ -30,12 +30,15 @@ from ..protocol import (
 )
 from .common import CommandFailed, Output, open_client, resolve_port
 from .describe import hexs, servo_name
+from .honesty import loopback_message, returned_request
 
 AUTO, MANUAL, UNKNOWN = "AUTO", "MANUAL", "UNKNOWN"
 
 BAD_CHECKSUM = bytes([0x04, 0x00, 0x55])
 """A read of servo 1 with a wrong checksum byte: harmless even if a board accepted it."""
 UNKNOWN_COMMAND = bytes([0x07, 0x00, 0xAA])
+READS = (0x04, 0x06)
+"""First bytes of read requests (and of their replies)."""
 BAD_READ_INDEX = bytes([0x04, 0x04, 0xAA])
 
 
@@ -61,6 +64,8 @@ class SelfTest:
         self.results: list[Result] = []
         self.mode = UNKNOWN
         self.link_down: str | None = None
+        self.sent_back = 0
+        """Reads whose "reply" was the request itself: a loopback, not a board."""
 
     def ask(
         self, name: str, sent: bytes, send: Callable[[], Reply], expected: str, ok: Expect
@@ -83,6 +88,10 @@ class SelfTest:
             got = "link down"
         seconds = time.perf_counter() - start
         passed = reply is not None and ok(reply)
+        if reply is not None and not passed and sent[0] in READS and returned_request(sent, reply):
+            # A write's echo is the request by design; a read's never needs to be.
+            got += ": the request itself came back"
+            self.sent_back += 1
         self.results.append(Result(name, sent, expected, got, passed, seconds))
         return reply
 
@@ -261,6 +270,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     if args.junit:
         write_junit(args.junit, port, test.mode, results, started)
         out.note(f"JUnit report: {args.junit}")
+    if test.sent_back:
+        raise CommandFailed(f"check failed: {loopback_message(port)}")
     if test.link_down is not None:
         raise CommandFailed(f"check stopped: {test.link_down}")
     if failed:

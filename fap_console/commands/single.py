@@ -23,6 +23,7 @@ from ..protocol import (
 )
 from .common import CommandFailed, Output, open_client, resolve_port
 from .describe import angle, frame_hex, mismatch_text, reply_word, servo_name, value_text
+from .honesty import is_loopback, loopback_message, returned_request
 
 
 def _rtt_ms(client: Any) -> float | None:
@@ -73,14 +74,18 @@ def _write(
                 record["reply"] = e.received.encode().hex()
             raise CommandFailed(f"set {what}: {mismatch_text(e)}") from None
         record.update(reply=reply.encode().hex(), rtt_ms=_rtt_ms(client))
-    if isinstance(reply, ErrorReply):
-        record["code"] = reply.code
-        raise _refused(reply, f"set {what}")
-    if reply != echo_of(frame):
-        # The client raises EchoMismatch for a wrong echo; any other reply is wrong too.
-        raise CommandFailed(
-            f"set {what}: expected the echo {frame_hex(frame.encode())}, got {reply_word(reply)}"
-        )
+        if isinstance(reply, ErrorReply):
+            record["code"] = reply.code
+            raise _refused(reply, f"set {what}")
+        if reply != echo_of(frame):
+            # The client raises EchoMismatch for a wrong echo; any other reply is wrong too.
+            raise CommandFailed(
+                f"set {what}: expected the echo {frame_hex(frame.encode())}, "
+                f"got {reply_word(reply)}"
+            )
+        # An echo is the command itself: a loopback "verifies" it too.
+        if is_loopback(client):
+            raise CommandFailed(f"set {what}: {loopback_message(port)}")
     out.result({**record, "ok": True})
     rtt = record["rtt_ms"]
     took = f" in {rtt:.1f} ms" if rtt is not None else ""
@@ -104,6 +109,13 @@ def _read(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                     f"read ({frame_hex(request.encode())}): got {reply_word(reply)}"
                 )
             replies.append(reply)
+        # Four reads that come back as the requests themselves (values 0, 1, 2, 3)
+        # are a loopback; one fast read of zeros could be a fresh board: ask again.
+        sent_back = all(
+            returned_request(q.encode(), r) for q, r in zip(requests, replies, strict=True)
+        )
+        if sent_back and (not args.fast or is_loopback(client)):
+            raise CommandFailed(f"read: {loopback_message(port)}")
         rtt = _rtt_ms(client)
     first = replies[0]
     values = list(first.values) if isinstance(first, FastReadReply) else [r.value for r in replies]  # type: ignore[union-attr]

@@ -22,8 +22,10 @@ from .common import (
     ask_yes_no,
     is_terminal,
     open_client,
+    resolve_port,
 )
 from .describe import reply_word, servo_name, value_text
+from .honesty import is_loopback, loopback_message, too_fast, wire_baud, wire_limit
 
 LOOKAHEAD = 2
 """Frames queued in the client beyond its window: enough that it never waits for us."""
@@ -58,12 +60,6 @@ def path_text(failsafe: int, repeat: int) -> str:
     if failsafe == 0:
         return f"{core}, from and back to its failsafe 0"
     return f"{failsafe} (failsafe) -> {core} -> {failsafe} (failsafe)"
-
-
-def theoretical_rate(baud: int, window: int) -> float:
-    """Frames/s the wire allows: 3 bytes out + 3 back stop-and-wait, else the sending wire."""
-    bytes_per_s = baud / 10  # 8N1: ten bits a byte
-    return bytes_per_s / (6 if window == 1 else 3)
 
 
 class Tally:
@@ -137,15 +133,22 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         f"window {window}: {len(frames)} frames"
     )
     ended: BaseException | None = None
+    port = resolve_port(args, config)
+    loopback = False
     with open_client(args, config, out) as client:
-        start = time.perf_counter()
+        start: float | None = None
         try:
+            # A loopback would "verify" every frame: find out before moving anything.
+            loopback = is_loopback(client)
+            if loopback:
+                raise CommandFailed(loopback_message(port))
+            start = time.perf_counter()
             with out.progress(len(frames), "sweep") as advance:
                 _sweep(client, frames, window, tally, advance)
         except BaseException as e:  # a failure, Ctrl-C or a signal: failsafe first, then report
             ended = e
-        elapsed = time.perf_counter() - start
-        failsafe = return_to_failsafe(client, config, servo)
+        elapsed = time.perf_counter() - start if start is not None else 0.0
+        failsafe = return_to_failsafe(client, config, servo, loopback=loopback)
         snap = client.snapshot()
     return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
 
@@ -194,7 +197,9 @@ class Failsafe:
     """One line for people: what was sent and what came of it."""
 
 
-def return_to_failsafe(client: Any, config: ConsoleConfig, servo: int) -> Failsafe:
+def return_to_failsafe(
+    client: Any, config: ConsoleConfig, servo: int, *, loopback: bool = False
+) -> Failsafe:
     """Send the servo's failsafe value (from the config) and wait for its echo; never raises.
 
     It goes out behind the few sweep frames already queued in the client (at
@@ -209,6 +214,8 @@ def return_to_failsafe(client: Any, config: ConsoleConfig, servo: int) -> Failsa
             reply = client.request(frame)
         except FapError as e:  # no answer, a wrong echo, the link gone
             return Failsafe(servo, value, False, f"failsafe NOT confirmed: {what}: {e}")
+    if loopback:
+        return Failsafe(servo, value, False, f"failsafe: {what} sent, but no board is there")
     if reply == echo_of(frame):
         return Failsafe(servo, value, True, f"failsafe: {what} sent and echoed")
     if isinstance(reply, ErrorReply):
@@ -233,10 +240,13 @@ def _report(
     ended: BaseException | None,
 ) -> int:
     rate = tally.verified / elapsed if elapsed > 0 else 0.0
-    limit = theoretical_rate(config.baud, config.window)
+    port = resolve_port(args, config)
+    baud, how = wire_baud(port, config)
+    limit = wire_limit(baud, config.window)
+    suspicious = too_fast(rate, limit)
     errors = {str(kind): n for kind, n in snap.counters.errors.items() if n}
     rtt = snap.rtt
-    ok = tally.verified == total and ended is None and failsafe.ok
+    ok = tally.verified == total and ended is None and failsafe.ok and not suspicious
     summary = {
         "command": "sweep",
         "servo": args.servo,
@@ -249,8 +259,10 @@ def _report(
         "failed": dict(tally.failures),
         "seconds": round(elapsed, 6),
         "frames_per_s": round(rate, 3),
-        "theoretical_per_s": round(limit, 3),
+        "wire_baud": baud,
+        "theoretical_per_s": round(limit, 3) if limit else None,
         "ratio": round(rate / limit, 4) if limit else None,
+        "faster_than_wire": suspicious,
         "rtt_ms": {"last": _ms(rtt.last), "mean": _ms(rtt.mean), "p99": _ms(rtt.p99)},
         "errors": errors,
         "failsafe": {"servo": failsafe.servo, "value": failsafe.value, "ok": failsafe.ok},
@@ -260,10 +272,19 @@ def _report(
     else:
         out.partial = summary  # printed with "ok": false and the error by the entry point
     kind = "stop-and-wait" if config.window == 1 else "sending-wire"
-    out.line(
-        f"verified {tally.verified}/{total} frames in {elapsed:.3f} s: {rate:.1f} frames/s "
-        f"({rate / limit:.1%} of {limit:.1f}/s, the {config.baud}-baud {kind} limit)"
-    )
+    if limit is None:
+        versus = f"no wire limit to compare with: {how}"
+    elif suspicious:
+        versus = f"FASTER than the {limit:.1f}/s {kind} limit at {how}"
+    else:
+        versus = f"{rate / limit:.1%} of {limit:.1f}/s, the {kind} limit at {how}"
+    if elapsed > 0:
+        out.line(
+            f"verified {tally.verified}/{total} frames in {elapsed:.3f} s: "
+            f"{rate:.1f} frames/s ({versus})"
+        )
+    else:
+        out.line(f"verified 0/{total} frames: none sent")
     if rtt.count:
         out.line(
             f"round trip: last {rtt.last * 1000:.2f} ms, mean {rtt.mean * 1000:.2f} ms, "
@@ -277,6 +298,11 @@ def _report(
         failed = ", ".join(f"{k} x{n}" for k, n in tally.failures.most_common())
         raise CommandFailed(
             f"sweep failed: {total - tally.verified} of {total} frames not verified ({failed})"
+        )
+    if suspicious:
+        raise CommandFailed(
+            f"{rate:.0f} frames/s is faster than the wire at {baud} baud allows "
+            f"({limit:.0f}/s): is this a loopback, not a board? (or is --baud wrong?)"
         )
     if not failsafe.ok:
         raise CommandFailed(failsafe.line)

@@ -49,35 +49,48 @@ def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., Run]:
 
 
 @pytest.fixture
-def pty_board(tmp_path: Path) -> Iterator[str]:
+def pty_board(pty_board_with: Callable[..., str]) -> str:
     """`fap-emulator --pty PATH` at 9600 baud in a subprocess: a real serial device."""
+    return pty_board_with("--rc", "10,20,30,40")
+
+
+@pytest.fixture
+def pty_board_with(tmp_path: Path) -> Iterator[Callable[..., str]]:
+    """`pty_board_with(*options)`: a `fap-emulator --pty` with those options; its path."""
     import os
     import subprocess
     import sys
     import time
 
-    link = tmp_path / "board"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "emulator", "--pty", str(link), "--rc", "10,20,30,40"],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-    )
-    try:
+    procs: list[subprocess.Popen[bytes]] = []
+
+    def start(*options: str) -> str:
+        link = tmp_path / f"board{len(procs)}"
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "emulator", "--pty", str(link), *options],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
+        procs.append(proc)
         deadline = time.monotonic() + 20
         while not os.path.exists(link):
             if proc.poll() is not None:
-                pytest.fail(f"fap-emulator exited: {proc.stderr.read().decode()}")
+                pytest.fail(f"fap-emulator exited: {proc.stderr.read().decode()}")  # type: ignore[union-attr]
             if time.monotonic() > deadline:
                 pytest.fail("fap-emulator never made its pseudo-terminal")
             time.sleep(0.01)  # waiting on another process's symlink: no event to wait on
-        yield str(link)
+        return str(link)
+
+    try:
+        yield start
     finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        proc.stderr.close()
-        proc.stdin.close()
+        for proc in procs:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            proc.stderr.close()  # type: ignore[union-attr]
+            proc.stdin.close()  # type: ignore[union-attr]

@@ -90,7 +90,9 @@ def test_sweep_verifies_every_frame(cli) -> None:
     # 0, 16, ..., 240, 255 and back down: 17 up, 16 down.
     assert (record["frames"], record["verified"], record["failed"]) == (33, 33, {})
     assert record["ok"] is True and record["window"] == 1
-    assert record["frames_per_s"] > 0 and record["theoretical_per_s"] == 160.0
+    # baud=0 is an unpaced emulator: no wire limit to hold the rate against.
+    assert record["frames_per_s"] > 0
+    assert (record["wire_baud"], record["theoretical_per_s"], record["ratio"]) == (None,) * 3
     assert set(record["rtt_ms"]) == {"last", "mean", "p99"}
 
 
@@ -102,7 +104,8 @@ def test_sweep_text_repeat_and_window(cli) -> None:
     assert run.code == 0, run.err
     # 128 -> 0 in 4 steps, 0 -> 255 -> 0 three times (48), 0 -> 128 in 4 steps.
     assert "window 2: 57 frames" in run.out
-    assert "verified 57/57 frames" in run.out and "sending-wire limit" in run.out
+    assert "verified 57/57 frames" in run.out
+    assert "(no wire limit to compare with: the emulator at baud=0 is unpaced)" in run.out
     assert "errors: none" in run.out
 
 

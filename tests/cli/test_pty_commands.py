@@ -46,9 +46,13 @@ def test_a_capture_of_a_pty_run_decodes(cli, pty_board: str, tmp_path: Path) -> 
     assert run.code == 0
     decoded = cli("decode", "--json", str(capture))
     records = [json.loads(line) for line in decoded.out.splitlines()]
-    # Exactly the one request and its reply: headless commands do not poll.
+    # The request and its reply (headless commands do not poll). A fresh board
+    # reads zeros, so the reply equals the request, as a loopback's would: one
+    # fast read with other don't-care bytes tells them apart.
     assert [(r["dir"], r["hex"]) for r in records if r["kind"] == "frame"] == [
         ("tx", "06000000aa"),
+        ("rx", "06000000aa"),
+        ("tx", "065aa53caa"),
         ("rx", "06000000aa"),
     ]
     assert records[-1]["bad_lines"] == 0
