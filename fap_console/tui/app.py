@@ -342,6 +342,26 @@ class ConsoleApp(App[None]):
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         for title, help_text, action in PALETTE:
             yield SystemCommand(title, help_text, getattr(self, f"action_{action}"))
+        pane = self._servopane
+        for slider in pane.sliders:
+            yield SystemCommand(
+                f"Select servo {slider.number} ({slider.servo_name})",
+                f"the keys act on it ({slider.number})",
+                lambda n=slider.number: pane.action_pick(n),
+            )
+        for title, value, key in (
+            ("centre (128)", 128, "c"),
+            ("0", 0, "home"),
+            ("255", 255, "end"),
+        ):
+            yield SystemCommand(
+                f"Selected servo to {title}",
+                f"({key})",
+                lambda v=value: pane.selected.request(v),
+            )
+        yield SystemCommand(
+            "Exact value for the selected servo", "0-255, 0x3A or 45° (=)", pane.action_enter_value
+        )
         yield from super().get_system_commands(screen)
 
 

@@ -250,3 +250,22 @@ def test_a_click_on_a_track_moves_the_servo() -> None:
         assert app.screen.focused is slider
 
     drive(app, scenario)
+
+
+def test_the_command_palette_runs_console_actions() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        await pilot.press("ctrl+p", *"polling", "enter")
+        await until(
+            pilot, lambda: not app.client.snapshot().polling, "polling off from the palette"
+        )
+        await pilot.press("ctrl+p", *"servo3", "enter")
+        await until(pilot, lambda: app.screen.focused is app.query_one("#servo-3"), "servo 3")
+        board = app.session.board()
+        assert board is not None
+        await pilot.press("ctrl+p", *"selected255", "enter")
+        await until(pilot, lambda: board.commanded[2] == 255, "servo 3 at 255 from the palette")
+
+    drive(app, scenario)
