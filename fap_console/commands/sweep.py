@@ -145,12 +145,24 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
             start = time.perf_counter()
             with out.progress(len(frames), "sweep") as advance:
                 _sweep(client, frames, window, tally, advance)
+        except LinkDown as e:
+            ended = CommandFailed(disconnected(e, tally.verified, len(frames)))
         except BaseException as e:  # a failure, Ctrl-C or a signal: failsafe first, then report
             ended = e
         elapsed = time.perf_counter() - start if start is not None else 0.0
         failsafe = return_to_failsafe(client, config, servo, loopback=loopback)
         snap = client.snapshot()
     return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
+
+
+def disconnected(error: LinkDown, verified: int, total: int) -> str:
+    """The client's "board disconnected: PORT (why)", with how far the sweep got."""
+    text = str(error)
+    where = text.find("board disconnected")
+    if where < 0:
+        return f"board disconnected after {verified} of {total} frames verified ({text})"
+    rest = text[where + len("board disconnected") :]
+    return f"board disconnected after {verified} of {total} frames verified{rest}"
 
 
 def _confirm_full_travel(label: str) -> None:

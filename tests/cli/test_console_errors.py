@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -167,6 +168,36 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
         assert time.monotonic() - start < 15
         assert run.code == 1
         line = run.error_line()
-        assert "lost" in line or "disconnected" in line or "closed" in line, line
+        found = re.fullmatch(
+            rf"fap-console: board disconnected after (\d+) of 767 frames verified: "
+            rf"fapemu://{name} \(.+\)",
+            line,
+        )
+        assert found, line
+        verified = int(found.group(1))
+        assert 15 <= verified < 767
+        # The partial summary, then the failsafe that could not reach the board.
+        assert f"verified {verified}/767 frames in " in run.out
+        assert "failsafe NOT confirmed: servo 1 (rudder) to 128" in run.out
     finally:
         forget_board(name)
+
+
+def test_an_interrupted_sweep_prints_a_partial_summary(tmp_path: Path) -> None:
+    capture = tmp_path / "c.jsonl"
+    proc = _console(
+        "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
+    )
+    try:
+        _wait_for_lines(capture, 20, proc, timeout=20)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130
+    found = re.search(r"^verified (\d+)/(\d+) frames in [\d.]+ s: ", out, re.MULTILINE)
+    assert found, out
+    assert 0 < int(found.group(1)) < int(found.group(2))
+    assert "\nround trip: " in out and "\nerrors: " in out
