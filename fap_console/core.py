@@ -101,8 +101,8 @@ LATE_HORIZON = 3.0
 a board silent for longer than that is taken to be silent, not slow (no more syncs)."""
 
 LATE_MEMORY = 8
-"""Late replies remembered: writes that timed out (their echo may still come) and
-how late recent late replies were."""
+"""Requests that timed out whose replies may still come, and how late recent late
+replies were: this many of each are remembered."""
 
 _ERROR_KINDS = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,
@@ -680,7 +680,7 @@ class ClientCore:
             self._problem(wall, ErrorKind.TIMEOUT, message)
             error = RequestTimeout(f"{message} from {self.port}{effect}")
         else:
-            why = "its reply was lost (the board answered the next request)"
+            why = "its reply was lost (the board answered a later request)"
             self._problem(wall, ErrorKind.TIMEOUT, f"no answer to {what}: {why}")
             error = RequestTimeout(f"no answer to {what} from {self.port}: {why}{effect}")
         self._resolve(p.out, None, error)
