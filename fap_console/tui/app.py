@@ -32,7 +32,7 @@ from .widgets.mode import ModeBar
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
-from .widgets.status import StatusLine, status_fields
+from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
@@ -139,7 +139,8 @@ class ConsoleApp(App[None]):
                 yield log.title_line
                 yield log
             yield TrafficPane(id="traffic")
-        yield StatusLine(id="status")
+        # Steady (snapshot tests): every change shows at once, none waits for the throttle.
+        yield StatusLine(period=0.0 if self.steady else VOLATILE_PERIOD, id="status")
         yield Footer(compact=True)
 
     def on_mount(self) -> None:
@@ -391,7 +392,7 @@ def create_app(
         emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
         refresh_hz: Screen refreshes per second from the client's state (at most 30).
         spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
-        steady: No animation and no cursor blink (for snapshot tests).
+        steady: No animation, no cursor blink, no status-line throttle (for snapshot tests).
         client_options: Passed on to BoardClient (e.g. reconnect=False).
     """
     config = config or ConsoleConfig()

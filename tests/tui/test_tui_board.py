@@ -257,7 +257,7 @@ def test_the_command_palette_runs_console_actions() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        await pilot.press("ctrl+p", *"polling", "enter")
+        await pilot.press("ctrl+p", *"poll", "enter")
         await until(
             pilot, lambda: not app.client.snapshot().polling, "polling off from the palette"
         )
@@ -265,7 +265,7 @@ def test_the_command_palette_runs_console_actions() -> None:
         await until(pilot, lambda: app.screen.focused is app.query_one("#servo-3"), "servo 3")
         board = app.session.board()
         assert board is not None
-        await pilot.press("ctrl+p", *"selected255", "enter")
+        await pilot.press("ctrl+p", *"to255", "enter")
         await until(pilot, lambda: board.commanded[2] == 255, "servo 3 at 255 from the palette")
 
     drive(app, scenario)

@@ -134,7 +134,9 @@ async def startup(pilot: Pilot[Any]) -> None:
 async def armed_moved(pilot: Pilot[Any]) -> None:
     await connected(pilot)
     await arm(pilot)
-    await press_settled(pilot, "end", "down", "home", "down", *["shift+right"] * 3, "down", "left")
+    # Coalesced or not, these end in the same values; only the wire share could
+    # tell, and the step below starts a fresh one-second window for it.
+    await pilot.press("end", "down", "home", "down", *["shift+right"] * 3, "down", "left")
     await step(pilot)
     sample(pilot.app)
     await press_settled(pilot, "1")

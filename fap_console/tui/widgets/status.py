@@ -43,7 +43,7 @@ def status_fields(snapshot: Snapshot) -> StatusFields:
 
 
 class StatusLine(Widget):
-    """The status line. Jitter-only changes repaint at most every VOLATILE_PERIOD seconds."""
+    """The status line. Jitter-only changes repaint at most every `period` seconds."""
 
     DEFAULT_CSS = """
     StatusLine { height: 1; background: $panel; color: $foreground; }
@@ -52,8 +52,9 @@ class StatusLine(Widget):
     fields: reactive[StatusFields | None] = reactive(None, repaint=False)
     """The text shown; set through `show` so jitter is throttled."""
 
-    def __init__(self, *, id: str | None = None) -> None:
+    def __init__(self, *, period: float = VOLATILE_PERIOD, id: str | None = None) -> None:
         super().__init__(id=id)
+        self._period = period
         self._painted_at = float("-inf")
 
     def show(self, snapshot: Snapshot, now: float) -> None:
@@ -66,7 +67,7 @@ class StatusLine(Widget):
             old.steady,
             old.capture,
         )
-        if jitter_only and now - self._painted_at < VOLATILE_PERIOD:
+        if jitter_only and now - self._painted_at < self._period:
             return
         self._painted_at = now
         self.fields = fields
