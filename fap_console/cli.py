@@ -212,6 +212,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="SECONDS",
         help="report silences longer than this (1.0)",
     )
+    p.epilog = (
+        "Each reply is timed against the request it answers (the board answers in order; "
+        "an echo names its servo and value); a request with no reply is marked 'no reply'. "
+        "A last line cut short (a killed run) is noted and skipped; any other bad line is "
+        "listed with its number and fails the run (exit 1). A file that is not a capture "
+        "is said once."
+    )
     return parser
 
 

@@ -6,15 +6,30 @@ import argparse
 import math
 import time
 from collections import Counter, deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..capture import CaptureRecord, parse_record
 from ..config import ConsoleConfig
+from ..core import REPLY_MARGIN
 from ..errors import CaptureError
-from ..protocol import ErrorReply, ReplyDecoder, RequestDecoder, Skipped
+from ..protocol import (
+    ErrorReply,
+    FastRead,
+    FastReadReply,
+    FastWrite,
+    FastWriteEcho,
+    ReadIn,
+    ReadInReply,
+    ReplyDecoder,
+    RequestDecoder,
+    ServoEcho,
+    SetServo,
+    Skipped,
+    echo_of,
+)
 from ..protocol import Event as FrameEvent
 from .common import CommandFailed, Output
 from .describe import describe, hexs
@@ -23,11 +38,24 @@ DEFAULT_GAP = 1.0
 """Seconds of silence worth a line: ten polls missed at the default 10 Hz."""
 
 
+REPLY_WINDOW = 1.0
+"""Seconds after which a request is taken to have got no reply: the client never
+waits that long (its timeouts are well under a second at 9600 baud)."""
+
+GIVEN_UP = REPLY_MARGIN
+"""A request still unanswered this long when the next one goes out was given up
+(the client's shortest reply timeout); a reply after that is a late one."""
+
+
 @dataclass(frozen=True)
 class BadLine:
     number: int
-    reason: str
-    """One line naming the file and line number (from the capture module)."""
+    why: str
+    """What is wrong with the line, without the file and line number."""
+    cut_off: bool = False
+    """The line has no newline: the last line of the file, as a killed run leaves it."""
+    looks_like_record: bool = False
+    """It starts like a capture record (`{`): a record cut short, not some other file."""
 
 
 def read_lines(path: Path) -> Iterator[CaptureRecord | BadLine]:
@@ -45,21 +73,56 @@ def read_lines(path: Path) -> Iterator[CaptureRecord | BadLine]:
         for number, raw in enumerate(handle, start=1):
             if not raw.strip():
                 continue
+            cut_off = not raw.endswith(b"\n")
+            looks = raw.lstrip().startswith(b"{")
             try:
                 record = parse_record(raw.decode("utf-8"), number, where)
             except UnicodeDecodeError:
-                yield BadLine(number, f"{where}:{number}: not UTF-8 text")
+                yield BadLine(number, "not UTF-8 text", cut_off, looks)
                 continue
             except CaptureError as e:
-                reason = str(e)
-                if not raw.endswith(b"\n"):
-                    reason += " (the last line, cut off: a killed run?)"
-                yield BadLine(number, reason)
+                why = str(e).removeprefix(f"{where}:{number}: ")
+                yield BadLine(number, why, cut_off, looks)
                 continue
             if not math.isfinite(record.t):
-                yield BadLine(number, f'{where}:{number}: "t" must be a finite number')
+                yield BadLine(number, '"t" must be a finite number', cut_off, looks)
                 continue
             yield record
+
+
+@dataclass
+class Sent:
+    """A request on the wire, waiting for the reply that answers it."""
+
+    t: float
+    line: int
+    frame: FrameEvent
+    """The request, or Skipped for bytes that make none (a deliberately bad checksum)."""
+    data: bytes
+
+
+def _fits(request: FrameEvent, reply: FrameEvent) -> bool:
+    """Could `reply` answer `request`? (A board error answers anything, even bad bytes.)"""
+    if isinstance(reply, ErrorReply):
+        return True
+    pairs = (
+        (SetServo, ServoEcho),
+        (FastWrite, FastWriteEcho),
+        (ReadIn, ReadInReply),
+        (FastRead, FastReadReply),
+    )
+    return any(isinstance(request, q) and isinstance(reply, r) for q, r in pairs)
+
+
+def answered_by(pending: Iterable[Sent], reply: FrameEvent) -> Sent | None:
+    """The request `reply` answers: the board answers in order, so the oldest that fits;
+    an echo goes to the write it repeats if one is waiting (its value names it)."""
+    waiting = list(pending)
+    if isinstance(reply, ServoEcho | FastWriteEcho):
+        for sent in waiting:
+            if isinstance(sent.frame, SetServo | FastWrite) and echo_of(sent.frame) == reply:
+                return sent
+    return next((sent for sent in waiting if _fits(sent.frame, reply)), None)
 
 
 def clock_text(t: float) -> str:
@@ -71,16 +134,17 @@ def clock_text(t: float) -> str:
 class Decoding:
     """Turns capture lines into printed (or emitted) frames, errors, garbage and gaps."""
 
-    def __init__(self, config: ConsoleConfig, out: Output, gap: float) -> None:
+    def __init__(self, config: ConsoleConfig, out: Output, gap: float, where: str) -> None:
         self.config = config
         self.out = out
         self.gap = gap
+        self.where = where
         self.decoders = {"tx": RequestDecoder(), "rx": ReplyDecoder()}
         self.unshown = {"tx": bytearray(), "rx": bytearray()}
         """Bytes fed to each decoder and not yet shown: events consume them in order,
         so a frame is shown as the bytes that crossed the wire (a fast read's three
         don't-care bytes too), not as the frame re-encoded."""
-        self.pending: deque[tuple[float, FrameEvent]] = deque(maxlen=64)
+        self.pending: deque[Sent] = deque()
         self.start: float | None = None
         self.last_t: float | None = None
         self.frames: Counter[str] = Counter()
@@ -88,13 +152,17 @@ class Decoding:
         self.garbage: Counter[str] = Counter()
         self.gaps = 0
         self.bad = 0
+        self.unanswered = 0
+        self.unmatched = 0
+        self.cut_off: int | None = None
+        """Line number of a last line cut short (ignored, with a note)."""
+        self.records = 0
 
     def feed(self, item: CaptureRecord | BadLine) -> None:
         if isinstance(item, BadLine):
-            self.bad += 1
-            self.out.line(f"bad capture line {item.reason}")
-            self.out.emit({"kind": "bad_line", "line": item.number, "error": item.reason})
+            self._bad(item)
             return
+        self.records += 1
         if self.start is None:
             self.start = item.t
             self.out.line(
@@ -102,12 +170,14 @@ class Decoding:
             )
         if self.last_t is not None and item.t - self.last_t > self.gap:
             self._flush(self.last_t, item.line)
+            self._give_up(lambda sent: True)  # after a silence no request is still awaited
             self.gaps += 1
-            self.pending.clear()  # after a silence no earlier request is still awaited
             silence = item.t - self.last_t
             self.out.line(f"--- {silence:.3f} s of silence ---")
             self.out.emit({"kind": "gap", "t": self.last_t, "seconds": round(silence, 6)})
         self.last_t = item.t if self.last_t is None else max(self.last_t, item.t)
+        horizon = REPLY_WINDOW if item.dir == "rx" else GIVEN_UP
+        self._give_up(lambda sent: item.t - sent.t > horizon)
         self.unshown[item.dir] += item.data
         events = self.decoders[item.dir].feed(item.data)
         if item.dir == "tx":
@@ -117,22 +187,66 @@ class Decoding:
         for event in events:
             self._show(item.t, item.dir, item.line, event)
 
+    def _bad(self, item: BadLine) -> None:
+        if self.records == 0 and self.bad == 0 and not (item.cut_off and item.looks_like_record):
+            # The very first line is no capture record: say so once, not per line.
+            raise CommandFailed(
+                f"{self.where}: not a capture file (line {item.number}: {item.why})"
+            )
+        if item.cut_off and item.looks_like_record:
+            self.cut_off = item.number
+            self.out.line(
+                f"--- line {item.number}, the last, is cut off (the run was killed while "
+                "writing it): ignored ---"
+            )
+            self.out.emit({"kind": "cut_off", "line": item.number, "error": item.why})
+            return
+        self.bad += 1
+        reason = f"{self.where}:{item.number}: {item.why}"
+        self.out.line(f"bad capture line {reason}")
+        self.out.emit({"kind": "bad_line", "line": item.number, "error": reason})
+
     def _flush(self, t: float, number: int) -> None:
         for direction, decoder in self.decoders.items():
             for event in decoder.flush():
                 self._show(t, direction, number, event)
 
+    def _give_up(self, which: Callable[[Sent], bool]) -> None:
+        """Requests that will get no reply now: say so, oldest first."""
+        while self.pending and which(self.pending[0]):
+            self._no_reply(self.pending.popleft())
+
+    def _no_reply(self, sent: Sent) -> None:
+        self.unanswered += 1
+        text = f"no reply to {self._words(sent.frame)} (line {sent.line})"
+        self.out.emit(
+            {"kind": "no_reply", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
+             "text": text}
+        )  # fmt: skip
+        self.out.line(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
+
+    def _words(self, frame: FrameEvent) -> str:
+        if isinstance(frame, Skipped):
+            return f"the bad request {hexs(frame.data)}"
+        return describe(frame, self.config)
+
+    def _rel(self, t: float) -> str:
+        return f"+{t - (self.start if self.start is not None else t):9.3f}"
+
     def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
-        request: object = None
-        rtt: float | None = None
-        if direction == "tx":
-            self.pending.append((t, event))
-        elif not isinstance(event, Skipped) and self.pending:
-            sent_at, request = self.pending.popleft()
-            rtt = t - sent_at
         size = len(event.data if isinstance(event, Skipped) else event.encode())
         data = bytes(self.unshown[direction][:size])
         del self.unshown[direction][:size]
+        answered: Sent | None = None
+        if direction == "tx":
+            self.pending.append(Sent(t, number, event, data))
+        elif not isinstance(event, Skipped):
+            answered = answered_by(self.pending, event)
+            if answered is not None:
+                # The board answers in order: whatever was sent before it got no reply.
+                self._give_up(lambda sent: sent is not answered)
+                self.pending.popleft()
+        request = answered.frame if answered is not None else None
         text = describe(event, self.config, request)
         record: dict[str, Any] = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
         if isinstance(event, Skipped):
@@ -146,16 +260,28 @@ class Decoding:
             self.frames[direction] += 1
             record.update(kind="frame", frame=type(event).__name__)
         record["text"] = text
-        if rtt is not None:
-            record["rtt_ms"] = round(rtt * 1000, 3)
+        suffix = ""
+        if answered is not None:
+            rtt = t - answered.t
+            record.update(rtt_ms=round(rtt * 1000, 3), answers_line=answered.line)
+            suffix = f"  (+{rtt * 1000:.1f} ms)"
+            wrong = isinstance(request, SetServo | FastWrite) and echo_of(request) != event
+            if wrong and isinstance(event, ServoEcho | FastWriteEcho):
+                record["mismatch"] = True
+                suffix += f" NOT the echo of line {answered.line}"
+        elif direction == "rx" and not isinstance(event, Skipped):
+            self.unmatched += 1
+            record["unmatched"] = True
+            suffix = "  (answers no request)"
         self.out.emit(record)
-        rel = t - (self.start if self.start is not None else t)
-        suffix = f"  (+{rtt * 1000:.1f} ms)" if rtt is not None else ""
-        self.out.line(f"{clock_text(t)}  +{rel:9.3f}  {direction}  {hexs(data):<15} {text}{suffix}")
+        self.out.line(
+            f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(data):<15} {text}{suffix}"
+        )
 
     def finish(self) -> None:
         if self.last_t is not None:
             self._flush(self.last_t, 0)
+        self._give_up(lambda sent: True)
         duration = (self.last_t - self.start) if self.start is not None and self.last_t else 0.0
         summary = {
             "kind": "summary",
@@ -164,7 +290,10 @@ class Decoding:
             "errors": dict(self.errors),
             "skipped_bytes": {"tx": self.garbage["tx"], "rx": self.garbage["rx"]},
             "gaps": self.gaps,
+            "no_reply": self.unanswered,
+            "unmatched_replies": self.unmatched,
             "bad_lines": self.bad,
+            "cut_off_line": self.cut_off,
         }
         if self.bad:
             self.out.partial = summary
@@ -173,14 +302,15 @@ class Decoding:
         errors = ", ".join(f"{k} x{n}" for k, n in sorted(self.errors.items())) or "none"
         self.out.line(
             f"summary: {duration:.3f} s, {self.frames['tx']} frames tx, {self.frames['rx']} rx; "
-            f"board errors: {errors}; skipped bytes: tx {self.garbage['tx']}, "
+            f"board errors: {errors}; no reply: {self.unanswered}; "
+            f"replies to no request: {self.unmatched}; skipped bytes: tx {self.garbage['tx']}, "
             f"rx {self.garbage['rx']}; gaps over {self.gap:g} s: {self.gaps}; "
             f"bad lines: {self.bad}"
         )
 
 
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
-    decoding = Decoding(config, out, args.gap)
+    decoding = Decoding(config, out, args.gap, args.file)
     for item in read_lines(Path(args.file)):
         decoding.feed(item)
     decoding.finish()

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from emulator import forget_board, get_board
 from fap_console.capture import CaptureWriter
 from fap_console.cli import main
 
@@ -108,11 +109,11 @@ def test_bad_lines_are_reported_with_their_numbers_and_fail_the_run(
         f.write('{"t": 1700000001, "dir": "tx", "hex": "00')  # cut off by kill -9
     code, out, err = run(["decode", str(path)], capsys)
     assert code == 1
-    assert err == f"fap-console: {path}: 4 bad capture lines (listed above)\n"
+    assert err == f"fap-console: {path}: 3 bad capture lines (listed above)\n"
     assert f'bad capture line {path}:4: "dir" must be' in out
     assert f"{path}:5: not a JSON object" in out
     assert f'{path}:6: "hex" is not hex digits' in out
-    assert f"{path}:7: not a JSON object" in out and "cut off" in out
+    assert "--- line 7, the last, is cut off" in out  # a note, not a bad line
     assert "echo servo 1 (rudder) 128" in out  # the good lines are still decoded
 
 
@@ -151,6 +152,100 @@ data = st.one_of(
     st.binary(max_size=12),
     st.binary(min_size=3, max_size=3).map(lambda b: b"\x06" + b + b"\xaa"),
 )
+
+
+def test_a_binary_file_is_not_a_capture_file_said_once(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "firmware.bin"
+    path.write_bytes(bytes(range(255, -1, -1)) * 40)  # 41 "lines" of bytes, none a record
+    code, out, err = run(["decode", str(path)], capsys)
+    assert (code, out) == (1, "")
+    assert err == f"fap-console: {path}: not a capture file (line 1: not UTF-8 text)\n"
+
+
+def test_a_text_file_is_not_a_capture_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "console.toml"
+    path.write_text("\n# a config\nport = 'fapemu://'\nbaud = 9600\n")
+    code, out, err = run(["decode", str(path)], capsys)
+    assert (code, out) == (1, "")
+    assert err.startswith(f"fap-console: {path}: not a capture file (line 2: not a JSON object")
+    assert err.count("\n") == 1
+
+
+def test_a_capture_cut_off_by_kill_9_decodes_fully_with_a_note(
+    cli, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "killed.jsonl"
+    made = cli("sweep", "--port", "fapemu://?baud=0", "--record", str(path), "--servo", "1",
+               "--step", "64")  # fmt: skip
+    assert made.code == 0
+    whole = path.read_bytes()
+    path.write_bytes(whole[:-12])  # the last line half written, as kill -9 leaves it
+    lines = whole.count(b"\n")
+    complete = tmp_path / "complete.jsonl"  # what the run had written in full
+    complete.write_bytes(whole[: whole.rstrip(b"\n").rfind(b"\n") + 1])
+    code, out, err = run(["decode", "--json", str(path)], capsys)
+    assert (code, err) == (0, "")
+    records = [json.loads(line) for line in out.splitlines()]
+    assert [r["line"] for r in records if r["kind"] == "cut_off"] == [lines]
+    summary = records[-1]
+    assert summary["ok"] is True and summary["bad_lines"] == 0
+    assert summary["cut_off_line"] == lines
+    code, out, _ = run(["decode", "--json", str(complete)], capsys)
+    expected = json.loads(out.splitlines()[-1])
+    assert summary["frames"] == expected["frames"] and summary["no_reply"] == expected["no_reply"]
+    assert summary["frames"]["tx"] > 10
+
+
+def test_requests_without_a_reply_are_marked_and_replies_timed_to_their_own_request(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = capture(
+        tmp_path / "c.jsonl",
+        [
+            (0.000, "tx", "0401aa"),  # read servo 2: never answered
+            (0.300, "tx", "0402aa"),  # read servo 3, after a timeout
+            (0.307, "rx", "0421aa"),  # its reply
+            (0.400, "tx", "000aaa"),  # two writes in flight (window 2)
+            (0.403, "tx", "0014aa"),
+            (0.410, "rx", "0014aa"),  # only the second is echoed: the first got none
+        ],
+    )
+    code, out, _ = run(["decode", "--json", str(path)], capsys)
+    assert code == 0
+    records = [json.loads(line) for line in out.splitlines()]
+    assert [(r["line"], r["request"]) for r in records if r["kind"] == "no_reply"] == [
+        (1, "0401aa"),
+        (4, "000aaa"),
+    ]
+    replies = [r for r in records if r.get("dir") == "rx"]
+    assert [(r["answers_line"], r["rtt_ms"]) for r in replies] == [(2, 7.0), (5, 7.0)]
+    assert "read reply servo 3 (throttle) = 33" in replies[0]["text"]
+    assert records[-1]["no_reply"] == 2
+    text = run(["decode", str(path)], capsys)[1]
+    assert "no reply to read servo 2 (elevator) (line 1)" in text
+    assert text.count("no reply to ") == 2
+
+
+def test_a_real_capture_with_lost_replies_marks_each_one(cli, tmp_path: Path) -> None:
+    name = f"decode-drop-{tmp_path.name}"
+    board = get_board(name)
+    try:
+        path = tmp_path / "drop.jsonl"
+        cli("sweep", "--port", f"fapemu://{name}?baud=0&drop=5", "--record", str(path),
+            "--servo", "1", "--step", "32")  # fmt: skip
+        decoded = cli("decode", "--json", str(path))
+        assert decoded.code == 0
+        summary = json.loads(decoded.out.splitlines()[-1])
+        assert summary["no_reply"] == board.status()["counters"]["dropped"] == 5
+        assert summary["unmatched_replies"] == 0
+    finally:
+        forget_board(name)
+
+
 chunks = st.lists(
     st.tuples(st.floats(0, 3, allow_nan=False), st.sampled_from(["tx", "rx"]), data),
     max_size=30,
