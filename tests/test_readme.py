@@ -19,14 +19,19 @@ def _block_after(marker: str) -> str:
 
 
 def test_pilot_example_runs_against_the_emulator(tmp_path: Path) -> None:
-    script = tmp_path / "example.py"
+    script = tmp_path / "test_bench.py"
     script.write_text(_block_after("readme:pilot-example"), encoding="utf-8")
     env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
     result = subprocess.run(
-        [sys.executable, str(script)], capture_output=True, text=True, timeout=60, env=env
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(script)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
     )
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert "bench test passed" in result.stdout
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert "1 passed" in result.stdout
 
 
 def test_key_table_is_the_consoles() -> None:
