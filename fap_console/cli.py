@@ -201,7 +201,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     p = command("check", "board self-test: every command and error path, pass/fail table")
-    p.add_argument("--junit", metavar="FILE", help="also write a JUnit XML report to FILE")
+    p.add_argument(
+        "--junit",
+        metavar="FILE",
+        help="also write a JUnit XML report to FILE (checked before the board is touched)",
+    )
+    p.epilog = (
+        "Servo commands carry the config's failsafe values. Exit 0 only if every check "
+        "passes. After two timeouts in a row the board is taken to be hung and the rest are "
+        "not run (JUnit: skipped)."
+    )
 
     p = command("decode", "show a capture file as decoded frames", board=False)
     p.add_argument("file", metavar="FILE", help="capture file (JSON lines)")

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import os
 import socket
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from pathlib import Path
 from typing import Any
 
 from ..config import ConsoleConfig
@@ -29,7 +31,7 @@ from ..protocol import (
     echo_of,
 )
 from .common import CommandFailed, Output, open_client, resolve_port
-from .describe import hexs, servo_name
+from .describe import frame_hex, hexs, mismatch_text, servo_name
 from .honesty import loopback_message, returned_request
 
 AUTO, MANUAL, UNKNOWN = "AUTO", "MANUAL", "UNKNOWN"
@@ -40,6 +42,9 @@ UNKNOWN_COMMAND = bytes([0x07, 0x00, 0xAA])
 READS = (0x04, 0x06)
 """First bytes of read requests (and of their replies)."""
 BAD_READ_INDEX = bytes([0x04, 0x04, 0xAA])
+HUNG_AFTER = 2
+"""Timeouts in a row after which the board is taken to be hung: the rest are not run
+(13 timeouts would take 4 s to say what two already say)."""
 
 
 @dataclass
@@ -50,6 +55,8 @@ class Result:
     got: str
     passed: bool
     seconds: float
+    ran: bool = True
+    """False for a check not run (the board stopped answering, or the link went down)."""
 
 
 Expect = Callable[[Reply], bool]
@@ -66,27 +73,32 @@ class SelfTest:
         self.link_down: str | None = None
         self.sent_back = 0
         """Reads whose "reply" was the request itself: a loopback, not a board."""
+        self.timeouts_in_a_row = 0
 
     def ask(
         self, name: str, sent: bytes, send: Callable[[], Reply], expected: str, ok: Expect
     ) -> Reply | None:
-        if self.link_down is not None:
-            self.results.append(Result(name, sent, expected, "not run (link down)", False, 0.0))
+        why_not = self.not_running()
+        if why_not is not None:
+            self.results.append(Result(name, sent, expected, why_not, False, 0.0, ran=False))
             return None
         start = time.perf_counter()
         reply: Reply | None = None
+        timed_out = False
         try:
             reply = send()
-            got = words(reply)
+            got = got_words(reply)
         except EchoMismatch as e:
             reply = e.received if isinstance(e.received, _REPLY_TYPES) else None
-            got = words(reply) if reply is not None else f"echo mismatch: {e}"
+            got = got_words(reply) if reply is not None else mismatch_text(e)
         except RequestTimeout:
             got = "no reply (timeout)"
+            timed_out = True
         except LinkDown as e:
             self.link_down = str(e)
             got = "link down"
         seconds = time.perf_counter() - start
+        self.timeouts_in_a_row = self.timeouts_in_a_row + 1 if timed_out else 0
         passed = reply is not None and ok(reply)
         if reply is not None and not passed and sent[0] in READS and returned_request(sent, reply):
             # A write's echo is the request by design; a read's never needs to be.
@@ -94,6 +106,18 @@ class SelfTest:
             self.sent_back += 1
         self.results.append(Result(name, sent, expected, got, passed, seconds))
         return reply
+
+    def not_running(self) -> str | None:
+        """Why the remaining checks are not run, or None to go on."""
+        if self.link_down is not None:
+            return "not run (link down)"
+        if self.timeouts_in_a_row >= HUNG_AFTER:
+            return "not run (board not answering)"
+        return None
+
+    @property
+    def not_run(self) -> int:
+        return sum(not r.ran for r in self.results)
 
     def write_expectation(self, frame: SetServo | FastWrite) -> tuple[str, Expect]:
         echo = echo_of(frame)
@@ -153,23 +177,46 @@ _REPLY_TYPES = (ServoEcho, ReadInReply, FastWriteEcho, FastReadReply, ErrorReply
 
 
 def words(reply: Reply) -> str:
-    """A reply as the table shows it: "echo 128", "value 51", "checksum (0xFD)"."""
+    """A reply as the table's "expected" column says it: "echo of servo 1 = 128", "value 51"."""
     if isinstance(reply, ErrorReply):
         return reply.label
     if isinstance(reply, ServoEcho):
-        return f"echo {reply.value}"
+        return f"echo of servo {reply.servo} = {reply.value}"
     if isinstance(reply, FastWriteEcho):
-        return "echo " + " ".join(map(str, reply.values))
+        return "echo " + ", ".join(map(str, reply.values))
     if isinstance(reply, ReadInReply):
         return f"value {reply.value}"
     if isinstance(reply, FastReadReply):
-        return "values " + " ".join(map(str, reply.values))
-    return repr(reply)
+        return "values " + ", ".join(map(str, reply.values))
+    return "an unexpected frame"
+
+
+def got_words(reply: Reply) -> str:
+    """What came back, with its bytes: "echo of servo 1 = 40 (00 28 AA)"."""
+    if isinstance(reply, ErrorReply):
+        return reply.label  # the label already carries the code: "checksum (0xFD)"
+    return f"{words(reply)} ({frame_hex(reply.encode())})"
+
+
+def check_writable(path: str) -> None:
+    """Fail now, in one line, if a report cannot be written to `path` later."""
+    target = Path(path)
+    folder = target.parent
+    problem = None
+    if target.is_dir():
+        problem = "it is a directory"
+    elif not folder.is_dir():
+        problem = f"no such directory {folder}"
+    elif not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        problem = "permission denied"
+    if problem is not None:
+        raise CommandFailed(f"cannot write the JUnit report {path}: {problem}")
 
 
 def write_junit(path: str, port: str, mode: str, results: list[Result], started: datetime) -> None:
     """A JUnit XML report: one testcase per check, a <failure> for each that failed."""
-    failures = sum(not r.passed for r in results)
+    failures = sum(r.ran and not r.passed for r in results)
+    skipped = sum(not r.ran for r in results)
     total_time = f"{sum(r.seconds for r in results):.6f}"
     suites = ET.Element(
         "testsuites",
@@ -186,7 +233,7 @@ def write_junit(path: str, port: str, mode: str, results: list[Result], started:
         tests=str(len(results)),
         failures=str(failures),
         errors="0",
-        skipped="0",
+        skipped=str(skipped),
         time=total_time,
         timestamp=started.isoformat(timespec="seconds"),
         hostname=socket.gethostname(),
@@ -198,7 +245,9 @@ def write_junit(path: str, port: str, mode: str, results: list[Result], started:
         case = ET.SubElement(
             suite, "testcase", classname="fap_console.check", name=r.name, time=f"{r.seconds:.6f}"
         )
-        if not r.passed:
+        if not r.ran:
+            ET.SubElement(case, "skipped", message=r.got)
+        elif not r.passed:
             failure = ET.SubElement(
                 case, "failure", message=f"expected {r.expected}, got {r.got}", type="CheckFailed"
             )
@@ -213,13 +262,16 @@ def write_junit(path: str, port: str, mode: str, results: list[Result], started:
 
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     port = resolve_port(args, config)
+    if args.junit:
+        check_writable(args.junit)  # before the board is touched, not after 13 checks
     started = datetime.now(UTC)
     with open_client(args, config, out) as client:
         test = SelfTest(client, config)
         test.run()
     results = test.results
     passed = sum(r.passed for r in results)
-    failed = len(results) - passed
+    not_run = test.not_run
+    failed = len(results) - passed - not_run
     for r in results:
         out.emit(
             {
@@ -228,6 +280,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 "expected": r.expected,
                 "got": r.got,
                 "pass": r.passed,
+                "ran": r.ran,
                 "seconds": round(r.seconds, 6),
             }
         )
@@ -237,8 +290,9 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         "mode": test.mode,
         "passed": passed,
         "failed": failed,
+        "not_run": not_run,
     }
-    if failed == 0 and test.link_down is None:
+    if failed == 0 and not_run == 0:
         out.result({**summary, "ok": True})
     else:
         out.partial = summary
@@ -257,10 +311,14 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
             table.add_column(column)
         table.add_column("result", no_wrap=True)
         for n, r in enumerate(results, start=1):
-            verdict = "[green]PASS[/]" if r.passed else "[bold red]FAIL[/]"
+            if not r.ran:
+                verdict = "[yellow]NOT RUN[/]"
+            else:
+                verdict = "[green]PASS[/]" if r.passed else "[bold red]FAIL[/]"
             table.add_row(str(n), r.name, hexs(r.sent), r.expected, r.got, verdict)
         out.console.print(table)
-        out.line(f"{len(results)} checks: {passed} passed, {failed} failed")
+        tail = f", {not_run} not run" if not_run else ""
+        out.line(f"{len(results)} checks: {passed} passed, {failed} failed{tail}")
         if test.mode == AUTO:
             out.line("reads in AUTO must return the values just commanded (the failsafe values)")
         elif test.mode == MANUAL:
@@ -274,6 +332,11 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         raise CommandFailed(f"check failed: {loopback_message(port)}")
     if test.link_down is not None:
         raise CommandFailed(f"check stopped: {test.link_down}")
+    if not_run:
+        raise CommandFailed(
+            f"board not answering: {not_run} checks not run "
+            f"({HUNG_AFTER} timeouts in a row; is it powered and on this port?)"
+        )
     if failed:
         names = ", ".join(r.name for r in results if not r.passed)
         raise CommandFailed(f"check failed: {failed} of {len(results)} checks ({names})")

@@ -112,7 +112,7 @@ def request_word(frame: object) -> str:
 
 
 def mismatch_text(error: object) -> str:
-    """An EchoMismatch in words, never class names: "sent ..., the board echoed ..."."""
+    """An EchoMismatch in words, never class names: "sent ..., got echo of servo 1 = 40 (...)"."""
     sent = getattr(error, "sent", None)
     received = getattr(error, "received", None)
-    return f"sent {request_word(sent)}, the board echoed {reply_word(received)}"
+    return f"sent {request_word(sent)}, got {reply_word(received)}"

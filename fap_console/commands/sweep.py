@@ -24,7 +24,7 @@ from .common import (
     open_client,
     resolve_port,
 )
-from .describe import reply_word, servo_name, value_text
+from .describe import mismatch_text, reply_word, servo_name, value_text
 from .honesty import is_loopback, loopback_message, too_fast, wire_baud, wire_limit
 
 LOOKAHEAD = 2
@@ -90,7 +90,10 @@ class Tally:
             self.verified += 1
             return
         self.failures[why] += 1
-        got = reply_word(outcome) if not isinstance(outcome, BaseException) else str(outcome)
+        if isinstance(outcome, EchoMismatch):
+            got = mismatch_text(outcome)
+        else:
+            got = reply_word(outcome) if not isinstance(outcome, BaseException) else str(outcome)
         self.out.emit(
             {
                 "event": "failure",
@@ -224,7 +227,11 @@ def return_to_failsafe(
     with SIGNALS.shielded():
         try:
             reply = client.request(frame)
-        except FapError as e:  # no answer, a wrong echo, the link gone
+        except EchoMismatch as e:
+            return Failsafe(
+                servo, value, False, f"failsafe NOT confirmed: {what}: {mismatch_text(e)}"
+            )
+        except FapError as e:  # no answer, the link gone
             return Failsafe(servo, value, False, f"failsafe NOT confirmed: {what}: {e}")
     if loopback:
         return Failsafe(servo, value, False, f"failsafe: {what} sent, but no board is there")

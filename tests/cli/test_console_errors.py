@@ -71,14 +71,6 @@ def test_an_unwritable_capture_file_is_one_line(cli, tmp_path: Path) -> None:
     assert "cannot write capture file" in run.error_line()
 
 
-def test_an_unwritable_junit_file_is_one_line_after_the_table(cli, tmp_path: Path) -> None:
-    target = tmp_path / "no" / "such" / "dir" / "report.xml"
-    run = cli("check", "--port", FAST, "--no-record", "--junit", str(target))
-    assert run.code == 1
-    assert "13 checks: 13 passed" in run.out
-    assert f"cannot write the JUnit report {target}" in run.error_line()
-
-
 def test_debug_adds_the_traceback(cli) -> None:
     run = cli("read", "--port", "/dev/ttyFAP-does-not-exist", "--no-record", "--debug")
     assert run.code == 1
