@@ -21,6 +21,7 @@ from textual.widgets import Footer
 
 from ..config import ConsoleConfig
 from ..state import ArmState, Snapshot
+from .palette import console_commands
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen
@@ -48,21 +49,6 @@ SPARK_HZ = 1.0
 """Sparkline samples per second: each sample shifts the whole line."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
-
-
-PALETTE: tuple[tuple[str, str, str], ...] = (
-    ("STOP", "failsafe to every servo, then disarm (space)", "stop"),
-    ("Arm / disarm", "arming asks for y (a)", "arm"),
-    ("Fast write on/off", "servos 1-3 as one 0x05 frame (f)", "fast_write"),
-    ("Read once", "read every servo now (r)", "read_once"),
-    ("Polling on/off", "read-back polling (p)", "polling"),
-    ("Traffic pane", "TX/RX hex, decoded (t)", "traffic"),
-    ("Flip safety pilot switch", "built-in emulator only (m)", "flip_mode"),
-    ("Pick a port", "serial ports and the built-in emulator (o)", "pick_port"),
-    ("Clear the log", "(ctrl+l)", "clear_log"),
-    ("Keys", "the help screen (?)", "help"),
-    ("Quit", "failsafe first if armed (q)", "quit"),
-)
 
 
 class ConsoleApp(App[None]):
@@ -341,28 +327,7 @@ class ConsoleApp(App[None]):
 
     # -- command palette -------------------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
-        for title, help_text, action in PALETTE:
-            yield SystemCommand(title, help_text, getattr(self, f"action_{action}"))
-        pane = self._servopane
-        for slider in pane.sliders:
-            yield SystemCommand(
-                f"Select servo {slider.number} ({slider.servo_name})",
-                f"the keys act on it ({slider.number})",
-                lambda n=slider.number: pane.action_pick(n),
-            )
-        for title, value, key in (
-            ("centre (128)", 128, "c"),
-            ("0", 0, "home"),
-            ("255", 255, "end"),
-        ):
-            yield SystemCommand(
-                f"Selected servo to {title}",
-                f"({key})",
-                lambda v=value: pane.selected.request(v),
-            )
-        yield SystemCommand(
-            "Exact value for the selected servo", "0-255, 0x3A or 45° (=)", pane.action_enter_value
-        )
+        yield from console_commands(self, self._servopane)
         yield from super().get_system_commands(screen)
 
 

@@ -24,8 +24,9 @@ from fap_console.state import (
     ServoView,
     Snapshot,
 )
-from fap_console.tui.app import PALETTE, ConsoleApp
+from fap_console.tui.app import ConsoleApp
 from fap_console.tui.keys import KEYS, markdown_table
+from fap_console.tui.palette import PALETTE
 from fap_console.tui.screens.value_entry import parse_value
 from fap_console.tui.widgets.errorlog import count_title, event_entry
 from fap_console.tui.widgets.readback import ReadbackPane

@@ -1,0 +1,48 @@
+"""The command palette's entries: every console action by name (ctrl+p)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import TYPE_CHECKING
+
+from textual.app import SystemCommand
+
+from .widgets.servos import ServoPane
+
+if TYPE_CHECKING:
+    from .app import ConsoleApp
+
+PALETTE: tuple[tuple[str, str, str], ...] = (
+    ("STOP", "failsafe to every servo, then disarm (space)", "stop"),
+    ("Arm / disarm", "arming asks for y (a)", "arm"),
+    ("Fast write on/off", "servos 1-3 as one 0x05 frame (f)", "fast_write"),
+    ("Read once", "read every servo now (r)", "read_once"),
+    ("Polling on/off", "read-back polling (p)", "polling"),
+    ("Traffic pane", "TX/RX hex, decoded (t)", "traffic"),
+    ("Flip safety pilot switch", "built-in emulator only (m)", "flip_mode"),
+    ("Pick a port", "serial ports and the built-in emulator (o)", "pick_port"),
+    ("Clear the log", "(ctrl+l)", "clear_log"),
+    ("Keys", "the help screen (?)", "help"),
+    ("Quit", "failsafe first if armed (q)", "quit"),
+)
+
+
+def console_commands(app: ConsoleApp, pane: ServoPane) -> Iterable[SystemCommand]:
+    """App actions from PALETTE, then servo selection and the servo value actions."""
+    for title, help_text, action in PALETTE:
+        yield SystemCommand(title, help_text, getattr(app, f"action_{action}"))
+    for slider in pane.sliders:
+        yield SystemCommand(
+            f"Select servo {slider.number} ({slider.servo_name})",
+            f"the keys act on it ({slider.number})",
+            lambda n=slider.number: pane.action_pick(n),
+        )
+    for title, value, key in (("centre (128)", 128, "c"), ("0", 0, "home"), ("255", 255, "end")):
+        yield SystemCommand(
+            f"Selected servo to {title}",
+            f"({key})",
+            lambda v=value: pane.selected.request(v),
+        )
+    yield SystemCommand(
+        "Exact value for the selected servo", "0-255, 0x3A or 45° (=)", pane.action_enter_value
+    )
