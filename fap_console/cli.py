@@ -16,7 +16,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING, NoReturn
 
-from .commands.args import at_least, port_url, seconds, servo_number, servo_value
+from .commands.args import (
+    NUMBERS_HELP,
+    at_least,
+    port_url,
+    seconds,
+    servo_number,
+    servo_value,
+)
 
 if TYPE_CHECKING:
     from .commands.common import Output
@@ -164,11 +171,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("send", "set one servo, check its echo")
     p.add_argument("servo", metavar="SERVO", type=servo_number, help="servo 1-4")
-    p.add_argument("value", metavar="VALUE", type=servo_value, help="value 0-255")
+    p.add_argument(
+        "value", metavar="VALUE", type=servo_value, help="value 0-255 (or hex 0x00-0xFF)"
+    )
+    p.epilog = NUMBERS_HELP
 
     p = command("fast-write", "set servos 1-3 in one 0x05 frame, check the echo")
     for n in (1, 2, 3):
-        p.add_argument(f"v{n}", metavar=f"V{n}", type=servo_value, help=f"servo {n} value 0-255")
+        p.add_argument(
+            f"v{n}", metavar=f"V{n}", type=servo_value, help=f"servo {n} value 0-255 (or 0x00-0xFF)"
+        )
+    p.epilog = NUMBERS_HELP
 
     p = command("read", "read the board's servo values (0x04 each, or 0x06 with --fast)")
     p.add_argument("--fast", action="store_true", help="one 0x06 frame for servos 1-3")

@@ -4,43 +4,62 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Callable
 
 from ..protocol import SERVO_COUNT
 
+# One rule for every number on the command line: decimal digits (a leading zero
+# is still decimal: 010 is 10), and for servo values also hex written 0x80.
+# No 0b/0o prefixes, underscores or non-ASCII digits, which int() would take.
+_DECIMAL = re.compile(r"-?[0-9]+")
+_HEX = re.compile(r"0[xX][0-9a-fA-F]+")
 
-def _integer(text: str, what: str) -> int:
-    for base in (10, 0):  # 128 and 010 in decimal; 0x80 and 0b10000000 by their prefix
-        try:
-            return int(text, base)
-        except ValueError:
-            continue
-    raise argparse.ArgumentTypeError(f"{what} must be an integer, got {text!r}")
+NUMBERS_HELP = (
+    "Numbers are decimal (a leading zero is still decimal: 010 is 10); servo values "
+    "may also be written in hex as 0x00-0xFF."
+)
+
+
+def _decimal(text: str, what: str, span: str) -> int:
+    t = text.strip()
+    if not _DECIMAL.fullmatch(t):
+        raise argparse.ArgumentTypeError(f"{what} must be a decimal number {span}, got {text!r}")
+    return int(t, 10)
 
 
 def servo_number(text: str) -> int:
-    """A servo as the user numbers them: 1-4."""
-    n = _integer(text, "servo")
+    """A servo as the user numbers them: 1-4, in decimal."""
+    span = f"1-{SERVO_COUNT}"
+    n = _decimal(text, "servo", span)
     if not 1 <= n <= SERVO_COUNT:
-        raise argparse.ArgumentTypeError(f"servo must be 1-{SERVO_COUNT}, got {text}")
+        raise argparse.ArgumentTypeError(f"servo must be {span}, got {text}")
     return n
 
 
 def servo_value(text: str) -> int:
-    """A servo value: 0-255 (decimal, or 0x.. hex)."""
-    n = _integer(text, "value")
+    """A servo value: 0-255 in decimal, or 0x00-0xFF in hex."""
+    t = text.strip()
+    if _HEX.fullmatch(t):
+        n = int(t, 16)
+    elif _DECIMAL.fullmatch(t):
+        n = int(t, 10)
+    else:
+        raise argparse.ArgumentTypeError(
+            f"value must be 0-255 (decimal) or 0x00-0xFF (hex), got {text!r}"
+        )
     if not 0 <= n <= 255:
         raise argparse.ArgumentTypeError(f"value must be 0-255, got {text}")
     return n
 
 
 def at_least(low: int, what: str, high: int | None = None) -> Callable[[str], int]:
-    """An integer >= low (and <= high when given)."""
+    """A decimal integer >= low (and <= high when given)."""
+    span = f"{low}-{high}" if high is not None else f">= {low}"
 
     def parse(text: str) -> int:
-        n = _integer(text, what)
+        n = _decimal(text, what, span)
         if n < low or (high is not None and n > high):
-            span = f"{low}-{high}" if high is not None else f">= {low}"
             raise argparse.ArgumentTypeError(f"{what} must be {span}, got {text}")
         return n
 

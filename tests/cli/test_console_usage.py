@@ -22,16 +22,34 @@ USAGE = [
     (["send", "--port", URL, "0", "10"], "servo must be 1-4, got 0"),
     (["send", "--port", URL, "1", "256"], "value must be 0-255, got 256"),
     (["send", "--port", URL, "1", "-1"], "value must be 0-255, got -1"),
-    (["send", "--port", URL, "one", "10"], "servo must be an integer, got 'one'"),
+    (["send", "--port", URL, "one", "10"], "servo must be a decimal number 1-4, got 'one'"),
+    (["send", "--port", URL, "0x1", "10"], "servo must be a decimal number 1-4, got '0x1'"),
+    (
+        ["send", "--port", URL, "1", "0b11"],
+        "value must be 0-255 (decimal) or 0x00-0xFF (hex), got '0b11'",
+    ),
+    (
+        ["send", "--port", URL, "1", "1_0"],
+        "value must be 0-255 (decimal) or 0x00-0xFF (hex), got '1_0'",
+    ),
+    (["send", "--port", URL, "1", "0x100"], "value must be 0-255, got 0x100"),
+    (
+        ["sweep", "--port", URL, "--servo", "1", "--step", "0x40"],
+        "step must be a decimal number 1-255, got '0x40'",
+    ),
+    (["sweep", "--port", URL, "--servo", "\u0661"], "servo must be a decimal number 1-4"),
     (["send", "--port", URL, "1"], "required: VALUE"),
     (["fast-write", "--port", URL, "1", "2"], "required: V3"),
-    (["fast-write", "--port", URL, "1", "2", "x"], "value must be an integer, got 'x'"),
+    (
+        ["fast-write", "--port", URL, "1", "2", "x"],
+        "value must be 0-255 (decimal) or 0x00-0xFF (hex), got 'x'",
+    ),
     (["sweep", "--port", URL], "required: --servo"),
     (["sweep", "--port", URL, "--servo", "1", "--step", "0"], "step must be 1-255, got 0"),
     (["sweep", "--port", URL, "--servo", "1", "--repeat", "0"], "repeat must be >= 1, got 0"),
     (["sweep", "--port", URL, "--servo", "1", "--window", "9"], "window must be 1-8, got 9"),
     (["read", "--port", ""], "must be a device path or URL"),
-    (["read", "--port", URL, "--baud", "fast"], "baud must be an integer"),
+    (["read", "--port", URL, "--baud", "fast"], "baud must be a decimal number"),
     (["read", "--port", URL, "--record", "x", "--no-record"], "not allowed with argument"),
     (["decode", "f", "--gap", "-1"], "must be a positive number of seconds"),
     (["decode"], "required: FILE"),
@@ -126,7 +144,7 @@ def test_headless_commands_never_import_textual() -> None:
     assert proc.stderr == "False"
 
 
-@given(st.integers(-1000, 1000), st.sampled_from(["{}", "0x{:x}", "{:03d}"]))
+@given(st.integers(-1000, 1000), st.sampled_from(["{}", "0x{:x}", "0X{:02X}", "{:03d}"]))
 def test_a_value_is_accepted_exactly_when_it_is_0_to_255(number: int, form: str) -> None:
     text = form.format(number) if number >= 0 else str(number)
     if 0 <= number <= 255:
@@ -134,6 +152,23 @@ def test_a_value_is_accepted_exactly_when_it_is_0_to_255(number: int, form: str)
     else:
         with pytest.raises(argparse.ArgumentTypeError, match="value must be 0-255"):
             servo_value(text)
+
+
+@given(st.integers(0, 255), st.sampled_from(["0b{:b}", "0o{:o}", "{}_0", "+{}", "0x_{:x}"]))
+def test_other_number_forms_are_refused_for_values(number: int, form: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError, match=r"\(decimal\) or 0x00-0xFF"):
+        servo_value(form.format(number))
+
+
+@given(st.integers(1, 4), st.sampled_from(["{}", "0{}", "00{}"]))
+def test_a_servo_is_decimal_with_or_without_leading_zeros(number: int, form: str) -> None:
+    assert servo_number(form.format(number)) == number
+
+
+@given(st.integers(1, 4), st.sampled_from(["0x{:x}", "0b{:b}", "0o{:o}"]))
+def test_a_servo_is_never_hex_or_binary(number: int, form: str) -> None:
+    with pytest.raises(argparse.ArgumentTypeError, match="servo must be a decimal number"):
+        servo_number(form.format(number))
 
 
 @given(st.text(max_size=12))
