@@ -48,6 +48,15 @@ class LinkChanged:
 
 @dataclass(frozen=True)
 class ArmChanged:
+    """The console armed or disarmed; `reason` says why, in one line.
+
+    Also emitted with an unchanged `state` to report how the failsafe values an
+    arm, a STOP or a close sent turned out, once all four are answered: e.g.
+    "STOP: failsafe confirmed by the board", "STOP: failsafe NOT confirmed by the
+    board (no answer for servo 1, 2, 3, 4)", "arming: failsafe refused by the
+    safety pilot (0xFE): the servos are where the safety pilot put them".
+    """
+
     t: float
     state: ArmState
     reason: str

@@ -86,7 +86,12 @@ class Counters:
     corrupted reply, echo mismatch, unmatched (or late) reply, skipped-garbage
     run, disconnect and refused intent. Kinds that never happened are absent."""
     garbage_bytes: int = 0
-    """Bytes in all the skipped-garbage runs (so a UI can say "3 runs (132 bytes)")."""
+    """Bytes in all the skipped-garbage runs (so a UI can say "3 runs (132 bytes)"), and
+    also the bytes of corrupted replies (counted once, as CORRUPT_REPLY, not as GARBAGE)."""
+    probe_refusals: int = 0
+    """0xFE answers to the client's own mode probes while control was already SAFETY
+    PILOT: the expected confirmation of the mode, not an error, so no Problem and not
+    in `errors` (a 0xFE to the user's command, or the one that reveals a takeover, is)."""
 
     def error_count(self, kind: ErrorKind) -> int:
         return self.errors.get(kind, 0)
@@ -120,3 +125,7 @@ class Snapshot:
     """Servo 1-3 changes go out as one 0x05 frame instead of single commands."""
     capture_path: str | None
     control_timeline: tuple[ControlChange, ...] = ()
+    readback_stale: bool = False
+    """True when the `readback` values are from before the board stopped answering
+    (link NO RESPONSE) or the link went down: show them marked as old. False again
+    with the next read-back. (Control is UNKNOWN in those states, too.)"""
