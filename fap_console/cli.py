@@ -11,9 +11,11 @@ import argparse
 import contextlib
 import importlib
 import sys
+import textwrap
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from .commands.args import (
@@ -103,7 +105,7 @@ def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
         metavar="BAUD",
         type=at_least(1, "baud", 4_000_000),
         default=default,
-        help="default 9600",
+        help="serial speed (default 9600); fapemu:// paces itself at its URL's baud=, not this",
     )
     rec = group.add_mutually_exclusive_group()
     rec.add_argument(
@@ -111,15 +113,62 @@ def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
         dest=f"{pre}record",
         metavar="FILE",
         default=default,
-        help="capture every byte to FILE (JSON lines)",
+        help="capture every byte to FILE (JSON lines); without --record or --no-record a "
+        f"capture is still written, to a new file in {_captures_dir()}/",
     )
     rec.add_argument(
         "--no-record",
         dest=f"{pre}no_record",
         action="store_true",
         default=flag,
-        help="no capture file",
+        help="write no capture file",
     )
+
+
+def _captures_dir() -> str:
+    from .capture import captures_dir
+
+    where = str(captures_dir())
+    try:
+        home = str(Path.home())
+    except (RuntimeError, KeyError):  # no home directory to shorten it to
+        return where
+    return "~" + where[len(home) :] if where.startswith(home + "/") else where
+
+
+EPILOG = """\
+Every board command writes a capture of every byte (see --record) and prints its
+path on stderr; `fap-console decode FILE` shows one.
+
+{numbers}
+
+Exit status: 0 success; 1 a runtime failure (port, board, file, a check or
+sweep that did not pass); 2 a usage error; 130 interrupted (Ctrl-C);
+128+N stopped by signal N (143 SIGTERM, 129 SIGHUP). Errors are one line on
+stderr (--debug adds the traceback); with --json the last line on stdout is
+an object with "ok": false and the same "error".
+"""
+
+
+_BOARD_OPTIONS = ("--port", "--baud", "--record", "--no-record")
+_NO_BOARD = {
+    "decode": "it reads a capture file and opens no port",
+    "ports": "it lists this machine's serial ports and opens none",
+}
+
+
+def _unrecognized(args: argparse.Namespace, extras: list[str]) -> NoReturn:
+    """Report leftover arguments from the subcommand's parser, so its --help is named."""
+    parser = args.subparsers.get(args.command) if args.command else None
+    if parser is None:
+        raise _UsageExit(
+            f"{PROG}: unrecognized arguments: {' '.join(extras)} (see '{PROG} --help')"
+        )
+    for flag in extras:
+        name = flag.split("=", 1)[0]
+        if name in _BOARD_OPTIONS and args.command in _NO_BOARD:
+            parser.error(f"takes no {name}: {_NO_BOARD[args.command]}")
+    parser.error(f"unrecognized arguments: {' '.join(extras)}")
 
 
 def _merge_levels(args: argparse.Namespace) -> None:
@@ -148,6 +197,16 @@ def _merge_levels(args: argparse.Namespace) -> None:
             delattr(args, SUB + name)
     if args.record is not None and args.no_record:
         raise UsageError("--record and --no-record conflict: give one")
+    if args.command in _NO_BOARD:
+        given = [
+            flag
+            for flag, value in zip(
+                _BOARD_OPTIONS, (args.port, args.baud, args.record, args.no_record), strict=True
+            )
+            if value
+        ]
+        if given:
+            raise UsageError(f"{args.command} takes no {given[0]}: {_NO_BOARD[args.command]}")
     if args.json and args.command is None:
         raise UsageError("--json needs a subcommand: the terminal console has no JSON output")
 
@@ -155,12 +214,18 @@ def _merge_levels(args: argparse.Namespace) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
-        description="Ground-test console for the Flying Android Project's interface board. "
-        "With no subcommand, starts the terminal console (on the built-in emulator if no port "
-        "is given).",
+        description=textwrap.fill(
+            "Ground-test console for the Flying Android Project's interface board. With no "
+            "subcommand, starts the terminal console (on the built-in emulator if no port is "
+            "given).",
+            78,
+        ),
+        epilog=EPILOG.format(numbers=textwrap.fill(NUMBERS_HELP, 78)),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _common(parser, board=True, top=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser.set_defaults(subparsers=sub.choices)
 
     def command(name: str, help: str, *, board: bool = True) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help, description=help)
@@ -302,8 +367,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = Output(json_mode="--json" in argv)
     command = next((a for a in argv if a in _COMMANDS), None)
     try:
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
         command = args.command
+        if extras:
+            _unrecognized(args, extras)
+        del args.subparsers
         _merge_levels(args)
         out = Output(json_mode=args.json)
         if args.debug:

@@ -136,6 +136,24 @@ def resolve_port(args: argparse.Namespace, config: ConsoleConfig) -> str:
     return port
 
 
+_DIALOUT = "add yourself to the dialout group"
+
+
+def port_hint(port: str, message: str) -> str:
+    """The link's one-line open error, with the hint that fits this kind of port.
+
+    A refused network connection means nothing listens there; the dialout
+    group only governs serial devices (/dev/tty*), not other files.
+    """
+    scheme = port.split("://", 1)[0].lower() if "://" in port else ""
+    if scheme in ("socket", "rfc2217") and "refused" in message.lower():
+        return f"{message}; is the emulator (fap-emulator --tcp) or the server running?"
+    if _DIALOUT in message and not port.startswith("/dev/tty"):
+        head = message.split(": " + _DIALOUT, 1)[0]  # "permission denied on PORT"
+        return f"{head}: check who may open it (ls -l {port})"
+    return message
+
+
 def record_arg(args: argparse.Namespace) -> Any:
     """The client's `record` argument: a path, False for --no-record, None for the default."""
     if getattr(args, "no_record", False):
@@ -169,7 +187,7 @@ def open_client(
         # is reported here, in the link's own words, before any request.
         snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
         if snap.link is LinkState.DISCONNECTED:
-            raise PortError(snap.link_detail or f"could not open {port}")
+            raise PortError(port_hint(port, snap.link_detail or f"could not open {port}"))
         if client.capture_path is not None:
             out.note(f"capture: {client.capture_path}")
         yield client

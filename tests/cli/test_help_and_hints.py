@@ -1,0 +1,89 @@
+"""--help says what a user needs (captures, exit codes, --baud), and errors point the right way."""
+
+from __future__ import annotations
+
+import socket
+
+import pytest
+
+from fap_console.cli import main
+from fap_console.commands.common import port_hint
+
+COMMANDS = ("ports", "send", "fast-write", "read", "sweep", "check", "decode")
+
+
+def _help(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    assert main([*argv, "--help"]) == 0
+    return capsys.readouterr().out
+
+
+def test_the_top_level_help_lists_exit_codes_and_the_default_capture(
+    capsys: pytest.CaptureFixture[str], tmp_path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path))
+    text = _help(capsys)
+    flat = " ".join(text.split())
+    for code in ("0 success", "1 a runtime failure", "2 a usage error", "130 interrupted"):
+        assert code in flat
+    assert "143 SIGTERM" in flat and "129 SIGHUP" in flat
+    assert "without --record or --no-record a capture is still written" in flat
+    # argparse may wrap the path at a hyphen: compare it with the whitespace gone.
+    assert f"{tmp_path}/fap-console/captures/" in "".join(text.split())
+
+
+@pytest.mark.parametrize("command", ["send", "fast-write", "read", "sweep", "check"])
+def test_board_commands_say_baud_does_not_pace_the_emulator(
+    capsys: pytest.CaptureFixture[str], command: str
+) -> None:
+    flat = " ".join(_help(capsys, command).split())
+    assert "fapemu:// paces itself at its URL's baud=, not this" in flat
+    assert "a capture is still written" in flat
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_subcommand_has_help(capsys: pytest.CaptureFixture[str], command: str) -> None:
+    assert f"usage: fap-console {command}" in _help(capsys, command)
+
+
+USAGE = [
+    (["fast-write", "--port", "fapemu://", "1", "2", "3", "4"],
+     "fap-console fast-write: unrecognized arguments: 4 (see 'fap-console fast-write --help')"),
+    (["decode", "--port", "fapemu://", "capture.jsonl"],
+     "fap-console decode: takes no --port: it reads a capture file and opens no port "
+     "(see 'fap-console decode --help')"),
+    (["--port", "fapemu://", "decode", "capture.jsonl"],
+     "fap-console: decode takes no --port: it reads a capture file and opens no port"),
+    (["ports", "--baud", "9600"],
+     "fap-console ports: takes no --baud: it lists this machine's serial ports and opens none "
+     "(see 'fap-console ports --help')"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("argv", "line"), USAGE, ids=[" ".join(a) for a, _ in USAGE])
+def test_usage_errors_point_at_the_subcommand(
+    capsys: pytest.CaptureFixture[str], argv: list[str], line: str
+) -> None:
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert (out, err) == ("", line + "\n")
+
+
+def test_a_refused_network_connection_asks_whether_the_server_runs(cli) -> None:
+    with socket.socket() as s:  # a free port that nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    run = cli("read", "--port", f"socket://127.0.0.1:{port}", "--no-record")
+    assert run.code == 1
+    line = run.error_line()
+    assert "Connection refused" in line
+    assert line.endswith("; is the emulator (fap-emulator --tcp) or the server running?")
+
+
+def test_the_dialout_hint_is_only_for_serial_devices() -> None:
+    # Permission is not testable as root; the link's message and the hint rule are.
+    link = "permission denied on {}: add yourself to the dialout group (sudo usermod -aG ...)"
+    assert port_hint("/dev/ttyUSB0", link.format("/dev/ttyUSB0")) == link.format("/dev/ttyUSB0")
+    assert port_hint("/home/me/board", link.format("/home/me/board")) == (
+        "permission denied on /home/me/board: check who may open it (ls -l /home/me/board)"
+    )
+    assert port_hint("fapemu://", "could not open fapemu://: x") == "could not open fapemu://: x"
