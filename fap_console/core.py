@@ -31,7 +31,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .config import ConsoleConfig
 from .errors import CorruptReply, EchoMismatch, FapError, LinkDown, RequestTimeout
@@ -179,6 +179,9 @@ class _Pending:
     """Bytes that came while this was the oldest request and made no frame."""
     skipped_head: bytes = b""
     """The first SKIPPED_SHOWN of them, for the message."""
+    garbage: list[tuple[float, bytes]] = field(default_factory=list)
+    """(wall time, bytes) of those runs, not yet reported: garbage if a good reply
+    follows, else one corrupted reply (reported once, never as both)."""
 
 
 SKIPPED_SHOWN = 16
@@ -194,6 +197,16 @@ def _corruption(p: _Pending) -> str:
             return f"the reply had a bad checksum ({shown})"
     n = p.skipped
     return f"{n} byte{'s' if n != 1 else ''} came but made no frame ({shown})"
+
+
+def _corruption_line(p: _Pending, what: str) -> str:
+    """The one-line Problem for `p`'s corrupted reply (names its kind, so a log adds nothing)."""
+    data = p.skipped_head
+    shown = data.hex(" ") + (" ..." if p.skipped > len(data) else "")
+    if _corruption(p).startswith("the reply had a bad checksum"):
+        return f"{ErrorKind.CORRUPT_REPLY.value} to {what} ({shown})"
+    n = p.skipped
+    return f"no valid reply to {what}: {n} byte{'s' if n != 1 else ''} made no frame ({shown})"
 
 
 class ClientCore:
@@ -354,6 +367,8 @@ class ClientCore:
 
     def fail_all(self, error: FapError) -> None:
         """End every queued and in-flight request with `error` (closing, link lost)."""
+        for p in self.in_flight:
+            self._report_garbage(p)
         pending = [p.out for p in self.in_flight]
         pending += list(self.sched.failsafe) + list(self.sched.explicit) + list(self.sched.polls)
         self.in_flight.clear()
@@ -509,18 +524,32 @@ class ClientCore:
         self._changed()
 
     def _garbage(self, wall: float, data: bytes, during: _Pending | None = None) -> None:
-        """Count skipped bytes; they came while `during` (default: the oldest request) waited."""
-        # One event per run, like every other kind; the bytes are counted apart.
-        self._count(ErrorKind.GARBAGE)
+        """Skipped bytes; they came while `during` (default: the oldest request) waited.
+
+        With a request waiting, the run is reported when that request ends: as
+        garbage if a good reply answers it, else as part of one corrupted reply.
+        """
         self.garbage_bytes += len(data)
-        p = during if during is not None else (self.in_flight[0] if self.in_flight else None)
-        if p is not None:
-            room = SKIPPED_SHOWN - len(p.skipped_head)
-            p.skipped += len(data)
-            if room > 0:
-                p.skipped_head += data[:room]
         self._emit(Traffic(wall, "rx", data, Skipped(data)))
-        self._emit(Problem(wall, ErrorKind.GARBAGE, f"skipped {len(data)} bytes: {data.hex(' ')}"))
+        p = during if during is not None else (self.in_flight[0] if self.in_flight else None)
+        if p is None:
+            self._garbage_problem(wall, data)
+            return
+        room = SKIPPED_SHOWN - len(p.skipped_head)
+        p.skipped += len(data)
+        if room > 0:
+            p.skipped_head += data[:room]
+        p.garbage.append((wall, data))
+
+    def _garbage_problem(self, wall: float, data: bytes) -> None:
+        # One event per run, like every other kind; the bytes are counted apart.
+        self._problem(wall, ErrorKind.GARBAGE, f"skipped {len(data)} bytes: {data.hex(' ')}")
+
+    def _report_garbage(self, p: _Pending) -> None:
+        """`p` ended with a good reply (or none is coming): its skipped runs were garbage."""
+        for wall, data in p.garbage:
+            self._garbage_problem(wall, data)
+        p.garbage.clear()
 
     def _set_link(self, wall: float, state: LinkState, detail: str) -> None:
         if state is self.link and detail == self.link_detail:
@@ -672,8 +701,10 @@ class ClientCore:
         what = describe(p.out.frame, p.out.data)
         effect = "; the command may still take effect" if _is_write(p.out.frame) else ""
         if p.skipped:
+            # Its skipped runs are this one corrupted reply: reported once, here.
+            p.garbage.clear()
             head, why = f"no valid answer to {what}{within}", _corruption(p)
-            self._problem(wall, ErrorKind.CORRUPT_REPLY, f"{head}: {why}")
+            self._problem(wall, ErrorKind.CORRUPT_REPLY, f"{_corruption_line(p, what)}")
             error: RequestTimeout = CorruptReply(f"{head} from {self.port}: {why}{effect}")
         elif within:
             message = f"no answer to {what}{within}: no reply"
@@ -772,6 +803,7 @@ class ClientCore:
 
     def _match(self, p: _Pending, reply: Reply, now: float, wall: float) -> None:
         """`reply` answers `p` (already taken out of the window)."""
+        self._report_garbage(p)
         req = p.out.frame
         # The board answers in order: nothing sent before `p` can still answer.
         self._last_expiry = None

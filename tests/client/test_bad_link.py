@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import threading
 import time
@@ -131,8 +132,35 @@ def test_after_a_corrupted_reply_the_next_exchange_starts_clean(fapemu, make_cli
     counters = c.snapshot().counters
     errors = counters.errors
     assert errors[ErrorKind.CORRUPT_REPLY] == 2
-    assert errors[ErrorKind.GARBAGE] == 2 and counters.garbage_bytes == 6
     assert ErrorKind.ECHO_MISMATCH not in errors and ErrorKind.UNMATCHED not in errors
+
+
+def test_each_corrupted_reply_is_reported_once_as_a_corrupted_reply(fapemu, make_client) -> None:
+    # fault corrupt 3: every 3rd reply has a bad checksum. Its 3 bytes are one
+    # corrupted reply: one CORRUPT_REPLY, not also a "skipped 3 bytes" garbage run.
+    c = make_client(fapemu("corrupt=3").url)
+    c.wait_for(connected, 5)
+    for i in range(6):
+        with contextlib.suppress(RequestTimeout):
+            c.request(ReadIn(i % 4))
+    counters = c.snapshot().counters
+    assert counters.errors == {ErrorKind.CORRUPT_REPLY: 2}
+    assert counters.garbage_bytes == 6  # documented: a corrupted reply's bytes are counted here
+    _, events = c.events_since(0)
+    problems = [e for e in events if isinstance(e, Problem)]
+    assert [p.kind for p in problems] == [ErrorKind.CORRUPT_REPLY] * 2
+    for p in problems:
+        assert "bad checksum" in p.message and "\n" not in p.message
+        assert p.message.endswith("(04 00 55)")
+
+
+def test_garbage_before_a_good_reply_is_still_garbage(fapemu, make_client) -> None:
+    c = make_client(fapemu("garbage=2").url)
+    c.wait_for(connected, 5)
+    assert c.request(ReadIn(0)) == ReadInReply(0)
+    _, events = c.events_since(0)
+    problems = [(e.kind, e.message) for e in events if isinstance(e, Problem)]
+    assert problems == [(ErrorKind.GARBAGE, "skipped 2 bytes: 3c 99")]
 
 
 def test_a_reply_with_a_bad_checksum_is_reported_as_such(fapemu, make_client) -> None:

@@ -181,7 +181,16 @@ def test_any_bytes_from_the_board_are_accounted_for_and_never_raise(chunks, n_re
         t += 0.05  # long enough for some requests to time out on the way
     seen = sum(len(e.data) for e in events if isinstance(e, Traffic) and e.dir == "rx")
     assert seen + core._decoder.pending == core.rx_bytes == sum(map(len, chunks))
+    core.service(t + 60, t + 60)  # every request ends: each skipped run is reported by now
     runs = [e.data for e in events if isinstance(e, Traffic) and isinstance(e.frame, Skipped)]
     counters = core.snapshot(t, None).counters
-    assert counters.error_count(ErrorKind.GARBAGE) == len(runs)
     assert counters.garbage_bytes == sum(map(len, runs))
+    garbage = counters.error_count(ErrorKind.GARBAGE)
+    corrupt = counters.error_count(ErrorKind.CORRUPT_REPLY)
+    # Each run is reported once: as garbage, or as (part of) one corrupted reply.
+    assert garbage + corrupt <= len(runs)
+    if corrupt == 0:
+        assert garbage == len(runs)
+    problems = [e for e in events if isinstance(e, Problem)]
+    assert sum(e.kind is ErrorKind.GARBAGE for e in problems) == garbage
+    assert all("\n" not in e.message for e in problems)
