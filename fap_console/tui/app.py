@@ -8,6 +8,7 @@ become client intents (all non-blocking). The app never touches the port.
 from __future__ import annotations
 
 import asyncio
+import signal
 import time
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -49,6 +50,8 @@ SPARK_HZ = 1.0
 """Sparkline samples per second: each sample shifts the whole line."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
+EXIT_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+"""Signals that end the console like `q` does: failsafe first if armed, terminal restored."""
 
 
 class ConsoleApp(App[None]):
@@ -94,6 +97,10 @@ class ConsoleApp(App[None]):
         self._shown_readbacks: tuple[int | None, ...] | None = None
         self._next_readback = float("-inf")
         self._session_closed = False
+        self._saved_handlers: dict[int, Any] = {}
+        self.exit_signal: int | None = None
+        """The signal (SIGTERM, SIGHUP) that ended the console, if one did; then
+        `return_code` is 128 + its number, as a shell reports a signalled process."""
         if steady:
             self.animation_level = "none"
 
@@ -139,6 +146,7 @@ class ConsoleApp(App[None]):
         self._trafficpane.set_open(False)
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
+        self._catch_exit_signals()
         self.client.start()
         self.refresh_from_client()
         self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
@@ -279,6 +287,35 @@ class ConsoleApp(App[None]):
 
     def on_unmount(self) -> None:
         self._close()
+        self._release_exit_signals()
+
+    def _catch_exit_signals(self) -> None:
+        """SIGTERM and SIGHUP (kill, an SSH drop, tmux kill-session) end the console
+        through `_exit_on_signal`, never by Python's default death, which would send no
+        failsafe and leave the terminal in the alternate screen with the mouse on."""
+        loop = asyncio.get_running_loop()
+        for number in EXIT_SIGNALS:
+            previous = signal.getsignal(number)
+            try:
+                loop.add_signal_handler(number, self._exit_on_signal, number)
+            except (RuntimeError, ValueError, NotImplementedError):
+                continue  # not the main thread (an app run in a worker): the host's to handle
+            self._saved_handlers[number] = previous
+
+    def _release_exit_signals(self) -> None:
+        loop = asyncio.get_running_loop()
+        for number, previous in self._saved_handlers.items():
+            loop.remove_signal_handler(number)
+            signal.signal(number, previous if previous is not None else signal.SIG_DFL)
+        self._saved_handlers.clear()
+
+    def _exit_on_signal(self, number: int) -> None:
+        if self.exit_signal is not None:
+            return  # already on the way out
+        self.exit_signal = number
+        # Failsafe before anything else: the terminal may already be gone (SIGHUP).
+        self._close()
+        self.exit(return_code=128 + number)
 
     def _close(self) -> None:
         if not self._session_closed:
