@@ -364,8 +364,8 @@ class ConsoleApp(App[None]):
 
     # -- command palette -------------------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        # Ours only: see palette.py for why none of textual's.
         yield from console_commands(self, self._servopane)
-        yield from super().get_system_commands(screen)
 
 
 def create_app(

@@ -1,4 +1,11 @@
-"""The command palette's entries: every console action by name (ctrl+p)."""
+"""The command palette's entries: every console action by name (ctrl+p), none that moves a servo.
+
+A palette runs its top fuzzy match on Enter, so a typo could pick any entry: no
+entry may move a servo (those are keys on the selected slider, or `=` with a
+value typed out). Textual's own entries are left out too: Maximize hides the mode
+bar, its Keys panel squeezes it, Theme and Screenshot are not the console's,
+and its Quit duplicates ours.
+"""
 
 from __future__ import annotations
 
@@ -28,7 +35,8 @@ PALETTE: tuple[tuple[str, str, str], ...] = (
 
 
 def console_commands(app: ConsoleApp, pane: ServoPane) -> Iterable[SystemCommand]:
-    """App actions from PALETTE, then servo selection and the servo value actions."""
+    """App actions from PALETTE, servo selection, and the exact-value dialog (which moves
+    nothing until a value is typed and entered)."""
     for title, help_text, action in PALETTE:
         yield SystemCommand(title, help_text, getattr(app, f"action_{action}"))
     for slider in pane.sliders:
@@ -36,12 +44,6 @@ def console_commands(app: ConsoleApp, pane: ServoPane) -> Iterable[SystemCommand
             f"Select servo {slider.number} ({slider.servo_name})",
             f"the keys act on it ({slider.number})",
             lambda n=slider.number: pane.action_pick(n),
-        )
-    for title, value, key in (("centre (128)", 128, "c"), ("0", 0, "home"), ("255", 255, "end")):
-        yield SystemCommand(
-            f"Selected servo to {title}",
-            f"({key})",
-            lambda v=value: pane.selected.request(v),
         )
     yield SystemCommand(
         "Exact value for the selected servo", "0-255, 0x3A or 45° (=)", pane.action_enter_value

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from textual.command import CommandPalette
 from textual.pilot import Pilot
 from textual.widgets import OptionList
 from tui_support import (
@@ -26,6 +27,7 @@ from fap_console.events import Traffic
 from fap_console.protocol import ErrorReply, FastReadReply, FastWrite, SetServo
 from fap_console.state import ErrorKind
 from fap_console.tui.screens.ports import PortPicker
+from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.readback import ReadbackPane
 from fap_console.tui.widgets.traffic import TrafficPane
@@ -252,20 +254,36 @@ def test_a_click_on_a_track_moves_the_servo() -> None:
     drive(app, scenario)
 
 
-def test_the_command_palette_runs_console_actions() -> None:
+def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> None:
     app = fast_app()
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
+        titles = [c.title for c in app.get_system_commands(app.screen)]
+        assert len(titles) == len(set(titles)), titles  # one entry per action
+        assert titles.count("Quit") == 1
+        for textual_own in ("Theme", "Maximize", "Minimize", "Screenshot"):
+            assert textual_own not in titles
+        assert "Keys" in titles  # ours: the help screen, not textual's panel
         await pilot.press("ctrl+p", *"poll", "enter")
         await until(
             pilot, lambda: not app.client.snapshot().polling, "polling off from the palette"
         )
         await pilot.press("ctrl+p", *"servo3", "enter")
         await until(pilot, lambda: app.screen.focused is app.query_one("#servo-3"), "servo 3")
+        # The throttle at 0: no fuzzy match may send it anywhere (a typo once sent 128).
         board = app.session.board()
         assert board is not None
-        await pilot.press("ctrl+p", *"to255", "enter")
-        await until(pilot, lambda: board.commanded[2] == 255, "servo 3 at 255 from the palette")
+        for typed in ("soon", "to255", "centre", "max"):
+            await pilot.press("ctrl+p", *typed, "enter")
+            if isinstance(app.screen, CommandPalette):
+                await pilot.press("escape")
+            if isinstance(app.screen, ValueEntry):  # asks for a value, moves nothing
+                await pilot.press("escape")
+            assert app.screen is app.screen_stack[0], typed
+        await app.wait_until(lambda s: s.counters.tx_frames == s.counters.rx_frames)
+        failsafe = app.config.failsafe
+        assert tuple(s.commanded for s in app.client.snapshot().servos) == failsafe
+        assert tuple(board.commanded) == failsafe
 
     drive(app, scenario)
