@@ -244,6 +244,7 @@ class ClientCore:
         self.tx_bytes = self.rx_bytes = self.tx_frames = self.rx_frames = 0
         self.errors: dict[ErrorKind, int] = {}
         self.garbage_bytes = 0
+        self.probe_refusals = 0
         self.timeline: deque[ControlChange] = deque(maxlen=TIMELINE)
         self._next_poll = -math.inf
         self._last_probe = -math.inf
@@ -502,6 +503,7 @@ class ClientCore:
                 self.rx_frames,
                 dict(self.errors),
                 self.garbage_bytes,
+                self.probe_refusals,
             ),
             wire_share=self.wire.share(now),
             polling=self.polling,
@@ -840,11 +842,20 @@ class ClientCore:
 
     def _board_error(self, out: Outgoing, reply: ErrorReply, now: float, wall: float) -> None:
         kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)  # type: ignore[arg-type]
-        self._problem(
-            wall, kind, f"board answered {reply.label} to {describe(out.frame, out.data)}"
-        )
-        if reply.kind is ErrorCode.SAFETY_PILOT:
-            self._set_control(now, wall, Control.SAFETY_PILOT)
+        what = describe(out.frame, out.data)
+        if reply.kind is not ErrorCode.SAFETY_PILOT:
+            self._problem(wall, kind, f"board answered {reply.label} to {what}")
+            return
+        if out.origin is Origin.PROBE and self.control is Control.SAFETY_PILOT:
+            # The expected answer: it confirms the mode. Counted apart, so the
+            # user's own refused commands stand out in the log and the count.
+            self.probe_refusals += 1
+        else:
+            whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
+            self._problem(
+                wall, kind, f"board refused {whose}{what}: safety pilot has control (0xFE)"
+            )
+        self._set_control(now, wall, Control.SAFETY_PILOT)
 
     def _read_back(self, i: int, value: int, now: float) -> None:
         self.readback[i] = value

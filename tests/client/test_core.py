@@ -194,3 +194,25 @@ def test_any_bytes_from_the_board_are_accounted_for_and_never_raise(chunks, n_re
     problems = [e for e in events if isinstance(e, Problem)]
     assert sum(e.kind is ErrorKind.GARBAGE for e in problems) == garbage
     assert all("\n" not in e.message for e in problems)
+
+
+def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> None:
+    v = VirtualBench(board=BoardConfig(rc=(11, 22, 33, 44), rc_given=True))
+    v.core.arm_now(0.0, 0.0)
+    v.run(1.0)
+    v.model.firmware.set_mode(Mode.MANUAL)
+    v.run(5.0)
+    assert v.core.control is Control.SAFETY_PILOT
+    refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
+    # Only the 0xFE that revealed the takeover is a problem; the ~2/s probes after it
+    # confirm the mode and are counted apart.
+    assert len(refusals) == 1 and "probe" in refusals[0].message
+    counters = v.core.snapshot(v.t, None).counters
+    assert counters.error_count(ErrorKind.SAFETY_PILOT) == 1
+    assert 8 <= counters.probe_refusals <= 11
+    # The user's own refused command still stands out, in plain words.
+    assert v.core.set_servo(1, 200, v.t, v.t)
+    v.run(0.1)
+    refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
+    assert refusals[-1].message == "board refused servo 1 = 200: safety pilot has control (0xFE)"
+    assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 2
