@@ -1,12 +1,17 @@
 """Sweep frames/s through a real pseudo-terminal at 9600 baud, over the theoretical rate.
 
-Run: python bench/sweep_pty.py   (about 30 s; targets: >= 0.95 of the limit)
+Run: python bench/sweep_pty.py   (about 40 s; targets: >= 0.95 of the wire limit)
 
 `fap-console sweep` (the real command, in-process) against `fap-emulator --pty`
-at 9600 baud. The limits: stop-and-wait, 3 bytes out + 3 back = 6.25 ms a
-frame (160/s); window 2, the sending wire, 3 bytes = 3.125 ms (320/s). The
-emulator also models a board's turnaround (0.3 ms by default), which no
-console can hide; rows with `--turnaround 0` show the console's own share.
+at 9600 baud. Two limits per row:
+- the wire alone: stop-and-wait, 3 bytes out + 3 back = 6.25 ms a frame
+  (160/s); window 2 and up, the sending wire, 3 bytes = 3.125 ms (320/s);
+- the board's own physical limit, the wire plus its turnaround (0.3 ms on the
+  emulator by default, as a real board has one): a frame's round trip is
+  6.55 ms, so W frames in flight allow W / 6.55 ms, at most the sending wire:
+  152.7/s stop-and-wait, 305.3/s window 2, 320/s window 3.
+Rows with `--turnaround 0` show the console's own share. Only the sweep's
+frames are timed (not its loopback probe before, nor its failsafe frame after).
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from fap_console.cli import main
 
 TARGET = 0.95
 BAUD = 9600
-REPEAT = 2  # 1021 frames a run
+REPEAT = 2  # 1,277 frames a run: 128 -> 0, (0 -> 255 -> 0) twice, 0 -> 128
 
 
 def sweep(port: str, window: int) -> dict:
@@ -68,71 +73,57 @@ def raw_baseline(port: str, frames: int = 511) -> tuple[float, float]:
     return frames / elapsed, elapsed / frames * 1000
 
 
-def ceiling(window: int, turnaround: float) -> float:
-    """The best frames/s the emulated board allows, turnaround included."""
+def wire_limit(window: int) -> float:
+    """Frames/s the 9600-baud wire allows, nothing else counted."""
     byte = 10 / BAUD
-    if window == 1:
-        return 1 / (6 * byte + turnaround)
-    if window == 2:
-        # The next request goes out when a reply has fully arrived, so the
-        # sending wire idles for one turnaround per frame.
-        return 1 / (3 * byte + turnaround)
-    return 1 / (3 * byte)
+    return 1 / (6 * byte) if window == 1 else 1 / (3 * byte)
+
+
+def board_limit(window: int, turnaround: float) -> float:
+    """Frames/s the emulated board allows: W round trips of wire + turnaround in flight,
+    at most the sending wire (the next request leaves as the oldest reply lands)."""
+    byte = 10 / BAUD
+    return min(window / (6 * byte + turnaround), 1 / (3 * byte))
 
 
 def main_() -> int:
     rows = []
     ratios: dict[str, float] = {}
     for turnaround in ("0.0003", "0"):
+        t = float(turnaround)
+        suffix = "" if t else "/turnaround0"
         with pty_board("--baud", str(BAUD), "--turnaround", turnaround) as port:
             rate, per_frame_ms = raw_baseline(port)
-            best = ceiling(1, float(turnaround))
+            wire, board = wire_limit(1), board_limit(1, t)
             rows.append(
-                (
-                    "1 (bare pyserial)",
-                    f"{float(turnaround) * 1000:g} ms",
-                    511,
-                    rate,
-                    160.0,
-                    rate / 160,
-                    rate / best,
-                    per_frame_ms,
-                    "",
-                    "",
-                )
-            )
-            ratios["baseline_pyserial" + ("" if turnaround != "0" else "/turnaround0")] = rate / 160
+                ("1 (bare pyserial)", f"{t * 1000:g} ms", 511, rate, wire, rate / wire,
+                 board, rate / board, per_frame_ms, "", "")
+            )  # fmt: skip
+            ratios["baseline_pyserial" + suffix] = rate / wire
+            ratios["baseline_pyserial/board" + suffix] = rate / board
             for window in (1, 2, 3):
                 r = sweep(port, window)
-                limit = r["theoretical_per_s"]
-                ratio = r["frames_per_s"] / limit
-                best = ceiling(window, float(turnaround))
-                key = f"window{window}" + ("" if turnaround != "0" else "/turnaround0")
-                ratios[key] = ratio
+                wire, board = wire_limit(window), board_limit(window, t)
+                assert r["theoretical_per_s"] == round(wire, 3), r  # the command agrees
+                of_wire = r["frames_per_s"] / wire
+                ratios[f"window{window}" + suffix] = of_wire
+                ratios[f"window{window}/board" + suffix] = r["frames_per_s"] / board
                 rows.append(
-                    (
-                        window,
-                        f"{float(turnaround) * 1000:g} ms",
-                        r["frames"],
-                        r["frames_per_s"],
-                        limit,
-                        ratio,
-                        r["frames_per_s"] / best,
-                        r["rtt_ms"]["mean"],
-                        r["rtt_ms"]["p99"],
-                        "yes" if ratio >= TARGET else "NO",
-                    )
-                )
+                    (window, f"{t * 1000:g} ms", r["frames"], r["frames_per_s"], wire, of_wire,
+                     board, r["frames_per_s"] / board, r["rtt_ms"]["mean"], r["rtt_ms"]["p99"],
+                     "yes" if of_wire >= TARGET else "NO")
+                )  # fmt: skip
     table(
-        f"sweep through a pty at {BAUD} baud (fap-emulator --pty); target >= {TARGET:g}",
+        f"sweep through a pty at {BAUD} baud (fap-emulator --pty); target >= {TARGET:g} of wire",
         [
             "window",
             "turnaround",
             "frames",
             "frames/s",
-            "limit/s",
-            "of limit",
-            "of ceiling",
+            "wire/s",
+            "of wire",
+            "board/s",
+            "of board",
             "rtt mean ms",
             "rtt p99 ms",
             "meets",
