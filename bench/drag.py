@@ -8,9 +8,16 @@ its default rate (as in the TUI), gets `set_servo(2, v)` every millisecond for
 three seconds. A healthy 9600-baud link carries at most ~150 servo frames a
 second, so the client must coalesce: latest value wins, one frame in flight.
 
-- stale: a frame sent for a value that a newer `set_servo` had replaced more
-  than 1 ms before the frame was handed to the wire (1 ms covers the hand-off
-  between threads; a backlog would show values many frames old).
+- stale: a frame sent for a value that a newer `set_servo` had replaced before
+  the client could have chosen the frame. With one frame in flight, a frame is
+  chosen at the earliest when the reply before it (any reply: an echo or a
+  poll's) has been read, so "a newer value existed before that reply came in"
+  proves a stale frame, whatever the thread hand-off costs.
+- late hand-off: a frame whose value was replaced while it was being handed
+  to the wire (chosen, then written: the write's timestamp is after the newer
+  call by more than 1 ms). Not stale (the client had not seen the newer value
+  when it chose), but shown with the longest lag: on a loaded machine the link
+  thread can be off the CPU for a few ms.
 - in flight: most servo-2 frames sent and not yet echoed at any moment.
 - last value -> echo: from the last `set_servo` call to its echo, in mean
   round trips (the worst case is 2: the frame on the wire, then the last one).
@@ -18,6 +25,7 @@ second, so the client must coalesce: latest value wins, one frame in flight.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from bisect import bisect_right
@@ -35,7 +43,7 @@ SERVO = 2
 RATE = 1000.0
 DURATION = 3.0
 SLACK = 0.001
-"""Seconds a newer value may precede a frame's hand-off without making it stale."""
+"""Seconds a newer value may precede a frame's write before it counts as a late hand-off."""
 MAX_ROUND_TRIPS = 2.0
 
 
@@ -96,7 +104,9 @@ def main() -> int:
         for e in traffic
         if e.dir == "tx" and isinstance(e.frame, SetServo) and e.frame.servo == SERVO
     ]
-    stale = 0
+    rx_times = [e.t for e in traffic if e.dir == "rx"]
+    stale = late = 0
+    worst_lag = 0.0
     for t_send, value in sent:
         if t_send < calls_t[0]:
             continue
@@ -106,8 +116,15 @@ def main() -> int:
         if k < 0:
             continue  # a value from before the drag (failsafe)
         newer = k + 1
-        if newer < len(calls_t) and calls_t[newer] < t_send - SLACK:
+        if newer >= len(calls_t) or calls_t[newer] >= t_send:
+            continue
+        r = bisect_right(rx_times, t_send) - 1
+        chosen_after = rx_times[r] if r >= 0 else -math.inf  # earliest it could be chosen
+        if calls_t[newer] < chosen_after:
             stale += 1
+        elif calls_t[newer] < t_send - SLACK:
+            late += 1
+            worst_lag = max(worst_lag, t_send - calls_t[newer])
     outstanding = peak = 0
     for e in traffic:
         if e.dir == "tx" and isinstance(e.frame, SetServo) and e.frame.servo == SERVO:
@@ -130,6 +147,7 @@ def main() -> int:
         ("set_servo calls", len(calls_t), f"{len(calls_t) / drag_seconds:,.0f}/s", ""),
         ("servo frames sent", len(sent), f"{len(sent) / drag_seconds:,.0f}/s", ""),
         ("stale frames sent", stale, "target 0", "yes" if stale == 0 else "NO"),
+        ("late hand-offs (> 1 ms)", late, f"longest {worst_lag * 1000:.1f} ms", ""),
         ("most frames in flight", peak, "window 1", "yes" if peak <= 1 else "NO"),
         ("round trip mean (ms)", rtt_mean * 1000, "", ""),
         ("last value -> echo (ms)", last_to_echo * 1000, "", ""),
@@ -151,6 +169,8 @@ def main() -> int:
         "drag",
         {"last_value_round_trips": round_trips, "coalescing": len(calls_t) / max(1, len(sent))},
         stale=stale,
+        late_handoffs=late,
+        worst_handoff_ms=round(worst_lag * 1000, 2),
         in_flight_peak=peak,
         calls=len(calls_t),
         frames=len(sent),
