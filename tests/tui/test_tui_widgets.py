@@ -9,11 +9,14 @@ from typing import Any
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from rich.console import Console
+from rich.segment import Segment
+from rich.text import Text
 from textual.app import App, ComposeResult
 
 from fap_console.config import ConsoleConfig
-from fap_console.events import LinkChanged, Problem
-from fap_console.protocol import ServoRange
+from fap_console.events import LinkChanged, Problem, Traffic
+from fap_console.protocol import ServoRange, SetServo
 from fap_console.state import (
     ArmState,
     Control,
@@ -28,11 +31,12 @@ from fap_console.tui.app import ConsoleApp
 from fap_console.tui.keys import KEYS, markdown_table
 from fap_console.tui.palette import PALETTE
 from fap_console.tui.screens.value_entry import parse_value
-from fap_console.tui.widgets.errorlog import count_title, event_entry
+from fap_console.tui.widgets.errorlog import count_title, entry_text, event_entry
 from fap_console.tui.widgets.readback import ReadbackPane
 from fap_console.tui.widgets.servos import ServoPane
 from fap_console.tui.widgets.slider import ACK_GLYPH, COMMAND_GLYPH, READBACK_GLYPH, ServoSlider
 from fap_console.tui.widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
+from fap_console.tui.widgets.traffic import traffic_line
 
 RANGE = ServoRange(20.0, 80.0)
 PREFIX = 13
@@ -119,20 +123,30 @@ class Host(App[None]):
         self.refusals.append(event.value)
 
 
-def rendered(**state: Any) -> str:
+def rendered_text(**state: Any) -> Text:
     slider = ServoSlider(1, "rudder", RANGE)
     host = Host(slider)
-    out: list[str] = []
+    out: list[Text] = []
 
     async def main() -> None:
         async with host.run_test(size=(80, 3)) as pilot:
             for name, value in state.items():
                 setattr(slider, name, value)
             await pilot.pause()
-            out.append(slider.render().plain)
+            out.append(slider.render())
 
     asyncio.run(main())
     return out[0]
+
+
+def rendered(**state: Any) -> str:
+    return rendered_text(**state).plain
+
+
+def runs(text: Text) -> list[str]:
+    """The runs of one style a line is drawn in (an SVG export writes one element each)."""
+    segments = Console(width=200).render(text)
+    return [seg.text for seg in Segment.simplify(segments) if seg.text.strip()]
 
 
 def test_marks_sit_at_the_ends_and_the_command_covers_its_echo() -> None:
@@ -151,6 +165,22 @@ def test_three_distinct_marks_and_locked_says_so() -> None:
     assert line.index(READBACK_GLYPH) < line.index(ACK_GLYPH) < line.index(COMMAND_GLYPH)
     assert line.rstrip().endswith("LOCKED")
     assert "200  67.1°" in line
+
+
+def test_no_drawn_run_starts_with_a_space() -> None:
+    # An SVG export (screenshots) drops a run's leading space: "03:04:05.000emulator: ...".
+    lines = [
+        entry_text(0.0, "emulator: switch set to manual", "log-note"),
+        entry_text(0.0, "board answered safety pilot (0xFE)", "log-error", repeats=3),
+        traffic_line(Traffic(0.0, "tx", bytes([0, 0x80, 0xAA]), SetServo(1, 128))),
+        traffic_line(Traffic(0.0, "rx", bytes([0, 0x80, 0xAA]))),
+        rendered_text(locked=False, value=0, acknowledged=0, readback=255),
+        rendered_text(locked=True, value=7),
+    ]
+    for line in lines:
+        for run in runs(line):
+            assert not run.startswith(" "), (line.plain, run)
+    assert entry_text(0.0, "x", "log-note").plain == "00:00:00.000 x"
 
 
 def test_unknown_values_show_dashes() -> None:

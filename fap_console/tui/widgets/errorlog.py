@@ -65,13 +65,16 @@ _STYLES = {
 
 
 def entry_text(t: float, body: str, kind: str, repeats: int = 1) -> Text:
-    """`12:00:00.123 body`, and ` (×N)` when the same entry came N times in a row."""
+    """`12:00:00.123 body`, and ` (×N)` when the same entry came N times in a row.
+
+    Each gap ends the run before it: an SVG export (a screenshot) draws a run that
+    starts with a space without it, gluing the time to the text."""
     text = Text(overflow="fold", end="")
-    text.append(clock_time(t), "dim")
-    text.append(" ")
+    text.append(clock_time(t) + " ", "dim")
     text.append(body, _STYLES[kind])
     if repeats > 1:
-        text.append(f" (×{repeats})", "bold")
+        text.append(" ", _STYLES[kind])
+        text.append(f"(×{repeats})", "bold")
     return text
 
 

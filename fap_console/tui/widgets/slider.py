@@ -265,8 +265,10 @@ class ServoSlider(Widget, can_focus=True):
         cells = self._track_width()
         marker = "▶" if self.has_focus else " "
         text = Text(no_wrap=True, overflow="crop", end="")
-        text.append(f"{marker}{self.number} {self.servo_name[:_NAME_WIDTH]:<{_NAME_WIDTH}} ")
-        text.stylize(style("slider--name"), 0, 2 + _NAME_WIDTH)
+        text.append(marker)
+        text.append(f"{self.number} {self.servo_name[:_NAME_WIDTH]:<{_NAME_WIDTH}}")
+        text.stylize(style("slider--name"), 1, 3 + _NAME_WIDTH)
+        text.append(" ")
         track = ["┄" if self.locked else "─"] * cells
         kinds: list[str | None] = [None] * cells
         # Later marks win a shared cell: the command sits on top of its echo.
@@ -288,11 +290,14 @@ class ServoSlider(Widget, can_focus=True):
             kind = kinds[start]
             text.append("".join(track[start:end]), style(kind) if kind else track_style)
             start = end
-        text.append(
-            f" {value_text(self.value)}{angle_text(self.value, self.servo_range)}",
-            style("slider--value"),
-        )
-        text.append(" LOCKED" if self.locked else "       ", style("slider--locked"))
+        value = f" {value_text(self.value)}{angle_text(self.value, self.servo_range)}"
+        # The gap and the number's padding go in a run of their own: an SVG export
+        # draws a run that starts with a space without it (the number would touch the track).
+        number = value.lstrip(" ")
+        text.append(value[: len(value) - len(number)])
+        text.append(number, style("slider--value"))
+        text.append(" ")
+        text.append("LOCKED" if self.locked else "      ", style("slider--locked"))
         return text
 
     # -- mouse ----------------------------------------------------------------------

@@ -13,19 +13,19 @@ from ..format import clock_time, describe_frame, hex_bytes
 
 MAX_LINES = 1000
 """Lines kept, whether the pane is open or not (the capture file keeps everything)."""
+_DIR_COLOUR = {"tx": "cyan", "rx": "green"}
 
 
 def traffic_line(event: Traffic) -> Text:
     """`12:00:00.123 TX 00 80 AA       set servo 1 = 128`."""
+    # Each gap ends the run before it (see errorlog.entry_text: SVG exports).
     text = Text(no_wrap=True, overflow="ellipsis", end="")
-    text.append(clock_time(event.t), "dim")
-    text.append(
-        " TX " if event.dir == "tx" else " RX ", "bold cyan" if event.dir == "tx" else "bold green"
-    )
-    text.append(f"{hex_bytes(event.data):<15}")
+    text.append(clock_time(event.t) + " ", "dim")
+    text.append("TX " if event.dir == "tx" else "RX ", "bold " + _DIR_COLOUR[event.dir])
+    text.append(f"{hex_bytes(event.data):<15} ")
     meaning = describe_frame(event.frame)
     if meaning:
-        text.append(" " + meaning, "italic")
+        text.append(meaning, "italic")
     return text
 
 
