@@ -211,6 +211,13 @@ def _merge_levels(args: argparse.Namespace) -> None:
         raise UsageError("--json needs a subcommand: the terminal console has no JSON output")
 
 
+WRITE_HELP = (
+    "An explicit command is its own intent: it is sent as asked, with no arming. Exit 0 only "
+    "when the board echoes it exactly; with no echo the board may still have applied it. "
+    "After the echo one fast read (0x06) checks the port is a board, not a loopback. "
+)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
@@ -239,17 +246,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "value", metavar="VALUE", type=servo_value, help="value 0-255 (or hex 0x00-0xFF)"
     )
-    p.epilog = NUMBERS_HELP
+    p.epilog = WRITE_HELP + NUMBERS_HELP
 
     p = command("fast-write", "set servos 1-3 in one 0x05 frame, check the echo")
     for n in (1, 2, 3):
         p.add_argument(
             f"v{n}", metavar=f"V{n}", type=servo_value, help=f"servo {n} value 0-255 (or 0x00-0xFF)"
         )
-    p.epilog = NUMBERS_HELP
+    p.epilog = WRITE_HELP + NUMBERS_HELP
 
     p = command("read", "read the board's servo values (0x04 each, or 0x06 with --fast)")
     p.add_argument("--fast", action="store_true", help="one 0x06 frame for servos 1-3")
+    p.epilog = (
+        "In AUTO the board reports what the autopilot last commanded; in MANUAL, the safety "
+        "pilot's inputs. Replies that are the requests themselves (a loopback) fail the run; "
+        "a fast read of all zeros, which a fresh board also gives, is checked with one more."
+    )
 
     p = command(
         "sweep",
@@ -275,7 +287,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.epilog = (
         "Whatever ends the sweep (the end, a failure, Ctrl-C, SIGTERM, SIGHUP), the servo is "
         "sent its failsafe value (from the config) before the port closes. A servo whose "
-        "failsafe is 0 runs to 255 only with --yes, or a 'y' typed at the prompt."
+        "failsafe is 0 runs to 255 only with --yes, or a 'y' typed at the prompt. The sweep "
+        "stops at the first safety pilot refusal (0xFE), after 5 frames in a row with no "
+        "answer, or when the board is disconnected. Exit 0 only if every frame was verified, "
+        "at a rate the wire allows (a faster one means a loopback, or a wrong --baud), and "
+        "the failsafe was echoed. A loopback is found before any frame is sent."
     )
 
     p = command("check", "board self-test: every command and error path, pass/fail table")

@@ -87,3 +87,23 @@ def test_the_dialout_hint_is_only_for_serial_devices() -> None:
         "permission denied on /home/me/board: check who may open it (ls -l /home/me/board)"
     )
     assert port_hint("fapemu://", "could not open fapemu://: x") == "could not open fapemu://: x"
+
+
+@pytest.mark.parametrize(
+    ("command", "phrases"),
+    [
+        ("sweep", ["sent its failsafe value", "--yes", "first safety pilot refusal (0xFE)",
+                   "5 frames in a row", "loopback"]),
+        ("send", ["no arming", "may still have applied it", "loopback", "0x00-0xFF"]),
+        ("fast-write", ["no arming", "may still have applied it", "0x00-0xFF"]),
+        ("read", ["in MANUAL, the safety pilot's inputs", "loopback"]),
+        ("check", ["failsafe values", "two timeouts in a row", "checked before the board"]),
+        ("decode", ["no reply", "cut short", "not a capture"]),
+    ],
+)  # fmt: skip
+def test_each_subcommand_help_says_how_it_behaves(
+    capsys: pytest.CaptureFixture[str], command: str, phrases: list[str]
+) -> None:
+    flat = " ".join(_help(capsys, command).split())
+    for phrase in phrases:
+        assert phrase in flat, phrase
