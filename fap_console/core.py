@@ -226,10 +226,14 @@ class ClientCore:
         self.link = LinkState.CONNECTING
         self.link_detail = ""
         self.control = Control.UNKNOWN
+        self._known_control = Control.UNKNOWN
+        """The last control other than UNKNOWN (a hand-back can go through UNKNOWN)."""
         self.arm = ArmState.DISARMED
         self.commanded: list[int | None] = [None] * SERVO_COUNT
         self.acknowledged: list[int | None] = [None] * SERVO_COUNT
         self.readback: list[int | None] = [None] * SERVO_COUNT
+        self.readback_stale = False
+        """The read-backs are from before the board stopped answering or the link went down."""
         # What a read-back should show in AUTO: the last echo, or the value
         # adopted on return to AUTO. Probes re-send it, so they never move a servo.
         self._expected: list[int | None] = [None] * SERVO_COUNT
@@ -403,6 +407,7 @@ class ClientCore:
         self._probe_wanted = False
         self.disarm(now, wall, "link lost")
         self._set_control(now, wall, Control.UNKNOWN)
+        self._known_control = Control.UNKNOWN  # a new link starts with no knowledge
         if self.link is not LinkState.DISCONNECTED:
             self._count(ErrorKind.DISCONNECT)
             self._emit(Problem(wall, ErrorKind.DISCONNECT, detail))
@@ -511,6 +516,7 @@ class ClientCore:
             fast_write=self.fast_write,
             capture_path=capture_path,
             control_timeline=tuple(self.timeline),
+            readback_stale=self.readback_stale,
         )
 
     # -- internals ----------------------------------------------------------------
@@ -557,6 +563,8 @@ class ClientCore:
         if state is self.link and detail == self.link_detail:
             return
         self.link, self.link_detail = state, detail
+        if state in (LinkState.NO_RESPONSE, LinkState.DISCONNECTED):
+            self.readback_stale = True
         self._emit(LinkChanged(wall, state, detail))
         self._changed()
 
@@ -566,12 +574,15 @@ class ClientCore:
         old = self.control
         if new is old:
             return
+        known = self._known_control
+        if new is not Control.UNKNOWN:
+            self._known_control = new
         self.control = new
         self.timeline.append(ControlChange(wall, new))
         self._emit(ControlChanged(wall, old, new))
         if new is Control.SAFETY_PILOT:
             self.sched.drop_writes()  # refused now, and never replayed later
-        elif old is Control.SAFETY_PILOT and new is Control.AUTOPILOT:
+        elif known is Control.SAFETY_PILOT and new is Control.AUTOPILOT:
             # Control came back: adopt what the board reports instead of
             # replaying anything, so board and screen agree and nothing moves.
             self.sched.drop_writes()
@@ -692,6 +703,8 @@ class ClientCore:
                     LinkState.NO_RESPONSE,
                     f"the board does not answer ({self._timeouts_in_row} timeouts in a row)",
                 )
+                # A silent board says nothing about who drives the servos.
+                self._set_control(now, wall, Control.UNKNOWN)
 
     def _unanswered(self, p: _Pending, wall: float, within: str = "") -> None:
         """End `p` without a valid reply: none came in time (`within`), or it was lost.
@@ -859,6 +872,7 @@ class ClientCore:
 
     def _read_back(self, i: int, value: int, now: float) -> None:
         self.readback[i] = value
+        self.readback_stale = False
         if i in self._adopt and self.control is Control.AUTOPILOT:
             self._adopt.discard(i)
             self.commanded[i] = value

@@ -6,11 +6,13 @@ import itertools
 import time
 
 from benches import connected
+from virtual import VirtualBench
 
+from emulator import BoardConfig, Mode
 from fap_console.config import ConsoleConfig
 from fap_console.events import ControlChanged
 from fap_console.protocol import SetServo
-from fap_console.state import Control, ErrorKind
+from fap_console.state import Control, ErrorKind, LinkState
 
 FAILSAFE = (128, 128, 0, 128)
 POLLING = ConsoleConfig(poll_hz=10)
@@ -83,3 +85,60 @@ def test_hand_back_adopts_read_backs_and_never_replays_refusals(fapemu, make_cli
         Control.SAFETY_PILOT,
         Control.AUTOPILOT,
     ]
+
+
+def test_a_board_that_stops_answering_leaves_control_unknown_and_read_backs_stale() -> None:
+    v = VirtualBench(POLLING, BoardConfig(rc=(11, 22, 33, 44), rc_given=True))
+    v.core.arm_now(0.0, 0.0)
+    v.run(1.0)
+    s = v.core.snapshot(v.t, None)
+    assert s.control is Control.AUTOPILOT and not s.readback_stale
+    assert [x.readback for x in s.servos] == list(FAILSAFE)
+    v.model.injector.set("drop", 1)  # fault drop all: a hung board
+    v.run(1.0)
+    s = v.core.snapshot(v.t, None)
+    assert s.link is LinkState.NO_RESPONSE
+    # Nobody knows who drives the servos now, and the read-backs are old news.
+    assert s.control is Control.UNKNOWN and s.readback_stale
+    assert [x.readback for x in s.servos] == list(FAILSAFE)  # kept, but marked stale
+    changes = [(e.old, e.new) for e in v.events if isinstance(e, ControlChanged)]
+    assert changes[-1] == (Control.AUTOPILOT, Control.UNKNOWN)
+    v.model.injector.clear()
+    v.run(1.0)
+    s = v.core.snapshot(v.t, None)
+    assert s.link is LinkState.CONNECTED and not s.readback_stale
+    assert s.control is Control.AUTOPILOT  # learnt again from the board's answers
+
+
+def test_safety_pilot_then_silence_then_autopilot_adopts_the_read_backs() -> None:
+    # Control SAFETY PILOT -> UNKNOWN (no answer) -> AUTOPILOT is still a hand-back:
+    # the refused value is not replayed, the board's values are adopted.
+    v = VirtualBench(POLLING, BoardConfig(rc=(11, 22, 33, 44), rc_given=True))
+    v.core.arm_now(0.0, 0.0)
+    v.run(1.0)
+    v.model.firmware.set_mode(Mode.MANUAL)
+    v.run(1.0)
+    assert v.core.set_servo(1, 200, v.t, v.t)
+    v.run(0.5)
+    assert v.core.control is Control.SAFETY_PILOT
+    v.model.injector.set("drop", 1)
+    v.run(1.0)
+    assert v.core.control is Control.UNKNOWN
+    v.model.firmware.set_mode(Mode.AUTO)
+    v.model.injector.clear()
+    v.run(1.5)
+    assert v.core.control is Control.AUTOPILOT
+    assert v.core.commanded == list(FAILSAFE) == list(v.model.firmware.commanded)
+    assert SetServo(1, 200) not in v.tx(since=2.5)
+
+
+def test_unplugged_read_backs_are_stale_until_read_again(fapemu, make_client) -> None:
+    bench = fapemu("rc=11,22,33,44")
+    c = make_client(bench.url, POLLING)
+    c.wait_for(lambda s: s.servos[3].readback is not None and not s.readback_stale, 5)
+    bench.board.unplug()
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 3)
+    assert s.readback_stale and s.control is Control.UNKNOWN
+    bench.board.replug()
+    c.wait_for(connected, 5)
+    c.wait_for(lambda s: not s.readback_stale, 2)
