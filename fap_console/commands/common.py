@@ -201,8 +201,9 @@ class Signals:
 
     The command's `finally` blocks then run (a sweep sends its failsafe frame,
     the client closes the port) before the process exits 128 + N. While
-    `shielded()` is active (the failsafe going out) a signal is held back and
-    raised when the shield lifts, so a second Ctrl-C cannot cut the failsafe off.
+    `shielded()` is active (the failsafe going out) a signal is held back
+    instead, so a second Ctrl-C cannot cut the failsafe off; the command takes
+    it with `take_held()` once the failsafe is done, and ends as it asks.
     """
 
     def __init__(self) -> None:
@@ -223,9 +224,11 @@ class Signals:
             yield
         finally:
             self._shield -= 1
+
+    def take_held(self) -> BaseException | None:
+        """The signal that arrived while shielded (as its exception), if any; clears it."""
         held, self._held = self._held, None
-        if held is not None and not self._shield:
-            raise held
+        return held
 
 
 SIGNALS = Signals()

@@ -154,6 +154,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
             ended = e
         elapsed = time.perf_counter() - start if start is not None else 0.0
         failsafe = return_to_failsafe(client, config, servo, loopback=loopback)
+        late = SIGNALS.take_held()  # Ctrl-C or a signal while the failsafe was out
+        ended = ended if ended is not None else late
         snap = client.snapshot()
     return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
 
@@ -219,7 +221,8 @@ def return_to_failsafe(
 
     It goes out behind the few sweep frames already queued in the client (at
     most window + LOOKAHEAD), so it is the last thing the servo is told. A
-    signal arriving meanwhile is held until the answer is in.
+    signal arriving meanwhile is held (see `Signals.take_held`) until the
+    answer is in.
     """
     value = config.failsafe[servo - 1]
     frame = SetServo(servo, value)

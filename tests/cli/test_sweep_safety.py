@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from emulator import forget_board, get_board
 from fap_console.capture import read_capture
+from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
 
 ELEVATOR_FAILSAFE = 77
@@ -230,3 +231,15 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
     # Only the frames already queued behind the refused one, and the failsafe, went out.
     assert board.status()["counters"]["requests"] <= frame + 4 + 1
     assert board.commanded[0] == 128
+
+
+def test_a_signal_during_the_failsafe_is_held_until_it_is_out() -> None:
+    guard = Signals()
+    with guard.shielded():
+        guard.raise_or_hold(KeyboardInterrupt())  # returns: held, not raised
+        guard.raise_or_hold(SystemExit(143))  # the first one is what counts
+    held = guard.take_held()
+    assert isinstance(held, KeyboardInterrupt)
+    assert guard.take_held() is None
+    with pytest.raises(SystemExit):
+        guard.raise_or_hold(SystemExit(143))  # unshielded: raised at once
