@@ -57,8 +57,11 @@ def test_switch_to_safety_pilot_and_back() -> None:
         )
         # Servo keys go to the board, which refuses them: the log says so.
         await pilot.press("right")
-        refused = "board answered safety pilot (0xFE) to servo 1 = 129"
-        await until(pilot, lambda: refused in log_text(log), "the key's refusal in the log")
+        await until(
+            pilot,
+            lambda: any("servo 1 = 129" in e and "0xFE" in e for e in log.entry_texts),
+            "the key's refusal in the log",
+        )
         assert "safety pilot (0xFE)" in log.title_line.text
         # Back to the autopilot: the screen learns it from the board's answers.
         await pilot.press("m")

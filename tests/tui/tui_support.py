@@ -15,6 +15,7 @@ from textual.widgets import RichLog, Static
 from fap_console.events import Traffic
 from fap_console.protocol import FastWrite, SetServo
 from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.widgets.errorlog import ErrorLog
 
 FAST = "baud=0"
 """The built-in emulator without wire pacing: replies are instant."""
@@ -64,7 +65,10 @@ def shown(widget: Static) -> str:
 
 
 def log_text(log: RichLog) -> str:
-    """Every line a log pane holds, as plain text."""
+    """Every line a log pane holds, as plain text: one per entry in the error log,
+    however the pane wraps them."""
+    if isinstance(log, ErrorLog):
+        return "\n".join(log.entry_texts)
     return "\n".join(strip.text for strip in log.lines)
 
 

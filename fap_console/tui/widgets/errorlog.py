@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable
+from dataclasses import dataclass
 from typing import ClassVar
 
 from rich.segment import Segment
 from rich.text import Text
+from textual import events
 from textual.geometry import Region
 from textual.strip import Strip
 from textual.widgets import RichLog
@@ -103,10 +106,22 @@ class LogTitle(TextLine):
         return line
 
 
+@dataclass
+class _Entry:
+    t: float
+    body: str
+    kind: str
+    repeats: int = 1
+
+    def text(self) -> Text:
+        return entry_text(self.t, self.body, self.kind, self.repeats)
+
+
 class ErrorLog(RichLog):
-    """The console's log pane. Long entries wrap; the same entry again and again (a probe
-    refused every half second) stays one line with a count. Not focusable: keys always
-    reach the sliders."""
+    """The console's log pane. Long entries wrap at the pane's width, and wrap again
+    when it changes; the view follows the newest entry (unless scrolled back), also
+    when the pane shrinks. The same entry again and again (a probe refused every half
+    second) stays one line with a count. Not focusable: keys always reach the sliders."""
 
     DEFAULT_CSS = """
     ErrorLog { height: 1fr; overflow-x: hidden; }
@@ -117,12 +132,21 @@ class ErrorLog(RichLog):
         self.can_focus = False
         self.title_line = LogTitle("Log: no errors")
         """Where the counts go; the app places it above the log."""
-        self._last: tuple[str, str] | None = None
-        self._repeats = 0
+        self._entries: deque[_Entry] = deque(maxlen=MAX_LINES)
+        """Every entry kept, so the lines can be wrapped again at a new width."""
+        self._wrapped_at = 0
+        """The width the lines are wrapped at; 0 until the pane has a size."""
+        self._following = True
+        """The view is at the newest entry and stays there (False once scrolled back)."""
         self._last_lines = 0
         self._last_problem = ""
         self.aliases: tuple[tuple[str, str], ...] = ()
         """Long names (the port URL) and what to call them instead."""
+
+    @property
+    def entry_texts(self) -> list[str]:
+        """Every entry kept, as plain text on one line each (however it is wrapped)."""
+        return [entry.text().plain for entry in self._entries]
 
     def show(self, snapshot: Snapshot) -> None:
         """Update the counts in the title line if they changed."""
@@ -146,20 +170,48 @@ class ErrorLog(RichLog):
     def add(self, t: float, body: str, kind: str) -> None:
         """Append an entry, or count it on the last line if it is the same again."""
         body = shorten(body, self.aliases)
-        if self._last == (body, kind) and self._size_known and self._last_lines:
-            self._repeats += 1
-            if self._rewrite_last(entry_text(t, body, kind, self._repeats)):
+        last = self._entries[-1] if self._entries else None
+        if last is not None and (last.body, last.kind) == (body, kind):
+            last.t, last.repeats = t, last.repeats + 1
+            if not self._wrapped_at or self._rewrite_last(last.text()):
                 return
             # It needs another number of lines now: drop it and write it again.
             del self.lines[-self._last_lines :]
             self._line_cache.clear()
-        else:
-            self._last, self._repeats = (body, kind), 1
+            self._write(last)
+            return
+        entry = _Entry(t, body, kind)
+        self._entries.append(entry)
+        if self._wrapped_at:
+            self._write(entry)
+
+    def _write(self, entry: _Entry, scroll: bool | None = None) -> None:
         before, start = len(self.lines), self._start_line
-        # Wrap at the pane's own width (RichLog would measure against the console's).
-        width = self.scrollable_content_region.width if self._size_known else None
-        self.write(entry_text(t, body, kind, self._repeats), width=width or None)
+        follow = self._following if scroll is None else scroll
+        self.write(entry.text(), width=self._wrapped_at, scroll_end=follow)
         self._last_lines = (len(self.lines) - before) + (self._start_line - start)
+
+    def on_resize(self, event: events.Resize) -> None:
+        width = self.scrollable_content_region.width
+        if width and width != self._wrapped_at:
+            self._wrapped_at = width
+            self._rewrap()
+        if self._following:
+            # Shrinking keeps the top line in view; the newest one is what matters.
+            self.scroll_end(animate=False, immediate=False, x_axis=False)
+
+    def _rewrap(self) -> None:
+        self.lines.clear()
+        self._line_cache.clear()
+        self._start_line = 0
+        self._widest_line_width = 0
+        for entry in self._entries:
+            self._write(entry, scroll=False)
+        self.refresh()
+
+    def watch_scroll_y(self, old_value: float, new_value: float) -> None:
+        super().watch_scroll_y(old_value, new_value)
+        self._following = new_value >= self.max_scroll_y
 
     def _strips(self, text: Text, width: int) -> list[Strip]:
         options = self.app.console.options.update_width(width)
@@ -171,10 +223,10 @@ class ErrorLog(RichLog):
 
     def _rewrite_last(self, text: Text) -> bool:
         """Put `text` in place of the last entry and repaint only its lines, if it fits."""
-        width = self.scrollable_content_region.width
-        strips = self._strips(text, width) if width else []
+        width = self._wrapped_at
+        strips = self._strips(text, width)
         n = self._last_lines
-        if len(strips) != n or len(self.lines) < n:
+        if not n or len(strips) != n or len(self.lines) < n:
             return False
         first = len(self.lines) - n
         old = self.lines[-n:]
@@ -188,6 +240,7 @@ class ErrorLog(RichLog):
         return True
 
     def clear(self) -> ErrorLog:
-        self._last, self._repeats, self._last_lines = None, 0, 0
+        self._entries.clear()
+        self._last_lines = 0
         super().clear()
         return self

@@ -1,0 +1,56 @@
+"""The log pane: the newest entry stays in view, and lines wrap at the pane's current width."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from textual.pilot import Pilot
+from tui_support import badge, drive, fast_app, until
+
+from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.traffic import TrafficPane
+
+
+def newest_in_view(log: ErrorLog) -> bool:
+    """The pane has a size, the last line is on screen, and the log does overflow."""
+    height = log.scrollable_content_region.height
+    return bool(height) and log.max_scroll_y > 0 and log.scroll_y >= log.max_scroll_y
+
+
+def test_the_newest_entry_stays_in_view_when_the_log_shrinks() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        log = app.query_one(ErrorLog)
+        await pilot.press(*"f" * 8)  # one note each: fast write on, off, on, ...
+        height = log.scrollable_content_region.height
+        await until(pilot, lambda: len(log.entry_texts) >= 9, "nine entries")
+        assert len(log.lines) <= height, "the test needs a log that fits before it shrinks"
+        await pilot.press("t")  # the traffic pane takes half the room
+        await until(pilot, lambda: log.scrollable_content_region.height < height, "a smaller log")
+        await until(pilot, lambda: newest_in_view(log), "the newest entry in view")
+        await pilot.press("t")
+        await pilot.resize_terminal(80, 18)
+        await until(pilot, lambda: newest_in_view(log), "the newest entry in view after a resize")
+
+    drive(app, scenario)
+
+
+def test_lines_wrapped_in_a_narrow_log_unwrap_when_it_widens() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        log, traffic = app.query_one(ErrorLog), app.query_one(TrafficPane)
+        await pilot.press("t")  # at 120 columns: beside the log, which gets half the width
+        await until(pilot, lambda: traffic.display and log.size.width < 70, "a narrow log")
+        app.note("a console note long enough to need two lines in a log half the screen wide")
+        await until(pilot, lambda: len(log.lines) > len(log.entry_texts), "a wrapped entry")
+        await pilot.press("t")
+        await until(
+            pilot, lambda: len(log.lines) == len(log.entry_texts), "one line per entry again"
+        )
+        assert log.lines[-1].text.rstrip().endswith("half the screen wide")
+
+    drive(app, scenario, size=(120, 40))
