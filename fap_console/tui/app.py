@@ -225,10 +225,12 @@ class ConsoleApp(App[None]):
 
     # -- intents ----------------------------------------------------------------------
     def action_stop(self) -> None:
-        """STOP: failsafe values ahead of anything queued, then disarm."""
+        """STOP: failsafe values ahead of anything queued, then disarm; every dialog closes
+        with no answer (a value typed before STOP is not sent after it), and the main
+        screen shows what STOP did."""
         self.client.stop()
-        if isinstance(self.screen, ArmConfirm):
-            self.screen.dismiss(False)
+        while len(self.screen_stack) > 1:
+            self.screen.dismiss(None)
         self.refresh_from_client()
 
     def action_arm(self) -> None:
@@ -241,7 +243,7 @@ class ConsoleApp(App[None]):
         def answered(yes: bool | None) -> None:
             if yes:
                 self.client.arm()
-            else:
+            elif yes is not None:  # None: STOP closed the question
                 self.note("arming cancelled (only y arms)")
 
         self.push_screen(ArmConfirm(self.config), answered)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from textual import events
+from textual.command import CommandPalette
 from textual.pilot import Pilot
 from tui_support import armed, badge, cursor_now, drive, fast_app, log_text, sent_writes, until
 
@@ -12,6 +13,7 @@ from fap_console.protocol import SetServo
 from fap_console.state import ArmState
 from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.screens.help import HelpScreen
+from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.slider import ServoSlider
@@ -119,40 +121,42 @@ def test_value_entry_refuses_bad_text_in_one_line() -> None:
     drive(app, scenario)
 
 
-def test_stop_from_a_dialog_sends_failsafe_and_disarms() -> None:
+def test_stop_from_a_dialog_sends_failsafe_disarms_and_closes_it() -> None:
     app = fast_app()
 
     async def scenario(pilot: Pilot[Any]) -> None:
-        await armed(pilot)
         board = app.session.board()
         assert board is not None
-        await pilot.press("end")
-        await until(pilot, lambda: board.commanded[0] == 255, "servo 1 at 255")
+        main = app.screen
         for dialog_keys, dialog in (
-            (("equals_sign",), ValueEntry),
+            (("equals_sign", *"200"), ValueEntry),
             (("question_mark",), HelpScreen),
+            (("o",), PortPicker),
+            (("ctrl+p", *"read"), CommandPalette),
         ):
+            await armed(pilot)
+            await pilot.press("end")
+            await until(pilot, lambda: board.commanded[0] == 255, "servo 1 at 255")
             await pilot.press(*dialog_keys)
             assert isinstance(app.screen, dialog)
             await pilot.press("space")
+            assert app.screen is main, dialog  # closed, so the main screen shows the result
             await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED after STOP")
             await until(
                 pilot,
                 lambda: tuple(board.commanded) == app.config.failsafe,
                 "failsafe values on the board",
             )
-            await pilot.press("escape")
-            await armed(pilot)
-            await pilot.press("end")
-            await until(pilot, lambda: board.commanded[0] == 255, "servo 1 at 255 again")
-        # STOP also answers the arm question with no.
-        await pilot.press("space")
-        await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED")
+        # What was typed before STOP is not sent after it, nor refused in the log.
+        await pilot.press("enter")
+        assert "servo 1 = 200" not in log_text(app.query_one(ErrorLog))
+        # STOP also answers the arm question, with no "cancelled" note.
         await pilot.press("a")
         assert isinstance(app.screen, ArmConfirm)
         await pilot.press("space")
-        assert not isinstance(app.screen, ArmConfirm)
+        assert app.screen is main
         assert app.client.snapshot().arm is ArmState.DISARMED
+        assert "arming cancelled" not in log_text(app.query_one(ErrorLog))
 
     drive(app, scenario)
 
