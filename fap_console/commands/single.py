@@ -31,6 +31,12 @@ def _rtt_ms(client: Any) -> float | None:
     return round(last * 1000, 3) if last is not None else None
 
 
+def _reason(error: RequestTimeout) -> str:
+    """The client's reason for a missing echo, without its own words on the effect
+    (the command line says that once, with how to check)."""
+    return "; ".join(part for part in str(error).split("; ") if "effect" not in part)
+
+
 def _refused(reply: ErrorReply, what: str) -> CommandFailed:
     hint = " (the safety pilot has control)" if reply.code == 0xFE else ""
     return CommandFailed(f"{what}: the board answered {reply.label}{hint}")
@@ -66,7 +72,7 @@ def _write(
             # No echo is not "not done": the command may have reached the board
             # and only its echo been lost or garbled on the way back.
             raise CommandFailed(
-                f"set {what}: {e}; it may still have taken effect: "
+                f"set {what}: {_reason(e)}; it may still have taken effect: "
                 f"check with: fap-console read --port {shlex.quote(port)}"
             ) from None
         except EchoMismatch as e:

@@ -61,6 +61,7 @@ def test_a_write_without_its_echo_says_it_may_still_have_taken_effect(
     assert line.endswith(
         f"it may still have taken effect: check with: fap-console read --port '{url}'"
     )
+    assert line.count("effect") == 1  # said once, whatever the client's own text says
 
 
 def test_an_unwritable_capture_file_is_one_line(cli, tmp_path: Path) -> None:
