@@ -110,7 +110,12 @@ class BoardClient:
             started = self._started
             armed = self._core.arm is ArmState.ARMED
             if armed:
-                self._core.stop(self._clock(), self._wall(), "console closing: failsafe sent")
+                self._core.stop(
+                    self._clock(),
+                    self._wall(),
+                    f"console closing: sending failsafe values to {self.port} first",
+                    f"failsafe sent to {self.port} before closing:",
+                )
                 self._changed()
         if started and armed:
             self._link.wake()
@@ -123,7 +128,11 @@ class BoardClient:
                     self._cond.wait(left)
         self._link.stop()
         with self._lock:
-            self._core.fail_all(LinkDown(f"client for {self.port} is closed"))
+            self._core.fail_all(
+                LinkDown(f"client for {self.port} is closed"),
+                "the port was closed before {} answered",
+                self._wall(),
+            )
             if self._capture is not None:
                 self._capture.close()
             self._changed()

@@ -199,6 +199,46 @@ def _corruption(p: _Pending) -> str:
     return f"{n} byte{'s' if n != 1 else ''} came but made no frame ({shown})"
 
 
+@dataclass(eq=False)
+class _FailsafeBatch:
+    """The four failsafe frames an arm, a STOP or a close sent, and how each was answered."""
+
+    subject: str
+    """How the outcome line starts: "STOP: failsafe", "failsafe sent to PORT before closing:"."""
+    outcomes: dict[int, str] = field(default_factory=dict)
+    """Servo index -> "ok", "refused" (0xFE) or why it was not confirmed."""
+
+    def line(self) -> str:
+        """The outcome in one line, once every frame is answered (or given up)."""
+        ok = [i for i, o in self.outcomes.items() if o == "ok"]
+        refused = [i for i, o in self.outcomes.items() if o == "refused"]
+        whys: dict[str, list[int]] = {}
+        for i, o in sorted(self.outcomes.items()):
+            if o not in ("ok", "refused"):
+                whys.setdefault(o, []).append(i)
+        if len(ok) == len(self.outcomes):
+            return f"{self.subject} confirmed by the board"
+        pilot = "refused by the safety pilot (0xFE)"
+        if not whys:
+            if not ok:
+                return f"{self.subject} {pilot}: the servos are where the safety pilot put them"
+            return (
+                f"{self.subject} {pilot} for {_servos(refused)}: "
+                f"{'it is' if len(refused) == 1 else 'they are'} where the safety pilot put them"
+            )
+        parts = [
+            why.format(_servos(servos)) if "{}" in why else f"{why} for {_servos(servos)}"
+            for why, servos in whys.items()
+        ]
+        if refused:
+            parts.append(f"{pilot} for {_servos(refused)}")
+        return f"{self.subject} NOT confirmed by the board ({'; '.join(parts)})"
+
+
+def _servos(indexes: list[int]) -> str:
+    return "servo " + ", ".join(str(i + 1) for i in sorted(indexes))
+
+
 def _corruption_line(p: _Pending, what: str) -> str:
     """The one-line Problem for `p`'s corrupted reply (names its kind, so a log adds nothing)."""
     data = p.skipped_head
@@ -255,8 +295,12 @@ class ClientCore:
         self._last_evidence = -math.inf
         self._probe_wanted = False
         self._adopt: set[int] = set()
+        self._failsafe_batch: _FailsafeBatch | None = None
+        self._wall = 0.0
+        """The wall time of the latest call, for events raised where none is passed."""
         self._timeouts_in_row = 0
         self._share = 0.0
+        self._fail_why = "link lost before {} answered"
         self._reset_matching()
 
     def _reset_matching(self) -> None:
@@ -279,14 +323,15 @@ class ClientCore:
     # -- intents ------------------------------------------------------------------
     def arm_now(self, now: float, wall: float) -> bool:
         """Arm from the failsafe values (sent first); False if the link is not up."""
+        self._wall = wall
         if self.arm is ArmState.ARMED:
             return True
         if self.link not in _UP:
             self._problem(wall, ErrorKind.REFUSED, f"cannot arm: link is {self.link}")
             return False
         self.arm = ArmState.ARMED
-        self._queue_failsafe()
-        self._emit(ArmChanged(wall, ArmState.ARMED, "armed: failsafe values sent first"))
+        self._emit(ArmChanged(wall, ArmState.ARMED, "armed: sending failsafe values first"))
+        self._queue_failsafe("arming: failsafe", wall)
         self._changed()
         return True
 
@@ -300,14 +345,22 @@ class ClientCore:
         self._emit(ArmChanged(wall, ArmState.DISARMED, reason))
         self._changed()
 
-    def stop(self, now: float, wall: float, reason: str = "STOP: failsafe sent") -> None:
+    def stop(
+        self,
+        now: float,
+        wall: float,
+        reason: str = "STOP: sending failsafe values",
+        subject: str = "STOP: failsafe",
+    ) -> None:
         """Failsafe values ahead of everything queued, then disarm.
 
         Queued explicit writes are cancelled too (they would move servos after
-        the failsafe); queued reads stay.
+        the failsafe); queued reads stay. Once all four are answered, an
+        ArmChanged says "`subject` confirmed by the board" or why not.
         """
+        self._wall = wall
         if self.link in _UP:
-            self._queue_failsafe()
+            self._queue_failsafe(subject, wall)
             kept: deque[Outgoing] = deque()
             for out in self.sched.explicit:
                 if isinstance(out.frame, SetServo | FastWrite) or out.frame is None:
@@ -315,6 +368,8 @@ class ClientCore:
                 else:
                     kept.append(out)
             self.sched.explicit = kept
+        else:
+            reason = f"{subject.split(':')[0]}: link is {self.link}, no failsafe sent"
         self.disarm(now, wall, reason)
         self._changed()
 
@@ -370,8 +425,19 @@ class ClientCore:
             return
         self.sched.explicit.append(out)
 
-    def fail_all(self, error: FapError) -> None:
-        """End every queued and in-flight request with `error` (closing, link lost)."""
+    def fail_all(
+        self,
+        error: FapError,
+        why: str = "link lost before {} answered",
+        wall: float | None = None,
+    ) -> None:
+        """End every queued and in-flight request with `error` (closing, link lost).
+
+        `why` is what a failsafe outcome says about frames this ends ("{}": their servos).
+        """
+        self._fail_why = why
+        if wall is not None:
+            self._wall = wall
         for p in self.in_flight:
             self._report_garbage(p)
         pending = [p.out for p in self.in_flight]
@@ -401,6 +467,7 @@ class ClientCore:
         self._set_link(wall, LinkState.CONNECTED, "")
 
     def link_down(self, detail: str, now: float, wall: float) -> None:
+        self._wall = wall
         self.fail_all(_link_down(detail))
         self._decoder = ReplyDecoder()
         self._adopt.clear()
@@ -415,6 +482,7 @@ class ClientCore:
 
     def service(self, now: float, wall: float) -> bytes:
         """Expire deadlines, then hand out as many frames as the window allows."""
+        self._wall = wall
         self._expire(now, wall)
         share = round(self.wire.share(now), 3)
         if share != self._share:
@@ -449,6 +517,7 @@ class ClientCore:
         self._changed()
 
     def received(self, data: bytes, now: float, wall: float) -> None:
+        self._wall = wall
         self.rx_bytes += len(data)
         guarding = self._guarding(now)  # as the line was before these bytes
         for ev in self._decoder.feed(data):
@@ -590,13 +659,42 @@ class ClientCore:
             self.read_once()
         self._changed()
 
-    def _queue_failsafe(self) -> None:
+    def _queue_failsafe(self, subject: str, wall: float) -> None:
         self.sched.drop_writes()
         self.sched.failsafe.clear()
+        # A newer batch replaces an unfinished one: only the newest reports.
+        batch = self._failsafe_batch = _FailsafeBatch(subject)
         for i, value in enumerate(self.config.failsafe):
             self.commanded[i] = value
             frame = SetServo(i + 1, value)
-            self.sched.failsafe.append(Outgoing(Origin.FAILSAFE, frame, frame.encode()))
+
+            def done(reply: Reply | None, error: BaseException | None, i: int = i) -> None:
+                self._failsafe_answered(batch, i, reply, error)
+
+            self.sched.failsafe.append(Outgoing(Origin.FAILSAFE, frame, frame.encode(), done))
+
+    def _failsafe_answered(
+        self, batch: _FailsafeBatch, i: int, reply: Reply | None, error: BaseException | None
+    ) -> None:
+        if batch is not self._failsafe_batch:
+            return
+        if error is None and isinstance(reply, ServoEcho):
+            outcome = "ok"
+        elif isinstance(reply, ErrorReply):
+            outcome = "refused" if reply.kind is ErrorCode.SAFETY_PILOT else reply.label
+        elif isinstance(error, EchoMismatch):
+            outcome = "a wrong echo"
+        elif isinstance(error, CorruptReply):
+            outcome = "a corrupted reply"
+        elif isinstance(error, LinkDown):
+            outcome = self._fail_why
+        else:
+            outcome = "no answer"
+        batch.outcomes[i] = outcome
+        if len(batch.outcomes) == SERVO_COUNT:
+            self._failsafe_batch = None
+            self._emit(ArmChanged(self._wall, self.arm, batch.line()))
+            self._changed()
 
     def _queue_poll(self) -> None:
         for frame in (FastRead(), ReadIn(SERVO_COUNT - 1)):

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import pytest
-from benches import connected
+from benches import QUIET, connected
+from virtual import VirtualBench
 
+from emulator import BoardConfig, Mode
 from fap_console.events import ArmChanged, Problem, Traffic
 from fap_console.protocol import ReadIn, ServoEcho, SetServo
-from fap_console.state import ArmState, ErrorKind, LinkState
+from fap_console.state import ArmState, Control, ErrorKind, LinkState
 
 FAILSAFE = (128, 128, 0, 128)
 
@@ -52,7 +54,7 @@ def test_arming_sends_failsafe_before_any_servo_command(fapemu, make_client) -> 
     assert s.arm is ArmState.ARMED
     assert [v.commanded for v in s.servos] == [128, 128, 255, 128]
     _, events = c.events_since(0)
-    assert [e.state for e in events if isinstance(e, ArmChanged)] == [ArmState.ARMED]
+    assert [e.state for e in events if isinstance(e, ArmChanged)] == [ArmState.ARMED] * 2
 
 
 def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
@@ -127,3 +129,90 @@ def test_arming_needs_a_link(make_client, tmp_path) -> None:
     c.arm()
     s = c.snapshot()
     assert s.arm is ArmState.DISARMED and s.counters.error_count(ErrorKind.REFUSED) == 1
+
+
+def arm_reasons(events: list) -> list[tuple[ArmState, str]]:
+    return [(e.state, e.reason) for e in events if isinstance(e, ArmChanged)]
+
+
+def test_stop_on_a_silent_board_says_the_failsafe_is_not_confirmed() -> None:
+    v = VirtualBench(QUIET)
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    assert arm_reasons(v.events) == [
+        (ArmState.ARMED, "armed: sending failsafe values first"),
+        (ArmState.ARMED, "arming: failsafe confirmed by the board"),
+    ]
+    v.model.injector.set("drop", 1)  # fault drop all
+    v.core.stop(v.t, v.t)
+    v.run(3.0)
+    assert arm_reasons(v.events)[2:] == [
+        (ArmState.DISARMED, "STOP: sending failsafe values"),
+        (
+            ArmState.DISARMED,
+            "STOP: failsafe NOT confirmed by the board (no answer for servo 1, 2, 3, 4)",
+        ),
+    ]
+    v.model.injector.clear()
+    v.core.stop(v.t, v.t)
+    v.run(0.5)
+    assert arm_reasons(v.events)[-1] == (ArmState.DISARMED, "STOP: failsafe confirmed by the board")
+
+
+def test_arming_while_the_safety_pilot_has_control_says_the_failsafe_was_refused() -> None:
+    v = VirtualBench(QUIET, BoardConfig(mode=Mode.MANUAL, rc=(11, 22, 33, 44), rc_given=True))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    assert arm_reasons(v.events) == [
+        (ArmState.ARMED, "armed: sending failsafe values first"),
+        (
+            ArmState.ARMED,
+            "arming: failsafe refused by the safety pilot (0xFE): "
+            "the servos are where the safety pilot put them",
+        ),
+    ]
+    refused = [e.message for e in v.events if isinstance(e, Problem)]
+    assert refused[0] == "board refused failsafe servo 1 = 128: safety pilot has control (0xFE)"
+    assert v.core.control is Control.SAFETY_PILOT
+
+
+def test_close_while_armed_says_where_the_failsafe_went(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.wait_for(failsafe_acked, 2)
+    c.close()
+    _, events = c.events_since(0)
+    assert arm_reasons(events)[-2:] == [
+        (ArmState.DISARMED, f"console closing: sending failsafe values to {bench.url} first"),
+        (ArmState.DISARMED, f"failsafe sent to {bench.url} before closing: confirmed by the board"),
+    ]
+
+
+def test_close_on_a_silent_board_says_the_failsafe_is_not_confirmed(fapemu, make_client) -> None:
+    bench = fapemu()
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.wait_for(failsafe_acked, 2)
+    bench.fault("drop", "1")
+    c.close()
+    _, events = c.events_since(0)
+    state, reason = arm_reasons(events)[-1]
+    assert reason.startswith(f"failsafe sent to {bench.url} before closing: NOT confirmed")
+
+
+def test_a_mixed_failsafe_outcome_names_each_servo() -> None:
+    from fap_console.core import _FailsafeBatch
+
+    batch = _FailsafeBatch("STOP: failsafe", {0: "ok", 1: "refused", 2: "no answer", 3: "ok"})
+    assert batch.line() == (
+        "STOP: failsafe NOT confirmed by the board "
+        "(no answer for servo 3; refused by the safety pilot (0xFE) for servo 2)"
+    )
+    batch = _FailsafeBatch("arming: failsafe", {0: "ok", 1: "ok", 2: "refused", 3: "refused"})
+    assert batch.line() == (
+        "arming: failsafe refused by the safety pilot (0xFE) for servo 3, 4: "
+        "they are where the safety pilot put them"
+    )
