@@ -7,6 +7,9 @@ from typing import Any
 from textual import events
 from textual.command import CommandPalette
 from textual.pilot import Pilot
+from textual.screen import Screen
+from textual.widgets import Footer
+from textual.widgets._footer import FooterKey
 from tui_support import armed, badge, cursor_now, drive, fast_app, log_text, sent_writes, until
 
 from fap_console.protocol import SetServo
@@ -172,6 +175,43 @@ def test_quit_while_armed_sends_failsafe_first() -> None:
         assert board is not None
         await pilot.press("home", "down", "end")
         await until(pilot, lambda: tuple(board.commanded[:2]) == (0, 255), "servos moved")
+        await pilot.press("q")
+
+    drive(app, scenario)
+    assert app.return_code == 0
+    assert tuple(seen["board"].commanded) == app.config.failsafe
+
+
+def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe() -> None:
+    app = fast_app()
+    seen: dict[str, Any] = {}
+
+    def footer_keys(screen: Screen[Any]) -> list[str]:
+        return [key.key for key in screen.query(FooterKey)]
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        main = app.screen
+        main_footer = main.query_one(Footer)
+        assert "q" in footer_keys(main) and main_footer.styles.visibility != "hidden"
+        board = app.session.board()
+        seen["board"] = board
+        assert board is not None
+        for keys, dialog, expected in (
+            (("equals_sign",), ValueEntry, ["space", "escape"]),
+            (("o",), PortPicker, ["space", "escape"]),
+            (("question_mark",), HelpScreen, ["space", "escape", "q"]),
+        ):
+            await pilot.press(*keys)
+            assert isinstance(app.screen, dialog)
+            await until(pilot, lambda: footer_keys(app.screen), "the dialog's footer")
+            assert footer_keys(app.screen) == expected, dialog
+            assert main_footer.styles.visibility == "hidden"  # its keys are blocked
+            if dialog is not HelpScreen:
+                await pilot.press("escape")
+                assert app.screen is main
+                assert main_footer.styles.visibility == "visible"
+        await pilot.press("home")  # on the help screen: scrolls, moves nothing
         await pilot.press("q")
 
     drive(app, scenario)

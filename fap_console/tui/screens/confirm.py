@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 from textual import events
 from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
 from textual.containers import Vertical
-from textual.screen import ModalScreen
 from textual.widgets import Static
 
 from ...config import ConsoleConfig
+from .dialog import Dialog
 
 
 def arm_question(config: ConsoleConfig) -> str:
@@ -20,15 +23,21 @@ def arm_question(config: ConsoleConfig) -> str:
     )
 
 
-class ArmConfirm(ModalScreen[bool]):
+class ArmConfirm(Dialog[bool]):
     """Dismisses with True on `y`, False on any other key (space still STOPs)."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        # What the footer shows; `on_key` answers every key the same way.
+        Binding("y", "answer(True)", "Arm"),
+        Binding("escape", "answer(False)", "Cancel (any other key)"),
+    ]
 
     def __init__(self, config: ConsoleConfig) -> None:
         super().__init__()
         self._config = config
         self._answered = False
 
-    def compose(self) -> ComposeResult:
+    def compose_dialog(self) -> ComposeResult:
         with Vertical(id="arm-box") as box:
             box.border_title = "Arm"
             yield Static(arm_question(self._config), markup=False)
@@ -36,6 +45,9 @@ class ArmConfirm(ModalScreen[bool]):
     def on_key(self, event: events.Key) -> None:
         event.stop()
         event.prevent_default()
+        self.action_answer(event.key == "y")
+
+    def action_answer(self, yes: bool) -> None:
         if not self._answered:  # keys typed ahead while the dialog closes answer nothing
             self._answered = True
-            self.dismiss(event.key == "y")
+            self.dismiss(yes)

@@ -8,10 +8,10 @@ from rich.table import Table
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import VerticalScroll
-from textual.screen import ModalScreen
 from textual.widgets import Static
 
 from ..keys import KEYS
+from .dialog import Dialog
 
 
 def key_table() -> Table:
@@ -27,16 +27,17 @@ def key_table() -> Table:
     return table
 
 
-class HelpScreen(ModalScreen[None]):
-    """The key table; escape, enter or ? closes it."""
+class HelpScreen(Dialog[None]):
+    """The key table; escape, enter or ? closes it, q quits as on the main screen."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("escape,enter,question_mark", "dismiss", "Close", show=True),
+        Binding("q", "app.quit", "Quit"),
         Binding("up", "scroll(-1)", show=False),
         Binding("down", "scroll(1)", show=False),
     ]
 
-    def compose(self) -> ComposeResult:
+    def compose_dialog(self) -> ComposeResult:
         with VerticalScroll(id="help-box") as box:
             box.border_title = "Keys (escape closes)"
             box.can_focus = False

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from textual import events
 from textual.screen import Screen
+from textual.widgets import Footer
 
 from ..compositor import CroppingCompositor
 
@@ -13,3 +15,13 @@ class MainScreen(Screen[None]):
     def __init__(self) -> None:
         super().__init__(id="_default")
         self._compositor = CroppingCompositor()
+
+    def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
+        # Under a dialog or the palette the main keys do not work: do not list them.
+        # (Hidden, not removed: the layout behind the dialog stays put.)
+        for footer in self.query(Footer):
+            footer.styles.visibility = "hidden"
+
+    def on_screen_resume(self, event: events.ScreenResume) -> None:
+        for footer in self.query(Footer):
+            footer.styles.visibility = "visible"

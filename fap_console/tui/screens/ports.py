@@ -8,9 +8,10 @@ from typing import ClassVar
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
-from textual.screen import ModalScreen
 from textual.widgets import Input, OptionList, Static
 from textual.widgets.option_list import Option
+
+from .dialog import Dialog, DialogInput
 
 BUILTIN = ""
 """The choice that means "the built-in emulator" (create_app's port=None)."""
@@ -34,7 +35,7 @@ def list_choices() -> list[PortChoice]:
     return choices
 
 
-class PortPicker(ModalScreen[str | None]):
+class PortPicker(Dialog[str | None]):
     """Dismisses with the chosen port (BUILTIN for the emulator) or None (escape)."""
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
@@ -43,7 +44,7 @@ class PortPicker(ModalScreen[str | None]):
         super().__init__()
         self._choices = list_choices() if choices is None else choices
 
-    def compose(self) -> ComposeResult:
+    def compose_dialog(self) -> ComposeResult:
         with Vertical(id="ports-box") as box:
             box.border_title = "Pick a port (enter connects, escape cancels)"
             yield OptionList(
@@ -51,7 +52,7 @@ class PortPicker(ModalScreen[str | None]):
                 id="ports-list",
             )
             yield Static("or type a device path or pyserial URL:", markup=False)
-            yield Input(placeholder="/dev/ttyUSB0, socket://host:port, ...", id="ports-url")
+            yield DialogInput(placeholder="/dev/ttyUSB0, socket://host:port, ...", id="ports-url")
 
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         event.stop()

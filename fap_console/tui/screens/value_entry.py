@@ -8,10 +8,10 @@ from typing import ClassVar
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
-from textual.screen import ModalScreen
 from textual.widgets import Input, Static
 
 from ...protocol import ServoRange
+from .dialog import Dialog, DialogInput
 
 _ANGLE = re.compile(r"^\s*([-+]?\d+(?:\.\d+)?)\s*(?:°|deg|d)\s*$", re.IGNORECASE)
 
@@ -43,7 +43,7 @@ def parse_value(text: str, servo_range: ServoRange) -> int:
     return value
 
 
-class ValueEntry(ModalScreen[int | None]):
+class ValueEntry(Dialog[int | None]):
     """Dismisses with the value typed (enter) or None (escape)."""
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
@@ -55,7 +55,7 @@ class ValueEntry(ModalScreen[int | None]):
         self._range = servo_range
         self._current = current
 
-    def compose(self) -> ComposeResult:
+    def compose_dialog(self) -> ComposeResult:
         with Vertical(id="entry-box") as box:
             box.border_title = f"Servo {self._number} {self._servo_name}: exact value"
             yield Static(
@@ -64,7 +64,7 @@ class ValueEntry(ModalScreen[int | None]):
                 markup=False,
             )
             now = "" if self._current is None else f" (now {self._current})"
-            yield Input(placeholder=f"value{now}", id="entry-input")
+            yield DialogInput(placeholder=f"value{now}", id="entry-input")
             yield Static("", id="entry-error", markup=False)
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
