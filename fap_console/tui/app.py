@@ -269,7 +269,14 @@ class ConsoleApp(App[None]):
             return
         new = "manual" if str(board.mode) == "auto" else "auto"
         board.set_mode(new)
-        self.note(f"emulator: switch set to {new}; the board's answers will show it")
+        # Only the answers to servo commands tell who has control, and none go out disarmed.
+        if self.client.snapshot().arm is ArmState.ARMED:
+            self.note(f"emulator: switch set to {new}; the board's answers will show it")
+        else:
+            self.note(
+                f"emulator: switch set to {new}; it shows once armed "
+                "(no servo command is sent while disarmed)"
+            )
 
     def action_clear_log(self) -> None:
         self._errorlog.clear()

@@ -39,9 +39,15 @@ def test_switch_to_safety_pilot_and_back() -> None:
     app = fast_app(emulator=f"baud=0&rc={','.join(map(str, STICKS))}")
 
     async def scenario(pilot: Pilot[Any]) -> None:
-        await armed(pilot)
         log = app.query_one(ErrorLog)
+        # Disarmed, no servo command goes out, so nothing can reveal the switch yet.
         await pilot.press("m")
+        await until(pilot, lambda: "shows once armed" in log_text(log), "the disarmed note")
+        assert app.session.board().mode == "manual"
+        await pilot.press("m")
+        await armed(pilot)
+        await pilot.press("m")
+        await until(pilot, lambda: "answers will show it" in log_text(log), "the armed note")
         await until(pilot, lambda: badge(app, "control") == "SAFETY PILOT", "SAFETY PILOT badge")
         readback = app.query_one(ReadbackPane)
         assert "SAFETY PILOT" in str(readback.border_title)
