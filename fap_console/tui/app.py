@@ -21,7 +21,7 @@ from textual.screen import Screen
 from textual.widgets import Footer
 
 from ..config import ConsoleConfig
-from ..state import ArmState, Snapshot
+from ..state import ArmState, LinkState, Snapshot
 from .palette import console_commands
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
@@ -68,7 +68,7 @@ class ConsoleApp(App[None]):
         Binding("p", "polling", "Poll"),
         Binding("t", "traffic", "Traffic"),
         Binding("m", "flip_mode", "Switch", show=False),
-        Binding("o", "pick_port", "Port", show=False),
+        Binding("o", "pick_port", "Port"),
         Binding("ctrl+l", "clear_log", "Clear log", show=False),
         Binding("question_mark", "help", "Help"),
         Binding("q", "quit", "Quit"),
@@ -234,8 +234,13 @@ class ConsoleApp(App[None]):
         self.refresh_from_client()
 
     def action_arm(self) -> None:
-        if self.client.snapshot().arm is ArmState.ARMED:
+        snapshot = self.client.snapshot()
+        if snapshot.arm is ArmState.ARMED:
             self.client.disarm()
+            return
+        if snapshot.link is LinkState.DISCONNECTED:
+            # No board to send the failsafe values to: refuse now, not after the question.
+            self.note("cannot arm: the link is DISCONNECTED (o: pick a port)")
             return
         if isinstance(self.screen, ArmConfirm):
             return

@@ -10,6 +10,7 @@ import pytest
 from textual.command import CommandPalette
 from textual.pilot import Pilot
 from textual.widgets import OptionList
+from textual.widgets._footer import FooterKey
 from tui_support import (
     armed,
     badge,
@@ -26,6 +27,7 @@ import emulator
 from fap_console.events import Traffic
 from fap_console.protocol import ErrorReply, FastReadReply, FastWrite, SetServo
 from fap_console.state import ErrorKind
+from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
@@ -160,7 +162,17 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
             lambda: "no such port /dev/ttyFAP-NO-SUCH-PORT" in shown(app.query_one("#mode-detail")),
             "why, on the mode bar",
         )
-        assert "retrying" in shown(app.query_one("#mode-detail"))
+        detail = shown(app.query_one("#mode-detail"))
+        assert "retrying" in detail and "(o: pick a port)" in detail
+        await until(
+            pilot, lambda: "o" in [k.key for k in app.screen.query(FooterKey)], "o in the footer"
+        )
+        # Nothing to arm: refused at once, in one line, with no question first.
+        await pilot.press("a")
+        assert not isinstance(app.screen, ArmConfirm)
+        log = app.query_one(ErrorLog)
+        await until(pilot, lambda: "cannot arm" in log_text(log), "the refusal")
+        assert log_text(log).count("cannot arm: the link is DISCONNECTED (o: pick a port)") == 1
         with pytest.raises(TimeoutError, match="link DISCONNECTED"):
             await app.wait_until(lambda s: s.link == "CONNECTED", timeout=0.2)
         await pilot.press("o")
@@ -181,7 +193,11 @@ def test_port_picker_takes_a_typed_url() -> None:
     app = fast_app("/dev/ttyFAP-NO-SUCH-PORT")
 
     async def scenario(pilot: Pilot[Any]) -> None:
-        await pilot.press("o", "tab", *f"fapemu://{name}?baud=0", "enter")
+        await pilot.press("o", "tab", *"foo://x", "enter")
+        assert isinstance(app.screen, PortPicker)  # it could never open: said, not tried
+        error = shown(app.screen.query_one("#ports-error"))
+        assert error.startswith("unknown scheme 'foo': use a device path")
+        await pilot.press("ctrl+u", *f"fapemu://{name}?baud=0", "enter")
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
         assert f"fapemu://{name}" in shown(app.query_one("#port"))
         assert app.session.board() is emulator.get_board(name)
@@ -240,7 +256,8 @@ def test_a_silent_board_shows_no_response_then_recovers() -> None:
         assert board is not None
         board.set_fault("drop", "all")
         await until(pilot, lambda: badge(app, "link") == "NO RESPONSE", "NO RESPONSE badge")
-        assert "does not answer" in shown(app.query_one("#mode-detail"))
+        detail = shown(app.query_one("#mode-detail"))
+        assert "does not answer" in detail and "(o: pick a port)" in detail
         assert "timeout" in app.query_one(ErrorLog).title_line.text
         board.clear_faults()
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")

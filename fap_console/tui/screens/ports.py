@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -22,6 +23,26 @@ class PortChoice:
     port: str
     """Device path or pyserial URL; BUILTIN for the built-in emulator."""
     label: str
+
+
+def unknown_scheme(url: str) -> str | None:
+    """The scheme of `url` if pyserial has no handler for it (it can never open), else None.
+
+    The same lookup `serial.serial_for_url` makes, without building a port.
+    """
+    import serial
+
+    if "://" not in url:
+        return None
+    scheme = url.split("://", 1)[0].lower()
+    for package in serial.protocol_handler_packages:
+        try:
+            importlib.import_module(package)
+            importlib.import_module(f".protocol_{scheme}", package)
+        except ImportError:
+            continue
+        return None
+    return scheme
 
 
 def list_choices() -> list[PortChoice]:
@@ -53,6 +74,7 @@ class PortPicker(Dialog[str | None]):
             )
             yield Static("or type a device path or pyserial URL:", markup=False)
             yield DialogInput(placeholder="/dev/ttyUSB0, socket://host:port, ...", id="ports-url")
+            yield Static("", id="ports-error", markup=False)
 
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         event.stop()
@@ -61,8 +83,17 @@ class PortPicker(Dialog[str | None]):
     def on_input_submitted(self, event: Input.Submitted) -> None:
         event.stop()
         url = event.value.strip()
-        if url:
-            self.dismiss(url)
+        if not url:
+            return
+        scheme = unknown_scheme(url)
+        if scheme is not None:
+            # It would never open: say so here rather than "retrying" for ever.
+            self.query_one("#ports-error", Static).update(
+                f"unknown scheme {scheme!r}: use a device path, fapemu://, "
+                "socket://HOST:PORT, rfc2217://HOST:PORT or loop://"
+            )
+            return
+        self.dismiss(url)
 
     def on_mount(self) -> None:
         if getattr(self.app, "steady", False):

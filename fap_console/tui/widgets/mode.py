@@ -120,7 +120,8 @@ class ModeBar(Vertical):
     @staticmethod
     def _detail_text(snapshot: Snapshot) -> str:
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
-            hint = " (o: pick a port)" if snapshot.link is LinkState.DISCONNECTED else ""
+            lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
+            hint = " (o: pick a port)" if lost else ""
             return f"{snapshot.link.value}: {snapshot.link_detail}{hint}"
         changes = snapshot.control_timeline[-TIMELINE_LENGTH:]
         if not changes:
