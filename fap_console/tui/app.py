@@ -11,6 +11,7 @@ import asyncio
 import signal
 import time
 from collections.abc import Callable, Iterable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from textual import events
@@ -86,6 +87,8 @@ class ConsoleApp(App[None]):
     ) -> None:
         super().__init__()
         self.session = session
+        self._sessions = [session]
+        """Every session this console had, for `capture_paths`."""
         self._opener = opener
         self._wall_clock = wall_clock
         self._refresh_hz = min(refresh_hz, 30.0)
@@ -148,6 +151,7 @@ class ConsoleApp(App[None]):
         self._servopane.sliders[0].focus()
         self._catch_exit_signals()
         self.client.start()
+        self._note_capture()
         self.refresh_from_client()
         self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
         if self._spark_hz > 0:
@@ -209,6 +213,24 @@ class ConsoleApp(App[None]):
                     f"(link {snapshot.link}, {snapshot.control}, {snapshot.arm})"
                 )
             await asyncio.sleep(0.01)
+
+    @property
+    def capture_paths(self) -> list[Path]:
+        """Every capture file this console wrote (one per port used), oldest first."""
+        paths = dict.fromkeys(s.client.capture_path for s in self._sessions)
+        return [p for p in paths if p is not None and p.exists()]
+
+    @property
+    def capture_path(self) -> Path | None:
+        """The capture file of the last port used, if one was written (for the CLI to
+        print after the console exits: the status line has no room for all of it)."""
+        paths = self.capture_paths
+        return paths[-1] if paths else None
+
+    def _note_capture(self) -> None:
+        path = self.client.capture_path
+        if path is not None:
+            self.note(f"capture: {path}")
 
     def note(self, message: str) -> None:
         """A line in the log from the console itself."""
@@ -367,12 +389,14 @@ class ConsoleApp(App[None]):
             self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
             return
         old, self.session = self.session, session
+        self._sessions.append(session)
         self._cursor, self._seq, self._shown_readbacks = 0, None, None
         self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
         self._errorlog.aliases = session.aliases
         self._trafficpane.reset()
         self.client.start()
         self.note(f"switched to {session.label}")
+        self._note_capture()
         # Closing may wait for a failsafe echo: never on the UI thread.
         self.run_worker(old.close, thread=True, exit_on_error=False)
 

@@ -313,3 +313,19 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
         assert tuple(board.commanded) == failsafe
 
     drive(app, scenario)
+
+
+def test_the_capture_path_is_logged_in_full_and_kept_for_after_exit() -> None:
+    app = fast_app(record=None)  # the default place, under XDG_STATE_HOME
+    path = app.client.capture_path
+    assert path is not None and path.is_absolute()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        log = app.query_one(ErrorLog)
+        await until(pilot, lambda: f"capture: {path}" in log_text(log), "the full path logged")
+        await app.wait_until(lambda s: s.counters.rx_frames > 0)
+        await pilot.press("q")
+
+    drive(app, scenario)
+    assert app.capture_path == path and path.exists()
+    assert app.capture_paths == [path]
