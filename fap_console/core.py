@@ -100,6 +100,9 @@ LATE_HORIZON = 3.0
 """Seconds after a timeout in which a stray reply is taken for its late reply;
 a board silent for longer than that is taken to be silent, not slow (no more syncs)."""
 
+PROBE_READ_FRESH = 0.05
+"""Seconds a probe's own read-back stays good enough to re-send as the probe."""
+
 LATE_MEMORY = 8
 """Requests that timed out whose replies may still come, and how late recent late
 replies were: this many of each are remembered."""
@@ -168,6 +171,15 @@ def _link_down(detail: str) -> LinkDown:
 
 def _is_write(frame: Request | None) -> bool:
     return isinstance(frame, SetServo | FastWrite)
+
+
+def _servos_of(frame: Request | None) -> list[int]:
+    """Indexes of the servos a write sets."""
+    if isinstance(frame, SetServo):
+        return [frame.servo - 1]
+    if isinstance(frame, FastWrite):
+        return list(range(len(frame.values)))
+    return []
 
 
 @dataclass(eq=False)
@@ -274,9 +286,14 @@ class ClientCore:
         self.readback: list[int | None] = [None] * SERVO_COUNT
         self.readback_stale = False
         """The read-backs are from before the board stopped answering or the link went down."""
-        # What a read-back should show in AUTO: the last echo, or the value
-        # adopted on return to AUTO. Probes re-send it, so they never move a servo.
+        # What the board holds as the autopilot's command: the last echo, or the
+        # value adopted on return to AUTO; None once a write to it went unconfirmed
+        # (it may or may not have taken effect). Probes re-send it, so they never
+        # move a servo.
         self._expected: list[int | None] = [None] * SERVO_COUNT
+        self._readback_at: list[float] = [-math.inf] * SERVO_COUNT
+        self._probe_read: tuple[int, float] | None = None
+        """(servo index, when sent) of a probe's read, whose answer the probe re-sends."""
         self.polling = config.poll_hz > 0 if polling is None else polling
         self.fast_write = False
         self.sched = Scheduler()
@@ -342,6 +359,7 @@ class ClientCore:
         self.sched.drop_writes()
         self._adopt.clear()
         self._probe_wanted = False
+        self._probe_read = None
         self._emit(ArmChanged(wall, ArmState.DISARMED, reason))
         self._changed()
 
@@ -473,6 +491,8 @@ class ClientCore:
         self._adopt.clear()
         self._probe_wanted = False
         self.disarm(now, wall, "link lost")
+        # The board may have been reset behind the lost link: nothing is known of it.
+        self._expected = [None] * SERVO_COUNT
         self._set_control(now, wall, Control.UNKNOWN)
         self._known_control = Control.UNKNOWN  # a new link starts with no knowledge
         if self.link is not LinkState.DISCONNECTED:
@@ -759,22 +779,66 @@ class ClientCore:
         return Outgoing(Origin.WRITE, frame, frame.encode())
 
     def _probe(self, now: float) -> Outgoing | None:
-        """Re-send one servo's expected value, at most probe_hz, to learn who has control."""
+        """A write of a value the board already holds, at most probe_hz, to learn who has control.
+
+        An echo means AUTO, 0xFE SAFETY PILOT; either way nothing moves. The value
+        is the servo's acknowledged one (`_expected`), else its read-back, read
+        again just before (in AUTO a read-back is the autopilot's last command; in
+        MANUAL the write is refused). A servo with neither, or with a write of its
+        own on the wire, is never probed.
+        """
         hz = self.config.probe_hz
         if hz <= 0:
             return None
+        busy = {
+            i for p in self.in_flight if _is_write(p.out.frame) for i in _servos_of(p.out.frame)
+        }
+        if self._probe_read is not None:
+            i, sent = self._probe_read
+            if self._readback_at[i] < sent:
+                return None  # its answer is still to come
+            self._probe_read = None
+            value = self.readback[i]
+            if (
+                now - self._readback_at[i] <= PROBE_READ_FRESH
+                and value is not None
+                and i not in busy
+            ):
+                return self._probe_write(i, value)
         spacing = 1.0 / hz
         if now - self._last_probe < spacing:
             return None
         if not self._probe_wanted and now - self._last_evidence < spacing:
             return None  # an echo or a refusal told us recently
-        known = [i for i in range(SERVO_COUNT) if self._expected[i] is not None]
-        i = known[0] if known else 0
-        value = self._expected[i]
-        frame = SetServo(i + 1, self.config.failsafe[i] if value is None else value)
-        self._last_probe = now
-        self._probe_wanted = False
+        for i in range(SERVO_COUNT):
+            value = self._expected[i]
+            if value is not None and i not in busy:
+                self._last_probe = now
+                self._probe_wanted = False
+                return self._probe_write(i, value)
+        for i in range(SERVO_COUNT):
+            if self.readback[i] is not None and i not in busy:
+                self._last_probe = now
+                self._probe_wanted = False
+                self._probe_read = (i, now)
+                frame = ReadIn(i)
+
+                def done(reply: Reply | None, error: BaseException | None) -> None:
+                    if not isinstance(reply, ReadInReply):
+                        self._probe_read = None  # no fresh value: no probe this time
+
+                return Outgoing(Origin.PROBE, frame, frame.encode(), done)
+        return None
+
+    def _probe_write(self, i: int, value: int) -> Outgoing:
+        frame = SetServo(i + 1, value)
         return Outgoing(Origin.PROBE, frame, frame.encode())
+
+    def _unconfirmed(self, out: Outgoing) -> None:
+        """A write of `out` may or may not have taken effect: its servos' values are unknown."""
+        if _is_write(out.frame) and out.origin is not Origin.PROBE:
+            for i in _servos_of(out.frame):
+                self._expected[i] = None
 
     def _expire(self, now: float, wall: float) -> None:
         while self.in_flight and self.in_flight[0].deadline <= now:
@@ -813,6 +877,7 @@ class ClientCore:
         """
         what = describe(p.out.frame, p.out.data)
         effect = "; the command may still take effect" if _is_write(p.out.frame) else ""
+        self._unconfirmed(p.out)
         if p.skipped:
             # Its skipped runs are this one corrupted reply: reported once, here.
             p.garbage.clear()
@@ -943,6 +1008,7 @@ class ClientCore:
                     f"echo mismatch: sent {describe(req)}, board echoed {describe_reply(reply)}"
                 )
                 self._problem(wall, ErrorKind.ECHO_MISMATCH, message)
+                self._unconfirmed(p.out)
                 error = EchoMismatch(message, sent=req, received=reply)
         elif isinstance(reply, ReadInReply) and isinstance(req, ReadIn):
             self._read_back(req.index, reply.value, now)
@@ -970,6 +1036,7 @@ class ClientCore:
 
     def _read_back(self, i: int, value: int, now: float) -> None:
         self.readback[i] = value
+        self._readback_at[i] = now
         self.readback_stale = False
         if i in self._adopt and self.control is Control.AUTOPILOT:
             self._adopt.discard(i)

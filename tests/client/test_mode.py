@@ -12,6 +12,7 @@ from emulator import BoardConfig, Mode
 from fap_console.config import ConsoleConfig
 from fap_console.events import ControlChanged
 from fap_console.protocol import SetServo
+from fap_console.scheduler import Origin
 from fap_console.state import Control, ErrorKind, LinkState
 
 FAILSAFE = (128, 128, 0, 128)
@@ -142,3 +143,99 @@ def test_unplugged_read_backs_are_stale_until_read_again(fapemu, make_client) ->
     bench.board.replug()
     c.wait_for(connected, 5)
     c.wait_for(lambda s: not s.readback_stale, 2)
+
+
+class ProbeWatch:
+    """Checks every probe write as it is sent against what the board holds then."""
+
+    def __init__(self, v: VirtualBench) -> None:
+        self.v = v
+        self.seen: list[tuple[float, SetServo, tuple[int, ...], Mode]] = []
+        v.on_send = self.check
+
+    def check(self, t: float) -> None:
+        fw = self.v.model.firmware
+        for p in self.v.core.in_flight:
+            if (
+                p.sent_at == t
+                and p.out.origin is Origin.PROBE
+                and isinstance(p.out.frame, SetServo)
+            ):
+                self.seen.append((t, p.out.frame, fw.commanded, fw.mode))
+
+    def moving(self) -> list:
+        """Probes the board would take (AUTO) with a value it does not hold: they move a servo."""
+        return [
+            (t, f, held)
+            for t, f, held, mode in self.seen
+            if mode is Mode.AUTO and f.value != held[f.servo - 1]
+        ]
+
+
+BOARD_HOLDS = (50, 60, 70, 80)
+STICKS = (11, 22, 33, 44)
+
+
+def armed_in_manual(offset: float) -> tuple[VirtualBench, ProbeWatch]:
+    """The review's case: the safety pilot has control when the console arms."""
+    v = VirtualBench(POLLING, BoardConfig(rc=STICKS, rc_given=True))
+    # What the autopilot had commanded before this console (straight to the board:
+    # the console has acknowledged nothing).
+    for i, x in enumerate(BOARD_HOLDS):
+        v.model.write(SetServo(i + 1, x).encode(), 0.0)
+    v.model.read(0.1)
+    v.t = 0.1
+    assert v.model.firmware.commanded == BOARD_HOLDS
+    v.model.firmware.set_mode(Mode.MANUAL)
+    watch = ProbeWatch(v)
+    v.run(0.3)
+    v.core.arm_now(v.t, v.t)  # the failsafe is refused: nothing acknowledged
+    v.run(1.0 + offset)
+    return v, watch
+
+
+def test_after_arming_in_manual_a_hand_back_moves_nothing() -> None:
+    # Known limit: nothing is acknowledged here, so a probe re-sends a read-back
+    # read just before it. A hand-back landing inside that one round trip (about
+    # 6.5 ms of each 500 ms at 9600 baud) still moves the servo to where the safety
+    # pilot held it a moment before; these phases are outside that window.
+    for offset in [i * 0.037 for i in range(14)]:  # hand-backs at many phases of the timers
+        v, watch = armed_in_manual(offset)
+        assert v.core.control is Control.SAFETY_PILOT
+        v.model.firmware.set_mode(Mode.AUTO)
+        v.run(2.0)
+        assert v.core.control is Control.AUTOPILOT, offset
+        assert watch.moving() == [], offset
+        # The board never moved without a command from the user, and the console
+        # took over what the board holds.
+        assert v.model.firmware.commanded == BOARD_HOLDS, offset
+        assert tuple(v.core.commanded) == BOARD_HOLDS
+        assert len(watch.seen) >= 2  # it did probe, or it could not have seen the hand-back
+
+
+def test_no_probe_re_sends_a_value_a_timed_out_write_may_have_replaced() -> None:
+    # drop=all: the board takes the write (255) but its echo is lost. The last
+    # acknowledged value (128) is no longer known to be what the board holds.
+    v = VirtualBench(POLLING)
+    watch = ProbeWatch(v)
+    v.core.arm_now(0.0, 0.0)
+    v.run(1.0)
+    v.model.injector.set("drop", 1)
+    v.core.set_servo(1, 255, v.t, v.t)
+    v.run(2.0)
+    v.model.injector.clear()
+    v.run(3.0)
+    assert watch.moving() == []
+    assert v.model.firmware.commanded[0] == 255
+    assert len(watch.seen) >= 2
+
+
+def test_a_probe_knows_nothing_to_re_send_so_it_sends_nothing() -> None:
+    # Armed in MANUAL with polling off: no servo has an acknowledged value or a
+    # read-back, so there is no probe at all (no guessed value goes out).
+    v = VirtualBench(ConsoleConfig(poll_hz=0), BoardConfig(mode=Mode.MANUAL))
+    v.core.arm_now(0.0, 0.0)
+    v.run(3.0)
+    assert [f for f in v.tx() if isinstance(f, SetServo)] == [
+        SetServo(i + 1, x) for i, x in enumerate(FAILSAFE)
+    ]
