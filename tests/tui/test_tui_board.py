@@ -60,9 +60,7 @@ def test_switch_to_safety_pilot_and_back() -> None:
             "stick values read back",
         )
         await until(pilot, lambda: f"{STICKS[0]:3d}" in readback._rows[0]._value.text, "row")
-        assert "ARMED, but the SAFETY PILOT has control" in str(
-            app.query_one("#servos").border_title
-        )
+        assert "ARMED, SAFETY PILOT has control" in str(app.query_one("#servos").border_title)
         # Servo keys go to the board, which refuses them: the log says so.
         await pilot.press("right")
         await until(

@@ -30,11 +30,18 @@ from fap_console.state import (
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.keys import KEYS, markdown_table
 from fap_console.tui.palette import PALETTE
+from fap_console.tui.screens.help import key_table
 from fap_console.tui.screens.value_entry import parse_value
 from fap_console.tui.widgets.errorlog import count_title, entry_text, event_entry
 from fap_console.tui.widgets.readback import ReadbackPane
 from fap_console.tui.widgets.servos import ServoPane
-from fap_console.tui.widgets.slider import ACK_GLYPH, COMMAND_GLYPH, READBACK_GLYPH, ServoSlider
+from fap_console.tui.widgets.slider import (
+    ACK_GLYPH,
+    COMMAND_GLYPH,
+    LEGEND,
+    READBACK_GLYPH,
+    ServoSlider,
+)
 from fap_console.tui.widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 from fap_console.tui.widgets.traffic import traffic_line
 
@@ -240,6 +247,11 @@ def test_panes_follow_the_client_state() -> None:
             assert "SAFETY PILOT's inputs" in str(readback.border_title)
             readback.show(snapshot(control=Control.AUTOPILOT))
             assert "autopilot's commands" in str(readback.border_title)
+            # The marks' legend is in the title in every state, and fits 80 columns.
+            for each in (snapshot(), snapshot(arm=ArmState.ARMED), state):
+                servos.show(each)
+                title = str(servos.border_title)
+                assert title.endswith(LEGEND) and len(title) <= 80 - 2, title
 
     asyncio.run(main())
 
@@ -305,6 +317,16 @@ def _help_keys() -> set[str]:
                     keys.add(names.get(key, key))
     keys.update({"shift+right", "shift+left"})
     return keys
+
+
+def test_help_explains_the_marks() -> None:
+    console = Console(width=78)
+    with console.capture() as capture:
+        console.print(key_table())
+    row = next(line for line in capture.get().splitlines() if line.startswith("Marks"))
+    for glyph in (COMMAND_GLYPH, ACK_GLYPH, READBACK_GLYPH):
+        assert glyph in row
+    assert "commanded, acknowledged (echo), read-back" in row
 
 
 def test_every_binding_is_in_the_help_and_every_app_action_in_the_palette() -> None:

@@ -11,6 +11,7 @@ from textual.containers import VerticalScroll
 from textual.widgets import Static
 
 from ..keys import KEYS
+from ..widgets.slider import MARKS
 from .dialog import Dialog
 
 
@@ -24,6 +25,8 @@ def key_table() -> Table:
     for key in KEYS:
         table.add_row(key.group if key.group != group else "", key.keys, key.what)
         group = key.group
+    # What the marks on a servo's track mean (also in the servo pane's title).
+    table.add_row("Marks", *MARKS)
     return table
 
 

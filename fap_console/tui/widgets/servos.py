@@ -97,13 +97,14 @@ class ServoPane(Vertical):
         if locked:
             title = "Servos: LOCKED while DISARMED (a arms)"
         elif snapshot.control is Control.SAFETY_PILOT:
-            title = "Servos: ARMED, but the SAFETY PILOT has control"
+            title = "Servos: ARMED, SAFETY PILOT has control"
         else:
             title = "Servos: ARMED"
         if title != self._title:
             self._title = title
-            self.border_title = title
-            self.border_subtitle = LEGEND
+            # The legend rides on the title: the pane has no bottom border to put it on,
+            # and 80x24 has no row to spare.
+            self.border_title = f"{title}  {LEGEND}"
 
     def show_readback(self, snapshot: Snapshot) -> None:
         """Move the board's read-back marks (the app calls this at the read-back rate)."""

@@ -28,8 +28,13 @@ BIG_STEP = 16
 COMMAND_GLYPH = "●"
 ACK_GLYPH = "◆"
 READBACK_GLYPH = "▲"
-LEGEND = f"{COMMAND_GLYPH} sent  {ACK_GLYPH} echoed  {READBACK_GLYPH} board"
-"""What the three marks on a track mean (shown in the servo pane's title)."""
+LEGEND = f"{COMMAND_GLYPH} commanded {ACK_GLYPH} echoed {READBACK_GLYPH} read-back"
+"""What the three marks on a track mean (in the servo pane's title, and in help)."""
+MARKS = (
+    f"{COMMAND_GLYPH} {ACK_GLYPH} {READBACK_GLYPH}",
+    "commanded, acknowledged (echo), read-back",
+)
+"""The marks and what they show, as one row of the help screen."""
 
 _NAME_WIDTH = 9
 _PREFIX = 3 + _NAME_WIDTH + 1  # "▶1 " + name + gap
