@@ -834,6 +834,27 @@ class ClientCore:
         frame = SetServo(i + 1, value)
         return Outgoing(Origin.PROBE, frame, frame.encode())
 
+    def _resend(self, out: Outgoing) -> None:
+        """Queue `out` again if it went unconfirmed (never if refused) and is still the latest.
+
+        Only while ARMED and control is not SAFETY PILOT (AUTO or UNKNOWN): the
+        scheduler builds it from the commanded value at send time (latest value
+        wins), one per timeout, until an echo, a change, a disarm, STOP or link loss.
+        """
+        if out.origin not in (Origin.WRITE, Origin.FAILSAFE) or self.arm is not ArmState.ARMED:
+            return
+        if self.control is Control.SAFETY_PILOT or self.link not in _UP:
+            return
+        frame = out.frame
+        values = [frame.value] if isinstance(frame, SetServo) else list(frame.values)  # type: ignore[union-attr]
+        for i, value in zip(_servos_of(frame), values, strict=True):
+            if self.commanded[i] != value:
+                continue  # changed since: the newer value is queued or on the wire already
+            key = FAST if self.fast_write and i < 3 else i + 1
+            wanted = write_frame(key, self.commanded)
+            if wanted is not None and wanted != self._in_flight_write(key):
+                self.sched.queue_write(key)
+
     def _unconfirmed(self, out: Outgoing) -> None:
         """A write of `out` may or may not have taken effect: its servos' values are unknown."""
         if _is_write(out.frame) and out.origin is not Origin.PROBE:
@@ -893,6 +914,7 @@ class ClientCore:
             self._problem(wall, ErrorKind.TIMEOUT, f"no answer to {what}: {why}")
             error = RequestTimeout(f"no answer to {what} from {self.port}: {why}{effect}")
         self._resolve(p.out, None, error)
+        self._resend(p.out)
 
     def _answer(self, reply: Reply, now: float, wall: float, guarding: bool) -> None:
         """Match a decoded reply to the request it answers, if any (module docstring)."""
