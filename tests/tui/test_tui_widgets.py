@@ -13,6 +13,8 @@ from rich.console import Console
 from rich.segment import Segment
 from rich.text import Text
 from textual.app import App, ComposeResult
+from textual.widgets import Static
+from tui_support import until
 
 from fap_console.config import ConsoleConfig
 from fap_console.events import LinkChanged, Problem, Traffic
@@ -20,6 +22,7 @@ from fap_console.protocol import ServoRange, SetServo
 from fap_console.state import (
     ArmState,
     Control,
+    ControlChange,
     Counters,
     ErrorKind,
     LinkState,
@@ -28,11 +31,13 @@ from fap_console.state import (
     Snapshot,
 )
 from fap_console.tui.app import ConsoleApp
+from fap_console.tui.format import clock_time
 from fap_console.tui.keys import KEYS, markdown_table
 from fap_console.tui.palette import PALETTE
 from fap_console.tui.screens.help import key_table
 from fap_console.tui.screens.value_entry import parse_value
 from fap_console.tui.widgets.errorlog import count_title, entry_text, event_entry
+from fap_console.tui.widgets.mode import ModeBar, timeline_text
 from fap_console.tui.widgets.readback import ReadbackPane
 from fap_console.tui.widgets.servos import ServoPane
 from fap_console.tui.widgets.slider import (
@@ -252,6 +257,54 @@ def test_panes_follow_the_client_state() -> None:
                 servos.show(each)
                 title = str(servos.border_title)
                 assert title.endswith(LEGEND) and len(title) <= 80 - 2, title
+
+    asyncio.run(main())
+
+
+# -- the mode bar's control timeline ------------------------------------------------------
+
+CHANGES = st.lists(
+    st.builds(
+        ControlChange,
+        st.floats(1.7e9, 1.8e9),
+        st.sampled_from([Control.AUTOPILOT, Control.SAFETY_PILOT, Control.UNKNOWN]),
+    ),
+    min_size=1,
+    max_size=8,
+)
+
+
+@given(CHANGES, st.integers(34, 200))
+def test_the_timeline_is_the_latest_changes_that_fit_one_line(
+    changes: list[ControlChange], width: int
+) -> None:
+    text = timeline_text(tuple(changes), width)
+    assert len(text) <= width and "\n" not in text
+    newest = changes[-1]
+    assert text.endswith(f"{clock_time(newest.t, millis=False)} {newest.control.value}")
+    shown = text.count(" → ") + 1 - text.count("… → ")
+    assert shown >= 1 and ("…" in text) == (shown < len(changes))
+
+
+def test_the_mode_bar_timeline_fits_80_columns() -> None:
+    t = 1735787045.0
+    timeline = tuple(
+        ControlChange(t + i, c) for i, c in enumerate([Control.AUTOPILOT, Control.SAFETY_PILOT] * 2)
+    )
+    state = snapshot(control=Control.SAFETY_PILOT, control_timeline=timeline)
+    bar = ModeBar(state, emulator=True, port_label="built-in emulator")
+
+    class Bar(App[None]):
+        def compose(self) -> ComposeResult:
+            yield bar
+
+    async def main() -> None:
+        async with Bar().run_test(size=(80, 6)) as pilot:
+            detail = bar.query_one("#mode-detail", Static)
+            await until(pilot, lambda: detail.size.height == 1, "the timeline on one line")
+            text = str(detail.content)
+            assert len(text) <= 80, text
+            assert text.startswith("control: … → ") and text.endswith("SAFETY PILOT")
 
     asyncio.run(main())
 

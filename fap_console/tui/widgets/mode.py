@@ -2,15 +2,32 @@
 
 from __future__ import annotations
 
+from textual import events
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
-from ...state import ArmState, Control, LinkState, Snapshot
+from ...state import ArmState, Control, ControlChange, LinkState, Snapshot
 from ..format import clock_time, shorten
 
 TIMELINE_LENGTH = 4
-"""Control changes shown on the timeline line (the log keeps all of them)."""
+"""Control changes shown at most on the timeline line (the log keeps all of them)."""
+
+
+def timeline_text(changes: tuple[ControlChange, ...], width: int) -> str:
+    """`control: 03:04:05 AUTOPILOT → 03:04:09 SAFETY PILOT`: the latest changes that fit
+    in `width` cells (0: no limit), `…` for the older ones left out. One line, never two."""
+    if not changes:
+        return "control: no change seen yet"
+    steps = [f"{clock_time(c.t, millis=False)} {c.control.value}" for c in changes]
+    shown = steps[-TIMELINE_LENGTH:]
+    while True:
+        head = "control: … → " if len(shown) < len(steps) else "control: "
+        text = head + " → ".join(shown)
+        if not width or len(text) <= width or len(shown) == 1:
+            return text
+        shown = shown[1:]
+
 
 _LINK_CLASS = {
     LinkState.CONNECTING: "-connecting",
@@ -81,6 +98,7 @@ class ModeBar(Vertical):
         self._arm = Badge(id="arm-badge")
         self._port = Static("", id="port", markup=False)
         self._detail_line = Static("", id="mode-detail", markup=False)
+        self._snapshot = snapshot
         self.show(snapshot)
 
     def compose(self) -> ComposeResult:
@@ -101,8 +119,14 @@ class ModeBar(Vertical):
         self._port_text = None
         self._emulator_badge.display = emulator
 
+    def on_resize(self, event: events.Resize) -> None:
+        # The timeline shows as many changes as fit. After the refresh: a change of
+        # height made in this layout pass would not be laid out (textual 8.2.8).
+        self.call_after_refresh(self.show, self._snapshot)
+
     def show(self, snapshot: Snapshot) -> None:
         """Mirror link, control and arming; repaints only the parts that changed."""
+        self._snapshot = snapshot
         self._link.show(snapshot.link.value, _LINK_CLASS[snapshot.link])
         self._control.show(snapshot.control.value, _CONTROL_CLASS[snapshot.control])
         self._arm.show(snapshot.arm.value, _ARM_CLASS[snapshot.arm])
@@ -117,14 +141,9 @@ class ModeBar(Vertical):
             self._detail_line.update(detail[0])
             self._detail_line.set_class(trouble, "-trouble")
 
-    @staticmethod
-    def _detail_text(snapshot: Snapshot) -> str:
+    def _detail_text(self, snapshot: Snapshot) -> str:
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             hint = " (o: pick a port)" if lost else ""
             return f"{snapshot.link.value}: {snapshot.link_detail}{hint}"
-        changes = snapshot.control_timeline[-TIMELINE_LENGTH:]
-        if not changes:
-            return "control: no change seen yet"
-        steps = " → ".join(f"{clock_time(c.t, millis=False)} {c.control.value}" for c in changes)
-        return f"control: {steps}"
+        return timeline_text(snapshot.control_timeline, self.size.width)
