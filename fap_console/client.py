@@ -101,11 +101,16 @@ class BoardClient:
         _live_clients.add(self)
         self._link.start()
 
-    def close(self) -> None:
-        """Failsafe first if armed (bounded wait for it to go out), then close; idempotent."""
+    def close(self) -> str | None:
+        """Failsafe first if armed (bounded wait for it to go out), then close; idempotent.
+
+        Returns, when it sent the failsafe, the one line that says where it went
+        and whether the board confirmed it ("failsafe sent to PORT before closing:
+        confirmed by the board"; also the last ArmChanged event), else None.
+        """
         with self._lock:
             if self._closed:
-                return
+                return None
             self._closed = True
             started = self._started
             armed = self._core.arm is ArmState.ARMED
@@ -136,7 +141,9 @@ class BoardClient:
             if self._capture is not None:
                 self._capture.close()
             self._changed()
+            outcome = self._core.failsafe_outcome if armed else None
         _live_clients.discard(self)
+        return outcome
 
     def __enter__(self) -> BoardClient:
         self.start()

@@ -313,6 +313,8 @@ class ClientCore:
         self._probe_wanted = False
         self._adopt: set[int] = set()
         self._failsafe_batch: _FailsafeBatch | None = None
+        self.failsafe_outcome: str | None = None
+        """The outcome line of the latest failsafe, once all four frames are answered."""
         self._wall = 0.0
         """The wall time of the latest call, for events raised where none is passed."""
         self._timeouts_in_row = 0
@@ -684,6 +686,7 @@ class ClientCore:
         self.sched.failsafe.clear()
         # A newer batch replaces an unfinished one: only the newest reports.
         batch = self._failsafe_batch = _FailsafeBatch(subject)
+        self.failsafe_outcome = None
         for i, value in enumerate(self.config.failsafe):
             self.commanded[i] = value
             frame = SetServo(i + 1, value)
@@ -713,7 +716,8 @@ class ClientCore:
         batch.outcomes[i] = outcome
         if len(batch.outcomes) == SERVO_COUNT:
             self._failsafe_batch = None
-            self._emit(ArmChanged(self._wall, self.arm, batch.line()))
+            self.failsafe_outcome = batch.line()
+            self._emit(ArmChanged(self._wall, self.arm, self.failsafe_outcome))
             self._changed()
 
     def _queue_poll(self) -> None:

@@ -182,7 +182,9 @@ def test_close_while_armed_says_where_the_failsafe_went(fapemu, make_client) -> 
     c.wait_for(connected, 5)
     c.arm()
     c.wait_for(failsafe_acked, 2)
-    c.close()
+    said = c.close()
+    assert said == f"failsafe sent to {bench.url} before closing: confirmed by the board"
+    assert c.close() is None  # idempotent
     _, events = c.events_since(0)
     assert arm_reasons(events)[-2:] == [
         (ArmState.DISARMED, f"console closing: sending failsafe values to {bench.url} first"),
@@ -197,10 +199,18 @@ def test_close_on_a_silent_board_says_the_failsafe_is_not_confirmed(fapemu, make
     c.arm()
     c.wait_for(failsafe_acked, 2)
     bench.fault("drop", "1")
-    c.close()
+    said = c.close()
     _, events = c.events_since(0)
     state, reason = arm_reasons(events)[-1]
+    assert reason == said
     assert reason.startswith(f"failsafe sent to {bench.url} before closing: NOT confirmed")
+
+
+def test_close_while_disarmed_sends_no_failsafe_and_says_nothing(fapemu, make_client) -> None:
+    c = make_client(fapemu().url)
+    c.wait_for(connected, 5)
+    assert c.close() is None
+    assert c.snapshot().counters.tx_bytes == 0
 
 
 def test_a_mixed_failsafe_outcome_names_each_servo() -> None:
