@@ -8,6 +8,7 @@ become client intents (all non-blocking). The app never touches the port.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import signal
 import time
 from collections.abc import Callable, Iterable
@@ -101,6 +102,9 @@ class ConsoleApp(App[None]):
         self._next_readback = float("-inf")
         self._session_closed = False
         self._saved_handlers: dict[int, Any] = {}
+        self.close_outcome: str | None = None
+        """After the console closed while armed: where the failsafe went and whether the
+        board confirmed it (for the CLI to print once the screen is gone)."""
         self.exit_signal: int | None = None
         """The signal (SIGTERM, SIGHUP) that ended the console, if one did; then
         `return_code` is 128 + its number, as a shell reports a signalled process."""
@@ -180,6 +184,9 @@ class ConsoleApp(App[None]):
             self._servopane.show_readback(snapshot)
             self._readbackpane.show_readback(snapshot)
         self._statusline.show(snapshot, now)
+        self._drain_events()
+
+    def _drain_events(self) -> None:
         self._cursor, events = self.client.events_since(self._cursor)
         if events:
             self._errorlog.add_events(events)
@@ -233,7 +240,10 @@ class ConsoleApp(App[None]):
             self.note(f"capture: {path}")
 
     def note(self, message: str) -> None:
-        """A line in the log from the console itself."""
+        """A line in the log from the console itself, after every client event before it
+        (the log stays in the order things happened)."""
+        if not self._session_closed:
+            self._drain_events()
         self._errorlog.note(self._wall_clock(), message)
 
     async def on_event(self, event: events.Event) -> None:
@@ -356,7 +366,7 @@ class ConsoleApp(App[None]):
     def _close(self) -> None:
         if not self._session_closed:
             self._session_closed = True
-            self.session.close()
+            self.close_outcome = self.session.close()
 
     # -- messages from the panes ---------------------------------------------------------
     def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
@@ -388,17 +398,25 @@ class ConsoleApp(App[None]):
         except (FapError, ValueError, OSError) as error:
             self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
             return
+        self._drain_events()  # what the old port said so far, before the switch
         old, self.session = self.session, session
         self._sessions.append(session)
         self._cursor, self._seq, self._shown_readbacks = 0, None, None
         self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
         self._errorlog.aliases = session.aliases
         self._trafficpane.reset()
-        self.client.start()
         self.note(f"switched to {session.label}")
+        self.client.start()
         self._note_capture()
-        # Closing may wait for a failsafe echo: never on the UI thread.
-        self.run_worker(old.close, thread=True, exit_on_error=False)
+
+        def close_old() -> None:
+            # Closing may wait for a failsafe echo: never on the UI thread.
+            outcome = old.close()
+            if outcome:
+                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
+                    self.call_from_thread(self.note, outcome)
+
+        self.run_worker(close_old, thread=True, exit_on_error=False)
 
     # -- command palette -------------------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:

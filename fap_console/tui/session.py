@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from urllib.parse import urlsplit
 
 from ..config import ConsoleConfig
+from .format import shorten
 
 if TYPE_CHECKING:
     from emulator import Board
@@ -65,10 +66,15 @@ class Session:
             self._board = get_board(self.board_name)
         return self._board
 
-    def close(self) -> None:
-        """Close the client (failsafe first if armed) and drop a board made for this session."""
+    def close(self) -> str | None:
+        """Close the client (failsafe first if armed) and drop a board made for this session.
+
+        Returns the client's line on where the failsafe went and whether the board
+        confirmed it (the port named as the screen names it), or None if not armed.
+        """
         try:
-            self.client.close()
+            outcome = self.client.close()
+            return shorten(outcome, self.aliases) if outcome else None
         finally:
             if self.own_board and self.board_name is not None:
                 from emulator import forget_board

@@ -35,6 +35,8 @@ from fap_console.tui.widgets.readback import ReadbackPane
 from fap_console.tui.widgets.traffic import TrafficPane
 
 STICKS = (40, 200, 90, 160)
+SECOND = "tui-second"
+"""A named emulated board to switch to."""
 
 
 def test_switch_to_safety_pilot_and_back() -> None:
@@ -180,10 +182,27 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
         await pilot.press("enter")
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED on the emulator")
         assert app.query_one("#emulator-badge").display
-        assert app.session.board() is not None
+        first = app.session.board()
+        assert first is not None
         await armed(pilot)
+        await pilot.press("end")
+        await until(pilot, lambda: first.commanded[0] == 255, "servo 1 moved")
+        # Another port while armed: the old board gets its failsafe, and the log says so.
+        await pilot.press("o", "tab", *f"fapemu://{SECOND}?baud=0", "enter")
+        await until(
+            pilot,
+            lambda: "failsafe sent to built-in emulator before closing" in log_text(log),
+            "where the failsafe went",
+        )
+        assert tuple(first.commanded) == app.config.failsafe
+        assert badge(app, "arm") == "DISARMED"
+        times = [line.split(" ", 1)[0] for line in log.entry_texts]
+        assert times == sorted(times), "the log is in the order things happened"
 
-    drive(app, scenario)
+    try:
+        drive(app, scenario)
+    finally:
+        emulator.forget_board(SECOND)
 
 
 def test_port_picker_takes_a_typed_url() -> None:
