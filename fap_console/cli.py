@@ -361,8 +361,12 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     from .tui.app import create_app
 
     # No port anywhere: create_app starts on its built-in emulator (fapemu://).
-    create_app(config.port, config, record=record_arg(args)).run()
-    return 0
+    app = create_app(config.port, config, record=record_arg(args))
+    app.run()
+    # The status line had room only for the end of the path: say it whole once the screen is gone.
+    for path in app.capture_paths:
+        print(f"capture: {path}", file=sys.stderr)
+    return app.return_code or 0
 
 
 def _run(args: argparse.Namespace, out: Output) -> int:
