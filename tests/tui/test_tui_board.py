@@ -141,6 +141,10 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
         await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED badge")
         detail = shown(app.query_one("#mode-detail"))
         assert detail.startswith("DISCONNECTED: ") and "retrying" in detail
+        # Nothing on screen reads as live: read-backs marked old, no round trip.
+        readback = app.query_one(ReadbackPane)
+        await until(pilot, lambda: "OLD" in str(readback.border_title), "old read-backs")
+        assert "RTT -- │ wire --" in app.query_one("#status").render().plain
         assert badge(app, "arm") == "DISARMED"
         log = app.query_one(ErrorLog)
         await until(pilot, lambda: "disconnect 1" in log.title_line.text, "disconnect count")
@@ -275,6 +279,13 @@ def test_a_silent_board_shows_no_response_then_recovers() -> None:
         await until(pilot, lambda: badge(app, "link") == "NO RESPONSE", "NO RESPONSE badge")
         detail = shown(app.query_one("#mode-detail"))
         assert "does not answer" in detail and "(o: pick a port)" in detail
+        await until(pilot, lambda: badge(app, "control") == "UNKNOWN", "control UNKNOWN")
+        await until(
+            pilot,
+            lambda: "OLD" in str(app.query_one(ReadbackPane).border_title),
+            "old read-backs",
+        )
+        assert "RTT -- (no reply)" in app.query_one("#status").render().plain
         assert "timeout" in app.query_one(ErrorLog).title_line.text
         board.clear_faults()
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")

@@ -45,6 +45,7 @@ from fap_console.tui.widgets.slider import (
     COMMAND_GLYPH,
     LEGEND,
     READBACK_GLYPH,
+    STALE_READBACK_GLYPH,
     ServoSlider,
 )
 from fap_console.tui.widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
@@ -252,6 +253,9 @@ def test_panes_follow_the_client_state() -> None:
             assert "SAFETY PILOT's inputs" in str(readback.border_title)
             readback.show(snapshot(control=Control.AUTOPILOT))
             assert "autopilot's commands" in str(readback.border_title)
+            readback.show(snapshot(link=LinkState.NO_RESPONSE, readback_stale=True))
+            assert "OLD values" in str(readback.border_title)
+            assert readback.has_class("-stale")
             # The marks' legend is in the title in every state, and fits 80 columns.
             for each in (snapshot(), snapshot(arm=ArmState.ARMED), state):
                 servos.show(each)
@@ -328,6 +332,17 @@ def test_log_entries_name_the_error_once() -> None:
     assert link is not None and link[1] == "link NO RESPONSE: 2 timeouts in a row"
 
 
+def test_a_lost_link_shows_no_live_looking_figures() -> None:
+    live = snapshot(rtt=RoundTrip(0.0081, 0.0081, 0.0093, 40), wire_share=0.08)
+    assert status_fields(live).volatile == "RTT 8.1 ms (p99 9.3 ms) │ wire 8%"
+    down = replace(live, link=LinkState.DISCONNECTED, readback_stale=True)
+    assert status_fields(down).volatile == "RTT -- │ wire --"
+    silent = replace(live, link=LinkState.NO_RESPONSE, readback_stale=True)
+    assert status_fields(silent).volatile == "RTT -- (no reply) │ wire 8%"
+    line = rendered(locked=False, value=100, readback=30, readback_stale=True)
+    assert STALE_READBACK_GLYPH in line and READBACK_GLYPH not in line
+
+
 def test_status_line_says_every_field_and_throttles_only_jitter(monkeypatch: Any) -> None:
     monkeypatch.setenv("HOME", "/home/pilot")
     state = snapshot(
@@ -377,9 +392,9 @@ def test_help_explains_the_marks() -> None:
     with console.capture() as capture:
         console.print(key_table())
     row = next(line for line in capture.get().splitlines() if line.startswith("Marks"))
-    for glyph in (COMMAND_GLYPH, ACK_GLYPH, READBACK_GLYPH):
+    for glyph in (COMMAND_GLYPH, ACK_GLYPH, READBACK_GLYPH, STALE_READBACK_GLYPH):
         assert glyph in row
-    assert "commanded, acknowledged (echo), read-back" in row
+    assert "commanded, echo, read-back, old read-back" in row
 
 
 def test_every_binding_is_in_the_help_and_every_app_action_in_the_palette() -> None:

@@ -111,10 +111,11 @@ class ReadbackPane(Vertical):
         Control.AUTOPILOT: "Board read-back: the autopilot's commands",
         Control.SAFETY_PILOT: "Board read-back: the SAFETY PILOT's inputs (sticks)",
     }
+    STALE_TITLE = "Board read-back: OLD values, none read since the link was lost"
 
     def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
         super().__init__(id=id)
-        self._control: Control | None = None
+        self._title: str | None = None
         self._rows = [ReadbackRow(n, servo) for n, servo in enumerate(snapshot.servos, start=1)]
         self.show(snapshot)
         self.show_readback(snapshot)
@@ -128,11 +129,14 @@ class ReadbackPane(Vertical):
             row.show(servo)
 
     def show(self, snapshot: Snapshot) -> None:
-        """Say whose values these are; changes with the control, at once."""
-        if snapshot.control is not self._control:
-            self._control = snapshot.control
-            self.border_title = self.TITLES[snapshot.control]
-            self.set_class(snapshot.control is Control.SAFETY_PILOT, "-safety-pilot")
+        """Say whose values these are, or that they are old; changes with the state, at once."""
+        stale = snapshot.readback_stale
+        title = self.STALE_TITLE if stale else self.TITLES[snapshot.control]
+        if title != self._title:
+            self._title = title
+            self.border_title = title
+            self.set_class(snapshot.control is Control.SAFETY_PILOT and not stale, "-safety-pilot")
+            self.set_class(stale, "-stale")
 
     def sample(self) -> None:
         """Advance every sparkline by one sample."""

@@ -94,6 +94,8 @@ class ServoPane(Vertical):
                 slider.value = servo.commanded
             if slider.acknowledged != servo.acknowledged:
                 slider.acknowledged = servo.acknowledged
+            if slider.readback_stale != snapshot.readback_stale:
+                slider.readback_stale = snapshot.readback_stale
         if locked:
             title = "Servos: LOCKED while DISARMED (a arms)"
         elif snapshot.control is Control.SAFETY_PILOT:

@@ -28,11 +28,13 @@ BIG_STEP = 16
 COMMAND_GLYPH = "●"
 ACK_GLYPH = "◆"
 READBACK_GLYPH = "▲"
+STALE_READBACK_GLYPH = "△"
+"""The read-back mark while the read-back is old (the board stopped answering)."""
 LEGEND = f"{COMMAND_GLYPH} commanded {ACK_GLYPH} echoed {READBACK_GLYPH} read-back"
 """What the three marks on a track mean (in the servo pane's title, and in help)."""
 MARKS = (
-    f"{COMMAND_GLYPH} {ACK_GLYPH} {READBACK_GLYPH}",
-    "commanded, acknowledged (echo), read-back",
+    f"{COMMAND_GLYPH} {ACK_GLYPH} {READBACK_GLYPH} {STALE_READBACK_GLYPH}",
+    "commanded, echo, read-back, old read-back",
 )
 """The marks and what they show, as one row of the help screen."""
 
@@ -130,6 +132,9 @@ class ServoSlider(Widget, can_focus=True):
 
     A moving stick changes it at the poll rate: only the two cells its mark
     leaves and enters are repainted, not the whole line."""
+
+    readback_stale: reactive[bool] = reactive(False, repaint=False)
+    """True while the read-back is from before the link was lost: drawn as △."""
 
     locked: reactive[bool] = reactive(True)
     """While True (disarmed) every move is refused and the slider says LOCKED."""
@@ -239,6 +244,9 @@ class ServoSlider(Widget, can_focus=True):
     def watch_readback(self, old: int | None, new: int | None) -> None:
         self._refresh_marks(old, new)
 
+    def watch_readback_stale(self) -> None:
+        self._refresh_marks(self.readback)
+
     def _refresh_marks(self, *values: int | None) -> None:
         """Repaint just the track cells a mark left and entered."""
         if not self.size.width:
@@ -278,7 +286,11 @@ class ServoSlider(Widget, can_focus=True):
         kinds: list[str | None] = [None] * cells
         # Later marks win a shared cell: the command sits on top of its echo.
         for value, glyph, kind in (
-            (self.readback, READBACK_GLYPH, "slider--readback"),
+            (
+                self.readback,
+                STALE_READBACK_GLYPH if self.readback_stale else READBACK_GLYPH,
+                "slider--readback",
+            ),
             (self.acknowledged, ACK_GLYPH, "slider--ack"),
             (self.value, COMMAND_GLYPH, "slider--command"),
         ):

@@ -10,7 +10,7 @@ from textual.geometry import Region
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from ...state import Snapshot
+from ...state import LinkState, Snapshot
 from ..format import millis_text
 from .textline import changed_span
 
@@ -29,10 +29,17 @@ class StatusFields:
 
 def status_fields(snapshot: Snapshot) -> StatusFields:
     rtt = snapshot.rtt
-    volatile = f"RTT {millis_text(rtt.last)}"
-    if rtt.p99 is not None:
-        volatile += f" (p99 {millis_text(rtt.p99)})"
-    volatile += f" │ wire {snapshot.wire_share * 100:.0f}%"
+    if snapshot.link is LinkState.DISCONNECTED:
+        # No port: the last round trip and wire share would read as live figures.
+        volatile = "RTT -- │ wire --"
+    else:
+        if snapshot.link is LinkState.NO_RESPONSE:
+            volatile = "RTT -- (no reply)"  # what is still sent still fills the wire
+        else:
+            volatile = f"RTT {millis_text(rtt.last)}"
+            if rtt.p99 is not None:
+                volatile += f" (p99 {millis_text(rtt.p99)})"
+        volatile += f" │ wire {snapshot.wire_share * 100:.0f}%"
     poll = f"poll {snapshot.poll_hz:g} Hz" if snapshot.polling else "poll off"
     writes = "fast write 0x05" if snapshot.fast_write else "single writes"
     capture = snapshot.capture_path or "off"
