@@ -43,6 +43,8 @@ def test_starts_disarmed_and_only_y_arms() -> None:
         # `a` again disarms at once: no question when making things safer.
         await pilot.press("a")
         await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED after a")
+        await pilot.press("a", "Y")  # caps lock on: still yes
+        await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED after Y")
 
     drive(app, scenario)
 

@@ -24,7 +24,7 @@ def arm_question(config: ConsoleConfig) -> str:
 
 
 class ArmConfirm(Dialog[bool]):
-    """Dismisses with True on `y`, False on any other key (space still STOPs)."""
+    """Dismisses with True on `y` or `Y`, False on any other key (space still STOPs)."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
         # What the footer shows; `on_key` answers every key the same way.
@@ -45,7 +45,8 @@ class ArmConfirm(Dialog[bool]):
     def on_key(self, event: events.Key) -> None:
         event.stop()
         event.prevent_default()
-        self.action_answer(event.key == "y")
+        # Capital Y too (caps lock, a shifted key): still a deliberate yes.
+        self.action_answer(event.key in ("y", "Y") or event.character in ("y", "Y"))
 
     def action_answer(self, yes: bool) -> None:
         if not self._answered:  # keys typed ahead while the dialog closes answer nothing
