@@ -9,6 +9,17 @@ and content), timeouts from wire time and the quiet guard after one, echo
 verification, latest-value-wins writes through the scheduler, arming and
 failsafe, and who has control (AUTO / SAFETY PILOT).
 
+Safety rules kept here:
+- the failsafe an arm, STOP or close sends is reported when all four frames
+  are answered: confirmed, refused by the safety pilot, or NOT confirmed (why);
+- a mode probe re-sends only a value the board holds (acknowledged, else a
+  read-back read just before), so in AUTO it moves nothing and in MANUAL it is
+  refused; a write that went unconfirmed makes its servo's value unknown;
+- while armed and not SAFETY PILOT, an unconfirmed write that is still the
+  latest value is sent again (one per timeout); a refused one never is;
+- a silent board (NO RESPONSE) or a lost link leaves control UNKNOWN and the
+  read-backs stale.
+
 Matching. The board answers in order, but a reply can be lost, corrupted or
 late (after its request was given up). A 0x04 reply does not say which servo
 it is for, so the client never lets a late reply answer a later request:
@@ -350,7 +361,7 @@ class ClientCore:
             return False
         self.arm = ArmState.ARMED
         self._emit(ArmChanged(wall, ArmState.ARMED, "armed: sending failsafe values first"))
-        self._queue_failsafe("arming: failsafe", wall)
+        self._queue_failsafe("arming: failsafe")
         self._changed()
         return True
 
@@ -380,7 +391,7 @@ class ClientCore:
         """
         self._wall = wall
         if self.link in _UP:
-            self._queue_failsafe(subject, wall)
+            self._queue_failsafe(subject)
             kept: deque[Outgoing] = deque()
             for out in self.sched.explicit:
                 if isinstance(out.frame, SetServo | FastWrite) or out.frame is None:
@@ -681,7 +692,7 @@ class ClientCore:
             self.read_once()
         self._changed()
 
-    def _queue_failsafe(self, subject: str, wall: float) -> None:
+    def _queue_failsafe(self, subject: str) -> None:
         self.sched.drop_writes()
         self.sched.failsafe.clear()
         # A newer batch replaces an unfinished one: only the newest reports.
