@@ -323,11 +323,32 @@ def test_log_title_counts_in_a_fixed_order() -> None:
     assert count_title(snapshot()) == "Log: no errors"
 
 
+def test_log_title_keeps_every_count_in_80_columns_and_probes_apart() -> None:
+    errors = {
+        ErrorKind.CORRUPT_REPLY: 9,
+        ErrorKind.GARBAGE: 3,
+        ErrorKind.SAFETY_PILOT: 2,
+        ErrorKind.TIMEOUT: 12,
+    }
+    state = snapshot(counters=Counters(errors=errors, probe_refusals=36))
+    full = count_title(state)
+    assert full.endswith(" │ probes refused (0xFE) 36") and "reply with bad checksum 9" in full
+    for width, probes in ((80, True), (60, False)):
+        title = count_title(state, width)
+        assert len(title) + 2 <= width, title
+        for n in (" 2", " 12", " 9", " 3"):
+            assert f"{n} ·" in title or title.endswith(n) or f"{n} │" in title, (n, title)
+        assert ("probes 0xFE 36" in title) is probes
+
+
 def test_log_entries_name_the_error_once() -> None:
     message = "board answered safety pilot (0xFE) to servo 1 = 129"
     assert event_entry(Problem(0.0, ErrorKind.SAFETY_PILOT, message)) == (0.0, message, "log-error")
     entry = event_entry(Problem(0.0, ErrorKind.TIMEOUT, "no answer to read servo 4 within 104 ms"))
     assert entry is not None and entry[1] == "timeout: no answer to read servo 4 within 104 ms"
+    refused = "board refused servo 1 = 129: safety pilot has control (0xFE)"
+    entry = event_entry(Problem(0.0, ErrorKind.SAFETY_PILOT, refused))
+    assert entry is not None and entry[1] == refused
     link = event_entry(LinkChanged(0.0, LinkState.NO_RESPONSE, "2 timeouts in a row"))
     assert link is not None and link[1] == "link NO RESPONSE: 2 timeouts in a row"
 

@@ -25,26 +25,59 @@ MAX_LINES = 500
 _ORDER = {kind: i for i, kind in enumerate(ErrorKind)}
 
 
-def count_title(snapshot: Snapshot) -> str:
-    """`Log: timeout 2 · checksum (0xFD) 1`, the counts the client keeps, in a fixed order."""
+_SHORT = {
+    ErrorKind.GENERAL: "0xFF",
+    ErrorKind.SAFETY_PILOT: "0xFE",
+    ErrorKind.CHECKSUM: "0xFD",
+    ErrorKind.UNKNOWN_CODE: "board error",
+    ErrorKind.CORRUPT_REPLY: "bad reply",
+    ErrorKind.ECHO_MISMATCH: "mismatch",
+    ErrorKind.UNMATCHED: "unmatched",
+    ErrorKind.GARBAGE: "garbage",
+    ErrorKind.REFUSED: "refused",
+}
+"""Shorter names for the title when the full ones do not fit (80 columns, traffic open)."""
+
+
+def count_title(snapshot: Snapshot, width: int = 0) -> str:
+    """`Log: timeout 2 · checksum (0xFD) 1`, the counts the client keeps, in a fixed order,
+    then how many of the console's own mode probes the board refused (0xFE: the expected
+    answer in SAFETY PILOT, so not an error). Short names if the full ones would not fit
+    in `width` cells (0: no limit), and no probes if even those do not: every error count
+    stays visible."""
     counts = sorted(
         ((kind, n) for kind, n in snapshot.counters.errors.items() if n),
         key=lambda item: _ORDER.get(item[0], len(_ORDER)),
     )
-    if not counts:
-        return "Log: no errors"
-    return "Log: " + " · ".join(f"{kind.value} {n}" for kind, n in counts)
+    probes = snapshot.counters.probe_refusals
+    text = ""
+    tries = ((None, "probes refused (0xFE)"), (_SHORT, "probes 0xFE"), (_SHORT, ""))
+    for names, probe in tries:
+        parts = [f"{names.get(k, k.value) if names else k.value} {n}" for k, n in counts]
+        text = "Log: " + (" · ".join(parts) if parts else "no errors")
+        if probes and probe:  # the last resort leaves out what is not an error
+            text += f" │ {probe} {probes}"
+        if not width or len(text) + 2 <= width:
+            break
+    return text
 
 
 _SELF_EXPLAINED = frozenset({ErrorKind.GARBAGE})
 """Kinds whose messages say what they are ("skipped 2 bytes: 3c 99") without the kind's name."""
+_CODES = {
+    ErrorKind.GENERAL: "(0xFF)",
+    ErrorKind.SAFETY_PILOT: "(0xFE)",
+    ErrorKind.CHECKSUM: "(0xFD)",
+}
+"""A message naming the board's error code names its kind already."""
 
 
 def event_entry(event: ClientEvent) -> tuple[float, str, str] | None:
     """(time, text, kind) of the log entry for a client event; None if the log skips it."""
     match event:
         case Problem(t=t, kind=kind, message=message):
-            if kind.value in message or kind in _SELF_EXPLAINED:
+            code = _CODES.get(kind)
+            if kind.value in message or kind in _SELF_EXPLAINED or (code and code in message):
                 body = message
             else:
                 body = f"{kind.value}: {message}"
@@ -94,6 +127,17 @@ class LogTitle(TextLine):
     """
 
     COMPONENT_CLASSES: ClassVar[set[str]] = {"log-title--rule"}
+
+    _snapshot: Snapshot | None = None
+
+    def show(self, snapshot: Snapshot) -> None:
+        """The counts in `snapshot`, in the words that fit the line."""
+        self._snapshot = snapshot
+        self.text = count_title(snapshot, self.size.width)
+
+    def on_resize(self) -> None:
+        if self._snapshot is not None:
+            self.show(self._snapshot)
 
     def line(self, text: str) -> str:
         return f"─{text}".ljust(self.size.width, "─")
@@ -150,7 +194,7 @@ class ErrorLog(RichLog):
 
     def show(self, snapshot: Snapshot) -> None:
         """Update the counts in the title line if they changed."""
-        self.title_line.text = count_title(snapshot)
+        self.title_line.show(snapshot)
 
     def add_events(self, events: Iterable[ClientEvent]) -> None:
         for event in events:
