@@ -48,6 +48,9 @@ class Skipped:
 
 Event = Request | InvalidRequest | Reply | Skipped
 
+_SHORTEST = 3
+"""Bytes in the shortest frame."""
+
 MAX_RUN = 256
 """A skipped run is reported in pieces of at most this many bytes, so a stream
 of pure garbage is still reported and memory stays bounded."""
@@ -83,6 +86,11 @@ class _StreamDecoder:
         """Add bytes from the wire; return every event they complete, in order."""
         buf, run, out = self._buf, self._run, []
         buf += data
+        if len(buf) < _SHORTEST:
+            # A serial read at 9600 baud mostly returns one byte. No frame can end
+            # yet, and a skipped run is reported only when it ends, so deciding
+            # about these bytes with the next ones gives the same events.
+            return out
         lengths, cache, compute = self._LENGTHS, self._cache, self._checksum.compute
         n, i = len(buf), 0
         while i < n:
