@@ -140,7 +140,7 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
         board.unplug()
         await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED badge")
         detail = shown(app.query_one("#mode-detail"))
-        assert detail.startswith("DISCONNECTED: ") and "retrying" in detail
+        assert detail.startswith("DISCONNECTED (o: pick a port): ") and "retrying" in detail
         # Nothing on screen reads as live: read-backs marked old, no round trip.
         readback = app.query_one(ReadbackPane)
         await until(pilot, lambda: "OLD" in str(readback.border_title), "old read-backs")

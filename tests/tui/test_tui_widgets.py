@@ -253,7 +253,11 @@ def test_panes_follow_the_client_state() -> None:
             assert "SAFETY PILOT's inputs" in str(readback.border_title)
             readback.show(snapshot(control=Control.AUTOPILOT))
             assert "autopilot's commands" in str(readback.border_title)
-            readback.show(snapshot(link=LinkState.NO_RESPONSE, readback_stale=True))
+            silent = snapshot(link=LinkState.NO_RESPONSE, readback_stale=True)
+            readback.show(silent)  # nothing was ever read: nothing to call old
+            assert "OLD" not in str(readback.border_title)
+            read = tuple(replace(s, readback=40) for s in silent.servos)
+            readback.show(replace(silent, servos=read))
             assert "OLD values" in str(readback.border_title)
             assert readback.has_class("-stale")
             # The marks' legend is in the title in every state, and fits 80 columns.

@@ -144,6 +144,7 @@ class ModeBar(Vertical):
     def _detail_text(self, snapshot: Snapshot) -> str:
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
+            # The hint first: a long reason may be cut at the second line.
             hint = " (o: pick a port)" if lost else ""
-            return f"{snapshot.link.value}: {snapshot.link_detail}{hint}"
+            return f"{snapshot.link.value}{hint}: {snapshot.link_detail}"
         return timeline_text(snapshot.control_timeline, self.size.width)

@@ -130,7 +130,8 @@ class ReadbackPane(Vertical):
 
     def show(self, snapshot: Snapshot) -> None:
         """Say whose values these are, or that they are old; changes with the state, at once."""
-        stale = snapshot.readback_stale
+        # Old values, if there are any to call old (a port that never opened has none).
+        stale = snapshot.readback_stale and any(s.readback is not None for s in snapshot.servos)
         title = self.STALE_TITLE if stale else self.TITLES[snapshot.control]
         if title != self._title:
             self._title = title
