@@ -68,6 +68,7 @@ from .protocol import (
     echo_of,
     frame_length,
 )
+from .protocol.words import frame_hex, mismatch_words, reply_text, request_words
 from .scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
 from .state import (
     ArmState,
@@ -127,17 +128,9 @@ _ERROR_KINDS = {
 _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 
 
-def describe(frame: Request | None, data: bytes = b"") -> str:
-    """A request as the user reads it in a message."""
-    if isinstance(frame, SetServo):
-        return f"servo {frame.servo} = {frame.value}"
-    if isinstance(frame, ReadIn):
-        return f"read servo {frame.servo}"
-    if isinstance(frame, FastWrite):
-        return "fast write " + ",".join(map(str, frame.values))
-    if isinstance(frame, FastRead):
-        return "fast read"
-    return f"raw bytes {data.hex(' ')}"
+def _what(frame: Request | None, data: bytes = b"") -> str:
+    """A request as the user reads it in a message; raw bytes when it is no single request."""
+    return request_words(frame) if frame is not None else f"raw bytes {frame_hex(data)}"
 
 
 def parse_raw(data: bytes) -> Request | None:
@@ -146,14 +139,6 @@ def parse_raw(data: bytes) -> Request | None:
     if len(events) == 1 and isinstance(events[0], SetServo | ReadIn | FastWrite | FastRead):
         return events[0]
     return None
-
-
-def describe_reply(reply: Reply) -> str:
-    """A reply as the user reads it: its kind and its bytes."""
-    if isinstance(reply, ErrorReply):
-        return f"{reply.label} error ({reply.encode().hex(' ')})"
-    name = type(reply).__name__
-    return f"{name} ({reply.encode().hex(' ')})"
 
 
 def _fits(request: Request, reply: Reply) -> bool:
@@ -911,7 +896,7 @@ class ClientCore:
         A write may still take effect (it may have reached the board), and the
         message says so.
         """
-        what = describe(p.out.frame, p.out.data)
+        what = _what(p.out.frame, p.out.data)
         effect = "; the command may still take effect" if _is_write(p.out.frame) else ""
         self._unconfirmed(p.out)
         if p.skipped:
@@ -962,14 +947,14 @@ class ClientCore:
             self._late(reply, now, wall)
         elif not flight:
             self._problem(
-                wall, ErrorKind.UNMATCHED, f"reply {describe_reply(reply)} matches no request"
+                wall, ErrorKind.UNMATCHED, f"got {reply_text(reply)}, which matches no request"
             )
         else:
             self._problem(
                 wall,
                 ErrorKind.UNMATCHED,
-                f"reply {describe_reply(reply)} does not answer "
-                f"{describe(flight[0].out.frame, flight[0].out.data)}",
+                f"got {reply_text(reply)}, which does not answer "
+                f"{_what(flight[0].out.frame, flight[0].out.data)}",
             )
 
     def _since_expiry(self, now: float) -> float | None:
@@ -1009,7 +994,7 @@ class ClientCore:
         self._problem(
             wall,
             ErrorKind.UNMATCHED,
-            f"late reply {describe_reply(reply)}{after}: not taken as an answer",
+            f"got {reply_text(reply)}{after}: a late reply, not taken as an answer",
         )
 
     def _lost(self, p: _Pending, wall: float) -> None:
@@ -1041,9 +1026,7 @@ class ClientCore:
                     self._adopt.discard(i)
                 self._set_control(now, wall, Control.AUTOPILOT)
             else:
-                message = (
-                    f"echo mismatch: sent {describe(req)}, board echoed {describe_reply(reply)}"
-                )
+                message = f"echo mismatch: {mismatch_words(req, reply)}"
                 self._problem(wall, ErrorKind.ECHO_MISMATCH, message)
                 self._unconfirmed(p.out)
                 error = EchoMismatch(message, sent=req, received=reply)
@@ -1056,7 +1039,7 @@ class ClientCore:
 
     def _board_error(self, out: Outgoing, reply: ErrorReply, now: float, wall: float) -> None:
         kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)  # type: ignore[arg-type]
-        what = describe(out.frame, out.data)
+        what = _what(out.frame, out.data)
         if reply.kind is not ErrorCode.SAFETY_PILOT:
             self._problem(wall, kind, f"board answered {reply.label} to {what}")
             return

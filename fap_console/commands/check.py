@@ -30,8 +30,9 @@ from ..protocol import (
     SetServo,
     echo_of,
 )
+from ..protocol.words import reply_text, reply_words
 from .common import CommandFailed, Output, open_client, resolve_port
-from .describe import frame_hex, hexs, mismatch_text, servo_name
+from .describe import hexs, mismatch_text, servo_name
 from .honesty import loopback_message, returned_request
 
 AUTO, MANUAL, UNKNOWN = "AUTO", "MANUAL", "UNKNOWN"
@@ -87,10 +88,10 @@ class SelfTest:
         timed_out = False
         try:
             reply = send()
-            got = got_words(reply)
+            got = reply_text(reply)
         except EchoMismatch as e:
             reply = e.received if isinstance(e.received, _REPLY_TYPES) else None
-            got = got_words(reply) if reply is not None else mismatch_text(e)
+            got = reply_text(reply) if reply is not None else mismatch_text(e)
         except RequestTimeout:
             got = "no reply (timeout)"
             timed_out = True
@@ -123,10 +124,10 @@ class SelfTest:
         echo = echo_of(frame)
         refused = ErrorReply(ErrorCode.SAFETY_PILOT)
         if self.mode == AUTO:
-            return words(echo), lambda r: r == echo
+            return reply_words(echo), lambda r: r == echo
         if self.mode == MANUAL:
-            return refused.label, lambda r: r == refused
-        return f"{words(echo)} or 0xFE", lambda r: r in (echo, refused)
+            return reply_words(refused), lambda r: r == refused
+        return f"{reply_words(echo)} or 0xFE", lambda r: r in (echo, refused)
 
     def run(self) -> None:
         failsafe = self.config.failsafe
@@ -154,13 +155,13 @@ class SelfTest:
             name = f"read {servo_name(self.config, index + 1)}"
             if self.mode == AUTO:
                 want = ReadInReply(failsafe[index])
-                text, ok = words(want), (lambda r, w=want: r == w)
+                text, ok = reply_words(want), (lambda r, w=want: r == w)
             else:
                 text, ok = "any value", (lambda r: isinstance(r, ReadInReply))
             self.ask(name, read.encode(), lambda r=read: request(r), text, ok)
         if self.mode == AUTO:
             want3 = FastReadReply(tuple(failsafe[:3]))
-            text, ok = words(want3), (lambda r: r == want3)
+            text, ok = reply_words(want3), (lambda r: r == want3)
         else:
             text, ok = "any values", (lambda r: isinstance(r, FastReadReply))
         self.ask("fast read servos 1-3", FastRead().encode(), lambda: request(FastRead()), text, ok)
@@ -170,32 +171,10 @@ class SelfTest:
             ("bad read index", BAD_READ_INDEX, ErrorCode.GENERAL),
         ):
             want = ErrorReply(code)
-            self.ask(name, data, lambda d=data: raw(d), want.label, lambda r, w=want: r == w)
+            self.ask(name, data, lambda d=data: raw(d), reply_words(want), lambda r, w=want: r == w)
 
 
 _REPLY_TYPES = (ServoEcho, ReadInReply, FastWriteEcho, FastReadReply, ErrorReply)
-
-
-def words(reply: Reply) -> str:
-    """A reply as the table's "expected" column says it: "echo of servo 1 = 128", "value 51"."""
-    if isinstance(reply, ErrorReply):
-        return reply.label
-    if isinstance(reply, ServoEcho):
-        return f"echo of servo {reply.servo} = {reply.value}"
-    if isinstance(reply, FastWriteEcho):
-        return "echo " + ", ".join(map(str, reply.values))
-    if isinstance(reply, ReadInReply):
-        return f"value {reply.value}"
-    if isinstance(reply, FastReadReply):
-        return "values " + ", ".join(map(str, reply.values))
-    return "an unexpected frame"
-
-
-def got_words(reply: Reply) -> str:
-    """What came back, with its bytes: "echo of servo 1 = 40 (00 28 AA)"."""
-    if isinstance(reply, ErrorReply):
-        return reply.label  # the label already carries the code: "checksum (0xFD)"
-    return f"{words(reply)} ({frame_hex(reply.encode())})"
 
 
 def check_writable(path: str) -> None:

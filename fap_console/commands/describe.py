@@ -1,4 +1,9 @@
-"""Frames in words, for people: "set servo 1 (rudder) to 128 (50.1°)", "safety pilot (0xFE)"."""
+"""Frames in words with the config's names and angles: "set servo 1 (rudder) to 128 (50.1°)".
+
+The plain, config-free words and hex are `fap_console.protocol.words`; this
+module adds what only the config knows. `frame_hex` and `reply_word` are
+re-exported from there for the commands that import them from here.
+"""
 
 from __future__ import annotations
 
@@ -17,6 +22,19 @@ from ..protocol import (
     Skipped,
 )
 from ..protocol import Event as FrameEvent
+from ..protocol.words import frame_hex, frame_words, mismatch_words, reply_words, request_words
+from ..protocol.words import reply_text as reply_word
+
+__all__ = [
+    "angle",
+    "describe",
+    "frame_hex",
+    "hexs",
+    "mismatch_text",
+    "reply_word",
+    "servo_name",
+    "value_text",
+]
 
 
 def hexs(data: bytes) -> str:
@@ -53,66 +71,27 @@ def describe(frame: FrameEvent, config: ConsoleConfig, request: object = None) -
         case FastWrite(values=vs):
             return f"fast write {_triple(config, vs)}"
         case FastRead():
-            return "fast read servos 1-3"
+            return f"{request_words(frame)} servos 1-3"
         case InvalidRequest(raw=raw):
-            return f"invalid request {hexs(raw)} (unknown command or read index)"
+            return f"{request_words(frame)} {hexs(raw)} (unknown command or read index)"
         case ServoEcho(servo=s, value=v):
             return f"echo {servo_name(config, s)} {value_text(config, s, v)}"
         case ReadInReply(value=v):
             if isinstance(request, ReadIn):
                 s = request.servo
                 return f"read reply {servo_name(config, s)} = {value_text(config, s, v)}"
-            return f"read reply {v}"
+            return reply_words(frame)
         case FastWriteEcho(values=vs):
             return f"fast write echo {_triple(config, vs)}"
         case FastReadReply(values=vs):
             return f"fast read reply {_triple(config, vs)}"
         case ErrorReply():
-            return f"board error: {frame.label}"
-        case Skipped(data=data):
-            return f"skipped {len(data)} byte{'s' if len(data) != 1 else ''} (no frame)"
-    return repr(frame)
-
-
-def frame_hex(data: bytes) -> str:
-    """Bytes as the board spec writes them, for messages: "00 28 AA"."""
-    return data.hex(" ").upper()
-
-
-def reply_word(frame: object) -> str:
-    """What came back, in words and bytes: "echo of servo 1 = 40 (00 28 AA)"."""
-    if isinstance(frame, ErrorReply):
-        return f"{frame.label} ({frame_hex(frame.encode())})"
-    if isinstance(frame, ServoEcho):
-        return f"echo of servo {frame.servo} = {frame.value} ({frame_hex(frame.encode())})"
-    if isinstance(frame, FastWriteEcho):
-        values = ", ".join(map(str, frame.values))
-        return f"fast write echo {values} ({frame_hex(frame.encode())})"
-    if isinstance(frame, ReadInReply):
-        return f"read reply {frame.value} ({frame_hex(frame.encode())})"
-    if isinstance(frame, FastReadReply):
-        values = ", ".join(map(str, frame.values))
-        return f"fast read reply {values} ({frame_hex(frame.encode())})"
-    return "an unexpected frame"
-
-
-def request_word(frame: object) -> str:
-    """A request in words and bytes: "servo 1 = 128 (00 80 AA)"."""
-    if isinstance(frame, SetServo):
-        text = f"servo {frame.servo} = {frame.value}"
-    elif isinstance(frame, FastWrite):
-        text = "fast write " + ", ".join(map(str, frame.values))
-    elif isinstance(frame, ReadIn):
-        text = f"read servo {frame.servo}"
-    elif isinstance(frame, FastRead):
-        text = "fast read"
-    else:
-        return "a request"
-    return f"{text} ({frame_hex(frame.encode())})"
+            return f"board error: {reply_words(frame)}"
+        case Skipped():
+            return f"{frame_words(frame)} (no frame)"
+    return frame_words(frame)
 
 
 def mismatch_text(error: object) -> str:
     """An EchoMismatch in words, never class names: "sent ..., got echo of servo 1 = 40 (...)"."""
-    sent = getattr(error, "sent", None)
-    received = getattr(error, "received", None)
-    return f"sent {request_word(sent)}, got {reply_word(received)}"
+    return mismatch_words(getattr(error, "sent", None), getattr(error, "received", None))

@@ -34,7 +34,7 @@ def test_check_shows_which_reads_came_back_as_sent(cli) -> None:
     run = cli("check", "--port", "loop://", "--no-record", "--json")
     rows = {r["check"]: r for r in map(json.loads, run.out.splitlines()[:-1])}
     assert rows["read servo 2 (elevator)"]["got"] == (
-        "value 1 (04 01 AA): the request itself came back"
+        "read reply 1 (04 01 AA): the request itself came back"
     )
     assert rows["read servo 2 (elevator)"]["pass"] is False
 

@@ -107,6 +107,23 @@ def test_a_reply_of_the_wrong_type_does_not_consume_the_request() -> None:
     assert answers == [ServoEcho(1, 5)]
 
 
+def test_reply_problems_say_the_frames_in_words_and_hex_never_a_class_name() -> None:
+    events: list = []
+    core = ClientCore(QUIET, events.append, "t")
+    core.link_up(0.0, 0.0)
+    answers: list = []
+    frame = SetServo(1, 5)
+    core.submit(Outgoing(Origin.EXPLICIT, frame, frame.encode(), lambda r, e: answers.append(e)))
+    core.sent(core.service(0.0, 0.0), 0.0, 0.0)
+    core.received(ReadInReply(51).encode(), 0.001, 0.001)
+    core.received(ServoEcho(1, 40).encode(), 0.002, 0.002)
+    assert [p.message for p in events if isinstance(p, Problem)] == [
+        "got read reply 51 (04 33 AA), which does not answer servo 1 = 5",
+        "echo mismatch: sent servo 1 = 5 (00 05 AA), got echo of servo 1 = 40 (00 28 AA)",
+    ]
+    assert isinstance(answers[0], EchoMismatch) and str(answers[0]).startswith("echo mismatch: ")
+
+
 def test_an_echo_for_a_later_request_fails_the_earlier_ones_and_matches() -> None:
     core = ClientCore(ConsoleConfig(poll_hz=0, window=3), [].append, "t")
     core.link_up(0.0, 0.0)

@@ -1,6 +1,7 @@
 """The protocol core and the package root stay free of I/O, threads and UI."""
 
 import json
+import pkgutil
 import subprocess
 import sys
 
@@ -15,6 +16,16 @@ def _modules_after(stmt: str) -> set[str]:
 
 def test_protocol_imports_no_io_thread_or_ui_module() -> None:
     loaded = _modules_after("import fap_console.protocol")
+    bad = [m for m in loaded if m.split(".")[0] in FORBIDDEN]
+    assert bad == []
+
+
+def test_every_protocol_module_imports_no_io_thread_or_ui_module() -> None:
+    import fap_console.protocol as protocol
+
+    names = sorted(m.name for m in pkgutil.iter_modules(protocol.__path__))
+    assert "words" in names
+    loaded = _modules_after("; ".join(f"import fap_console.protocol.{n}" for n in names))
     bad = [m for m in loaded if m.split(".")[0] in FORBIDDEN]
     assert bad == []
 
