@@ -23,11 +23,11 @@ from ..protocol import Event as FrameEvent
 
 def clock_time(t: float, *, millis: bool = True) -> str:
     """`HH:MM:SS.mmm` in local time for a unix timestamp (the client's wall clock)."""
-    whole = int(t // 1)
-    text = time.strftime("%H:%M:%S", time.localtime(whole))
-    if millis:
-        text += f".{int(round((t - whole) * 1000)) % 1000:03d}"
-    return text
+    if not millis:
+        return time.strftime("%H:%M:%S", time.localtime(int(t // 1)))
+    # Round to the millisecond first: 12:00:00.9996 is 12:00:01.000, not 12:00:00.000.
+    whole, ms = divmod(round(t * 1000), 1000)
+    return time.strftime("%H:%M:%S", time.localtime(whole)) + f".{ms:03d}"
 
 
 def hex_bytes(data: bytes) -> str:

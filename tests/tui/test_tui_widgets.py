@@ -269,6 +269,16 @@ def test_panes_follow_the_client_state() -> None:
     asyncio.run(main())
 
 
+# -- times ----------------------------------------------------------------------------
+
+
+@given(st.floats(1735776000.0, 1735776000.0 + 86000), st.floats(0, 300))
+def test_log_times_never_run_backwards(t: float, later: float) -> None:
+    # TZ=UTC (conftest) and one day (2025-01-02): the text sorts as the times do.
+    assert clock_time(t) <= clock_time(t + later)
+    assert clock_time(1735787045.9996) == "03:04:06.000"
+
+
 # -- the mode bar's control timeline ------------------------------------------------------
 
 CHANGES = st.lists(
