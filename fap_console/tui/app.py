@@ -372,6 +372,7 @@ class ConsoleApp(App[None]):
     def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
         # Refused only in a race with a disarm; the client logs and counts that itself.
         self.client.set_servo(event.slider.number, event.value)
+        event.slider.delivered()  # the next refresh may mirror the client's value again
 
     def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
         # Through the client all the same, so the refusal is logged and counted in one place.

@@ -19,6 +19,7 @@ from fap_console.tui.screens.help import HelpScreen
 from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.servos import ServoPane
 from fap_console.tui.widgets.slider import ServoSlider
 
 
@@ -195,7 +196,8 @@ def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe()
         await armed(pilot)
         main = app.screen
         main_footer = main.query_one(Footer)
-        assert "q" in footer_keys(main) and main_footer.styles.visibility != "hidden"
+        await until(pilot, lambda: "q" in footer_keys(main), "the main footer's keys")
+        assert main_footer.styles.visibility != "hidden"
         board = app.session.board()
         seen["board"] = board
         assert board is not None
@@ -219,6 +221,26 @@ def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe()
     drive(app, scenario)
     assert app.return_code == 0
     assert tuple(seen["board"].commanded) == app.config.failsafe
+
+
+def test_a_refresh_between_two_keys_loses_neither() -> None:
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        board = app.session.board()
+        assert board is not None
+        slider = app.query_one("#servo-1", ServoSlider)
+        # A loaded machine: a refresh (a poll changed the snapshot) mirrors the servos
+        # before the app has taken the first key's Changed, while the client still
+        # holds the old value.
+        pane = app.query_one(ServoPane)
+        slider.action_nudge(-1)
+        pane.show(app.client.snapshot())
+        slider.action_nudge(-1)
+        await until(pilot, lambda: board.commanded[0] == 126, "two steps down, 128 -> 126")
+
+    drive(app, scenario)
 
 
 def test_keys_typed_ahead_reach_the_servo_they_were_aimed_at() -> None:

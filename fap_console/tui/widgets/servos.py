@@ -90,7 +90,7 @@ class ServoPane(Vertical):
         for slider, servo in zip(self.sliders, snapshot.servos, strict=True):
             if slider.locked != locked:
                 slider.locked = locked
-            if slider.value != servo.commanded:
+            if slider.value != servo.commanded and not slider.moving:
                 slider.value = servo.commanded
             if slider.acknowledged != servo.acknowledged:
                 slider.acknowledged = servo.acknowledged

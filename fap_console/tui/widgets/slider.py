@@ -198,6 +198,7 @@ class ServoSlider(Widget, can_focus=True):
         self.servo_name = servo_name
         self.servo_range = servo_range or ServoRange()
         self._dragging = False
+        self._in_flight = 0
 
     # -- user intents -------------------------------------------------------------
     def request(self, value: int) -> bool:
@@ -207,8 +208,21 @@ class ServoSlider(Widget, can_focus=True):
             self.post_message(self.Refused(self, value))
             return False
         self.value = value
+        self._in_flight += 1
         self.post_message(self.Changed(self, value))
         return True
+
+    @property
+    def moving(self) -> bool:
+        """True while a move is on its way to the host in a Changed message: the value
+        shown is the user's newest, so a host mirroring its client must not put the
+        client's older one back (the next key would start from it and a key would be
+        lost). The host calls `delivered()` as it takes each Changed."""
+        return self._in_flight > 0
+
+    def delivered(self) -> None:
+        """The host took one Changed message (see `moving`)."""
+        self._in_flight = max(0, self._in_flight - 1)
 
     def _base(self) -> int:
         for candidate in (self.value, self.acknowledged, self.readback):
