@@ -1,4 +1,5 @@
-"""Console test setup: fapemu:// registered, local time in UTC so log timestamps are fixed."""
+"""Console test setup: fapemu:// registered, local time in UTC so log timestamps are fixed,
+and textual's key-press idle wait sized for an app that is never idle."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
+import textual._wait
 
 import emulator
 
@@ -20,3 +22,14 @@ def _utc(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     yield
     monkeypatch.undo()
     time.tzset()
+
+
+@pytest.fixture(autouse=True)
+def _short_idle_waits(monkeypatch: pytest.MonkeyPatch) -> None:
+    """`pilot.press` waits twice per key for the process to look idle: less than 1 ms of
+    CPU in 20 ms, up to 1 s. The console is never that idle (its link thread polls, the
+    emulator answers, the screen refreshes at 20 Hz), so every key cost ~100 ms. A 5 ms
+    window counts as idle unless the process is busy all of it. Nothing relies on the
+    wait: the tests wait on state with deadlines (tui_support.until)."""
+    monkeypatch.setattr(textual._wait, "SLEEP_GRANULARITY", 0.005)
+    monkeypatch.setattr(textual._wait, "SLEEP_IDLE", 0.005)

@@ -10,10 +10,21 @@ from textual.pilot import Pilot
 from textual.screen import Screen
 from textual.widgets import Footer
 from textual.widgets._footer import FooterKey
-from tui_support import armed, badge, cursor_now, drive, fast_app, log_text, sent_writes, until
+from tui_support import (
+    armed,
+    badge,
+    cursor_now,
+    drive,
+    fast_app,
+    log_text,
+    open_dialog,
+    sent_writes,
+    title_count,
+    until,
+)
 
 from fap_console.protocol import SetServo
-from fap_console.state import ArmState
+from fap_console.state import ArmState, ErrorKind
 from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.screens.help import HelpScreen
 from fap_console.tui.screens.ports import PortPicker
@@ -62,7 +73,7 @@ def test_locked_sliders_send_nothing_and_say_so() -> None:
         await pilot.press("right", "pageup", "end", "c", "2", "left")
         log = app.query_one(ErrorLog)
         await until(pilot, lambda: "console is DISARMED" in log_text(log), "refusal in the log")
-        await until(pilot, lambda: "refused by console" in log.title_line.text, "refusal count")
+        await until(pilot, lambda: title_count(log, ErrorKind.REFUSED), "refusal count")
         assert sent_writes(app, start) == []
         assert slider.value is None
 
@@ -92,6 +103,10 @@ def test_slider_keys_send_the_right_frames() -> None:
         assert board is not None
         for keys, servo, value in steps:
             start = cursor_now(app)
+            if "equals_sign" in keys:
+                at = keys.index("equals_sign") + 1
+                await open_dialog(pilot, ValueEntry, *keys[:at])
+                keys = keys[at:]
             await pilot.press(*keys)
             await until(
                 pilot,
@@ -116,7 +131,8 @@ def test_value_entry_refuses_bad_text_in_one_line() -> None:
             ("abc", "is not a value"),
             ("99deg", "outside"),
         ):
-            await pilot.press("equals_sign", *text, "enter")
+            await open_dialog(pilot, ValueEntry, "equals_sign")
+            await pilot.press(*text, "enter")
             assert isinstance(app.screen, ValueEntry), text
             error = str(app.screen.query_one("#entry-error").content)
             assert reason in error and "\n" not in error, text
@@ -134,17 +150,17 @@ def test_stop_from_a_dialog_sends_failsafe_disarms_and_closes_it() -> None:
         board = app.session.board()
         assert board is not None
         main = app.screen
-        for dialog_keys, dialog in (
-            (("equals_sign", *"200"), ValueEntry),
-            (("question_mark",), HelpScreen),
-            (("o",), PortPicker),
-            (("ctrl+p", *"read"), CommandPalette),
+        for dialog_key, typed, dialog in (
+            ("equals_sign", "200", ValueEntry),
+            ("question_mark", "", HelpScreen),
+            ("o", "", PortPicker),
+            ("ctrl+p", "read", CommandPalette),
         ):
             await armed(pilot)
             await pilot.press("end")
             await until(pilot, lambda: board.commanded[0] == 255, "servo 1 at 255")
-            await pilot.press(*dialog_keys)
-            assert isinstance(app.screen, dialog)
+            await open_dialog(pilot, dialog, dialog_key)
+            await pilot.press(*typed)
             await pilot.press("space")
             assert app.screen is main, dialog  # closed, so the main screen shows the result
             await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED after STOP")
@@ -201,13 +217,12 @@ def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe()
         board = app.session.board()
         seen["board"] = board
         assert board is not None
-        for keys, dialog, expected in (
-            (("equals_sign",), ValueEntry, ["space", "escape"]),
-            (("o",), PortPicker, ["space", "escape"]),
-            (("question_mark",), HelpScreen, ["space", "escape", "q"]),
+        for key, dialog, expected in (
+            ("equals_sign", ValueEntry, ["space", "escape"]),
+            ("o", PortPicker, ["space", "escape"]),
+            ("question_mark", HelpScreen, ["space", "escape", "q"]),
         ):
-            await pilot.press(*keys)
-            assert isinstance(app.screen, dialog)
+            await open_dialog(pilot, dialog, key)
             await until(pilot, lambda: footer_keys(app.screen), "the dialog's footer")
             assert footer_keys(app.screen) == expected, dialog
             assert main_footer.styles.visibility == "hidden"  # its keys are blocked

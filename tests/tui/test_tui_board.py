@@ -18,8 +18,10 @@ from tui_support import (
     drive,
     fast_app,
     log_text,
+    open_dialog,
     sent_writes,
     shown,
+    title_count,
     until,
 )
 
@@ -70,7 +72,7 @@ def test_switch_to_safety_pilot_and_back() -> None:
             lambda: any("servo 1 = 129" in e and "0xFE" in e for e in log.entry_texts),
             "the key's refusal in the log",
         )
-        assert "safety pilot (0xFE)" in log.title_line.text
+        assert title_count(log, ErrorKind.SAFETY_PILOT)
         # Back to the autopilot: the screen learns it from the board's answers.
         await pilot.press("m")
         await until(pilot, lambda: badge(app, "control") == "AUTOPILOT", "AUTOPILOT again")
@@ -105,24 +107,22 @@ def test_errors_reach_the_log_with_counts() -> None:
         assert board is not None
         log = app.query_one(ErrorLog)
         board.set_fault("garbage", 2)
-        await until(pilot, lambda: "skipped garbage" in log.title_line.text, "garbage count")
+        await until(pilot, lambda: title_count(log, ErrorKind.GARBAGE), "garbage count")
         board.clear_faults()
         # A frame with a bad checksum: the board answers 0xFD (as `fap-console check` does).
         reply = await asyncio.to_thread(app.client.request_raw, bytes([0x00, 0x80, 0x55]))
         assert reply == ErrorReply(0xFD)
-        await until(pilot, lambda: "checksum (0xFD) 1" in log.title_line.text, "0xFD count")
+        await until(pilot, lambda: title_count(log, ErrorKind.CHECKSUM) == 1, "0xFD count")
         text = log_text(log)
         assert "skipped 2 bytes" in text
         assert "checksum (0xFD)" in text
-        counts = app.client.snapshot().counters
-        garbage = counts.error_count(ErrorKind.GARBAGE)
         await until(
             pilot,
             lambda: (
-                f"skipped garbage {app.client.snapshot().counters.error_count(ErrorKind.GARBAGE)}"
-                in log.title_line.text
+                title_count(log, ErrorKind.GARBAGE)
+                == app.client.snapshot().counters.error_count(ErrorKind.GARBAGE)
             ),
-            f"title to match the client's count ({garbage})",
+            "the title's garbage count to be the client's",
         )
         await pilot.press("ctrl+l")
         await until(pilot, lambda: log_text(log) == "", "log cleared")
@@ -192,7 +192,9 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
         await pilot.press("end")
         await until(pilot, lambda: first.commanded[0] == 255, "servo 1 moved")
         # Another port while armed: the old board gets its failsafe, and the log says so.
-        await pilot.press("o", "tab", *f"fapemu://{SECOND}?baud=0", "enter")
+        await open_dialog(pilot, PortPicker, "o")
+        await pilot.press("tab")
+        await pilot.press(*f"fapemu://{SECOND}?baud=0", "enter")
         await until(
             pilot,
             lambda: "failsafe sent to built-in emulator before closing" in log_text(log),
@@ -201,7 +203,7 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
         assert tuple(first.commanded) == app.config.failsafe
         assert badge(app, "arm") == "DISARMED"
         times = [line.split(" ", 1)[0] for line in log.entry_texts]
-        assert times == sorted(times), "the log is in the order things happened"
+        assert times == sorted(times), "\n".join(log.entry_texts)
 
     try:
         drive(app, scenario)
@@ -214,7 +216,9 @@ def test_port_picker_takes_a_typed_url() -> None:
     app = fast_app("/dev/ttyFAP-NO-SUCH-PORT")
 
     async def scenario(pilot: Pilot[Any]) -> None:
-        await pilot.press("o", "tab", *"foo://x", "enter")
+        await open_dialog(pilot, PortPicker, "o")
+        await pilot.press("tab")
+        await pilot.press(*"foo://x", "enter")
         assert isinstance(app.screen, PortPicker)  # it could never open: said, not tried
         error = shown(app.screen.query_one("#ports-error"))
         assert error.startswith("unknown scheme 'foo': use a device path")
@@ -235,14 +239,15 @@ def test_fast_write_read_once_polling_and_traffic() -> None:
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
         await pilot.press("f")
-        await until(pilot, lambda: app.client.snapshot().fast_write, "fast write on")
-        assert "fast write 0x05" in app.query_one("#status").render().plain
+        status = app.query_one("#status")
+        await until(pilot, lambda: "fast write 0x05" in status.render().plain, "fast write on")
+        assert app.client.snapshot().fast_write
         start = cursor_now(app)
         await pilot.press("right")
         await until(pilot, lambda: FastWrite((129, 128, 0)) in sent_writes(app, start), "0x05")
         await pilot.press("f", "p")
-        await until(pilot, lambda: not app.client.snapshot().polling, "polling off")
-        assert "poll off" in app.query_one("#status").render().plain
+        await until(pilot, lambda: "poll off" in status.render().plain, "polling off")
+        assert not app.client.snapshot().polling
         start = cursor_now(app)
         await pilot.press("r")
         await until(
@@ -319,23 +324,28 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
         for textual_own in ("Theme", "Maximize", "Minimize", "Screenshot"):
             assert textual_own not in titles
         assert "Keys" in titles  # ours: the help screen, not textual's panel
-        await pilot.press("ctrl+p", *"poll", "enter")
+        await open_dialog(pilot, CommandPalette, "ctrl+p")
+        await pilot.press(*"poll", "enter")
         await until(
             pilot, lambda: not app.client.snapshot().polling, "polling off from the palette"
         )
-        await pilot.press("ctrl+p", *"servo3", "enter")
+        await open_dialog(pilot, CommandPalette, "ctrl+p")
+        await pilot.press(*"servo3", "enter")
         await until(pilot, lambda: app.screen.focused is app.query_one("#servo-3"), "servo 3")
         # The throttle at 0: no fuzzy match may send it anywhere (a typo once sent 128).
         board = app.session.board()
         assert board is not None
         for typed in ("soon", "to255", "centre", "max"):
-            await pilot.press("ctrl+p", *typed, "enter")
+            await open_dialog(pilot, CommandPalette, "ctrl+p")
+            await pilot.press(*typed, "enter")
             if isinstance(app.screen, CommandPalette):
                 await pilot.press("escape")
             if isinstance(app.screen, ValueEntry):  # asks for a value, moves nothing
                 await pilot.press("escape")
             assert app.screen is app.screen_stack[0], typed
-        await app.wait_until(lambda s: s.counters.tx_frames == s.counters.rx_frames)
+        # Nothing commanded moved (set_servo records a command at once), and the board
+        # holds what was acknowledged.
+        await app.wait_until(lambda s: all(v.acknowledged == v.commanded for v in s.servos))
         failsafe = app.config.failsafe
         assert tuple(s.commanded for s in app.client.snapshot().servos) == failsafe
         assert tuple(board.commanded) == failsafe

@@ -29,8 +29,6 @@ from fap_console.protocol import ReplyDecoder, RequestDecoder, ServoEcho, SetSer
 DEADLINE = 20.0
 """Seconds for a subprocess console to start, draw or stop; the machine is shared."""
 
-RIGHT = b"\x1b[C"
-
 CONSOLE = """
 import sys
 from fap_console.tui.app import create_app
@@ -129,9 +127,11 @@ def test_a_signal_while_armed_sends_failsafe_and_restores_the_terminal(
         wait(lambda: b"Press y to arm" in term.output(), "the arm question")
         os.write(term.master, b"y")
         wait(lambda: ServoEcho(4, failsafe[3]) in frames(capture, "rx"), "the arming failsafe")
-        os.write(term.master, RIGHT)
-        moved = ServoEcho(1, failsafe[0] + 1)
-        wait(lambda: moved in frames(capture, "rx"), "servo 1 moved")
+        # Plain keys, not an arrow: an escape sequence split by a slow machine is a
+        # lone escape and two letters.
+        os.write(term.master, b"3c")  # the throttle, from its failsafe 0 to the centre
+        moved = ServoEcho(3, 128)
+        wait(lambda: moved in frames(capture, "rx"), "the throttle moved")
         sent_before = len(frames(capture, "tx"))
         mark = term.mark()
         if hang_up:

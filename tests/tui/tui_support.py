@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import re
 import threading
 import time
 from collections.abc import Awaitable, Callable
@@ -10,12 +11,14 @@ from typing import Any
 
 from rich.text import Text
 from textual.pilot import Pilot
+from textual.screen import Screen
 from textual.widgets import RichLog, Static
 
 from fap_console.events import Traffic
 from fap_console.protocol import FastWrite, SetServo
+from fap_console.state import ErrorKind
 from fap_console.tui.app import ConsoleApp, create_app
-from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.errorlog import SHORT_NAMES, ErrorLog
 
 FAST = "baud=0"
 """The built-in emulator without wire pacing: replies are instant."""
@@ -56,6 +59,32 @@ async def until(
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what}")
         await pilot.pause(0.01)
+
+
+async def open_dialog(pilot: Pilot[Any], kind: type[Screen[Any]], *keys: str) -> None:
+    """Press `keys`, then wait until a `kind` screen is up with its focus set.
+
+    Keys typed in the same breath would race the new screen: until it has focus,
+    textual hands them to the screen below (as with a very fast typist).
+    """
+    app = pilot.app
+    await pilot.press(*keys)
+
+    def ready() -> bool:
+        screen = app.screen
+        return isinstance(screen, kind) and (screen.focused is not None or not screen.focus_chain)
+
+    await until(pilot, ready, f"{kind.__name__} open, with focus")
+
+
+def title_count(log: ErrorLog, kind: ErrorKind) -> int | None:
+    """The count the log's title shows for `kind` (by its full or short name), if any."""
+    text = log.title_line.text
+    for name in (kind.value, SHORT_NAMES.get(kind, kind.value)):
+        match = re.search(rf"(?:^Log: |· ){re.escape(name)} (\d+)", text)
+        if match:
+            return int(match.group(1))
+    return None
 
 
 def shown(widget: Static) -> str:

@@ -25,7 +25,7 @@ MAX_LINES = 500
 _ORDER = {kind: i for i, kind in enumerate(ErrorKind)}
 
 
-_SHORT = {
+SHORT_NAMES = {
     ErrorKind.GENERAL: "0xFF",
     ErrorKind.SAFETY_PILOT: "0xFE",
     ErrorKind.CHECKSUM: "0xFD",
@@ -51,7 +51,7 @@ def count_title(snapshot: Snapshot, width: int = 0) -> str:
     )
     probes = snapshot.counters.probe_refusals
     text = ""
-    tries = ((None, "probes refused (0xFE)"), (_SHORT, "probes 0xFE"), (_SHORT, ""))
+    tries = ((None, "probes refused (0xFE)"), (SHORT_NAMES, "probes 0xFE"), (SHORT_NAMES, ""))
     for names, probe in tries:
         parts = [f"{names.get(k, k.value) if names else k.value} {n}" for k, n in counts]
         text = "Log: " + (" · ".join(parts) if parts else "no errors")
