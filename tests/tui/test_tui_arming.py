@@ -214,6 +214,13 @@ def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe()
         main_footer = main.query_one(Footer)
         await until(pilot, lambda: "q" in footer_keys(main), "the main footer's keys")
         assert main_footer.styles.visibility != "hidden"
+        # Selecting servos shows the same keys: the footer is not rebuilt (textual's was,
+        # on every focus change, the biggest CPU cost of a key).
+        keys = list(main.query(FooterKey))
+        await pilot.press("down", "3", "up")
+        await until(pilot, lambda: app.screen.focused is app.query_one("#servo-2"), "servo 2")
+        await pilot.pause()
+        assert list(main.query(FooterKey)) == keys
         board = app.session.board()
         seen["board"] = board
         assert board is not None

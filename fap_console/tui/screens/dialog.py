@@ -7,7 +7,9 @@ from typing import ClassVar, TypeVar
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.screen import ModalScreen
-from textual.widgets import Footer, Input
+from textual.widgets import Input
+
+from ..widgets.footer import ConsoleFooter
 
 ResultT = TypeVar("ResultT")
 
@@ -24,7 +26,7 @@ class Dialog(ModalScreen[ResultT]):
 
     def compose(self) -> ComposeResult:
         yield from self.compose_dialog()
-        yield Footer(compact=True, show_command_palette=False)
+        yield ConsoleFooter(compact=True, show_command_palette=False)
 
     def compose_dialog(self) -> ComposeResult:
         """The dialog's own widgets."""
