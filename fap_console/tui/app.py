@@ -20,7 +20,6 @@ from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import Footer
 
 from ..config import ConsoleConfig
 from ..state import ArmState, LinkState, Snapshot
@@ -32,6 +31,7 @@ from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
 from .session import Opener, Record, Session
 from .widgets.errorlog import ErrorLog
+from .widgets.footer import ConsoleFooter
 from .widgets.mode import ModeBar
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
@@ -95,7 +95,7 @@ class ConsoleApp(App[None]):
         self._refresh_hz = min(refresh_hz, 30.0)
         self._spark_hz = spark_hz
         self.steady = steady
-        """No animation, no cursor blink: what snapshot tests need."""
+        """No animation, no cursor blink, no repaint throttles: what tests need."""
         self._cursor = 0
         self._seq: int | None = None
         self._shown_readbacks: tuple[int | None, ...] | None = None
@@ -141,7 +141,7 @@ class ConsoleApp(App[None]):
             yield TrafficPane(id="traffic")
         # Steady (snapshot tests): every change shows at once, none waits for the throttle.
         yield StatusLine(period=0.0 if self.steady else VOLATILE_PERIOD, id="status")
-        yield Footer(compact=True)
+        yield ConsoleFooter(compact=True)
 
     def on_mount(self) -> None:
         self._modebar = self.query_one(ModeBar)
@@ -179,7 +179,8 @@ class ConsoleApp(App[None]):
         now = time.monotonic()
         readbacks = tuple(s.readback for s in snapshot.servos)
         if readbacks != self._shown_readbacks and now >= self._next_readback:
-            self._next_readback = now + 1 / READBACK_HZ
+            # Steady (tests): no throttle, each read-back shows at the next refresh.
+            self._next_readback = now + (0.0 if self.steady else 1 / READBACK_HZ)
             self._shown_readbacks = readbacks
             self._servopane.show_readback(snapshot)
             self._readbackpane.show_readback(snapshot)
@@ -451,7 +452,8 @@ def create_app(
         emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
         refresh_hz: Screen refreshes per second from the client's state (at most 30).
         spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
-        steady: No animation, no cursor blink, no status-line throttle (for snapshot tests).
+        steady: No animation, no cursor blink, no status-line or read-back throttle
+            (for snapshot and pilot tests: every change shows at the next refresh).
         client_options: Passed on to BoardClient (e.g. reconnect=False).
     """
     config = config or ConsoleConfig()

@@ -11,6 +11,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from rich.console import Console
 from rich.segment import Segment
+from rich.style import Style
 from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.widgets import Static
@@ -194,6 +195,21 @@ def test_no_drawn_run_starts_with_a_space() -> None:
         for run in runs(line):
             assert not run.startswith(" "), (line.plain, run)
     assert entry_text(0.0, "x", "log-note").plain == "00:00:00.000 x"
+
+
+def test_a_value_not_yet_echoed_is_in_italics() -> None:
+    def italic_number(**state: Any) -> bool:
+        text = rendered_text(**state)
+        start = text.plain.index(str(state["value"]), PREFIX + TRACK_CELLS)
+        return any(
+            span.start <= start < span.end
+            and isinstance(span.style, Style)
+            and bool(span.style.italic)
+            for span in text.spans
+        )
+
+    assert italic_number(locked=False, value=200, acknowledged=100)
+    assert not italic_number(locked=False, value=200, acknowledged=200)
 
 
 def test_unknown_values_show_dashes() -> None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from rich.style import Style
 from rich.text import Text
 from textual import events
 from textual.binding import Binding, BindingType
@@ -109,7 +110,6 @@ class ServoSlider(Widget, can_focus=True):
         & > .slider--locked { color: $error; text-style: bold; }
         &:focus { background: $boost; }
         &.-locked > .slider--track { color: $foreground-disabled; }
-        &.-pending > .slider--value { text-style: italic; }
         &:ansi {
             & > .slider--track { color: ansi_bright_black; }
             & > .slider--command { color: ansi_bright_white; }
@@ -242,18 +242,17 @@ class ServoSlider(Widget, can_focus=True):
     def watch_locked(self, locked: bool) -> None:
         self.set_class(locked, "-locked")
 
-    def _update_pending(self) -> None:
-        self.set_class(
-            self.value is not None and self.value != self.acknowledged,
-            "-pending",
-        )
-
-    def watch_value(self) -> None:
-        self._update_pending()
+    @property
+    def pending(self) -> bool:
+        """The commanded value is not (yet) what the board echoed: drawn in italics."""
+        return self.value is not None and self.value != self.acknowledged
 
     def watch_acknowledged(self, old: int | None, new: int | None) -> None:
-        self._update_pending()
         self._refresh_marks(old, new)
+        # The number's italics follow the echo. Drawn in `render`, not by a CSS class:
+        # a class change restyles the widget, twice per key (sent, then echoed).
+        if self.size.width:
+            self.refresh(Region(self.size.width - _SUFFIX, 0, _SUFFIX, 1))
 
     def watch_readback(self, old: int | None, new: int | None) -> None:
         self._refresh_marks(old, new)
@@ -326,7 +325,8 @@ class ServoSlider(Widget, can_focus=True):
         # draws a run that starts with a space without it (the number would touch the track).
         number = value.lstrip(" ")
         text.append(value[: len(value) - len(number)])
-        text.append(number, style("slider--value"))
+        value_style = style("slider--value")
+        text.append(number, value_style + Style(italic=True) if self.pending else value_style)
         text.append(" ")
         text.append("LOCKED" if self.locked else "      ", style("slider--locked"))
         return text
