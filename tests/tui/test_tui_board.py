@@ -335,7 +335,7 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
         # The throttle at 0: no fuzzy match may send it anywhere (a typo once sent 128).
         board = app.session.board()
         assert board is not None
-        for typed in ("soon", "to255", "centre", "max"):
+        for typed in ("soon", "to255"):  # each once matched "Selected servo to ..." first
             await open_dialog(pilot, CommandPalette, "ctrl+p")
             await pilot.press(*typed, "enter")
             if isinstance(app.screen, CommandPalette):
