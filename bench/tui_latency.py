@@ -11,8 +11,11 @@ each byte the console writes is stamped as it comes out of the pty.
 - key -> wire: a right/left arrow written to the console's terminal, to the
   first byte of the servo frame it causes (armed, autopilot, polling at the
   console's default rate, so a press may wait behind a poll on the wire).
-  The console's share is the part before the console handed the frame to its
-  port (the capture file's "tx" stamp); the rest is the pty and the wire.
+  The console's share is the part up to the capture file's "tx" stamp, which the
+  client takes just after write() returned; the rest is the pty and the wire.
+  Since the board's own stamp is taken as the first byte arrives (during that
+  write), a share at or a little over 100 % means the pty and the wire add
+  nothing measurable: the time is the console's.
 - CPU: user + system time of the console process over each phase, as a share
   of one core (/proc/PID/stat, Linux).
 - terminal bytes/s: everything the console writes to its terminal, per phase;
