@@ -114,6 +114,7 @@ class BoardClient:
             self._closed = True
             started = self._started
             armed = self._core.arm is ArmState.ARMED
+            self._core.set_polling(False, self._clock())  # the failsafe is the last word
             if armed:
                 self._core.stop(
                     self._clock(),

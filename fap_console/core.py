@@ -424,6 +424,10 @@ class ClientCore:
         self._changed()
 
     def set_polling(self, on: bool, now: float) -> None:
+        if not on:
+            # A poll queued but not yet sent is stale once polling is off; after a
+            # failsafe on close it would be the last frame on the wire.
+            self.sched.polls.clear()
         if on != self.polling:
             self.polling = on
             self._next_poll = now
