@@ -410,6 +410,7 @@ class ConsoleApp(App[None]):
         self.note(f"switched to {session.label}")
         self.client.start()
         self._note_capture()
+        self.refresh_from_client()  # the badges are the new port's at once, not the old's
 
         def close_old() -> None:
             # Closing may wait for a failsafe echo: never on the UI thread.
