@@ -30,11 +30,6 @@ def clock_time(t: float, *, millis: bool = True) -> str:
     return time.strftime("%H:%M:%S", time.localtime(whole)) + f".{ms:03d}"
 
 
-def hex_bytes(data: bytes) -> str:
-    """`00 80 AA`: how the traffic pane shows bytes."""
-    return data.hex(" ").upper()
-
-
 def value_text(value: int | None) -> str:
     """A servo value as the panes show it, `---` when unknown."""
     return "---" if value is None else f"{value:3d}"

@@ -9,7 +9,8 @@ from rich.text import Text
 from textual.widgets import RichLog
 
 from ...events import ClientEvent, Traffic
-from ..format import clock_time, describe_frame, hex_bytes
+from ...protocol.words import frame_hex
+from ..format import clock_time, describe_frame
 
 MAX_LINES = 1000
 """Lines kept, whether the pane is open or not (the capture file keeps everything)."""
@@ -22,7 +23,7 @@ def traffic_line(event: Traffic) -> Text:
     text = Text(no_wrap=True, overflow="ellipsis", end="")
     text.append(clock_time(event.t) + " ", "dim")
     text.append("TX " if event.dir == "tx" else "RX ", "bold " + _DIR_COLOUR[event.dir])
-    text.append(f"{hex_bytes(event.data):<15} ")
+    text.append(f"{frame_hex(event.data):<15} ")
     meaning = describe_frame(event.frame)
     if meaning:
         text.append(meaning, "italic")
