@@ -366,6 +366,8 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     # The status line had room only for the end of the path: say it whole once the screen is gone.
     for path in app.capture_paths:
         print(f"capture: {path}", file=sys.stderr)
+    for failure in app.capture_failures:
+        print(f"{PROG}: {failure}", file=sys.stderr)
     return app.return_code or 0
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import atexit
 import concurrent.futures
 import contextlib
+import dataclasses
 import os
 import signal
 import threading
@@ -22,7 +23,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Literal
 
-from .capture import CaptureWriter, default_capture_path
+from .capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
 from .config import ConsoleConfig
 from .core import ClientCore, parse_raw
 from .errors import FapError, LinkDown, RequestTimeout
@@ -80,23 +81,28 @@ class BoardClient:
         else:
             self._capture_path = Path(record)
         self._capture: CaptureWriter | None = None
-        self._capture_failed_reported = False
+        self._capture_failure: CaptureFailure | None = None
+        """Why the capture could not be made or stopped (reported once, as it happens)."""
         self._link = Link(port, _Handler(self), baud=config.baud, reconnect=reconnect)
         self._started = False
         self._closed = False
 
     # -- life cycle ---------------------------------------------------------------
     def start(self) -> None:
-        """Open the capture file and start the link thread; link trouble never raises here.
+        """Open the capture file and start the link thread; nothing here raises.
 
-        Raises CaptureError (one line) if the capture file cannot be written.
+        A capture file that cannot be made leaves capture off: `capture_failure`
+        says why, and so does a CONSOLE problem event (the board is still driven).
         """
         with self._lock:
             if self._started:
                 return
             if self._capture_path is not None:
-                # Lazy: a run whose port never opens leaves no empty file behind.
-                self._capture = CaptureWriter(self._capture_path, lazy=True)
+                try:
+                    # Lazy: a run whose port never opens leaves no empty file behind.
+                    self._capture = CaptureWriter(self._capture_path, lazy=True)
+                except CaptureUnwritable as e:
+                    self._capture_failed(e.failure, self._wall())
             self._started = True
         _live_clients.add(self)
         self._link.start()
@@ -140,7 +146,8 @@ class BoardClient:
                 self._wall(),
             )
             if self._capture is not None:
-                self._capture.close()
+                self._capture.close(self._wall())
+                self._check_capture(self._wall())
             self._changed()
             outcome = self._core.failsafe_outcome if armed else None
         _live_clients.discard(self)
@@ -156,6 +163,17 @@ class BoardClient:
     @property
     def capture_path(self) -> Path | None:
         return self._capture_path
+
+    @property
+    def capture_failure(self) -> CaptureFailure | None:
+        """Why the capture file could not be made or stopped being written, if it did."""
+        with self._lock:
+            return self._capture_failure
+
+    @property
+    def capture_records(self) -> int:
+        """Records written to the capture file in full (0 with capture off)."""
+        return self._capture.records if self._capture is not None else 0
 
     # -- intents (any thread, non-blocking) ---------------------------------------
     def arm(self) -> None:
@@ -246,8 +264,13 @@ class BoardClient:
         with self._lock:
             snap = self._snap
             if snap is None or snap.seq != self._core.seq:
-                path = str(self._capture_path) if self._capture is not None else None
-                snap = self._snap = self._core.snapshot(self._clock(), path)
+                failure = self._capture_failure
+                made = self._capture is not None or failure is not None
+                path = str(self._capture_path) if made else None
+                snap = self._core.snapshot(self._clock(), path)
+                if failure is not None:
+                    snap = dataclasses.replace(snap, capture_failed=failure.reason)
+                self._snap = snap
             return snap
 
     def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
@@ -306,9 +329,17 @@ class BoardClient:
         if cap is None:
             return
         cap.write(wall, direction, data)
-        if cap.failed and not self._capture_failed_reported:
-            self._capture_failed_reported = True
-            self._emit(Problem(wall, ErrorKind.GENERAL, cap.failed))
+        self._check_capture(wall)
+
+    def _check_capture(self, wall: float) -> None:
+        cap = self._capture
+        if cap is not None and cap.failure is not None and self._capture_failure is None:
+            self._capture_failed(cap.failure, wall)
+
+    def _capture_failed(self, failure: CaptureFailure, wall: float) -> None:
+        """Once: a console problem (logged, counted), and the snapshot says so."""
+        self._capture_failure = failure
+        self._core.console_problem(wall, failure.message)
 
 
 class _Handler:

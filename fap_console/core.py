@@ -569,6 +569,11 @@ class ClientCore:
         wire = (len(out.data) + _reply_length(out.frame)) * 10 / baud
         return REPLY_MARGIN + WIRE_FACTOR * wire * (ahead + 1)
 
+    def console_problem(self, wall: float, message: str) -> None:
+        """The console's own trouble (its capture file), logged and counted as such."""
+        self._problem(wall, ErrorKind.CONSOLE, message)
+        self._changed()
+
     # -- observation --------------------------------------------------------------
     def snapshot(self, now: float, capture_path: str | None) -> Snapshot:
         servos = tuple(

@@ -50,6 +50,8 @@ class ErrorKind(StrEnum):
     DISCONNECT = "disconnect"
     REFUSED = "refused by console"
     """A servo intent the console itself did not send (disarmed)."""
+    CONSOLE = "console problem"
+    """The console's own trouble, not the board's: its capture file cannot be written."""
 
 
 @dataclass(frozen=True)
@@ -84,7 +86,8 @@ class Counters:
     errors: dict[ErrorKind, int] = field(default_factory=dict)
     """Events of each kind, never bytes: one per board error frame, timeout,
     corrupted reply, echo mismatch, unmatched (or late) reply, skipped-garbage
-    run, disconnect and refused intent. Kinds that never happened are absent."""
+    run, disconnect, refused intent and console problem. Kinds that never happened
+    are absent."""
     garbage_bytes: int = 0
     """Bytes in all the skipped-garbage runs (so a UI can say "3 runs (132 bytes)"), and
     also the bytes of corrupted replies (counted once, as CORRUPT_REPLY, not as GARBAGE)."""
@@ -129,3 +132,6 @@ class Snapshot:
     """True when the `readback` values are from before the board stopped answering
     (link NO RESPONSE) or the link went down: show them marked as old. False again
     with the next read-back. (Control is UNKNOWN in those states, too.)"""
+    capture_failed: str | None = None
+    """Why the capture file could not be made or stopped, in a few words ("no space
+    left"); None while it is fine or off. `capture_path` still names the file."""

@@ -255,7 +255,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         out.emit(
             {
                 "check": r.name,
-                "sent": r.sent.hex(),
+                "sent": r.sent.hex() if r.ran else None,  # a check not run sent nothing
                 "expected": r.expected,
                 "got": r.got,
                 "pass": r.passed,

@@ -36,6 +36,9 @@ class Output:
 
     stdout carries results only; notes (the capture path) go to stderr so
     `--json` output stays machine-readable.
+
+    A capture that failed is the console's trouble, not the board's: the final
+    object gets `"capture_error"` beside `"ok"`, which stays about the board.
     """
 
     def __init__(self, json_mode: bool, out: TextIO | None = None, err: TextIO | None = None):
@@ -48,9 +51,13 @@ class Output:
         adds "ok": false and "error" (the same line as on stderr) and prints it."""
         self.finished = False
         """The command's final object (see `result`) is out."""
+        self.capture_error: str | None = None
+        """Why the capture file could not be made or stopped (set when the client closes)."""
 
     def result(self, obj: dict[str, Any]) -> None:
         """The command's final JSON object (only with --json); at most one per run."""
+        if self.capture_error is not None:
+            obj = {**obj, "capture_error": self.capture_error}
         self.emit(obj)
         self.finished = True
 
@@ -168,7 +175,9 @@ def open_client(
     """A started BoardClient on the chosen port, closed (failsafe first if armed) on exit.
 
     Headless commands do not reconnect: a board that goes away fails the run
-    with a one-line reason instead of hanging it.
+    with a one-line reason instead of hanging it. Once it is closed, stderr says
+    where the capture is, or why there is none or only part of one (and so does
+    the final JSON object); a capture failure never changes the exit code.
     """
     from ..client import BoardClient
     from ..errors import PortError
@@ -188,12 +197,21 @@ def open_client(
         snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
         if snap.link is LinkState.DISCONNECTED:
             raise PortError(port_hint(port, snap.link_detail or f"could not open {port}"))
-        if client.capture_path is not None:
-            out.note(f"capture: {client.capture_path}")
         yield client
     finally:
         client.close()
         restore()
+        _capture_outcome(client, out)
+
+
+def _capture_outcome(client: BoardClient, out: Output) -> None:
+    """`capture: PATH` only for a file that was written in full and holds something."""
+    failure = client.capture_failure
+    if failure is not None:
+        out.capture_error = failure.message
+        out.note(f"fap-console: {failure.message}")
+    elif client.capture_path is not None and client.capture_records:
+        out.note(f"capture: {client.capture_path}")
 
 
 class Signals:

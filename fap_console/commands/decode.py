@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..capture import CaptureRecord, parse_record
+from ..capture import CaptureRecord, is_closing, parse_record
 from ..config import ConsoleConfig
 from ..core import REPLY_MARGIN
 from ..errors import CaptureError
@@ -33,6 +33,9 @@ from ..protocol import (
 from ..protocol import Event as FrameEvent
 from .common import CommandFailed, Output
 from .describe import describe, hexs
+
+ENDED_EARLY = "the run was killed, the disk filled up, or it is still being written"
+"""Why a capture has no closing record: the console writes one whenever it closes."""
 
 DEFAULT_GAP = 1.0
 """Seconds of silence worth a line: ten polls missed at the default 10 Hz."""
@@ -157,12 +160,20 @@ class Decoding:
         self.cut_off: int | None = None
         """Line number of a last line cut short (ignored, with a note)."""
         self.records = 0
+        self.last_line = 0
+        """Line number of the last record."""
+        self.closed = False
+        """The last record is a closing record: the console closed the capture itself."""
+        self.run_records = 0
+        """Records since the last closing record (one file may hold several runs)."""
+        self.not_recorded = 0
 
     def feed(self, item: CaptureRecord | BadLine) -> None:
         if isinstance(item, BadLine):
             self._bad(item)
             return
         self.records += 1
+        self.last_line = item.line
         if self.start is None:
             self.start = item.t
             self.out.line(
@@ -176,6 +187,11 @@ class Decoding:
             self.out.line(f"--- {silence:.3f} s of silence ---")
             self.out.emit({"kind": "gap", "t": self.last_t, "seconds": round(silence, 6)})
         self.last_t = item.t if self.last_t is None else max(self.last_t, item.t)
+        if is_closing(item):
+            self._closing(item)
+            return
+        self.closed = False
+        self.run_records += 1
         horizon = REPLY_WINDOW if item.dir == "rx" else GIVEN_UP
         self._give_up(lambda sent: item.t - sent.t > horizon)
         self.unshown[item.dir] += item.data
@@ -187,6 +203,19 @@ class Decoding:
         for event in events:
             self._show(item.t, item.dir, item.line, event)
 
+    def _closing(self, item: CaptureRecord) -> None:
+        """The console closed the capture: what is still unanswered got no reply before it."""
+        self._flush(item.t, item.line)
+        self._give_up(lambda sent: True, before_close=True)
+        said = item.extra.get("records")
+        text = f"--- capture closed (line {item.line})"
+        if isinstance(said, int) and not isinstance(said, bool) and said != self.run_records:
+            text += f": it says {said} records were written, this run has {self.run_records}"
+        self.out.line(text + " ---")
+        self.out.emit({"kind": "closed", "t": item.t, "line": item.line, "records": said})
+        self.closed = True
+        self.run_records = 0
+
     def _bad(self, item: BadLine) -> None:
         if self.records == 0 and self.bad == 0 and not (item.cut_off and item.looks_like_record):
             # The very first line is no capture record: say so once, not per line.
@@ -195,8 +224,9 @@ class Decoding:
             )
         if item.cut_off and item.looks_like_record:
             self.cut_off = item.number
+            self.closed = False
             self.out.line(
-                f"--- line {item.number}, the last, is cut off (the run was killed while "
+                f"--- line {item.number}, the last, is cut off (the capture ended while "
                 "writing it): ignored ---"
             )
             self.out.emit({"kind": "cut_off", "line": item.number, "error": item.why})
@@ -211,14 +241,16 @@ class Decoding:
             for event in decoder.flush():
                 self._show(t, direction, number, event)
 
-    def _give_up(self, which: Callable[[Sent], bool]) -> None:
+    def _give_up(self, which: Callable[[Sent], bool], before_close: bool = False) -> None:
         """Requests that will get no reply now: say so, oldest first."""
         while self.pending and which(self.pending[0]):
-            self._no_reply(self.pending.popleft())
+            self._no_reply(self.pending.popleft(), before_close)
 
-    def _no_reply(self, sent: Sent) -> None:
+    def _no_reply(self, sent: Sent, before_close: bool = False) -> None:
         self.unanswered += 1
         text = f"no reply to {self._words(sent.frame)} (line {sent.line})"
+        if before_close:
+            text += " before the capture closed"
         self.out.emit(
             {"kind": "no_reply", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
              "text": text}
@@ -278,10 +310,36 @@ class Decoding:
             f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(data):<15} {text}{suffix}"
         )
 
+    def _not_recorded(self, sent: Sent) -> None:
+        """A request near the end of a capture that ended early: its reply may have come."""
+        self.not_recorded += 1
+        text = (
+            f"reply not recorded: the capture ends here ({self._words(sent.frame)}, "
+            f"line {sent.line})"
+        )
+        self.out.emit(
+            {"kind": "not_recorded", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
+             "text": text}
+        )  # fmt: skip
+        self.out.line(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
+
+    def _ended_early(self) -> None:
+        where = f"after line {self.last_line}" if self.last_line else "with no record at all"
+        text = f"the capture ends early, {where}: no closing record ({ENDED_EARLY})"
+        self.out.line(f"--- {text} ---")
+        self.out.emit({"kind": "ended_early", "t": self.last_t, "line": self.last_line,
+                       "text": text})  # fmt: skip
+
     def finish(self) -> None:
         if self.last_t is not None:
             self._flush(self.last_t, 0)
-        self._give_up(lambda sent: True)
+        if self.closed:
+            self._give_up(lambda sent: True)
+        else:
+            # Nothing after the last recorded byte is known: not "no reply".
+            while self.pending:
+                self._not_recorded(self.pending.popleft())
+            self._ended_early()
         duration = (self.last_t - self.start) if self.start is not None and self.last_t else 0.0
         summary = {
             "kind": "summary",
@@ -294,6 +352,8 @@ class Decoding:
             "unmatched_replies": self.unmatched,
             "bad_lines": self.bad,
             "cut_off_line": self.cut_off,
+            "closed": self.closed,
+            "not_recorded": self.not_recorded,
         }
         if self.bad:
             self.out.partial = summary
@@ -306,6 +366,7 @@ class Decoding:
             f"replies to no request: {self.unmatched}; skipped bytes: tx {self.garbage['tx']}, "
             f"rx {self.garbage['rx']}; gaps over {self.gap:g} s: {self.gaps}; "
             f"bad lines: {self.bad}"
+            + ("" if self.closed else f"; ENDED EARLY, replies not recorded: {self.not_recorded}")
         )
 
 

@@ -37,6 +37,12 @@ def _reason(error: RequestTimeout) -> str:
     return "; ".join(part for part in str(error).split("; ") if "effect" not in part)
 
 
+def _mark_sent(client: Any, record: dict[str, Any], frame: Request) -> None:
+    """`"sent"` is the frame once bytes went out (a lost link may have sent none)."""
+    if client.snapshot().counters.tx_bytes:
+        record["sent"] = frame.encode().hex()
+
+
 def _refused(reply: ErrorReply, what: str) -> CommandFailed:
     hint = " (the safety pilot has control)" if reply.code == 0xFE else ""
     return CommandFailed(f"{what}: the board answered {reply.label}{hint}")
@@ -60,7 +66,8 @@ def _write(
         "names": [config.servos[s - 1].name for s in servos],
         "values": values,
         "angles": [angle(config, s, v) for s, v in zip(servos, values, strict=True)],
-        "sent": frame.encode().hex(),
+        # Set once bytes are on the wire: a port that never opened sent nothing.
+        "sent": None,
         "reply": None,
         "rtt_ms": None,
     }
@@ -69,6 +76,7 @@ def _write(
         try:
             reply = client.request(frame)
         except RequestTimeout as e:
+            _mark_sent(client, record, frame)
             # No echo is not "not done": the command may have reached the board
             # and only its echo been lost or garbled on the way back.
             raise CommandFailed(
@@ -76,9 +84,11 @@ def _write(
                 f"check with: fap-console read --port {shlex.quote(port)}"
             ) from None
         except EchoMismatch as e:
+            _mark_sent(client, record, frame)
             if isinstance(e.received, Reply):
                 record["reply"] = e.received.encode().hex()
             raise CommandFailed(f"set {what}: {mismatch_text(e)}") from None
+        _mark_sent(client, record, frame)
         record.update(reply=reply.encode().hex(), rtt_ms=_rtt_ms(client))
         if isinstance(reply, ErrorReply):
             record["code"] = reply.code

@@ -224,9 +224,20 @@ class ConsoleApp(App[None]):
 
     @property
     def capture_paths(self) -> list[Path]:
-        """Every capture file this console wrote (one per port used), oldest first."""
-        paths = dict.fromkeys(s.client.capture_path for s in self._sessions)
-        return [p for p in paths if p is not None and p.exists()]
+        """Every capture file this console wrote in full (one per port used), oldest first:
+        never one that failed or holds nothing (see `capture_failures`)."""
+        written = (
+            s.client.capture_path
+            for s in self._sessions
+            if s.client.capture_failure is None and s.client.capture_records
+        )
+        return [p for p in dict.fromkeys(written) if p is not None and p.exists()]
+
+    @property
+    def capture_failures(self) -> list[str]:
+        """Why each capture that could not be made or stopped did (one line each)."""
+        failures = (s.client.capture_failure for s in self._sessions)
+        return list(dict.fromkeys(f.message for f in failures if f is not None))
 
     @property
     def capture_path(self) -> Path | None:
@@ -237,7 +248,7 @@ class ConsoleApp(App[None]):
 
     def _note_capture(self) -> None:
         path = self.client.capture_path
-        if path is not None:
+        if path is not None and self.client.capture_failure is None:
             self.note(f"capture: {path}")
 
     def note(self, message: str) -> None:

@@ -64,12 +64,15 @@ def test_a_write_without_its_echo_says_it_may_still_have_taken_effect(
     assert line.count("effect") == 1  # said once, whatever the client's own text says
 
 
-def test_an_unwritable_capture_file_is_one_line(cli, tmp_path: Path) -> None:
+def test_an_unwritable_capture_file_is_one_line_and_the_board_is_still_read(
+    cli, tmp_path: Path
+) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     run = cli("read", "--port", FAST, "--record", str(blocker / "capture.jsonl"))
-    assert run.code == 1
-    assert "cannot write capture file" in run.error_line()
+    assert run.code == 0  # the exit code is about the board; the capture is said on stderr
+    assert "capture off: cannot create capture file" in run.error_line()
+    assert "rudder    0      20.0°" in run.out
 
 
 def test_debug_adds_the_traceback(cli) -> None:

@@ -16,12 +16,15 @@ from fap_console.cli import main
 T0 = 1_700_000_000.0
 
 
-def capture(path: Path, records: list[tuple[float, str, str]]) -> Path:
+def capture(path: Path, records: list[tuple[float, str, str]], closed: bool = True) -> Path:
+    """A capture of `records`, closed as the console closes one (its closing record last)."""
     writer = CaptureWriter(path)
     for t, direction, hexdata in records:
         writer.write(T0 + t, direction, bytes.fromhex(hexdata))  # type: ignore[arg-type]
-    writer.close()
-    path.touch()  # the writer creates the file with its first record; keep empty captures
+    if closed:
+        writer.close(T0 + max((t for t, _, _ in records), default=0.0))
+    else:
+        writer._close_locked()  # as a killed run leaves it: no closing record
     return path
 
 
@@ -101,7 +104,7 @@ def test_a_smaller_gap_threshold_finds_more_silences(
 def test_bad_lines_are_reported_with_their_numbers_and_fail_the_run(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    path = capture(tmp_path / "c.jsonl", SESSION[:3])
+    path = capture(tmp_path / "c.jsonl", SESSION[:3], closed=False)
     with path.open("a") as f:
         f.write('{"t": 1, "dir": "up", "hex": "00"}\n')
         f.write("[1, 2]\n")

@@ -115,8 +115,12 @@ def test_a_lazy_writer_creates_the_file_with_its_first_record(tmp_path: Path) ->
     w.close()
     CaptureWriter(tmp_path / "never.jsonl", lazy=True).close()
     assert not (tmp_path / "never.jsonl").exists()
-    CaptureWriter(tmp_path / "eager.jsonl").close()
-    assert (tmp_path / "eager.jsonl").read_text() == ""  # not lazy: made at once
+    CaptureWriter(tmp_path / "eager.jsonl").close(5.0)
+    # Not lazy: made at once, and closed cleanly with nothing in it.
+    assert [json.loads(line) for line in (tmp_path / "eager.jsonl").read_text().splitlines()] == [
+        {"t": 5.0, "dir": "rx", "hex": "", "end": "closed", "records": 0}
+    ]
+    assert list(read_capture(tmp_path / "eager.jsonl")) == []
 
 
 def test_a_directory_is_not_a_capture_file(tmp_path: Path) -> None:

@@ -35,6 +35,7 @@ SHORT_NAMES = {
     ErrorKind.UNMATCHED: "unmatched",
     ErrorKind.GARBAGE: "garbage",
     ErrorKind.REFUSED: "refused",
+    ErrorKind.CONSOLE: "console",
 }
 """Shorter names for the title when the full ones do not fit (80 columns, traffic open)."""
 

@@ -25,6 +25,8 @@ class StatusFields:
     volatile: str
     steady: str
     capture: str
+    capture_failed: bool = False
+    """The capture could not be made or stopped: said first, so no width hides it."""
 
 
 def status_fields(snapshot: Snapshot) -> StatusFields:
@@ -46,7 +48,10 @@ def status_fields(snapshot: Snapshot) -> StatusFields:
     home = os.path.expanduser("~")
     if capture.startswith(home + os.sep):
         capture = "~" + capture[len(home) :]
-    return StatusFields(volatile, f"{poll} │ {writes}", capture)
+    steady = f"{poll} │ {writes}"
+    if snapshot.capture_failed:
+        return StatusFields(volatile, steady, f"FAILED: {snapshot.capture_failed}", True)
+    return StatusFields(volatile, steady, capture)
 
 
 class StatusLine(Widget):
@@ -82,6 +87,8 @@ class StatusLine(Widget):
     def _line(self, fields: StatusFields | None) -> str:
         if fields is None:
             return ""
+        if fields.capture_failed:
+            return f" capture {fields.capture} │ {fields.volatile} │ {fields.steady}"
         head = f" {fields.volatile} │ {fields.steady} │ capture "
         room = self.size.width - len(head)
         capture = fields.capture
@@ -95,4 +102,7 @@ class StatusLine(Widget):
             self.refresh(Region(span[0], 0, span[1] - span[0], 1))
 
     def render(self) -> Text:
-        return Text(self._line(self.fields), no_wrap=True, overflow="crop", end="")
+        text = Text(self._line(self.fields), no_wrap=True, overflow="crop", end="")
+        if self.fields is not None and self.fields.capture_failed:
+            text.stylize("bold red", 1, len(" capture ") + len(self.fields.capture))
+        return text
