@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -16,6 +20,7 @@ from fap_console.capture import (
     encode_record,
     parse_record,
     read_capture,
+    state_dir,
 )
 from fap_console.errors import CaptureError
 
@@ -104,6 +109,49 @@ def test_default_place_is_under_xdg_state_home(_isolated_state_dir: Path) -> Non
 def test_relative_xdg_state_home_is_ignored(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_STATE_HOME", "relative/dir")
     assert captures_dir() == Path.home() / ".local" / "state" / "fap-console" / "captures"
+
+
+def _state_dir_in_a_fresh_process(env: dict[str, str]) -> Path:
+    """`state_dir()` as a new console process with `env` sees it (nothing cached)."""
+    code = "from fap_console.capture import state_dir; print(state_dir())"
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    return Path(done.stdout.strip())
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="XDG is the Linux convention")
+def test_xdg_state_home_is_honoured(tmp_path: Path) -> None:
+    env = {**os.environ, "XDG_STATE_HOME": str(tmp_path / "state")}
+    assert _state_dir_in_a_fresh_process(env) == tmp_path / "state" / "fap-console"
+
+
+@pytest.mark.skipif(os.name != "posix", reason="HOME is the POSIX convention")
+@pytest.mark.parametrize("home", ["", "relative/home"])
+def test_an_empty_or_relative_home_counts_as_unset(home: str) -> None:
+    import pwd
+
+    env = {k: v for k, v in os.environ.items() if not k.startswith("XDG_")}
+    env["HOME"] = home
+    got = _state_dir_in_a_fresh_process(env)
+    assert not str(got).startswith("/.local")  # what HOME="" gave before
+    assert got.is_absolute()
+    real_home = Path(pwd.getpwuid(os.getuid()).pw_dir)
+    assert got.parts[-1] == "fap-console" and got.is_relative_to(real_home)
+
+
+def test_no_home_at_all_falls_back_to_a_private_temporary_directory(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import platformdirs
+
+    def no_home(*args: object, **kwargs: object) -> str:
+        raise RuntimeError("could not determine the home directory")  # as platformdirs says
+
+    monkeypatch.setattr(platformdirs, "user_state_dir", no_home)
+    got = state_dir()
+    assert got.parent == Path(tempfile.gettempdir()) and got.name.startswith("fap-console-")
 
 
 def test_a_lazy_writer_creates_the_file_with_its_first_record(tmp_path: Path) -> None:
