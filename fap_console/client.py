@@ -97,15 +97,28 @@ class BoardClient:
         with self._lock:
             if self._started:
                 return
-            if self._capture_path is not None:
-                try:
-                    # Lazy: a run whose port never opens leaves no empty file behind.
-                    self._capture = CaptureWriter(self._capture_path, lazy=True)
-                except CaptureUnwritable as e:
-                    self._capture_failed(e.failure, self._wall())
+            self.open_capture()
             self._started = True
         _live_clients.add(self)
         self._link.start()
+
+    def open_capture(self) -> None:
+        """Make the capture file's directory and check it (`start` does it too); idempotent.
+
+        A view calls it before `start` to name the capture before the link's first
+        event. Never raises: see `start`.
+        """
+        with self._lock:
+            made = self._capture is not None or self._capture_failure is not None
+            if self._capture_path is None or made:
+                return
+            try:
+                # Lazy: a run whose port never opens leaves no empty file behind.
+                self._capture = CaptureWriter(self._capture_path, lazy=True)
+            except CaptureUnwritable as e:
+                self._capture_failed(e.failure, self._wall())
+            self._snap = None  # the capture path is part of it
+            self._changed()
 
     def close(self) -> str | None:
         """Failsafe first if armed (bounded wait for it to go out), then close; idempotent.

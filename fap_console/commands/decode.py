@@ -330,7 +330,22 @@ class Decoding:
         self.out.emit({"kind": "ended_early", "t": self.last_t, "line": self.last_line,
                        "text": text})  # fmt: skip
 
+    def _cut_frames(self, t: float) -> None:
+        """Bytes of a frame the capture ended in the middle of: not garbage, just cut."""
+        for direction, data in self.unshown.items():
+            if not data:
+                continue
+            text = f"the capture ends mid-frame: {hexs(bytes(data))} (the rest was not recorded)"
+            self.out.emit({"kind": "cut_frame", "t": t, "line": self.last_line, "dir": direction,
+                           "hex": data.hex(), "text": text})  # fmt: skip
+            self.out.line(f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(bytes(data)):<15} "
+                          f"{text}")  # fmt: skip
+            data.clear()
+            self.decoders[direction] = ReplyDecoder() if direction == "rx" else RequestDecoder()
+
     def finish(self) -> None:
+        if self.last_t is not None and not self.closed:
+            self._cut_frames(self.last_t)
         if self.last_t is not None:
             self._flush(self.last_t, 0)
         if self.closed:

@@ -14,6 +14,7 @@ from typing import Any
 from ..config import ConsoleConfig
 from ..errors import EchoMismatch, FapError, LinkDown, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
+from ..state import ErrorKind
 from .common import (
     SIGNALS,
     CommandFailed,
@@ -266,7 +267,10 @@ def _report(
     baud, how = wire_baud(port, config)
     limit = wire_limit(baud, config.window)
     suspicious = too_fast(rate, limit)
-    errors = {str(kind): n for kind, n in snap.counters.errors.items() if n}
+    # The link's errors; a capture failure is the console's, said as capture_error.
+    errors = {
+        str(kind): n for kind, n in snap.counters.errors.items() if n and kind != ErrorKind.CONSOLE
+    }
     rtt = snap.rtt
     ok = tally.verified == total and ended is None and failsafe.ok and not suspicious
     summary = {

@@ -154,8 +154,8 @@ class ConsoleApp(App[None]):
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
         self._catch_exit_signals()
-        self.client.start()
         self._note_capture()
+        self.client.start()
         self.refresh_from_client()
         self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
         if self._spark_hz > 0:
@@ -247,6 +247,8 @@ class ConsoleApp(App[None]):
         return paths[-1] if paths else None
 
     def _note_capture(self) -> None:
+        """Name the capture (or say why there is none) before the link's first event."""
+        self.client.open_capture()
         path = self.client.capture_path
         if path is not None and self.client.capture_failure is None:
             self.note(f"capture: {path}")
@@ -419,8 +421,8 @@ class ConsoleApp(App[None]):
         self._errorlog.aliases = session.aliases
         self._trafficpane.reset()
         self.note(f"switched to {session.label}")
-        self.client.start()
         self._note_capture()
+        self.client.start()
         self.refresh_from_client()  # the badges are the new port's at once, not the old's
 
         def close_old() -> None:

@@ -121,8 +121,10 @@ class ModeBar(Vertical):
 
     def on_resize(self, event: events.Resize) -> None:
         # The timeline shows as many changes as fit. After the refresh: a change of
-        # height made in this layout pass would not be laid out (textual 8.2.8).
-        self.call_after_refresh(self.show, self._snapshot)
+        # height made in this layout pass would not be laid out (textual 8.2.8). The
+        # snapshot is the latest at that time, not this one: a state shown meanwhile
+        # (CONNECTED just after startup) must not be overwritten by an older one.
+        self.call_after_refresh(lambda: self.show(self._snapshot))
 
     def show(self, snapshot: Snapshot) -> None:
         """Mirror link, control and arming; repaints only the parts that changed."""
