@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -275,3 +276,123 @@ def test_any_capture_decodes_and_every_byte_is_shown_once(
     for direction in ("tx", "rx"):
         got = "".join(r["hex"] for r in shown if r.get("dir") == direction)
         assert got == "".join(h for _, d, h in timed if d == direction)
+
+
+def test_a_capture_without_its_closing_record_ended_early_and_claims_no_missing_reply(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    records = [
+        (0.000, "tx", "0080aa"),  # answered
+        (0.006, "rx", "0080aa"),
+        (0.010, "tx", "0401aa"),  # the last request: what came back was never recorded
+    ]
+    path = capture(tmp_path / "early.jsonl", records, closed=False)
+    code, out, err = run(["decode", "--json", str(path)], capsys)
+    assert (code, err) == (0, "")
+    shown = [json.loads(line) for line in out.splitlines()]
+    assert [r["kind"] for r in shown][-3:] == ["not_recorded", "ended_early", "summary"]
+    assert shown[-3]["line"] == 3 and shown[-3]["request"] == "0401aa"
+    summary = shown[-1]
+    assert (summary["closed"], summary["no_reply"], summary["not_recorded"]) == (False, 0, 1)
+    text = run(["decode", str(path)], capsys)[1]
+    assert "no reply to" not in text
+    assert "reply not recorded: the capture ends here (read servo 2 (elevator), line 3)" in text
+    assert (
+        "--- the capture ends early, after line 3: no closing record (the run was killed, "
+        "the disk filled up, or it is still being written) ---"
+    ) in text
+    assert "ENDED EARLY, replies not recorded: 1" in text.splitlines()[-1]
+
+
+def test_the_same_requests_in_a_closed_capture_got_no_reply(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = capture(tmp_path / "closed.jsonl", [(0.000, "tx", "0401aa")])
+    code, out, _ = run(["decode", "--json", str(path)], capsys)
+    assert code == 0
+    shown = [json.loads(line) for line in out.splitlines()]
+    assert [r["kind"] for r in shown] == ["frame", "no_reply", "closed", "summary"]
+    text = "no reply to read servo 2 (elevator) (line 1) before the capture closed"
+    assert shown[1]["text"] == text
+    assert shown[2] == {"kind": "closed", "t": T0, "line": 2, "records": 1}
+    assert (shown[-1]["closed"], shown[-1]["no_reply"], shown[-1]["not_recorded"]) == (True, 1, 0)
+
+
+def test_an_empty_capture_ended_before_its_first_record(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "empty.jsonl"
+    path.touch()  # what disk full from the start leaves
+    code, out, err = run(["decode", str(path)], capsys)
+    assert (code, err) == (0, "")
+    assert "the capture ends early, with no record at all: no closing record" in out
+
+
+def test_a_reply_the_capture_ends_in_the_middle_of_is_cut_not_garbage(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = capture(tmp_path / "cut.jsonl", [(0.0, "tx", "0080aa"), (0.004, "rx", "00")], False)
+    code, out, _ = run(["decode", "--json", str(path)], capsys)
+    shown = [json.loads(line) for line in out.splitlines()]
+    assert [r["kind"] for r in shown] == ["frame", "cut_frame", "not_recorded", "ended_early",
+                                          "summary"]  # fmt: skip
+    assert (shown[1]["dir"], shown[1]["hex"]) == ("rx", "00")
+    assert shown[-1]["skipped_bytes"] == {"tx": 0, "rx": 0}
+
+
+def test_runs_appended_to_one_file_are_closed_one_by_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # --record FILE twice: the first run's unanswered request is not matched with the
+    # second run's reply, and the file as a whole ended cleanly.
+    path = capture(tmp_path / "two.jsonl", [(0.0, "tx", "0401aa")])
+    second = CaptureWriter(path)
+    second.write(T0 + 0.5, "tx", bytes.fromhex("0402aa"))
+    second.write(T0 + 0.506, "rx", bytes.fromhex("0409aa"))
+    second.close(T0 + 0.51)
+    code, out, _ = run(["decode", "--json", str(path)], capsys)
+    assert code == 0
+    shown = [json.loads(line) for line in out.splitlines()]
+    assert [r["kind"] for r in shown if r["kind"] in ("no_reply", "closed")] == [
+        "no_reply", "closed", "closed"
+    ]  # fmt: skip
+    replies = [r for r in shown if r.get("dir") == "rx"]
+    assert replies[0]["answers_line"] == 3 and shown[-1]["closed"] is True
+
+
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture], max_examples=60)
+@given(chunks, st.data())
+def test_a_capture_cut_anywhere_never_claims_a_reply_missing_after_its_end(
+    tmp_path_factory: pytest.TempPathFactory,
+    capsys: pytest.CaptureFixture[str],
+    records: list[tuple[float, str, bytes]],
+    data: st.DataObject,
+) -> None:
+    """Whatever is cut off (disk full, kill -9), what the shorter file calls unanswered
+    the whole file does too: the cut only turns answers into "not recorded"."""
+    t, timed = 0.0, []
+    for dt, direction, chunk in records:
+        t += dt
+        timed.append((t, direction, chunk.hex()))
+    keep = data.draw(st.integers(0, len(timed)))
+    folder = tmp_path_factory.mktemp("cap")
+    whole = capture(folder / "whole.jsonl", timed)
+    cut = capture(folder / "cut.jsonl", timed[:keep], closed=False)
+
+    def decoded(path: Path) -> list[dict[str, Any]]:
+        capsys.readouterr()
+        code, out, err = run(["decode", "--json", str(path)], capsys)
+        assert (code, err) == (0, "")
+        return [json.loads(line) for line in out.splitlines()]
+
+    full, short = decoded(whole), decoded(cut)
+    unanswered = {r["line"] for r in full if r["kind"] == "no_reply"}
+    assert {r["line"] for r in short if r["kind"] == "no_reply"} <= unanswered
+    last = max((t for t, _, _ in timed[:keep]), default=0.0)
+    for r in short:
+        if r["kind"] == "not_recorded":
+            assert T0 + last - r["t"] <= 1.0  # only requests from the capture's last moments
+    for direction in ("tx", "rx"):  # every recorded byte shown once, cut frames too
+        got = "".join(r["hex"] for r in short if r.get("dir") == direction)
+        assert got == "".join(h for _, d, h in timed[:keep] if d == direction)
+    assert short[-1]["closed"] is False and full[-1]["closed"] is True

@@ -49,6 +49,32 @@ def test_send_json_without_an_answer_still_says_what_was_sent(cli) -> None:
     )
 
 
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["send", "--port", "/dev/ttyFAP-does-not-exist", "2", "9"],
+        ["fast-write", "--port", "socket://127.0.0.1:1", "1", "2", "3"],
+    ],
+    ids=["no such device", "connection refused"],
+)
+def test_a_command_whose_port_never_opened_sent_nothing(cli, argv: list[str]) -> None:
+    run = cli(argv[0], "--json", "--no-record", *argv[1:])
+    assert run.code == 1
+    (record,) = [json.loads(line) for line in run.out.splitlines()]
+    assert (record["sent"], record["reply"], record["ok"]) == (None, None, False)
+
+
+def test_checks_that_were_not_run_sent_nothing(cli) -> None:
+    run = cli("check", "--json", "--no-record", "--port", "fapemu://?baud=0&drop=all")
+    assert run.code == 1
+    lines = [json.loads(line) for line in run.out.splitlines()[:-1]]
+    ran = [line for line in lines if line["ran"]]
+    not_run = [line for line in lines if not line["ran"]]
+    assert ran and not_run  # it gives up after a few timeouts in a row
+    assert all(isinstance(line["sent"], str) for line in ran)
+    assert all(line["sent"] is None for line in not_run)
+
+
 def test_a_sweep_that_stops_early_prints_its_summary(cli) -> None:
     run = cli("sweep", "--json", "--no-record", "--port", "fapemu://?baud=0&mode=manual",
               "--servo", "2")  # fmt: skip

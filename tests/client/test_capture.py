@@ -195,3 +195,68 @@ def test_a_run_that_never_opens_its_port_leaves_no_capture(
     assert client.capture_path is not None
     assert not client.capture_path.exists()
     assert list(captures_dir().glob("*")) == []
+
+
+def test_a_write_to_a_full_disk_stops_the_capture_without_raising() -> None:
+    w = CaptureWriter("/dev/full", lazy=True)  # ENOSPC on every write, even for root
+    w.write(1.0, "tx", b"\x00\x80\xaa")
+    w.write(2.0, "rx", b"\x00\x80\xaa")  # ignored: the capture has stopped
+    w.close()
+    assert w.records == 0 and w.failure is not None
+    assert w.failure.reason == "no space left"
+    assert w.failure.message == (
+        "capture failed: cannot write /dev/full: No space left on device; nothing was recorded"
+    )
+
+
+def test_a_path_under_a_regular_file_is_not_a_directory(tmp_path: Path) -> None:
+    from fap_console.capture import CaptureUnwritable
+
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    for path in (blocker / "c.jsonl", blocker / "sub" / "c.jsonl"):  # EEXIST, ENOTDIR
+        with pytest.raises(CaptureUnwritable) as e:
+            CaptureWriter(path, lazy=True)
+        assert e.value.failure.reason == "not a directory"
+        assert str(e.value).startswith(f"capture off: cannot create capture file {path}: ")
+
+
+def test_a_clean_close_ends_the_file_with_a_closing_record_old_readers_skip(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "c.jsonl"
+    w = CaptureWriter(path, lazy=True)
+    w.write(1.0, "tx", b"\x00\x80\xaa")
+    w.write(1.006, "rx", b"\x00\x80\xaa")
+    w.close(2.0)
+    w.close(3.0)  # idempotent: one closing record
+    last = path.read_text().splitlines()[-1]
+    assert json.loads(last) == {"t": 2.0, "dir": "rx", "hex": "", "end": "closed", "records": 2}
+    # A reader of the plain record format takes it as zero bytes received.
+    old = parse_record(last)
+    assert (old.dir, old.data) == ("rx", b"")
+    assert [r.data for r in read_capture(path)] == [b"\x00\x80\xaa", b"\x00\x80\xaa"]
+
+
+def test_a_client_whose_capture_fails_counts_a_console_problem_not_a_board_error() -> None:
+    from fap_console.client import BoardClient
+    from fap_console.config import ConsoleConfig
+    from fap_console.events import Problem
+    from fap_console.protocol import ReadIn
+    from fap_console.state import ErrorKind
+
+    client = BoardClient(
+        "fapemu://?baud=0", ConsoleConfig(poll_hz=0), record="/dev/full", reconnect=False
+    )
+    client.start()
+    try:
+        assert client.request(ReadIn(0)).encode() == b"\x04\x00\xaa"  # the board still answers
+        snap = client.wait_for(lambda s: s.capture_failed is not None, 5)
+    finally:
+        client.close()
+    assert snap.capture_failed == "no space left" and snap.capture_path == "/dev/full"
+    assert snap.counters.errors == {ErrorKind.CONSOLE: 1}
+    problems = [e for e in client.events_since(0)[1] if isinstance(e, Problem)]
+    kinds = [p.kind for p in problems]  # (closing the port adds a disconnect)
+    assert kinds.count(ErrorKind.CONSOLE) == 1 and ErrorKind.GENERAL not in kinds
+    assert client.capture_failure is not None and client.capture_records == 0
