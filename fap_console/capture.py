@@ -20,9 +20,11 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import getpass
 import json
 import os
 import re
+import tempfile
 import threading
 import time
 from collections.abc import Iterator
@@ -30,6 +32,8 @@ from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
 from typing import IO, Any, Literal
+
+import platformdirs
 
 from .errors import CaptureError
 
@@ -90,14 +94,10 @@ def state_dir() -> Path:
     `/.local/state`. With no home at all, a directory of the user's own under the
     system's temporary directory.
     """
-    import platformdirs
-
     try:
         return Path(platformdirs.user_state_dir(APP_NAME, appauthor=False))
     except RuntimeError:  # no usable HOME and no password-database entry (a bare container)
-        import tempfile
-
-        user = os.getuid() if hasattr(os, "getuid") else os.getlogin()
+        user = os.getuid() if hasattr(os, "getuid") else getpass.getuser()
         return Path(tempfile.gettempdir()) / f"{APP_NAME}-{user}"
 
 
