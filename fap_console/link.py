@@ -19,9 +19,10 @@ from typing import Protocol
 from urllib.parse import urlsplit
 
 import serial
-import serial.tools.list_ports
 
+from . import ports
 from .errors import PortError
+from .ports import is_url
 
 try:  # POSIX only; on Windows link loss arrives as SerialException/OSError
     import termios
@@ -52,27 +53,6 @@ BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0)
 """Seconds between reopen attempts; the last value repeats."""
 
 
-def is_url(port: str) -> bool:
-    return "://" in port
-
-
-def available_ports() -> list[tuple[str, str]]:
-    """(device, description) of every serial port the OS lists."""
-    try:
-        ports = serial.tools.list_ports.comports()
-    except Exception:  # listing is advisory; never let it hide the real error
-        return []
-    return sorted((p.device, p.description or "") for p in ports)
-
-
-def _ports_hint() -> str:
-    ports = available_ports()
-    if not ports:
-        return "no serial ports found (is the board plugged in?)"
-    listed = ", ".join(f"{dev} ({desc})" if desc and desc != "n/a" else dev for dev, desc in ports)
-    return f"ports that exist: {listed}"
-
-
 _OPEN_PREFIX = re.compile(r"^(could not open (port )?\S+: ?)+", re.IGNORECASE)
 
 
@@ -81,12 +61,9 @@ def _open_error(url: str, e: BaseException) -> PortError:
     code = getattr(e, "errno", None)
     text = str(e)
     if code == errno.ENOENT or "No such file or directory" in text:
-        return PortError(f"no such port {url}; {_ports_hint()}")
+        return PortError(f"no such port {url}; {ports.ports_hint()}")
     if code == errno.EACCES or "Permission denied" in text:
-        return PortError(
-            f"permission denied on {url}: add yourself to the dialout group "
-            "(sudo usermod -aG dialout $USER, then log in again)"
-        )
+        return PortError(ports.permission_message(url))
     if code == errno.EISDIR or "Is a directory" in text:
         return PortError(f"could not open {url}: it is a directory, not a serial port")
     if code == errno.ENOTTY or "Inappropriate ioctl" in text:
@@ -98,7 +75,9 @@ def _open_error(url: str, e: BaseException) -> PortError:
         or "exclusively lock" in text
         or "busy" in text.lower()
     ):
-        return PortError(f"port {url} is busy: another program has it open; close that program")
+        return PortError(
+            f"port {url} is busy: another program has it open exclusively; close that program"
+        )
     reason = text.splitlines()[0] if text else type(e).__name__
     # pyserial and URL handlers repeat "could not open <port>:"; say it once.
     reason = _OPEN_PREFIX.sub("", reason) or reason
@@ -126,12 +105,17 @@ def _check_url(url: str) -> None:
         raise PortError(f"bad port URL {url}: expected {scheme}://HOST:PORT")
 
 
-def open_port(url: str, baud: int = 9600, timeout: float = READ_TIMEOUT) -> serial.SerialBase:
+def open_port(
+    url: str, baud: int = 9600, timeout: float = READ_TIMEOUT, *, share: bool | None = None
+) -> serial.SerialBase:
     """Open a device path or pyserial URL at `baud` 8N1; raise PortError with one line.
 
-    Local device paths are opened with `exclusive=True`, so two consoles cannot
-    share a board. `baud` 0 means "unpaced" to the console's timing; the port
-    itself is then opened at 9600.
+    A local device another program has open is refused, naming it; otherwise
+    it is opened with `exclusive=True` (flock) and TIOCEXCL, so nothing else
+    can open it while we hold it. `share` (default: `ports.sharing()`, the
+    --share option) skips all three. `rfc2217://` URLs get what ser2net needs
+    (see `ports.rfc2217_url`). `baud` 0 means "unpaced" to the console's
+    timing; the port itself is then opened at 9600.
     """
     if not isinstance(url, str) or not url.strip():
         raise PortError("no port given: name a device (e.g. /dev/ttyUSB0) or a URL (fapemu://)")
@@ -142,12 +126,19 @@ def open_port(url: str, baud: int = 9600, timeout: float = READ_TIMEOUT) -> seri
         "stopbits": serial.STOPBITS_ONE,
         "timeout": timeout,
     }
-    if is_url(url):
+    share = ports.sharing() if share is None else share
+    target = url
+    local = not is_url(url)
+    if not local:
         _check_url(url)
-    else:
+        target = ports.rfc2217_url(url)
+    elif not share:
+        busy = ports.holders(url)
+        if busy:
+            raise PortError(ports.busy_message(url, busy, ports.vid_pid_of(url)))
         kwargs["exclusive"] = True
     try:
-        return serial.serial_for_url(url, **kwargs)
+        port = serial.serial_for_url(target, **kwargs)
     except ValueError as e:
         text = str(e)
         if "protocol" in text and "not known" in text:
@@ -161,6 +152,9 @@ def open_port(url: str, baud: int = 9600, timeout: float = READ_TIMEOUT) -> seri
         raise return_error from None
     except LINK_ERRORS as e:
         raise _open_error(url, e) from None
+    if local and not share:
+        ports.hold_exclusively(port)
+    return port
 
 
 class LinkHandler(Protocol):

@@ -136,21 +136,15 @@ def resolve_port(args: argparse.Namespace, config: ConsoleConfig) -> str:
     return port
 
 
-_DIALOUT = "add yourself to the dialout group"
-
-
 def port_hint(port: str, message: str) -> str:
     """The link's one-line open error, with the hint that fits this kind of port.
 
-    A refused network connection means nothing listens there; the dialout
-    group only governs serial devices (/dev/tty*), not other files.
+    A refused network connection means nothing listens there. (The link's own
+    lines already say what a local device needs: its group, who holds it.)
     """
     scheme = port.split("://", 1)[0].lower() if "://" in port else ""
     if scheme in ("socket", "rfc2217") and "refused" in message.lower():
         return f"{message}; is the emulator (fap-emulator --tcp) or the server running?"
-    if _DIALOUT in message and not port.startswith("/dev/tty"):
-        head = message.split(": " + _DIALOUT, 1)[0]  # "permission denied on PORT"
-        return f"{head}: check who may open it (ls -l {port})"
     return message
 
 

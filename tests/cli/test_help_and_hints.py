@@ -79,12 +79,19 @@ def test_a_refused_network_connection_asks_whether_the_server_runs(cli) -> None:
     assert line.endswith("; is the emulator (fap-emulator --tcp) or the server running?")
 
 
-def test_the_dialout_hint_is_only_for_serial_devices() -> None:
-    # Permission is not testable as root; the link's message and the hint rule are.
-    link = "permission denied on {}: add yourself to the dialout group (sudo usermod -aG ...)"
-    assert port_hint("/dev/ttyUSB0", link.format("/dev/ttyUSB0")) == link.format("/dev/ttyUSB0")
-    assert port_hint("/home/me/board", link.format("/home/me/board")) == (
-        "permission denied on /home/me/board: check who may open it (ls -l /home/me/board)"
+def test_permission_denied_on_a_plain_file_says_who_may_open_it(tmp_path) -> None:
+    # Not a serial device: no group to join, so the line says where to look instead.
+    import grp
+
+    from fap_console.ports import permission_message
+
+    board = tmp_path / "board"
+    board.write_text("")
+    board.chmod(0o600)
+    group = grp.getgrgid(board.stat().st_gid).gr_name
+    assert permission_message(str(board)) == (
+        f"permission denied on {board}: {board} is -rw-------, group {group}; "
+        f"check who may open it (ls -l {board})"
     )
     assert port_hint("fapemu://", "could not open fapemu://: x") == "could not open fapemu://: x"
 

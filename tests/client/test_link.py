@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import errno
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 import termios
 import textwrap
 import tty
+from pathlib import Path
 
 import pytest
 import serial
@@ -67,16 +70,29 @@ def test_a_port_another_console_holds_is_busy() -> None:
         os.close(slave)
 
 
-def test_permission_denied_names_the_dialout_group(tmp_path) -> None:
+def test_permission_denied_names_the_devices_group_and_the_fix(tmp_path) -> None:
+    import grp
+
     master, slave = os.openpty()
     path = os.ttyname(slave)
-    os.chmod(path, 0)
+    # A device as udev makes a serial adapter: crw-rw---- root GROUP (uucp: as on Arch).
+    group = grp.getgrnam("uucp") if os.geteuid() == 0 else None
+    if group is not None:
+        os.chown(path, 0, group.gr_gid)
+        os.chmod(path, 0o660)
+    else:
+        os.chmod(path, 0)
+    # As /dev/serial/by-id/..., in a directory anyone may look into (tmp_path is root's own).
+    by_id = Path(tempfile.mkdtemp(prefix="by-id-"))
+    by_id.chmod(0o755)
+    link = by_id / "usb-FTDI_FT232R_A9XYZ-if00-port0"
+    link.symlink_to(path)
     script = textwrap.dedent(
         f"""
         from fap_console.errors import PortError
         from fap_console.link import loss_detail, open_port
         try:
-            open_port({path!r})
+            open_port({str(link)!r})
         except PortError as e:
             print(e)
         """
@@ -84,16 +100,21 @@ def test_permission_denied_names_the_dialout_group(tmp_path) -> None:
     try:
         if os.geteuid() != 0:
             with pytest.raises(PortError) as e:
-                open_port(path)
+                open_port(str(link))
             msg = one_line(e)
+            assert msg.startswith(f"permission denied on {link} (-> {path}): ")
         else:
             # Root opens anything: ask as an unprivileged user instead.
             out = _run_unprivileged(script, tmp_path)
             msg = out.stdout.strip()
-        assert msg.startswith(f"permission denied on {path}: add yourself to the dialout group")
+            assert msg == (
+                f"permission denied on {link} (-> {path}): it belongs to group uucp; add "
+                "yourself to it (sudo usermod -aG uucp $USER, then log out and in again)"
+            )
     finally:
         os.close(master)
         os.close(slave)
+        shutil.rmtree(by_id)
 
 
 def _run_unprivileged(script: str, cwd) -> subprocess.CompletedProcess[str]:

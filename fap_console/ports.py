@@ -1,0 +1,414 @@
+"""Serial ports and port URLs: listing, scheme checks, who else holds a device, open messages.
+
+The link (`link.open_port`) opens ports; this module answers the questions
+around it that need the operating system: which ports exist (with USB ids,
+/dev/serial/by-id names and the Linux latency timer), what a URL needs
+(ser2net's RFC 2217), which other programs have a device open, and what to
+say when permission is denied. Everything POSIX-only is guarded, so the
+module imports and answers (with less) on Windows.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import os
+import stat
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import serial
+
+BY_ID_DIR = "/dev/serial/by-id"
+USB_SERIAL_SYSFS = "/sys/bus/usb-serial/devices"
+PROC = "/proc"
+
+EMULATOR_URL = "fapemu://"
+SCHEMES_HELP = "use a device path, fapemu://, socket://HOST:PORT, rfc2217://HOST:PORT or loop://"
+
+
+# -- URLs -------------------------------------------------------------------------------
+def is_url(port: str) -> bool:
+    return "://" in port
+
+
+def scheme(url: str) -> str:
+    """The URL's scheme in lower case, "" for a device path."""
+    return url.split("://", 1)[0].lower() if is_url(url) else ""
+
+
+def unknown_scheme(url: str) -> str | None:
+    """The scheme of `url` if pyserial has no handler for it (it can never open), else None.
+
+    The same lookup `serial.serial_for_url` makes, without building a port.
+    """
+    import serial
+
+    if not is_url(url):
+        return None
+    name = scheme(url)
+    for package in serial.protocol_handler_packages:
+        try:
+            importlib.import_module(package)
+            importlib.import_module(f".protocol_{name}", package)
+        except ImportError:
+            continue
+        return None
+    return name
+
+
+IGNORE_SET_CONTROL = "ign_set_control"
+
+
+def rfc2217_url(url: str) -> str:
+    """`url` as pyserial must be given it for ser2net: with `ign_set_control` unless it has it.
+
+    pyserial waits up to 3 s for the server to confirm every SET_CONTROL (DTR,
+    RTS, flow control) and fails the open without it; ser2net confirms none it
+    cannot apply (a device without modem lines: a pty, many adapters), so the
+    plain URL never opens. The board protocol uses no control lines, so not
+    waiting for those answers loses nothing.
+    """
+    if scheme(url) != "rfc2217":
+        return url
+    query = url.partition("?")[2]
+    if IGNORE_SET_CONTROL in (part.split("=", 1)[0] for part in query.split("&")):
+        return url
+    return url + ("&" if query else "" if url.endswith("?") else "?") + IGNORE_SET_CONTROL
+
+
+# -- listing ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PortInfo:
+    """One serial port the OS lists."""
+
+    device: str
+    description: str = ""
+    vid_pid: str = ""
+    """USB vendor:product id in hex ("0403:6001"), "" for other ports."""
+    serial_number: str = ""
+    by_id: tuple[str, ...] = ()
+    """Linux's stable names for it (/dev/serial/by-id/...), which survive replugging."""
+    latency_ms: int | None = None
+    """The USB adapter's latency timer (Linux usb-serial), None where not exposed."""
+
+
+def by_id_names(directory: str = BY_ID_DIR) -> dict[str, list[str]]:
+    """Real device path -> its /dev/serial/by-id names (empty where there are none)."""
+    names: dict[str, list[str]] = {}
+    try:
+        entries = sorted(os.listdir(directory))
+    except OSError:
+        return names
+    for entry in entries:
+        link = os.path.join(directory, entry)
+        names.setdefault(os.path.realpath(link), []).append(link)
+    return names
+
+
+def latency_timer(device: str, sysfs: str = USB_SERIAL_SYSFS) -> int | None:
+    """The latency timer in ms of a Linux usb-serial device (ttyUSBn), else None."""
+    path = os.path.join(sysfs, os.path.basename(os.path.realpath(device)), "latency_timer")
+    try:
+        with open(path, encoding="ascii") as f:
+            return int(f.read().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def list_ports(by_id_dir: str = BY_ID_DIR, sysfs: str = USB_SERIAL_SYSFS) -> list[PortInfo]:
+    """Every serial port pyserial lists (COM ports, /dev/cu.*, /dev/tty*), sorted by device."""
+    try:
+        from serial.tools import list_ports as lp
+
+        found = lp.comports()
+    except Exception:  # listing is advisory; never let it hide the real error
+        return []
+    aliases = by_id_names(by_id_dir)
+    ports = []
+    for p in found:
+        vid_pid = f"{p.vid:04x}:{p.pid:04x}" if p.vid is not None and p.pid is not None else ""
+        description = p.description if p.description not in (None, "n/a") else ""
+        ports.append(
+            PortInfo(
+                device=p.device,
+                description=description,
+                vid_pid=vid_pid,
+                serial_number=p.serial_number or "",
+                by_id=tuple(aliases.get(os.path.realpath(p.device), ())),
+                latency_ms=latency_timer(p.device, sysfs),
+            )
+        )
+    return sorted(ports, key=lambda p: p.device)
+
+
+def ports_hint() -> str:
+    """The ports that exist, for a "no such port" line."""
+    ports = list_ports()
+    if not ports:
+        return "no serial ports found (is the board plugged in?)"
+    listed = ", ".join(
+        f"{p.device} ({p.description})" if p.description else p.device for p in ports
+    )
+    return f"ports that exist: {listed}"
+
+
+# -- who else has it open -------------------------------------------------------------------
+@dataclass(frozen=True)
+class Holder:
+    """A process that has a device open."""
+
+    pid: int
+    name: str
+
+
+def holders(device: str, proc: str = PROC) -> list[Holder]:
+    """Other processes with `device` open (Linux /proc; best effort, unreadable ones skipped).
+
+    The process that holds a pseudo-terminal's master (the emulator) is that
+    device's other end, the board itself, not a competitor: it is not listed,
+    whatever slave descriptors it keeps.
+    """
+    if not os.path.isdir(os.path.join(proc, "self", "fd")):
+        return []  # no /proc (macOS, Windows): nothing to say
+    real = os.path.realpath(device)
+    if not _is_tty(real):
+        return []  # /dev/null and friends are everyone's; only a serial line is a conflict
+    base = os.path.basename(real)
+    pty_index = int(base) if real.startswith("/dev/pts/") and base.isdigit() else None
+    me = os.getpid()
+    found = []
+    try:
+        pids = [int(e) for e in os.listdir(proc) if e.isdigit()]
+    except OSError:
+        return []
+    for pid in sorted(pids):
+        if pid == me:
+            continue
+        holds, master = _scan(proc, pid, real, pty_index)
+        if holds and not master:
+            found.append(Holder(pid, _process_name(proc, pid)))
+    return found
+
+
+def _is_tty(real: str) -> bool:
+    """Whether `real` is a terminal device (a pty slave, or in sysfs's tty class)."""
+    try:
+        st = os.stat(real)
+    except OSError:
+        return False
+    if not stat.S_ISCHR(st.st_mode):
+        return False
+    if real.startswith("/dev/pts/"):
+        return True
+    subsystem = f"/sys/dev/char/{os.major(st.st_rdev)}:{os.minor(st.st_rdev)}/subsystem"
+    return os.path.basename(os.path.realpath(subsystem)) == "tty"
+
+
+def _scan(proc: str, pid: int, real: str, pty_index: int | None) -> tuple[bool, bool]:
+    """(has `real` open, holds the master of pty `pty_index`) for one process."""
+    fd_dir = os.path.join(proc, str(pid), "fd")
+    try:
+        fds = os.listdir(fd_dir)
+    except OSError:
+        return False, False
+    holds = master = False
+    for fd in fds:
+        try:
+            target = os.readlink(os.path.join(fd_dir, fd))
+        except OSError:
+            continue
+        if target == real:
+            holds = True
+        elif pty_index is not None and target in ("/dev/ptmx", "/dev/pts/ptmx"):
+            master = master or _tty_index(proc, pid, fd) == pty_index
+    return holds, master
+
+
+def _tty_index(proc: str, pid: int, fd: str) -> int | None:
+    try:
+        with open(os.path.join(proc, str(pid), "fdinfo", fd), encoding="ascii") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if key == "tty-index":
+                    return int(value)
+    except (OSError, ValueError):
+        pass
+    return None
+
+
+def _process_name(proc: str, pid: int) -> str:
+    try:
+        with open(os.path.join(proc, str(pid), "comm"), encoding="utf-8", errors="replace") as f:
+            return f.read().strip() or "?"
+    except OSError:
+        return "?"
+
+
+MODEMMANAGER = "ModemManager"
+
+
+def busy_message(url: str, found: list[Holder], vid_pid: str = "") -> str:
+    """One line: which programs have `url` open, and what to do about each."""
+    real = os.path.realpath(url)
+    shown = url if real == url else f"{url} ({real})"
+    who = ", ".join(f"{h.name} (PID {h.pid})" for h in found)
+    line = (
+        f"port {shown} is busy: already open in {who}; close it, "
+        "or give --share to open the port anyway (the board's bytes are then split between you)"
+    )
+    if any(h.name == MODEMMANAGER for h in found):
+        ids = ""
+        if vid_pid:
+            vid, _, pid = vid_pid.partition(":")
+            ids = f'ATTRS{{idVendor}}=="{vid}", ATTRS{{idProduct}}=="{pid}", '
+        line += (
+            "; ModemManager probes every new serial device: make it ignore this one with a "
+            f'udev rule such as {ids}ENV{{ID_MM_DEVICE_IGNORE}}="1" in '
+            "/etc/udev/rules.d/99-fap.rules (then: sudo udevadm control --reload)"
+        )
+    return line
+
+
+def vid_pid_of(device: str) -> str:
+    """The USB vendor:product id of `device` if pyserial lists it, else ""."""
+    real = os.path.realpath(device)
+    for p in list_ports():
+        if os.path.realpath(p.device) == real:
+            return p.vid_pid
+    return ""
+
+
+# -- permission denied ----------------------------------------------------------------------
+def permission_message(url: str) -> str:
+    """One line for EACCES: the real device, its group, and how to join it."""
+    real = os.path.realpath(url)
+    shown = url if real == url else f"{url} (-> {real})"
+    try:
+        st = os.stat(real)
+    except OSError:
+        return f"permission denied on {shown}: check who may open it (ls -lL {url})"
+    group = _group_name(st.st_gid)
+    mode = stat.filemode(st.st_mode)
+    if stat.S_ISCHR(st.st_mode) and st.st_mode & 0o060 == 0o060 and st.st_gid != 0:
+        if st.st_gid in _session_groups():
+            return (
+                f"permission denied on {shown}: you are in its group {group} already, yet "
+                f"{real} is {mode}; check who may open it (ls -l {real})"
+            )
+        if _listed_in_group(st.st_gid):
+            return (
+                f"permission denied on {shown}: it belongs to group {group}, which you joined "
+                "after logging in; log out and in again (or run: newgrp "
+                f"{group})"
+            )
+        return (
+            f"permission denied on {shown}: it belongs to group {group}; add yourself to it "
+            f"(sudo usermod -aG {group} $USER, then log out and in again)"
+        )
+    return (
+        f"permission denied on {shown}: {real} is {mode}, group {group}; "
+        f"check who may open it (ls -l {real})"
+    )
+
+
+def _group_name(gid: int) -> str:
+    try:
+        import grp
+    except ImportError:  # pragma: no cover - Windows has no groups to name
+        return str(gid)
+    try:
+        return grp.getgrgid(gid).gr_name
+    except KeyError:
+        return str(gid)
+
+
+def _session_groups() -> set[int]:
+    getgroups = getattr(os, "getgroups", None)
+    if getgroups is None:  # pragma: no cover - Windows
+        return set()
+    with contextlib.suppress(OSError):
+        return {*getgroups(), os.getegid()}
+    return set()
+
+
+def _listed_in_group(gid: int) -> bool:
+    """Whether the group database lists this user in `gid` (as usermod -aG writes it)."""
+    try:
+        import grp
+        import pwd
+    except ImportError:  # pragma: no cover - Windows
+        return False
+    try:
+        user = pwd.getpwuid(os.geteuid()).pw_name
+        return user in grp.getgrgid(gid).gr_mem
+    except (KeyError, OSError):
+        return False
+
+
+# -- exclusive access -------------------------------------------------------------------------
+def _exclusive_class() -> type | None:
+    """A pyserial Serial that gives TIOCEXCL back on close, or None off POSIX.
+
+    (Windows opens a COM port exclusively by itself.)
+    """
+    try:
+        import fcntl
+        import termios
+
+        excl, nxcl = termios.TIOCEXCL, termios.TIOCNXCL
+    except (ImportError, AttributeError):  # pragma: no cover - Windows
+        return None
+    import serial
+
+    class ExclusiveSerial(serial.Serial):  # type: ignore[misc, valid-type]  # POSIX Serial
+        """Clears TIOCEXCL before closing: a tty someone else keeps open (an emulator's
+        pty, a --share program) would otherwise stay exclusive, and refuse our next open."""
+
+        def close(self) -> None:
+            if self.is_open and self.fd is not None:
+                with contextlib.suppress(OSError):
+                    fcntl.ioctl(self.fd, nxcl)
+            super().close()
+
+        def claim(self) -> bool:
+            """TIOCEXCL on the open port; False if the device does not take it."""
+            try:
+                fcntl.ioctl(self.fd, excl)
+            except OSError:
+                return False
+            return True
+
+    return ExclusiveSerial
+
+
+_EXCLUSIVE = _exclusive_class()
+
+_share = False
+
+
+def share_ports(on: bool) -> None:
+    """--share: open local devices without the busy check and without exclusive access."""
+    global _share
+    _share = on
+
+
+def sharing() -> bool:
+    return _share
+
+
+def hold_exclusively(port: serial.SerialBase) -> None:
+    """TIOCEXCL on an open local port: nobody but root can open it until we close it.
+
+    pyserial's `exclusive=True` is flock(), which only programs that lock
+    respect; TIOCEXCL is enforced by the kernel for every open(). The port
+    becomes an `ExclusiveSerial` (same object, one more step in close()).
+    """
+    import serial
+
+    if _EXCLUSIVE is None or type(port) is not serial.Serial or not port.is_open:
+        return
+    port.__class__ = _EXCLUSIVE
+    if not port.claim():  # not a tty that takes it: the flock still stands
+        port.__class__ = serial.Serial
