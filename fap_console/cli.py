@@ -58,7 +58,7 @@ SUB = "sub_"
 """Prefix of the dest of a common option given after the subcommand (see `_merge_levels`)."""
 
 _VALUED = ("config", "port", "baud", "record")
-_FLAGS = ("debug", "json", "no_record")
+_FLAGS = ("debug", "json", "no_record", "share")
 
 
 def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
@@ -107,6 +107,14 @@ def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
         default=default,
         help="serial speed (default 9600); fapemu:// paces itself at its URL's baud=, not this",
     )
+    group.add_argument(
+        "--share",
+        dest=f"{pre}share",
+        action="store_true",
+        default=flag,
+        help="open a local device even if another program has it open, and let others open "
+        "it too (by default that is refused, naming the program)",
+    )
     rec = group.add_mutually_exclusive_group()
     rec.add_argument(
         "--record",
@@ -150,7 +158,7 @@ an object with "ok": false and the same "error".
 """
 
 
-_BOARD_OPTIONS = ("--port", "--baud", "--record", "--no-record")
+_BOARD_OPTIONS = ("--port", "--baud", "--record", "--no-record", "--share")
 _NO_BOARD = {
     "decode": "it reads a capture file and opens no port",
     "ports": "it lists this machine's serial ports and opens none",
@@ -201,7 +209,9 @@ def _merge_levels(args: argparse.Namespace) -> None:
         given = [
             flag
             for flag, value in zip(
-                _BOARD_OPTIONS, (args.port, args.baud, args.record, args.no_record), strict=True
+                _BOARD_OPTIONS,
+                (args.port, args.baud, args.record, args.no_record, args.share),
+                strict=True,
             )
             if value
         ]
@@ -371,9 +381,17 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
 
 def _run(args: argparse.Namespace, out: Output) -> int:
     config = _config(args)
-    if args.command is None:
-        return _tui(args, config)
-    return _runner(args.command)(args, config, out)
+    from . import ports
+
+    # Process-wide, as the link opens the port on its own thread (and the TUI may
+    # switch ports); undone so an in-process main() does not leak it to the next.
+    ports.share_ports(args.share)
+    try:
+        if args.command is None:
+            return _tui(args, config)
+        return _runner(args.command)(args, config, out)
+    finally:
+        ports.share_ports(False)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -11,6 +11,7 @@ module imports and answers (with less) on Windows.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib
 import os
 import stat
@@ -348,6 +349,7 @@ def _listed_in_group(gid: int) -> bool:
 
 
 # -- exclusive access -------------------------------------------------------------------------
+@functools.cache
 def _exclusive_class() -> type | None:
     """A pyserial Serial that gives TIOCEXCL back on close, or None off POSIX.
 
@@ -383,8 +385,6 @@ def _exclusive_class() -> type | None:
     return ExclusiveSerial
 
 
-_EXCLUSIVE = _exclusive_class()
-
 _share = False
 
 
@@ -407,8 +407,9 @@ def hold_exclusively(port: serial.SerialBase) -> None:
     """
     import serial
 
-    if _EXCLUSIVE is None or type(port) is not serial.Serial or not port.is_open:
+    exclusive = _exclusive_class()
+    if exclusive is None or type(port) is not serial.Serial or not port.is_open:
         return
-    port.__class__ = _EXCLUSIVE
+    port.__class__ = exclusive
     if not port.claim():  # not a tty that takes it: the flock still stands
         port.__class__ = serial.Serial
