@@ -54,6 +54,12 @@ class Board:
         return now
 
     @property
+    def boot(self) -> float:
+        """Seconds the board is deaf after each open (0: it does not reset on open)."""
+        with self._cond:
+            return self._model.boot
+
+    @property
     def mode(self) -> Mode:
         with self._cond:
             return self._model.firmware.mode
@@ -156,6 +162,7 @@ class Board:
                 "connected": self._session is not None,
                 "baud": m.baud,
                 "turnaround": m.turnaround,
+                "boot": m.boot,
                 "rc": None if fw.sticks.fixed is None else list(fw.sticks.fixed),
                 "commanded": list(fw.commanded),
                 "sticks": list(fw.sticks.at(now)),
@@ -179,8 +186,18 @@ class Board:
             self._configured = True
             self._sessions += 1
             self._session = self._sessions
-            self._model.reset_link(self._clock())
+            if self._model.boot > 0:
+                self._model.reboot(self._clock())
+            else:
+                self._model.reset_link(self._clock())
             return self._session
+
+    def reboot(self) -> None:
+        """The console opened the port again (a pty server saw it): reboot, given a boot time."""
+        with self._cond:
+            if self._model.boot > 0:
+                self._model.reboot(self._clock())
+                self._cond.notify_all()
 
     def detach(self, session: int) -> None:
         """Close a port session (harmless if it is already gone)."""
@@ -282,6 +299,11 @@ def describe(status: dict[str, Any]) -> str:
         f" faults={faults.replace(' ', ',') if faults else 'none'}"
         f" baud={status['baud']} requests={c['requests']} replies={c['replies']}"
         f" checksum_errors={c['checksum_errors']}"
+        + (
+            f" boot={status['boot'] * 1000:g}ms reboots={c['reboots']}"
+            if status.get("boot")
+            else ""
+        )
         + (
             ""
             if status["connected"] is None

@@ -13,6 +13,7 @@ from .options import (
     BoardConfig,
     OptionError,
     parse_baud,
+    parse_boot_ms,
     parse_fault,
     parse_mode,
     parse_ranges,
@@ -85,6 +86,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="seconds (0.0003)",
     )
     p.add_argument(
+        "--boot-ms",
+        metavar="MS",
+        type=_typed("boot", parse_boot_ms),
+        help="reboot on each open and ignore what arrives for MS milliseconds, as an "
+        "Arduino does when the port opens (0: no reset, the default)",
+    )
+    p.add_argument(
         "--ranges",
         metavar="L:H,L:H,L:H,L:H",
         type=_typed("ranges", parse_ranges),
@@ -94,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
         "drop": "drop every Nth reply (all = a hung board)",
         "corrupt": "corrupt the checksum of every Nth reply",
         "garbage": "send N garbage bytes before every reply",
-        "split": "seconds of silence between reply bytes",
-        "latency": "extra seconds before every reply",
+        "split": "seconds of silence between reply bytes (or 2ms)",
+        "latency": "extra seconds before every reply (or 16ms: a USB adapter's latency timer)",
     }
     for name in FAULT_NAMES:
         p.add_argument(
@@ -109,7 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> BoardConfig:
     config = BoardConfig(
-        mode=args.mode, baud=args.baud, turnaround=args.turnaround, ranges=args.ranges
+        mode=args.mode,
+        baud=args.baud,
+        turnaround=args.turnaround,
+        ranges=args.ranges,
+        boot=args.boot_ms,
     )
     if args.rc is not None:
         config.rc, config.rc_given = args.rc, True

@@ -2,7 +2,7 @@
 
     mode manual | mode auto          rc 10,20,30,40 | rc drift
     fault drop 3 | fault drop all    fault corrupt 5 | fault garbage 2
-    fault split 0.002                fault latency 0.05 | fault NAME off
+    fault split 0.002                fault latency 0.05 | fault latency 16ms | fault NAME off
     fault clear                      status | help | quit
 
 Each accepted line returns one short confirmation; a bad line raises

@@ -131,6 +131,13 @@ class Firmware:
         """Forget a partial request (a new connection starts clean)."""
         self._decoder.flush()
 
+    def power_up(self) -> None:
+        """A reset: commanded values back to 0 and no partial request (the switch and the
+        sticks are outside the board and stay as they are)."""
+        self._decoder.flush()
+        self._last_rx = None
+        self._commanded = [0] * SERVO_COUNT
+
     def _error(self, code: ErrorCode) -> bytes:
         return ErrorReply(code).encode(self._checksum)
 

@@ -6,6 +6,9 @@ firmware answers once a request's last byte is in, each reply waits a turnaround
 (plus any injected latency) and then crosses the board->console wire at the
 baud. So a stop-and-wait 3-byte exchange at 9600 baud takes 6.25 ms + turnaround.
 `next_deadline()` says when something next happens, for callers that sleep.
+A board with a boot time reboots on `reboot(now)` (each open, as an Arduino
+resets on DTR): it forgets what it was commanded and drops every byte that
+reaches it until the boot time has passed.
 """
 
 from __future__ import annotations
@@ -38,11 +41,20 @@ class BoardModel:
         self.injector = FaultInjector()
         for name, value in config.faults.items():
             self.injector.set(name, value)
+        self.boot = config.boot or 0.0
+        self.deaf_until = float("-inf")
         self.to_board = Wire(self.baud)
         self.to_console = Wire(self.baud)
         self._rx = bytearray()
         self._now = float("-inf")
-        self.counters = {"rx_bytes": 0, "tx_bytes": 0, "replies": 0, "overrun": 0}
+        self.counters = {
+            "rx_bytes": 0,
+            "tx_bytes": 0,
+            "replies": 0,
+            "overrun": 0,
+            "reboots": 0,
+            "boot_dropped": 0,
+        }
 
     def configure(self, config: BoardConfig) -> None:
         """Apply the options `config` gives (mode, rc, ranges, faults; baud resets the wires)."""
@@ -59,6 +71,8 @@ class BoardModel:
             self.turnaround = config.turnaround
         if config.ranges is not None:
             self.firmware.ranges = config.ranges
+        if config.boot is not None:
+            self.boot = config.boot
         for name, value in config.faults.items():
             self.injector.set(name, value)
 
@@ -105,6 +119,13 @@ class BoardModel:
         self._rx.clear()
         self.firmware.reset_input()
 
+    def reboot(self, now: float) -> None:
+        """The board resets: a new link, power-up values, deaf for `boot` seconds from `now`."""
+        self.reset_link(now)
+        self.firmware.power_up()
+        self.deaf_until = now + self.boot
+        self.counters["reboots"] += 1
+
     # -- time ---------------------------------------------------------------------------
     def next_deadline(self) -> float | None:
         """The next time anything happens on the cable or in the firmware, or None.
@@ -139,6 +160,9 @@ class BoardModel:
                 self._emit(fw.poll(t_fw), t_fw)
             elif t_in is not None and t_in <= now:
                 t, data = self.to_board.take_next()
+                if t < self.deaf_until:
+                    self.counters["boot_dropped"] += len(data)  # the bootloader ignores it
+                    continue
                 self._emit(fw.receive(data, t), t)
             else:
                 break

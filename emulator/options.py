@@ -40,6 +40,19 @@ class BoardConfig:
     ranges: tuple[ServoRange, ...] | None = None
     """Each servo's permitted angle in degrees (default 20-80 each)."""
     faults: dict[str, int | float] = field(default_factory=dict)
+    boot: float | None = None
+    """Seconds the board is deaf after each open (it reboots, as an Arduino does on DTR)."""
+
+
+MAX_BOOT_MS = 60_000
+
+
+def parse_boot_ms(text: str) -> float:
+    """Boot time in whole milliseconds ("1500"), as seconds."""
+    ms = _whole("boot", text)
+    if ms > MAX_BOOT_MS:
+        raise OptionError(f"boot: at most {MAX_BOOT_MS} ms, got {ms}")
+    return ms / 1000
 
 
 def parse_mode(text: str) -> Mode:
@@ -64,12 +77,21 @@ def parse_baud(text: str) -> int:
 
 
 def parse_seconds(name: str, text: str) -> float:
+    """Seconds ("0.016", "0.016s") or milliseconds with their unit ("16ms")."""
+    t = text.strip().lower()
+    scale = 1.0
+    if t.endswith("ms"):
+        t, scale = t[:-2], 0.001
+    elif t.endswith("s"):
+        t = t[:-1]
     try:
-        value = float(text)
+        value = float(t) * scale
     except ValueError:
         value = math.nan
     if not math.isfinite(value) or not 0 <= value <= MAX_SECONDS:
-        raise OptionError(f"{name}: expected seconds 0-{MAX_SECONDS:g}, got {text!r}")
+        raise OptionError(
+            f"{name}: expected seconds 0-{MAX_SECONDS:g} (or milliseconds as 16ms), got {text!r}"
+        )
     return value
 
 
@@ -143,7 +165,7 @@ def parse_query(query: str) -> BoardConfig:
     return config
 
 
-OPTION_NAMES = ("mode", "baud", "rc", "turnaround", "ranges", *FAULT_NAMES)
+OPTION_NAMES = ("mode", "baud", "rc", "turnaround", "ranges", "boot", *FAULT_NAMES)
 
 
 def apply_option(config: BoardConfig, key: str, value: str) -> None:
@@ -159,6 +181,8 @@ def apply_option(config: BoardConfig, key: str, value: str) -> None:
         config.turnaround = parse_seconds("turnaround", value)
     elif key == "ranges":
         config.ranges = parse_ranges(value)
+    elif key == "boot":
+        config.boot = parse_boot_ms(value)
     elif key in FAULT_NAMES:
         config.faults[key] = parse_fault(key, value)
     else:

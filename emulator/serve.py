@@ -76,6 +76,10 @@ class PtyTransport(Transport):
     re-opening the device never hangs up the master: serving just goes on.
     `LINK.lock` (see linklock) says which live emulator owns the link, so a second
     emulator on the same PATH is refused instead of orphaning the first.
+
+    A board with a boot time must see each open, which a pty does not report;
+    every pyserial open flushes its input (tcflush), and in packet mode
+    (TIOCPKT) the master reads that flush as a status byte: that is the open.
     """
 
     def __init__(self, board: Board, link: str) -> None:
@@ -93,7 +97,10 @@ class PtyTransport(Transport):
             raise
         try:
             tty.setraw(self.master)
-            tty.setraw(self.slave)
+            tty.setraw(self.slave)  # flushes: before packet mode, so it is no "open"
+            self.packets = board.boot > 0 and hasattr(termios, "TIOCPKT")
+            if self.packets:
+                fcntl.ioctl(self.master, termios.TIOCPKT, struct.pack("i", 1))
             os.set_blocking(self.master, False)
             self.device = os.ttyname(self.slave)
             if os.path.islink(link):
@@ -118,6 +125,12 @@ class PtyTransport(Transport):
             if e.errno == errno.EIO:  # no slave open; cannot happen while we hold one
                 return
             raise
+        if data and self.packets:
+            if data[0] != termios.TIOCPKT_DATA:
+                if data[0] & termios.TIOCPKT_FLUSHREAD:
+                    self.board.reboot()  # a console opened the port (see the class doc)
+                return
+            data = data[1:]
         if data:
             self.board.write(self.session, data)
 
