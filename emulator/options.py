@@ -128,8 +128,8 @@ def _range(text: str) -> ServoRange:
         ends = (math.nan, math.nan)
     if not sep or not all(math.isfinite(d) and abs(d) <= MAX_DEGREES for d in ends):
         raise OptionError(f"ranges: expected LOW:HIGH degrees, got {text!r}")
-    if not ends[0] < ends[1]:
-        raise OptionError(f"ranges: expected LOW below HIGH, got {text!r}")
+    if ends[0] == ends[1]:  # LOW above HIGH is a reversed servo
+        raise OptionError(f"ranges: expected two different ends, got {text!r}")
     return ServoRange(*ends)
 
 

@@ -68,6 +68,7 @@ class ConsoleConfig:
 # Schema (docs/example-config.toml):
 #   port = "/dev/ttyUSB0"   baud = 9600   poll_hz = 10.0   window = 1   probe_hz = 2.0
 #   [servo.1] name = "rudder"  low = 20.0  high = 80.0  failsafe = 128      (servos 1-4)
+#   (low is the angle at value 0, high at 255: low = 80, high = 20 is a reversed servo)
 # Every key is optional; what a file leaves out keeps its default.
 
 
@@ -175,6 +176,8 @@ def _locate(text: str, path: tuple[str, ...]) -> int | None:
             table = _split_key(header.group(1))
             if table == path:
                 return number
+            if best is None and table[: len(path)] == path:
+                best = number  # [servos.3] for the unknown key "servos"
             continue
         km = _KEY_LINE.match(line)
         if km is None:
@@ -182,8 +185,10 @@ def _locate(text: str, path: tuple[str, ...]) -> int | None:
         full = table + _split_key(km.group(1))
         if full == path:
             return number
-        if best is None and len(full) < len(path) and path[: len(full)] == full:
-            best = number  # the key lives inside an inline table on this line
+        if best is None and (path[: len(full)] == full or full[: len(path)] == path):
+            # The key lives inside an inline table on this line, or this line is
+            # inside the key (servos.3.name = ... for the unknown key "servos").
+            best = number
     return best
 
 
@@ -302,10 +307,10 @@ class _Checker:
             if "high" in entry
             else old.range.high
         )
-        if not low < high:
+        if low == high:  # low > high is a reversed servo: value 0 at `low`
             where = (*path, "high") if "high" in entry else (*path, "low")
             raise self.fail(
-                where, f"permitted angle needs low < high, got low {low:g}, high {high:g}"
+                where, f"permitted angle needs two different ends, got low = high = {low:g}"
             )
         failsafe = old.failsafe
         if "failsafe" in entry:

@@ -63,8 +63,11 @@ BAD = [
     ("port = ''\n", 1, "port", "device path"),
     ("port = 5\n", 1, "port", "device path"),
     ("servo = 3\n", 1, "servo", "tables"),
-    ("[servo.1]\nlow = 70\n[servo.2]\nhigh = 10\n", 4, "servo.2.high", "low < high"),
-    ("servo.3.low = 90\nservo.3.high = 20\n", 2, "servo.3.high", "low < high"),
+    ("[servo.1]\nlow = 70\n[servo.2]\nhigh = 20\nlow = 20\n", 4, "servo.2.high", "different ends"),
+    ("servo.3.low = 80\nservo.3.high = 80\n", 2, "servo.3.high", "different ends"),
+    ("# servos\n\n[servos.3]\nname = 'x'\n", 3, "servos", "unknown key"),
+    ("servos.3.name = 'x'\n", 1, "servos", "unknown key"),
+    ("[servo.3]\nname = 'x'\n[servo.5]\nlow = 1\n", 3, "servo.5", "numbered 1-4"),
     ("[servo.1]\nlow = nan\n", 2, "servo.1.low", "-360-360"),
     ("[servo.2]\nname = 'rudder'\n", 2, "servo.2.name", "already servo 1"),
     ("[servo.1]\nname = 'elevator'\n", 2, "servo.1.name", "already servo 2"),
@@ -116,7 +119,7 @@ angles = st.floats(-360, 360, allow_nan=False).map(lambda a: round(a, 3))
     servo=st.integers(1, 4),
     name=names,
     low=angles,
-    span=st.floats(0.01, 100).map(lambda a: round(a, 2)),
+    span=st.floats(-100, 100).map(lambda a: round(a, 2)),  # below 0: a reversed servo
     failsafe=st.integers(0, 255),
     window=st.integers(1, 8),
 )
@@ -130,7 +133,7 @@ def test_any_valid_servo_table_is_read_back_exactly(
     window: int,
 ) -> None:
     high = low + span
-    if high > 360 or not low < high:
+    if abs(high) > 360 or low == high:
         return
     others = {s.name for i, s in enumerate(ConsoleConfig().servos) if i != servo - 1}
     if name in others:
@@ -157,6 +160,40 @@ def test_any_text_gives_a_config_or_a_one_line_config_error(
     except ConfigError as e:
         assert "\n" not in str(e)
         assert str(path) in str(e)
+
+
+_VALUES = st.sampled_from(["5", "'x'", "true", "1.5", "-3", "999", "''", "[1]", "{ a = 1 }"])
+_TOP = st.sampled_from(["port", "baud", "poll_hz", "window", "probe_hz", "servo", "servos"])
+_SERVO = st.sampled_from(["1", "2", "3", "4", "5", "x"])
+_SERVO_KEY = st.sampled_from(["name", "low", "high", "failsafe", "colour"])
+_LINES = st.one_of(
+    st.builds("{} = {}".format, _TOP, _VALUES),
+    st.builds("servo.{}.{} = {}".format, _SERVO, _SERVO_KEY, _VALUES),
+    st.builds("servos.{}.{} = {}".format, _SERVO, _SERVO_KEY, _VALUES),
+    st.builds(
+        "[{}.{}]\n{} = {}".format, st.sampled_from(["servo", "servos"]), _SERVO, _SERVO_KEY, _VALUES
+    ),
+)
+
+
+@given(st.lists(_LINES, max_size=6))
+def test_every_error_in_a_config_file_has_a_line_number(
+    tmp_path_factory: pytest.TempPathFactory, lines: list[str]
+) -> None:
+    path = tmp_path_factory.mktemp("cfg") / "c.toml"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    try:
+        load_config(path)
+    except ConfigError as e:
+        assert e.line is not None, str(e)
+        assert f", line {e.line}" in str(e)
+
+
+def test_a_reversed_servo_maps_0_to_low(tmp_path: Path) -> None:
+    config = load_config(write(tmp_path, "[servo.1]\nlow = 80\nhigh = 20\n"))
+    r = config.servos[0].range
+    assert (r.angle(0), r.angle(255)) == (80, 20)
+    assert r.value(80) == 0 and r.value(20) == 255
 
 
 def test_the_cli_reports_a_bad_config_in_one_line_and_exits_1(

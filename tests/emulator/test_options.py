@@ -44,7 +44,7 @@ def test_ranges() -> None:
         ("20:80,20:80,0:90,-400:1", "ranges: expected LOW:HIGH degrees, got '-400:1'"),
         ("20:80,20:80,0:90,x:1", "ranges: expected LOW:HIGH degrees, got 'x:1'"),
         ("20:80,20:80,0:90,inf:1", "ranges: expected LOW:HIGH degrees, got 'inf:1'"),
-        ("20:80,20:80,0:90,80:20", "ranges: expected LOW below HIGH, got '80:20'"),
+        ("20:80,20:80,0:90,20:20", "ranges: expected two different ends, got '20:20'"),
     ]:
         with pytest.raises(OptionError) as info:
             parse_ranges(text)

@@ -29,7 +29,7 @@ def parse_value(text: str, servo_range: ServoRange) -> int:
     if angle:
         degrees = float(angle.group(1))
         low, high = servo_range.low, servo_range.high
-        if not low <= degrees <= high:
+        if not servo_range.smallest <= degrees <= servo_range.largest:
             raise ValueError(f"{degrees:g}° is outside the permitted {low:g}°-{high:g}°")
         return servo_range.value(degrees)
     try:
