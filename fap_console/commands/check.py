@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import socket
+import textwrap
 import time
 import xml.etree.ElementTree as ET
 from collections.abc import Callable
@@ -58,6 +59,17 @@ class Result:
     seconds: float
     ran: bool = True
     """False for a check not run (the board stopped answering, or the link went down)."""
+    reply: bytes = b""
+    """The reply frame's bytes, when a frame came back."""
+
+    @property
+    def answer(self) -> str:
+        """The reply in the table's few columns: its hex, or why there is none."""
+        if self.reply:
+            return hexs(self.reply)
+        if not self.ran:
+            return "not run"
+        return "timeout" if "timeout" in self.got else self.got
 
 
 Expect = Callable[[Reply], bool]
@@ -105,7 +117,8 @@ class SelfTest:
             # A write's echo is the request by design; a read's never needs to be.
             got += ": the request itself came back"
             self.sent_back += 1
-        self.results.append(Result(name, sent, expected, got, passed, seconds))
+        received = reply.encode() if reply is not None else b""
+        self.results.append(Result(name, sent, expected, got, passed, seconds, reply=received))
         return reply
 
     def not_running(self) -> str | None:
@@ -258,6 +271,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 "sent": r.sent.hex(),
                 "expected": r.expected,
                 "got": r.got,
+                "reply": r.reply.hex(),
                 "pass": r.passed,
                 "ran": r.ran,
                 "seconds": round(r.seconds, 6),
@@ -279,23 +293,31 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         from rich import box
         from rich.table import Table
 
+        # Five narrow columns: at 80 (a pipe, an SSH session) no hex wraps; what
+        # a failed check expected is said under the table, one line each.
         table = Table(
             title=f"board self-test on {port} (control: {test.mode})",
             title_justify="left",
             box=box.SIMPLE_HEAD,
             pad_edge=False,
         )
-        table.add_column("#", justify="right")
-        for column in ("check", "sent", "expected", "got"):
-            table.add_column(column)
+        table.add_column("#", justify="right", no_wrap=True)
+        table.add_column("check")
+        table.add_column("sent", no_wrap=True)
+        table.add_column("reply", no_wrap=True)
         table.add_column("result", no_wrap=True)
         for n, r in enumerate(results, start=1):
             if not r.ran:
                 verdict = "[yellow]NOT RUN[/]"
             else:
                 verdict = "[green]PASS[/]" if r.passed else "[bold red]FAIL[/]"
-            table.add_row(str(n), r.name, hexs(r.sent), r.expected, r.got, verdict)
+            table.add_row(str(n), r.name, hexs(r.sent), r.answer, verdict)
         out.console.print(table)
+        for n, r in enumerate(results, start=1):
+            if r.ran and not r.passed:
+                text = f"{n:>2} {r.name}: expected {r.expected}, got {r.got}"
+                width = max(40, out.console.width)
+                out.line(textwrap.fill(text, width, subsequent_indent="   "))
         tail = f", {not_run} not run" if not_run else ""
         out.line(f"{len(results)} checks: {passed} passed, {failed} failed{tail}")
         if test.mode == AUTO:

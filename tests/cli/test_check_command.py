@@ -128,3 +128,19 @@ def test_send_and_sweep_describe_a_wrong_echo_in_words(cli, wrong_echo_board) ->
     )
     for name in CLASS_NAMES:
         assert name not in sweep.out + sweep.err + send.out + send.err
+
+
+def test_check_piped_fits_80_columns_with_every_frame_on_its_row(cli) -> None:
+    run = cli("check", "--port", "fapemu://?baud=0&drop=3", "--no-record")
+    assert run.code == 1
+    lines = run.out.splitlines()
+    assert all(len(line.rstrip()) <= 80 for line in lines), max(lines, key=len)
+    verdicts = ("PASS", "FAIL", "NOT RUN")
+    rows = {line.split()[0]: line for line in lines if line.rstrip().endswith(verdicts)}
+    assert len(rows) == 13
+    assert "05 80 80 00 aa   05 80 80 00 aa   PASS" in rows["5"]  # hex whole, on its row
+    assert "06 00 00 00 aa   timeout          FAIL" in rows["10"]
+    # What a failed check wanted is said once, under the table, on one line.
+    assert (
+        " 3 set servo 3 (throttle): expected echo of servo 3 = 0, got no reply (timeout)" in lines
+    )

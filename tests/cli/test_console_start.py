@@ -57,11 +57,11 @@ def test_the_console_starts_on_the_given_port_and_quits_on_q(tmp_path: Path) -> 
 
 def test_a_bad_config_stops_the_console_before_it_starts(cli, tmp_path: Path) -> None:
     config = tmp_path / "bad.toml"
-    config.write_text("[servo.1]\nname = 'rudder'\nlow = 90\nhigh = 10\n")
+    config.write_text("[servo.1]\nname = 'rudder'\nlow = 10\nhigh = 10\n")
     run = cli("--config", str(config))
     assert run.code == 1
     assert run.out == ""  # no screen was drawn
     assert run.error_line() == (
         f"fap-console: bad config {config}, line 4, key servo.1.high: "
-        "permitted angle needs low < high, got low 90, high 10"
+        "permitted angle needs two different ends, got low = high = 10"
     )
