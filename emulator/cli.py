@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import NoReturn
@@ -148,7 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"fap-emulator: cannot serve on {where}: {e.strerror or e}", file=sys.stderr)
                 return 1
             try:
-                server = Server(board, transport)
+                # select() waits on sockets only on Windows: no stdin control there.
+                server = Server(board, transport, control_fd=0 if os.name == "posix" else None)
                 server.say(announce)
                 server.run()
             except OSError as e:

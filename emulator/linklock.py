@@ -8,8 +8,12 @@ nobody holds is stale and is taken over; a held one means "refuse".
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - Windows, which serves no pty (see serve.PtyTransport)
+    fcntl = None  # type: ignore[assignment]  # LinkLock refuses before using it
 
 
 class LinkBusy(OSError):
@@ -20,6 +24,8 @@ class LinkLock:
     """An exclusive, non-blocking lock on `LINK.lock`; `release()` removes the file."""
 
     def __init__(self, link: str) -> None:
+        if fcntl is None:  # pragma: no cover - Windows
+            raise OSError("link locks need flock(2): Linux or macOS")
         self.path = f"{link}.lock"
         self._fd: int | None = None
         self._acquire()

@@ -8,15 +8,12 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import os
 import select
 import signal
 import socket
 import struct
 import sys
-import termios
-import tty
 from collections.abc import Callable, Iterator
 from typing import TextIO
 
@@ -24,8 +21,17 @@ from .board import Board
 from .control import ControlError, Quit, handle
 from .linklock import LinkLock
 
+try:  # pseudo-terminals are POSIX; --tcp serves on Windows too
+    import fcntl
+    import termios
+    import tty
+except ImportError:  # pragma: no cover - Windows
+    HAVE_PTY = False
+else:
+    HAVE_PTY = True
+
 READ_CHUNK = 4096
-_TIOCGEXCL = getattr(termios, "TIOCGEXCL", 0x80045440)
+_TIOCGEXCL = 0x80045440
 """Linux's "is this tty exclusive?" ioctl (Python's termios lacks it before 3.12)."""
 
 
@@ -40,7 +46,8 @@ def _raise_stop(signum: int, frame: object) -> None:
 @contextlib.contextmanager
 def stop_on_signals() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP stop serving (so the finally-blocks clean up)."""
-    sigs = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
+    names = ("SIGINT", "SIGTERM", "SIGHUP")  # Windows has no SIGHUP
+    sigs = [getattr(signal, n) for n in names if hasattr(signal, n)]
     old = {s: signal.signal(s, _raise_stop) for s in sigs}
     try:
         yield
@@ -83,6 +90,8 @@ class PtyTransport(Transport):
     """
 
     def __init__(self, board: Board, link: str) -> None:
+        if not HAVE_PTY:  # pragma: no cover - Windows
+            raise OSError("pseudo-terminals need Linux or macOS; use --tcp HOST:PORT instead")
         self.board = board
         self.link = link
         # Another live emulator's link is refused before anything is touched; a
@@ -167,7 +176,7 @@ class PtyTransport(Transport):
     def _exclusive(self) -> bool | None:
         """Whether the slave is in exclusive mode (TIOCEXCL, which outlives its setter)."""
         try:
-            flag = fcntl.ioctl(self.slave, _TIOCGEXCL, b"\0" * 4)
+            flag = fcntl.ioctl(self.slave, getattr(termios, "TIOCGEXCL", _TIOCGEXCL), b"\0" * 4)
         except OSError:
             return None
         return struct.unpack("i", flag)[0] != 0

@@ -93,6 +93,8 @@ class PortInfo:
     """Linux's stable names for it (/dev/serial/by-id/...), which survive replugging."""
     latency_ms: int | None = None
     """The USB adapter's latency timer (Linux usb-serial), None where not exposed."""
+    hwid: str = ""
+    """pyserial's hardware id text ("USB VID:PID=0403:6001 SER=A9XYZ LOCATION=1-1")."""
 
 
 def by_id_names(directory: str = BY_ID_DIR) -> dict[str, list[str]]:
@@ -139,6 +141,7 @@ def list_ports(by_id_dir: str = BY_ID_DIR, sysfs: str = USB_SERIAL_SYSFS) -> lis
                 serial_number=p.serial_number or "",
                 by_id=tuple(aliases.get(os.path.realpath(p.device), ())),
                 latency_ms=latency_timer(p.device, sysfs),
+                hwid=p.hwid if p.hwid not in (None, "n/a") else "",
             )
         )
     return sorted(ports, key=lambda p: p.device)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -12,6 +11,7 @@ from textual.containers import Vertical
 from textual.widgets import Input, OptionList, Static
 from textual.widgets.option_list import Option
 
+from ...ports import SCHEMES_HELP, list_ports, unknown_scheme
 from .dialog import Dialog, DialogInput
 
 BUILTIN = ""
@@ -25,34 +25,11 @@ class PortChoice:
     label: str
 
 
-def unknown_scheme(url: str) -> str | None:
-    """The scheme of `url` if pyserial has no handler for it (it can never open), else None.
-
-    The same lookup `serial.serial_for_url` makes, without building a port.
-    """
-    import serial
-
-    if "://" not in url:
-        return None
-    scheme = url.split("://", 1)[0].lower()
-    for package in serial.protocol_handler_packages:
-        try:
-            importlib.import_module(package)
-            importlib.import_module(f".protocol_{scheme}", package)
-        except ImportError:
-            continue
-        return None
-    return scheme
-
-
 def list_choices() -> list[PortChoice]:
-    """The built-in emulator first, then what `serial.tools.list_ports.comports()` finds."""
-    from serial.tools import list_ports
-
+    """The built-in emulator first, then every serial port the OS lists (`ports.list_ports`)."""
     choices = [PortChoice(BUILTIN, "built-in emulator (fapemu://)")]
-    for info in sorted(list_ports.comports(), key=lambda p: p.device):
-        description = info.description if info.description not in ("", "n/a") else ""
-        choices.append(PortChoice(info.device, f"{info.device}  {description}".rstrip()))
+    for info in list_ports():
+        choices.append(PortChoice(info.device, f"{info.device}  {info.description}".rstrip()))
     return choices
 
 
@@ -89,8 +66,7 @@ class PortPicker(Dialog[str | None]):
         if scheme is not None:
             # It would never open: say so here rather than "retrying" for ever.
             self.query_one("#ports-error", Static).update(
-                f"unknown scheme {scheme!r}: use a device path, fapemu://, "
-                "socket://HOST:PORT, rfc2217://HOST:PORT or loop://"
+                f"unknown scheme {scheme!r}: {SCHEMES_HELP}"
             )
             return
         self.dismiss(url)
