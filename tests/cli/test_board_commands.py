@@ -16,10 +16,39 @@ def test_ports_lists_serial_ports_and_the_emulator(cli) -> None:
     run = cli("ports", "--json")
     assert run.code == 0
     rows = [json.loads(line) for line in run.out.splitlines()]
-    assert all(set(r) == {"device", "description", "hwid", "emulator"} for r in rows)
+    keys = {"device", "description", "vid_pid", "serial_number", "by_id", "latency_ms", "hwid"}
+    assert all(set(r) == keys | {"emulator"} for r in rows)
     assert rows[-1]["device"] == "fapemu://" and rows[-1]["emulator"] is True
     text = cli("ports")
     assert text.code == 0 and "fapemu://" in text.out
+
+
+def test_ports_shows_usb_ids_by_id_names_and_a_slow_latency_timer() -> None:
+    from fap_console.commands.ports import EMULATOR, by_id_lines, latency_note, table_rows
+    from fap_console.ports import PortInfo
+
+    by_id = "/dev/serial/by-id/usb-FTDI_FT232R_USB_UART_A9XYZ-if00-port0"
+    ftdi = PortInfo(
+        "/dev/ttyUSB0",
+        "FT232R USB UART",
+        "0403:6001",
+        "A9XYZ",
+        (by_id,),
+        16,
+        "USB VID:PID=0403:6001 SER=A9XYZ LOCATION=1-1:1.0 LINK=" + by_id,
+    )
+    header, body = table_rows([ftdi, EMULATOR])
+    assert header == ("device", "description", "usb id", "serial", "latency")
+    assert body[0] == ("/dev/ttyUSB0", "FT232R USB UART", "0403:6001", "A9XYZ", "16 ms")
+    assert by_id_lines([ftdi]) == [f"/dev/ttyUSB0 is also {by_id}"]
+    assert latency_note([ftdi]) == (
+        "latency: /dev/ttyUSB0 holds replies up to 16 ms (its USB adapter's latency timer); "
+        "for round trips near the wire's 6 ms: "
+        "echo 1 | sudo tee /sys/bus/usb-serial/devices/ttyUSB0/latency_timer"
+    )
+    # Columns nobody fills are left out; a 1 ms timer needs no note.
+    assert table_rows([EMULATOR])[0] == ("device", "description")
+    assert latency_note([PortInfo("/dev/ttyUSB1", latency_ms=1)]) is None
 
 
 def test_send_reports_the_echo(cli) -> None:
