@@ -112,8 +112,9 @@ def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
         dest=f"{pre}share",
         action="store_true",
         default=flag,
-        help="open a local device even if another program has it open, and let others open "
-        "it too (by default that is refused, naming the program)",
+        help="open a local device even if another program has it open (the board's bytes "
+        "are then split between you), and let others open it too; by default that is "
+        "refused, naming the program",
     )
     rec = group.add_mutually_exclusive_group()
     rec.add_argument(

@@ -258,10 +258,7 @@ def busy_message(url: str, found: list[Holder], vid_pid: str = "") -> str:
     real = os.path.realpath(url)
     shown = url if real == url else f"{url} ({real})"
     who = ", ".join(f"{h.name} (PID {h.pid})" for h in found)
-    line = (
-        f"port {shown} is busy: already open in {who}; close it, "
-        "or give --share to open the port anyway (the board's bytes are then split between you)"
-    )
+    line = f"port {shown} is busy: already open in {who}; close it, or use --share"
     if any(h.name == MODEMMANAGER for h in found):
         ids = ""
         if vid_pid:
