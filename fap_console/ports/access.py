@@ -1,18 +1,13 @@
-"""Serial ports and port URLs: listing, scheme checks, who else holds a device, open messages.
+"""Who may open a local device: other programs holding it, its group, exclusive access.
 
-The link (`link.open_port`) opens ports; this module answers the questions
-around it that need the operating system: which ports exist (with USB ids,
-/dev/serial/by-id names and the Linux latency timer), what a URL needs
-(ser2net's RFC 2217), which other programs have a device open, and what to
-say when permission is denied. Everything POSIX-only is guarded, so the
-module imports and answers (with less) on Windows.
+Linux answers through /proc and TIOCEXCL; elsewhere every function answers
+with less (no holders, no exclusivity beyond pyserial's), never with an error.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
-import importlib
 import os
 import stat
 from dataclasses import dataclass
@@ -21,144 +16,9 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     import serial
 
-BY_ID_DIR = "/dev/serial/by-id"
-USB_SERIAL_SYSFS = "/sys/bus/usb-serial/devices"
 PROC = "/proc"
 
-EMULATOR_URL = "fapemu://"
-SCHEMES_HELP = "use a device path, fapemu://, socket://HOST:PORT, rfc2217://HOST:PORT or loop://"
 
-
-# -- URLs -------------------------------------------------------------------------------
-def is_url(port: str) -> bool:
-    return "://" in port
-
-
-def scheme(url: str) -> str:
-    """The URL's scheme in lower case, "" for a device path."""
-    return url.split("://", 1)[0].lower() if is_url(url) else ""
-
-
-def unknown_scheme(url: str) -> str | None:
-    """The scheme of `url` if pyserial has no handler for it (it can never open), else None.
-
-    The same lookup `serial.serial_for_url` makes, without building a port.
-    """
-    import serial
-
-    if not is_url(url):
-        return None
-    name = scheme(url)
-    for package in serial.protocol_handler_packages:
-        try:
-            importlib.import_module(package)
-            importlib.import_module(f".protocol_{name}", package)
-        except ImportError:
-            continue
-        return None
-    return name
-
-
-IGNORE_SET_CONTROL = "ign_set_control"
-
-
-def rfc2217_url(url: str) -> str:
-    """`url` as pyserial must be given it for ser2net: with `ign_set_control` unless it has it.
-
-    pyserial waits up to 3 s for the server to confirm every SET_CONTROL (DTR,
-    RTS, flow control) and fails the open without it; ser2net confirms none it
-    cannot apply (a device without modem lines: a pty, many adapters), so the
-    plain URL never opens. The board protocol uses no control lines, so not
-    waiting for those answers loses nothing.
-    """
-    if scheme(url) != "rfc2217":
-        return url
-    query = url.partition("?")[2]
-    if IGNORE_SET_CONTROL in (part.split("=", 1)[0] for part in query.split("&")):
-        return url
-    return url + ("&" if query else "" if url.endswith("?") else "?") + IGNORE_SET_CONTROL
-
-
-# -- listing ------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class PortInfo:
-    """One serial port the OS lists."""
-
-    device: str
-    description: str = ""
-    vid_pid: str = ""
-    """USB vendor:product id in hex ("0403:6001"), "" for other ports."""
-    serial_number: str = ""
-    by_id: tuple[str, ...] = ()
-    """Linux's stable names for it (/dev/serial/by-id/...), which survive replugging."""
-    latency_ms: int | None = None
-    """The USB adapter's latency timer (Linux usb-serial), None where not exposed."""
-    hwid: str = ""
-    """pyserial's hardware id text ("USB VID:PID=0403:6001 SER=A9XYZ LOCATION=1-1")."""
-
-
-def by_id_names(directory: str = BY_ID_DIR) -> dict[str, list[str]]:
-    """Real device path -> its /dev/serial/by-id names (empty where there are none)."""
-    names: dict[str, list[str]] = {}
-    try:
-        entries = sorted(os.listdir(directory))
-    except OSError:
-        return names
-    for entry in entries:
-        link = os.path.join(directory, entry)
-        names.setdefault(os.path.realpath(link), []).append(link)
-    return names
-
-
-def latency_timer(device: str, sysfs: str = USB_SERIAL_SYSFS) -> int | None:
-    """The latency timer in ms of a Linux usb-serial device (ttyUSBn), else None."""
-    path = os.path.join(sysfs, os.path.basename(os.path.realpath(device)), "latency_timer")
-    try:
-        with open(path, encoding="ascii") as f:
-            return int(f.read().strip())
-    except (OSError, ValueError):
-        return None
-
-
-def list_ports(by_id_dir: str = BY_ID_DIR, sysfs: str = USB_SERIAL_SYSFS) -> list[PortInfo]:
-    """Every serial port pyserial lists (COM ports, /dev/cu.*, /dev/tty*), sorted by device."""
-    try:
-        from serial.tools import list_ports as lp
-
-        found = lp.comports()
-    except Exception:  # listing is advisory; never let it hide the real error
-        return []
-    aliases = by_id_names(by_id_dir)
-    ports = []
-    for p in found:
-        vid_pid = f"{p.vid:04x}:{p.pid:04x}" if p.vid is not None and p.pid is not None else ""
-        description = p.description if p.description not in (None, "n/a") else ""
-        ports.append(
-            PortInfo(
-                device=p.device,
-                description=description,
-                vid_pid=vid_pid,
-                serial_number=p.serial_number or "",
-                by_id=tuple(aliases.get(os.path.realpath(p.device), ())),
-                latency_ms=latency_timer(p.device, sysfs),
-                hwid=p.hwid if p.hwid not in (None, "n/a") else "",
-            )
-        )
-    return sorted(ports, key=lambda p: p.device)
-
-
-def ports_hint() -> str:
-    """The ports that exist, for a "no such port" line."""
-    ports = list_ports()
-    if not ports:
-        return "no serial ports found (is the board plugged in?)"
-    listed = ", ".join(
-        f"{p.device} ({p.description})" if p.description else p.device for p in ports
-    )
-    return f"ports that exist: {listed}"
-
-
-# -- who else has it open -------------------------------------------------------------------
 @dataclass(frozen=True)
 class Holder:
     """A process that has a device open."""
@@ -272,15 +132,6 @@ def busy_message(url: str, found: list[Holder], vid_pid: str = "") -> str:
     return line
 
 
-def vid_pid_of(device: str) -> str:
-    """The USB vendor:product id of `device` if pyserial lists it, else ""."""
-    real = os.path.realpath(device)
-    for p in list_ports():
-        if os.path.realpath(p.device) == real:
-            return p.vid_pid
-    return ""
-
-
 # -- permission denied ----------------------------------------------------------------------
 def permission_message(url: str) -> str:
     """One line for EACCES: the real device, its group, and how to join it."""
@@ -364,7 +215,7 @@ def _exclusive_class() -> type | None:
         return None
     import serial
 
-    class ExclusiveSerial(serial.Serial):  # type: ignore[misc, valid-type]  # POSIX Serial
+    class ExclusiveSerial(serial.Serial):
         """Clears TIOCEXCL before closing: a tty someone else keeps open (an emulator's
         pty, a --share program) would otherwise stay exclusive, and refuse our next open."""
 

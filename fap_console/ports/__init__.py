@@ -1,0 +1,70 @@
+"""Serial ports and port URLs: listing, scheme checks, who else holds a device, open messages.
+
+The link (`link.open_port`) opens ports; this package answers the questions
+around it that need the operating system: which ports exist (`listing`: USB
+ids, /dev/serial/by-id names, the Linux latency timer), what a URL needs
+(`urls`: ser2net's RFC 2217), and who may open a device (`access`: other
+programs that hold it, its group when permission is denied, TIOCEXCL).
+Everything POSIX-only is guarded, so it imports and answers (with less) on
+Windows.
+"""
+
+from __future__ import annotations
+
+from .access import (
+    MODEMMANAGER,
+    PROC,
+    Holder,
+    busy_message,
+    hold_exclusively,
+    holders,
+    permission_message,
+    share_ports,
+    sharing,
+)
+from .listing import (
+    BY_ID_DIR,
+    USB_SERIAL_SYSFS,
+    PortInfo,
+    by_id_names,
+    latency_timer,
+    list_ports,
+    ports_hint,
+    vid_pid_of,
+)
+from .urls import (
+    EMULATOR_URL,
+    IGNORE_SET_CONTROL,
+    SCHEMES_HELP,
+    is_url,
+    rfc2217_url,
+    scheme,
+    unknown_scheme,
+)
+
+__all__ = [
+    "BY_ID_DIR",
+    "EMULATOR_URL",
+    "IGNORE_SET_CONTROL",
+    "MODEMMANAGER",
+    "PROC",
+    "SCHEMES_HELP",
+    "USB_SERIAL_SYSFS",
+    "Holder",
+    "PortInfo",
+    "busy_message",
+    "by_id_names",
+    "hold_exclusively",
+    "holders",
+    "is_url",
+    "latency_timer",
+    "list_ports",
+    "permission_message",
+    "ports_hint",
+    "rfc2217_url",
+    "scheme",
+    "share_ports",
+    "sharing",
+    "unknown_scheme",
+    "vid_pid_of",
+]
