@@ -8,15 +8,12 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import fcntl
 import os
 import select
 import signal
 import socket
 import struct
 import sys
-import termios
-import tty
 from collections.abc import Callable, Iterator
 from typing import TextIO
 
@@ -24,8 +21,17 @@ from .board import Board
 from .control import ControlError, Quit, handle
 from .linklock import LinkLock
 
+try:  # pseudo-terminals are POSIX; --tcp serves on Windows too
+    import fcntl
+    import termios
+    import tty
+except ImportError:  # pragma: no cover - Windows
+    HAVE_PTY = False
+else:
+    HAVE_PTY = True
+
 READ_CHUNK = 4096
-_TIOCGEXCL = getattr(termios, "TIOCGEXCL", 0x80045440)
+_TIOCGEXCL = 0x80045440
 """Linux's "is this tty exclusive?" ioctl (Python's termios lacks it before 3.12)."""
 
 
@@ -40,7 +46,8 @@ def _raise_stop(signum: int, frame: object) -> None:
 @contextlib.contextmanager
 def stop_on_signals() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP stop serving (so the finally-blocks clean up)."""
-    sigs = [signal.SIGINT, signal.SIGTERM, signal.SIGHUP]
+    names = ("SIGINT", "SIGTERM", "SIGHUP")  # Windows has no SIGHUP
+    sigs = [getattr(signal, n) for n in names if hasattr(signal, n)]
     old = {s: signal.signal(s, _raise_stop) for s in sigs}
     try:
         yield
@@ -76,9 +83,15 @@ class PtyTransport(Transport):
     re-opening the device never hangs up the master: serving just goes on.
     `LINK.lock` (see linklock) says which live emulator owns the link, so a second
     emulator on the same PATH is refused instead of orphaning the first.
+
+    A board with a boot time must see each open, which a pty does not report;
+    every pyserial open flushes its input (tcflush), and in packet mode
+    (TIOCPKT) the master reads that flush as a status byte: that is the open.
     """
 
     def __init__(self, board: Board, link: str) -> None:
+        if not HAVE_PTY:  # pragma: no cover - Windows
+            raise OSError("pseudo-terminals need Linux or macOS; use --tcp HOST:PORT instead")
         self.board = board
         self.link = link
         # Another live emulator's link is refused before anything is touched; a
@@ -93,7 +106,10 @@ class PtyTransport(Transport):
             raise
         try:
             tty.setraw(self.master)
-            tty.setraw(self.slave)
+            tty.setraw(self.slave)  # flushes: before packet mode, so it is no "open"
+            self.packets = board.boot > 0 and hasattr(termios, "TIOCPKT")
+            if self.packets:
+                fcntl.ioctl(self.master, termios.TIOCPKT, struct.pack("i", 1))
             os.set_blocking(self.master, False)
             self.device = os.ttyname(self.slave)
             if os.path.islink(link):
@@ -118,6 +134,12 @@ class PtyTransport(Transport):
             if e.errno == errno.EIO:  # no slave open; cannot happen while we hold one
                 return
             raise
+        if data and self.packets:
+            if data[0] != termios.TIOCPKT_DATA:
+                if data[0] & termios.TIOCPKT_FLUSHREAD:
+                    self.board.reboot()  # a console opened the port (see the class doc)
+                return
+            data = data[1:]
         if data:
             self.board.write(self.session, data)
 
@@ -154,7 +176,7 @@ class PtyTransport(Transport):
     def _exclusive(self) -> bool | None:
         """Whether the slave is in exclusive mode (TIOCEXCL, which outlives its setter)."""
         try:
-            flag = fcntl.ioctl(self.slave, _TIOCGEXCL, b"\0" * 4)
+            flag = fcntl.ioctl(self.slave, getattr(termios, "TIOCGEXCL", _TIOCGEXCL), b"\0" * 4)
         except OSError:
             return None
         return struct.unpack("i", flag)[0] != 0
