@@ -1,8 +1,10 @@
 """The `fap-console` command: the TUI with no subcommand, headless subcommands for scripts and CI.
 
 Exit codes: 0 success, 1 a runtime failure (port, board, file), 2 a usage
-error, 130 interrupted. Every failure is one line on stderr; --debug adds the
-traceback.
+error (and the console started with no terminal), 70 an internal error (after
+the failsafe; a crash file has the traceback), 128+N ended by signal N (129
+also when the console's terminal went away), 130 interrupted. Every failure
+is one line on stderr; --debug adds the traceback.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from typing import TYPE_CHECKING, NoReturn
 from .commands.args import (
     NUMBERS_HELP,
     at_least,
+    deadman_seconds,
     port_url,
     seconds,
     servo_number,
@@ -143,8 +146,10 @@ path on stderr; `fap-console decode FILE` shows one.
 {numbers}
 
 Exit status: 0 success; 1 a runtime failure (port, board, file, a check or
-sweep that did not pass); 2 a usage error; 130 interrupted (Ctrl-C);
-128+N stopped by signal N (143 SIGTERM, 129 SIGHUP). Errors are one line on
+sweep that did not pass); 2 a usage error, or the console started without a
+terminal; 70 an internal error (failsafe first; the crash file is named);
+130 interrupted (Ctrl-C); 128+N stopped by signal N (143 SIGTERM, 129 SIGHUP;
+129 also when the console's terminal went away). Errors are one line on
 stderr (--debug adds the traceback); with --json the last line on stdout is
 an object with "ok": false and the same "error".
 """
@@ -207,6 +212,8 @@ def _merge_levels(args: argparse.Namespace) -> None:
         ]
         if given:
             raise UsageError(f"{args.command} takes no {given[0]}: {_NO_BOARD[args.command]}")
+    if args.deadman is not None and args.command is not None:
+        raise UsageError(f"--deadman is for the terminal console; {args.command} does not take it")
     if args.json and args.command is None:
         raise UsageError("--json needs a subcommand: the terminal console has no JSON output")
 
@@ -231,6 +238,14 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _common(parser, board=True, top=True)
+    parser.add_argument(
+        "--deadman",
+        metavar="SECONDS",
+        type=deadman_seconds,
+        default=None,
+        help="terminal console only: while armed, STOP after this many seconds without a key "
+        "(default 120, or the config's `deadman`; 0 turns it off)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     parser.set_defaults(subparsers=sub.choices)
 
@@ -353,19 +368,31 @@ def _config(args: argparse.Namespace) -> ConsoleConfig:
         changes["port"] = args.port
     if getattr(args, "window", None):
         changes["window"] = args.window
+    if getattr(args, "deadman", None) is not None:
+        changes["deadman"] = args.deadman
     return replace(config, **changes) if changes else config
 
 
 def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
+    from .tui.terminal_guard import refusal
+
+    # Before textual or a port: with no terminal there is no STOP key and no screen.
+    refused = refusal()
+    if refused is not None:
+        _fail(refused, debug=False, prefix=False)
+        return EXIT_USAGE
+
     from .commands.common import record_arg
     from .tui.app import create_app
 
     # No port anywhere: create_app starts on its built-in emulator (fapemu://).
     app = create_app(config.port, config, record=record_arg(args))
     app.run()
-    # The status line had room only for the end of the path: say it whole once the screen is gone.
-    for path in app.capture_paths:
-        print(f"capture: {path}", file=sys.stderr)
+    # After the screen is gone; the terminal itself may be gone too (a hang-up).
+    with contextlib.suppress(OSError, ValueError):
+        # The status line had room only for the end of the path: say it whole.
+        for path in app.capture_paths:
+            print(f"capture: {path}", file=sys.stderr)
     return app.return_code or 0
 
 

@@ -49,6 +49,8 @@ class ConsoleConfig:
     """Requests in flight at once; 1 = stop-and-wait."""
     probe_hz: float = 2.0
     """Upper bound on mode probes while armed."""
+    deadman: float = 120.0
+    """Seconds without a key while armed before the console STOPs (0: off)."""
 
     def __post_init__(self) -> None:
         if len(self.servos) != SERVO_COUNT:
@@ -57,6 +59,8 @@ class ConsoleConfig:
             raise ValueError(f"baud must be >= 0, got {self.baud}")
         if self.window < 1:
             raise ValueError(f"window must be >= 1, got {self.window}")
+        if not math.isfinite(self.deadman) or not 0 <= self.deadman <= MAX_DEADMAN:
+            raise ValueError(f"deadman must be 0-{MAX_DEADMAN:g} s, got {self.deadman}")
 
     @property
     def failsafe(self) -> tuple[int, ...]:
@@ -67,6 +71,7 @@ class ConsoleConfig:
 #
 # Schema (docs/example-config.toml):
 #   port = "/dev/ttyUSB0"   baud = 9600   poll_hz = 10.0   window = 1   probe_hz = 2.0
+#   deadman = 120
 #   [servo.1] name = "rudder"  low = 20.0  high = 80.0  failsafe = 128      (servos 1-4)
 # Every key is optional; what a file leaves out keeps its default.
 
@@ -87,13 +92,15 @@ class ConfigError(FapError):
         super().__init__(f"bad config {where}: {problem}")
 
 
-_TOP_KEYS = {"port", "baud", "poll_hz", "window", "probe_hz", "servo"}
+_TOP_KEYS = {"port", "baud", "poll_hz", "window", "probe_hz", "deadman", "servo"}
 _SERVO_KEYS = {"name", "low", "high", "failsafe"}
 MAX_WINDOW = 8
 """More frames in flight than this buys nothing at 9600 baud and hides a silent board."""
 MAX_POLL_HZ = 50.0
 MAX_PROBE_HZ = 2.0
 MAX_NAME = 16
+MAX_DEADMAN = 86_400.0
+"""A day: longer is no operator-presence check at all (0 says that honestly)."""
 
 
 def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None) -> ConsoleConfig:
@@ -244,6 +251,9 @@ class _Checker:
             changes["poll_hz"] = self.number(("poll_hz",), doc["poll_hz"], 0.0, MAX_POLL_HZ)
         if "probe_hz" in doc:
             changes["probe_hz"] = self.positive(("probe_hz",), doc["probe_hz"], MAX_PROBE_HZ)
+        if "deadman" in doc:
+            # 0 is allowed: the check is off.
+            changes["deadman"] = self.number(("deadman",), doc["deadman"], 0.0, MAX_DEADMAN)
         if "window" in doc:
             changes["window"] = self.integer(("window",), doc["window"], 1, MAX_WINDOW)
         if "servo" in doc:

@@ -85,3 +85,20 @@ def port_url(text: str) -> str:
             "must be a device path or URL, e.g. /dev/ttyUSB0 or fapemu://"
         )
     return text.strip()
+
+
+def deadman_seconds(text: str) -> float:
+    """The dead-man's timeout: 0 (off) or a positive number of seconds, at most a day."""
+    from ..config import MAX_DEADMAN
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be a number of seconds (0 turns it off), got {text!r}"
+        ) from None
+    if not math.isfinite(value) or not 0 <= value <= MAX_DEADMAN:
+        raise argparse.ArgumentTypeError(
+            f"must be 0 (off) or up to {MAX_DEADMAN:g} seconds, got {text}"
+        )
+    return value

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import signal
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -22,7 +23,9 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 
 from ..config import ConsoleConfig
+from ..deadman import Deadman, Fire, Warn
 from ..state import ArmState, LinkState, Snapshot
+from .containment import contain
 from .palette import console_commands
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
@@ -30,6 +33,7 @@ from .screens.main import MainScreen
 from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
 from .session import Opener, Record, Session
+from .terminal_guard import EXIT_SIGNALS, TerminalGuard
 from .widgets.errorlog import ErrorLog
 from .widgets.footer import ConsoleFooter
 from .widgets.mode import ModeBar
@@ -52,8 +56,9 @@ SPARK_HZ = 1.0
 """Sparkline samples per second: each sample shifts the whole line."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
-EXIT_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-"""Signals that end the console like `q` does: failsafe first if armed, terminal restored."""
+OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.MouseScrollUp)
+"""What the person at the terminal does; the dead-man counts only these (and pastes)."""
+__all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
 
 
 class ConsoleApp(App[None]):
@@ -101,12 +106,16 @@ class ConsoleApp(App[None]):
         self._shown_readbacks: tuple[int | None, ...] | None = None
         self._next_readback = float("-inf")
         self._session_closed = False
-        self._saved_handlers: dict[int, Any] = {}
+        self._close_lock = threading.Lock()
+        self._clock = opener.clock or time.monotonic
+        self._deadman = Deadman(opener.config.deadman)
+        self.crash_message: str | None = None
+        """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
         """After the console closed while armed: where the failsafe went and whether the
         board confirmed it (for the CLI to print once the screen is gone)."""
         self.exit_signal: int | None = None
-        """The signal (SIGTERM, SIGHUP) that ended the console, if one did; then
+        """The signal (SIGTERM, SIGHUP, SIGINT) that ended the console, if one did; then
         `return_code` is 128 + its number, as a shell reports a signalled process."""
         if steady:
             self.animation_level = "none"
@@ -153,7 +162,6 @@ class ConsoleApp(App[None]):
         self._trafficpane.set_open(False)
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
-        self._catch_exit_signals()
         self.client.start()
         self._note_capture()
         self.refresh_from_client()
@@ -176,6 +184,7 @@ class ConsoleApp(App[None]):
             self._servopane.show(snapshot)
             self._readbackpane.show(snapshot)
             self._errorlog.show(snapshot)
+        self._check_deadman(snapshot)
         now = time.monotonic()
         readbacks = tuple(s.readback for s in snapshot.servos)
         if readbacks != self._shown_readbacks and now >= self._next_readback:
@@ -186,6 +195,13 @@ class ConsoleApp(App[None]):
             self._readbackpane.show_readback(snapshot)
         self._statusline.show(snapshot, now)
         self._drain_events()
+
+    def _check_deadman(self, snapshot: Snapshot) -> None:
+        verdict = self._deadman.tick(self._clock(), snapshot.arm is ArmState.ARMED)
+        self._modebar.warn(verdict.text if isinstance(verdict, Warn) else None)
+        if isinstance(verdict, Fire):
+            self.action_stop()
+            self.note(verdict.reason)
 
     def _drain_events(self) -> None:
         self._cursor, events = self.client.events_since(self._cursor)
@@ -251,6 +267,8 @@ class ConsoleApp(App[None]):
         # Space is STOP on every screen, even where a text field would type it (the
         # value entry, the port URL, the command palette): textual hands printable
         # keys to a focused Input before any binding, priority or not.
+        if isinstance(event, (*OPERATOR_INPUT, events.Paste)) and not event.is_forwarded:
+            self._deadman.operator(self._clock())
         if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
             self.action_stop()
             return
@@ -329,45 +347,45 @@ class ConsoleApp(App[None]):
 
     async def action_quit(self) -> None:
         """Quit; the client sends failsafe values first if armed."""
-        self._close()
+        self.close_session()
         self.exit()
 
     def on_unmount(self) -> None:
-        self._close()
-        self._release_exit_signals()
+        self.close_session()
 
-    def _catch_exit_signals(self) -> None:
-        """SIGTERM and SIGHUP (kill, an SSH drop, tmux kill-session) end the console
-        through `_exit_on_signal`, never by Python's default death, which would send no
-        failsafe and leave the terminal in the alternate screen with the mouse on."""
-        loop = asyncio.get_running_loop()
-        for number in EXIT_SIGNALS:
-            previous = signal.getsignal(number)
-            try:
-                loop.add_signal_handler(number, self._exit_on_signal, number)
-            except (RuntimeError, ValueError, NotImplementedError):
-                continue  # not the main thread (an app run in a worker): the host's to handle
-            self._saved_handlers[number] = previous
+    def run(self, *, headless: bool = False, **kwargs: Any) -> None:  # type: ignore[override]
+        """Run on the terminal, guarded: a signal (SIGTERM, SIGHUP, SIGINT) or the terminal
+        going away ends the console with the failsafe, even while the screen cannot be
+        written (see terminal_guard.py). Headless (tests) runs unguarded."""
+        if headless:
+            return super().run(headless=True, **kwargs)
+        guard = TerminalGuard(self.close_session, self._exit_on_signal).start()
+        try:
+            return super().run(**kwargs)
+        finally:
+            guard.stop()
+            if self.crash_message is not None:
+                with contextlib.suppress(OSError, ValueError):  # the terminal may be gone
+                    print(self.crash_message, file=sys.stderr)
 
-    def _release_exit_signals(self) -> None:
-        loop = asyncio.get_running_loop()
-        for number, previous in self._saved_handlers.items():
-            loop.remove_signal_handler(number)
-            signal.signal(number, previous if previous is not None else signal.SIG_DFL)
-        self._saved_handlers.clear()
+    def _exit_on_signal(self, code: int) -> None:
+        # The guard's thread, after the failsafe: exit as `q` does, restoring the terminal.
+        self.exit_signal = code - 128
+        self.exit(return_code=code)
 
-    def _exit_on_signal(self, number: int) -> None:
-        if self.exit_signal is not None:
-            return  # already on the way out
-        self.exit_signal = number
-        # Failsafe before anything else: the terminal may already be gone (SIGHUP).
-        self._close()
-        self.exit(return_code=128 + number)
+    def _handle_exception(self, error: Exception) -> None:
+        # textual 8.2.8 private: every unhandled exception in the app (render, action,
+        # timer, message handler) reaches this one method before the app is torn down.
+        contain(self, error)
 
-    def _close(self) -> None:
-        if not self._session_closed:
-            self._session_closed = True
-            self.close_outcome = self.session.close()
+    def close_session(self) -> str | None:
+        """Close the client (failsafe first if armed), once, from any thread; the line on
+        where the failsafe went, if one was sent (also kept in `close_outcome`)."""
+        with self._close_lock:
+            if not self._session_closed:
+                self._session_closed = True
+                self.close_outcome = self.session.close()
+            return self.close_outcome
 
     # -- messages from the panes ---------------------------------------------------------
     def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:

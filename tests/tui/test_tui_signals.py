@@ -1,137 +1,80 @@
-"""SIGTERM and SIGHUP end the real console like `q`: failsafe on the wire, terminal restored.
+"""Signals and a lost terminal end the real console like `q`: failsafe on the wire, then exit.
 
 The console runs in a subprocess on a pseudo-terminal of its own (as over SSH), on
 an unpaced emulated board, recording a capture file: what it sent and what the
-board echoed are read back from that file.
+board echoed are read back from that file. SIGTERM, SIGHUP and SIGINT are honoured
+with the terminal alive (it is restored), gone, or alive but unread (the console's
+writes block: a stalled SSH client); a terminal that hangs up is a SIGHUP (129).
 """
 
 from __future__ import annotations
 
-import fcntl
 import os
-import select
 import signal
-import struct
 import subprocess
-import sys
-import termios
-import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from pty_console import DEADLINE, PtyBoard, Terminal, arm, frames, start_console, stop, wait
 
-from fap_console.capture import read_capture
 from fap_console.config import ConsoleConfig
-from fap_console.protocol import ReplyDecoder, RequestDecoder, ServoEcho, SetServo
-
-DEADLINE = 20.0
-"""Seconds for a subprocess console to start, draw or stop; the machine is shared."""
+from fap_console.protocol import ServoEcho, SetServo
 
 CONSOLE = """
 import sys
 from fap_console.tui.app import create_app
-app = create_app("fapemu://signalled?baud=0", record=sys.argv[1])
+app = create_app(sys.argv[2] if len(sys.argv) > 2 else "fapemu://signalled?baud=0",
+                 record=sys.argv[1])
 app.run()
 sys.exit(app.return_code)
 """
 
 
-class Terminal(threading.Thread):
-    """The console's terminal: keys in, everything it draws kept."""
-
-    def __init__(self) -> None:
-        super().__init__(name="terminal", daemon=True)
-        self.master, self.slave = os.openpty()
-        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))
-        self._screen = bytearray()
-        self._lock = threading.Lock()
-        self._halt = threading.Event()
-
-    def run(self) -> None:
-        while not self._halt.is_set():
-            if not select.select([self.master], [], [], 0.05)[0]:
-                continue
-            try:
-                data = os.read(self.master, 65536)
-            except OSError:  # EIO: the console closed its end
-                return
-            if not data:
-                return
-            with self._lock:
-                self._screen += data
-
-    def output(self, since: int = 0) -> bytes:
-        with self._lock:
-            return bytes(self._screen[since:])
-
-    def hang_up(self) -> None:
-        """Close the terminal (once), as a dropped SSH link does."""
-        if self.master >= 0:
-            self._halt.set()
-            self.join(5)
-            os.close(self.master)
-            self.master = -1
-
-    def mark(self) -> int:
-        with self._lock:
-            return len(self._screen)
+FAILSAFE = ConsoleConfig().failsafe
+FAILSAFE_FRAMES = [SetServo(n, v) for n, v in enumerate(FAILSAFE, start=1)]
+THROTTLE_UP = ServoEcho(3, 128)
 
 
-def wait(condition: Callable[[], object], what: str) -> None:
-    deadline = time.monotonic() + DEADLINE
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.01)
+def armed_console(
+    tmp_path: Path, term: Terminal, *port: str
+) -> tuple[subprocess.Popen[bytes], Path]:
+    """The console armed, with the throttle moved from its failsafe 0 to the centre."""
+    capture = tmp_path / "capture.jsonl"
+    term.start()
+    proc = start_console(term, ["-c", CONSOLE, str(capture), *port], tmp_path)
+    arm(term)
+    wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
+    # Plain keys, not an arrow: an escape sequence split by a slow machine is a
+    # lone escape and two letters.
+    os.write(term.master, b"3c")
+    wait(lambda: THROTTLE_UP in frames(capture, "rx"), "the throttle moved")
+    return proc, capture
 
 
-def frames(capture: Path, direction: str) -> list[object]:
-    decoder = RequestDecoder() if direction == "tx" else ReplyDecoder()
-    out: list[object] = []
-    if not capture.exists():
-        return out
-    for record in read_capture(capture):
-        if record.dir == direction:
-            out.extend(decoder.feed(record.data))
-    return out
+def failsafe_after(capture: Path, sent_before: int) -> None:
+    """The failsafe went out after `sent_before` frames, and the board echoed it last."""
+    after = frames(capture, "tx")[sent_before:]
+    assert [f for f in after if isinstance(f, SetServo)] == FAILSAFE_FRAMES
+    assert frames(capture, "rx")[-4:] == [ServoEcho(n, v) for n, v in enumerate(FAILSAFE, 1)]
 
 
+SIGNALS = [signal.SIGTERM, signal.SIGHUP, signal.SIGINT]
+
+
+@pytest.mark.pty
 @pytest.mark.parametrize(
     ("number", "hang_up"),
-    [(signal.SIGTERM, False), (signal.SIGHUP, False), (signal.SIGHUP, True)],
-    ids=["SIGTERM", "SIGHUP", "SIGHUP-terminal-gone"],
+    [(s, False) for s in SIGNALS] + [(signal.SIGHUP, True)],
+    ids=["SIGTERM", "SIGHUP", "SIGINT", "SIGHUP-terminal-gone"],
 )
 def test_a_signal_while_armed_sends_failsafe_and_restores_the_terminal(
     tmp_path: Path, number: signal.Signals, hang_up: bool
 ) -> None:
     """`hang_up`: the terminal closes first, as when an SSH link drops."""
-    capture = tmp_path / "capture.jsonl"
     term = Terminal()
-    term.start()
-    env = {**os.environ, "TERM": "xterm-256color", "XDG_STATE_HOME": str(tmp_path)}
-    proc = subprocess.Popen(
-        [sys.executable, "-c", CONSOLE, str(capture)],
-        stdin=term.slave,
-        stdout=term.slave,
-        stderr=term.slave,
-        env=env,
-        start_new_session=True,
-    )
-    os.close(term.slave)
-    failsafe = ConsoleConfig().failsafe
+    proc, capture = armed_console(tmp_path, term)
     try:
-        wait(lambda: b"CONNECTED" in term.output(), "CONNECTED on the screen")
-        os.write(term.master, b"a")
-        wait(lambda: b"Press y to arm" in term.output(), "the arm question")
-        os.write(term.master, b"y")
-        wait(lambda: ServoEcho(4, failsafe[3]) in frames(capture, "rx"), "the arming failsafe")
-        # Plain keys, not an arrow: an escape sequence split by a slow machine is a
-        # lone escape and two letters.
-        os.write(term.master, b"3c")  # the throttle, from its failsafe 0 to the centre
-        moved = ServoEcho(3, 128)
-        wait(lambda: moved in frames(capture, "rx"), "the throttle moved")
         sent_before = len(frames(capture, "tx"))
         mark = term.mark()
         if hang_up:
@@ -139,18 +82,86 @@ def test_a_signal_while_armed_sends_failsafe_and_restores_the_terminal(
         proc.send_signal(number)
         assert proc.wait(DEADLINE) == 128 + number
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        term.hang_up()
-
-    after = frames(capture, "tx")[sent_before:]
-    expected = [SetServo(n, v) for n, v in enumerate(failsafe, start=1)]
-    assert [f for f in after if isinstance(f, SetServo)] == expected
-    assert frames(capture, "rx")[-4:] == [ServoEcho(n, v) for n, v in enumerate(failsafe, 1)]
+        stop(proc, term)
+    failsafe_after(capture, sent_before)
     if hang_up:
         return
     restored = term.output(mark)
     assert b"\x1b[?1049l" in restored, "still in the alternate screen"
     assert b"\x1b[?1000l" in restored, "mouse reporting left on"
     assert b"\x1b[?25h" in restored, "cursor left hidden"
+
+
+def _block_output(proc: subprocess.Popen[bytes], term: Terminal) -> None:
+    """Stop reading the terminal and make the console repaint until its writes block.
+
+    Each resize is a full repaint; once the pty's buffer is full the bytes unread
+    stop growing: the console's writer is stuck in write(), its queue fills, and
+    the event loop blocks behind it.
+    """
+    term.stop_reading()
+    seen, still = -1, 0
+    deadline = time.monotonic() + DEADLINE
+    size = 0
+    while still < 10:
+        assert time.monotonic() < deadline, f"output never blocked ({term.unread()} B unread)"
+        size += 1
+        term.resize(24 + size % 2, 80 + size % 7)
+        proc.send_signal(signal.SIGWINCH)  # no controlling terminal: no kernel SIGWINCH
+        time.sleep(0.05)  # a resize per 50 ms: the unread bytes are what is polled
+        unread = term.unread()
+        still = still + 1 if unread == seen and unread > 0 else 0
+        seen = unread
+
+
+@pytest.mark.pty
+@pytest.mark.parametrize("number", SIGNALS, ids=[s.name for s in SIGNALS])
+def test_a_signal_ends_the_console_while_its_terminal_is_not_read(
+    tmp_path: Path, number: signal.Signals
+) -> None:
+    term = Terminal()
+    proc, capture = armed_console(tmp_path, term)
+    try:
+        _block_output(proc, term)
+        sent_before = len(frames(capture, "tx"))
+        proc.send_signal(number)
+        signalled = time.monotonic()
+        wait(
+            lambda: (
+                frames(capture, "rx")[-4:] == [ServoEcho(n, v) for n, v in enumerate(FAILSAFE, 1)]
+            ),
+            "the failsafe echoed",
+            timeout=1.0,
+        )
+        assert proc.wait(DEADLINE) == 128 + number
+        took = time.monotonic() - signalled
+    finally:
+        stop(proc, term)
+    failsafe_after(capture, sent_before)
+    assert took < 2.0, f"exit {took:.1f} s after the signal"
+
+
+@pytest.mark.pty
+@pytest.mark.parametrize("blocked", [False, True], ids=["terminal-read", "terminal-unread"])
+def test_the_terminal_going_away_is_a_hang_up(tmp_path: Path, blocked: bool) -> None:
+    """The pty's other side closes (an SSH link drops; no SIGHUP: the terminal is not
+    the console's controlling one): the board gets the failsafe, the console exits 129."""
+    board = PtyBoard(tmp_path / "board")
+    term = Terminal()
+    try:
+        proc, capture = armed_console(tmp_path, term, str(board.path))
+        try:
+            wait(lambda: board.commanded()[2] == 128, "the board holding the throttle at 128")
+            if blocked:
+                _block_output(proc, term)
+            term.hang_up()
+            gone = time.monotonic()
+            code = proc.wait(DEADLINE)
+            took = time.monotonic() - gone
+        finally:
+            stop(proc, term)
+        assert board.commanded() == FAILSAFE
+    finally:
+        board.close()
+    assert code == 129
+    assert took < 2.0, f"exit {took:.1f} s after the hang-up"

@@ -90,7 +90,8 @@ class ModeBar(Vertical):
         self._emulator = emulator
         self._port_label = port_label
         self._port_text: str | None = None
-        self._detail: tuple[str, bool] | None = None
+        self._detail: tuple[str, str] | None = None
+        self._warning: str | None = None
         self._emulator_badge = Static(" EMULATOR ", id="emulator-badge", markup=False)
         self._emulator_badge.display = emulator
         self._link = Badge(id="link-badge")
@@ -124,6 +125,13 @@ class ModeBar(Vertical):
         # height made in this layout pass would not be laid out (textual 8.2.8).
         self.call_after_refresh(self.show, self._snapshot)
 
+    def warn(self, text: str | None) -> None:
+        """A warning the operator must act on (the dead-man's countdown) in place of the
+        second line, until called with None."""
+        if text != self._warning:
+            self._warning = text
+            self.show(self._snapshot)
+
     def show(self, snapshot: Snapshot) -> None:
         """Mirror link, control and arming; repaints only the parts that changed."""
         self._snapshot = snapshot
@@ -135,11 +143,16 @@ class ModeBar(Vertical):
             self._port_text = port_text
             self._port.update(port_text)
         trouble = snapshot.link is not LinkState.CONNECTED and bool(snapshot.link_detail)
-        detail = (shorten(self._detail_text(snapshot), self._aliases), trouble)
+        if self._warning is not None:
+            detail = (self._warning, "-warning")
+        else:
+            text = shorten(self._detail_text(snapshot), self._aliases)
+            detail = (text, "-trouble" if trouble else "")
         if detail != self._detail:
             self._detail = detail
             self._detail_line.update(detail[0])
-            self._detail_line.set_class(trouble, "-trouble")
+            self._detail_line.set_class(detail[1] == "-trouble", "-trouble")
+            self._detail_line.set_class(detail[1] == "-warning", "-warning")
 
     def _detail_text(self, snapshot: Snapshot) -> str:
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:

@@ -1,0 +1,185 @@
+"""A console in a subprocess on a pseudo-terminal of its own (as over SSH), and a board to watch.
+
+`Terminal` is the console's terminal: keys in, everything drawn kept; it can stop
+reading (a stalled SSH client: the console's writes fill the pty and block) and
+hang up (a dropped link). `PtyBoard` is `fap-emulator --pty` in another process,
+asked for what it holds with its `status` control line.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import select
+import struct
+import subprocess
+import sys
+import termios
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from fap_console.capture import read_capture
+from fap_console.protocol import ReplyDecoder, RequestDecoder
+
+DEADLINE = 20.0
+"""Seconds for a subprocess console to start, draw or stop; the machine is shared."""
+
+
+class Terminal(threading.Thread):
+    """The console's terminal: keys in, everything it draws kept."""
+
+    def __init__(self, rows: int = 24, cols: int = 80) -> None:
+        super().__init__(name="terminal", daemon=True)
+        self.master, self.slave = os.openpty()
+        self.resize(rows, cols)
+        self._screen = bytearray()
+        self._lock = threading.Lock()
+        self._halt = threading.Event()
+        self._reading = threading.Event()
+        self._reading.set()
+
+    def resize(self, rows: int, cols: int) -> None:
+        fcntl.ioctl(self.master, termios.TIOCSWINSZ, struct.pack("HHHH", rows, cols, 0, 0))
+
+    def run(self) -> None:
+        while not self._halt.is_set():
+            if not self._reading.wait(0.05):
+                continue
+            if not select.select([self.master], [], [], 0.05)[0]:
+                continue
+            try:
+                data = os.read(self.master, 65536)
+            except OSError:  # EIO: the console closed its end
+                return
+            if not data:
+                return
+            with self._lock:
+                self._screen += data
+
+    def output(self, since: int = 0) -> bytes:
+        with self._lock:
+            return bytes(self._screen[since:])
+
+    def mark(self) -> int:
+        with self._lock:
+            return len(self._screen)
+
+    def stop_reading(self) -> None:
+        """Read nothing more (the terminal still open): what the console writes piles up."""
+        self._reading.clear()
+
+    def unread(self) -> int:
+        """Bytes the console wrote that nobody has read."""
+        buf = fcntl.ioctl(self.master, termios.FIONREAD, b"\0\0\0\0")
+        return int(struct.unpack("i", buf)[0])
+
+    def hang_up(self) -> None:
+        """Close the terminal (once), as a dropped SSH link does."""
+        if self.master >= 0:
+            self._halt.set()
+            self._reading.set()
+            self.join(5)
+            os.close(self.master)
+            self.master = -1
+
+
+def wait(condition: Callable[[], object], what: str, timeout: float = DEADLINE) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.01)
+
+
+def frames(capture: Path, direction: str) -> list[object]:
+    """The frames the console sent ("tx") or the board answered ("rx"), from its capture."""
+    decoder = RequestDecoder() if direction == "tx" else ReplyDecoder()
+    out: list[object] = []
+    if not capture.exists():
+        return out
+    for record in read_capture(capture):
+        if record.dir == direction:
+            out.extend(decoder.feed(record.data))
+    return out
+
+
+def start_console(
+    term: Terminal, argv: Sequence[str], state: Path, **env: str
+) -> subprocess.Popen[bytes]:
+    """`python argv...` with the terminal as stdin, stdout and stderr, in a session of its
+    own (the terminal is not its controlling one: no kernel SIGHUP on hang-up)."""
+    proc = subprocess.Popen(
+        [sys.executable, *argv],
+        stdin=term.slave,
+        stdout=term.slave,
+        stderr=term.slave,
+        env={**os.environ, "TERM": "xterm-256color", "XDG_STATE_HOME": str(state), **env},
+        start_new_session=True,
+    )
+    os.close(term.slave)
+    return proc
+
+
+def arm(term: Terminal) -> None:
+    """Arm through the question, once the console shows CONNECTED."""
+    wait(lambda: b"CONNECTED" in term.output(), "CONNECTED on the screen")
+    os.write(term.master, b"a")
+    wait(lambda: b"Press y to arm" in term.output(), "the arm question")
+    os.write(term.master, b"y")
+
+
+def stop(proc: subprocess.Popen[bytes], term: Terminal) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+    term.hang_up()
+
+
+class PtyBoard:
+    """`fap-emulator --pty PATH --baud 0`: the board in a process of its own."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "emulator", "--pty", str(path), "--baud", "0"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+        )
+        wait(path.exists, "fap-emulator's pseudo-terminal")
+
+    def commanded(self) -> tuple[int, ...]:
+        """The values the board holds (what the servos are driven to in AUTO)."""
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(b"status\n")
+        self.proc.stdin.flush()
+        while True:
+            line = self.proc.stdout.readline().decode()
+            assert line, "fap-emulator ended"
+            for word in line.split():
+                if word.startswith("commanded="):
+                    return tuple(int(v) for v in word.split("=", 1)[1].split(","))
+
+    def requests(self) -> int:
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(b"status\n")
+        self.proc.stdin.flush()
+        while True:
+            line = self.proc.stdout.readline().decode()
+            assert line, "fap-emulator ended"
+            for word in line.split():
+                if word.startswith("requests="):
+                    return int(word.split("=", 1)[1])
+
+    def close(self) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+        for pipe in (self.proc.stdin, self.proc.stdout):
+            if pipe is not None:
+                pipe.close()
