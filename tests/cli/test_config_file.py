@@ -29,6 +29,12 @@ def test_the_shipped_example_loads_as_the_defaults_plus_its_port() -> None:
     assert config == ConsoleConfig(port="fapemu://")
 
 
+def test_the_dead_man_is_read_from_the_file_and_0_turns_it_off(tmp_path: Path) -> None:
+    assert ConsoleConfig().deadman == 120
+    assert load_config(write(tmp_path, "deadman = 30\n")).deadman == 30
+    assert load_config(write(tmp_path, "deadman = 0\n")).deadman == 0
+
+
 def test_a_file_sets_only_what_it_names(tmp_path: Path) -> None:
     path = write(
         tmp_path,
@@ -60,6 +66,9 @@ BAD = [
     ("poll_hz = -1\n", 1, "poll_hz", "0-50"),
     ("poll_hz = 'fast'\n", 1, "poll_hz", "number"),
     ("probe_hz = 5\n", 1, "probe_hz", "at most 2"),
+    ("deadman = -1\n", 1, "deadman", "0-86400"),
+    ("deadman = 'long'\n", 1, "deadman", "number"),
+    ("deadman = inf\n", 1, "deadman", "0-86400"),
     ("port = ''\n", 1, "port", "device path"),
     ("port = 5\n", 1, "port", "device path"),
     ("servo = 3\n", 1, "servo", "tables"),

@@ -68,6 +68,13 @@ USAGE = [
         f"--port given twice: {URL} before the subcommand, fapemu://other after it; give one",
     ),
     (["--json"], "--json needs a subcommand"),
+    (["--deadman", "-5"], "--deadman: must be 0 (off) or up to 86400 seconds, got -5"),
+    (["--deadman", "soon"], "--deadman: must be a number of seconds (0 turns it off), got 'soon'"),
+    (["--deadman", "nan"], "--deadman: must be 0 (off) or up to 86400 seconds, got nan"),
+    (
+        ["--deadman", "5", "send", "--port", URL, "1", "2"],
+        "--deadman is for the terminal console; send does not take it",
+    ),
 ]
 
 

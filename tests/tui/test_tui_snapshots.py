@@ -201,6 +201,19 @@ async def bad_port(pilot: Pilot[Any]) -> None:
     await settle(pilot)
 
 
+async def deadman_warning(pilot: Pilot[Any]) -> None:
+    """Armed, then 110 s without a key (the console's polls and probes go on)."""
+    app = pilot.app
+    await connected(pilot)
+    await arm(pilot)
+    before = app.client.snapshot().counters.tx_frames
+    app.test_clock.advance(110.0)  # type: ignore[attr-defined]
+    await until(
+        pilot, lambda: app.client.snapshot().counters.tx_frames >= before + 2, "a poll and a probe"
+    )
+    await settle(pilot)
+
+
 NAMED = "fapemu://snapboard?baud=0&rc=" + STICKS
 """A named emulated board, so the disconnect message names a board that is always the same."""
 BAD_PORT = "socket://127.0.0.1:1"
@@ -262,6 +275,11 @@ class TestLink:
 
     def test_bad_port_at_startup(self, snap_compare: Any) -> None:
         check(snap_compare, bad_port, SMALL, BAD_PORT)
+
+
+class TestDeadman:
+    def test_deadman_warning(self, snap_compare: Any) -> None:
+        check(snap_compare, deadman_warning, SMALL)
 
 
 class TestHelpScreen:

@@ -1,0 +1,177 @@
+"""The dead-man in the console: armed and no key for `deadman` s, it warns, then STOPs.
+
+On a manual clock (the client's and the dead-man's): the console's own probes and
+polls go out as the clock moves and never count as the operator; only keys do.
+Once for real through a pty with `--deadman 2`, the screen read with pyte.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import pyte
+import pytest
+from pty_console import Terminal, arm, frames, start_console, stop, wait
+from textual.pilot import Pilot
+from textual.widgets import Static
+from tui_support import FAST, ManualClock, badge, cursor_now, log_text, sent_writes, shown, until
+
+from fap_console.capture import read_capture
+from fap_console.config import ConsoleConfig
+from fap_console.protocol import RequestDecoder, ServoEcho, SetServo
+from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.widgets.errorlog import ErrorLog
+
+FAILSAFE = ConsoleConfig().failsafe
+
+
+def clocked_app(name: str, deadman: float) -> tuple[ConsoleApp, ManualClock]:
+    clock = ManualClock()
+    app = create_app(
+        f"fapemu://{name}?{FAST}",
+        ConsoleConfig(deadman=deadman),
+        clock=clock,
+        record=False,
+        steady=True,
+        spark_hz=0,
+    )
+    return app, clock
+
+
+def detail(app: ConsoleApp) -> str:
+    return shown(app.query_one("#mode-detail", Static))
+
+
+async def arm_and_move(pilot: Pilot[Any]) -> None:
+    app = pilot.app
+    assert isinstance(app, ConsoleApp)
+    await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+    await pilot.press("a", "y")
+    await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
+    await pilot.press("3", "c")  # the throttle up: the board holds it
+    board = app.session.board()
+    assert board is not None
+    await until(pilot, lambda: board.commanded[2] == 128, "the throttle held at 128")
+
+
+async def advance(pilot: Pilot[Any], clock: ManualClock, seconds: float, step: float = 10.0):
+    """Move the clock in steps; after each, the console's own traffic (polls, probes)."""
+    app = pilot.app
+    assert isinstance(app, ConsoleApp)
+    left = seconds
+    while left > 1e-9:
+        dt = min(step, left)
+        before = app.client.snapshot().counters.tx_frames
+        clock.advance(dt)
+        left -= dt
+        await until(
+            pilot,
+            lambda before=before: app.client.snapshot().counters.tx_frames > before,
+            "a poll or probe after the clock moved",
+        )
+        await pilot.pause()
+
+
+def test_no_key_while_armed_warns_for_ten_seconds_then_stops() -> None:
+    name = f"deadman-{os.getpid()}"
+    app, clock = clocked_app(name, 120)
+    board = app.session.board()
+    assert board is not None
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await arm_and_move(pilot)
+        cursor = cursor_now(app)
+        await advance(pilot, clock, 100)
+        assert sent_writes(app, cursor), "no probe went out: the test proves nothing"
+        assert not detail(app).startswith("no key")
+        await advance(pilot, clock, 10)
+        want = "no key for 110 s: STOP in 10 s, any key keeps control"
+        await until(pilot, lambda: detail(app) == want, "the warning")
+        await pilot.press("ctrl+l")  # any key: a fresh 120 s
+        await until(pilot, lambda: not detail(app).startswith("no key"), "the warning gone")
+        await advance(pilot, clock, 119)
+        want = "no key for 119 s: STOP in 1 s, any key keeps control"
+        await until(pilot, lambda: detail(app) == want, "the warning again")
+        assert badge(app, "arm") == "ARMED" and board.commanded[2] == 128
+        await advance(pilot, clock, 1)
+        await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED")
+        await until(pilot, lambda: tuple(board.commanded) == FAILSAFE, "the failsafe on the board")
+        log = app.query_one(ErrorLog)
+        want = "dead-man: no key for 120 s while armed: STOP (failsafe), DISARMED"
+        await until(pilot, lambda: want in log_text(log), "the reason in the log")
+        assert not detail(app).startswith("no key")
+
+    _drive(app, scenario)
+
+
+def test_zero_turns_the_dead_man_off() -> None:
+    app, clock = clocked_app(f"deadman-off-{os.getpid()}", 0)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await arm_and_move(pilot)
+        await advance(pilot, clock, 1000, step=100)
+        assert badge(app, "arm") == "ARMED"
+        assert not detail(app).startswith("no key")
+
+    _drive(app, scenario)
+
+
+def _drive(app: ConsoleApp, scenario: Any) -> None:
+    import asyncio
+
+    async def main() -> None:
+        async with app.run_test(size=(80, 24)) as pilot:
+            await scenario(pilot)
+
+    asyncio.run(main())
+
+
+@pytest.mark.pty
+def test_the_real_console_stops_two_seconds_after_the_last_key(tmp_path: Path) -> None:
+    capture = tmp_path / "capture.jsonl"
+    term = Terminal()
+    term.start()
+    argv = ["-m", "fap_console.cli", "--port", "fapemu://?baud=0", "--record", str(capture)]
+    proc = start_console(term, [*argv, "--deadman", "2"], tmp_path)
+    screen = pyte.Screen(80, 24)
+    stream = pyte.ByteStream(screen)
+    fed = 0
+
+    def on_screen(text: str) -> bool:
+        nonlocal fed
+        data = term.output(fed)
+        fed += len(data)
+        stream.feed(data)
+        return any(text in line for line in screen.display)
+
+    try:
+        arm(term)
+        wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
+        os.write(term.master, b"3c")
+        last_key = time.time()
+        wait(lambda: ServoEcho(3, 128) in frames(capture, "rx"), "the throttle moved")
+        wait(lambda: on_screen("STOP in 1 s, any key keeps control"), "the warning on screen")
+        wait(lambda: on_screen(" DISARMED "), "DISARMED on screen")
+        wait(lambda: on_screen("dead-man: no key for 2 s"), "the reason in the log")
+        os.write(term.master, b"q")
+        assert proc.wait(20) == 0
+    finally:
+        stop(proc, term)
+    # The throttle's failsafe (0) after it went up, on the wire at about 2 s: nothing
+    # else sends it (the mode probe re-sends servo 1's value).
+    decoder = RequestDecoder()
+    moved_at = None
+    for record in read_capture(capture):
+        if record.dir != "tx":
+            continue
+        for frame in decoder.feed(record.data):
+            if frame == SetServo(3, 128):
+                moved_at = record.t
+            elif moved_at is not None and frame == SetServo(3, FAILSAFE[2]):
+                took = record.t - last_key
+                assert 1.9 <= took <= 2.6, f"failsafe {took:.2f} s after the last key"
+                return
+    raise AssertionError("no failsafe after the throttle moved")
