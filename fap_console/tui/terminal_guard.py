@@ -38,7 +38,7 @@ HANGUP_EXIT = 129
 """Exit status when the terminal went away: 128 + SIGHUP (1 on every POSIX system),
 what a shell reports for a console the hang-up signal ended."""
 
-FORCE_AFTER = 1.0
+FORCE_AFTER = 0.75
 """Seconds, after the failsafe, the app has to exit by itself before the guard ends
 the process (the main thread blocked writing to a terminal nobody reads)."""
 

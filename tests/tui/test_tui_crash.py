@@ -6,16 +6,18 @@ and an action that raises. The emulated board shows what reached it.
 
 from __future__ import annotations
 
+import asyncio
 import os
 import re
 import signal
+import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from pty_console import Terminal, arm, frames, start_console, stop, wait
 from textual.pilot import Pilot
-from tui_support import FAST, armed, drive, fast_app, until
+from tui_support import DEADLINE, FAST, armed, drive, fast_app, until
 
 from fap_console.config import ConsoleConfig
 from fap_console.crash import CRASH_EXIT
@@ -67,7 +69,12 @@ def test_a_ui_bug_while_armed_sends_the_failsafe_and_exits_70(
         else:
             monkeypatch.setattr(ConsoleApp, "action_read_once", _boom)
             await pilot.press("r")
-        await until(pilot, lambda: app.return_code is not None, "the app ending")
+        # Not pilot.pause: it repaints the screen in the test's own task, so the
+        # render's exception would come here instead of where the app catches it.
+        deadline = time.monotonic() + DEADLINE
+        while app.return_code is None:
+            assert time.monotonic() < deadline, "the app never ended"
+            await asyncio.sleep(0.01)
 
     with pytest.raises(Injected):  # run_test hands the bug to the test, as textual does
         drive(app, scenario)
