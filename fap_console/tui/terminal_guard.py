@@ -86,6 +86,11 @@ def refusal(streams: Iterable[IO[Any] | None] | None = None, term: str | None = 
 
 
 def _terminal_fds() -> list[int]:
+    if sys.platform == "darwin":
+        # macOS poll() does not support terminals (POLLNVAL at once): there the
+        # hang-up comes as the SIGHUP the kernel sends the controlling terminal's
+        # session, handled like any signal.
+        return []
     fds: list[int] = []
     for stream in (sys.__stdin__, sys.__stdout__, sys.__stderr__):
         with contextlib.suppress(OSError, ValueError, AttributeError):
