@@ -93,23 +93,34 @@ CRASHING = """
 import sys
 from fap_console import cli
 from fap_console.tui.app import ConsoleApp
+from fap_console.tui.widgets.status import StatusLine
 
-def boom(self):
+def raiser(*_):
     raise RuntimeError("injected UI bug")
 
+def boom(self):
+    if WHERE == "action":
+        raiser()
+    status = self.query_one(StatusLine)  # its next render raises, in textual's own loop
+    status.render = raiser
+    status.refresh()
+
+WHERE = sys.argv.pop(1)
 ConsoleApp.action_read_once = boom
 sys.exit(cli.main(sys.argv[1:]))
 """
 
 
 @pytest.mark.pty
-def test_the_real_console_exits_70_with_one_line_naming_the_crash_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize("where", ["render", "action"])
+def test_the_real_console_exits_70_with_one_line_naming_the_crash_file(
+    tmp_path: Path, where: str
+) -> None:
     capture = tmp_path / "capture.jsonl"
     term = Terminal()
     term.start()
-    proc = start_console(
-        term, ["-c", CRASHING, "--port", "fapemu://?baud=0", "--record", str(capture)], tmp_path
-    )
+    argv = ["-c", CRASHING, where, "--port", "fapemu://?baud=0", "--record", str(capture)]
+    proc = start_console(term, argv, tmp_path)
     try:
         arm(term)
         wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
