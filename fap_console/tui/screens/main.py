@@ -6,15 +6,15 @@ from textual import events
 from textual.screen import Screen
 from textual.widgets import Footer
 
-from ..compositor import CroppingCompositor
+from ..textual_compat import crop_partial_updates
 
 
 class MainScreen(Screen[None]):
-    """The default screen, with the cropping compositor (see compositor.py for why)."""
+    """The default screen, with the cropping compositor (see textual_compat for why)."""
 
     def __init__(self) -> None:
         super().__init__(id="_default")
-        self._compositor = CroppingCompositor()
+        crop_partial_updates(self)
 
     def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
         # Under a dialog or the palette the main keys do not work: do not list them.

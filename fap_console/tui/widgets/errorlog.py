@@ -17,6 +17,7 @@ from textual.widgets import RichLog
 from ...events import ArmChanged, ClientEvent, ControlChanged, LinkChanged, Problem
 from ...state import ErrorKind, Snapshot
 from ..format import clock_time, shorten
+from ..textual_compat import can_edit_lines, forget_rendered_lines
 from .textline import TextLine, changed_spans
 
 MAX_LINES = 500
@@ -219,9 +220,12 @@ class ErrorLog(RichLog):
             last.t, last.repeats = t, last.repeats + 1
             if not self._wrapped_at or self._rewrite_last(last.text()):
                 return
+            if not can_edit_lines(self):
+                self._rewrap()
+                return
             # It needs another number of lines now: drop it and write it again.
             del self.lines[-self._last_lines :]
-            self._line_cache.clear()
+            forget_rendered_lines(self)
             self._write(last)
             return
         entry = _Entry(t, body, kind)
@@ -230,10 +234,10 @@ class ErrorLog(RichLog):
             self._write(entry)
 
     def _write(self, entry: _Entry, scroll: bool | None = None) -> None:
-        before, start = len(self.lines), self._start_line
+        text = entry.text()
         follow = self._following if scroll is None else scroll
-        self.write(entry.text(), width=self._wrapped_at, scroll_end=follow)
-        self._last_lines = (len(self.lines) - before) + (self._start_line - start)
+        self.write(text, width=self._wrapped_at, scroll_end=follow)
+        self._last_lines = len(self._strips(text, self._wrapped_at))
 
     def on_resize(self, event: events.Resize) -> None:
         width = self.scrollable_content_region.width
@@ -245,10 +249,7 @@ class ErrorLog(RichLog):
             self.scroll_end(animate=False, immediate=False, x_axis=False)
 
     def _rewrap(self) -> None:
-        self.lines.clear()
-        self._line_cache.clear()
-        self._start_line = 0
-        self._widest_line_width = 0
+        RichLog.clear(self)  # the lines, not the entries (ErrorLog.clear drops those)
         for entry in self._entries:
             self._write(entry, scroll=False)
         self.refresh()
@@ -270,12 +271,12 @@ class ErrorLog(RichLog):
         width = self._wrapped_at
         strips = self._strips(text, width)
         n = self._last_lines
-        if not n or len(strips) != n or len(self.lines) < n:
+        if not n or len(strips) != n or len(self.lines) < n or not can_edit_lines(self):
             return False
         first = len(self.lines) - n
         old = self.lines[-n:]
         self.lines[-n:] = strips
-        self._line_cache.clear()
+        forget_rendered_lines(self)
         # Repaint only what changed (the time and the count), line by line.
         for i, (before, after) in enumerate(zip(old, strips, strict=True)):
             y = first + i - self.scroll_offset.y

@@ -1,0 +1,129 @@
+"""Every use of textual's private names, in one place, for the one version they were read from.
+
+The console saves terminal bytes (an SSH link at 9600-baud-era speeds) in ways textual
+has no public hook for. Each such saving here was written against textual
+`WRITTEN_FOR`; on any other installed version `EXACT` is False and each falls back
+to stock textual behaviour (correct, a few more bytes), so an upgrade cannot break
+the console silently. tests/tui/test_textual_compat.py fails loudly on a version
+change, so that someone re-reads textual's source and moves `WRITTEN_FOR`, and
+tests/test_private_textual.py keeps private names out of every other module.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import version
+from typing import TYPE_CHECKING
+
+from rich.console import Console
+from rich.control import Control
+from textual.screen import Screen
+from textual.widgets import Footer, RichLog
+
+if TYPE_CHECKING:
+    from textual._compositor import ChopsUpdate
+
+WRITTEN_FOR = "8.2.8"
+"""The textual release whose source every private use below was read from."""
+INSTALLED = version("textual")
+EXACT = INSTALLED == WRITTEN_FOR
+"""True: the savings below are on; False: stock textual everywhere."""
+
+
+# -- the cropping compositor ----------------------------------------------------------
+def _cropping_compositor() -> object:
+    """textual 8.2.8's `ChopsUpdate.render_segments` (what reaches a real terminal; its
+    `__rich_console__` twin is not used) crops each widget's line from the widget's left
+    edge to the end of the dirty span (`strip.crop(0, x2 - x)`, a TODO in its source).
+    A read-back mark moving at the right end of a slider thus re-sends the whole slider
+    line. This compositor starts the crop at the dirty span instead."""
+    from textual._compositor import ChopsUpdate, Compositor
+
+    class CroppedChopsUpdate(ChopsUpdate):
+        def render_segments(self, console: Console) -> str:
+            sequences: list[str] = []
+            append = sequences.append
+            last_y = self.spans[-1][0]
+            for y, x1, x2 in self.spans:  # x2 is exclusive (Compositor._regions_to_spans)
+                for end, (x, strip) in zip(self.chop_ends[y], self.chops[y].items(), strict=False):
+                    if strip is None or x >= x2 or end <= x1:
+                        continue
+                    start, stop = max(x, x1), min(end, x2)
+                    append(Control.move_to(start, y).segment.text)
+                    if start == x and stop == end:
+                        append(strip.render(console))
+                    else:
+                        append(strip.crop(start - x, stop - x).render(console))
+                if y != last_y:
+                    append("\n")
+            return "".join(sequences)
+
+    class CroppingCompositor(Compositor):
+        def render_partial_update(self) -> ChopsUpdate | None:
+            update = super().render_partial_update()
+            if update is None:
+                return None
+            return CroppedChopsUpdate(update.chops, update.spans, update.chop_ends)
+
+    return CroppingCompositor()
+
+
+def crop_partial_updates(screen: Screen[object]) -> bool:
+    """Give `screen` the cropping compositor (call from its `__init__`); False (stock
+    compositor kept) on another textual version."""
+    if not EXACT:
+        return False
+    screen._compositor = _cropping_compositor()  # type: ignore[assignment]
+    return True
+
+
+# -- the footer ------------------------------------------------------------------------
+class SteadyFooter(Footer):
+    """textual 8.2.8's Footer removes and mounts all its keys on every focus change
+    (`Footer.bindings_changed`, undocumented), even when the keys shown stay the same.
+    Subclasses name the keys they show in `shown_keys`; the footer is rebuilt only when
+    those change. On another version: textual's own behaviour."""
+
+    _shown: object = None
+
+    def shown_keys(self, screen: Screen[object]) -> object:
+        raise NotImplementedError
+
+    def bindings_changed(self, screen: Screen[object]) -> None:
+        if not EXACT:
+            super().bindings_changed(screen)
+            return
+        if not (self.is_attached and screen is self.screen and screen.app.app_focus):
+            super().bindings_changed(screen)  # textual's own bookkeeping, no rebuild
+            return
+        keys = self.shown_keys(screen)
+        if keys == self._shown:
+            return
+        self._shown = keys
+        super().bindings_changed(screen)
+
+
+# -- RichLog ---------------------------------------------------------------------------
+def can_edit_lines(log: RichLog) -> bool:
+    """Whether `log.lines` may be edited in place (then `forget_rendered_lines`). RichLog
+    caches each line it rendered (8.2.8: `_line_cache`); no public call drops it. False:
+    the caller rebuilds the log through `clear()` and `write()` instead."""
+    return EXACT and callable(getattr(getattr(log, "_line_cache", None), "clear", None))
+
+
+def forget_rendered_lines(log: RichLog) -> None:
+    """After editing `log.lines` in place: drop RichLog's cache of rendered lines."""
+    log._line_cache.clear()
+
+
+# -- for tests: is a repaint still on its way to the terminal? ---------------------------
+def repaint_pending(screen: Screen[object]) -> bool | None:
+    """True while `screen` has a layout, repaint or dirty region not yet written to the
+    terminal; None (unknown) on another textual version."""
+    if not EXACT:
+        return None
+    return bool(
+        screen._layout_required
+        or screen._repaint_required
+        or screen._dirty_widgets
+        or screen._compositor._dirty_regions
+    )
