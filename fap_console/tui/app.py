@@ -26,7 +26,7 @@ from ..state import ArmState, LinkState, Snapshot
 from .palette import console_commands
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
-from .screens.main import MainScreen
+from .screens.main import MainScreen, TooSmall
 from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
 from .session import Opener, Record, Session
@@ -131,6 +131,7 @@ class ConsoleApp(App[None]):
             port_label=self.session.label,
             aliases=self.session.aliases,
         )
+        yield TooSmall("", id="too-small", markup=False)
         yield ServoPane(snapshot, id="servos")
         yield ReadbackPane(snapshot, id="readback")
         log = ErrorLog(id="log")

@@ -267,3 +267,18 @@ class TestLink:
 class TestHelpScreen:
     def test_help(self, snap_compare: Any) -> None:
         check(snap_compare, help_screen, SMALL)
+
+
+async def armed_small(pilot: Pilot[Any]) -> None:
+    await connected(pilot)
+    await arm(pilot)
+
+
+class TestSmallTerminals:
+    """Too small for the panes: the mode bar's words and a line saying so (issue 8)."""
+
+    def test_armed_40x12(self, snap_compare: Any) -> None:
+        check(snap_compare, armed_small, (40, 12))
+
+    def test_armed_80x14(self, snap_compare: Any) -> None:
+        check(snap_compare, armed_small, (80, 14))

@@ -43,6 +43,7 @@ _KEYS = [
     "a", "y", "n", "enter", "p", "f", "m", "r", "space", "ctrl+l", "1", "2", "5",
 ]  # fmt: skip
 
+_SIZES = [(40, 12), (80, 14), (39, 15), (40, 15), (59, 20), (60, 20), (109, 30), (110, 30)]
 _action = st.one_of(
     st.tuples(st.just("link"), st.sampled_from(LinkState), _message),
     st.tuples(st.just("control"), st.sampled_from(Control)),
@@ -62,6 +63,8 @@ _action = st.one_of(
     st.tuples(st.just("spark"), st.integers(1, 5)),
     st.tuples(st.just("key"), st.sampled_from(_KEYS)),
     st.tuples(st.just("resize"), st.integers(-3, 3), st.integers(-2, 2)),
+    # Across the breakpoints: too small, cramped mode bar, traffic beside the log.
+    st.tuples(st.just("resize to"), st.sampled_from(_SIZES)),
 )
 
 
@@ -141,6 +144,9 @@ async def _run(pilot: Pilot[Any], client: ScriptedClient, actions: list[tuple[An
             size = (max(20, width + action[1]), max(8, height + action[2]))
             terminal(app).resize(*size)
             await pilot.resize_terminal(*size)
+        elif kind == "resize to":
+            terminal(app).resize(*action[1])
+            await pilot.resize_terminal(*action[1])
         else:
             _apply(app, client, action, t)
         app.refresh_from_client()

@@ -4,17 +4,54 @@ from __future__ import annotations
 
 from textual import events
 from textual.screen import Screen
-from textual.widgets import Footer
+from textual.widgets import Footer, Static
 
 from ..textual_compat import crop_partial_updates
 
+MIN_WIDTH = 40
+"""Columns the panes need: a servo row (name, a 5-cell track, value, angle) and the
+link, control and arm words side by side (the EMULATOR badge and port go below 60)."""
+MIN_HEIGHT = 15
+"""Rows the panes need: mode bar 2, servos 5, read-backs 5, the log's counts 1,
+status 1, footer 1. Below it (or MIN_WIDTH) only the mode bar and a line saying so."""
+CRAMPED_WIDTH = 60
+"""Below this many columns the mode bar shows only the link, control and arm words."""
+
+
+def too_small_text(width: int, height: int) -> str:
+    return f"terminal too small: {width}x{height}, needs at least {MIN_WIDTH}x{MIN_HEIGHT}"
+
+
+class TooSmall(Static):
+    """The line shown instead of the panes when the terminal cannot hold them. STOP
+    (space) and q work all the same: they are the app's keys, not a pane's."""
+
 
 class MainScreen(Screen[None]):
-    """The default screen, with the cropping compositor (see textual_compat for why)."""
+    """The default screen, with the cropping compositor (see textual_compat for why).
+    The mode bar is docked at the top: never scrolled away, at any size."""
+
+    DEFAULT_CSS = """
+    MainScreen { overflow: hidden hidden; }
+    """
 
     def __init__(self) -> None:
         super().__init__(id="_default")
         crop_partial_updates(self)
+
+    def on_resize(self, event: events.Resize) -> None:
+        width, height = event.size
+        small = width < MIN_WIDTH or height < MIN_HEIGHT
+        self.set_class(width < CRAMPED_WIDTH, "-cramped")
+        self.set_class(small, "-too-small")
+        for line in self.query(TooSmall):
+            line.update(too_small_text(width, height))
+        if not small and self.focused is None:
+            from ..widgets.slider import ServoSlider
+
+            sliders = self.query(ServoSlider)
+            if sliders:
+                sliders.first().focus()
 
     def on_screen_suspend(self, event: events.ScreenSuspend) -> None:
         # Under a dialog or the palette the main keys do not work: do not list them.
