@@ -236,8 +236,13 @@ class ErrorLog(RichLog):
     def _write(self, entry: _Entry, scroll: bool | None = None) -> None:
         text = entry.text()
         follow = self._following if scroll is None else scroll
+        before = len(self.lines)
         self.write(text, width=self._wrapped_at, scroll_end=follow)
-        self._last_lines = len(self._strips(text, self._wrapped_at))
+        added = len(self.lines) - before
+        if len(self.lines) >= MAX_LINES:
+            # The oldest lines were dropped to make room: count what this entry takes.
+            added = len(self._strips(text, self._wrapped_at))
+        self._last_lines = added
 
     def on_resize(self, event: events.Resize) -> None:
         width = self.scrollable_content_region.width
