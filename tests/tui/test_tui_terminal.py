@@ -40,7 +40,8 @@ _message = st.one_of(
 _servo_values = st.lists(st.one_of(st.none(), st.integers(0, 255)), min_size=4, max_size=4)
 _KEYS = [
     "right", "left", "up", "down", "shift+right", "t", "question_mark", "o", "escape",
-    "a", "y", "n", "enter", "p", "f", "m", "r", "space", "ctrl+l", "1", "2", "5",
+    "a", "y", "n", "enter", "p", "f", "m", "r", "space", "ctrl+l", "1", "2", "5", "=",
+    "ctrl+p",
 ]  # fmt: skip
 
 _SIZES = [(40, 12), (80, 14), (39, 15), (40, 15), (59, 20), (60, 20), (109, 30), (110, 30)]
