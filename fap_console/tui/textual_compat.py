@@ -12,7 +12,7 @@ tests/test_private_textual.py keeps private names out of every other module.
 from __future__ import annotations
 
 from importlib.metadata import version
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.control import Control
@@ -67,7 +67,7 @@ def _cropping_compositor() -> object:
     return CroppingCompositor()
 
 
-def crop_partial_updates(screen: Screen[object]) -> bool:
+def crop_partial_updates(screen: Screen[Any]) -> bool:
     """Give `screen` the cropping compositor (call from its `__init__`); False (stock
     compositor kept) on another textual version."""
     if not EXACT:
@@ -85,10 +85,10 @@ class SteadyFooter(Footer):
 
     _shown: object = None
 
-    def shown_keys(self, screen: Screen[object]) -> object:
+    def shown_keys(self, screen: Screen[Any]) -> object:
         raise NotImplementedError
 
-    def bindings_changed(self, screen: Screen[object]) -> None:
+    def bindings_changed(self, screen: Screen[Any]) -> None:
         if not EXACT:
             super().bindings_changed(screen)
             return
@@ -116,7 +116,7 @@ def forget_rendered_lines(log: RichLog) -> None:
 
 
 # -- for tests: is a repaint still on its way to the terminal? ---------------------------
-def repaint_pending(screen: Screen[object]) -> bool | None:
+def repaint_pending(screen: Screen[Any]) -> bool | None:
     """True while `screen` has a layout, repaint or dirty region not yet written to the
     terminal; None (unknown) on another textual version."""
     if not EXACT:

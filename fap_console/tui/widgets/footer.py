@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from textual.screen import Screen
 
 from ..textual_compat import SteadyFooter
@@ -12,7 +14,7 @@ class ConsoleFooter(SteadyFooter):
     (most of the console's CPU per key, and a repaint of the whole footer). This one
     keeps its keys until the set it shows changes (see textual_compat.SteadyFooter)."""
 
-    def shown_keys(self, screen: Screen[object]) -> tuple[tuple[str, str, str, bool], ...]:
+    def shown_keys(self, screen: Screen[Any]) -> tuple[tuple[str, str, str, bool], ...]:
         palette = screen.app.COMMAND_PALETTE_BINDING
         return tuple(
             (key, binding.action, binding.description, enabled)
