@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from textual import events
-from textual.app import App, ComposeResult, SystemCommand
+from textual.app import ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
@@ -34,6 +34,7 @@ from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
 from .session import Opener, Record, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
+from .textual_compat import UnhandledExceptionHook
 from .widgets.errorlog import ErrorLog
 from .widgets.footer import ConsoleFooter
 from .widgets.mode import ModeBar
@@ -61,7 +62,7 @@ OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.M
 __all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
 
 
-class ConsoleApp(App[None]):
+class ConsoleApp(UnhandledExceptionHook):
     """The console. Build it with `create_app`; it starts its client on mount, closes it on exit."""
 
     CSS_PATH = "app.tcss"
@@ -387,9 +388,7 @@ class ConsoleApp(App[None]):
         self.exit_signal = code - 128
         self.exit(return_code=code)
 
-    def _handle_exception(self, error: Exception) -> None:
-        # textual 8.2.8 private: every unhandled exception in the app (render, action,
-        # timer, message handler) reaches this one method before the app is torn down.
+    def on_unhandled_exception(self, error: Exception) -> None:
         contain(self, error)
 
     def close_session(self) -> str | None:

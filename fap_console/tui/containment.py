@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 from ..crash import CRASH_EXIT, crash_line, write_crash_file
 from ..state import ArmState
+from .textual_compat import keep_for_run_test
 
 if TYPE_CHECKING:
     from .app import ConsoleApp
@@ -39,13 +40,5 @@ def contain(app: ConsoleApp, error: BaseException) -> None:
     path = write_crash_file("console", error)
     app.crash_message = "fap-console: " + crash_line("console", path, failsafe)
     app.exit(return_code=CRASH_EXIT)
-    _keep_for_run_test(app, error)
+    keep_for_run_test(app, error)
     app.panic()  # ends the app now, with no traceback on the screen: the file has it
-
-
-def _keep_for_run_test(app: ConsoleApp, error: BaseException) -> None:
-    # textual 8.2.8 private: `run_test` re-raises `App._exception` when the test
-    # ends, so a pilot test still sees the bug (here it would be swallowed).
-    if getattr(app, "_exception", None) is None and isinstance(error, Exception):
-        app._exception = error
-        app._exception_event.set()

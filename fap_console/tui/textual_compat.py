@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.control import Control
+from textual.app import App
 from textual.screen import Screen
 from textual.widgets import Footer, RichLog
 
@@ -113,6 +114,29 @@ def can_edit_lines(log: RichLog) -> bool:
 def forget_rendered_lines(log: RichLog) -> None:
     """After editing `log.lines` in place: drop RichLog's cache of rendered lines."""
     log._line_cache.clear()
+
+
+# -- unhandled exceptions -----------------------------------------------------------------
+class UnhandledExceptionHook(App[None]):
+    """textual 8.2.8 sends every exception a render, action, timer or message handler lets
+    out to `App._handle_exception` (undocumented) before it tears the app down; no public
+    hook sees them all. Subclasses get them in `on_unhandled_exception`. This stays on
+    whatever the version (losing it would lose the failsafe on a crash); the version test
+    in tests/tui/test_textual_compat.py makes an upgrade re-read it."""
+
+    def on_unhandled_exception(self, error: Exception) -> None:
+        raise NotImplementedError
+
+    def _handle_exception(self, error: Exception) -> None:
+        self.on_unhandled_exception(error)
+
+
+def keep_for_run_test(app: App[Any], error: BaseException) -> None:
+    """textual 8.2.8's `run_test` re-raises `App._exception` when the test ends: set it,
+    so a pilot test still sees a bug the console contained."""
+    if getattr(app, "_exception", None) is None and isinstance(error, Exception):
+        app._exception = error
+        app._exception_event.set()
 
 
 # -- for tests: is a repaint still on its way to the terminal? ---------------------------
