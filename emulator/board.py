@@ -42,6 +42,7 @@ class Board:
         self._session: int | None = None
         self._sessions = 0
         self._configured = config is not None
+        self._session_mark = 0
 
     @property
     def url(self) -> str:
@@ -143,6 +144,24 @@ class Board:
             self._plugged = True
             self._cond.notify_all()
 
+    def requests(self, since: int = 0) -> list[bytes]:
+        """The request frames the board decoded after mark `since` (`request_mark()`)."""
+        with self._cond:
+            self._now()
+            return self._model.firmware.log.since(since)
+
+    def request_mark(self) -> int:
+        """A mark for `requests(since=...)`: the number of requests decoded so far."""
+        with self._cond:
+            self._now()
+            return self._model.firmware.log.total
+
+    @property
+    def session_mark(self) -> int:
+        """The request mark when the current (or last) port session opened."""
+        with self._cond:
+            return self._session_mark
+
     def status(self) -> dict[str, Any]:
         """A snapshot of everything about the board, for UIs, `status` lines and tests."""
         with self._cond:
@@ -180,6 +199,7 @@ class Board:
             self._sessions += 1
             self._session = self._sessions
             self._model.reset_link(self._clock())
+            self._session_mark = self._model.firmware.log.total
             return self._session
 
     def detach(self, session: int) -> None:

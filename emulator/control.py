@@ -3,7 +3,7 @@
     mode manual | mode auto          rc 10,20,30,40 | rc drift
     fault drop 3 | fault drop all    fault corrupt 5 | fault garbage 2
     fault split 0.002                fault latency 0.05 | fault NAME off
-    fault clear                      status | help | quit
+    fault clear                      status | requests | help | quit
 
 Each accepted line returns one short confirmation; a bad line raises
 `ControlError` with a one-line message and changes nothing.
@@ -19,7 +19,7 @@ from .options import OptionError, parse_fault, parse_mode, parse_rc
 
 HELP = (
     "commands: mode auto|manual; rc V1,V2,V3,V4|drift; "
-    f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; status; help; quit"
+    f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; status; requests; help; quit"
 )
 
 
@@ -55,6 +55,10 @@ def handle(
             if client_present is not None:
                 status["connected"] = client_present()
             return "status " + describe(status)
+        if cmd == "requests":
+            # What the board received, oldest first: tests check what came first.
+            _nothing_after(cmd, args, line)
+            return "requests " + ",".join(f.hex() for f in board.requests())
         if cmd == "help":
             return HELP
         if cmd == "mode":

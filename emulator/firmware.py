@@ -25,6 +25,7 @@ Behaviour (decided in issue 2):
 
 from __future__ import annotations
 
+from collections import deque
 from enum import StrEnum
 
 from fap_console.protocol import (
@@ -58,6 +59,28 @@ def idle_gap_for(baud: int) -> float:
     return 3 * 10.0 / baud if baud else DEFAULT_IDLE_GAP
 
 
+REQUEST_LOG = 4096
+"""Requests the firmware remembers (the oldest go first)."""
+
+
+class RequestLog:
+    """Every request the board decoded, in order, as its bytes; positions count from power-up."""
+
+    def __init__(self, size: int = REQUEST_LOG) -> None:
+        self._frames: deque[bytes] = deque(maxlen=size)
+        self.total = 0
+        """Requests decoded since power-up: a mark for `since`."""
+
+    def add(self, frame: bytes) -> None:
+        self._frames.append(frame)
+        self.total += 1
+
+    def since(self, mark: int = 0) -> list[bytes]:
+        """The requests decoded after the first `mark` ones (those still remembered)."""
+        first = self.total - len(self._frames)
+        return list(self._frames)[max(0, mark - first) :]
+
+
 class Mode(StrEnum):
     """Who drives the servos: the autopilot (our console) or the safety pilot."""
 
@@ -88,6 +111,8 @@ class Firmware:
         self._commanded = [0] * SERVO_COUNT
         self._last_rx: float | None = None
         self.counters = {"requests": 0, "refused": 0, "general_errors": 0, "checksum_errors": 0}
+        self.log = RequestLog()
+        """What the board received: tests assert on it (the failsafe frames came first)."""
 
     # -- state -----------------------------------------------------------------------
     @property
@@ -139,6 +164,8 @@ class Firmware:
             self.counters["checksum_errors"] += 1
             return self._error(ErrorCode.CHECKSUM)
         self.counters["requests"] += 1
+        if isinstance(event, SetServo | FastWrite | ReadIn | FastRead):
+            self.log.add(event.encode(self._checksum))
         if isinstance(event, SetServo | FastWrite):
             if self.mode is Mode.MANUAL:
                 self.counters["refused"] += 1

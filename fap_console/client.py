@@ -25,12 +25,14 @@ from typing import Literal
 from .capture import CaptureWriter, default_capture_path
 from .config import ConsoleConfig
 from .core import ClientCore, parse_raw
+from .crash import write_crash_file
 from .errors import FapError, LinkDown, RequestTimeout
-from .events import ClientEvent, Problem
+from .events import ArmChanged, ClientEvent, LinkChanged, Problem
+from .fault import NOT_OPEN, PENDING, REFUSAL, FaultReport, failsafe_frames, fault_snapshot
 from .link import Link
 from .protocol import Reply, Request
 from .scheduler import Origin, Outgoing
-from .state import ArmState, ErrorKind, Snapshot
+from .state import ArmState, ErrorKind, LinkState, Snapshot
 
 EVENT_HISTORY = 4096
 """Events kept for `events_since`; a view that falls further behind skips ahead."""
@@ -38,6 +40,10 @@ EVENT_HISTORY = 4096
 CLOSE_FAILSAFE_WAIT = 1.5
 """Seconds `close()` waits for the failsafe frames to be answered before closing anyway
 (long enough for all four to go out one by one even if every echo times out)."""
+
+FAULT_LOCK_WAIT = 1.0
+"""Seconds the fault report waits for the client's lock; after that it goes on without it
+(the failsafe is on the wire already: only the words are left)."""
 
 REQUEST_GRACE = 30.0
 """Extra seconds a blocking request waits for its future beyond its own deadline
@@ -81,7 +87,23 @@ class BoardClient:
             self._capture_path = Path(record)
         self._capture: CaptureWriter | None = None
         self._capture_failed_reported = False
-        self._link = Link(port, _Handler(self), baud=config.baud, reconnect=reconnect)
+        self._fault: FaultReport | None = None
+        self._fault_error: BaseException | None = None
+        """An internal error seen outside the link thread, until the link reports on it."""
+        self._fault_seq = 0
+        self._fault_seq_base = 0
+        self._fault_snap: Snapshot | None = None
+        self._good_snap: Snapshot | None = None
+        self._futures: set[concurrent.futures.Future[Reply]] = set()
+        """Explicit requests not yet answered, failed at once by a fault (not by the core)."""
+        self._link = Link(
+            port,
+            _Handler(self),
+            baud=config.baud,
+            reconnect=reconnect,
+            failsafe=failsafe_frames(config),
+            on_fault=self._faulted,
+        )
         self._started = False
         self._closed = False
 
@@ -113,16 +135,24 @@ class BoardClient:
                 return None
             self._closed = True
             started = self._started
-            armed = self._core.arm is ArmState.ARMED
-            self._core.set_polling(False, self._clock())  # the failsafe is the last word
-            if armed:
-                self._core.stop(
-                    self._clock(),
-                    self._wall(),
-                    f"console closing: sending failsafe values to {self.port} first",
-                    f"failsafe sent to {self.port} before closing:",
-                )
-                self._changed()
+            armed = False
+            if not self.faulted:
+                try:
+                    armed = self._core.arm is ArmState.ARMED
+                    self._core.set_polling(False, self._clock())  # the failsafe is the last word
+                    if armed:
+                        self._core.stop(
+                            self._clock(),
+                            self._wall(),
+                            f"console closing: sending failsafe values to {self.port} first",
+                            f"failsafe sent to {self.port} before closing:",
+                        )
+                        self._changed()
+                except Exception as error:  # the core broke: the link's minimal path takes over
+                    armed = False
+                    self._internal_error(error)
+        if self.faulted:
+            return self._close_after_fault(started)
         if started and armed:
             self._link.wake()
             deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
@@ -146,6 +176,32 @@ class BoardClient:
         _live_clients.discard(self)
         return outcome
 
+    def _close_after_fault(self, started: bool) -> str:
+        """Close without the core: the link already sent the failsafe (or says why not)."""
+        if started:
+            deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
+            while self._fault is None and self._link.running and time.monotonic() < deadline:
+                with self._cond:
+                    self._cond.wait(0.01)  # the link thread is writing the failsafe
+        self._link.stop()
+        with contextlib.suppress(Exception):
+            if self._capture is not None:
+                self._capture.close()
+        self._fail_futures()
+        _live_clients.discard(self)
+        fault = self._fault
+        return fault.line if fault is not None else f"internal error: {REFUSAL}"
+
+    @property
+    def faulted(self) -> bool:
+        """An internal error stopped this client (link FAULT): it sends nothing any more."""
+        return self._fault is not None or self._fault_error is not None
+
+    @property
+    def fault(self) -> FaultReport | None:
+        """How the link thread contained an internal error, once it has."""
+        return self._fault
+
     def __enter__(self) -> BoardClient:
         self.start()
         return self
@@ -160,29 +216,37 @@ class BoardClient:
     # -- intents (any thread, non-blocking) ---------------------------------------
     def arm(self) -> None:
         """Arm from the failsafe values, which are sent first (a known starting point)."""
-        self._intent(lambda now, wall: self._core.arm_now(now, wall))
+        self._intent(lambda now, wall: self._core.arm_now(now, wall), "cannot arm")
 
     def disarm(self) -> None:
-        self._intent(lambda now, wall: self._core.disarm(now, wall))
+        self._intent(lambda now, wall: self._core.disarm(now, wall), "disarm: already DISARMED")
 
     def stop(self) -> None:
         """STOP: failsafe values ahead of everything queued, then disarm."""
-        self._intent(lambda now, wall: self._core.stop(now, wall))
+        self._intent(
+            lambda now, wall: self._core.stop(now, wall),
+            "STOP: nothing more sent (the failsafe went out at the fault)",
+        )
 
     def set_servo(self, servo: int, value: int) -> bool:
         """Ask for servo 1-4 at `value` (latest wins); False when refused (disarmed)."""
-        return bool(self._intent(lambda now, wall: self._core.set_servo(servo, value, now, wall)))
+        return bool(
+            self._intent(
+                lambda now, wall: self._core.set_servo(servo, value, now, wall),
+                f"servo {servo} = {value} not sent",
+            )
+        )
 
     def set_fast_write(self, on: bool) -> None:
         """Servo 1-3 changes go out as one 0x05 frame."""
-        self._intent(lambda now, wall: self._core.set_fast_write(on))
+        self._intent(lambda now, wall: self._core.set_fast_write(on), "fast write not changed")
 
     def read_once(self) -> None:
         """One read-back now (0x06 for servos 1-3, 0x04 for servo 4)."""
-        self._intent(lambda now, wall: self._core.read_once())
+        self._intent(lambda now, wall: self._core.read_once(), "read not sent")
 
     def set_polling(self, on: bool) -> None:
-        self._intent(lambda now, wall: self._core.set_polling(on, now))
+        self._intent(lambda now, wall: self._core.set_polling(on, now), "polling not changed")
 
     # -- one-shot requests (explicit commands: they bypass arming) ---------------
     def submit(
@@ -224,10 +288,15 @@ class BoardClient:
                 fut.set_result(reply)  # type: ignore[arg-type]
 
         with self._lock:
+            if self.faulted:
+                done(None, LinkDown(self._fault_text()))
+                return fut
             if self._closed or not self._started:
                 state = "closed" if self._closed else "not started (call start() first)"
                 done(None, LinkDown(f"client for {self.port} is {state}"))
                 return fut
+            self._futures.add(fut)
+            fut.add_done_callback(self._futures.discard)
             self._core.submit(Outgoing(Origin.EXPLICIT, frame, data, done, timeout))
             self._changed()
         self._link.wake()
@@ -244,11 +313,17 @@ class BoardClient:
     def snapshot(self) -> Snapshot:
         """The client's state now (immutable; `seq` grows on every change)."""
         with self._lock:
-            snap = self._snap
-            if snap is None or snap.seq != self._core.seq:
-                path = str(self._capture_path) if self._capture is not None else None
-                snap = self._snap = self._core.snapshot(self._clock(), path)
-            return snap
+            if not self.faulted:
+                try:
+                    snap = self._snap
+                    if snap is None or snap.seq != self._core.seq:
+                        path = str(self._capture_path) if self._capture is not None else None
+                        snap = self._snap = self._core.snapshot(self._clock(), path)
+                    self._good_snap = snap
+                    return snap
+                except Exception as error:  # a broken core must not take a view down
+                    self._internal_error(error)
+            return self._fault_snapshot()
 
     def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
         """Events after `cursor` (start with 0) and the cursor to pass next time.
@@ -282,8 +357,13 @@ class BoardClient:
                 self._cond.wait(left)
 
     # -- internals ----------------------------------------------------------------
-    def _intent(self, action: Callable[[float, float], object]) -> object:
+    def _intent(self, action: Callable[[float, float], object], refused: str) -> object:
         with self._lock:
+            if self.faulted:
+                self._emit(Problem(self._now_wall(), ErrorKind.REFUSED, f"{refused}: {REFUSAL}"))
+                self._fault_seq += 1
+                self._changed()
+                return False
             if self._closed:
                 # After close nothing may reach the wire; say so instead of failing silently.
                 self._emit(Problem(self._wall(), ErrorKind.REFUSED, "client is closed"))
@@ -300,6 +380,78 @@ class BoardClient:
 
     def _changed(self) -> None:
         self._cond.notify_all()
+
+    # -- internal errors (see fault.py) -----------------------------------------------
+    def _now_wall(self) -> float:
+        try:
+            return self._wall()
+        except Exception:  # the injectable clock is one more thing that may be broken
+            return time.time()
+
+    def _fault_text(self) -> str:
+        fault = self._fault
+        return fault.line if fault is not None else f"internal error: {REFUSAL}"
+
+    def _internal_error(self, error: BaseException) -> None:
+        """An internal error outside the link thread (a core call from a view or close()):
+        the link thread contains it (failsafe straight to the port); if it is not
+        running, nothing can go on the wire and the report says so."""
+        if self.faulted:
+            return
+        self._fault_error = error
+        self._fault_seq += 1
+        if self._link.running:
+            self._link.fail(error)
+        else:
+            self._faulted(FaultReport(error, NOT_OPEN, write_crash_file("client", error), "client"))
+
+    def _faulted(self, report: FaultReport) -> None:
+        """The link contained an internal error (called on the link thread, or above)."""
+        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
+        try:
+            wall = self._now_wall()
+            was_armed = self._good_snap is not None and self._good_snap.arm is ArmState.ARMED
+            with contextlib.suppress(Exception):
+                was_armed = was_armed or self._core.arm is ArmState.ARMED
+            self._fault = report
+            self._fault_seq += 1
+            self._emit(LinkChanged(wall, LinkState.FAULT, report.detail))
+            self._emit(Problem(wall, ErrorKind.INTERNAL, report.line))
+            if was_armed:
+                self._emit(
+                    ArmChanged(wall, ArmState.DISARMED, f"internal error: DISARMED; {REFUSAL}")
+                )
+            if got:
+                self._changed()
+        finally:
+            if got:
+                self._lock.release()
+        self._fail_futures()
+
+    def _fail_futures(self) -> None:
+        for fut in list(self._futures):
+            with contextlib.suppress(concurrent.futures.InvalidStateError):
+                fut.set_exception(LinkDown(self._fault_text()))
+        self._futures.clear()
+
+    def _fault_snapshot(self) -> Snapshot:
+        snap = self._fault_snap
+        if snap is not None and snap.seq == self._fault_seq_base + self._fault_seq:
+            return snap
+        if snap is None:
+            # Above every seq a view has seen, so the change shows at once.
+            self._fault_seq_base = (self._good_snap.seq if self._good_snap else 0) + 1
+        fault = self._fault
+        detail = fault.detail if fault is not None else f"internal error, {PENDING}"
+        snap = self._fault_snap = fault_snapshot(
+            self._good_snap,
+            self.config,
+            self.port,
+            detail,
+            self._fault_seq_base + self._fault_seq,
+            sent=fault is not None and fault.sent,
+        )
+        return snap
 
     def _record(self, direction: Literal["tx", "rx"], data: bytes, wall: float) -> None:
         cap = self._capture

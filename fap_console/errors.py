@@ -42,3 +42,9 @@ class EchoMismatch(FapError):
 
 class CaptureError(FapError):
     """A capture file cannot be written, or a line of one cannot be read."""
+
+
+class InternalFault(Exception):
+    """An internal error ended the link thread (FAULT); `str(e)` is the one line naming
+    the crash file. Not a FapError: no command may take it for a board or link failure;
+    the CLI exits 70 with it."""

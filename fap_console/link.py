@@ -21,7 +21,9 @@ from urllib.parse import urlsplit
 import serial
 import serial.tools.list_ports
 
+from .crash import write_crash_file
 from .errors import PortError
+from .fault import NOT_OPEN, SENT, FaultReport, write_failed
 
 try:  # POSIX only; on Windows link loss arrives as SerialException/OSError
     import termios
@@ -182,6 +184,15 @@ class LinkHandler(Protocol):
         """`data` was written to the port."""
 
 
+class _Injected(BaseException):
+    """Carries a failure handed to `Link.fail` out of the loop (never mistaken for a link
+    loss, even when it is an OSError)."""
+
+    def __init__(self, error: BaseException) -> None:
+        super().__init__(error)
+        self.error = error
+
+
 class Link:
     """One thread that owns a port: open, write, read, detect loss, reopen.
 
@@ -198,7 +209,11 @@ class Link:
         reconnect: bool = True,
         opener: Callable[[str, int], serial.SerialBase] = open_port,
         name: str = "fap-link",
+        failsafe: bytes = b"",
+        on_fault: Callable[[FaultReport], None] | None = None,
     ) -> None:
+        """`failsafe`: the bytes written straight to the port after an internal error;
+        `on_fault` then gets the report (see `fault.py`)."""
         self.url = url
         self.baud = baud
         self.reconnect = reconnect
@@ -208,6 +223,11 @@ class Link:
         self._port: serial.SerialBase | None = None
         self._wake_pending = False
         self._stop = threading.Event()
+        self._failsafe = failsafe
+        self._on_fault = on_fault
+        self._failure: BaseException | None = None
+        self.fault: FaultReport | None = None
+        """Set once an internal error ended the link thread's work."""
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     # -- any thread ---------------------------------------------------------------
@@ -230,6 +250,13 @@ class Link:
                 with contextlib.suppress(Exception):
                     port.cancel_read()
 
+    def fail(self, error: BaseException) -> None:
+        """An internal error found elsewhere (the UI thread): the link thread contains it
+        as its own (failsafe straight to the port, crash file, `on_fault`)."""
+        if self._failure is None:
+            self._failure = error
+        self.wake()
+
     def stop(self, timeout: float = 2.0) -> None:
         """Stop the thread (it closes the port) and wait for it, at most `timeout` s."""
         self._stop.set()
@@ -239,8 +266,15 @@ class Link:
 
     # -- the link thread ----------------------------------------------------------
     def _run(self) -> None:
+        try:
+            self._loop()
+        except BaseException as error:  # the guard: whatever else raised ends in the failsafe
+            self._contain(error.error if isinstance(error, _Injected) else error)
+
+    def _loop(self) -> None:
         attempt = 0
         while not self._stop.is_set():
+            self._check_failure()
             try:
                 port = self._opener(self.url, self.baud)
             except PortError as e:
@@ -270,7 +304,10 @@ class Link:
         """Pump bytes until the link is lost or stop is asked; return why it ended."""
         handler = self._handler
         try:
-            while not self._stop.is_set():
+            while True:
+                self._check_failure()  # before stop: a failure found while closing is contained
+                if self._stop.is_set():
+                    break
                 with self._lock:
                     self._wake_pending = False
                 out = handler.service()
@@ -285,6 +322,38 @@ class Link:
         except LINK_ERRORS as e:
             return loss_detail(self.url, e)
         return "closed"
+
+    def _check_failure(self) -> None:
+        if self._failure is not None:
+            raise _Injected(self._failure)
+
+    def _contain(self, error: BaseException) -> None:
+        """After an internal error: failsafe to the port, crash file, report; then hold.
+
+        Only the port and bytes fixed at start are used here. The port stays
+        open (and silent) until `stop()`, so nothing else can reach the board.
+        """
+        with self._lock:
+            port = self._port
+        if port is None or not self._failsafe:
+            wire = NOT_OPEN
+        else:
+            try:
+                port.write(self._failsafe)
+                wire = SENT
+            except BaseException as e:  # reported, never raised
+                wire = write_failed(e)
+        report = FaultReport(error, wire, write_crash_file("link thread", error))
+        self.fault = report
+        if self._on_fault is not None:
+            with contextlib.suppress(BaseException):
+                self._on_fault(report)
+        self._stop.wait()
+        with self._lock:
+            self._port = None
+        if port is not None:
+            with contextlib.suppress(BaseException):
+                port.close()
 
 
 _ERRNO = re.compile(r"\[Errno \d+\]\s*")

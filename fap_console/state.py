@@ -18,6 +18,9 @@ class LinkState(StrEnum):
     NO_RESPONSE = "NO RESPONSE"
     """The port is open but the board answers nothing (timeouts)."""
     DISCONNECTED = "DISCONNECTED"
+    FAULT = "FAULT"
+    """An internal error ended the link thread: the failsafe went out by the minimal
+    path, nothing else will be sent until the console is restarted."""
 
 
 class Control(StrEnum):
@@ -50,6 +53,8 @@ class ErrorKind(StrEnum):
     DISCONNECT = "disconnect"
     REFUSED = "refused by console"
     """A servo intent the console itself did not send (disarmed)."""
+    INTERNAL = "internal error"
+    """A bug in the console itself (the link thread ended: FAULT); see the crash file."""
 
 
 @dataclass(frozen=True)

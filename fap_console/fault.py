@@ -1,0 +1,114 @@
+"""An internal error on the link thread (FAULT): the minimal failsafe, its report, the snapshot.
+
+When something the link thread runs raises what no link loss explains (a bug
+in the core, the decoder, the capture, a callback), the link writes the bytes
+of `failsafe_frames` straight to the port: computed once from the config when
+the client is built, they need no decoder, scheduler or core, any of which may
+be what broke. The client then reports a `FaultReport` and answers with a
+snapshot built here, outside the core, so the screen says FAULT even when the
+core itself cannot make a snapshot any more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .config import ConsoleConfig
+from .crash import crash_line
+from .protocol import SetServo
+from .state import ArmState, Control, Counters, ErrorKind, LinkState, RoundTrip, ServoView, Snapshot
+
+SENT = "failsafe sent (not confirmed)"
+NOT_OPEN = "nothing sent: the port was not open"
+PENDING = "sending the failsafe"
+REFUSAL = "the console had an internal error (FAULT): restart it"
+"""Why every intent is refused after a fault (the console cannot vouch for itself)."""
+
+
+def failsafe_frames(config: ConsoleConfig) -> bytes:
+    """The four failsafe commands (servos 1-4) as the bytes that go on the wire."""
+    return b"".join(SetServo(i + 1, v).encode() for i, v in enumerate(config.failsafe))
+
+
+def write_failed(error: BaseException) -> str:
+    return f"failsafe NOT sent (the write failed: {str(error) or type(error).__name__})"
+
+
+@dataclass(frozen=True)
+class FaultReport:
+    """What the link thread did after an internal error."""
+
+    error: BaseException
+    wire: str
+    """What went on the wire, in words: SENT, NOT_OPEN or `write_failed(...)`."""
+    crash_path: Path | None
+    where: str = "link thread"
+
+    @property
+    def sent(self) -> bool:
+        return self.wire == SENT
+
+    @property
+    def detail(self) -> str:
+        """The link detail the mode bar shows after `FAULT: `."""
+        return f"internal error, {self.wire}"
+
+    @property
+    def line(self) -> str:
+        """One line: what happened, what went on the wire, where the traceback is."""
+        return crash_line(self.where, self.crash_path, self.wire)
+
+
+def fault_snapshot(
+    base: Snapshot | None,
+    config: ConsoleConfig,
+    port: str,
+    detail: str,
+    seq: int,
+    sent: bool,
+) -> Snapshot:
+    """The client's state after a fault: FAULT, DISARMED, control unknown, nothing live.
+
+    Built from the last good snapshot when there is one (its counters, port,
+    capture path), else from the config alone. Servos show the failsafe values
+    as commanded when they were sent (never as acknowledged: nothing was read).
+    """
+    servos = tuple(
+        ServoView(
+            name=cfg.name,
+            range=cfg.range,
+            failsafe=cfg.failsafe,
+            commanded=cfg.failsafe if sent else (old.commanded if old else None),
+            readback=old.readback if old else None,
+        )
+        for cfg, old in zip(
+            config.servos, base.servos if base else (None,) * len(config.servos), strict=True
+        )
+    )
+    counters = base.counters if base is not None else Counters()
+    errors = dict(counters.errors)
+    errors[ErrorKind.INTERNAL] = errors.get(ErrorKind.INTERNAL, 0) + 1
+    fields = {
+        "seq": seq,
+        "link": LinkState.FAULT,
+        "link_detail": detail,
+        "control": Control.UNKNOWN,
+        "arm": ArmState.DISARMED,
+        "servos": servos,
+        "counters": replace(counters, errors=errors),
+        "wire_share": 0.0,
+        "polling": False,
+        "readback_stale": True,
+    }
+    if base is not None:
+        return replace(base, **fields)  # type: ignore[arg-type]
+    return Snapshot(
+        port=port,
+        baud=config.baud,
+        rtt=RoundTrip(),
+        poll_hz=config.poll_hz,
+        fast_write=False,
+        capture_path=None,
+        **fields,  # type: ignore[arg-type]
+    )
