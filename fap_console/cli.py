@@ -1,7 +1,8 @@
 """The `fap-console` command: the TUI with no subcommand, headless subcommands for scripts and CI.
 
 Exit codes: 0 success, 1 a runtime failure (port, board, file), 2 a usage
-error, 130 interrupted. Every failure is one line on stderr; --debug adds the
+error, 70 an internal error (after the failsafe; the line names the crash
+file), 130 interrupted. Every failure is one line on stderr; --debug adds the
 traceback.
 """
 
@@ -143,7 +144,8 @@ path on stderr; `fap-console decode FILE` shows one.
 {numbers}
 
 Exit status: 0 success; 1 a runtime failure (port, board, file, a check or
-sweep that did not pass); 2 a usage error; 130 interrupted (Ctrl-C);
+sweep that did not pass); 2 a usage error; 70 an internal error (the failsafe
+was sent first; the line names the crash file); 130 interrupted (Ctrl-C);
 128+N stopped by signal N (143 SIGTERM, 129 SIGHUP). Errors are one line on
 stderr (--debug adds the traceback); with --json the last line on stdout is
 an object with "ok": false and the same "error".
@@ -218,6 +220,20 @@ WRITE_HELP = (
 )
 
 
+THROTTLE_HELP = (
+    "A servo whose failsafe is 0 (the throttle, by default) is set above it only with --yes, "
+    "or a 'y' typed at the prompt; a script without --yes gets exit 2 and nothing is sent. "
+)
+
+
+def _yes(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help="set a servo whose failsafe is 0 (the throttle, by default) above it without asking",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
@@ -246,14 +262,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "value", metavar="VALUE", type=servo_value, help="value 0-255 (or hex 0x00-0xFF)"
     )
-    p.epilog = WRITE_HELP + NUMBERS_HELP
+    _yes(p)
+    p.epilog = WRITE_HELP + THROTTLE_HELP + NUMBERS_HELP
 
     p = command("fast-write", "set servos 1-3 in one 0x05 frame, check the echo")
     for n in (1, 2, 3):
         p.add_argument(
             f"v{n}", metavar=f"V{n}", type=servo_value, help=f"servo {n} value 0-255 (or 0x00-0xFF)"
         )
-    p.epilog = WRITE_HELP + NUMBERS_HELP
+    _yes(p)
+    p.epilog = WRITE_HELP + THROTTLE_HELP + NUMBERS_HELP
 
     p = command("read", "read the board's servo values (0x04 each, or 0x06 with --fast)")
     p.add_argument("--fast", action="store_true", help="one 0x06 frame for servos 1-3")
@@ -424,9 +442,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILURE
     except Exception as e:
         from .commands.common import UsageError
-        from .errors import FapError
+        from .crash import CRASH_EXIT
+        from .errors import FapError, InternalFault
 
-        if isinstance(e, UsageError):
+        if isinstance(e, InternalFault):
+            code, message = CRASH_EXIT, str(e)
+        elif isinstance(e, UsageError):
             code, message = EXIT_USAGE, str(e)
         elif isinstance(e, FapError):
             code, message = EXIT_FAILURE, str(e)

@@ -125,6 +125,19 @@ def ask_yes_no(question: str) -> bool:
     return answer.strip().lower() in ("y", "yes")
 
 
+def confirm_full_travel(why: str, question: str, declined: str) -> None:
+    """A servo whose failsafe is 0 (a throttle, a release) goes above it only when asked.
+
+    `--yes` skips this; without it a person at a terminal is asked `question`
+    (only y or yes goes on; else CommandFailed `declined`), and a script gets
+    a usage error: exit 2 before the port is even opened.
+    """
+    if not is_terminal(sys.stdin):
+        raise UsageError(f"{why}: add --yes to confirm")
+    if not ask_yes_no(f"{why}. {question} [y/N] "):
+        raise CommandFailed(declined)
+
+
 def resolve_port(args: argparse.Namespace, config: ConsoleConfig) -> str:
     """--port, else the config file's port; a headless command never guesses a board."""
     port = getattr(args, "port", None) or config.port
@@ -194,6 +207,13 @@ def open_client(
     finally:
         client.close()
         restore()
+        fault = client.fault
+        if fault is not None:
+            # An internal error outranks whatever the command made of it (a failed
+            # request, a lost link): exit 70 with the line naming the crash file.
+            from ..errors import InternalFault
+
+            raise InternalFault(fault.line)
 
 
 class Signals:

@@ -21,7 +21,7 @@ from ..protocol import (
     SetServo,
     echo_of,
 )
-from .common import CommandFailed, Output, open_client, resolve_port
+from .common import CommandFailed, Output, confirm_full_travel, open_client, resolve_port
 from .describe import angle, frame_hex, mismatch_text, reply_word, servo_name, value_text
 from .honesty import is_loopback, loopback_message, returned_request
 
@@ -42,6 +42,24 @@ def _refused(reply: ErrorReply, what: str) -> CommandFailed:
     return CommandFailed(f"{what}: the board answered {reply.label}{hint}")
 
 
+def _confirm_throttle(
+    args: argparse.Namespace, config: ConsoleConfig, servos: list[int], values: list[int]
+) -> None:
+    """The sweep's rule: a servo whose failsafe is 0 goes above it only with --yes (or a y)."""
+    risky = [
+        (s, v) for s, v in zip(servos, values, strict=True) if config.failsafe[s - 1] == 0 and v > 0
+    ]
+    if not risky or getattr(args, "yes", False):
+        return
+    names = ", ".join(f"{servo_name(config, s)} to {v}" for s, v in risky)
+    whose = "its failsafe is" if len(risky) == 1 else "their failsafes are"
+    confirm_full_travel(
+        f"{args.command} sets {names} and {whose} 0 (a motor or a release?)",
+        "Send it?",
+        f"{args.command} of {names} not confirmed: nothing was sent",
+    )
+
+
 def _write(
     args: argparse.Namespace, config: ConsoleConfig, out: Output, frame: SetServo | FastWrite
 ) -> int:
@@ -52,6 +70,7 @@ def _write(
         f"{servo_name(config, s)} to {value_text(config, s, v)}"
         for s, v in zip(servos, values, strict=True)
     )
+    _confirm_throttle(args, config, servos, values)  # before the port is even opened
     port = resolve_port(args, config)
     record: dict[str, Any] = {
         "command": args.command,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from collections import Counter, deque
 from collections.abc import Callable
@@ -18,9 +17,7 @@ from .common import (
     SIGNALS,
     CommandFailed,
     Output,
-    UsageError,
-    ask_yes_no,
-    is_terminal,
+    confirm_full_travel,
     open_client,
     resolve_port,
 )
@@ -171,12 +168,11 @@ def disconnected(error: LinkDown, verified: int, total: int) -> str:
 
 
 def _confirm_full_travel(label: str) -> None:
-    """A servo whose failsafe is 0 (a throttle, a release) is swept to 255 only when asked."""
-    why = f"sweep runs {label} up to 255 and its failsafe is 0 (a motor or a release?)"
-    if not is_terminal(sys.stdin):
-        raise UsageError(f"{why}: add --yes to confirm")
-    if not ask_yes_no(f"{why}. Sweep it? [y/N] "):
-        raise CommandFailed(f"sweep of {label} not confirmed: nothing was sent")
+    confirm_full_travel(
+        f"sweep runs {label} up to 255 and its failsafe is 0 (a motor or a release?)",
+        "Sweep it?",
+        f"sweep of {label} not confirmed: nothing was sent",
+    )
 
 
 def _sweep(

@@ -40,13 +40,13 @@ def test_send_json(cli) -> None:
 
 
 def test_send_to_a_board_in_manual_fails_with_the_board_error(cli) -> None:
-    run = cli("send", "--port", "fapemu://?mode=manual&baud=0", "--no-record", "3", "10")
+    run = cli("send", "--port", "fapemu://?mode=manual&baud=0", "--no-record", "--yes", "3", "10")
     assert run.code == 1
     assert "safety pilot (0xFE)" in run.error_line()
 
 
 def test_fast_write_json(cli) -> None:
-    run = cli("fast-write", "--port", FAST, "--no-record", "--json", "1", "2", "255")
+    run = cli("fast-write", "--port", FAST, "--no-record", "--json", "--yes", "1", "2", "255")
     assert run.code == 0
     record = json.loads(run.out)
     assert record["ok"] is True

@@ -47,7 +47,9 @@ def test_a_silent_board_is_reported_within_a_second(cli) -> None:
 
 
 @pytest.mark.parametrize("fault", ["drop=all", "corrupt=1"])
-@pytest.mark.parametrize("command", [["send", "3", "200"], ["fast-write", "1", "2", "3"]])
+@pytest.mark.parametrize(
+    "command", [["send", "--yes", "3", "200"], ["fast-write", "--yes", "1", "2", "3"]]
+)
 def test_a_write_without_its_echo_says_it_may_still_have_taken_effect(
     cli, fault: str, command: list[str]
 ) -> None:

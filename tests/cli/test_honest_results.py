@@ -15,7 +15,7 @@ LOOPBACK = "loop:// sends back exactly what it is sent: is this a loopback"
 
 COMMANDS = [
     ["send", "1", "2"],
-    ["fast-write", "1", "2", "3"],
+    ["fast-write", "--yes", "1", "2", "3"],
     ["read"],
     ["read", "--fast"],
     ["sweep", "--servo", "1", "--step", "64"],

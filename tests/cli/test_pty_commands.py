@@ -15,7 +15,7 @@ def test_send_fast_write_and_read_through_a_pty(cli, pty_board: str) -> None:
     sent = cli("send", "--port", pty_board, "--no-record", "--json", "4", "200")
     assert sent.code == 0, sent.err
     assert json.loads(sent.out)["reply"] == "03c8aa"
-    fast = cli("fast-write", "--port", pty_board, "--no-record", "--json", "7", "8", "9")
+    fast = cli("fast-write", "--port", pty_board, "--no-record", "--json", "--yes", "7", "8", "9")
     assert fast.code == 0, fast.err
     read = cli("read", "--port", pty_board, "--no-record", "--json")
     assert read.code == 0, read.err
