@@ -139,6 +139,7 @@ class BoardClient:
             if not self.faulted:
                 try:
                     armed = self._core.arm is ArmState.ARMED
+                    self._core.closing = True
                     self._core.set_polling(False, self._clock())  # the failsafe is the last word
                     if armed:
                         self._core.stop(

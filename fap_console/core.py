@@ -18,7 +18,11 @@ Safety rules kept here:
 - while armed and not SAFETY PILOT, an unconfirmed write that is still the
   latest value is sent again (one per timeout); a refused one never is;
 - a silent board (NO RESPONSE) or a lost link leaves control UNKNOWN and the
-  read-backs stale.
+  read-backs stale;
+- a link lost (or NO RESPONSE) while ARMED, or while a failsafe is unanswered,
+  disarms and owes the failsafe: once the link is up again nothing but failsafe
+  frames go out until all four are answered (to a silent board, one batch per
+  OWED_RETRY), reported as "link back: failsafe sent, ...".
 
 Matching. The board answers in order, but a reply can be lost, corrupted or
 late (after its request was given up). A 0x04 reply does not say which servo
@@ -119,6 +123,15 @@ LATE_MEMORY = 8
 """Requests that timed out whose replies may still come, and how late recent late
 replies were: this many of each are remembered."""
 
+OWED_RETRY = 1.0
+"""Seconds between failsafe batches owed to a board that does not answer them."""
+
+LINK_BACK = "link back: failsafe sent,"
+"""How the outcome of the failsafe owed after a loss (or NO RESPONSE) starts."""
+
+AGAIN = "failsafe sent again,"
+"""... and of the one owed because a failsafe frame (a STOP's, say) got no answer."""
+
 _ERROR_KINDS = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,
     ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
@@ -215,6 +228,8 @@ class _FailsafeBatch:
     """How the outcome line starts: "STOP: failsafe", "failsafe sent to PORT before closing:"."""
     outcomes: dict[int, str] = field(default_factory=dict)
     """Servo index -> "ok", "refused" (0xFE) or why it was not confirmed."""
+    unanswered: set[int] = field(default_factory=set)
+    """Servos whose frame got no answer at all (timeout, link lost): it may not have arrived."""
 
     def line(self) -> str:
         """The outcome in one line, once every frame is answered (or given up)."""
@@ -316,6 +331,16 @@ class ClientCore:
         self._timeouts_in_row = 0
         self._share = 0.0
         self._fail_why = "link lost before {} answered"
+        self._owed = False
+        """The board may hold commands the console no longer stands behind: only failsafe
+        frames go out until a batch of them is answered (module docstring)."""
+        self._owed_next = -math.inf
+        self._owed_told = False
+        self._owed_quiet = False
+        self._owed_subject = LINK_BACK
+        self.closing = False
+        """Set by a closing client: its own failsafe is the last batch, none is owed after it."""
+        """A silent owed batch was reported: the next ones to a silent board are not."""
         self._reset_matching()
 
     def _reset_matching(self) -> None:
@@ -341,10 +366,12 @@ class ClientCore:
         self._wall = wall
         if self.arm is ArmState.ARMED:
             return True
-        if self.link not in _UP:
+        if self.link is not LinkState.CONNECTED:
+            # NO RESPONSE too: a board that does not answer cannot be armed for.
             self._problem(wall, ErrorKind.REFUSED, f"cannot arm: link is {self.link}")
             return False
         self.arm = ArmState.ARMED
+        self._owed = False  # arming sends the failsafe first: it is that batch
         self._emit(ArmChanged(wall, ArmState.ARMED, "armed: sending failsafe values first"))
         self._queue_failsafe("arming: failsafe")
         self._changed()
@@ -488,11 +515,20 @@ class ClientCore:
 
     def link_down(self, detail: str, now: float, wall: float) -> None:
         self._wall = wall
+        armed = self.arm is ArmState.ARMED
+        owe = armed or self.failsafe_pending or self._owed
         self.fail_all(_link_down(detail))
         self._decoder = ReplyDecoder()
         self._adopt.clear()
         self._probe_wanted = False
-        self.disarm(now, wall, "link lost")
+        self._owe(owe)
+        self.disarm(
+            now,
+            wall,
+            "link lost while ARMED: the failsafe goes out first when the link is back"
+            if armed
+            else "link lost",
+        )
         # The board may have been reset behind the lost link: nothing is known of it.
         self._expected = [None] * SERVO_COUNT
         self._set_control(now, wall, Control.UNKNOWN)
@@ -512,10 +548,13 @@ class ClientCore:
             self._changed()
         if self.link not in _UP:
             return b""
+        if self._owed and not self.closing and not self.failsafe_pending and now >= self._owed_next:
+            self._send_owed(now, wall)
         self._schedule_poll(now)
         # After a timeout only failsafe may go until the line is quiet: its echo
         # names servo and value, so even a late reply cannot be taken for it.
-        hold = self._guarding(now)
+        # While the failsafe is owed nothing else goes either.
+        hold = self._guarding(now) or self._owed
         out = bytearray()
         while len(self.in_flight) < self.config.window:
             o = self._next_frame(now, failsafe_only=hold)
@@ -681,6 +720,26 @@ class ClientCore:
             self.read_once()
         self._changed()
 
+    def _owe(self, owe: bool, now: float = -math.inf, subject: str = LINK_BACK) -> None:
+        if owe and not self._owed:
+            self._owed, self._owed_next, self._owed_told = True, now, False
+            self._owed_subject = subject
+
+    def _send_owed(self, now: float, wall: float) -> None:
+        """The owed failsafe batch: at once on a link that answers, else every OWED_RETRY."""
+        self._owed_next = now + (OWED_RETRY if self.link is LinkState.NO_RESPONSE else 0.0)
+        if not self._owed_told:
+            self._owed_told = True
+            self._emit(
+                ArmChanged(
+                    wall,
+                    self.arm,
+                    "the board may still hold the last commands: "
+                    "sending the failsafe values before anything else",
+                )
+            )
+        self._queue_failsafe(self._owed_subject)
+
     def _queue_failsafe(self, subject: str) -> None:
         self.sched.drop_writes()
         self.sched.failsafe.clear()
@@ -714,10 +773,22 @@ class ClientCore:
         else:
             outcome = "no answer"
         batch.outcomes[i] = outcome
+        if isinstance(error, LinkDown) or (
+            isinstance(error, RequestTimeout) and not isinstance(error, CorruptReply)
+        ):
+            batch.unanswered.add(i)
         if len(batch.outcomes) == SERVO_COUNT:
             self._failsafe_batch = None
             self.failsafe_outcome = batch.line()
-            self._emit(ArmChanged(self._wall, self.arm, self.failsafe_outcome))
+            silent = len(batch.unanswered) == SERVO_COUNT
+            if not batch.unanswered:
+                self._owed = False  # every frame answered: the board holds no old command
+            elif self.arm is ArmState.DISARMED:
+                self._owe(True, self._owed_next, AGAIN)
+            owed_batch = self._owed and batch.subject == self._owed_subject
+            if not (silent and owed_batch and self._owed_quiet):
+                self._emit(ArmChanged(self._wall, self.arm, self.failsafe_outcome))
+            self._owed_quiet = silent and owed_batch
             self._changed()
 
     def _queue_poll(self) -> None:
@@ -892,6 +963,14 @@ class ClientCore:
                 )
                 # A silent board says nothing about who drives the servos.
                 self._set_control(now, wall, Control.UNKNOWN)
+                if self.arm is ArmState.ARMED or self.failsafe_pending:
+                    self._owe(True, now, AGAIN)
+                    self.disarm(
+                        now,
+                        wall,
+                        "NO RESPONSE while ARMED: the board does not answer; "
+                        "the failsafe goes out first when it answers again",
+                    )
 
     def _unanswered(self, p: _Pending, wall: float, within: str = "") -> None:
         """End `p` without a valid reply: none came in time (`within`), or it was lost.

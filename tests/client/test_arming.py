@@ -146,13 +146,25 @@ def test_stop_on_a_silent_board_says_the_failsafe_is_not_confirmed() -> None:
     v.model.injector.set("drop", 1)  # fault drop all
     v.core.stop(v.t, v.t)
     v.run(3.0)
-    assert arm_reasons(v.events)[2:] == [
+    assert arm_reasons(v.events)[2:6] == [
         (ArmState.DISARMED, "STOP: sending failsafe values"),
         (
             ArmState.DISARMED,
             "STOP: failsafe NOT confirmed by the board (no answer for servo 1, 2, 3, 4)",
         ),
+        # The board may still hold the throttle: the failsafe is owed and sent again
+        # (once a second, reported once while the board stays silent).
+        (
+            ArmState.DISARMED,
+            "the board may still hold the last commands: "
+            "sending the failsafe values before anything else",
+        ),
+        (
+            ArmState.DISARMED,
+            "failsafe sent again, NOT confirmed by the board (no answer for servo 1, 2, 3, 4)",
+        ),
     ]
+    assert len(arm_reasons(v.events)) == 6
     v.model.injector.clear()
     v.core.stop(v.t, v.t)
     v.run(0.5)

@@ -222,7 +222,7 @@ def test_no_probe_re_sends_a_value_a_timed_out_write_may_have_replaced() -> None
     v.run(1.0)
     v.model.injector.set("drop", 1)
     v.core.set_servo(1, 255, v.t, v.t)
-    v.run(2.0)
+    v.run(0.3)  # one timeout: a second in a row would be NO RESPONSE, which disarms
     v.model.injector.clear()
     v.run(3.0)
     assert watch.moving() == []

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import pytest
 from virtual import VirtualBench
 
+import fap_console.core
 from emulator import BoardConfig, Mode
 from fap_console.config import ConsoleConfig
 from fap_console.core import REPLY_MARGIN
 from fap_console.protocol import SetServo
 from fap_console.scheduler import Origin
-from fap_console.state import Control, LinkState
+from fap_console.state import Control
 
 POLLING = ConsoleConfig(poll_hz=10)
 
@@ -26,13 +28,20 @@ def writes_of(v: VirtualBench, servo: int, since: float = 0.0) -> list[int]:
     return [f.value for f in v.tx(since) if isinstance(f, SetServo) and f.servo == servo]
 
 
-def test_a_timed_out_write_is_re_sent_until_the_board_echoes_it() -> None:
+@pytest.fixture
+def never_no_response(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Re-sending is for a board that loses replies. A silent one is NO RESPONSE after two
+    timeouts in a row, which disarms (tests/client/test_safety_reconnect.py); here the
+    link never counts as silent, so the re-sends themselves can be watched."""
+    monkeypatch.setattr(fap_console.core, "NO_RESPONSE_AFTER", 10**6)
+
+
+def test_a_timed_out_write_is_re_sent_until_the_board_echoes_it(never_no_response) -> None:
     v = armed()
     v.model.injector.set("drop", 1)  # fault drop all: the board takes writes, echoes nothing
     t0 = v.t
     v.core.set_servo(1, 255, v.t, v.t)  # End on the rudder
     v.run(2.0)
-    assert v.core.link is LinkState.NO_RESPONSE and v.core.control is Control.UNKNOWN
     sent = writes_of(v, 1, t0)
     # Re-sent, paced by the timeouts (one per ~270 ms, not a flood).
     assert 3 <= len(sent) <= 2.0 / REPLY_MARGIN + 1 and set(sent) == {255}
@@ -49,7 +58,7 @@ def test_a_timed_out_write_is_re_sent_until_the_board_echoes_it() -> None:
     assert Origin.WRITE not in origins  # acknowledged: no more re-sends (probes only)
 
 
-def test_only_the_latest_value_is_re_sent_and_one_at_a_time() -> None:
+def test_only_the_latest_value_is_re_sent_and_one_at_a_time(never_no_response) -> None:
     v = armed(ConsoleConfig(poll_hz=10, window=3))
     v.model.injector.set("drop", 1)
     t0 = v.t
