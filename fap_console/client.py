@@ -420,7 +420,9 @@ class BoardClient:
             self._emit(Problem(wall, ErrorKind.INTERNAL, report.line))
             if was_armed:
                 self._emit(
-                    ArmChanged(wall, ArmState.DISARMED, f"internal error: DISARMED; {REFUSAL}")
+                    ArmChanged(
+                        wall, ArmState.DISARMED, "internal error: nothing more is sent; restart"
+                    )
                 )
             if got:
                 self._changed()

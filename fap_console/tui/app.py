@@ -275,6 +275,9 @@ class ConsoleApp(App[None]):
             # No board to send the failsafe values to: refuse now, not after the question.
             self.note("cannot arm: the link is DISCONNECTED (o: pick a port)")
             return
+        if snapshot.link is LinkState.FAULT:
+            self.client.arm()  # refused by the client, which logs why in one line
+            return
         if isinstance(self.screen, ArmConfirm):
             return
 
@@ -324,6 +327,10 @@ class ConsoleApp(App[None]):
             self.push_screen(HelpScreen())
 
     def action_pick_port(self) -> None:
+        if self.client.snapshot().link is LinkState.FAULT:
+            # A new port would be a fresh client on the same broken code: restart instead.
+            self.note("cannot switch ports after an internal error (FAULT): restart the console")
+            return
         if not isinstance(self.screen, PortPicker):
             self.push_screen(PortPicker(), self._picked)
 

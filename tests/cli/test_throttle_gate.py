@@ -60,16 +60,14 @@ def test_the_gate_comes_before_the_port_is_opened(cli) -> None:
     assert "add --yes to confirm" in run.error_line()
 
 
-def test_the_throttle_at_its_failsafe_and_other_servos_need_no_yes(cli, board_name: str) -> None:
+def test_the_gate_follows_the_config_failsafes(cli, tmp_path: Path, board_name: str) -> None:
+    # Only a servo whose failsafe is 0, only above it.
     board = get_board(board_name)
     port = f"fapemu://{board_name}?baud=0"
     assert cli("send", "--port", port, "--no-record", "3", "0").code == 0
     assert cli("send", "--port", port, "--no-record", "1", "255").code == 0
     assert cli("fast-write", "--port", port, "--no-record", "255", "255", "0").code == 0
     assert board.commanded[:3] == (255, 255, 0)
-
-
-def test_the_gate_follows_the_config_failsafes(cli, tmp_path: Path) -> None:
     config = tmp_path / "c.toml"
     config.write_text("[servo.3]\nfailsafe = 40\n[servo.1]\nfailsafe = 0\n")
     throttle = cli("send", "--port", "fapemu://?baud=0", "--config", str(config),

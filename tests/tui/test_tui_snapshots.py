@@ -10,8 +10,10 @@ and every state reached by waiting on the client, never on time.
 from __future__ import annotations
 
 import asyncio
+import shutil
 import time
 from collections.abc import Awaitable, Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -19,7 +21,9 @@ from textual.pilot import Pilot
 from tui_support import DEADLINE, ManualClock, WallClock, badge, until
 
 import emulator
+import fap_console.link
 from fap_console.config import ConsoleConfig
+from fap_console.protocol import ReplyDecoder
 from fap_console.state import ArmState, Control
 from fap_console.tui.app import ConsoleApp, create_app
 
@@ -201,6 +205,42 @@ async def bad_port(pilot: Pilot[Any]) -> None:
     await settle(pilot)
 
 
+CRASH = Path("/tmp/fap-console-snapshots/link-thread-crash.txt")
+"""Where the FAULT scenario's crash file is moved to, so the log names the same path each run."""
+
+
+def internal_error(monkeypatch: pytest.MonkeyPatch) -> Scenario:
+    """Armed with the throttle up, then the reply decoder raises on the link thread."""
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        app = pilot.app
+        await connected(pilot)
+        await arm(pilot)
+        await press_settled(pilot, "3", *["shift+right"] * 2)
+        real = fap_console.link.write_crash_file
+
+        def stable(where: str, error: BaseException) -> Path | None:
+            path = real(where, error)
+            if path is None:
+                return None
+            CRASH.parent.mkdir(parents=True, exist_ok=True)
+            shutil.move(path, CRASH)
+            return CRASH
+
+        def feed(self: ReplyDecoder, data: bytes) -> Any:
+            raise RuntimeError("injected fault in the reply decoder")
+
+        monkeypatch.setattr(fap_console.link, "write_crash_file", stable)
+        monkeypatch.setattr(ReplyDecoder, "feed", feed)
+        app.test_clock.advance(STEP)  # type: ignore[attr-defined]  # a poll, whose reply raises
+        await until(pilot, lambda: badge(app, "link") == "FAULT", "FAULT")
+        await until(pilot, app.is_current, "the screen to show the fault")
+        sample(app)
+        await until(pilot, app.is_current, "the screen to show the fault")
+
+    return scenario
+
+
 NAMED = "fapemu://snapboard?baud=0&rc=" + STICKS
 """A named emulated board, so the disconnect message names a board that is always the same."""
 BAD_PORT = "socket://127.0.0.1:1"
@@ -262,6 +302,14 @@ class TestLink:
 
     def test_bad_port_at_startup(self, snap_compare: Any) -> None:
         check(snap_compare, bad_port, SMALL, BAD_PORT)
+
+
+class TestFault:
+    def test_internal_error_on_the_link_thread(
+        self, snap_compare: Any, monkeypatch: pytest.MonkeyPatch
+    ) -> None:
+        check(snap_compare, internal_error(monkeypatch), SMALL)
+        assert "RuntimeError: injected fault in the reply decoder" in CRASH.read_text()
 
 
 class TestHelpScreen:

@@ -34,6 +34,7 @@ _LINK_CLASS = {
     LinkState.CONNECTED: "-connected",
     LinkState.NO_RESPONSE: "-no-response",
     LinkState.DISCONNECTED: "-disconnected",
+    LinkState.FAULT: "-fault",
 }
 _CONTROL_CLASS = {
     Control.UNKNOWN: "-unknown",
@@ -52,6 +53,7 @@ class Badge(Static):
         &.-connecting    { background: $primary; color: $text; }
         &.-no-response   { background: $warning; color: $background; }
         &.-disconnected  { background: $error;   color: $text; }
+        &.-fault         { background: $error;   color: $text; text-style: bold; }
         &.-unknown       { background: $panel;   color: $foreground; }
         &.-autopilot     { background: $success; color: $background; }
         &.-safety-pilot  { background: $warning; color: $background; }
@@ -142,6 +144,9 @@ class ModeBar(Vertical):
             self._detail_line.set_class(trouble, "-trouble")
 
     def _detail_text(self, snapshot: Snapshot) -> str:
+        if snapshot.link is LinkState.FAULT:
+            # What went on the wire and what to do: nothing more will be sent by this console.
+            return f"FAULT: {snapshot.link_detail}; restart the console"
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             # The hint first: a long reason may be cut at the second line.

@@ -29,7 +29,7 @@ class StatusFields:
 
 def status_fields(snapshot: Snapshot) -> StatusFields:
     rtt = snapshot.rtt
-    if snapshot.link is LinkState.DISCONNECTED:
+    if snapshot.link in (LinkState.DISCONNECTED, LinkState.FAULT):
         # No port: the last round trip and wire share would read as live figures.
         volatile = "RTT -- │ wire --"
     else:
