@@ -384,6 +384,13 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     # The status line had room only for the end of the path: say it whole once the screen is gone.
     for path in app.capture_paths:
         print(f"capture: {path}", file=sys.stderr)
+    fault = app.client.fault
+    if fault is not None:
+        # The link thread had an internal error (FAULT): the line names the crash file.
+        from .crash import CRASH_EXIT
+
+        print(f"{PROG}: {fault.line}", file=sys.stderr)
+        return app.return_code or CRASH_EXIT
     return app.return_code or 0
 
 

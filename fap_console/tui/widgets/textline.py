@@ -20,11 +20,14 @@ def changed_span(old: str, new: str) -> tuple[int, int] | None:
     limit = min(len(old), len(new))
     while start < limit and old[start] == new[start]:
         start += 1
-    end_old, end_new = len(old), len(new)
-    while end_old > start and end_new > start and old[end_old - 1] == new[end_new - 1]:
-        end_old -= 1
-        end_new -= 1
-    return start, max(end_old, end_new)
+    if len(old) != len(new):
+        # A common tail has moved: every cell after `start` changed, up to the longer end
+        # (a shorter line must also blank what the old one left beyond its end).
+        return start, max(len(old), len(new))
+    end = len(new)
+    while end > start and old[end - 1] == new[end - 1]:
+        end -= 1
+    return start, end
 
 
 def changed_spans(old: str, new: str, gap: int = 4) -> list[tuple[int, int]]:
