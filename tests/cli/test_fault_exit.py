@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import itertools
 import re
 import threading
@@ -13,7 +14,9 @@ import pytest
 
 import emulator
 from emulator import get_board
+from fap_console.capture import CaptureWriter
 from fap_console.config import ConsoleConfig
+from fap_console.core import ClientCore
 from fap_console.protocol import ReplyDecoder, SetServo
 
 FAILSAFE = [SetServo(i + 1, v).encode() for i, v in enumerate(ConsoleConfig().failsafe)]
@@ -31,36 +34,46 @@ def board_name() -> Iterator[str]:
     emulator.forget_board(name)
 
 
-def _decoder_raises_after(monkeypatch: pytest.MonkeyPatch, replies: int) -> None:
-    """The reply decoder raises on the link thread once `replies` chunks were fed."""
-    original = ReplyDecoder.feed
-    fed = itertools.count()
-
-    def feed(self: ReplyDecoder, data: bytes) -> Any:
-        if threading.current_thread().name == "fap-link" and next(fed) >= replies:
-            raise RuntimeError("injected fault in the reply decoder")
-        return original(self, data)
-
-    monkeypatch.setattr(ReplyDecoder, "feed", feed)
+POINTS: dict[str, tuple[Any, str]] = {
+    "the reply decoder": (ReplyDecoder, "feed"),
+    "the core's service": (ClientCore, "service"),
+    "the capture write": (CaptureWriter, "write"),
+    "a done-callback": (concurrent.futures.Future, "set_result"),  # an Outgoing.done's
+}
 
 
-def _crash_file(error_line: str) -> Path:
+def _raises_after(monkeypatch: pytest.MonkeyPatch, point: str, calls: int) -> None:
+    """`point` raises on the link thread once it was called `calls` times there."""
+    cls, name = POINTS[point]
+    original = getattr(cls, name)
+    seen = itertools.count()
+
+    def patched(*args: Any, **kwargs: Any) -> Any:
+        if threading.current_thread().name == "fap-link" and next(seen) >= calls:
+            raise RuntimeError(f"injected fault in {point}")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(cls, name, patched)
+
+
+def _crash_file(error_line: str, point: str = "the reply decoder") -> Path:
     match = LINE.fullmatch(error_line)
     assert match, error_line
     path = Path(match.group(1))
-    assert "RuntimeError: injected fault in the reply decoder" in path.read_text()
+    assert f"RuntimeError: injected fault in {point}" in path.read_text()
     return path
 
 
+@pytest.mark.parametrize("point", list(POINTS))
 def test_a_fault_mid_sweep_sends_the_failsafe_and_exits_70(
-    cli, board_name: str, monkeypatch: pytest.MonkeyPatch
+    cli, board_name: str, monkeypatch: pytest.MonkeyPatch, point: str, tmp_path: Path
 ) -> None:
     board = get_board(board_name)
-    _decoder_raises_after(monkeypatch, 100)
-    run = cli("sweep", "--port", f"fapemu://{board_name}?baud=0", "--no-record",
-              "--servo", "3", "--yes")  # fmt: skip
+    _raises_after(monkeypatch, point, 100)
+    run = cli("sweep", "--port", f"fapemu://{board_name}?baud=0", "--record",
+              str(tmp_path / "capture.jsonl"), "--servo", "3", "--yes")  # fmt: skip
     assert run.code == 70
-    _crash_file(run.error_line())
+    _crash_file(run.error_line(), point)
     # The board's side: the throttle went up, then the four failsafe frames were the last.
     received = board.requests()
     assert any(f[0] == 0x02 and f[1] >= 20 for f in received), "the sweep was under way"
@@ -72,7 +85,7 @@ def test_a_fault_during_send_exits_70_with_one_line_and_json(
     cli, board_name: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     board = get_board(board_name)
-    _decoder_raises_after(monkeypatch, 0)
+    _raises_after(monkeypatch, "the reply decoder", 0)
     run = cli("send", "--port", f"fapemu://{board_name}?baud=0", "--no-record", "--json",
               "1", "200")  # fmt: skip
     assert run.code == 70
