@@ -158,24 +158,33 @@ class BoardClient:
             self._link.wake()
             deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
             with self._cond:
-                while self._core.failsafe_pending and self._link.running:
+                while not self.faulted and self._core.failsafe_pending and self._link.running:
                     left = deadline - time.monotonic()
                     if left <= 0:
                         break
                     self._cond.wait(left)
+        if self.faulted:  # the link thread broke while the failsafe was going out
+            return self._close_after_fault(started)
         self._link.stop()
         with self._lock:
-            self._core.fail_all(
-                LinkDown(f"client for {self.port} is closed"),
-                "the port was closed before {} answered",
-                self._wall(),
-            )
+            outcome = None
+            try:
+                self._core.fail_all(
+                    LinkDown(f"client for {self.port} is closed"),
+                    "the port was closed before {} answered",
+                    self._wall(),
+                )
+                outcome = self._core.failsafe_outcome if armed else None
+            except Exception as error:  # the port is closed already: only the record is left
+                closed = "nothing more sent: the port was closed already"
+                self._faulted(
+                    FaultReport(error, closed, write_crash_file("client", error), "client")
+                )
             if self._capture is not None:
                 self._capture.close()
             self._changed()
-            outcome = self._core.failsafe_outcome if armed else None
         _live_clients.discard(self)
-        return outcome
+        return outcome if self._fault is None else self._fault.line
 
     def _close_after_fault(self, started: bool) -> str:
         """Close without the core: the link already sent the failsafe (or says why not)."""
@@ -432,10 +441,15 @@ class BoardClient:
         self._fail_futures()
 
     def _fail_futures(self) -> None:
-        for fut in list(self._futures):
+        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
+        try:
+            futures, self._futures = list(self._futures), set()
+        finally:
+            if got:
+                self._lock.release()
+        for fut in futures:  # outside the lock: their callbacks are the callers'
             with contextlib.suppress(concurrent.futures.InvalidStateError):
                 fut.set_exception(LinkDown(self._fault_text()))
-        self._futures.clear()
 
     def _fault_snapshot(self) -> Snapshot:
         snap = self._fault_snap

@@ -227,3 +227,20 @@ def test_a_fault_with_the_port_closed_sends_nothing_and_says_so(
     assert line is not None and "failsafe sent" not in line
     assert "nothing sent: the port was not open" in line
     assert bench.board.requests(mark) == []
+
+
+def test_a_fault_while_the_close_failsafe_goes_out_still_closes_at_once(
+    trigger: Trigger, monkeypatch: pytest.MonkeyPatch, fapemu, make_client
+) -> None:
+    monkeypatch.setattr(ReplyDecoder, "feed", _wrap(ReplyDecoder, "feed", trigger, "decoder"))
+    bench = fapemu("baud=0")
+    c = make_client(bench.url, CONFIG)
+    c.wait_for(connected, 5)
+    _moved_and_armed(c)
+    trigger.fire()  # the first echo of close()'s failsafe makes the decoder raise
+    t0 = time.monotonic()
+    line = c.close()
+    assert time.monotonic() - t0 < 1.0
+    assert line is not None and line.startswith("internal error in the link thread: failsafe sent")
+    assert bench.board.requests()[-4:] == FAILSAFE
+    assert bench.board.commanded == CONFIG.failsafe
