@@ -28,7 +28,7 @@ from .core import ClientCore, parse_raw
 from .crash import write_crash_file
 from .errors import FapError, LinkDown, RequestTimeout
 from .events import ArmChanged, ClientEvent, LinkChanged, Problem
-from .fault import NOT_OPEN, PENDING, REFUSAL, FaultReport, failsafe_frames, fault_snapshot
+from .fault import NOT_OPEN, REFUSAL, FaultReport, FaultState, failsafe_frames
 from .link import Link
 from .protocol import Reply, Request
 from .scheduler import Origin, Outgoing
@@ -87,13 +87,7 @@ class BoardClient:
             self._capture_path = Path(record)
         self._capture: CaptureWriter | None = None
         self._capture_failed_reported = False
-        self._fault: FaultReport | None = None
-        self._fault_error: BaseException | None = None
-        """An internal error seen outside the link thread, until the link reports on it."""
-        self._fault_seq = 0
-        self._fault_seq_base = 0
-        self._fault_snap: Snapshot | None = None
-        self._good_snap: Snapshot | None = None
+        self._fault = FaultState(config, port)
         self._futures: set[concurrent.futures.Future[Reply]] = set()
         """Explicit requests not yet answered, failed at once by a fault (not by the core)."""
         self._link = Link(
@@ -184,13 +178,14 @@ class BoardClient:
                 self._capture.close()
             self._changed()
         _live_clients.discard(self)
-        return outcome if self._fault is None else self._fault.line
+        report = self._fault.report
+        return outcome if report is None else report.line
 
     def _close_after_fault(self, started: bool) -> str:
         """Close without the core: the link already sent the failsafe (or says why not)."""
         if started:
             deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
-            while self._fault is None and self._link.running and time.monotonic() < deadline:
+            while self._fault.report is None and self._link.running and time.monotonic() < deadline:
                 with self._cond:
                     self._cond.wait(0.01)  # the link thread is writing the failsafe
         self._link.stop()
@@ -199,18 +194,17 @@ class BoardClient:
                 self._capture.close()
         self._fail_futures()
         _live_clients.discard(self)
-        fault = self._fault
-        return fault.line if fault is not None else f"internal error: {REFUSAL}"
+        return self._fault.text()
 
     @property
     def faulted(self) -> bool:
         """An internal error stopped this client (link FAULT): it sends nothing any more."""
-        return self._fault is not None or self._fault_error is not None
+        return self._fault.active
 
     @property
     def fault(self) -> FaultReport | None:
         """How the link thread contained an internal error, once it has."""
-        return self._fault
+        return self._fault.report
 
     def __enter__(self) -> BoardClient:
         self.start()
@@ -299,7 +293,7 @@ class BoardClient:
 
         with self._lock:
             if self.faulted:
-                done(None, LinkDown(self._fault_text()))
+                done(None, LinkDown(self._fault.text()))
                 return fut
             if self._closed or not self._started:
                 state = "closed" if self._closed else "not started (call start() first)"
@@ -329,11 +323,11 @@ class BoardClient:
                     if snap is None or snap.seq != self._core.seq:
                         path = str(self._capture_path) if self._capture is not None else None
                         snap = self._snap = self._core.snapshot(self._clock(), path)
-                    self._good_snap = snap
+                    self._fault.good = snap
                     return snap
                 except Exception as error:  # a broken core must not take a view down
                     self._internal_error(error)
-            return self._fault_snapshot()
+            return self._fault.snapshot()
 
     def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
         """Events after `cursor` (start with 0) and the cursor to pass next time.
@@ -371,7 +365,7 @@ class BoardClient:
         with self._lock:
             if self.faulted:
                 self._emit(Problem(self._now_wall(), ErrorKind.REFUSED, f"{refused}: {REFUSAL}"))
-                self._fault_seq += 1
+                self._fault.changed()
                 self._changed()
                 return False
             if self._closed:
@@ -398,18 +392,14 @@ class BoardClient:
         except Exception:  # the injectable clock is one more thing that may be broken
             return time.time()
 
-    def _fault_text(self) -> str:
-        fault = self._fault
-        return fault.line if fault is not None else f"internal error: {REFUSAL}"
-
     def _internal_error(self, error: BaseException) -> None:
         """An internal error outside the link thread (a core call from a view or close()):
         the link thread contains it (failsafe straight to the port); if it is not
         running, nothing can go on the wire and the report says so."""
         if self.faulted:
             return
-        self._fault_error = error
-        self._fault_seq += 1
+        self._fault.error = error
+        self._fault.changed()
         if self._link.running:
             self._link.fail(error)
         else:
@@ -420,11 +410,12 @@ class BoardClient:
         got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
         try:
             wall = self._now_wall()
-            was_armed = self._good_snap is not None and self._good_snap.arm is ArmState.ARMED
+            good = self._fault.good
+            was_armed = good is not None and good.arm is ArmState.ARMED
             with contextlib.suppress(Exception):
                 was_armed = was_armed or self._core.arm is ArmState.ARMED
-            self._fault = report
-            self._fault_seq += 1
+            self._fault.report = report
+            self._fault.changed()
             self._emit(LinkChanged(wall, LinkState.FAULT, report.detail))
             self._emit(Problem(wall, ErrorKind.INTERNAL, report.line))
             if was_armed:
@@ -449,26 +440,7 @@ class BoardClient:
                 self._lock.release()
         for fut in futures:  # outside the lock: their callbacks are the callers'
             with contextlib.suppress(concurrent.futures.InvalidStateError):
-                fut.set_exception(LinkDown(self._fault_text()))
-
-    def _fault_snapshot(self) -> Snapshot:
-        snap = self._fault_snap
-        if snap is not None and snap.seq == self._fault_seq_base + self._fault_seq:
-            return snap
-        if snap is None:
-            # Above every seq a view has seen, so the change shows at once.
-            self._fault_seq_base = (self._good_snap.seq if self._good_snap else 0) + 1
-        fault = self._fault
-        detail = fault.detail if fault is not None else f"internal error, {PENDING}"
-        snap = self._fault_snap = fault_snapshot(
-            self._good_snap,
-            self.config,
-            self.port,
-            detail,
-            self._fault_seq_base + self._fault_seq,
-            sent=fault is not None and fault.sent,
-        )
-        return snap
+                fut.set_exception(LinkDown(self._fault.text()))
 
     def _record(self, direction: Literal["tx", "rx"], data: bytes, wall: float) -> None:
         cap = self._capture

@@ -112,3 +112,52 @@ def fault_snapshot(
         capture_path=None,
         **fields,  # type: ignore[arg-type]
     )
+
+
+class FaultState:
+    """A client's record of an internal error, kept outside the core (which may be what broke)."""
+
+    def __init__(self, config: ConsoleConfig, port: str) -> None:
+        self._config = config
+        self._port = port
+        self.report: FaultReport | None = None
+        """How the link thread contained it, once it has."""
+        self.error: BaseException | None = None
+        """An internal error seen outside the link thread, until the link reports on it."""
+        self.good: Snapshot | None = None
+        """The last snapshot the core made, the base of the FAULT one."""
+        self._changes = 0
+        self._base = 0
+        self._snap: Snapshot | None = None
+
+    @property
+    def active(self) -> bool:
+        return self.report is not None or self.error is not None
+
+    def text(self) -> str:
+        """The one line a refused request fails with."""
+        return self.report.line if self.report is not None else f"internal error: {REFUSAL}"
+
+    def changed(self) -> None:
+        """Something a view shows changed (the report came, an intent was refused)."""
+        self._changes += 1
+
+    def snapshot(self) -> Snapshot:
+        """The FAULT snapshot; its seq is above every seq a view has seen and grows with
+        every change here, so a view repaints."""
+        if self._snap is None:
+            self._base = (self.good.seq if self.good is not None else 0) + 1
+        seq = self._base + self._changes
+        if self._snap is not None and self._snap.seq == seq:
+            return self._snap
+        report = self.report
+        detail = report.detail if report is not None else f"internal error, {PENDING}"
+        self._snap = fault_snapshot(
+            self.good,
+            self._config,
+            self._port,
+            detail,
+            seq,
+            sent=report is not None and report.sent,
+        )
+        return self._snap
