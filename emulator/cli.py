@@ -57,7 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="fap-emulator",
         description="Serve an emulated interface board. Control it with lines on stdin "
-        "(mode auto|manual, rc V1,V2,V3,V4|drift, fault NAME VALUE, fault clear, status, quit).",
+        "(mode auto|manual, rc V1,V2,V3,V4|drift, fault NAME VALUE, fault clear, status, "
+        "requests, quit).",
     )
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument(

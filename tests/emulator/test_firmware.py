@@ -137,3 +137,15 @@ def test_any_bytes_get_only_well_formed_replies(chunks: list[bytes], mode: str) 
     fed = sum(len(c) for c in chunks)
     # Each reply answers at least one request byte: never more replies than bytes in.
     assert len(events) <= fed
+
+
+def test_the_request_log_keeps_the_newest_requests_with_marks_from_power_up() -> None:
+    from emulator.firmware import RequestLog
+
+    log = RequestLog(size=3)
+    for v in range(5):
+        log.add(bytes([0, v, 0xAA]))
+    assert log.total == 5
+    assert log.since(0) == [bytes([0, v, 0xAA]) for v in (2, 3, 4)]  # the oldest went first
+    assert log.since(4) == [bytes([0, 4, 0xAA])]
+    assert log.since(5) == []
