@@ -161,8 +161,13 @@ def test_a_fault_mid_sweep_of_explicit_requests_fails_them_at_once(
     _, not_done = concurrent.futures.wait(futures, timeout=2)
     assert not not_done, "requests left hanging after the fault"
     assert isinstance(futures[-1].exception(), LinkDown)
+    assert c.snapshot().link is LinkState.FAULT
+    assert "injected fault in decoder" in _crash_file(c).read_text()
     wait_until(lambda: bench.board.requests()[-4:] == FAILSAFE, 3, "the failsafe frames")
     assert bench.board.commanded == CONFIG.failsafe
+    t0 = time.monotonic()
+    c.close()
+    assert time.monotonic() - t0 < PROMPT
 
 
 def test_a_core_whose_snapshot_raises_shows_fault_and_the_link_sends_the_failsafe(
