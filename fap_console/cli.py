@@ -236,6 +236,20 @@ WRITE_HELP = (
 )
 
 
+THROTTLE_HELP = (
+    "A servo whose failsafe is 0 (the throttle, by default) is set above it only with --yes, "
+    "or a 'y' typed at the prompt; a script without --yes gets exit 2 and nothing is sent. "
+)
+
+
+def _yes(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help="set a servo whose failsafe is 0 (the throttle, by default) above it without asking",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog=PROG,
@@ -272,14 +286,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "value", metavar="VALUE", type=servo_value, help="value 0-255 (or hex 0x00-0xFF)"
     )
-    p.epilog = WRITE_HELP + NUMBERS_HELP
+    _yes(p)
+    p.epilog = WRITE_HELP + THROTTLE_HELP + NUMBERS_HELP
 
     p = command("fast-write", "set servos 1-3 in one 0x05 frame, check the echo")
     for n in (1, 2, 3):
         p.add_argument(
             f"v{n}", metavar=f"V{n}", type=servo_value, help=f"servo {n} value 0-255 (or 0x00-0xFF)"
         )
-    p.epilog = WRITE_HELP + NUMBERS_HELP
+    _yes(p)
+    p.epilog = WRITE_HELP + THROTTLE_HELP + NUMBERS_HELP
 
     p = command("read", "read the board's servo values (0x04 each, or 0x06 with --fast)")
     p.add_argument("--fast", action="store_true", help="one 0x06 frame for servos 1-3")
@@ -406,6 +422,14 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
             print(f"capture: {path}", file=sys.stderr)
         for failure in app.capture_failures:
             print(f"{PROG}: {failure}", file=sys.stderr)
+    fault = app.client.fault
+    if fault is not None:
+        # The link thread had an internal error (FAULT): the line names the crash file.
+        from .crash import CRASH_EXIT
+
+        with contextlib.suppress(OSError, ValueError):
+            print(f"{PROG}: {fault.line}", file=sys.stderr)
+        return app.return_code or CRASH_EXIT
     return app.return_code or 0
 
 
@@ -472,9 +496,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILURE
     except Exception as e:
         from .commands.common import UsageError
-        from .errors import FapError
+        from .crash import CRASH_EXIT
+        from .errors import FapError, InternalFault
 
-        if isinstance(e, UsageError):
+        if isinstance(e, InternalFault):
+            code, message = CRASH_EXIT, str(e)
+        elif isinstance(e, UsageError):
             code, message = EXIT_USAGE, str(e)
         elif isinstance(e, FapError):
             code, message = EXIT_FAILURE, str(e)

@@ -53,7 +53,7 @@ def test_send_json_without_an_answer_still_says_what_was_sent(cli) -> None:
     "argv",
     [
         ["send", "--port", "/dev/ttyFAP-does-not-exist", "2", "9"],
-        ["fast-write", "--port", "socket://127.0.0.1:1", "1", "2", "3"],
+        ["fast-write", "--port", "socket://127.0.0.1:1", "1", "2", "0"],
     ],
     ids=["no such device", "connection refused"],
 )
