@@ -37,3 +37,12 @@ def test_every_test_the_safety_table_names_exists() -> None:
     assert len(named) > 20
     missing = [f"{p}::{n}" for p, n in named if n not in _defined(p)]
     assert missing == []
+
+
+def test_every_row_names_its_test() -> None:
+    rows = [line for line in TABLE.splitlines() if line.startswith("| ") and "---" not in line]
+    body = [row for row in rows if not row.startswith("| Failure")]
+    assert len(body) >= 12
+    unnamed = [row[:60] for row in body if "tests/" not in row.rsplit("|", 2)[-2]]
+    assert unnamed == []
+    assert "(pending)" not in TABLE
