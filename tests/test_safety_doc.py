@@ -40,7 +40,7 @@ def test_every_test_the_safety_table_names_exists() -> None:
 
 
 def test_every_row_names_its_test() -> None:
-    rows = [line for line in TABLE.splitlines() if line.startswith("| ") and "---" not in line]
+    rows = [line for line in TABLE.splitlines() if line.startswith("| ") and ":-" not in line]
     body = [row for row in rows if not row.startswith("| Failure")]
     assert len(body) >= 12
     unnamed = [row[:60] for row in body if "tests/" not in row.rsplit("|", 2)[-2]]
