@@ -52,6 +52,9 @@ REQUEST_GRACE = 30.0
 
 Record = str | os.PathLike[str] | None | Literal[False]
 
+_NOTED = (ErrorKind.REFUSED, ErrorKind.CONSOLE, ErrorKind.INTERNAL)
+"""Problems the capture's bytes cannot show, so the client notes them in it (`_note`)."""
+
 
 class BoardClient:
     """A client of one board on one port; see the module docstring."""
@@ -417,6 +420,29 @@ class BoardClient:
     def _emit(self, event: ClientEvent) -> None:
         self._events.append(event)
         self._event_count += 1
+        self._note(event)
+
+    def _note(self, event: ClientEvent) -> None:
+        """Record what the bytes do not show, for `replay`: the link going up and down,
+        arming, STOP and its outcome, and the console's own refusals and problems.
+
+        A note is a record with no bytes (`"hex": ""`, so `decode` and older readers
+        pass over it) and a `note` key. Each sent record also names why each of its
+        frames went out (`origin`, see `_record`).
+        """
+        cap = self._capture
+        if cap is None:
+            return
+        if isinstance(event, LinkChanged):
+            extra = {"state": event.state.value, "detail": event.detail, "port": self.port}
+            extra["baud"] = self.config.baud
+            cap.write(event.t, "rx", b"", note="link", **extra)
+        elif isinstance(event, ArmChanged):
+            cap.write(event.t, "rx", b"", note="arm", state=event.state.value, reason=event.reason)
+        elif isinstance(event, Problem) and event.kind in _NOTED:
+            cap.write(
+                event.t, "rx", b"", note="problem", kind=event.kind.name, message=event.message
+            )
 
     def _changed(self) -> None:
         self._cond.notify_all()
@@ -482,7 +508,9 @@ class BoardClient:
         cap = self._capture
         if cap is None:
             return
-        cap.write(wall, direction, data)
+        # Why each frame went out (poll, write, failsafe...), which the bytes do not say.
+        origin = [o.origin.value for o in self._core._unsent] if direction == "tx" else []
+        cap.write(wall, direction, data, **({"origin": origin} if origin else {}))
         self._check_capture(wall)
 
     def _check_capture(self, wall: float) -> None:

@@ -1,0 +1,1 @@
+"""Replay: a capture file driven back through the client's logic on a virtual clock."""
