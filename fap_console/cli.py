@@ -168,6 +168,9 @@ _BOARD_OPTIONS = ("--port", "--baud", "--record", "--no-record", "--share")
 _NO_BOARD = {
     "decode": "it reads a capture file and opens no port",
     "ports": "it lists this machine's serial ports and opens none",
+    "replay": "it replays a capture file and opens no port",
+    "plot": "it reads a capture file and opens no port",
+    "captures": "it lists capture files and opens no port",
 }
 
 
@@ -364,6 +367,9 @@ def build_parser() -> argparse.ArgumentParser:
         "listed with its number and fails the run (exit 1). A file that is not a capture "
         "is said once."
     )
+    from .commands.replay_args import add_commands
+
+    add_commands(command)
     return parser
 
 
@@ -375,6 +381,9 @@ _COMMANDS = {
     "sweep": "sweep",
     "check": "check",
     "decode": "decode",
+    "replay": "replay",
+    "plot": "plot",
+    "captures": "captures",
 }
 
 

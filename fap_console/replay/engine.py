@@ -23,13 +23,21 @@ from collections.abc import Iterable
 from ..capture import CaptureRecord
 from ..config import ConsoleConfig
 from ..core import ClientCore, _Pending, parse_raw
-from ..events import ArmChanged, ClientEvent, LinkChanged
-from ..protocol import FastRead, FastWrite, ReadIn, SetServo, frame_length
+from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
+from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
 from ..scheduler import Origin, Outgoing
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
 _ORIGINS = {o.value: o for o in Origin}
 _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+
+
+def is_trouble(event: object) -> bool:
+    """A Problem worth an error mark: not the console's own refusals or capture trouble,
+    and not the link closing when the console closed it."""
+    if not isinstance(event, Problem) or event.kind in (ErrorKind.REFUSED, ErrorKind.CONSOLE):
+        return False
+    return not (event.kind is ErrorKind.DISCONNECT and event.message == "closed")
 
 
 def split_frames(data: bytes, count: int) -> list[bytes] | None:
@@ -70,6 +78,8 @@ class ReplayEngine:
         self.fed = 0
         """Records fed so far."""
         self.ended = False
+        self.sent: list[tuple[float, Origin, Request | None]] = []
+        """(time, origin, frame) of every frame sent, for the plots."""
 
     @property
     def port(self) -> str:
@@ -131,6 +141,7 @@ class ReplayEngine:
             frame = parse_raw(data)
             origin = _ORIGINS[names[i]] if names else _guess_origin(frame)
             out = Outgoing(origin, frame, data)
+            self.sent.append((t, origin, frame))
             if origin in (Origin.WRITE, Origin.FAILSAFE) and isinstance(frame, SetServo):
                 core.commanded[frame.servo - 1] = frame.value
                 if origin is Origin.WRITE and frame.servo <= 3:
@@ -171,6 +182,11 @@ class ReplayEngine:
         self._core.seq += 1
 
     # -- observation ------------------------------------------------------------------
+    def readbacks(self) -> list[tuple[float, int | None]]:
+        """(when last read, value) of each servo's read-back."""
+        core = self._core
+        return list(zip(core._readback_at, core.readback, strict=True))
+
     def snapshot(self) -> Snapshot:
         """The state the live console showed at `now`."""
         now = self.now if self.now > -math.inf else 0.0

@@ -14,18 +14,15 @@ from dataclasses import dataclass
 from typing import Literal
 
 from ..config import ConsoleConfig
-from ..events import ArmChanged, ControlChanged, Problem
-from ..state import ArmState, ErrorKind, Snapshot
-from .engine import ReplayEngine
+from ..events import ArmChanged, ControlChanged
+from ..state import ArmState, Snapshot
+from .engine import ReplayEngine, is_trouble
 from .source import CaptureSource
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 """The speeds `faster` and `slower` step through."""
 
 MarkKind = Literal["error", "control", "arm"]
-
-_NOT_ERRORS = (ErrorKind.REFUSED, ErrorKind.CONSOLE)
-"""Logged, but not the board's errors: no error mark."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +101,7 @@ class Player:
             self.scout.close()
         armed = ArmState.DISARMED
         for ev in self.scout.events[self._scouted :]:
-            if isinstance(ev, Problem) and ev.kind not in _NOT_ERRORS:
+            if is_trouble(ev):
                 self.marks.append(Mark(ev.t, "error", ev.message))
             elif isinstance(ev, ControlChanged):
                 self.marks.append(Mark(ev.t, "control", ev.new.value))

@@ -1,0 +1,103 @@
+"""`fap-console plot FILE`: per servo, commanded, echoed and read-back values over time, with
+the control bands shaded and the errors marked; a PNG or SVG (matplotlib), or text."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from ..config import ConsoleConfig
+from ..replay.series import PlotData, plot_data
+from ..replay.source import CaptureSource, NotACapture
+from ..replay.textplot import text_plot
+from .common import CommandFailed, Output
+
+INSTALL = "plot needs matplotlib: pip install 'fap-console[plot]' (or --terminal for a text plot)"
+FORMATS = (".png", ".svg")
+BAND_COLOURS = {"AUTOPILOT": "#2ca02c", "SAFETY PILOT": "#ff7f0e", "UNKNOWN": "#9e9e9e"}
+SIZE = (10.0, 2.2)
+"""Inches per servo row (width, height); 100 dpi."""
+
+
+def title(data: PlotData) -> str:
+    when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(data.start))
+    return f"{data.port or '?'}  {when}  ({data.seconds:.1f} s)"
+
+
+def default_output(path: Path) -> Path:
+    return Path(path.stem + ".png")  # here, not beside the capture in the state directory
+
+
+def draw(data: PlotData, servos: list[int], output: Path) -> None:
+    """Write the figure to `output` (.png or .svg); CommandFailed if matplotlib is missing."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise CommandFailed(INSTALL) from None
+    height = SIZE[1] * len(servos) + 1.0
+    fig, axes = plt.subplots(len(servos), 1, sharex=True, squeeze=False, figsize=(SIZE[0], height))
+    shaded: set[str] = set()
+    for ax, number in zip(axes[:, 0], servos, strict=True):
+        s = data.servos[number - 1]
+        for band in data.bands:
+            name = band.control.value
+            label = name if name not in shaded else None
+            shaded.add(name)
+            ax.axvspan(
+                band.start, band.end, color=BAND_COLOURS[name], alpha=0.15, lw=0, label=label
+            )
+        for t, _ in data.errors:
+            ax.axvline(t, color="#d62728", lw=0.8, alpha=0.7)
+        if s.commanded.t:
+            ax.step(s.commanded.t, s.commanded.v, where="post", lw=1.6, label="commanded (sent)")
+        if s.echoed.t:
+            ax.plot(s.echoed.t, s.echoed.v, "o", ms=3, label="echoed")
+        if s.readback.t:
+            ax.plot(s.readback.t, s.readback.v, "-", lw=1, alpha=0.8, label="read-back")
+        ax.set_xlim(0, max(data.seconds, 1e-3))
+        ax.set_ylim(-8, 263)
+        ax.set_yticks([0, 64, 128, 192, 255])
+        ax.set_ylabel(f"servo {number}\n{s.name}")
+        ax.grid(True, alpha=0.3)
+    if data.errors:
+        axes[0, 0].axvline(data.errors[0][0], color="#d62728", lw=0.8, alpha=0.7, label="error")
+    axes[-1, 0].set_xlabel("seconds from start")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    top = 1 - 0.75 / height  # room for the title and the legend, in inches
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, top))
+    fig.suptitle(title(data), fontsize=10, y=1 - 0.1 / height)
+    fig.tight_layout(rect=(0, 0, 1, top))
+    try:
+        fig.savefig(output, dpi=100)
+    except OSError as e:
+        raise CommandFailed(f"cannot write {output}: {e.strerror or e}") from None
+    finally:
+        plt.close(fig)
+
+
+def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
+    path = Path(args.file)
+    output = Path(args.output) if args.output else None
+    if output is not None and output.suffix.lower() not in FORMATS:
+        raise CommandFailed(f"cannot write {output}: give a .png or .svg file name")
+    try:
+        source = CaptureSource.open(path)
+    except NotACapture as e:
+        raise CommandFailed(str(e)) from None
+    if not source.records:
+        raise CommandFailed(f"{path} holds no records: nothing to plot")
+    data = plot_data(source, config)
+    servos = sorted(set(args.servo)) if args.servo else [1, 2, 3, 4]
+    if args.terminal:
+        out.line(text_plot(data, servos, title(data)))
+        out.result({"command": "plot", "ok": True, "terminal": True})
+        return 0
+    target = output or default_output(path)
+    draw(data, servos, target)
+    out.note(f"plot: {target}")
+    out.result({"command": "plot", "output": str(target), "ok": True})
+    return 0

@@ -1,0 +1,318 @@
+"""ReplayApp: the console's own screens driven by a capture (a Player) instead of a port.
+
+Read-only: no port is opened, the keys that would drive the board are refused with
+one line in the log, space does nothing but say so. A REPLAY badge with the
+capture's time sits on the mode bar, and a line below it shows where the replay is,
+how fast it goes and the marks (errors, control changes, arming) along the capture.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Any, ClassVar
+
+from rich.table import Table
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding, BindingType
+from textual.containers import VerticalScroll
+from textual.widgets import Static
+
+from ..events import ClientEvent
+from ..replay.player import Player
+from ..state import Snapshot
+from .app import ConsoleApp
+from .format import clock_time
+from .keys import KeyHelp
+from .screens.help import HelpScreen
+from .session import Opener, Session
+from .widgets.mode import ModeBar
+from .widgets.servos import ServoPane
+from .widgets.slider import ServoSlider
+
+EVENT_HISTORY = 4096
+"""Events a view is handed at most at once (a jump to the end of a long capture)."""
+TICK_HZ = 20.0
+GROW_CHECK = 0.5
+"""Seconds between looks at a capture still being written."""
+
+REPLAY_KEYS: tuple[KeyHelp, ...] = (
+    KeyHelp("enter", "play / pause", "Replay"),
+    KeyHelp("+ or = / -", "faster / slower (x0.25 to x64)", "Replay"),
+    KeyHelp("left/right", "back / on 1 s", "Replay"),
+    KeyHelp("shift+left/right, pgdn/pgup", "back / on 10 s", "Replay"),
+    KeyHelp("home/end", "the start / the end", "Replay"),
+    KeyHelp("e / E", "next / previous error", "Replay"),
+    KeyHelp("n / N", "next / previous control change", "Replay"),
+    KeyHelp("1-4, up/down", "select a servo", "Screen"),
+    KeyHelp("t", "traffic pane on/off", "Screen"),
+    KeyHelp("ctrl+l", "clear the log", "Screen"),
+    KeyHelp("?", "this help (escape closes)", "Screen"),
+    KeyHelp("q", "quit", "Screen"),
+    KeyHelp("space, a, f, r, p, m, o, c", "refused: a replay drives no board", "Screen"),
+)
+
+REFUSED = "replay: {} refused (a replay drives no board; no port is open)"
+
+
+def markdown_table() -> str:
+    """The replay's keys as Markdown, for the README."""
+    rows = ["| Key | What it does |", "| :- | :- |"]
+    rows += [f"| `{k.keys}` | {k.what} |" for k in REPLAY_KEYS]
+    return "\n".join(rows)
+
+
+def span_text(seconds: float) -> str:
+    minutes, s = divmod(max(seconds, 0.0), 60)
+    return f"{int(minutes)}:{s:04.1f}"
+
+
+def timeline(player: Player, width: int) -> Text:
+    """`▶ x4 ───!──◆──●────── 0:12.3/1:05.0`: state, speed, marks and where the replay is."""
+    state = "▶" if player.playing else "⏸"
+    head = f"{state} x{player.speed:g} "
+    span = player.end - player.start
+    tail = f" {span_text(player.position - player.start)}/{span_text(span)}"
+    if not player.closed:
+        tail += " (still written or ended early)" if width >= 100 else " (open)"
+    cells = max(width - len(head) - len(tail), 4)
+    bar = ["─"] * cells
+    styles = [""] * cells
+
+    def cell(t: float) -> int:
+        return 0 if span <= 0 else min(cells - 1, max(0, int((t - player.start) / span * cells)))
+
+    for kind, mark, style in (
+        ("arm", "▲", "bold"),
+        ("control", "◆", "yellow"),
+        ("error", "!", "red"),
+    ):
+        for m in player.marks:
+            if m.kind == kind:
+                bar[cell(m.t)], styles[cell(m.t)] = mark, style
+    here = cell(player.position)
+    bar[here], styles[here] = "●", "bold reverse"
+    text = Text(head)
+    for char, style in zip(bar, styles, strict=True):
+        text.append(char, style=style or "dim")
+    text.append(tail)
+    return text
+
+
+class ReplayClient:
+    """What the console's screens read from a client, answered by the player; refuses intents."""
+
+    def __init__(self, player: Player) -> None:
+        self.player = player
+        self._seq = 0
+        self._key: tuple[int, int] | None = None
+        self.capture_path = None  # the console names no capture of its own
+        self.capture_failure = None
+        self.capture_records = 0
+        self.fault = None
+        self.faulted = False
+
+    def snapshot(self) -> Snapshot:
+        snap = self.player.snapshot()
+        key = (self.player.epoch, snap.seq)
+        if key != self._key:
+            self._key = key
+            self._seq += 1
+        return replace(snap, seq=self._seq)
+
+    def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
+        events = self.player.engine.events
+        total = len(events)
+        start = max(cursor, total - EVENT_HISTORY)
+        return total, events[start:] if start < total else []
+
+    def start(self) -> None:
+        pass
+
+    def open_capture(self) -> None:
+        pass
+
+    def close(self) -> None:
+        return None
+
+    def _refused(self, *_: object) -> bool:
+        return False
+
+    arm = disarm = stop = set_servo = set_fast_write = read_once = set_polling = _refused
+
+
+class ReplayHelp(HelpScreen):
+    def compose_dialog(self) -> ComposeResult:
+        table = Table(box=None, show_header=False, pad_edge=False, expand=True)
+        for column, style in (("group", "dim"), ("key", "bold"), ("what", "")):
+            table.add_column(column, style=style, no_wrap=column != "what")
+        group = None
+        for key in REPLAY_KEYS:
+            table.add_row(key.group if key.group != group else "", key.keys, key.what)
+            group = key.group
+        with VerticalScroll(id="help-box") as box:
+            box.border_title = "Replay keys (escape closes)"
+            box.can_focus = False
+            yield Static(table)
+
+
+class ReplayApp(ConsoleApp):
+    """The console's screens over a Player; see the module docstring."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("enter", "play", "Play/pause", priority=True),
+        Binding("left", "step(-1)", "-1s", show=False, priority=True),
+        Binding("right", "step(1)", "+1s", show=False, priority=True),
+        Binding("shift+left,pagedown", "step(-10)", "-10s", show=False, priority=True),
+        Binding("shift+right,pageup", "step(10)", "+10s", show=False, priority=True),
+        Binding("home", "seek_start", "Start", show=False, priority=True),
+        Binding("end", "seek_end", "End", show=False, priority=True),
+        Binding("plus,equals_sign", "faster", "Faster", priority=True),
+        Binding("minus", "slower", "Slower", priority=True),
+        Binding("e", "jump('error', True)", "Error", priority=True),
+        Binding("E", "jump('error', False)", "Prev error", show=False, priority=True),
+        Binding("n", "jump('control', True)", "Control", priority=True),
+        Binding("N", "jump('control', False)", "Prev control", show=False, priority=True),
+        Binding("a", "refuse('arming')", show=False, priority=True),
+        Binding("f", "refuse('fast write')", show=False, priority=True),
+        Binding("r", "refuse('read')", show=False, priority=True),
+        Binding("p", "refuse('polling')", show=False, priority=True),
+        Binding("m", "refuse('the emulator switch')", show=False, priority=True),
+        Binding("o", "refuse('picking a port')", show=False, priority=True),
+        Binding("c", "refuse('servo to centre')", show=False, priority=True),
+    ]
+
+    def __init__(self, player: Player, label: str, **kwargs: Any) -> None:
+        self.player = player
+        client = ReplayClient(player)
+        session = Session(client, label, label, emulator=False)  # type: ignore[arg-type]
+        opener = Opener(player.config, record=False)
+        super().__init__(session, opener, **kwargs)
+        self._epoch = player.epoch
+        self._last_tick = time.monotonic()
+        self._next_grow = 0.0
+
+    def compose(self) -> ComposeResult:
+        for widget in super().compose():
+            yield widget
+            if isinstance(widget, ModeBar):
+                yield Static("", id="replay-line", markup=False)
+
+    def on_mount(self) -> None:
+        super().on_mount()
+        badge = self.query_one("#emulator-badge", Static)
+        badge.display = True
+        self._badge = badge
+        self._line = self.query_one("#replay-line", Static)
+        self.note(
+            f"replay of {self.player.source.path} (read-only: nothing is sent); "
+            "enter plays, ? lists the keys"
+        )
+        self.show_position()
+        self.set_interval(1 / TICK_HZ, self.tick)
+
+    # -- the clock --------------------------------------------------------------------
+    def tick(self) -> None:
+        now = time.monotonic()
+        dt, self._last_tick = now - self._last_tick, now
+        if not self.player.closed and now >= self._next_grow:
+            self._next_grow = now + GROW_CHECK
+            self.player.refresh()
+        self.player.tick(dt)
+        self.show_position()
+
+    def show_position(self) -> None:
+        """Badge, timeline line and panes at the player's position."""
+        p = self.player
+        self._badge.update(f" REPLAY {clock_time(p.position, millis=False)} ")
+        self._line.update(timeline(p, self._line.size.width or 80))
+        self.refresh_from_client()
+
+    def refresh_from_client(self) -> None:
+        if self.player.epoch != self._epoch:
+            # Replayed from the start (a seek back): the log and traffic start again too.
+            self._epoch = self.player.epoch
+            self._errorlog.clear()
+            self._trafficpane.reset()
+            self._cursor, self._seq, self._shown_readbacks = 0, None, None
+        super().refresh_from_client()
+
+    def _check_deadman(self, snapshot: Snapshot) -> None:
+        pass  # nobody is driving anything: no dead-man
+
+    # -- replay keys ------------------------------------------------------------------
+    def action_play(self) -> None:
+        p = self.player
+        if not p.playing and p.position >= p.end and p.closed:
+            p.seek(p.start)  # at the end: play again from the start
+        p.playing = not p.playing
+        self._last_tick = time.monotonic()
+        self.show_position()
+
+    def action_step(self, seconds: float) -> None:
+        self.player.step(seconds)
+        self.show_position()
+
+    def action_seek_start(self) -> None:
+        self.player.seek(self.player.start)
+        self.show_position()
+
+    def action_seek_end(self) -> None:
+        self.player.seek(self.player.end)
+        self.show_position()
+
+    def action_faster(self) -> None:
+        self.player.faster()
+        self.show_position()
+
+    def action_slower(self) -> None:
+        self.player.slower()
+        self.show_position()
+
+    def action_jump(self, kind: str, forward: bool) -> None:
+        mark = self.player.jump(kind, forward)  # type: ignore[arg-type]
+        if mark is None:
+            which = "error" if kind == "error" else "control change"
+            self.note(f"replay: no {which} {'after' if forward else 'before'} this point")
+        self.show_position()
+
+    # -- what a replay refuses ----------------------------------------------------------
+    def action_refuse(self, what: str) -> None:
+        self.note(REFUSED.format(what))
+
+    def action_stop(self) -> None:
+        self.note("replay: space does nothing here (no port is open, nothing to STOP)")
+
+    def action_arm(self) -> None:
+        self.action_refuse("arming")
+
+    def action_fast_write(self) -> None:
+        self.action_refuse("fast write")
+
+    def action_read_once(self) -> None:
+        self.action_refuse("read")
+
+    def action_polling(self) -> None:
+        self.action_refuse("polling")
+
+    def action_flip_mode(self) -> None:
+        self.action_refuse("the emulator switch")
+
+    def action_pick_port(self) -> None:
+        self.action_refuse("picking a port")
+
+    def action_help(self) -> None:
+        if not isinstance(self.screen, HelpScreen):
+            self.push_screen(ReplayHelp())
+
+    def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
+        self.action_refuse(f"servo {event.slider.number} = {event.value}")
+        event.slider.delivered()
+        self._seq = None  # the slider shows the recorded value again at the next refresh
+
+    def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
+        self.action_refuse(f"servo {event.slider.number} = {event.value}")
+
+    def on_servo_pane_value_wanted(self, event: ServoPane.ValueWanted) -> None:
+        self.action_refuse("typing a servo value")
