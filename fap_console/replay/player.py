@@ -78,6 +78,7 @@ class Player:
         self.playing = False
         self.epoch = 0
         """Grows whenever the engine is rebuilt (a seek back): a view starts its log again."""
+        self.seek(self.start)
 
     def _engine(self) -> ReplayEngine:
         return ReplayEngine(self.config, capture_path=os.fspath(self.source.path))

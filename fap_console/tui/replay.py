@@ -69,8 +69,8 @@ def span_text(seconds: float) -> str:
 
 
 def timeline(player: Player, width: int) -> Text:
-    """`▶ x4 ───!──◆──●────── 0:12.3/1:05.0`: state, speed, marks and where the replay is."""
-    state = "▶" if player.playing else "⏸"
+    """`playing x4 ──!──◆──●──── 0:12.3/1:05.0`: state, speed, marks, where the replay is."""
+    state = "playing" if player.playing else "paused"
     head = f"{state} x{player.speed:g} "
     span = player.end - player.start
     tail = f" {span_text(player.position - player.start)}/{span_text(span)}"
@@ -161,14 +161,17 @@ class ReplayApp(ConsoleApp):
     """The console's screens over a Player; see the module docstring."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("enter", "play", "Play/pause", priority=True),
+        Binding("space", "stop", "STOP", show=False, priority=True),
+        Binding("t", "traffic", "Traffic", show=False),
+        Binding("enter", "play", "Play", priority=True),
         Binding("left", "step(-1)", "-1s", show=False, priority=True),
         Binding("right", "step(1)", "+1s", show=False, priority=True),
         Binding("shift+left,pagedown", "step(-10)", "-10s", show=False, priority=True),
         Binding("shift+right,pageup", "step(10)", "+10s", show=False, priority=True),
         Binding("home", "seek_start", "Start", show=False, priority=True),
         Binding("end", "seek_end", "End", show=False, priority=True),
-        Binding("plus,equals_sign", "faster", "Faster", priority=True),
+        Binding("plus", "faster", "Faster", priority=True),
+        Binding("equals_sign", "faster", "Faster", show=False, priority=True),
         Binding("minus", "slower", "Slower", priority=True),
         Binding("e", "jump('error', True)", "Error", priority=True),
         Binding("E", "jump('error', False)", "Prev error", show=False, priority=True),
@@ -188,7 +191,8 @@ class ReplayApp(ConsoleApp):
         client = ReplayClient(player)
         session = Session(client, label, label, emulator=False)  # type: ignore[arg-type]
         opener = Opener(player.config, record=False)
-        super().__init__(session, opener, **kwargs)
+        # The console's own log lines are stamped with the capture's time, not today's.
+        super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
         self._last_tick = time.monotonic()
         self._next_grow = 0.0
@@ -206,7 +210,7 @@ class ReplayApp(ConsoleApp):
         self._badge = badge
         self._line = self.query_one("#replay-line", Static)
         self.note(
-            f"replay of {self.player.source.path} (read-only: nothing is sent); "
+            f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
             "enter plays, ? lists the keys"
         )
         self.show_position()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,12 +57,24 @@ def record_session(path: Path, *, options: str = "baud=0") -> Live:
         get_board(name).set_mode("auto")
         wait(lambda s: s.control == "AUTOPILOT")
         client.stop()
-        wait(lambda s: s.arm == "DISARMED" and s.servos[0].acknowledged == 128)
+        wait(lambda s: s.arm == "DISARMED")
+        _wait_event(client, "STOP: failsafe confirmed by the board")
         client.close()
         return Live(path, client.snapshot(), _events(client), moments)
     finally:
         client.close()
         forget_board(name)
+
+
+def _wait_event(client: BoardClient, text: str) -> None:
+    """Until an arm event says `text` (the outcome of a failsafe batch), on the client's
+    own condition variable."""
+    deadline = time.monotonic() + WAIT
+    with client._cond:
+        while not any(getattr(e, "reason", "") == text for e in _events(client)):
+            left = deadline - time.monotonic()
+            assert left > 0, f"no {text!r} within {WAIT} s"
+            client._cond.wait(left)
 
 
 def _events(client: BoardClient) -> list[ClientEvent]:

@@ -1,0 +1,177 @@
+"""`fap-console replay` on the console's own screens: snapshots at 80x24 of a committed
+bench capture (fixed times), the replay keys, and the board keys refused."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+from typing import Any
+
+import pytest
+from textual.pilot import Pilot
+
+from fap_console.config import ConsoleConfig
+from fap_console.replay.player import Player
+from fap_console.replay.source import CaptureSource
+from fap_console.tui.replay import REFUSED, ReplayApp
+from fap_console.tui.widgets.errorlog import ErrorLog
+
+BENCH = Path(__file__).parent / "data" / "bench.jsonl"
+SIZE = (80, 24)
+
+
+def replay_app(at: float | None = None, path: Path = BENCH) -> ReplayApp:
+    player = Player(CaptureSource.open(path), ConsoleConfig())
+    if at is not None:
+        player.seek_offset(at)
+    return ReplayApp(player, player.scout.port.split("?", 1)[0], spark_hz=0, steady=True)
+
+
+async def shown(pilot: Pilot[Any]) -> None:
+    app = pilot.app
+    assert isinstance(app, ReplayApp)
+    for _ in range(200):
+        await pilot.pause()
+        if app.is_current():
+            return
+    raise AssertionError("the screen never caught up with the replay")
+
+
+def log_lines(app: ReplayApp) -> list[str]:
+    return app.query_one(ErrorLog).entry_texts
+
+
+def run(app: ReplayApp, scenario: Any) -> None:
+    async def main() -> None:
+        async with app.run_test(size=SIZE) as pilot:
+            await shown(pilot)
+            await scenario(pilot)
+
+    asyncio.run(main())
+
+
+def test_snapshot_mid_session(snap_compare: Any) -> None:
+    # Armed, after the safety pilot took over and handed back: badges, sliders, log.
+    assert snap_compare(replay_app(at=1.0), run_before=shown, terminal_size=SIZE)
+
+
+def test_snapshot_keys_refused_at_the_end(snap_compare: Any) -> None:
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press("end", "a", "space", "c")
+        await shown(pilot)
+
+    assert snap_compare(replay_app(), run_before=scenario, terminal_size=SIZE)
+
+
+def test_snapshot_help(snap_compare: Any) -> None:
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press("question_mark")
+        await pilot.pause()
+
+    assert snap_compare(replay_app(), run_before=scenario, terminal_size=SIZE)
+
+
+@pytest.mark.parametrize(
+    ("keys", "what"),
+    [
+        (("a",), "arming"),
+        (("f",), "fast write"),
+        (("r",), "read"),
+        (("p",), "polling"),
+        (("m",), "the emulator switch"),
+        (("o",), "picking a port"),
+        (("c",), "servo to centre"),
+    ],
+)
+def test_keys_that_would_drive_the_board_are_refused(keys: tuple[str, ...], what: str) -> None:
+    app = replay_app(at=1.0)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        before = app.client.snapshot()
+        await pilot.press(*keys)
+        await shown(pilot)
+        assert log_lines(app)[-1].endswith(REFUSED.format(what))
+        after = app.client.snapshot()
+        assert after.servos == before.servos and after.arm == before.arm
+        assert app.player.position == app.player.start + 1.0  # nor did the replay move
+
+    run(app, scenario)
+
+
+def test_space_is_harmless() -> None:
+    app = replay_app(at=1.0)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        before = app.client.snapshot()
+        await pilot.press("space")
+        await shown(pilot)
+        assert "space does nothing here" in log_lines(app)[-1]
+        assert app.client.snapshot().arm == before.arm == "ARMED"  # as recorded
+
+    run(app, scenario)
+
+
+def test_a_click_on_a_track_is_refused_and_the_slider_shows_the_record() -> None:
+    app = replay_app(at=1.0)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        recorded = app.client.snapshot().servos[1].commanded
+        slider = app._servopane.sliders[1]
+        await pilot.click(slider, offset=(20, 0))
+        await shown(pilot)
+        assert "servo 2 =" in log_lines(app)[-1] and "refused" in log_lines(app)[-1]
+        assert slider.value == recorded
+
+    run(app, scenario)
+
+
+def test_replay_keys_move_the_clock() -> None:
+    app = replay_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        p = app.player
+        await pilot.press("end")
+        assert p.position == p.end
+        await pilot.press("home")
+        assert p.position == p.start
+        await pilot.press("right")
+        assert p.position == pytest.approx(p.start + 1.0)
+        await pilot.press("left")
+        assert p.position == p.start
+        await pilot.press("plus", "plus", "minus")
+        assert p.speed == 2.0
+        await pilot.press("n")
+        first = next(m for m in p.marks if m.kind == "control")
+        assert p.position == first.t
+        await pilot.press("e")
+        assert p.position == next(m.t for m in p.marks if m.kind == "error" and m.t > first.t)
+        await pilot.press("end", "E")
+        assert p.position == [m.t for m in p.marks if m.kind == "error"][-1]
+        here = p.position
+        await pilot.press("N")
+        assert p.position == [m.t for m in p.marks if m.kind == "control" and m.t < here][-1]
+        await pilot.press("enter")
+        assert p.playing
+        await pilot.press("enter")
+        assert not p.playing
+
+    run(app, scenario)
+
+
+def test_playing_to_the_end_shows_the_recorded_end(tmp_path: Path) -> None:
+    app = replay_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        p = app.player
+        p.speed = 64.0
+        await pilot.press("enter")
+        for _ in range(1000):
+            if not p.playing:
+                break
+            await pilot.pause(0.01)
+        assert p.position == p.end and not p.playing
+        await shown(pilot)
+        assert app.client.snapshot().link == "DISCONNECTED"
+        assert any("STOP: failsafe confirmed by the board" in line for line in log_lines(app))
+
+    run(app, scenario)
