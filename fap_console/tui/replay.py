@@ -50,7 +50,8 @@ REPLAY_KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("ctrl+l", "clear the log", "Screen"),
     KeyHelp("?", "this help (escape closes)", "Screen"),
     KeyHelp("q", "quit", "Screen"),
-    KeyHelp("space, a, f, r, p, m, o, c", "refused: a replay drives no board", "Screen"),
+    KeyHelp("space", "nothing: no port is open, nothing to STOP", "Screen"),
+    KeyHelp("a, f, r, p, m, o, c", "refused with a note: a replay drives no board", "Screen"),
 )
 
 REFUSED = "replay: {} refused (a replay drives no board; no port is open)"
