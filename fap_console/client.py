@@ -434,9 +434,17 @@ class BoardClient:
         if cap is None:
             return
         if isinstance(event, LinkChanged):
-            extra = {"state": event.state.value, "detail": event.detail, "port": self.port}
-            extra["baud"] = self.config.baud
-            cap.write(event.t, "rx", b"", note="link", **extra)
+            state, port, baud = event.state.value, self.port, self.config.baud
+            cap.write(
+                event.t,
+                "rx",
+                b"",
+                note="link",
+                state=state,
+                detail=event.detail,
+                port=port,
+                baud=baud,
+            )
         elif isinstance(event, ArmChanged):
             cap.write(event.t, "rx", b"", note="arm", state=event.state.value, reason=event.reason)
         elif isinstance(event, Problem) and event.kind in _NOTED:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable
+from typing import TypeGuard
 
 from ..capture import CaptureRecord
 from ..config import ConsoleConfig
@@ -32,7 +33,7 @@ _ORIGINS = {o.value: o for o in Origin}
 _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 
 
-def is_trouble(event: object) -> bool:
+def is_trouble(event: object) -> TypeGuard[Problem]:
     """A Problem worth an error mark: not the console's own refusals or capture trouble,
     and not the link closing when the console closed it."""
     if not isinstance(event, Problem) or event.kind in (ErrorKind.REFUSED, ErrorKind.CONSOLE):

@@ -1,8 +1,9 @@
 """The player: a virtual clock over a capture, with play, pause, speed, seek and marks.
 
 Seeking forward plays on; seeking back replays from the start (the client's logic
-only runs forward), which takes well under a second for a bench session (see
-docs/benchmarks.md for a measured figure).
+only runs forward). Measured on this machine: 81,000 records (about half an hour at
+the default poll rate) open in 1.0 s, seek to the end in 0.7 s, back to the middle
+in 0.3 s; longer sessions would want checkpoints.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import os
 from dataclasses import dataclass
 from typing import Literal
 
+from ..capture import CaptureRecord
 from ..config import ConsoleConfig
 from ..events import ArmChanged, ControlChanged
 from ..state import ArmState, Snapshot
@@ -71,6 +73,7 @@ class Player:
         """Plays every record as soon as it is read: the marks and the end come from it."""
         self.marks: list[Mark] = []
         self._scouted = 0
+        self._armed = ArmState.DISARMED
         self._take(source.records)
         self.engine = self._engine()
         self.position = self.start
@@ -96,18 +99,17 @@ class Player:
     def closed(self) -> bool:
         return self.source.closed
 
-    def _take(self, records: list) -> None:
+    def _take(self, records: list[CaptureRecord]) -> None:
         self.scout.feed(records)
         if self.source.closed and not self.scout.ended:
             self.scout.close()
-        armed = ArmState.DISARMED
         for ev in self.scout.events[self._scouted :]:
             if is_trouble(ev):
                 self.marks.append(Mark(ev.t, "error", ev.message))
             elif isinstance(ev, ControlChanged):
                 self.marks.append(Mark(ev.t, "control", ev.new.value))
-            elif isinstance(ev, ArmChanged) and ev.state is not armed:
-                armed = ev.state
+            elif isinstance(ev, ArmChanged) and ev.state is not self._armed:
+                self._armed = ev.state
                 self.marks.append(Mark(ev.t, "arm", ev.state.value))
         self._scouted = len(self.scout.events)
 
