@@ -428,11 +428,20 @@ class BoardClient:
 
         A note is a record with no bytes (`"hex": ""`, so `decode` and older readers
         pass over it) and a `note` key. Each sent record also names why each of its
-        frames went out (`origin`, see `_record`).
+        frames went out (`origin`, see `_record`). After an internal error nothing is
+        noted (the fault's own events must not touch the capture), and a note that
+        raises is one more internal error, contained like any other (never raised here:
+        this runs wherever an event is emitted).
         """
         cap = self._capture
-        if cap is None:
+        if cap is None or self.faulted:
             return
+        try:
+            self._write_note(cap, event)
+        except Exception as error:
+            self._internal_error(error)
+
+    def _write_note(self, cap: CaptureWriter, event: ClientEvent) -> None:
         if isinstance(event, LinkChanged):
             state, port, baud = event.state.value, self.port, self.config.baud
             cap.write(
