@@ -92,6 +92,8 @@ class BoardClient:
         self._capture: CaptureWriter | None = None
         self._capture_failure: CaptureFailure | None = None
         """Why the capture could not be made or stopped (reported once, as it happens)."""
+        self._notes: deque[tuple[float, dict[str, object]]] = deque(maxlen=32)
+        """Capture notes waiting for the first bytes (`_note`)."""
         self._fault = FaultState(config, port)
         self._futures: set[concurrent.futures.Future[Reply]] = set()
         """Explicit requests not yet answered, failed at once by a fault (not by the core)."""
@@ -422,44 +424,40 @@ class BoardClient:
         self._event_count += 1
         self._note(event)
 
-    def _note(self, event: ClientEvent) -> None:
+    def _note(self, event: ClientEvent | None) -> None:
         """Record what the bytes do not show, for `replay`: the link going up and down,
         arming, STOP and its outcome, and the console's own refusals and problems.
 
         A note is a record with no bytes (`"hex": ""`, so `decode` and older readers
-        pass over it) and a `note` key. Each sent record also names why each of its
-        frames went out (`origin`, see `_record`). After an internal error nothing is
-        noted (the fault's own events must not touch the capture), and a note that
-        raises is one more internal error, contained like any other (never raised here:
-        this runs wherever an event is emitted).
+        pass over it) and a `note` key. Notes wait (a few) until the first bytes are
+        recorded, so a run that never talked to a board still leaves no file; `_record`
+        calls this with None to write them first. Each sent record also names why each
+        of its frames went out (`origin`, in `_record`). After an internal error
+        nothing is noted (the fault's own events must not touch the capture), and a
+        note that raises is one more internal error, contained like any other.
         """
         cap = self._capture
         if cap is None or self.faulted:
             return
+        notes = self._notes
+        line: dict[str, object] | None = None
+        if isinstance(event, LinkChanged):
+            line = {"note": "link", "state": event.state.value, "detail": event.detail}
+            line.update(port=self.port, baud=self.config.baud)
+        elif isinstance(event, ArmChanged):
+            line = {"note": "arm", "state": event.state.value, "reason": event.reason}
+        elif isinstance(event, Problem) and event.kind in _NOTED:
+            line = {"note": "problem", "kind": event.kind.name, "message": event.message}
+        if line is not None and event is not None:
+            notes.append((event.t, line))
+        if event is not None and not cap.records:
+            return  # nothing on the wire yet
         try:
-            self._write_note(cap, event)
+            while notes:
+                t, extra = notes.popleft()
+                cap.write(t, "rx", b"", **extra)
         except Exception as error:
             self._internal_error(error)
-
-    def _write_note(self, cap: CaptureWriter, event: ClientEvent) -> None:
-        if isinstance(event, LinkChanged):
-            state, port, baud = event.state.value, self.port, self.config.baud
-            cap.write(
-                event.t,
-                "rx",
-                b"",
-                note="link",
-                state=state,
-                detail=event.detail,
-                port=port,
-                baud=baud,
-            )
-        elif isinstance(event, ArmChanged):
-            cap.write(event.t, "rx", b"", note="arm", state=event.state.value, reason=event.reason)
-        elif isinstance(event, Problem) and event.kind in _NOTED:
-            cap.write(
-                event.t, "rx", b"", note="problem", kind=event.kind.name, message=event.message
-            )
 
     def _changed(self) -> None:
         self._cond.notify_all()
@@ -525,6 +523,7 @@ class BoardClient:
         cap = self._capture
         if cap is None:
             return
+        self._note(None)  # the notes made before the first bytes, first
         # Why each frame went out (poll, write, failsafe...), which the bytes do not say.
         origin = [o.origin.value for o in self._core._unsent] if direction == "tx" else []
         cap.write(wall, direction, data, **({"origin": origin} if origin else {}))
