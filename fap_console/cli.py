@@ -417,6 +417,9 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     app.run()
     # After the screen is gone; the terminal itself may be gone too (a hang-up).
     with contextlib.suppress(OSError, ValueError):
+        if app.close_outcome:
+            # Quit while armed: the log that said where the failsafe went is gone.
+            print(app.close_outcome, file=sys.stderr)
         # The status line had room only for the end of the path: say it whole.
         for path in app.capture_paths:
             print(f"capture: {path}", file=sys.stderr)
