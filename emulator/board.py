@@ -80,6 +80,29 @@ class Board:
             self._now()
             self._model.firmware.sticks.set(values)
 
+    def move_stick(self, channel: int, value: int) -> None:
+        """The person's hand: stick `channel` (1-4) to `value`; the others stay where they are."""
+        with self._cond:
+            self._model.firmware.sticks.move(channel, value, self._now())
+
+    def sweep_stick(self, channel: int) -> None:
+        """The person's hand: stick `channel` (1-4) through its full travel and back to rest."""
+        with self._cond:
+            self._model.firmware.sticks.sweep(channel, self._now())
+
+    def set_defect(self, name: str, value: str) -> None:
+        """Make the board faulty (see defects.py): ("swap", "1:2"), ("stuck_switch", "1")."""
+        from .defects import apply_defect
+
+        with self._cond:
+            self._now()
+            fw = self._model.firmware
+            try:
+                apply_defect(fw.defects, name, value)
+            except ValueError as e:
+                raise OptionError(str(e)) from None
+            fw.set_mode(fw.mode)
+
     def set_fault(self, name: str, value: int | float | str) -> None:
         """Turn a fault on or off: ("drop", 3), ("drop", "all"), ("split", 0.002), (x, 0)."""
         if isinstance(value, str):
@@ -170,6 +193,7 @@ class Board:
                 "angles": [round(a, 2) for a in fw.angles(now)],
                 "ranges": [[r.low, r.high] for r in fw.ranges],
                 "faults": dict(m.injector.faults.items()),
+                "defects": fw.defects.describe(),
                 "counters": {**fw.counters, **m.injector.counters, **m.counters},
             }
 
@@ -297,7 +321,8 @@ def describe(status: dict[str, Any]) -> str:
         f" angles={','.join(f'{a:g}' for a in status['angles'])}"
         f" rc={'drift' if status['rc'] is None else join(status['rc'])}"
         f" faults={faults.replace(' ', ',') if faults else 'none'}"
-        f" baud={status['baud']} requests={c['requests']} replies={c['replies']}"
+        + (f" defects={status['defects']}" if status.get("defects", "none") != "none" else "")
+        + f" baud={status['baud']} requests={c['requests']} replies={c['replies']}"
         f" checksum_errors={c['checksum_errors']}"
         + (
             f" boot={status['boot'] * 1000:g}ms reboots={c['reboots']}"

@@ -9,6 +9,7 @@ from collections.abc import Callable, Sequence
 from typing import NoReturn
 
 from .board import Board
+from .defects import Defects, apply_defect
 from .faults import FAULT_NAMES
 from .options import (
     BoardConfig,
@@ -113,7 +114,36 @@ def build_parser() -> argparse.ArgumentParser:
             metavar="N|all" if name == "drop" else ("S" if name in ("split", "latency") else "N"),
             help=helps[name],
         )
+    p.add_argument(
+        "--stuck-switch",
+        action="store_true",
+        help="a faulty board: the safety pilot's switch never takes over",
+    )
+    p.add_argument("--swap", metavar="A:B", help="a wiring fault: sticks A and B swapped")
+    p.add_argument("--short-stick", metavar="N", help="stick N never reaches its ends")
+    p.add_argument("--jitter-stick", metavar="N", help="stick N never rests (it jitters)")
+    p.add_argument("--bad-echo", metavar="N", help="servo N's echo carries another value")
     return p
+
+
+def _defects(p: argparse.ArgumentParser, args: argparse.Namespace) -> Defects | None:
+    given = {
+        "stuck_switch": "1" if args.stuck_switch else None,
+        "swap": args.swap,
+        "short_stick": args.short_stick,
+        "jitter_stick": args.jitter_stick,
+        "bad_echo": args.bad_echo,
+    }
+    if all(v is None for v in given.values()):
+        return None
+    defects = Defects()
+    for name, value in given.items():
+        if value is not None:
+            try:
+                apply_defect(defects, name, value)
+            except ValueError as e:
+                p.error(str(e))
+    return defects
 
 
 def config_from_args(args: argparse.Namespace) -> BoardConfig:
@@ -132,8 +162,11 @@ def config_from_args(args: argparse.Namespace) -> BoardConfig:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of `fap-emulator` and `python -m emulator`."""
-    args = build_parser().parse_args(argv)
-    board = Board("pty" if args.pty else "tcp", config_from_args(args))
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    config = config_from_args(args)
+    config.defects = _defects(parser, args)
+    board = Board("pty" if args.pty else "tcp", config)
     transport: Transport
     try:
         with stop_on_signals():

@@ -1,6 +1,8 @@
 """Line-based control of a running board (stdin of `fap-emulator`): parse a line, apply it.
 
     mode manual | mode auto          rc 10,20,30,40 | rc drift
+    stick 2 200 | stick 2 sweep      (the person's hand on one stick; the others rest)
+    defect swap 1:2 | defect NAME off (a faulty board: see defects.py)
     fault drop 3 | fault drop all    fault corrupt 5 | fault garbage 2
     fault split 0.002                fault latency 0.05 | fault latency 16ms | fault NAME off
     fault clear                      status | help | quit
@@ -14,11 +16,13 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .board import Board, describe
+from .defects import DEFECT_NAMES
 from .faults import FAULT_NAMES, format_fault
 from .options import OptionError, parse_fault, parse_mode, parse_rc
 
 HELP = (
-    "commands: mode auto|manual; rc V1,V2,V3,V4|drift; "
+    "commands: mode auto|manual; rc V1,V2,V3,V4|drift; stick N VALUE|sweep; "
+    f"defect {'|'.join(DEFECT_NAMES)} VALUE|off; "
     f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; status; help; quit"
 )
 
@@ -72,6 +76,13 @@ def handle(
             return "rc drift" if rc is None else "rc " + ",".join(map(str, rc))
         if cmd == "fault":
             return _fault(board, args, line)
+        if cmd == "stick":
+            return _stick(board, args, line)
+        if cmd == "defect":
+            if len(args) != 2:
+                raise ControlError(f"defect: expected 'defect NAME VALUE|off', got {line!r}")
+            board.set_defect(args[0].lower(), args[1])
+            return f"defect {args[0].lower()} {args[1].lower()}"
     except OptionError as e:
         raise ControlError(str(e)) from None
     raise ControlError(f"unknown command {words[0]!r} ({HELP})")
@@ -96,3 +107,17 @@ def _fault(board: Board, args: list[str], line: str) -> str:
     value = parse_fault(name, args[1])
     board.set_fault(name, value)
     return f"fault {name} {format_fault(name, value)}"
+
+
+def _stick(board: Board, args: list[str], line: str) -> str:
+    usage = f"stick: expected 'stick N VALUE' or 'stick N sweep' (N 1-4, VALUE 0-255), got {line!r}"
+    if len(args) != 2 or not args[0].isdigit() or not 1 <= int(args[0]) <= 4:
+        raise ControlError(usage)
+    channel, what = int(args[0]), args[1].lower()
+    if what == "sweep":
+        board.sweep_stick(channel)
+        return f"stick {channel} sweep"
+    if not what.isdigit() or not what.isascii() or int(what) > 255:
+        raise ControlError(usage)
+    board.move_stick(channel, int(what))
+    return f"stick {channel} {int(what)}"

@@ -47,6 +47,7 @@ from fap_console.protocol import (
     echo_of,
 )
 
+from .defects import Defects
 from .sticks import Sticks
 
 DEFAULT_IDLE_GAP = 0.005
@@ -79,6 +80,7 @@ class Firmware:
     ) -> None:
         self.mode = Mode(mode)
         self.sticks = Sticks(rc)
+        self.defects = Defects()
         self.idle_gap = idle_gap
         self.ranges = ranges if ranges is not None else (ServoRange(),) * SERVO_COUNT
         if len(self.ranges) != SERVO_COUNT:
@@ -97,15 +99,18 @@ class Firmware:
 
     def outputs(self, now: float) -> tuple[int, ...]:
         """What each servo is driven to at `now`: sticks in MANUAL, commands in AUTO."""
-        return self.sticks.at(now) if self.mode is Mode.MANUAL else self.commanded
+        if self.mode is Mode.MANUAL:
+            return self.defects.inputs(self.sticks.at(now), now)
+        return self.commanded
 
     def angles(self, now: float) -> tuple[float, ...]:
         """Servo output angles in degrees at `now`, over each servo's permitted range."""
         return tuple(r.angle(v) for r, v in zip(self.ranges, self.outputs(now), strict=True))
 
     def set_mode(self, mode: Mode | str) -> None:
-        """Flip the safety pilot's switch."""
-        self.mode = Mode(mode)
+        """Flip the safety pilot's switch (a stuck switch never takes over)."""
+        mode = Mode(mode)
+        self.mode = Mode.AUTO if self.defects.stuck_switch else mode
 
     # -- bytes in, frames out ------------------------------------------------------------
     def receive(self, data: bytes, now: float) -> list[bytes]:
@@ -152,6 +157,9 @@ class Firmware:
                 return self._error(ErrorCode.SAFETY_PILOT)
             if isinstance(event, SetServo):
                 self._commanded[event.servo - 1] = event.value
+                wrong = self.defects.echo(event.servo, event.value)
+                if wrong != event.value:
+                    return SetServo(event.servo, wrong).encode(self._checksum)
             else:
                 self._commanded[: len(event.values)] = event.values
             return echo_of(event).encode(self._checksum)

@@ -38,6 +38,9 @@ class BoardModel:
             ranges=config.ranges,
             checksum=checksum,
         )
+        if config.defects is not None:
+            self.firmware.defects = config.defects
+            self.firmware.set_mode(self.firmware.mode)
         self.injector = FaultInjector()
         for name, value in config.faults.items():
             self.injector.set(name, value)
@@ -73,6 +76,9 @@ class BoardModel:
             self.firmware.ranges = config.ranges
         if config.boot is not None:
             self.boot = config.boot
+        if config.defects is not None:
+            self.firmware.defects = config.defects
+            self.firmware.set_mode(self.firmware.mode)
         for name, value in config.faults.items():
             self.injector.set(name, value)
 

@@ -12,6 +12,7 @@ from urllib.parse import parse_qsl
 
 from fap_console.protocol import SERVO_COUNT, ServoRange
 
+from .defects import DEFECT_NAMES, Defects, apply_defect
 from .faults import ALL, FAULT_NAMES, MAX_SECONDS, check_fault
 from .firmware import Mode
 from .sticks import check_rc
@@ -42,6 +43,8 @@ class BoardConfig:
     faults: dict[str, int | float] = field(default_factory=dict)
     boot: float | None = None
     """Seconds the board is deaf after each open (it reboots, as an Arduino does on DTR)."""
+    defects: Defects | None = None
+    """A faulty board or wiring (see defects.py); None: none given."""
 
 
 MAX_BOOT_MS = 60_000
@@ -165,7 +168,7 @@ def parse_query(query: str) -> BoardConfig:
     return config
 
 
-OPTION_NAMES = ("mode", "baud", "rc", "turnaround", "ranges", "boot", *FAULT_NAMES)
+OPTION_NAMES = ("mode", "baud", "rc", "turnaround", "ranges", "boot", *FAULT_NAMES, *DEFECT_NAMES)
 
 
 def apply_option(config: BoardConfig, key: str, value: str) -> None:
@@ -185,5 +188,12 @@ def apply_option(config: BoardConfig, key: str, value: str) -> None:
         config.boot = parse_boot_ms(value)
     elif key in FAULT_NAMES:
         config.faults[key] = parse_fault(key, value)
+    elif key in DEFECT_NAMES:
+        if config.defects is None:
+            config.defects = Defects()
+        try:
+            apply_defect(config.defects, key, value)
+        except ValueError as e:
+            raise OptionError(str(e)) from None
     else:
         raise OptionError(f"unknown option {key!r} (choose from {', '.join(OPTION_NAMES)})")

@@ -1,4 +1,5 @@
-"""The safety pilot's sticks: a slow deterministic drift, or values fixed with `rc`."""
+"""The safety pilot's sticks: a slow deterministic drift, values fixed with `rc`, or moved one
+at a time by the person's hands (`stick N VALUE`, `stick N sweep`)."""
 
 from __future__ import annotations
 
@@ -33,17 +34,82 @@ def check_rc(values: tuple[int, ...] | list[int]) -> tuple[int, int, int, int]:
     return values  # type: ignore[return-value]
 
 
+SWEEP_SECONDS = 2.4
+"""How long `stick N sweep` takes: from where the stick rests to 255, down to 0, and back."""
+
+
+def sweep_value(rest: int, elapsed: float, seconds: float = SWEEP_SECONDS) -> int:
+    """A stick swept rest -> 255 -> 0 -> rest at an even speed, `elapsed` s after it started."""
+    legs = ((rest, 255), (255, 0), (0, rest))
+    total = sum(abs(b - a) for a, b in legs) or 1
+    travelled = max(0.0, min(1.0, elapsed / seconds)) * total
+    for a, b in legs:
+        length = abs(b - a)
+        if travelled <= length:
+            return round(a + (b - a) * (travelled / length if length else 1.0))
+        travelled -= length
+    return rest
+
+
 class Sticks:
-    """Where the safety pilot's sticks are: drifting by default, or held at `rc` values."""
+    """Where the safety pilot's sticks are: drifting by default, or held at `rc` values;
+    a stick the person moves (`move`, `sweep`) holds the others where they were."""
 
     def __init__(self, rc: tuple[int, ...] | None = None) -> None:
         self.fixed: tuple[int, int, int, int] | None = None
+        self._sweeps: dict[int, tuple[float, int]] = {}
+        """Channel index -> (when its sweep started, where it rests)."""
         self.set(rc)
 
     def set(self, rc: tuple[int, ...] | list[int] | None) -> None:
         """Hold the sticks at `rc`, or let them drift again with None."""
         self.fixed = None if rc is None else check_rc(rc)
+        self._sweeps.clear()
+
+    def _hold(self, now: float) -> list[int]:
+        # The person takes the sticks: a drifting set stops where it is.
+        held = list(self.at(now))
+        self._sweeps = {i: s for i, s in self._sweeps.items() if now - s[0] < SWEEP_SECONDS}
+        return held
+
+    def move(self, channel: int, value: int, now: float) -> None:
+        """Stick `channel` (1-4) to `value` at `now`; the others stay where they are."""
+        held = self._hold(now)
+        held[_index(channel)] = check_rc([value] * SERVO_COUNT)[0]
+        self._sweeps.pop(_index(channel), None)
+        self.fixed = tuple(held)  # type: ignore[assignment]
+        self._hold_sweeping(now)
+
+    def sweep(self, channel: int, now: float) -> None:
+        """Stick `channel` (1-4) through its full travel and back to where it was, from `now`."""
+        held = self._hold(now)
+        i = _index(channel)
+        self.fixed = tuple(held)  # type: ignore[assignment]
+        self._hold_sweeping(now)
+        self._sweeps[i] = (now, held[i])
+
+    def _hold_sweeping(self, now: float) -> None:
+        # A sweep still under way keeps going (its rest value is in `fixed` already).
+        for i, (start, rest) in list(self._sweeps.items()):
+            assert self.fixed is not None
+            values = list(self.fixed)
+            values[i] = rest
+            self.fixed = tuple(values)  # type: ignore[assignment]
+            self._sweeps[i] = (start, rest)
 
     def at(self, t: float) -> tuple[int, int, int, int]:
         """Stick values at time `t`."""
-        return self.fixed if self.fixed is not None else drift(t)
+        if self.fixed is None:
+            return drift(t)
+        if not self._sweeps:
+            return self.fixed
+        values = list(self.fixed)
+        for i, (start, rest) in self._sweeps.items():
+            values[i] = sweep_value(rest, t - start)
+        return tuple(values)  # type: ignore[return-value]
+
+
+def _index(channel: int) -> int:
+    if isinstance(channel, bool) or not isinstance(channel, int) or not 1 <= channel <= SERVO_COUNT:
+        raise ValueError(f"stick: expected a channel 1-{SERVO_COUNT}, got {channel!r}")
+    return channel - 1
