@@ -1,0 +1,162 @@
+"""`fap-console preflight`: the guided bench check, prompting on the terminal (stderr / stdin).
+
+Instructions and questions go to stderr and answers come from stdin, one line
+each, so a script can be the person (tests are); step results go to stdout, and
+the last line is `report: PATH`. Exit 0 only when every step passed; 1 a step
+failed or was skipped (or the person's input ended); 130 Ctrl-C, 128+N a signal.
+Whatever ends it, the run ends with STOP (the failsafe values) and a report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ..capture import state_dir
+from ..config import ConsoleConfig
+from ..preflight import report as reports
+from ..preflight.model import STEPS, Limits, Report, StepReport
+from ..preflight.runner import Preflight, Stopped
+from .check import check_writable
+from .common import SIGNALS, Output, UsageError, open_client, resolve_port
+
+EXIT_INTERRUPTED = 130
+
+
+def parse_steps(text: str) -> list[str]:
+    """ "link,sticks" as step names in the check's order; UsageError naming a bad one."""
+    names = [n.strip().lower() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in STEPS]
+    if bad or not names:
+        raise UsageError(
+            f"--steps: unknown step {bad[0]!r}" if bad else "--steps: no step given"
+        ) from None
+    return [s for s in STEPS if s in names]
+
+
+def report_base(args: argparse.Namespace) -> Path:
+    return Path(args.report) if args.report else state_dir() / "preflight"
+
+
+class Prompter:
+    """The person at a terminal (or a script on a pipe): questions on stderr, answers on stdin."""
+
+    def __init__(self, out: Output) -> None:
+        self.out = out
+
+    def _say(self, text: str, end: str) -> None:
+        sys.stderr.write(text + end)
+        sys.stderr.flush()
+
+    def tell(self, text: str) -> None:
+        self._say(text, "\n")
+
+    def ask(self, text: str, keys: str) -> str:
+        self._say(text, " ")
+        try:
+            line = sys.stdin.readline()
+        except (OSError, ValueError):
+            line = ""
+        if not line.endswith("\n"):
+            self._say("", "\n")
+            raise Stopped("no answer: the input ended")
+        answer = line.strip().lower()
+        answer = {"yes": "y", "no": "n", "skip": "s"}.get(answer, answer)
+        if answer[:1] in keys and answer:
+            return answer[:1]
+        return "" if "y" not in keys or not answer else "n"  # only y is a yes
+
+    def show(self, text: str) -> None:
+        pass  # live values are for the TUI; the report has the measurement
+
+    def done(self, step: StepReport) -> None:
+        self.out.line(f"{step.name}: {step.result}: {step.summary}")
+        self.out.emit({"event": "step", **step.as_json()})
+
+    def check(self) -> None:
+        pass  # Ctrl-C arrives as KeyboardInterrupt in the main thread
+
+
+def limits_from(args: argparse.Namespace) -> Limits:
+    return Limits(
+        travel=args.travel / 100, jitter=args.jitter, timeout=args.timeout, hold=args.hold
+    )
+
+
+def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
+    steps = parse_steps(args.steps) if args.steps else list(STEPS)
+    if args.junit:
+        check_writable(args.junit)
+    port = resolve_port(args, config)
+    started = time.time()
+    folder = reports.run_folder(report_base(args), port, started)
+    if not args.no_record and not args.record:
+        args.record = str(folder / "capture.jsonl")  # the run's capture, beside its report
+    ended: BaseException | None = None
+    report: Report | None = None
+    code = 1
+    try:
+        with open_client(args, config, out) as client:
+            check = Preflight(
+                client,
+                config,
+                Prompter(out),
+                steps=steps,
+                limits=limits_from(args),
+                shield=SIGNALS.shielded,
+            )
+            try:
+                report = check.run()
+            except (KeyboardInterrupt, SystemExit, Stopped) as e:
+                ended = e
+                report = check.report
+            late = SIGNALS.take_held()
+            ended = ended or late
+    finally:
+        if report is not None:
+            code, message = _outcome(report, ended)
+            _write(args, out, report, folder, message)
+    return code
+
+
+def _outcome(report: Report, ended: BaseException | None) -> tuple[int, str | None]:
+    """The exit code, and the one line on stderr that says why it is not 0."""
+    if isinstance(ended, KeyboardInterrupt):
+        return EXIT_INTERRUPTED, "interrupted"
+    if isinstance(ended, SystemExit):
+        code = ended.code if isinstance(ended.code, int) else 1
+        return code, f"stopped by signal {code - 128}"
+    if isinstance(ended, Stopped):
+        return 1, f"pre-flight stopped: {ended}"
+    if report.result == "PASS":
+        return 0, None
+    failed = [s.name for s in report.steps if s.result == "FAIL"]
+    if failed:
+        return 1, f"pre-flight FAILED: {', '.join(failed)}"
+    skipped = [s.name for s in report.steps if s.result != "PASS"]
+    return 1, f"pre-flight INCOMPLETE: skipped {', '.join(skipped)}"
+
+
+def _write(
+    args: argparse.Namespace, out: Output, report: Report, folder: Path, message: str | None
+) -> None:
+    """The report's files, then its lines: the failure (stderr), and `report: PATH` last."""
+    path = reports.write(report, folder, junit=bool(args.junit))
+    if args.junit:
+        Path(args.junit).write_bytes(reports.as_junit(report))
+    out.line(f"pre-flight: {report.result}; {report.failsafe}")
+    summary: dict[str, Any] = {"command": "preflight", "result": report.result, "report": str(path)}
+    summary["steps"] = [{"name": s.name, "result": s.result} for s in report.steps]
+    summary["failsafe"] = report.failsafe
+    if message is None:
+        out.result({**summary, "ok": True})
+    else:
+        out.result({**summary, "ok": False, "error": message})
+        out.note(f"fap-console: {message}")
+    if out.json:
+        out.note(f"report: {path}")
+    else:
+        out.line(f"report: {path}")

@@ -1,0 +1,94 @@
+"""The check's reads and harmless probes on a BoardClient: who has control, and the sticks.
+
+A probe re-sends a value the board holds (read in AUTO, or echoed since), so in
+AUTO it moves nothing and in MANUAL the board refuses it (0xFE): the only
+servo commands the switch and stick steps send.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+from ..errors import EchoMismatch, LinkDown, RequestTimeout
+from ..protocol import (
+    SERVO_COUNT,
+    ErrorCode,
+    ErrorReply,
+    FastRead,
+    FastReadReply,
+    ReadIn,
+    ReadInReply,
+    SetServo,
+)
+
+AUTO, MANUAL = "AUTO", "MANUAL"
+REQUEST_TIMEOUT = 0.5
+
+
+class NoAnswer(Exception):
+    """The board did not answer a read or probe: the message says which."""
+
+
+class Hands:
+    """Reads and probes for the steps; `held` is what the board was last seen to hold."""
+
+    def __init__(
+        self,
+        client: Any,
+        clock: Callable[[], float] = time.monotonic,
+        check: Callable[[], None] = lambda: None,
+    ) -> None:
+        self.client = client
+        self.clock = clock
+        self.check = check
+        """Raises when the run is stopped (the TUI's STOP); called in every wait."""
+        self.held: list[int | None] = [None] * SERVO_COUNT
+
+    def _ask(self, frame: Any) -> Any:
+        self.check()
+        try:
+            return self.client.request(frame, timeout=REQUEST_TIMEOUT)
+        except RequestTimeout:
+            raise NoAnswer(f"no answer to {type(frame).__name__} (timeout)") from None
+        except LinkDown as e:
+            raise NoAnswer(str(e)) from None
+
+    def read_all(self) -> tuple[int, ...]:
+        """The four read-backs: 0x06 for servos 1-3, 0x04 for servo 4."""
+        fast = self._ask(FastRead())
+        last = self._ask(ReadIn(SERVO_COUNT - 1))
+        if not isinstance(fast, FastReadReply) or not isinstance(last, ReadInReply):
+            raise NoAnswer(f"read answered with {fast!r}, {last!r}")
+        return (*fast.values, last.value)
+
+    def probe(self, servo: int = 1) -> str | None:
+        """AUTO (echoed), MANUAL (0xFE), or None when no held value is known to re-send."""
+        value = self.held[servo - 1]
+        if value is None:
+            return None
+        try:
+            reply = self._ask(SetServo(servo, value))
+        except EchoMismatch:
+            return AUTO  # accepted, if wrongly echoed: the servos step says so
+        if reply == ErrorReply(ErrorCode.SAFETY_PILOT):
+            return MANUAL
+        if isinstance(reply, ErrorReply):
+            raise NoAnswer(f"the board answered {reply.label} to a probe")
+        return AUTO
+
+    def learn_held(self) -> str:
+        """Read what the board holds and probe with it: AUTO (held known) or MANUAL."""
+        values = self.read_all()
+        self.held[0] = values[0]
+        mode = self.probe(1)
+        if mode == AUTO:
+            self.held = list(values)
+        else:
+            self.held = [None] * SERVO_COUNT
+        return mode or MANUAL
+
+    def refusals(self) -> int:
+        """Probe every servo with its held value: how many the board refused."""
+        return sum(self.probe(n) == MANUAL for n in range(1, SERVO_COUNT + 1))

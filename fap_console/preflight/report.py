@@ -1,0 +1,131 @@
+"""Writing a run's report: report.md (a table per step), report.json, report.xml (JUnit)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import xml.etree.ElementTree as ET
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from ..errors import FapError
+from .model import FAIL, SKIPPED, Report
+
+
+class ReportUnwritable(FapError):
+    """The report folder or a file in it cannot be written; the message says why."""
+
+
+def run_folder(base: Path, port: str, started: float) -> Path:
+    """`BASE/2026-12-16T06-40-12Z_dev-ttyUSB0`: one folder per run, named by date and port."""
+    when = datetime.fromtimestamp(started, UTC).strftime("%Y-%m-%dT%H-%M-%SZ")
+    name = re.sub(r"[^A-Za-z0-9._-]+", "-", port.split("?", 1)[0]).strip("-") or "port"
+    folder = base / f"{when}_{name}"
+    n = 1
+    while folder.exists():
+        n += 1
+        folder = base / f"{when}_{name}-{n}"
+    return folder
+
+
+def _iso(t: float | None) -> str | None:
+    return datetime.fromtimestamp(t, UTC).isoformat(timespec="seconds") if t is not None else None
+
+
+def as_json(report: Report) -> dict[str, Any]:
+    return {
+        "port": report.port,
+        "started": _iso(report.started),
+        "finished": _iso(report.finished),
+        "result": report.result,
+        "complete": report.interrupted is None,
+        "interrupted": report.interrupted,
+        "failsafe": report.failsafe,
+        "capture": report.capture,
+        "suggested_config": report.suggested_config,
+        "steps": [s.as_json() for s in report.steps],
+    }
+
+
+def as_markdown(report: Report) -> str:
+    out = [
+        f"# Pre-flight check: {report.result}",
+        "",
+        f"- port: `{report.port}`",
+        f"- started: {_iso(report.started)}, finished: {_iso(report.finished)}",
+    ]
+    if report.interrupted:
+        out.append(f"- **interrupted** ({report.interrupted}): a partial report")
+    out.append(f"- ended with: {report.failsafe}")
+    if report.capture:
+        out.append(f"- capture: `{report.capture}`")
+    for step in report.steps:
+        out += ["", f"## {step.name}: {step.result}", "", step.summary, ""]
+        if step.table:
+            out += ["| check | found |", "| :- | :- |"]
+            out += [f"| {_cell(a)} | {_cell(b)} |" for a, b in step.table]
+    if report.suggested_config:
+        out += [
+            "",
+            "## Suggested config",
+            "",
+            "For your `--config` file, from the measured sticks:",
+            "",
+            "```toml",
+            report.suggested_config.rstrip("\n"),
+            "```",
+        ]
+    return "\n".join(out) + "\n"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def as_junit(report: Report) -> bytes:
+    failures = sum(s.result == FAIL for s in report.steps)
+    skipped = sum(s.result == SKIPPED for s in report.steps)
+    suite = ET.Element(
+        "testsuite",
+        name="fap-console preflight",
+        tests=str(len(report.steps)),
+        failures=str(failures),
+        skipped=str(skipped),
+        timestamp=_iso(report.started) or "",
+        time=f"{sum(s.seconds for s in report.steps):.3f}",
+        hostname=report.port,
+    )
+    for step in report.steps:
+        case = ET.SubElement(
+            suite, "testcase", classname="preflight", name=step.name, time=f"{step.seconds:.3f}"
+        )
+        if step.result == FAIL:
+            ET.SubElement(case, "failure", message=step.summary).text = json.dumps(step.evidence)
+        elif step.result == SKIPPED:
+            ET.SubElement(case, "skipped", message=step.summary)
+    root = ET.Element("testsuites")
+    root.append(suite)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True)
+
+
+def write(report: Report, folder: Path, *, junit: bool) -> Path:
+    """Write the report's files into `folder` (made if needed); returns report.md's path."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        files = {
+            "report.json": (json.dumps(as_json(report), indent=2) + "\n").encode(),
+            "report.md": as_markdown(report).encode(),
+        }
+        if junit:
+            files["report.xml"] = as_junit(report)
+        for name, data in files.items():
+            tmp = folder / f".{name}.tmp"
+            tmp.write_bytes(data)
+            os.replace(tmp, folder / name)
+    except OSError as e:
+        raise ReportUnwritable(
+            f"cannot write the pre-flight report in {folder}: {e.strerror or e}"
+        ) from None
+    return folder / "report.md"

@@ -1,0 +1,234 @@
+"""`Preflight`: runs the steps in order against a started BoardClient, with a Person.
+
+The person is the headless prompter (commands/preflight.py) or the TUI screen;
+both answer `ask` with one key. Whatever ends the run (the end, a failure,
+Ctrl-C, STOP, the person gone) it ends with STOP: the failsafe values, then
+DISARMED, and the report holds every step that ran.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
+from typing import Any, Protocol
+
+from ..config import ConsoleConfig
+from ..events import ArmChanged
+from ..state import ArmState
+from .model import FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
+from .probes import AUTO, MANUAL, Hands, NoAnswer
+
+POLL = 0.02
+"""Seconds between probes while waiting for the switch (each is also a round trip)."""
+FAILSAFE_WAIT = 3.0
+
+
+class Stopped(Exception):
+    """The person stopped the run (STOP in the TUI, end of input headless)."""
+
+
+class Person(Protocol):
+    """Who the check talks to; every method may raise Stopped (or KeyboardInterrupt)."""
+
+    def tell(self, text: str) -> None:
+        """An instruction that needs no key (the console watches for it to happen)."""
+
+    def ask(self, text: str, keys: str) -> str:
+        """A question; returns one of `keys` ("" is Enter). Text ends [y/n] or press Enter."""
+
+    def show(self, text: str) -> None:
+        """What is being measured now (the TUI shows it live; headless may drop it)."""
+
+    def done(self, step: StepReport) -> None:
+        """A step ended."""
+
+    def check(self) -> None:
+        """Raise Stopped if the run was stopped."""
+
+
+class Preflight:
+    def __init__(
+        self,
+        client: Any,
+        config: ConsoleConfig,
+        person: Person,
+        *,
+        steps: Sequence[str] = STEPS,
+        limits: Limits = Limits(),  # noqa: B008 - frozen
+        clock: Callable[[], float] = time.monotonic,
+        wall: Callable[[], float] = time.time,
+        sleep: Callable[[float], None] = time.sleep,
+        shield: Callable[[], AbstractContextManager[object]] = contextlib.nullcontext,
+    ) -> None:
+        """`shield` guards the closing STOP (headless: Ctrl-C is held until it is out)."""
+        self.client = client
+        self.config = config
+        self.person = person
+        self.steps = [s for s in STEPS if s in steps]
+        self.limits = limits
+        self.clock = clock
+        self.wall = wall
+        self.sleep = sleep
+        self.shield = shield
+        self.hands = Hands(client, clock, person.check)
+        self.report = Report(client.snapshot().port, wall())
+        self.current: str | None = None
+
+    # -- the run --------------------------------------------------------------------
+    def run(self) -> Report:
+        """All the steps; on any exit, STOP and the report (re-raising what interrupted it)."""
+        from . import steps as step_code
+
+        try:
+            for index, name in enumerate(self.steps):
+                self.current = name
+                if index and not self._start(index, name):
+                    self._record(StepReport(name, SKIPPED, "skipped by the person"))
+                    continue
+                while True:
+                    step = self._timed(name, getattr(step_code, name))
+                    self._record(step)
+                    if step.result != FAIL:
+                        break
+                    if self.person.ask(f"{name}: FAIL. Repeat this step? [y/n]", "yn") != "y":
+                        break
+                    self.report.steps.remove(step)
+            self.current = None
+        except BaseException as e:  # Ctrl-C, STOP, the person gone: failsafe, partial report
+            self.interrupted(e)
+            raise
+        finally:
+            with self.shield():
+                self.finish()
+        return self.report
+
+    def _start(self, index: int, name: str) -> bool:
+        text = f"Next, {name} ({index + 1} of {len(self.steps)}): {TITLES[name]}."
+        return self.person.ask(f"{text} s skips it; press Enter", "s") != "s"
+
+    def _timed(self, name: str, code: Callable[[Preflight, StepReport], None]) -> StepReport:
+        step = StepReport(name, summary="")
+        started = self.clock()
+        try:
+            code(self, step)
+        except NoAnswer as e:
+            step.result, step.summary = FAIL, f"the board stopped answering: {e}"
+            step.evidence["error"] = str(e)
+        step.seconds = self.clock() - started
+        return step
+
+    def _record(self, step: StepReport) -> None:
+        self.report.steps.append(step)
+        self.person.done(step)
+
+    def interrupted(self, error: BaseException) -> None:
+        why = {KeyboardInterrupt: "Ctrl-C"}.get(type(error), str(error) or type(error).__name__)
+        if isinstance(error, SystemExit) and isinstance(error.code, int) and error.code > 128:
+            why = f"signal {error.code - 128}"
+        self.report.interrupted = why
+        if self.current is not None and self.report.step(self.current) is None:
+            step = StepReport(self.current, SKIPPED, f"interrupted ({why}) before it ended")
+            step.evidence["interrupted"] = why
+            self.report.steps.append(step)
+        self.current = None
+
+    def finish(self) -> None:
+        """STOP (failsafe, then disarm), wait for the board's answer, mark the steps not run."""
+        done = {s.name for s in self.report.steps}
+        for name in self.steps:
+            if name not in done:
+                self.report.steps.append(StepReport(name, SKIPPED, "not run"))
+        order = {n: i for i, n in enumerate(STEPS)}
+        self.report.steps.sort(key=lambda s: order[s.name])
+        if self.report.failsafe is None:
+            self.report.failsafe = self.stop()
+        self.report.finished = self.wall()
+        self.report.capture = str(self.client.capture_path) if self.client.capture_path else None
+
+    def stop(self) -> str:
+        """STOP and the client's line on how the failsafe went (waits up to FAILSAFE_WAIT)."""
+        cursor, _ = self.client.events_since(0)
+        self.client.stop()
+        deadline = self.clock() + FAILSAFE_WAIT
+        while self.clock() < deadline:
+            cursor, events = self.client.events_since(cursor)
+            for e in events:
+                if (
+                    isinstance(e, ArmChanged)
+                    and "failsafe" in e.reason
+                    and "sending" not in e.reason
+                ):
+                    return e.reason
+            self.sleep(POLL)
+        return "STOP: no answer about the failsafe within 3 s"
+
+    # -- helpers the steps share -------------------------------------------------------
+    def wait_for_mode(self, target: str, prompt: str, step: StepReport, key: str) -> bool:
+        """Tell the person `prompt`, probe until the board is in `target`; record the times.
+
+        To MANUAL: the first evidence is a read-back that left the held values
+        or a refusal; detection is the refusal (0xFE) of a probe. To AUTO: an echo.
+        """
+        self.person.tell(prompt)
+        shown = self.clock()
+        first: tuple[float, str] | None = None
+        deadline = shown + self.limits.timeout
+        while self.clock() < deadline:
+            mode = self.hands.probe(1)
+            if mode is None:
+                raise NoAnswer("no held value to probe with (did the step start in MANUAL?)")
+            now = self.clock()
+            if mode == target:
+                first = first or (now, "0xFE to a probe" if target == MANUAL else "probe echoed")
+                step.evidence[key] = {
+                    "prompt_to_evidence_ms": _ms(first[0] - shown),
+                    "prompt_to_detected_ms": _ms(now - shown),
+                    "evidence_to_detected_ms": _ms(now - first[0]),
+                    "first_evidence": first[1],
+                }
+                return True
+            if target == MANUAL and first is None:
+                values = self.hands.read_all()
+                if any(
+                    h is not None and v != h for v, h in zip(values, self.hands.held, strict=True)
+                ):
+                    first = (self.clock(), f"read-back {_vals(values)} left the held values")
+            self.sleep(POLL)
+        step.evidence[key] = {
+            "detected": False,
+            "waited_s": round(self.limits.timeout, 3),
+            "first_evidence": first[1] if first else None,
+        }
+        return False
+
+    def ensure_auto(self, step: StepReport) -> bool:
+        """The board in AUTO with held values known; if not, ask for the switch to AUTO."""
+        if self.hands.learn_held() == AUTO:
+            return True
+        step.evidence["started_in"] = MANUAL
+        if self.hands.held[0] is None:
+            step.result = FAIL
+            step.summary = (
+                "the board is in MANUAL and holds no value known to be safe to re-send: "
+                "put the switch to AUTO and repeat the step"
+            )
+            return False
+        return self.wait_for_mode(
+            AUTO, "Flip the safety pilot's switch to AUTO now", step, "to_auto"
+        )
+
+    def armed(self) -> bool:
+        return self.client.snapshot().arm is ArmState.ARMED
+
+
+def _ms(seconds: float) -> float:
+    return round(seconds * 1000, 1)
+
+
+def _vals(values: Sequence[int]) -> str:
+    return ",".join(map(str, values))
+
+
+__all__ = ["FAIL", "PASS", "SKIPPED", "Person", "Preflight", "Stopped"]

@@ -1,0 +1,320 @@
+"""The five steps; each fills in its StepReport (result, summary, evidence, table rows)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..commands.honesty import is_loopback, wire_baud
+from ..errors import EchoMismatch, LinkDown, RequestTimeout
+from ..events import ArmChanged, Problem
+from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, FastReadReply, ReadIn, ReadInReply
+from ..state import ErrorKind, LinkState
+from .model import FAIL, PASS, SKIPPED, StepReport
+from .probes import AUTO, MANUAL
+from .sticks import analyse, at_rest_after_travel
+
+if TYPE_CHECKING:
+    from .runner import Preflight
+
+ROUND_TRIPS = 10
+PROTOCOL_CHECKS = (
+    ("bad checksum", bytes([0x04, 0x00, 0x55]), ErrorCode.CHECKSUM),
+    ("unknown command", bytes([0x07, 0x00, 0xAA]), ErrorCode.GENERAL),
+    ("bad read index", bytes([0x04, 0x04, 0xAA]), ErrorCode.GENERAL),
+)
+"""Requests no board acts on (no servo moves): each must get its error frame."""
+ECHO_WAIT = 1.0
+POSITIONS = (("low", 0), ("centre", 128), ("high", 255))
+
+
+def _ms(seconds: float) -> float:
+    return round(seconds * 1000, 2)
+
+
+def link(run: Preflight, step: StepReport) -> None:
+    snap = run.client.snapshot()
+    if snap.link is not LinkState.CONNECTED:
+        step.result, step.summary = FAIL, f"link {snap.link}: {snap.link_detail}"
+        return
+    if is_loopback(run.client):
+        step.result, step.summary = FAIL, "the port sends back what it is sent: a loopback"
+        return
+    times = []
+    for _ in range(ROUND_TRIPS):
+        run.person.check()
+        started = run.clock()
+        reply = run.client.request(ReadIn(0), timeout=0.5)
+        if not isinstance(reply, ReadInReply):
+            step.result, step.summary = FAIL, f"a read was answered {reply!r}"
+            return
+        times.append(run.clock() - started)
+    baud, _how = wire_baud(snap.port, run.config)
+    wire = 6 * 10 / baud if baud else None  # 3 bytes each way, 10 bits a byte
+    step.evidence["rtt_ms"] = {
+        "min": _ms(min(times)),
+        "mean": _ms(sum(times) / len(times)),
+        "max": _ms(max(times)),
+        "count": len(times),
+    }
+    step.evidence["wire_ms"] = _ms(wire) if wire else None
+    step.table.append(("round trip (0x04)", f"mean {_ms(sum(times) / len(times))} ms"))
+    if wire:
+        step.table.append(("wire time at the baud", f"{_ms(wire)} ms"))
+    checks = {}
+    fast = run.client.request_raw(bytes([0x06, 0, 0, 0, 0xAA]), timeout=0.5)
+    checks["fast read"] = isinstance(fast, FastReadReply)
+    for name, data, code in PROTOCOL_CHECKS:
+        try:
+            reply = run.client.request_raw(data, timeout=0.5)
+        except (RequestTimeout, EchoMismatch):
+            reply = None
+        checks[name] = reply == ErrorReply(code)
+    step.evidence["protocol"] = checks
+    for name, ok in checks.items():
+        step.table.append((name, "as the spec says" if ok else "WRONG answer"))
+    failed = [n for n, ok in checks.items() if not ok]
+    mean = sum(times) / len(times)
+    if failed:
+        step.result, step.summary = FAIL, "protocol self-check failed: " + ", ".join(failed)
+    else:
+        step.result = PASS
+        step.summary = f"board answers, round trip {mean * 1000:.1f} ms, {len(checks)} checks pass"
+
+
+def switch(run: Preflight, step: StepReport) -> None:
+    if not run.ensure_auto(step):
+        return
+    step.evidence["held"] = list(run.hands.held)
+    if not run.wait_for_mode(
+        MANUAL, "Flip the safety pilot's switch to MANUAL now", step, "to_manual"
+    ):
+        step.result = FAIL
+        step.summary = f"no takeover within {run.limits.timeout:g} s: commands still echoed"
+        step.table.append(("takeover", step.summary))
+        return
+    refused = run.hands.refusals()
+    step.evidence["refused"] = f"{refused}/{SERVO_COUNT}"
+    took = step.evidence["to_manual"]
+    step.table.append(("takeover seen after the prompt", f"{took['prompt_to_detected_ms']} ms"))
+    step.table.append(("first evidence", f"{took['first_evidence']}"))
+    step.table.append(("servo commands refused", f"{refused}/{SERVO_COUNT}"))
+    if not run.wait_for_mode(AUTO, "Now switch to AUTO again", step, "to_auto"):
+        step.result = FAIL
+        step.summary = f"control did not come back within {run.limits.timeout:g} s of AUTO"
+        return
+    echoed = sum(run.hands.probe(n) == AUTO for n in range(1, SERVO_COUNT + 1))
+    step.evidence["echoed"] = f"{echoed}/{SERVO_COUNT}"
+    back = step.evidence["to_auto"]["prompt_to_detected_ms"]
+    step.table.append(("back to AUTO after the prompt", f"{back} ms"))
+    step.table.append(("servo commands echoed again", f"{echoed}/{SERVO_COUNT}"))
+    ok = refused == SERVO_COUNT and echoed == SERVO_COUNT
+    step.result = PASS if ok else FAIL
+    step.summary = (
+        f"takeover seen {took['prompt_to_detected_ms']:.0f} ms after the prompt, "
+        f"{refused}/{SERVO_COUNT} refused; AUTO again after {back:.0f} ms, "
+        f"{echoed}/{SERVO_COUNT} echoed"
+    )
+
+
+def sticks(run: Preflight, step: StepReport) -> None:
+    auto = run.hands.learn_held() == AUTO
+    if auto and not run.wait_for_mode(
+        MANUAL, "Flip the safety pilot's switch to MANUAL now, for the sticks", step, "to_manual"
+    ):
+        step.result = FAIL
+        step.summary = f"no takeover within {run.limits.timeout:g} s: the sticks cannot be read"
+        return
+    channels = []
+    for n in range(1, SERVO_COUNT + 1):
+        name = run.config.servos[n - 1].name
+        run.person.tell(
+            f"Move stick {n} ({name}) through its full travel and back, then let it rest"
+        )
+        samples: list[tuple[float, tuple[int, ...]]] = []
+        deadline = run.clock() + run.limits.timeout
+        rested = False
+        while run.clock() < deadline:
+            samples.append((run.clock(), run.hands.read_all()))
+            values = [v[n - 1] for _, v in samples]
+            run.person.show(
+                f"stick {n} ({name}): now {values[-1]}, min {min(values)}, max {max(values)}"
+            )
+            if at_rest_after_travel(samples):
+                rested = True
+                break
+        said = run.person.ask(
+            f"Did stick {n} ({name}) go to its high end first (right / up / open)? "
+            "Enter if unsure [y/n]",
+            "yn",
+        )
+        channel = analyse(
+            n,
+            name,
+            samples,
+            run.limits,
+            said_high_first={"y": True, "n": False}.get(said),
+            rested=rested,
+        )
+        channels.append(channel)
+        problems = "; ".join(channel.problems) or "ok"
+        step.table.append(
+            (
+                f"stick {n} ({name})",
+                f"min {channel.min}, centre {channel.centre}, max {channel.max}, "
+                f"jitter {channel.jitter}: {problems}",
+            )
+        )
+    step.evidence["channels"] = [c.as_json() for c in channels]
+    run.report.suggested_config = suggested_config(run, channels)
+    back = True
+    if auto:
+        back = run.wait_for_mode(AUTO, "Sticks done: switch to AUTO again", step, "to_auto")
+    bad = [c for c in channels if not c.passed]
+    step.result = PASS if not bad and back else FAIL
+    if bad:
+        step.summary = "; ".join(f"stick {c.servo}: {c.problems[0]}" for c in bad)
+    elif not back:
+        step.summary = "the switch did not give control back (AUTO not seen)"
+    else:
+        step.summary = "four sticks: " + ", ".join(f"{c.min}-{c.centre}-{c.max}" for c in channels)
+
+
+def suggested_config(run: Preflight, channels: list) -> str:
+    lines = [
+        f"# Measured by fap-console preflight on {run.report.port}: the safety pilot's sticks.",
+        "# failsafe = where each stick rests (its trim); min/max are the stick's travel.",
+    ]
+    for c in channels:
+        lines.append(f"[servo.{c.servo}]")
+        lines.append(f"failsafe = {c.centre}  # {c.name}: stick {c.min}-{c.max}, jitter {c.jitter}")
+        if c.reversed:
+            lines.append("# reversed: swap this servo's low and high angles")
+    return "\n".join(lines) + "\n"
+
+
+def servos(run: Preflight, step: StepReport) -> None:
+    if not run.ensure_auto(step):
+        return
+    moves = ", ".join(f"{s.name} {s.failsafe}" for s in run.config.servos)
+    question = (
+        f"Arm? The servos go to their failsafe values first ({moves}), then each runs "
+        "low, centre, high and back [y/n]"
+    )
+    if run.person.ask(question, "yn") != "y":
+        step.result, step.summary = SKIPPED, "not armed: the person said no"
+        return
+    cursor, _ = run.client.events_since(0)
+    run.client.arm()
+    step.evidence["arming"] = _arming_outcome(run, cursor)
+    results = []
+    for n in range(1, SERVO_COUNT + 1):
+        results.append(_one_servo(run, step, n))
+    step.evidence["servos"] = results
+    ran = [r for r in results if r["result"] != SKIPPED]
+    failed = [r for r in ran if r["result"] == FAIL]
+    if not ran:
+        step.result, step.summary = SKIPPED, "every servo skipped"
+    elif failed:
+        step.result = FAIL
+        step.summary = "; ".join(f"servo {r['servo']} ({r['name']}): {r['why']}" for r in failed)
+    else:
+        step.result = PASS
+        step.summary = f"{len(ran)} servos echoed and confirmed by the person"
+
+
+def _arming_outcome(run: Preflight, cursor: int) -> str:
+    deadline = run.clock() + 2.0
+    while run.clock() < deadline:
+        cursor, events = run.client.events_since(cursor)
+        for e in events:
+            if isinstance(e, ArmChanged) and e.reason.startswith("arming: failsafe"):
+                return e.reason
+        run.person.check()
+        run.sleep(0.01)
+    return "arming: no answer about the failsafe within 2 s"
+
+
+def _one_servo(run: Preflight, step: StepReport, n: int) -> dict:
+    servo = run.config.servos[n - 1]
+    out: dict = {"servo": n, "name": servo.name, "positions": [], "result": SKIPPED, "why": ""}
+    if servo.failsafe == 0 and (
+        run.person.ask(
+            f"Servo {n} ({servo.name}) has failsafe 0 (a motor or a release?): run it low, "
+            "centre, high and back? [y/n]",
+            "yn",
+        )
+        != "y"
+    ):
+        out["why"] = "not confirmed (failsafe 0)"
+        step.table.append((f"servo {n} ({servo.name})", "SKIPPED: not confirmed"))
+        return out
+    for where, value in (*POSITIONS, ("back", servo.failsafe)):
+        echoed, why = _move(run, n, value)
+        out["positions"].append({"at": where, "value": value, "echoed": echoed})
+        if not echoed:
+            out["result"], out["why"] = FAIL, f"{where} ({value}) not echoed: {why}"
+            run.client.set_servo(n, servo.failsafe)
+            step.table.append((f"servo {n} ({servo.name})", f"FAIL: {out['why']}"))
+            return out
+        _hold(run)
+    answer = run.person.ask(
+        f"Did servo {n} ({servo.name}) move freely, low, centre, high and back, the right way? "
+        "r if reversed [y/n]",
+        "ynr",
+    )
+    out["person"] = {"y": "moved freely, right way", "r": "reversed", "n": "did not"}.get(
+        answer, "no answer"
+    )
+    if answer == "y":
+        out["result"] = PASS
+    else:
+        out["result"], out["why"] = FAIL, f"the person says: {out['person']}"
+    step.table.append(
+        (f"servo {n} ({servo.name})", f"{out['result']}: echoes verified, {out['person']}")
+    )
+    return out
+
+
+def _move(run: Preflight, n: int, value: int) -> tuple[bool, str]:
+    cursor, _ = run.client.events_since(0)
+    run.person.check()
+    if not run.client.set_servo(n, value):
+        return False, "refused by the console (disarmed)"
+    try:
+        run.client.wait_for(lambda s: s.servos[n - 1].acknowledged == value, ECHO_WAIT)
+        return True, ""
+    except (RequestTimeout, LinkDown):
+        _, events = run.client.events_since(cursor)
+        kinds = (ErrorKind.ECHO_MISMATCH, ErrorKind.SAFETY_PILOT, ErrorKind.TIMEOUT)
+        said = [e.message for e in events if isinstance(e, Problem) and e.kind in kinds]
+        return False, said[0] if said else f"no echo within {ECHO_WAIT:g} s"
+
+
+def _hold(run: Preflight) -> None:
+    end = run.clock() + run.limits.hold
+    while run.clock() < end:
+        run.person.check()
+        run.sleep(min(0.05, max(0.0, end - run.clock())))
+
+
+def failsafe(run: Preflight, step: StepReport) -> None:
+    line = run.stop()
+    run.report.failsafe = line
+    values = run.hands.read_all()
+    want = list(run.config.failsafe)
+    step.evidence["stop"] = line
+    step.evidence["readback"] = list(values)
+    step.evidence["failsafe"] = want
+    for n, (got, expected) in enumerate(zip(values, want, strict=True), start=1):
+        name = run.config.servos[n - 1].name
+        verdict = "ok" if got == expected else "WRONG"
+        step.table.append(
+            (f"servo {n} ({name})", f"read back {got}, failsafe {expected}: {verdict}")
+        )
+    confirmed = "confirmed by the board" in line and "NOT" not in line
+    if list(values) == want and confirmed:
+        step.result, step.summary = PASS, f"{line}; read back {','.join(map(str, values))}"
+    else:
+        step.result, step.summary = FAIL, f"{line}; read back {list(values)}, failsafe {want}"
+    if MANUAL in line or "refused" in line:
+        step.summary += " (the safety pilot has control: switch to AUTO)"
