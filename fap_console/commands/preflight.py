@@ -92,6 +92,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         check_writable(args.junit)
     port = resolve_port(args, config)
     started = time.time()
+    reports.check_base(report_base(args))
     folder = reports.run_folder(report_base(args), port, started)
     if not args.no_record and not args.record:
         args.record = str(folder / "capture.jsonl")  # the run's capture, beside its report

@@ -18,6 +18,18 @@ class ReportUnwritable(FapError):
     """The report folder or a file in it cannot be written; the message says why."""
 
 
+def check_base(base: Path) -> None:
+    """Fail now, in one line, if reports cannot be written under `base` (before the board)."""
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ReportUnwritable(
+            f"cannot write pre-flight reports in {base}: {e.strerror or e}"
+        ) from None
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise ReportUnwritable(f"cannot write pre-flight reports in {base}: permission denied")
+
+
 def run_folder(base: Path, port: str, started: float) -> Path:
     """`BASE/2026-12-16T06-40-12Z_dev-ttyUSB0`: one folder per run, named by date and port."""
     when = datetime.fromtimestamp(started, UTC).strftime("%Y-%m-%dT%H-%M-%SZ")

@@ -1,0 +1,195 @@
+"""`fap-console preflight` against `fap-emulator --pty`, a scripted person at its prompts."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+import pytest
+from scripted_person import Emulator, interrupt, run_preflight
+
+from fap_console.capture import read_capture
+from fap_console.cli import main
+from fap_console.protocol import RequestDecoder, SetServo
+
+pytestmark = pytest.mark.pty
+
+FAILSAFE = "128,128,0,128"
+
+
+def report_of(outcome: Any) -> dict[str, Any]:
+    return json.loads((outcome.report_dir / "report.json").read_text())
+
+
+def step(report: dict[str, Any], name: str) -> dict[str, Any]:
+    return next(s for s in report["steps"] if s["name"] == name)
+
+
+def test_the_whole_check_passes_with_a_person_at_the_bench(bench, tmp_path: Path) -> None:
+    board = bench()
+    junit = tmp_path / "preflight.xml"
+    outcome = run_preflight(board, tmp_path / "reports", "--junit", str(junit))
+    assert outcome.code == 0, outcome.err
+    assert outcome.out.splitlines()[-1].startswith("report: ")
+    report = report_of(outcome)
+    assert [(s["name"], s["result"]) for s in report["steps"]] == [
+        (name, "PASS") for name in ("link", "switch", "sticks", "servos", "failsafe")
+    ]
+    assert report["result"] == "PASS" and report["complete"] is True
+    switch = step(report, "switch")
+    for key in ("to_manual", "to_auto"):
+        assert switch[key]["prompt_to_detected_ms"] >= switch[key]["prompt_to_evidence_ms"] >= 0
+    assert switch["refused"] == switch["echoed"] == "4/4"
+    channels = step(report, "sticks")["channels"]
+    assert [c["servo"] for c in channels] == [1, 2, 3, 4]
+    for c, rest in zip(channels, (128, 128, 0, 128), strict=True):
+        assert c["min"] <= 2 and c["max"] >= 253 and c["centre"] == rest and c["jitter"] == 0
+    assert "failsafe = 0  # throttle" in report["suggested_config"]
+    # Every step has its table in the readable report, and the run's capture is beside it.
+    md = (outcome.report_dir / "report.md").read_text()
+    for name in ("link", "switch", "sticks", "servos", "failsafe"):
+        assert f"## {name}: PASS\n" in md
+    assert md.count("| check | found |") == 5
+    assert (outcome.report_dir / "capture.jsonl").stat().st_size > 0
+    suite = ET.parse(junit).getroot().find("testsuite")
+    assert suite is not None and suite.get("tests") == "5" and suite.get("failures") == "0"
+    assert (outcome.report_dir / "report.xml").read_bytes() == junit.read_bytes()
+    # The run ends at the failsafe, and the board says so itself.
+    assert board.status()["commanded"] == FAILSAFE
+
+
+@pytest.mark.parametrize(
+    ("defect", "steps", "failed", "evidence"),
+    [
+        (("--stuck-switch",), "switch", "switch", lambda s: s["to_manual"]["detected"] is False),
+        (("--swap", "1:2"), "sticks", "sticks", lambda s: s["channels"][0]["moved_channel"] == 2),
+        (("--short-stick", "4"), "sticks", "sticks", lambda s: s["channels"][3]["travel"] < 0.9),
+        (("--jitter-stick", "2"), "sticks", "sticks", lambda s: s["channels"][1]["jitter"] > 4),
+        (("--bad-echo", "1"), "servos", "servos", lambda s: s["servos"][0]["result"] == "FAIL"),
+    ],
+    ids=["stuck-switch", "swapped-sticks", "short-stick", "jittering-stick", "wrong-echo"],
+)
+def test_a_faulty_board_fails_the_right_step_with_its_evidence(
+    bench, tmp_path: Path, defect: tuple[str, ...], steps: str, failed: str, evidence: Any
+) -> None:
+    board = bench(*defect)
+    outcome = run_preflight(board, tmp_path / "reports", "--steps", steps, "--timeout", "2")
+    assert outcome.code == 1
+    assert f"fap-console: pre-flight FAILED: {failed}" in outcome.err
+    assert outcome.out.splitlines()[-1].startswith("report: ")
+    report = report_of(outcome)
+    assert step(report, failed)["result"] == "FAIL"
+    assert evidence(step(report, failed)), step(report, failed)
+    md = (outcome.report_dir / "report.md").read_text()
+    assert f"## {failed}: FAIL" in md
+
+
+def test_only_the_failed_channels_fail(bench, tmp_path: Path) -> None:
+    board = bench("--swap", "1:2")
+    outcome = run_preflight(board, tmp_path / "r", "--steps", "sticks")
+    channels = step(report_of(outcome), "sticks")["channels"]
+    assert [c["result"] for c in channels] == ["FAIL", "FAIL", "PASS", "PASS"]
+    assert "stick 1 moved channel 2: wiring swapped?" in channels[0]["problems"]
+
+
+@pytest.mark.parametrize("cue", ["switch to MANUAL", "Servo 3 (throttle) has failsafe 0"])
+def test_ctrl_c_mid_step_ends_at_the_failsafe_with_a_partial_report(
+    bench, tmp_path: Path, cue: str
+) -> None:
+    board = bench()
+
+    def on_cue(name: str, match: re.Match[str], proc: subprocess.Popen[bytes]) -> bool:
+        line = match.string[match.string.rfind("\n", 0, match.start()) + 1 : match.end()]
+        if cue in line:
+            interrupt(proc)
+            return True
+        return False
+
+    outcome = run_preflight(board, tmp_path / "reports", on_cue=on_cue)
+    assert outcome.code == 130
+    assert "fap-console: interrupted" in outcome.err
+    assert outcome.out.splitlines()[-1].startswith("report: ")
+    report = report_of(outcome)
+    assert report["complete"] is False and report["interrupted"] == "Ctrl-C"
+    assert report["failsafe"] == "STOP: failsafe confirmed by the board"
+    interrupted = [s for s in report["steps"] if s.get("interrupted") == "Ctrl-C"]
+    assert len(interrupted) == 1 and interrupted[0]["result"] == "SKIPPED"
+    # The board's own values are the failsafe values (it held 0,0,0,0 from power-up).
+    assert board.status()["commanded"] == FAILSAFE
+    assert board.status()["mode"] == "auto"
+
+
+def test_the_end_of_input_stops_the_run_at_the_failsafe(bench, tmp_path: Path) -> None:
+    board = bench()
+
+    def on_cue(name: str, match: re.Match[str], proc: subprocess.Popen[bytes]) -> bool:
+        if name == "enter":
+            assert proc.stdin is not None
+            proc.stdin.close()
+            return True
+        return False
+
+    outcome = run_preflight(board, tmp_path / "reports", on_cue=on_cue)
+    assert outcome.code == 1
+    assert "fap-console: pre-flight stopped: no answer: the input ended" in outcome.err
+    report = report_of(outcome)
+    assert step(report, "link")["result"] == "PASS"
+    assert report["interrupted"] == "no answer: the input ended"
+    assert board.status()["commanded"] == FAILSAFE
+
+
+def _servo_writes(capture: Path) -> list[SetServo]:
+    decoder = RequestDecoder()
+    frames = []
+    for record in read_capture(capture):
+        if record.dir == "tx":
+            frames += [f for f in decoder.feed(record.data) if isinstance(f, SetServo)]
+    return frames
+
+
+def test_no_servo_moves_without_a_yes(bench, tmp_path: Path) -> None:
+    """Arming answered n: every servo command but the closing STOP re-sends a held value."""
+    board = bench()
+
+    def on_cue(name: str, match: re.Match[str], proc: subprocess.Popen[bytes]) -> bool:
+        if name == "yn" and "Arm?" in match.string[match.string.rfind("\n", 0, match.start()) :]:
+            assert proc.stdin is not None
+            proc.stdin.write(b"n\n")
+            proc.stdin.flush()
+            return True
+        return False
+
+    outcome = run_preflight(board, tmp_path / "reports", on_cue=on_cue)
+    report = report_of(outcome)
+    assert step(report, "servos")["result"] == "SKIPPED"
+    assert step(report, "servos")["summary"] == "not armed: the person said no"
+    writes = _servo_writes(outcome.report_dir / "capture.jsonl")
+    stop = writes[-4:]  # the failsafe step's STOP
+    assert [(w.servo, w.value) for w in stop] == [(1, 128), (2, 128), (3, 0), (4, 128)]
+    assert writes[:-4] and all(w.value == 0 for w in writes[:-4])  # the power-up values held
+
+
+def test_bad_steps_and_an_unwritable_report_folder_are_one_line(tmp_path: Path, capsys) -> None:
+    assert main(["preflight", "--port", "fapemu://", "--steps", "link,wings"]) == 2
+    assert capsys.readouterr().err == "fap-console: --steps: unknown step 'wings'\n"
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["preflight", "--port", "fapemu://", "--report", str(blocker / "x")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("fap-console: cannot write pre-flight reports in ")
+    assert err.count("\n") == 1
+
+
+def test_the_emulator_is_the_persons_hands(tmp_path: Path) -> None:
+    board = Emulator(tmp_path / "b", "--rc", "128,128,0,128")
+    try:
+        assert board.control("stick 2 200") == "stick 2 200"
+        assert board.status()["sticks"] == "128,200,0,128"
+        board.control("stick 2 sweep")
+        assert board.control("status").split()[0] == "status"
+    finally:
+        board.stop()
