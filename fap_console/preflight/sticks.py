@@ -105,12 +105,17 @@ class Channel:
 
 
 def first_direction(values: Sequence[int]) -> str | None:
-    """ "high" or "low": which way the values first left where they started."""
+    """ "high" or "low": which way the values first left where they started.
+
+    Half of MOVED from the start counts as leaving it, or less for a stick that
+    rests near an end (a throttle at 0 can only go up, and not far from 250 up).
+    """
     if not values:
         return None
     start = values[0]
+    threshold = max(2.0, min(MOVED / 2, min(start, 255 - start) / 2))
     for v in values:
-        if abs(v - start) >= MOVED / 2:
+        if abs(v - start) >= threshold:
             return "high" if v > start else "low"
     return None
 
