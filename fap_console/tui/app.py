@@ -31,6 +31,7 @@ from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.ports import BUILTIN, PortPicker
+from .screens.preflight import PreflightScreen
 from .screens.value_entry import ValueEntry
 from .session import Opener, Record, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
@@ -77,6 +78,7 @@ class ConsoleApp(UnhandledExceptionHook):
         Binding("t", "traffic", "Traffic"),
         Binding("m", "flip_mode", "Switch", show=False),
         Binding("o", "pick_port", "Port"),
+        Binding("P", "preflight", "Pre-flight", show=False),
         Binding("ctrl+l", "clear_log", "Clear log", show=False),
         Binding("question_mark", "help", "Help"),
         Binding("q", "quit", "Quit"),
@@ -348,6 +350,11 @@ class ConsoleApp(UnhandledExceptionHook):
                 f"emulator: switch set to {new}; it shows once armed "
                 "(no servo command is sent while disarmed)"
             )
+
+    def action_preflight(self) -> None:
+        """The guided pre-flight check, with its report (it runs on the current port)."""
+        if not isinstance(self.screen, PreflightScreen):
+            self.push_screen(PreflightScreen())
 
     def action_clear_log(self) -> None:
         self._errorlog.clear()

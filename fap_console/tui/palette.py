@@ -28,6 +28,7 @@ PALETTE: tuple[tuple[str, str, str], ...] = (
     ("Traffic pane", "TX/RX hex, decoded (t)", "traffic"),
     ("Flip safety pilot switch", "built-in emulator only (m)", "flip_mode"),
     ("Pick a port", "serial ports and the built-in emulator (o)", "pick_port"),
+    ("Pre-flight check", "guided bench check, asks before moving anything (P)", "preflight"),
     ("Clear the log", "(ctrl+l)", "clear_log"),
     ("Keys", "the help screen (?)", "help"),
     ("Quit", "failsafe first if armed (q)", "quit"),

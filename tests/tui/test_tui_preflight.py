@@ -1,0 +1,188 @@
+"""The pre-flight check in the TUI (key P): a pilot test with the built-in emulator as the
+person's hands, STOP mid-step, and a snapshot of the screen at each step at 80x24."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+from textual.pilot import Pilot
+from tui_support import badge, drive, fast_app, log_text, until
+
+from fap_console.preflight.model import Limits, StepReport
+from fap_console.tui.app import ConsoleApp
+from fap_console.tui.screens.preflight import PreflightScreen
+
+RESTING = "baud=0&rc=128,128,0,128"
+FAILSAFE = (128, 128, 0, 128)
+
+
+@pytest.fixture(autouse=True)
+def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01))
+
+
+async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
+    app = pilot.app
+    assert isinstance(app, ConsoleApp)
+    await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+    await pilot.press("P")
+    await until(pilot, lambda: isinstance(app.screen, PreflightScreen), "the pre-flight screen")
+    assert isinstance(app.screen, PreflightScreen)
+    return app.screen
+
+
+async def person(pilot: Pilot[Any], screen: PreflightScreen, until_text: str = "") -> None:
+    """Do what each prompt asks, with the emulated board's switch and sticks, until the
+    check ends (or a prompt contains `until_text`)."""
+    app = pilot.app
+    assert isinstance(app, ConsoleApp)
+    board = app.session.board()
+    assert board is not None
+    seen: tuple[str, str] = ("", "")
+    while screen.report_path is None:
+        prompt = (screen.text, screen.keys)
+        if prompt != seen and prompt[0]:
+            seen = prompt
+            text, keys = prompt
+            if until_text and until_text in text:
+                return
+            if "switch to MANUAL" in text:
+                board.set_mode("manual")
+            elif "switch to AUTO" in text:
+                board.set_mode("auto")
+            elif m := re.search(r"Move stick (\d)", text):
+                board.sweep_stick(int(m.group(1)))
+            elif "Repeat" in text and keys:
+                await pilot.press("n")
+            elif text.endswith("[y/n]") and keys:
+                await pilot.press("y")
+            elif text.endswith("press Enter") and keys:
+                await pilot.press("enter")
+        await pilot.pause(0.02)
+
+
+def report_at(line: str) -> dict[str, Any]:
+    path = Path(line.rsplit("report: ", 1)[1].strip())
+    return json.loads(path.with_name("report.json").read_text())
+
+
+def test_the_whole_check_passes_in_the_console() -> None:
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        await person(pilot, screen)
+        assert [(n, s.result) for n, s in screen.results.items()] == [
+            (n, "PASS") for n in ("link", "switch", "sticks", "servos", "failsafe")
+        ]
+        assert "Pre-flight PASS" in screen.text and str(screen.report_path) in screen.text
+        notes = [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
+        report = report_at(notes[-1])
+        assert report["result"] == "PASS"
+        assert [c["centre"] for c in report["steps"][2]["channels"]] == list(FAILSAFE)
+        board = app.session.board()
+        assert board is not None and board.commanded == FAILSAFE
+        assert app.client.snapshot().arm.value == "DISARMED"
+        await pilot.press("escape")
+        await until(pilot, lambda: not isinstance(app.screen, PreflightScreen), "screen closed")
+
+    drive(app, scenario)
+
+
+@pytest.mark.parametrize("cue", ["switch to MANUAL", "Did servo 2"])
+def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str) -> None:
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        await person(pilot, screen, until_text=cue)
+        await pilot.press("space")
+        await until(pilot, lambda: not isinstance(app.screen, PreflightScreen), "screen closed")
+
+        def noted() -> list[str]:
+            return [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
+
+        await until(pilot, noted, "the partial report's line in the log")
+        assert "pre-flight INCOMPLETE (STOP): report: " in noted()[-1]
+        report = report_at(noted()[-1])
+        assert report["complete"] is False and report["interrupted"] == "STOP"
+        assert report["failsafe"] == "STOP: failsafe confirmed by the board"
+        board = app.session.board()
+        assert board is not None and board.commanded == FAILSAFE
+        assert app.client.snapshot().arm.value == "DISARMED"
+
+    drive(app, scenario)
+
+
+def test_the_palette_and_p_open_the_same_check() -> None:
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        assert isinstance(app, ConsoleApp)
+        titles = [c.title for c in app.get_system_commands(app.screen)]
+        assert "Pre-flight check" in titles
+        screen = await open_check(pilot)
+        await until(pilot, lambda: screen.keys, "the first question")
+        assert "press Enter" in screen.text
+
+    drive(app, scenario)
+
+
+# -- snapshots: the screen as each step shows it --------------------------------------------
+
+DONE = {
+    "link": StepReport("link", "PASS", "board answers, round trip 7.3 ms, 4 checks pass"),
+    "switch": StepReport(
+        "switch", "PASS", "takeover seen 412 ms after the prompt, 4/4 refused; AUTO again "
+        "after 380 ms, 4/4 echoed"
+    ),
+    "sticks": StepReport(
+        "sticks", "FAIL", "stick 4: travel 60-190 is 51% of 0-255 (needs 90%)"
+    ),
+    "servos": StepReport("servos", "PASS", "4 servos echoed and confirmed by the person"),
+}  # fmt: skip
+AT = {
+    "link": ("", "", ""),
+    "switch": ("Flip the safety pilot's switch to MANUAL now", "", ""),
+    "sticks": (
+        "Move stick 2 (elevator) through its full travel and back, then let it rest",
+        "",
+        "stick 2 (elevator): now 201, min 0, max 255",
+    ),
+    "servos": (
+        "Servo 3 (throttle) has failsafe 0 (a motor or a release?): run it low, centre, high "
+        "and back? [y/n]",
+        "yn",
+        "",
+    ),
+    "failsafe": ("", "", ""),
+}
+
+
+def shown_at(name: str) -> Any:
+    async def scenario(pilot: Pilot[Any]) -> None:
+        app = pilot.app
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")  # type: ignore[arg-type]
+        screen = PreflightScreen(autostart=False)
+        await app.push_screen(screen)
+        for done in DONE.values():
+            if done.name == name:
+                break
+            screen.step_done(done)
+        text, keys, live = AT[name]
+        screen.prompt(text, keys)
+        screen.live(live)
+        await pilot.pause()
+
+    return scenario
+
+
+@pytest.mark.parametrize("name", list(AT))
+def test_snapshot_of_each_step(snap_compare: Any, name: str) -> None:
+    from test_tui_snapshots import snap_app
+
+    assert snap_compare(snap_app(), run_before=shown_at(name), terminal_size=(80, 24))
