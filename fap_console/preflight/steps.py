@@ -186,7 +186,11 @@ def suggested_config(run: Preflight, channels: list) -> str:
     ]
     for c in channels:
         lines.append(f"[servo.{c.servo}]")
-        lines.append(f"failsafe = {c.centre}  # {c.name}: stick {c.min}-{c.max}, jitter {c.jitter}")
+        found = f"{c.name}: stick {c.min}-{c.max}, jitter {c.jitter}"
+        if c.passed:
+            lines.append(f"failsafe = {c.centre}  # {found}")
+        else:  # a rest measured on a faulty stick is no trim to fly with
+            lines.append(f"# failsafe = {c.centre}  # {found}: FAILED, fix it first")
         if c.reversed:
             lines.append("# reversed: swap this servo's low and high angles")
     return "\n".join(lines) + "\n"

@@ -14,6 +14,7 @@ from scripted_person import Emulator, interrupt, run_preflight
 
 from fap_console.capture import read_capture
 from fap_console.cli import main
+from fap_console.config import load_config
 from fap_console.protocol import RequestDecoder, SetServo
 
 pytestmark = pytest.mark.pty
@@ -48,7 +49,11 @@ def test_the_whole_check_passes_with_a_person_at_the_bench(bench, tmp_path: Path
     assert [c["servo"] for c in channels] == [1, 2, 3, 4]
     for c, rest in zip(channels, (128, 128, 0, 128), strict=True):
         assert c["min"] <= 2 and c["max"] >= 253 and c["centre"] == rest and c["jitter"] == 0
-    assert "failsafe = 0  # throttle" in report["suggested_config"]
+    # The suggested block is a config file the console takes, with each stick's rest.
+    suggested = tmp_path / "suggested.toml"
+    suggested.write_text(report["suggested_config"])
+    assert load_config(str(suggested)).failsafe == (128, 128, 0, 128)
+    assert "[servo.3]\nfailsafe = 0  # throttle: stick 0-25" in report["suggested_config"]
     # Every step has its table in the readable report, and the run's capture is beside it.
     md = (outcome.report_dir / "report.md").read_text()
     for name in ("link", "switch", "sticks", "servos", "failsafe"):

@@ -105,9 +105,9 @@ class PreflightScreen(Screen[None]):
         Binding("s", "answer('s')", "skip"),
         Binding("enter", "answer('')", "go on"),
         Binding("escape", "leave", "leave"),
-        # Another port, arming or the emulator's switch under a running check would
+        # Another port, arming, fast write or polling under a running check would
         # pull the board from under it: the check does those itself.
-        Binding("a,o,m,f,p", "blocked", show=False),
+        Binding("a,o,f,p", "blocked", show=False),
     ]
 
     def __init__(self, base: Path | None = None, *, autostart: bool = True) -> None:
