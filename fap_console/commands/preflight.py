@@ -129,7 +129,7 @@ def _outcome(report: Report, ended: BaseException | None) -> tuple[int, str | No
         return EXIT_INTERRUPTED, "interrupted"
     if isinstance(ended, SystemExit):
         code = ended.code if isinstance(ended.code, int) else 1
-        return code, f"stopped by signal {code - 128}"
+        return code, f"stopped by {check_report_signal(code)}"
     if isinstance(ended, Stopped):
         return 1, f"pre-flight stopped: {ended}"
     if report.result == "PASS":
@@ -139,6 +139,15 @@ def _outcome(report: Report, ended: BaseException | None) -> tuple[int, str | No
         return 1, f"pre-flight FAILED: {', '.join(failed)}"
     skipped = [s.name for s in report.steps if s.result != "PASS"]
     return 1, f"pre-flight INCOMPLETE: skipped {', '.join(skipped)}"
+
+
+def check_report_signal(code: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(code - 128).name
+    except ValueError:
+        return f"signal {code - 128}"
 
 
 def _write(

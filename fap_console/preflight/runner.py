@@ -126,7 +126,7 @@ class Preflight:
     def interrupted(self, error: BaseException) -> None:
         why = {KeyboardInterrupt: "Ctrl-C"}.get(type(error), str(error) or type(error).__name__)
         if isinstance(error, SystemExit) and isinstance(error.code, int) and error.code > 128:
-            why = f"signal {error.code - 128}"
+            why = _signal_name(error.code - 128)
         self.report.interrupted = why
         if self.current is not None and self.report.step(self.current) is None:
             step = StepReport(self.current, SKIPPED, f"interrupted ({why}) before it ended")
@@ -221,6 +221,15 @@ class Preflight:
 
     def armed(self) -> bool:
         return self.client.snapshot().arm is ArmState.ARMED
+
+
+def _signal_name(number: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"
 
 
 def _ms(seconds: float) -> float:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import re
+import signal
 import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
 import pytest
-from scripted_person import Emulator, interrupt, run_preflight
+from scripted_person import Emulator, run_preflight
 
 from fap_console.capture import read_capture
 from fap_console.cli import main
@@ -101,28 +102,39 @@ def test_only_the_failed_channels_fail(bench, tmp_path: Path) -> None:
     assert "stick 1 moved channel 2: wiring swapped?" in channels[0]["problems"]
 
 
-@pytest.mark.parametrize("cue", ["switch to MANUAL", "Servo 3 (throttle) has failsafe 0"])
+@pytest.mark.parametrize(
+    ("cue", "sig", "code", "why"),
+    [
+        ("switch to MANUAL", signal.SIGINT, 130, "Ctrl-C"),
+        ("Servo 3 (throttle) has failsafe 0", signal.SIGINT, 130, "Ctrl-C"),
+        ("Move stick 2", signal.SIGTERM, 143, "SIGTERM"),
+    ],
+)
 def test_ctrl_c_mid_step_ends_at_the_failsafe_with_a_partial_report(
-    bench, tmp_path: Path, cue: str
+    bench, tmp_path: Path, cue: str, sig: signal.Signals, code: int, why: str
 ) -> None:
     board = bench()
 
     def on_cue(name: str, match: re.Match[str], proc: subprocess.Popen[bytes]) -> bool:
         line = match.string[match.string.rfind("\n", 0, match.start()) + 1 : match.end()]
         if cue in line:
-            interrupt(proc)
+            proc.send_signal(sig)
             return True
         return False
 
     outcome = run_preflight(board, tmp_path / "reports", on_cue=on_cue)
-    assert outcome.code == 130
-    assert "fap-console: interrupted" in outcome.err
+    assert outcome.code == code
+    assert ("fap-console: interrupted" if code == 130 else "stopped by SIGTERM") in outcome.err
     assert outcome.out.splitlines()[-1].startswith("report: ")
     report = report_of(outcome)
-    assert report["complete"] is False and report["interrupted"] == "Ctrl-C"
-    assert report["failsafe"] == "STOP: failsafe confirmed by the board"
-    interrupted = [s for s in report["steps"] if s.get("interrupted") == "Ctrl-C"]
+    assert report["complete"] is False and report["interrupted"] == why
+    interrupted = [s for s in report["steps"] if s.get("interrupted") == why]
     assert len(interrupted) == 1 and interrupted[0]["result"] == "SKIPPED"
+    if sig == signal.SIGTERM:
+        # Mid-stick in MANUAL: the safety pilot has the servos, and the STOP says so.
+        assert "refused by the safety pilot" in report["failsafe"]
+        return
+    assert report["failsafe"] == "STOP: failsafe confirmed by the board"
     # The board's own values are the failsafe values (it held 0,0,0,0 from power-up).
     assert board.status()["commanded"] == FAILSAFE
     assert board.status()["mode"] == "auto"
