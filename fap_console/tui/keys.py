@@ -30,7 +30,7 @@ KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("p", "read-back polling on/off", "Board"),
     KeyHelp("m", "emulator only: flip the safety pilot's switch", "Board"),
     KeyHelp("o", "pick another port", "Board"),
-    KeyHelp("P", "pre-flight check: guided, recorded, asks before moving anything", "Board"),
+    KeyHelp("P", "guided pre-flight check, with a report", "Board"),
     KeyHelp("t", "traffic pane on/off", "Screen"),
     KeyHelp("ctrl+l", "clear the log", "Screen"),
     KeyHelp("?", "this help (escape closes)", "Screen"),
