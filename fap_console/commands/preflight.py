@@ -17,6 +17,7 @@ from typing import Any
 
 from ..capture import state_dir
 from ..config import ConsoleConfig
+from ..errors import FapError
 from ..preflight import report as reports
 from ..preflight.model import STEPS, Limits, Report, StepReport
 from ..preflight.runner import Preflight, Stopped
@@ -111,7 +112,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
             )
             try:
                 report = check.run()
-            except (KeyboardInterrupt, SystemExit, Stopped) as e:
+            except (KeyboardInterrupt, SystemExit, Exception) as e:  # the runner STOPped already
                 ended = e
                 report = check.report
             late = SIGNALS.take_held()
@@ -130,8 +131,10 @@ def _outcome(report: Report, ended: BaseException | None) -> tuple[int, str | No
     if isinstance(ended, SystemExit):
         code = ended.code if isinstance(ended.code, int) else 1
         return code, f"stopped by {check_report_signal(code)}"
-    if isinstance(ended, Stopped):
+    if isinstance(ended, Stopped | FapError):
         return 1, f"pre-flight stopped: {ended}"
+    if ended is not None:
+        return 1, f"pre-flight stopped: internal error: {type(ended).__name__}: {ended}"
     if report.result == "PASS":
         return 0, None
     failed = [s.name for s in report.steps if s.result == "FAIL"]

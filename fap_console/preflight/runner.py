@@ -15,8 +15,9 @@ from contextlib import AbstractContextManager
 from typing import Any, Protocol
 
 from ..config import ConsoleConfig
+from ..errors import FapError
 from ..events import ArmChanged
-from ..state import ArmState
+from ..state import ArmState, LinkState
 from .model import FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
 from .probes import AUTO, MANUAL, Hands, NoAnswer
 
@@ -113,7 +114,7 @@ class Preflight:
         started = self.clock()
         try:
             code(self, step)
-        except NoAnswer as e:
+        except (NoAnswer, FapError) as e:  # a timeout, the link gone, an echo that differs
             step.result, step.summary = FAIL, f"the board stopped answering: {e}"
             step.evidence["error"] = str(e)
         step.seconds = self.clock() - started
@@ -124,7 +125,9 @@ class Preflight:
         self.person.done(step)
 
     def interrupted(self, error: BaseException) -> None:
-        why = {KeyboardInterrupt: "Ctrl-C"}.get(type(error), str(error) or type(error).__name__)
+        why = str(error) or type(error).__name__
+        if isinstance(error, KeyboardInterrupt):
+            why = "Ctrl-C"
         if isinstance(error, SystemExit) and isinstance(error.code, int) and error.code > 128:
             why = _signal_name(error.code - 128)
         self.report.interrupted = why
@@ -161,8 +164,11 @@ class Preflight:
                     and "sending" not in e.reason
                 ):
                     return e.reason
+            snap = self.client.snapshot()
+            if snap.link is LinkState.DISCONNECTED:
+                return f"STOP: link is DISCONNECTED, no failsafe sent ({snap.link_detail})"
             self.sleep(POLL)
-        return "STOP: no answer about the failsafe within 3 s"
+        return f"STOP: no answer about the failsafe within {FAILSAFE_WAIT:g} s"
 
     # -- helpers the steps share -------------------------------------------------------
     def wait_for_mode(self, target: str, prompt: str, step: StepReport, key: str) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import re
 import signal
@@ -210,3 +211,21 @@ def test_the_emulator_is_the_persons_hands(tmp_path: Path) -> None:
         assert board.control("status").split()[0] == "status"
     finally:
         board.stop()
+
+
+def test_a_silent_board_fails_the_link_step_and_says_the_failsafe_was_not_confirmed(
+    tmp_path: Path, capsys, monkeypatch
+) -> None:
+    monkeypatch.setattr("sys.stdin", io.StringIO("n\n"))  # "Repeat this step? [y/n]"
+    code = main(
+        ["preflight", "--port", "fapemu://?baud=0&drop=all", "--steps", "link", "--report",
+         str(tmp_path), "--no-record"]
+    )  # fmt: skip
+    out, err = capsys.readouterr()
+    assert code == 1
+    assert "fap-console: pre-flight FAILED: link" in err
+    assert out.splitlines()[-1].startswith("report: ")
+    report = json.loads(Path(out.splitlines()[-1][8:]).with_name("report.json").read_text())
+    link = step(report, "link")
+    assert link["result"] == "FAIL" and link["summary"].startswith("the board stopped answering")
+    assert "NOT confirmed" in report["failsafe"]
