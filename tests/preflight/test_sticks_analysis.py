@@ -103,3 +103,12 @@ def test_a_bad_defect_is_one_line_naming_it(name: str, value: str, message: str)
     with pytest.raises(ValueError) as e:
         apply_defect(Defects(), name, value)
     assert str(e.value) == message
+
+
+def test_faulty_boards_are_fapemu_url_options_too() -> None:
+    from emulator.options import OptionError, parse_query
+
+    config = parse_query("swap=1:2&stuck_switch=1&bad_echo=3")
+    assert config.defects == Defects(stuck_switch=True, swap=(1, 2), bad_echo=3)
+    with pytest.raises(OptionError, match=r"^jitter_stick: expected a channel 1-4"):
+        parse_query("jitter_stick=9")

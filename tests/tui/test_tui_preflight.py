@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import time
 from pathlib import Path
 from typing import Any
 
@@ -186,3 +187,24 @@ def test_snapshot_of_each_step(snap_compare: Any, name: str) -> None:
     from test_tui_snapshots import snap_app
 
     assert snap_compare(snap_app(), run_before=shown_at(name), terminal_size=(80, 24))
+
+
+def test_quitting_mid_check_writes_a_partial_report_that_says_so(
+    _isolated_state_dir: Path,
+) -> None:
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        await person(pilot, screen, until_text="switch to MANUAL")
+        await pilot.press("q")
+
+    drive(app, scenario)
+    deadline = time.monotonic() + 10
+    found: list[Path] = []
+    while not found and time.monotonic() < deadline:
+        found = list((_isolated_state_dir / "fap-console" / "preflight").glob("*/report.json"))
+        time.sleep(0.05)
+    assert found, "no report after quitting"
+    report = json.loads(found[0].read_text())
+    assert report["interrupted"] == "the console quit" and report["complete"] is False

@@ -105,6 +105,7 @@ class PreflightScreen(Screen[None]):
         Binding("s", "answer('s')", "skip"),
         Binding("enter", "answer('')", "go on"),
         Binding("escape", "leave", "leave"),
+        Binding("q", "quit_console", "Quit"),
         # Another port, arming, fast write or polling under a running check would
         # pull the board from under it: the check does those itself.
         Binding("a,o,f,p", "blocked", show=False),
@@ -210,6 +211,11 @@ class PreflightScreen(Screen[None]):
     def action_answer(self, key: str) -> None:
         if (key or "\n") in self.keys:
             self.person.answers.put(key)
+
+    async def action_quit_console(self) -> None:
+        """Quit as `q` does everywhere; the report says the console quit, not STOP."""
+        self.person.stopped = self.person.stopped or "the console quit"
+        await self.console.action_quit()
 
     def action_blocked(self) -> None:
         self.console.note("not during the pre-flight check: it arms and reads the board itself")
