@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -110,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name in FAULT_NAMES:
         p.add_argument(
             f"--{name}",
-            type=_typed(name, lambda t, n=name: parse_fault(n, t)),
+            type=_typed(name, functools.partial(parse_fault, name)),
             metavar="N|all" if name == "drop" else ("S" if name in ("split", "latency") else "N"),
             help=helps[name],
         )

@@ -185,7 +185,8 @@ class Firmware:
         if isinstance(event, ReadIn):
             return ReadInReply(self.outputs(now)[event.index]).encode(self._checksum)
         if isinstance(event, FastRead):
-            return FastReadReply(tuple(self.outputs(now)[:3])).encode(self._checksum)
+            outputs = self.outputs(now)
+            return FastReadReply((outputs[0], outputs[1], outputs[2])).encode(self._checksum)
         if isinstance(event, InvalidRequest):
             self.counters["general_errors"] += 1
             return self._error(ErrorCode.GENERAL)

@@ -16,21 +16,22 @@ _SWING = 100.0
 
 def drift(t: float) -> tuple[int, int, int, int]:
     """Stick values at time `t` (seconds): smooth sines, the same for the same `t`."""
-    return tuple(  # type: ignore[return-value]
+    a, b, c, d = (
         round(_CENTRE + _SWING * math.sin(2 * math.pi * t / period + phase))
         for period, phase in zip(_PERIODS, _PHASES, strict=True)
     )
+    return (a, b, c, d)
 
 
 def check_rc(values: tuple[int, ...] | list[int]) -> tuple[int, int, int, int]:
     """`values` as four stick values 0-255, or ValueError saying what is wrong."""
-    values = tuple(values)
     if len(values) != SERVO_COUNT:
         raise ValueError(f"rc: expected {SERVO_COUNT} values, got {len(values)}")
     for v in values:
         if not isinstance(v, int) or isinstance(v, bool) or not 0 <= v <= 255:
             raise ValueError(f"rc: values must be whole numbers 0-255, got {v!r}")
-    return values  # type: ignore[return-value]
+    a, b, c, d = values
+    return (a, b, c, d)
 
 
 class Sticks:

@@ -244,7 +244,8 @@ def parse_record(text: str, line: int = 0, where: str = "capture") -> CaptureRec
     try:
         obj = json.loads(text)
     except ValueError as e:
-        raise bad(f"not a JSON object ({e.msg})") from None
+        why = e.msg if isinstance(e, json.JSONDecodeError) else str(e)
+        raise bad(f"not a JSON object ({why})") from None
     if not isinstance(obj, dict):
         raise bad("not a JSON object")
     t, direction, hexdata = obj.pop("t", None), obj.pop("dir", None), obj.pop("hex", None)

@@ -173,7 +173,9 @@ _NO_BOARD = {
 
 def _unrecognized(args: argparse.Namespace, extras: list[str]) -> NoReturn:
     """Report leftover arguments from the subcommand's parser, so its --help is named."""
-    parser = args.subparsers.get(args.command) if args.command else None
+    parser: argparse.ArgumentParser | None = (
+        args.subparsers.get(args.command) if args.command else None
+    )
     if parser is None:
         raise _UsageExit(
             f"{PROG}: unrecognized arguments: {' '.join(extras)} (see '{PROG} --help')"

@@ -320,7 +320,7 @@ class BoardClient:
             if error is not None:
                 fut.set_exception(error)
             else:
-                fut.set_result(reply)  # type: ignore[arg-type]
+                fut.set_result(reply)  # type: ignore[arg-type]  # no error: the core gave a reply
 
         with self._lock:
             if self.faulted:

@@ -12,6 +12,7 @@ import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from .errors import FapError
 from .protocol import SERVO_COUNT, ServoRange
@@ -241,7 +242,7 @@ class _Checker:
         for key in doc:
             if key not in _TOP_KEYS:
                 raise self.unknown((key,), _TOP_KEYS)
-        changes: dict[str, object] = {}
+        changes: dict[str, Any] = {}
         if "port" in doc:
             port = doc["port"]
             if not isinstance(port, str) or not port.strip():
@@ -270,7 +271,7 @@ class _Checker:
             raise self.fail(("servo",), "must be tables [servo.1] ... [servo.4]")
         servos = list(base)
         for key, entry in table.items():
-            path = ("servo", key)
+            path: tuple[str, ...] = ("servo", key)
             if key not in {str(n) for n in range(1, SERVO_COUNT + 1)}:
                 raise self.fail(
                     path,

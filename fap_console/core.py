@@ -47,6 +47,7 @@ import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TypeGuard
 
 from .config import ConsoleConfig
 from .errors import CorruptReply, EchoMismatch, FapError, LinkDown, RequestTimeout
@@ -132,7 +133,7 @@ LINK_BACK = "link back: failsafe sent,"
 AGAIN = "failsafe sent again,"
 """... and of the one owed because a failsafe frame (a STOP's, say) got no answer."""
 
-_ERROR_KINDS = {
+_ERROR_KINDS: dict[ErrorCode | None, ErrorKind] = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,
     ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
     ErrorCode.CHECKSUM: ErrorKind.CHECKSUM,
@@ -178,7 +179,7 @@ def _link_down(detail: str) -> LinkDown:
     )
 
 
-def _is_write(frame: Request | None) -> bool:
+def _is_write(frame: Request | None) -> TypeGuard[SetServo | FastWrite]:
     return isinstance(frame, SetServo | FastWrite)
 
 
@@ -586,8 +587,8 @@ class ClientCore:
                 self._garbage(wall, ev.data)
             else:
                 self.rx_frames += 1
-                self._emit(Traffic(wall, "rx", ev.encode(), ev))  # type: ignore[union-attr]
-                self._answer(ev, now, wall, guarding)  # type: ignore[arg-type]
+                self._emit(Traffic(wall, "rx", ev.encode(), ev))
+                self._answer(ev, now, wall, guarding)  # type: ignore[arg-type]  # a ReplyDecoder's
         self._last_rx = now
         if self._last_expiry is not None:
             self._episode_rx = True
@@ -926,7 +927,9 @@ class ClientCore:
         if self.control is Control.SAFETY_PILOT or self.link not in _UP:
             return
         frame = out.frame
-        values = [frame.value] if isinstance(frame, SetServo) else list(frame.values)  # type: ignore[union-attr]
+        if not _is_write(frame):
+            return
+        values = [frame.value] if isinstance(frame, SetServo) else list(frame.values)
         for i, value in zip(_servos_of(frame), values, strict=True):
             if self.commanded[i] != value:
                 continue  # changed since: the newer value is queued or on the wire already
@@ -948,7 +951,8 @@ class ClientCore:
                 # Whatever part of a reply came in is stale now: start the next
                 # exchange clean. (With requests still in flight it may be theirs.)
                 for ev in self._decoder.flush():
-                    self._garbage(wall, ev.data, p)  # type: ignore[union-attr]
+                    if isinstance(ev, Skipped):  # flush() returns nothing else
+                        self._garbage(wall, ev.data, p)
             ms = (p.deadline - p.sent_at) * 1000
             self._unanswered(p, wall, f" within {ms:.0f} ms")
             # Its reply may still come: hold the next request until the line is quiet.
@@ -1009,7 +1013,7 @@ class ClientCore:
         flight = self.in_flight
         if isinstance(reply, ServoEcho | FastWriteEcho):
             for i, p in enumerate(flight):
-                if _is_write(p.out.frame) and echo_of(p.out.frame) == reply:  # type: ignore[arg-type]
+                if _is_write(p.out.frame) and echo_of(p.out.frame) == reply:
                     for _ in range(i):
                         self._lost(flight.popleft(), wall)
                     self._match(flight.popleft(), reply, now, wall)
@@ -1055,7 +1059,7 @@ class ClientCore:
         """Index of the oldest timed-out request `reply` can be the late answer to."""
         for i, (frame, _) in enumerate(self._expired):
             if isinstance(reply, ServoEcho | FastWriteEcho):
-                if _is_write(frame) and echo_of(frame) == reply:  # type: ignore[arg-type]
+                if _is_write(frame) and echo_of(frame) == reply:
                     return i
             elif frame is None or _fits(frame, reply):
                 return i
@@ -1126,7 +1130,7 @@ class ClientCore:
         self._resolve(p.out, reply, error)
 
     def _board_error(self, out: Outgoing, reply: ErrorReply, now: float, wall: float) -> None:
-        kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)  # type: ignore[arg-type]
+        kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)
         what = _what(out.frame, out.data)
         if reply.kind is not ErrorCode.SAFETY_PILOT:
             self._problem(wall, kind, f"board answered {reply.label} to {what}")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from .config import ConsoleConfig
 from .crash import crash_line
@@ -89,7 +90,7 @@ def fault_snapshot(
     counters = base.counters if base is not None else Counters()
     errors = dict(counters.errors)
     errors[ErrorKind.INTERNAL] = errors.get(ErrorKind.INTERNAL, 0) + 1
-    fields = {
+    fields: dict[str, Any] = {
         "seq": seq,
         "link": LinkState.FAULT,
         "link_detail": detail,
@@ -102,7 +103,7 @@ def fault_snapshot(
         "readback_stale": True,
     }
     if base is not None:
-        return replace(base, **fields)  # type: ignore[arg-type]
+        return replace(base, **fields)
     return Snapshot(
         port=port,
         baud=config.baud,
@@ -110,7 +111,7 @@ def fault_snapshot(
         poll_hz=config.poll_hz,
         fast_write=False,
         capture_path=None,
-        **fields,  # type: ignore[arg-type]
+        **fields,
     )
 
 

@@ -15,7 +15,7 @@ import errno
 import re
 import threading
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
 from urllib.parse import urlsplit
 
 import serial
@@ -109,7 +109,7 @@ def _check_url(url: str) -> None:
 
 def open_port(
     url: str, baud: int = 9600, timeout: float = READ_TIMEOUT, *, share: bool | None = None
-) -> serial.SerialBase:
+) -> serial.Serial:
     """Open a device path or pyserial URL at `baud` 8N1; raise PortError with one line.
 
     A local device another program has open is refused, naming it; otherwise
@@ -121,7 +121,7 @@ def open_port(
     """
     if not isinstance(url, str) or not url.strip():
         raise PortError("no port given: name a device (e.g. /dev/ttyUSB0) or a URL (fapemu://)")
-    kwargs: dict[str, object] = {
+    kwargs: dict[str, Any] = {
         "baudrate": baud if baud > 0 else 9600,
         "bytesize": serial.EIGHTBITS,
         "parity": serial.PARITY_NONE,
@@ -201,7 +201,7 @@ class Link:
         *,
         baud: int = 9600,
         reconnect: bool = True,
-        opener: Callable[[str, int], serial.SerialBase] = open_port,
+        opener: Callable[[str, int], serial.Serial] = open_port,
         name: str = "fap-link",
         failsafe: bytes = b"",
         on_fault: Callable[[FaultReport], None] | None = None,
@@ -214,7 +214,7 @@ class Link:
         self._handler = handler
         self._opener = opener
         self._lock = threading.Lock()
-        self._port: serial.SerialBase | None = None
+        self._port: serial.Serial | None = None
         self._wake_pending = False
         self._stop = threading.Event()
         self._failsafe = failsafe
@@ -294,7 +294,7 @@ class Link:
             if detail != "closed":
                 self._stop.wait(BACKOFF[0])
 
-    def _serve(self, port: serial.SerialBase) -> str:
+    def _serve(self, port: serial.Serial) -> str:
         """Pump bytes until the link is lost or stop is asked; return why it ended."""
         handler = self._handler
         try:

@@ -12,9 +12,11 @@ board's `baud` option paces the bytes.
 from __future__ import annotations
 
 import re
+from typing import Any
 from urllib.parse import urlsplit
 
-from serial.serialutil import PortNotOpenError, SerialBase, SerialException, to_bytes
+from serial import serialutil
+from serial.serialutil import PortNotOpenError, SerialBase, SerialException
 
 from ..board import Board, get_board
 from ..options import BoardConfig, OptionError, parse_query
@@ -41,7 +43,7 @@ def parse_url(url: str) -> tuple[str, BoardConfig]:
 class Serial(SerialBase):
     """A serial port whose other end is an emulated interface board."""
 
-    def __init__(self, *args, **kwargs) -> None:
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         self._board: Board | None = None
         self._session = 0
         self._cancel_read = False
@@ -50,9 +52,9 @@ class Serial(SerialBase):
     def open(self) -> None:
         if self.is_open:
             raise SerialException("Port is already open.")
-        if self._port is None:
+        if self.port is None:
             raise SerialException("Port must be configured before it can be used.")
-        name, config = parse_url(self.portstr)
+        name, config = parse_url(str(self.portstr))
         board = get_board(name) if name else Board("", config)
         self._session = board.attach(config)
         self._board = board
@@ -95,7 +97,7 @@ class Serial(SerialBase):
         def cancelled() -> bool:
             return self._cancel_read or not self.is_open
 
-        data = board.read(self._session, size, self._timeout, cancelled)
+        data = board.read(self._session, size, self.timeout, cancelled)
         self._cancel_read = False
         return data
 
@@ -107,8 +109,8 @@ class Serial(SerialBase):
     def cancel_write(self) -> None:
         """Writes never block, so there is nothing to cancel."""
 
-    def write(self, data: bytes) -> int:
-        return self._live().write(self._session, to_bytes(data))
+    def write(self, data: Any) -> int:  # any buffer pyserial's to_bytes takes
+        return self._live().write(self._session, serialutil.to_bytes(data))  # type: ignore[attr-defined]  # not in the stubs
 
     def flush(self) -> None:
         self._live().drain(self._session)

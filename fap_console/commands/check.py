@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import functools
+import operator
 import os
 import socket
 import textwrap
@@ -152,13 +154,13 @@ class SelfTest:
             frame = SetServo(servo, failsafe[servo - 1])
             expected, ok = self.write_expectation(frame)
             name = f"set {servo_name(self.config, servo)}"
-            reply = self.ask(name, frame.encode(), lambda f=frame: request(f), expected, ok)
+            reply = self.ask(name, frame.encode(), functools.partial(request, frame), expected, ok)
             if servo == 1 and self.mode == UNKNOWN:
                 if reply == echo_of(frame):
                     self.mode = AUTO
                 elif reply == ErrorReply(ErrorCode.SAFETY_PILOT):
                     self.mode = MANUAL
-        fast = FastWrite(tuple(failsafe[:3]))
+        fast = FastWrite((failsafe[0], failsafe[1], failsafe[2]))
         expected, ok = self.write_expectation(fast)
         self.ask("fast write servos 1-3", fast.encode(), lambda: request(fast), expected, ok)
         # In AUTO a read returns what the autopilot commanded (just now); in MANUAL
@@ -168,12 +170,12 @@ class SelfTest:
             name = f"read {servo_name(self.config, index + 1)}"
             if self.mode == AUTO:
                 want = ReadInReply(failsafe[index])
-                text, ok = reply_words(want), (lambda r, w=want: r == w)
+                text, ok = reply_words(want), functools.partial(operator.eq, want)
             else:
                 text, ok = "any value", (lambda r: isinstance(r, ReadInReply))
-            self.ask(name, read.encode(), lambda r=read: request(r), text, ok)
+            self.ask(name, read.encode(), functools.partial(request, read), text, ok)
         if self.mode == AUTO:
-            want3 = FastReadReply(tuple(failsafe[:3]))
+            want3 = FastReadReply((failsafe[0], failsafe[1], failsafe[2]))
             text, ok = reply_words(want3), (lambda r: r == want3)
         else:
             text, ok = "any values", (lambda r: isinstance(r, FastReadReply))
@@ -183,8 +185,14 @@ class SelfTest:
             ("unknown command", UNKNOWN_COMMAND, ErrorCode.GENERAL),
             ("bad read index", BAD_READ_INDEX, ErrorCode.GENERAL),
         ):
-            want = ErrorReply(code)
-            self.ask(name, data, lambda d=data: raw(d), reply_words(want), lambda r, w=want: r == w)
+            error = ErrorReply(code)
+            self.ask(
+                name,
+                data,
+                functools.partial(raw, data),
+                reply_words(error),
+                functools.partial(operator.eq, error),
+            )
 
 
 _REPLY_TYPES = (ServoEcho, ReadInReply, FastWriteEcho, FastReadReply, ErrorReply)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import sys
 from collections.abc import Callable, Iterator
@@ -95,7 +96,7 @@ class Output:
     def progress(self, total: int, label: str) -> Iterator[Callable[[int], None]]:
         """Yields `advance(n)`; a rich progress bar only when a person is watching."""
         if not self.interactive:
-            yield lambda n=1: None
+            yield _no_progress
             return
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
@@ -108,13 +109,17 @@ class Output:
             transient=True,
         ) as bar:
             task = bar.add_task(label, total=total)
-            yield lambda n=1: bar.advance(task, n)
+            yield functools.partial(bar.advance, task)
+
+
+def _no_progress(n: int = 1) -> None:
+    """No bar to advance: nobody is watching."""
 
 
 def is_terminal(stream: object) -> bool:
     """Is `stream` a terminal a person types at? (False for pipes, files, pytest's stand-ins.)"""
     try:
-        return bool(stream.isatty())  # type: ignore[attr-defined]
+        return bool(stream.isatty())  # type: ignore[attr-defined]  # no isatty: AttributeError, caught
     except (AttributeError, OSError, ValueError):
         return False
 

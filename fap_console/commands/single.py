@@ -153,7 +153,11 @@ def _read(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
             raise CommandFailed(f"read: {loopback_message(port)}")
         rtt = _rtt_ms(client)
     first = replies[0]
-    values = list(first.values) if isinstance(first, FastReadReply) else [r.value for r in replies]  # type: ignore[union-attr]
+    values = (
+        list(first.values)
+        if isinstance(first, FastReadReply)
+        else [r.value for r in replies if isinstance(r, ReadInReply)]
+    )
     servos = list(range(1, len(values) + 1))
     out.result(
         {

@@ -201,7 +201,7 @@ def _listed_in_group(gid: int) -> bool:
 
 # -- exclusive access -------------------------------------------------------------------------
 @functools.cache
-def _exclusive_class() -> type | None:
+def _exclusive_class() -> type[serial.Serial] | None:
     """A pyserial Serial that gives TIOCEXCL back on close, or None off POSIX.
 
     (Windows opens a COM port exclusively by itself.)
@@ -227,6 +227,8 @@ def _exclusive_class() -> type | None:
 
         def claim(self) -> bool:
             """TIOCEXCL on the open port; False if the device does not take it."""
+            if self.fd is None:
+                return False
             try:
                 fcntl.ioctl(self.fd, excl)
             except OSError:
@@ -249,7 +251,7 @@ def sharing() -> bool:
     return _share
 
 
-def hold_exclusively(port: serial.SerialBase) -> None:
+def hold_exclusively(port: serial.Serial) -> None:
     """TIOCEXCL on an open local port: nobody but root can open it until we close it.
 
     pyserial's `exclusive=True` is flock(), which only programs that lock
@@ -262,5 +264,6 @@ def hold_exclusively(port: serial.SerialBase) -> None:
     if exclusive is None or type(port) is not serial.Serial or not port.is_open:
         return
     port.__class__ = exclusive
-    if not port.claim():  # not a tty that takes it: the flock still stands
+    if not exclusive.claim(port):  # type: ignore[attr-defined]  # ExclusiveSerial's
+        # Not a tty that takes it: the flock still stands.
         port.__class__ = serial.Serial

@@ -84,7 +84,8 @@ class _StreamDecoder:
 
     def feed(self, data: bytes) -> list[Event]:
         """Add bytes from the wire; return every event they complete, in order."""
-        buf, run, out = self._buf, self._run, []
+        buf, run = self._buf, self._run
+        out: list[Event] = []
         buf += data
         if len(buf) < _SHORTEST:
             # A serial read at 9600 baud mostly returns one byte. No frame can end
@@ -150,9 +151,9 @@ class ReplyDecoder(_StreamDecoder):
         if first == Command.READ_IN:
             return ReadInReply(frame[1])
         if first == Command.FAST_WRITE:
-            return FastWriteEcho(frame[1:4])
+            return FastWriteEcho((frame[1], frame[2], frame[3]))
         if first == Command.FAST_READ:
-            return FastReadReply(frame[1:4])
+            return FastReadReply((frame[1], frame[2], frame[3]))
         return ErrorReply(frame[1])
 
 
@@ -173,7 +174,7 @@ class RequestDecoder(_StreamDecoder):
         if first == Command.READ_IN and frame[1] < SERVO_COUNT:
             return ReadIn(frame[1])
         if first == Command.FAST_WRITE:
-            return FastWrite(frame[1:4])
+            return FastWrite((frame[1], frame[2], frame[3]))
         if first == Command.FAST_READ:
             return FastRead()  # the board ignores the three middle bytes
         return InvalidRequest(frame)

@@ -8,18 +8,27 @@ from the peer never do - see decoder.py).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TypeGuard
 
 from .checksum import FIXED_AA, ChecksumPolicy
 from .codes import FAST_SERVOS, SERVO_COUNT, Command, ErrorCode, frame_length
 
 
-def _is_int(x: object) -> bool:
+def _is_int(x: object) -> TypeGuard[int]:
     # bool is an int to Python, but True is never a servo value the user meant.
     return isinstance(x, int) and not isinstance(x, bool)
 
 
-def _check_value(value: int, what: str = "value") -> None:
+def _checked(value: object, what: str) -> int:
+    """`value` itself once it is known to be a value 0-255."""
+    _check_value(value, what)
+    assert isinstance(value, int)  # _check_value raised otherwise
+    return value
+
+
+def _check_value(value: object, what: str = "value") -> None:
     if not _is_int(value) or not 0 <= value <= 255:
         raise ValueError(f"{what} must be an integer 0-255, got {value!r}")
 
@@ -33,16 +42,17 @@ def _triple(values: object) -> tuple[int, int, int]:
     """`values` as a checked 3-tuple (any sequence of three values 0-255 is accepted)."""
     if isinstance(values, bytes) and len(values) == FAST_SERVOS:
         # Every byte is 0-255 already: the decoder's fast path needs no checks.
-        return tuple(values)  # type: ignore[return-value]
+        return (values[0], values[1], values[2])
+    if not isinstance(values, Iterable):
+        raise ValueError(f"fast frames carry {FAST_SERVOS} values, got {values!r}")
     try:
-        items = tuple(values)  # type: ignore[call-overload]
+        items: tuple[object, ...] = tuple(values)
     except TypeError:
         raise ValueError(f"fast frames carry {FAST_SERVOS} values, got {values!r}") from None
     if len(items) != FAST_SERVOS:
         raise ValueError(f"fast frames carry {FAST_SERVOS} values, got {len(items)}: {values!r}")
-    for i, v in enumerate(items, start=1):
-        _check_value(v, f"servo {i} value")
-    return items  # type: ignore[return-value]
+    a, b, c = (_checked(v, f"servo {i} value") for i, v in enumerate(items, start=1))
+    return (a, b, c)
 
 
 def _frame(body: bytes, checksum: ChecksumPolicy) -> bytes:

@@ -67,7 +67,7 @@ class ConsoleApp(UnhandledExceptionHook):
 
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
-    HORIZONTAL_BREAKPOINTS: ClassVar[list[tuple[int, str]]] = [(0, "-narrow"), (WIDE, "-wide")]
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (WIDE, "-wide")]
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
@@ -375,7 +375,7 @@ class ConsoleApp(UnhandledExceptionHook):
     def on_unmount(self) -> None:
         self.close_session()
 
-    def run(self, *, headless: bool = False, **kwargs: Any) -> None:  # type: ignore[override]
+    def run(self, *, headless: bool = False, **kwargs: Any) -> None:
         """Run on the terminal, guarded: a signal (SIGTERM, SIGHUP, SIGINT) or the terminal
         going away ends the console with the failsafe, even while the screen cannot be
         written (see terminal_guard.py). Headless (tests) runs unguarded."""

@@ -98,6 +98,7 @@ class Opener:
         from ..client import BoardClient
 
         own = False
+        name: str | None
         if port is None or (is_emulator(port) and emulator_name(port) is None):
             # An unnamed fapemu:// board is private to its port; naming it keeps it
             # just as fresh and lets `m` reach its switch.

@@ -94,7 +94,7 @@ def _terminal_fds() -> list[int]:
     fds: list[int] = []
     for stream in (sys.__stdin__, sys.__stdout__, sys.__stderr__):
         with contextlib.suppress(OSError, ValueError, AttributeError):
-            fd = stream.fileno()  # type: ignore[union-attr]
+            fd = stream.fileno()  # type: ignore[union-attr]  # None: AttributeError, suppressed
             if fd not in fds and os.isatty(fd):
                 fds.append(fd)
     return fds

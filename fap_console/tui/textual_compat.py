@@ -73,7 +73,7 @@ def crop_partial_updates(screen: Screen[Any]) -> bool:
     compositor kept) on another textual version."""
     if not EXACT:
         return False
-    screen._compositor = _cropping_compositor()  # type: ignore[assignment]
+    screen._compositor = _cropping_compositor()  # type: ignore[assignment]  # a subclass, pinned
     return True
 
 

@@ -317,14 +317,14 @@ class ServoSlider(Widget, can_focus=True):
             end = start
             while end < cells and kinds[end] == kinds[start]:
                 end += 1
-            kind = kinds[start]
-            text.append("".join(track[start:end]), style(kind) if kind else track_style)
+            run_kind = kinds[start]
+            text.append("".join(track[start:end]), style(run_kind) if run_kind else track_style)
             start = end
-        value = f" {value_text(self.value)}{angle_text(self.value, self.servo_range)}"
+        shown = f" {value_text(self.value)}{angle_text(self.value, self.servo_range)}"
         # The gap and the number's padding go in a run of their own: an SVG export
         # draws a run that starts with a space without it (the number would touch the track).
-        number = value.lstrip(" ")
-        text.append(value[: len(value) - len(number)])
+        number = shown.lstrip(" ")
+        text.append(shown[: len(shown) - len(number)])
         value_style = style("slider--value")
         text.append(number, value_style + Style(italic=True) if self.pending else value_style)
         text.append(" ")
