@@ -30,6 +30,7 @@ from emulator import forget_board, get_board
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.errors import FapError
+from fap_console.ports import register_emulator
 from fap_console.protocol import (
     FastRead,
     FastReadReply,
@@ -42,6 +43,8 @@ from fap_console.protocol import (
     echo_of,
 )
 from fap_console.state import LinkState
+
+register_emulator()  # fapemu:// for this script, as the CLI does
 
 FRAMES = 1_000_000
 WINDOW = 32

@@ -453,7 +453,9 @@ def _run(args: argparse.Namespace, out: Output) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
     from .commands.common import Output
+    from .ports import register_emulator
 
+    register_emulator()  # fapemu:// is a pyserial URL like any other from here on
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     debug = "--debug" in argv

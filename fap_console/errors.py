@@ -7,6 +7,8 @@ request that got no answer or a wrong one.
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 
 class FapError(Exception):
     """Base of every console error; the CLI prints `str(e)` and exits 1."""
@@ -16,8 +18,24 @@ class PortError(FapError):
     """The port cannot be opened: no such port, permission denied, busy, bad URL."""
 
 
+class LossKind(StrEnum):
+    """Why a link is down, as a value (no layer reads another's wording)."""
+
+    LOST = "lost"
+    """The open port was lost (unplugged, EOF, EIO): the link words it itself."""
+    OPEN_FAILED = "open failed"
+    CLOSED = "closed"
+    """The client was closed, not started, or stopped the link."""
+    FAULT = "fault"
+    """An internal error stopped the client."""
+
+
 class LinkDown(FapError):
-    """The link to the board is down (unplugged, closed, not started)."""
+    """The link to the board is down (unplugged, closed, not started); `kind` says which."""
+
+    def __init__(self, message: str, kind: LossKind = LossKind.CLOSED) -> None:
+        super().__init__(message)
+        self.kind = kind
 
 
 class RequestTimeout(FapError):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import re
 import threading
 from collections.abc import Callable
@@ -22,7 +23,7 @@ import serial
 
 from . import ports
 from .crash import write_crash_file
-from .errors import PortError
+from .errors import LossKind, PortError
 from .fault import NOT_OPEN, SENT, FaultReport, write_failed
 from .ports import is_url
 
@@ -32,15 +33,6 @@ try:  # POSIX only; on Windows link loss arrives as SerialException/OSError
     _TermiosError: type[BaseException] = termios.error
 except ImportError:  # pragma: no cover - Windows
     _TermiosError = OSError
-
-try:
-    # A URL scheme registration (fapemu://), not an emulator branch: afterwards
-    # the emulator is opened exactly like any other pyserial URL.
-    import emulator as _emulator
-
-    _emulator.register()
-except ImportError:  # pragma: no cover - the emulator is optional
-    pass
 
 LINK_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError, _TermiosError)
 """What a lost link raises from read/write/in_waiting: an unplugged USB adapter
@@ -107,6 +99,15 @@ def _check_url(url: str) -> None:
         raise PortError(f"bad port URL {url}: expected {scheme}://HOST:PORT")
 
 
+PortOpener = Callable[[str, int], serial.Serial]
+"""Opens a port URL at a baud: `open_port`, or a test's own."""
+
+
+def opener_for(share: bool | None) -> PortOpener:
+    """`open_port` with --share given explicitly (None: the process-wide setting)."""
+    return functools.partial(open_port, share=share)
+
+
 def open_port(
     url: str, baud: int = 9600, timeout: float = READ_TIMEOUT, *, share: bool | None = None
 ) -> serial.Serial:
@@ -165,8 +166,8 @@ class LinkHandler(Protocol):
     def link_up(self) -> None:
         """The port is open (first time or after a reconnect)."""
 
-    def link_down(self, detail: str) -> None:
-        """The port is closed or would not open; `detail` is one line saying why."""
+    def link_down(self, detail: str, kind: LossKind) -> None:
+        """The port is closed or would not open; `detail` is one line saying why, `kind` which."""
 
     def received(self, data: bytes) -> None:
         """Bytes read from the port."""
@@ -272,7 +273,7 @@ class Link:
             try:
                 port = self._opener(self.url, self.baud)
             except PortError as e:
-                self._handler.link_down(str(e))
+                self._handler.link_down(str(e), LossKind.OPEN_FAILED)
                 if not self.reconnect:
                     return
                 self._stop.wait(BACKOFF[min(attempt, len(BACKOFF) - 1)])
@@ -282,19 +283,19 @@ class Link:
             with self._lock:
                 self._port = port
             self._handler.link_up()
-            detail = self._serve(port)
+            detail, kind = self._serve(port)
             with self._lock:
                 self._port = None
                 self._wake_pending = False
             with contextlib.suppress(Exception):
                 port.close()
-            self._handler.link_down(detail)
+            self._handler.link_down(detail, kind)
             if not self.reconnect:
                 return
-            if detail != "closed":
+            if kind is not LossKind.CLOSED:
                 self._stop.wait(BACKOFF[0])
 
-    def _serve(self, port: serial.Serial) -> str:
+    def _serve(self, port: serial.Serial) -> tuple[str, LossKind]:
         """Pump bytes until the link is lost or stop is asked; return why it ended."""
         handler = self._handler
         try:
@@ -312,10 +313,10 @@ class Link:
                 if data:
                     handler.received(data)
                 elif not port.is_open:
-                    return f"board disconnected: {self.url} (the port was closed)"
+                    return f"board disconnected: {self.url} (the port was closed)", LossKind.LOST
         except LINK_ERRORS as e:
-            return loss_detail(self.url, e)
-        return "closed"
+            return loss_detail(self.url, e), LossKind.LOST
+        return "closed", LossKind.CLOSED
 
     def _check_failure(self) -> None:
         if self._failure is not None:

@@ -75,6 +75,53 @@ class Scheduler:
     def writes(self) -> tuple[int, ...]:
         return tuple(self._writes)
 
+    # -- queues (changed only through these) ------------------------------------------
+    @property
+    def has_failsafe(self) -> bool:
+        return bool(self.failsafe)
+
+    @property
+    def has_polls(self) -> bool:
+        return bool(self.polls)
+
+    def replace_failsafe(self, frames: list[Outgoing]) -> None:
+        """A new failsafe batch: it replaces any unsent one, and no queued write goes after it."""
+        self._writes.clear()
+        self.failsafe = deque(frames)
+
+    def take_failsafe(self) -> Outgoing | None:
+        return self.failsafe.popleft() if self.failsafe else None
+
+    def add_explicit(self, out: Outgoing) -> None:
+        self.explicit.append(out)
+
+    def add_polls(self, outs: list[Outgoing]) -> None:
+        self.polls.extend(outs)
+
+    def clear_polls(self) -> None:
+        self.polls.clear()
+
+    def put_back(self, out: Outgoing) -> None:
+        """`out` was taken but must wait (a sync goes first): it is next again in its queue."""
+        (self.polls if out.origin is Origin.POLL else self.explicit).appendleft(out)
+
+    def take_explicit_writes(self) -> list[Outgoing]:
+        """Take the queued explicit writes (and raw bytes) out, in order; reads stay queued."""
+        taken = [
+            o for o in self.explicit if isinstance(o.frame, SetServo | FastWrite) or o.frame is None
+        ]
+        self.explicit = deque(o for o in self.explicit if not any(o is t for t in taken))
+        return taken
+
+    def take_all(self) -> list[Outgoing]:
+        """Empty every queue; return the frames that were queued (failsafe, explicit, polls)."""
+        taken = [*self.failsafe, *self.explicit, *self.polls]
+        self.failsafe.clear()
+        self.explicit.clear()
+        self.polls.clear()
+        self._writes.clear()
+        return taken
+
     # -- the next frame -----------------------------------------------------------
     def next(self, build_write: Callable[[int], Outgoing | None] | None) -> Outgoing | None:
         """Take the highest-priority frame; `build_write` None means writes are held."""

@@ -6,6 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from fap_console.ports import register_emulator
+
+register_emulator()  # as the CLI and create_app do: fapemu:// opens like any port
+
 
 @pytest.fixture(autouse=True)
 def _isolated_state_dir(

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from ..capture import CaptureRecord, is_closing, parse_record
+from ..client.matching import REPLY_MARGIN
 from ..config import ConsoleConfig
-from ..core import REPLY_MARGIN
 from ..errors import CaptureError
 from ..protocol import (
     ErrorReply,

@@ -55,3 +55,19 @@ def rfc2217_url(url: str) -> str:
     if IGNORE_SET_CONTROL in (part.split("=", 1)[0] for part in query.split("&")):
         return url
     return url + ("&" if query else "" if url.endswith("?") else "?") + IGNORE_SET_CONTROL
+
+
+def register_emulator() -> bool:
+    """Let pyserial open `fapemu://` (the emulator's handler package); False if not installed.
+
+    Called by the entry points (the CLI, `create_app`), never by the link: a URL
+    scheme registration through `serial.protocol_handler_packages`, after which the
+    emulator opens exactly like any other pyserial URL. A script of its own that
+    opens `fapemu://` calls it (or `emulator.register()`) first.
+    """
+    try:
+        import emulator
+    except ImportError:  # pragma: no cover - the emulator is optional
+        return False
+    emulator.register()
+    return True

@@ -7,7 +7,6 @@ become client intents (all non-blocking). The app never touches the port.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import sys
 import threading
@@ -24,6 +23,7 @@ from textual.screen import Screen
 
 from ..config import ConsoleConfig
 from ..deadman import Deadman, Fire, Warn
+from ..ports import register_emulator
 from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
 from .palette import console_commands
@@ -41,7 +41,7 @@ from .widgets.mode import ModeBar
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
-from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
+from .widgets.status import VOLATILE_PERIOD, StatusLine
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
@@ -90,7 +90,10 @@ class ConsoleApp(UnhandledExceptionHook):
         wall_clock: Callable[[], float] = time.time,
         refresh_hz: float = REFRESH_HZ,
         spark_hz: float = SPARK_HZ,
-        steady: bool = False,
+        animations: bool = True,
+        blink_cursors: bool = True,
+        status_period: float = VOLATILE_PERIOD,
+        readback_hz: float = READBACK_HZ,
     ) -> None:
         super().__init__()
         self.session = session
@@ -100,8 +103,10 @@ class ConsoleApp(UnhandledExceptionHook):
         self._wall_clock = wall_clock
         self._refresh_hz = min(refresh_hz, 30.0)
         self._spark_hz = spark_hz
-        self.steady = steady
-        """No animation, no cursor blink, no repaint throttles: what tests need."""
+        self.blink_cursors = blink_cursors
+        """Text fields in dialogs blink their cursor (off: a screenshot is the same every time)."""
+        self._status_period = status_period
+        self._readback_period = 1 / readback_hz if readback_hz > 0 else 0.0
         self._cursor = 0
         self._seq: int | None = None
         self._shown_readbacks: tuple[int | None, ...] | None = None
@@ -118,7 +123,7 @@ class ConsoleApp(UnhandledExceptionHook):
         self.exit_signal: int | None = None
         """The signal (SIGTERM, SIGHUP, SIGINT) that ended the console, if one did; then
         `return_code` is 128 + its number, as a shell reports a signalled process."""
-        if steady:
+        if not animations:
             self.animation_level = "none"
 
     @property
@@ -151,7 +156,7 @@ class ConsoleApp(UnhandledExceptionHook):
                 yield log
             yield TrafficPane(id="traffic")
         # Steady (snapshot tests): every change shows at once, none waits for the throttle.
-        yield StatusLine(period=0.0 if self.steady else VOLATILE_PERIOD, id="status")
+        yield StatusLine(period=self._status_period, id="status")
         yield ConsoleFooter(compact=True)
 
     def on_mount(self) -> None:
@@ -190,8 +195,8 @@ class ConsoleApp(UnhandledExceptionHook):
         now = time.monotonic()
         readbacks = tuple(s.readback for s in snapshot.servos)
         if readbacks != self._shown_readbacks and now >= self._next_readback:
-            # Steady (tests): no throttle, each read-back shows at the next refresh.
-            self._next_readback = now + (0.0 if self.steady else 1 / READBACK_HZ)
+            # readback_hz 0: no throttle, each read-back shows at the next refresh.
+            self._next_readback = now + self._readback_period
             self._shown_readbacks = readbacks
             self._servopane.show_readback(snapshot)
             self._readbackpane.show_readback(snapshot)
@@ -210,35 +215,6 @@ class ConsoleApp(UnhandledExceptionHook):
         if events:
             self._errorlog.add_events(events)
             self._trafficpane.add_events(events)
-
-    def is_current(self) -> bool:
-        """True when every pane shows the client's latest snapshot and events (for tests)."""
-        snapshot = self.client.snapshot()
-        return (
-            self._seq == snapshot.seq
-            and self._shown_readbacks == tuple(s.readback for s in snapshot.servos)
-            and self._cursor == self.client.events_since(self._cursor)[0]
-            and self._statusline.fields == status_fields(snapshot)
-        )
-
-    async def wait_until(
-        self, predicate: Callable[[Snapshot], object], timeout: float = 5.0
-    ) -> Snapshot:
-        """Let the app run until `predicate(client.snapshot())` holds (for headless tests).
-
-        Raises TimeoutError naming the state reached if it does not within `timeout` s.
-        """
-        deadline = time.monotonic() + timeout
-        while True:
-            snapshot = self.client.snapshot()
-            if predicate(snapshot):
-                return snapshot
-            if time.monotonic() > deadline:
-                raise TimeoutError(
-                    f"state not reached within {timeout:g} s "
-                    f"(link {snapshot.link}, {snapshot.control}, {snapshot.arm})"
-                )
-            await asyncio.sleep(0.01)
 
     @property
     def capture_paths(self) -> list[Path]:
@@ -476,7 +452,10 @@ def create_app(
     emulator: str = "",
     refresh_hz: float = REFRESH_HZ,
     spark_hz: float = SPARK_HZ,
-    steady: bool = False,
+    animations: bool = True,
+    blink_cursors: bool = True,
+    status_period: float = VOLATILE_PERIOD,
+    readback_hz: float = READBACK_HZ,
     **client_options: Any,
 ) -> ConsoleApp:
     """The console on `port` (None: the config's port, else the built-in emulator).
@@ -491,10 +470,14 @@ def create_app(
         emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
         refresh_hz: Screen refreshes per second from the client's state (at most 30).
         spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
-        steady: No animation, no cursor blink, no status-line or read-back throttle
-            (for snapshot and pilot tests: every change shows at the next refresh).
+        animations: Textual's animations (False: none).
+        blink_cursors: Text fields in dialogs blink their cursor.
+        status_period: Seconds between repaints of the status line's jittery figures.
+        readback_hz: Read-back repaints per second (0: every change at the next refresh).
+        `fap_console.testing.STEADY` turns all four off for snapshot and pilot tests.
         client_options: Passed on to BoardClient (e.g. reconnect=False).
     """
+    register_emulator()  # the built-in emulator is a pyserial URL: fapemu://
     config = config or ConsoleConfig()
     if port is None:
         port = config.port
@@ -506,5 +489,8 @@ def create_app(
         wall_clock=wall_clock or time.time,
         refresh_hz=refresh_hz,
         spark_hz=spark_hz,
-        steady=steady,
+        animations=animations,
+        blink_cursors=blink_cursors,
+        status_period=status_period,
+        readback_hz=readback_hz,
     )

@@ -15,8 +15,8 @@ import pytest
 import emulator
 from emulator import get_board
 from fap_console.capture import CaptureWriter
+from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import ClientCore
 from fap_console.protocol import ReplyDecoder, SetServo
 
 FAILSAFE = [SetServo(i + 1, v).encode() for i, v in enumerate(ConsoleConfig().failsafe)]

@@ -226,7 +226,7 @@ def test_close_while_disarmed_sends_no_failsafe_and_says_nothing(fapemu, make_cl
 
 
 def test_a_mixed_failsafe_outcome_names_each_servo() -> None:
-    from fap_console.core import _FailsafeBatch
+    from fap_console.client import FailsafeBatch as _FailsafeBatch
 
     batch = _FailsafeBatch("STOP: failsafe", {0: "ok", 1: "refused", 2: "no answer", 3: "ok"})
     assert batch.line() == (

@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from virtual import STEP, VirtualBench
 
 from emulator import BoardConfig, Mode
+from fap_console.client import REPLY_MARGIN, ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import REPLY_MARGIN, ClientCore
 from fap_console.events import Problem, Traffic
 from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
 from fap_console.scheduler import FAST, Origin, Outgoing, Scheduler

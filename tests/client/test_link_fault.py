@@ -19,9 +19,8 @@ import pytest
 from benches import connected, wait_until
 
 from fap_console.capture import CaptureWriter
-from fap_console.client import BoardClient
+from fap_console.client import BoardClient, ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import ClientCore
 from fap_console.errors import LinkDown
 from fap_console.events import LinkChanged, Problem
 from fap_console.protocol import ReadIn, ReplyDecoder, SetServo

@@ -7,8 +7,8 @@ from benches import connected
 from virtual import VirtualBench
 
 from emulator import BoardConfig
+from fap_console.client import GUARD_TURNAROUND, ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import GUARD_TURNAROUND, ClientCore
 from fap_console.errors import EchoMismatch, RequestTimeout
 from fap_console.events import Problem, Traffic
 from fap_console.protocol import (

@@ -5,10 +5,10 @@ from __future__ import annotations
 import pytest
 from virtual import VirtualBench
 
-import fap_console.core
+import fap_console.client.safety
 from emulator import BoardConfig, Mode
+from fap_console.client import REPLY_MARGIN
 from fap_console.config import ConsoleConfig
-from fap_console.core import REPLY_MARGIN
 from fap_console.protocol import SetServo
 from fap_console.scheduler import Origin
 from fap_console.state import Control
@@ -33,7 +33,7 @@ def never_no_response(monkeypatch: pytest.MonkeyPatch) -> None:
     """Re-sending is for a board that loses replies. A silent one is NO RESPONSE after two
     timeouts in a row, which disarms (tests/client/test_safety_reconnect.py); here the
     link never counts as silent, so the re-sends themselves can be watched."""
-    monkeypatch.setattr(fap_console.core, "NO_RESPONSE_AFTER", 10**6)
+    monkeypatch.setattr(fap_console.client.safety, "NO_RESPONSE_AFTER", 10**6)
 
 
 def test_a_timed_out_write_is_re_sent_until_the_board_echoes_it(never_no_response) -> None:

@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 from emulator import BoardConfig, BoardModel
+from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import ClientCore
 from fap_console.events import Traffic
 from fap_console.protocol import Reply, Request
 from fap_console.scheduler import Origin, Outgoing

@@ -29,6 +29,7 @@ import emulator
 from fap_console.events import Traffic
 from fap_console.protocol import ErrorReply, FastReadReply, FastWrite, SetServo
 from fap_console.state import ErrorKind
+from fap_console.testing import wait_until
 from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
@@ -178,7 +179,7 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
         await until(pilot, lambda: "cannot arm" in log_text(log), "the refusal")
         assert log_text(log).count("cannot arm: the link is DISCONNECTED (o: pick a port)") == 1
         with pytest.raises(TimeoutError, match="link DISCONNECTED"):
-            await app.wait_until(lambda s: s.link == "CONNECTED", timeout=0.2)
+            await wait_until(app, lambda s: s.link == "CONNECTED", timeout=0.2)
         await pilot.press("o")
         assert isinstance(app.screen, PortPicker)
         options = app.screen.query_one(OptionList)
@@ -345,7 +346,7 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
             assert app.screen is app.screen_stack[0], typed
         # Nothing commanded moved (set_servo records a command at once), and the board
         # holds what was acknowledged.
-        await app.wait_until(lambda s: all(v.acknowledged == v.commanded for v in s.servos))
+        await wait_until(app, lambda s: all(v.acknowledged == v.commanded for v in s.servos))
         failsafe = app.config.failsafe
         assert tuple(s.commanded for s in app.client.snapshot().servos) == failsafe
         assert tuple(board.commanded) == failsafe
@@ -361,7 +362,7 @@ def test_the_capture_path_is_logged_in_full_and_kept_for_after_exit() -> None:
     async def scenario(pilot: Pilot[Any]) -> None:
         log = app.query_one(ErrorLog)
         await until(pilot, lambda: f"capture: {path}" in log_text(log), "the full path logged")
-        await app.wait_until(lambda s: s.counters.rx_frames > 0)
+        await wait_until(app, lambda s: s.counters.rx_frames > 0)
         await pilot.press("q")
 
     drive(app, scenario)

@@ -21,6 +21,7 @@ from tui_support import DEADLINE, ManualClock, WallClock, badge, drive, fast_app
 
 from fap_console.config import ConsoleConfig
 from fap_console.state import ErrorKind
+from fap_console.testing import STEADY, is_current, wait_until
 from fap_console.tui.app import ConsoleApp, create_app
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.status import StatusLine
@@ -59,7 +60,7 @@ def test_disk_full_from_the_start_is_on_the_status_line_and_in_the_log() -> None
         assert "0xFF" not in log_text(log)
         # The board is still polled and answers.
         rx = app.client.snapshot().counters.rx_frames
-        await app.wait_until(lambda s: s.counters.rx_frames > rx + 2)
+        await wait_until(app, lambda s: s.counters.rx_frames > rx + 2)
         await pilot.press("q")
 
     drive(app, scenario)
@@ -139,7 +140,7 @@ def snap_app(record: str) -> ConsoleApp:
         record=record,
         emulator="baud=0&rc=40,200,90,160",
         spark_hz=0,
-        steady=True,
+        **STEADY,
     )
 
 
@@ -153,7 +154,7 @@ async def settled_failure(pilot: Pilot[Any]) -> None:
     )
     deadline = time.monotonic() + DEADLINE
     while time.monotonic() < deadline:  # idle, and still idle a few link ticks later
-        await until(pilot, app.is_current, "the screen to show the client's state")
+        await until(pilot, lambda: is_current(app), "the screen to show the client's state")
         seq = app.client.snapshot().seq
         await pilot.pause(0.06)
         counters = app.client.snapshot().counters

@@ -22,6 +22,7 @@ from tui_support import FAST, ManualClock, badge, cursor_now, log_text, sent_wri
 from fap_console.capture import read_capture
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import RequestDecoder, ServoEcho, SetServo
+from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
 from fap_console.tui.widgets.errorlog import ErrorLog
 
@@ -35,7 +36,7 @@ def clocked_app(name: str, deadman: float) -> tuple[ConsoleApp, ManualClock]:
         ConsoleConfig(deadman=deadman),
         clock=clock,
         record=False,
-        steady=True,
+        **STEADY,
         spark_hz=0,
     )
     return app, clock

@@ -25,6 +25,7 @@ import fap_console.link
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ReplyDecoder
 from fap_console.state import ArmState, Control
+from fap_console.testing import STEADY, is_current
 from fap_console.tui.app import ConsoleApp, create_app
 
 STICKS = "40,200,90,160"
@@ -47,7 +48,7 @@ def snap_app(port: str | None = None) -> ConsoleApp:
         record=False,
         emulator=f"baud=0&rc={STICKS}",
         spark_hz=0,
-        steady=True,
+        **STEADY,
     )
     app.test_clock = clock  # type: ignore[attr-defined]
     return app
@@ -66,7 +67,7 @@ async def settle(pilot: Pilot[Any]) -> None:
             or snap.control is not Control.AUTOPILOT
             or all(s.acknowledged == s.commanded for s in snap.servos)
         )
-        return counters.tx_frames == counters.rx_frames and writes_done and app.is_current()
+        return counters.tx_frames == counters.rx_frames and writes_done and is_current(app)
 
     # Idle, and still idle a few link-thread ticks later: a frame that follows the
     # last reply (the next poll request, a probe) would have moved seq by then.
@@ -247,9 +248,9 @@ def internal_error(monkeypatch: pytest.MonkeyPatch) -> Scenario:
         monkeypatch.setattr(ReplyDecoder, "feed", feed)
         app.test_clock.advance(STEP)  # type: ignore[attr-defined]  # a poll, whose reply raises
         await until(pilot, lambda: badge(app, "link") == "FAULT", "FAULT")
-        await until(pilot, app.is_current, "the screen to show the fault")
+        await until(pilot, lambda: is_current(app), "the screen to show the fault")
         sample(app)
-        await until(pilot, app.is_current, "the screen to show the fault")
+        await until(pilot, lambda: is_current(app), "the screen to show the fault")
 
     return scenario
 

@@ -22,6 +22,7 @@ from textual.pilot import Pilot
 from fap_console.events import ArmChanged, ControlChanged, LinkChanged, Problem, Traffic
 from fap_console.protocol import ServoEcho, SetServo
 from fap_console.state import ArmState, Control, Counters, ErrorKind, LinkState, RoundTrip
+from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
 
 T0 = 1735787045.0
@@ -156,7 +157,7 @@ async def _run(pilot: Pilot[Any], client: ScriptedClient, actions: list[tuple[An
 
 def _replay(size: tuple[int, int], actions: list[tuple[Any, ...]]) -> None:
     client = ScriptedClient("fapemu://?baud=0", record=False, reconnect=False)
-    app = create_app(client=client, steady=True, spark_hz=0)
+    app = create_app(client=client, **STEADY, spark_hz=0)
     app.driver_class = ReplayDriver
 
     async def main() -> None:

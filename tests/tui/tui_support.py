@@ -17,6 +17,7 @@ from textual.widgets import RichLog, Static
 from fap_console.events import Traffic
 from fap_console.protocol import FastWrite, SetServo
 from fap_console.state import ErrorKind
+from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
 from fap_console.tui.widgets.errorlog import SHORT_NAMES, ErrorLog
 
@@ -30,7 +31,8 @@ DEADLINE = 10.0
 def fast_app(port: str | None = None, **kwargs: Any) -> ConsoleApp:
     """The console on an unpaced built-in emulator, no capture file, nothing blinking."""
     kwargs.setdefault("record", False)
-    kwargs.setdefault("steady", True)
+    for name, value in STEADY.items():
+        kwargs.setdefault(name, value)
     if port is None:
         kwargs.setdefault("emulator", FAST)
     return create_app(port, **kwargs)

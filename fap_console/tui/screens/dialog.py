@@ -33,6 +33,20 @@ class Dialog(ModalScreen[ResultT]):
         yield from ()
 
 
+class InputDialog(Dialog[ResultT]):
+    """A dialog with text fields: escape cancels (dismisses with None)."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
+
+    def on_mount(self) -> None:
+        if not getattr(self.app, "blink_cursors", True):
+            for field in self.query(Input):
+                field.cursor_blink = False
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)
+
+
 class DialogInput(Input):
     """A text field in a dialog. Space never types into it: it is STOP (the app takes it
     first), and saying so keeps `space STOP` in the dialog's footer."""

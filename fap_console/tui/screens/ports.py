@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
 
 from textual.app import ComposeResult
-from textual.binding import Binding, BindingType
 from textual.containers import Vertical
 from textual.widgets import Input, OptionList, Static
 from textual.widgets.option_list import Option
 
 from ...ports import SCHEMES_HELP, list_ports, unknown_scheme
-from .dialog import Dialog, DialogInput
+from .dialog import DialogInput, InputDialog
 
 BUILTIN = ""
 """The choice that means "the built-in emulator" (create_app's port=None)."""
@@ -33,10 +31,8 @@ def list_choices() -> list[PortChoice]:
     return choices
 
 
-class PortPicker(Dialog[str | None]):
+class PortPicker(InputDialog[str | None]):
     """Dismisses with the chosen port (BUILTIN for the emulator) or None (escape)."""
-
-    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
 
     def __init__(self, choices: list[PortChoice] | None = None) -> None:
         super().__init__()
@@ -70,11 +66,3 @@ class PortPicker(Dialog[str | None]):
             )
             return
         self.dismiss(url)
-
-    def on_mount(self) -> None:
-        if getattr(self.app, "steady", False):
-            for field in self.query(Input):
-                field.cursor_blink = False
-
-    def action_cancel(self) -> None:
-        self.dismiss(None)

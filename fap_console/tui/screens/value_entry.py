@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import re
-from typing import ClassVar
 
 from textual.app import ComposeResult
-from textual.binding import Binding, BindingType
 from textual.containers import Vertical
 from textual.widgets import Input, Static
 
 from ...protocol import ServoRange
-from .dialog import Dialog, DialogInput
+from .dialog import DialogInput, InputDialog
 
 _ANGLE = re.compile(r"^\s*([-+]?\d+(?:\.\d+)?)\s*(?:°|deg|d)\s*$", re.IGNORECASE)
 
@@ -43,10 +41,8 @@ def parse_value(text: str, servo_range: ServoRange) -> int:
     return value
 
 
-class ValueEntry(Dialog[int | None]):
+class ValueEntry(InputDialog[int | None]):
     """Dismisses with the value typed (enter) or None (escape)."""
-
-    BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
 
     def __init__(self, number: int, servo_name: str, servo_range: ServoRange, current: int | None):
         super().__init__()
@@ -75,11 +71,3 @@ class ValueEntry(Dialog[int | None]):
             self.query_one("#entry-error", Static).update(str(error))
             return
         self.dismiss(value)
-
-    def on_mount(self) -> None:
-        if getattr(self.app, "steady", False):
-            for field in self.query(Input):
-                field.cursor_blink = False
-
-    def action_cancel(self) -> None:
-        self.dismiss(None)

@@ -8,52 +8,39 @@ offers blocking one-shot requests for the command line.
 
 from __future__ import annotations
 
-import atexit
 import concurrent.futures
-import contextlib
 import dataclasses
 import os
-import signal
 import threading
 import time
-import weakref
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from pathlib import Path
-from types import FrameType
 from typing import Literal
 
-from .capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
-from .config import ConsoleConfig
-from .core import ClientCore, parse_raw
-from .crash import write_crash_file
-from .errors import FapError, LinkDown, RequestTimeout
-from .events import ArmChanged, ClientEvent, LinkChanged, Problem
-from .fault import NOT_OPEN, REFUSAL, FaultReport, FaultState, failsafe_frames
-from .link import Link
-from .protocol import Reply, Request
-from .scheduler import Origin, Outgoing
-from .state import ArmState, ErrorKind, LinkState, Snapshot
+from ..capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
+from ..config import ConsoleConfig
+from ..crash import write_crash_file
+from ..errors import LinkDown, RequestTimeout
+from ..events import ClientEvent, Problem
+from ..fault import REFUSAL, FaultReport, FaultState, failsafe_frames
+from ..link import Link, PortOpener, opener_for
+from ..protocol import Reply
+from ..state import ArmState, ErrorKind, Snapshot
+from . import messages
+from .core import ClientCore
+from .faults import CLOSE_FAILSAFE_WAIT, Faults
+from .linkside import LinkSide
+from .process import _live_clients
+from .requests import Requests, Settle
 
 EVENT_HISTORY = 4096
 """Events kept for `events_since`; a view that falls further behind skips ahead."""
 
-CLOSE_FAILSAFE_WAIT = 1.5
-"""Seconds `close()` waits for the failsafe frames to be answered before closing anyway
-(long enough for all four to go out one by one even if every echo times out)."""
-
-FAULT_LOCK_WAIT = 1.0
-"""Seconds the fault report waits for the client's lock; after that it goes on without it
-(the failsafe is on the wire already: only the words are left)."""
-
-REQUEST_GRACE = 30.0
-"""Extra seconds a blocking request waits for its future beyond its own deadline
-(it may queue behind others); only a stalled link thread ever reaches it."""
-
 Record = str | os.PathLike[str] | None | Literal[False]
 
 
-class BoardClient:
+class BoardClient(Requests, Faults):
     """A client of one board on one port; see the module docstring."""
 
     def __init__(
@@ -66,9 +53,14 @@ class BoardClient:
         record: Record = None,
         reconnect: bool = True,
         polling: bool | None = None,
+        share: bool | None = None,
+        opener: PortOpener | None = None,
     ) -> None:
         """`polling` None: read-back polling on when `config.poll_hz` > 0; False: start
-        with it off (nothing but what the caller asks goes out); `set_polling` later."""
+        with it off (nothing but what the caller asks goes out); `set_polling` later.
+        `share` True (--share): open a local device without the busy check or exclusive
+        access (None: as `ports.share_ports` set it). `opener` replaces the port
+        opener (`link.open_port` with `share`)."""
         self.port = port
         self.config = config
         self._clock = clock
@@ -92,9 +84,12 @@ class BoardClient:
         self._fault = FaultState(config, port)
         self._futures: set[concurrent.futures.Future[Reply]] = set()
         """Explicit requests not yet answered, failed at once by a fault (not by the core)."""
+        self._unsettled: list[Settle] = []
+        """Futures the core answered under the lock, settled once it is released."""
         self._link = Link(
             port,
-            _Handler(self),
+            LinkSide(self),
+            opener=opener if opener is not None else opener_for(share),
             baud=config.baud,
             reconnect=reconnect,
             failsafe=failsafe_frames(config),
@@ -160,11 +155,13 @@ class BoardClient:
                             self._wall(),
                             f"console closing: sending failsafe values to {self.port} first",
                             f"failsafe sent to {self.port} before closing:",
+                            "closing",
                         )
                         self._changed()
                 except Exception as error:  # the core broke: the link's minimal path takes over
                     armed = False
                     self._internal_error(error)
+        self.settle()
         if self.faulted:
             return self._close_after_fault(started)
         if started and armed:
@@ -184,7 +181,7 @@ class BoardClient:
             try:
                 self._core.fail_all(
                     LinkDown(f"client for {self.port} is closed"),
-                    "the port was closed before {} answered",
+                    messages.CLOSED_BEFORE,
                     self._wall(),
                 )
                 outcome = self._core.failsafe_outcome if armed else None
@@ -197,24 +194,10 @@ class BoardClient:
                 self._capture.close(self._wall())
                 self._check_capture(self._wall())
             self._changed()
+        self.settle()
         _live_clients.discard(self)
         report = self._fault.report
         return outcome if report is None else report.line
-
-    def _close_after_fault(self, started: bool) -> str:
-        """Close without the core: the link already sent the failsafe (or says why not)."""
-        if started:
-            deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
-            while self._fault.report is None and self._link.running and time.monotonic() < deadline:
-                with self._cond:
-                    self._cond.wait(0.01)  # the link thread is writing the failsafe
-        self._link.stop()
-        with contextlib.suppress(Exception):
-            if self._capture is not None:
-                self._capture.close()
-        self._fail_futures()
-        _live_clients.discard(self)
-        return self._fault.text()
 
     @property
     def faulted(self) -> bool:
@@ -283,67 +266,6 @@ class BoardClient:
     def set_polling(self, on: bool) -> None:
         self._intent(lambda now, wall: self._core.set_polling(on, now), "polling not changed")
 
-    # -- one-shot requests (explicit commands: they bypass arming) ---------------
-    def submit(
-        self, frame: Request, timeout: float | None = None
-    ) -> concurrent.futures.Future[Reply]:
-        """Queue `frame` in order with other explicit requests; the future gets its reply.
-
-        The future's result is the reply (an ErrorReply is a value); its
-        exception is RequestTimeout, LinkDown or EchoMismatch.
-        """
-        return self._submit(frame, frame.encode(), timeout)
-
-    def request(self, frame: Request, timeout: float | None = None) -> Reply:
-        """Send `frame`, wait for its reply and return it (ErrorReply included).
-
-        Raises RequestTimeout, LinkDown, or EchoMismatch (an echo that differs).
-        """
-        return self._wait(self._submit(frame, frame.encode(), timeout), timeout)
-
-    def request_raw(self, data: bytes, timeout: float | None = None) -> Reply:
-        """Send bytes as they are (deliberately bad frames for `check`); the next reply answers.
-
-        Bytes that make exactly one valid request are treated as that request
-        (its echo is verified).
-        """
-        return self._wait(self._submit(parse_raw(bytes(data)), bytes(data), timeout), timeout)
-
-    def _submit(
-        self, frame: Request | None, data: bytes, timeout: float | None
-    ) -> concurrent.futures.Future[Reply]:
-        fut: concurrent.futures.Future[Reply] = concurrent.futures.Future()
-
-        def done(reply: Reply | None, error: BaseException | None) -> None:
-            if fut.done():
-                return
-            if error is not None:
-                fut.set_exception(error)
-            else:
-                fut.set_result(reply)  # type: ignore[arg-type]  # no error: the core gave a reply
-
-        with self._lock:
-            if self.faulted:
-                done(None, LinkDown(self._fault.text()))
-                return fut
-            if self._closed or not self._started:
-                state = "closed" if self._closed else "not started (call start() first)"
-                done(None, LinkDown(f"client for {self.port} is {state}"))
-                return fut
-            self._futures.add(fut)
-            fut.add_done_callback(self._futures.discard)
-            self._core.submit(Outgoing(Origin.EXPLICIT, frame, data, done, timeout))
-            self._changed()
-        self._link.wake()
-        return fut
-
-    def _wait(self, fut: concurrent.futures.Future[Reply], timeout: float | None) -> Reply:
-        limit = (timeout if timeout is not None else 1.0) + REQUEST_GRACE
-        try:
-            return fut.result(timeout=limit)
-        except concurrent.futures.TimeoutError:
-            raise RequestTimeout(f"no answer from {self.port}: the link is stalled") from None
-
     # -- observation --------------------------------------------------------------
     def snapshot(self) -> Snapshot:
         """The client's state now (immutable; `seq` grows on every change)."""
@@ -411,6 +333,7 @@ class BoardClient:
                 return False
             result = action(self._clock(), self._wall())
             self._changed()
+        self.settle()
         self._link.wake()
         return result
 
@@ -420,63 +343,6 @@ class BoardClient:
 
     def _changed(self) -> None:
         self._cond.notify_all()
-
-    # -- internal errors (see fault.py) -----------------------------------------------
-    def _now_wall(self) -> float:
-        try:
-            return self._wall()
-        except Exception:  # the injectable clock is one more thing that may be broken
-            return time.time()
-
-    def _internal_error(self, error: BaseException) -> None:
-        """An internal error outside the link thread (a core call from a view or close()):
-        the link thread contains it (failsafe straight to the port); if it is not
-        running, nothing can go on the wire and the report says so."""
-        if self.faulted:
-            return
-        self._fault.error = error
-        self._fault.changed()
-        if self._link.running:
-            self._link.fail(error)
-        else:
-            self._faulted(FaultReport(error, NOT_OPEN, write_crash_file("client", error), "client"))
-
-    def _faulted(self, report: FaultReport) -> None:
-        """The link contained an internal error (called on the link thread, or above)."""
-        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
-        try:
-            wall = self._now_wall()
-            good = self._fault.good
-            was_armed = good is not None and good.arm is ArmState.ARMED
-            with contextlib.suppress(Exception):
-                was_armed = was_armed or self._core.arm is ArmState.ARMED
-            self._fault.report = report
-            self._fault.changed()
-            self._emit(LinkChanged(wall, LinkState.FAULT, report.detail))
-            self._emit(Problem(wall, ErrorKind.INTERNAL, report.line))
-            if was_armed:
-                self._emit(
-                    ArmChanged(
-                        wall, ArmState.DISARMED, "internal error: nothing more is sent; restart"
-                    )
-                )
-            if got:
-                self._changed()
-        finally:
-            if got:
-                self._lock.release()
-        self._fail_futures()
-
-    def _fail_futures(self) -> None:
-        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
-        try:
-            futures, self._futures = list(self._futures), set()
-        finally:
-            if got:
-                self._lock.release()
-        for fut in futures:  # outside the lock: their callbacks are the callers'
-            with contextlib.suppress(concurrent.futures.InvalidStateError):
-                fut.set_exception(LinkDown(self._fault.text()))
 
     def _record(self, direction: Literal["tx", "rx"], data: bytes, wall: float) -> None:
         cap = self._capture
@@ -494,96 +360,3 @@ class BoardClient:
         """Once: a console problem (logged, counted), and the snapshot says so."""
         self._capture_failure = failure
         self._core.console_problem(wall, failure.message)
-
-
-class _Handler:
-    """The link thread's side: every call runs the core under the client's lock."""
-
-    def __init__(self, client: BoardClient) -> None:
-        self._client = client
-
-    def link_up(self) -> None:
-        c = self._client
-        with c._lock:
-            c._core.link_up(c._clock(), c._wall())
-            c._changed()
-
-    def link_down(self, detail: str) -> None:
-        c = self._client
-        if c._reconnect and not c._closed:
-            detail += "; retrying"
-        with c._lock:
-            c._core.link_down(detail, c._clock(), c._wall())
-            c._changed()
-
-    def service(self) -> bytes:
-        c = self._client
-        with c._lock:
-            seq = c._core.seq
-            out = c._core.service(c._clock(), c._wall())
-            if c._core.seq != seq:
-                c._changed()
-            return out
-
-    def sent(self, data: bytes) -> None:
-        c = self._client
-        with c._lock:
-            wall = c._wall()
-            c._record("tx", data, wall)
-            c._core.sent(data, c._clock(), wall)
-            c._changed()
-
-    def received(self, data: bytes) -> None:
-        c = self._client
-        with c._lock:
-            wall = c._wall()
-            c._record("rx", data, wall)
-            c._core.received(data, c._clock(), wall)
-            c._changed()
-
-
-# -- process-level safety nets ----------------------------------------------------
-
-_live_clients: set[BoardClient] = set()
-"""Started, not yet closed clients (held until close, so the link thread's client stays alive)."""
-
-
-@atexit.register
-def _close_live_clients() -> None:
-    """A script that forgets close() still sends failsafe before the process ends."""
-    for client in list(_live_clients):
-        client.close()
-
-
-def install_signal_handlers(
-    client: BoardClient,
-    signals: Iterable[signal.Signals] | None = None,
-) -> None:
-    """On SIGTERM / SIGHUP (an SSH drop): failsafe if armed, close, then exit.
-
-    Call from the main thread (Python runs signal handlers there). A handler
-    that was installed before is called after the client closed; otherwise the
-    process exits with status 128 + signal number (SystemExit, so `finally`
-    blocks and terminal restoration still run).
-    """
-    if signals is None:
-        signals = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
-    ref = weakref.ref(client)
-    for sig in signals:
-        previous = signal.getsignal(sig)
-
-        def handler(
-            signum: int,
-            frame: FrameType | None,
-            previous: object = previous,
-        ) -> None:
-            c = ref()
-            if c is not None:
-                with contextlib.suppress(FapError):
-                    c.close()
-            if callable(previous):
-                previous(signum, frame)
-            elif previous != signal.SIG_IGN:
-                raise SystemExit(128 + signum)
-
-        signal.signal(sig, handler)
