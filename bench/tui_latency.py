@@ -29,24 +29,24 @@ Ratios are target / measured, so >= 1 meets the target.
 from __future__ import annotations
 
 import argparse
-import fcntl
 import json
 import os
 import random
 import select
 import statistics
-import struct
 import subprocess
 import sys
 import tempfile
-import termios
 import threading
 import time
 import tty
-from collections.abc import Callable
 from pathlib import Path
 
 from report import emit, table
+
+# The console's terminal harness is the TUI tests' own (one pty harness, not two).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tui"))
+from pty_console import Terminal, wait  # noqa: E402
 
 from emulator import BoardConfig, BoardModel, Mode
 from fap_console.protocol import RequestDecoder, SetServo
@@ -122,55 +122,6 @@ class Board(threading.Thread):
         self.join(2)
         os.close(self.master)
         os.close(self._slave)
-
-
-class Terminal(threading.Thread):
-    """The console's terminal: keys in, every byte it draws counted with its time."""
-
-    def __init__(self) -> None:
-        super().__init__(name="terminal", daemon=True)
-        self.master, self.slave = os.openpty()
-        fcntl.ioctl(self.slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 80, 0, 0))
-        self.chunks: list[tuple[float, int]] = []
-        self.screen = bytearray()
-        self._lock = threading.Lock()
-
-    def run(self) -> None:
-        while True:
-            try:
-                data = os.read(self.master, 65536)
-            except OSError:  # EIO: the console closed the terminal
-                return
-            if not data:
-                return
-            with self._lock:
-                self.chunks.append((time.monotonic(), len(data)))
-                self.screen += data
-
-    def bytes_between(self, start: float, end: float) -> int:
-        with self._lock:
-            return sum(n for t, n in self.chunks if start <= t < end)
-
-    def seen(self, text: bytes, since: int = 0) -> bool:
-        with self._lock:
-            return text in self.screen[since:]
-
-    def mark(self) -> int:
-        with self._lock:
-            return len(self.screen)
-
-    def press(self, key: bytes) -> float:
-        wall = time.time()
-        os.write(self.master, key)
-        return wall
-
-
-def wait(condition: Callable[[], object], what: str, timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise SystemExit(f"tui_latency: timed out waiting for {what}")
-        time.sleep(0.005)
 
 
 def cpu_seconds(pid: int) -> float:

@@ -32,7 +32,7 @@ from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
-from .session import Opener, Record, Session
+from .session import Opener, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
 from .textual_compat import UnhandledExceptionHook
 from .widgets.errorlog import ErrorLog
@@ -45,7 +45,7 @@ from .widgets.status import VOLATILE_PERIOD, StatusLine
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
-    from ..client import BoardClient
+    from ..client import BoardClient, Record
 
 STOP_KEY = "space"
 REFRESH_HZ = 20.0

@@ -5,8 +5,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from os import PathLike
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 from ..config import ConsoleConfig
@@ -15,9 +14,7 @@ from .format import shorten
 if TYPE_CHECKING:
     from emulator import Board
 
-    from ..client import BoardClient
-
-Record = str | PathLike[str] | None | Literal[False]
+    from ..client import BoardClient, Record
 
 BUILTIN_LABEL = "built-in emulator"
 _names = itertools.count(1)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import wait_for_lines
 
 from emulator import forget_board, get_board
 
@@ -94,18 +95,6 @@ def _console(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen[
     )
 
 
-def _wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            pytest.fail(f"console exited early: {proc.communicate()}")
-        if path.exists() and path.read_text().count("\n") >= count:
-            return
-        time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
-    proc.kill()
-    pytest.fail(f"{path} never had {count} lines")
-
-
 @pytest.mark.parametrize(
     ("sig", "code", "message"),
     [
@@ -121,7 +110,7 @@ def test_a_long_sweep_stopped_by_a_signal_exits_cleanly(
         "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
     )
     try:
-        _wait_for_lines(capture, 10, proc, timeout=20)
+        wait_for_lines(capture, 10, proc, timeout=20)
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=20)
     finally:
@@ -187,7 +176,7 @@ def test_an_interrupted_sweep_prints_a_partial_summary(tmp_path: Path) -> None:
         "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
     )
     try:
-        _wait_for_lines(capture, 20, proc, timeout=20)
+        wait_for_lines(capture, 20, proc, timeout=20)
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=20)
     finally:

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from processes import wait_for_lines
 
 from emulator import forget_board, get_board
 from fap_console.capture import read_capture
@@ -43,18 +44,6 @@ def _frames(capture: Path, direction: str) -> list[bytes]:
     return [r.data for r in read_capture(capture) if r.dir == direction]
 
 
-def _wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            pytest.fail(f"console exited early: {proc.communicate()}")
-        if path.exists() and path.read_text().count("\n") >= count:
-            return
-        time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
-    proc.kill()
-    pytest.fail(f"{path} never had {count} lines")
-
-
 @pytest.mark.parametrize(
     ("sig", "code"),
     [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGHUP, 129)],
@@ -73,7 +62,7 @@ def test_a_sweep_stopped_by_a_signal_sends_the_failsafe_value_last(
         text=True,
     )
     try:
-        _wait_for_lines(capture, 20, proc, timeout=20)
+        wait_for_lines(capture, 20, proc, timeout=20)
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=20)
     finally:

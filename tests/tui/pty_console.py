@@ -28,13 +28,14 @@ DEADLINE = 20.0
 
 
 class Terminal(threading.Thread):
-    """The console's terminal: keys in, everything it draws kept."""
+    """The console's terminal: keys in, everything it draws kept (with when it came)."""
 
     def __init__(self, rows: int = 24, cols: int = 80) -> None:
         super().__init__(name="terminal", daemon=True)
         self.master, self.slave = os.openpty()
         self.resize(rows, cols)
         self._screen = bytearray()
+        self._chunks: list[tuple[float, int]] = []
         self._lock = threading.Lock()
         self._halt = threading.Event()
         self._reading = threading.Event()
@@ -56,7 +57,23 @@ class Terminal(threading.Thread):
             if not data:
                 return
             with self._lock:
+                self._chunks.append((time.monotonic(), len(data)))
                 self._screen += data
+
+    def bytes_between(self, start: float, end: float) -> int:
+        """Bytes drawn between two `time.monotonic()` readings."""
+        with self._lock:
+            return sum(n for t, n in self._chunks if start <= t < end)
+
+    def seen(self, text: bytes, since: int = 0) -> bool:
+        with self._lock:
+            return text in self._screen[since:]
+
+    def press(self, key: bytes) -> float:
+        """Type `key`; returns the wall time it was typed."""
+        wall = time.time()
+        os.write(self.master, key)
+        return wall
 
     def output(self, since: int = 0) -> bytes:
         with self._lock:
