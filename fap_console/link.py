@@ -103,21 +103,21 @@ PortOpener = Callable[[str, int], serial.Serial]
 """Opens a port URL at a baud: `open_port`, or a test's own."""
 
 
-def opener_for(share: bool | None) -> PortOpener:
-    """`open_port` with --share given explicitly (None: the process-wide setting)."""
+def opener_for(share: bool) -> PortOpener:
+    """`open_port` with --share given explicitly."""
     return functools.partial(open_port, share=share)
 
 
 def open_port(
-    url: str, baud: int = 9600, timeout: float = READ_TIMEOUT, *, share: bool | None = None
+    url: str, baud: int = 9600, timeout: float = READ_TIMEOUT, *, share: bool = False
 ) -> serial.Serial:
     """Open a device path or pyserial URL at `baud` 8N1; raise PortError with one line.
 
     A local device another program has open is refused, naming it; otherwise
     it is opened with `exclusive=True` (flock) and TIOCEXCL, so nothing else
-    can open it while we hold it. `share` (default: `ports.sharing()`, the
-    --share option) skips all three. `rfc2217://` URLs get what ser2net needs
-    (see `ports.rfc2217_url`). `baud` 0 means "unpaced" to the console's
+    can open it while we hold it. `share` (--share, passed down from the
+    command line through BoardClient) skips all three. `rfc2217://` URLs get
+    what ser2net needs (see `ports.rfc2217_url`). `baud` 0 means "unpaced" to the console's
     timing; the port itself is then opened at 9600.
     """
     if not isinstance(url, str) or not url.strip():
@@ -129,7 +129,6 @@ def open_port(
         "stopbits": serial.STOPBITS_ONE,
         "timeout": timeout,
     }
-    share = ports.sharing() if share is None else share
     target = url
     local = not is_url(url)
     if not local:

@@ -53,13 +53,13 @@ class BoardClient(Requests, Faults):
         record: Record = None,
         reconnect: bool = True,
         polling: bool | None = None,
-        share: bool | None = None,
+        share: bool = False,
         opener: PortOpener | None = None,
     ) -> None:
         """`polling` None: read-back polling on when `config.poll_hz` > 0; False: start
         with it off (nothing but what the caller asks goes out); `set_polling` later.
-        `share` True (--share): open a local device without the busy check or exclusive
-        access (None: as `ports.share_ports` set it). `opener` replaces the port
+        `share` (--share): open a local device without the busy check or exclusive
+        access. `opener` replaces the port
         opener (`link.open_port` with `share`)."""
         self.port = port
         self.config = config

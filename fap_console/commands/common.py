@@ -200,7 +200,9 @@ def open_client(
     # turns it off from the first byte) would share the wire with the requests
     # and skew a sweep's timing.
     quiet = replace(config, poll_hz=0.0)
-    client = BoardClient(port, quiet, record=record_arg(args), reconnect=False)
+    client = BoardClient(
+        port, quiet, record=record_arg(args), reconnect=False, share=bool(args.share)
+    )
     restore = _install_signal_handlers()
     try:
         client.start()

@@ -19,8 +19,6 @@ from .access import (
     hold_exclusively,
     holders,
     permission_message,
-    share_ports,
-    sharing,
 )
 from .listing import (
     BY_ID_DIR,
@@ -65,8 +63,6 @@ __all__ = [
     "ports_hint",
     "rfc2217_url",
     "scheme",
-    "share_ports",
-    "sharing",
     "unknown_scheme",
     "vid_pid_of",
 ]

@@ -238,19 +238,6 @@ def _exclusive_class() -> type[serial.Serial] | None:
     return ExclusiveSerial
 
 
-_share = False
-
-
-def share_ports(on: bool) -> None:
-    """--share: open local devices without the busy check and without exclusive access."""
-    global _share
-    _share = on
-
-
-def sharing() -> bool:
-    return _share
-
-
 def hold_exclusively(port: serial.Serial) -> None:
     """TIOCEXCL on an open local port: nobody but root can open it until we close it.
 

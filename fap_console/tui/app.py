@@ -12,7 +12,6 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from textual import events
@@ -23,14 +22,13 @@ from textual.screen import Screen
 
 from ..config import ConsoleConfig
 from ..deadman import Deadman, Fire, Warn
-from ..ports import register_emulator
 from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
 from .palette import console_commands
+from .port_switch import PortSwitching
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
-from .screens.ports import BUILTIN, PortPicker
 from .screens.value_entry import ValueEntry
 from .session import Opener, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
@@ -45,7 +43,7 @@ from .widgets.status import VOLATILE_PERIOD, StatusLine
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
-    from ..client import BoardClient, Record
+    from ..client import BoardClient
 
 STOP_KEY = "space"
 REFRESH_HZ = 20.0
@@ -62,7 +60,7 @@ OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.M
 __all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
 
 
-class ConsoleApp(UnhandledExceptionHook):
+class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     """The console. Build it with `create_app`; it starts its client on mount, closes it on exit."""
 
     CSS_PATH = "app.tcss"
@@ -216,37 +214,6 @@ class ConsoleApp(UnhandledExceptionHook):
             self._errorlog.add_events(events)
             self._trafficpane.add_events(events)
 
-    @property
-    def capture_paths(self) -> list[Path]:
-        """Every capture file this console wrote in full (one per port used), oldest first:
-        never one that failed or holds nothing (see `capture_failures`)."""
-        written = (
-            s.client.capture_path
-            for s in self._sessions
-            if s.client.capture_failure is None and s.client.capture_records
-        )
-        return [p for p in dict.fromkeys(written) if p is not None and p.exists()]
-
-    @property
-    def capture_failures(self) -> list[str]:
-        """Why each capture that could not be made or stopped did (one line each)."""
-        failures = (s.client.capture_failure for s in self._sessions)
-        return list(dict.fromkeys(f.message for f in failures if f is not None))
-
-    @property
-    def capture_path(self) -> Path | None:
-        """The capture file of the last port used, if one was written (for the CLI to
-        print after the console exits: the status line has no room for all of it)."""
-        paths = self.capture_paths
-        return paths[-1] if paths else None
-
-    def _note_capture(self) -> None:
-        """Name the capture (or say why there is none) before the link's first event."""
-        self.client.open_capture()
-        path = self.client.capture_path
-        if path is not None and self.client.capture_failure is None:
-            self.note(f"capture: {path}")
-
     def note(self, message: str) -> None:
         """A line in the log from the console itself, after every client event before it
         (the log stays in the order things happened)."""
@@ -335,14 +302,6 @@ class ConsoleApp(UnhandledExceptionHook):
         if not isinstance(self.screen, HelpScreen):
             self.push_screen(HelpScreen())
 
-    def action_pick_port(self) -> None:
-        if self.client.snapshot().link is LinkState.FAULT:
-            # A new port would be a fresh client on the same broken code: restart instead.
-            self.note("cannot switch ports after an internal error (FAULT): restart the console")
-            return
-        if not isinstance(self.screen, PortPicker):
-            self.push_screen(PortPicker(), self._picked)
-
     async def action_quit(self) -> None:
         """Quit; the client sends failsafe values first if armed."""
         self.close_session()
@@ -404,93 +363,13 @@ class ConsoleApp(UnhandledExceptionHook):
             ValueEntry(slider.number, slider.servo_name, slider.servo_range, slider.value), entered
         )
 
-    def _picked(self, port: str | None) -> None:
-        if port is None:
-            return
-        from ..errors import FapError
-
-        try:
-            session = self._opener(None if port == BUILTIN else port)
-        except (FapError, ValueError, OSError) as error:
-            self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
-            return
-        self._drain_events()  # what the old port said so far, before the switch
-        old, self.session = self.session, session
-        self._sessions.append(session)
-        self._cursor, self._seq, self._shown_readbacks = 0, None, None
-        self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
-        self._errorlog.aliases = session.aliases
-        self._trafficpane.reset()
-        self.note(f"switched to {session.label}")
-        self._note_capture()
-        self.client.start()
-        self.refresh_from_client()  # the badges are the new port's at once, not the old's
-
-        def close_old() -> None:
-            # Closing may wait for a failsafe echo: never on the UI thread.
-            outcome = old.close()
-            if outcome:
-                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
-                    self.call_from_thread(self.note, outcome)
-
-        self.run_worker(close_old, thread=True, exit_on_error=False)
-
     # -- command palette -------------------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         # Ours only: see palette.py for why none of textual's.
         yield from console_commands(self, self._servopane)
 
 
-def create_app(
-    port: str | None = None,
-    config: ConsoleConfig | None = None,
-    *,
-    clock: Callable[[], float] | None = None,
-    wall_clock: Callable[[], float] | None = None,
-    record: Record = None,
-    client: BoardClient | None = None,
-    emulator: str = "",
-    refresh_hz: float = REFRESH_HZ,
-    spark_hz: float = SPARK_HZ,
-    animations: bool = True,
-    blink_cursors: bool = True,
-    status_period: float = VOLATILE_PERIOD,
-    readback_hz: float = READBACK_HZ,
-    **client_options: Any,
-) -> ConsoleApp:
-    """The console on `port` (None: the config's port, else the built-in emulator).
+# The factory is its own module; importing it from here keeps `tui.app.create_app`.
+from .factory import create_app  # noqa: E402
 
-    Args:
-        port: Device path or pyserial URL; None for `config.port` or the built-in emulator.
-        config: Servo names, ranges, failsafe values, rates; defaults if None.
-        clock: Monotonic clock for the client (timeouts, round trips), default time.monotonic.
-        wall_clock: Unix-time clock stamping events and log lines, default time.time.
-        record: Capture file path, None for the default location, False for none.
-        client: A BoardClient you built; the app starts it and closes it on exit.
-        emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
-        refresh_hz: Screen refreshes per second from the client's state (at most 30).
-        spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
-        animations: Textual's animations (False: none).
-        blink_cursors: Text fields in dialogs blink their cursor.
-        status_period: Seconds between repaints of the status line's jittery figures.
-        readback_hz: Read-back repaints per second (0: every change at the next refresh).
-        `fap_console.testing.STEADY` turns all four off for snapshot and pilot tests.
-        client_options: Passed on to BoardClient (e.g. reconnect=False).
-    """
-    register_emulator()  # the built-in emulator is a pyserial URL: fapemu://
-    config = config or ConsoleConfig()
-    if port is None:
-        port = config.port
-    opener = Opener(config, clock, wall_clock, record, emulator, client_options)
-    session = opener.adopt(client) if client is not None else opener(port)
-    return ConsoleApp(
-        session,
-        opener,
-        wall_clock=wall_clock or time.time,
-        refresh_hz=refresh_hz,
-        spark_hz=spark_hz,
-        animations=animations,
-        blink_cursors=blink_cursors,
-        status_period=status_period,
-        readback_hz=readback_hz,
-    )
+__all__ = ["ConsoleApp", "create_app"]

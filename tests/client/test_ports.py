@@ -225,3 +225,28 @@ def test_by_id_names_and_the_latency_timer_come_from_the_filesystem(tmp_path, pt
     (sysfs / "ttyUSB3" / "latency_timer").write_text("16\n")
     assert ports.latency_timer("/dev/ttyUSB3", str(sysfs)) == 16
     assert ports.latency_timer("/dev/ttyACM0", str(sysfs)) is None
+
+
+@pytest.mark.pty
+def test_share_reaches_the_port_through_the_client(pty_pair) -> None:
+    """--share is an explicit BoardClient option (no process-wide flag): a client without it
+    says the port is busy, one with it opens the port another program holds."""
+    from fap_console.client import BoardClient
+    from fap_console.state import LinkState
+
+    _, path = pty_pair
+    holder = _holder(path)
+    clients = [BoardClient(path, record=False, reconnect=False, share=s) for s in (False, True)]
+    try:
+        for c in clients:
+            c.start()
+        refused, shared = clients
+        snap = refused.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+        assert "is busy" in snap.link_detail
+        shared.wait_for(lambda s: s.link is not LinkState.CONNECTING, 5)
+        assert shared.snapshot().link in (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+    finally:
+        for c in clients:
+            c.close()
+        holder.kill()
+        holder.wait()

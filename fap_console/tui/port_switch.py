@@ -1,0 +1,116 @@
+"""The sessions a console had: switching ports (o), and the capture file each one wrote."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..state import LinkState
+from .screens.ports import BUILTIN, PortPicker
+from .session import Opener, Session
+
+if TYPE_CHECKING:
+    from ..client import BoardClient
+    from .widgets.errorlog import ErrorLog
+    from .widgets.mode import ModeBar
+    from .widgets.traffic import TrafficPane
+
+
+if TYPE_CHECKING:
+    from textual.app import App
+
+    _Base = App[None]
+else:
+    _Base = object
+
+
+class PortSwitching(_Base):
+    """A part of ConsoleApp: its sessions, one per port used."""
+
+    if TYPE_CHECKING:
+        session: Session
+        _sessions: list[Session]
+        _opener: Opener
+        _cursor: int
+        _seq: int | None
+        _shown_readbacks: tuple[int | None, ...] | None
+        _modebar: ModeBar
+        _errorlog: ErrorLog
+        _trafficpane: TrafficPane
+
+        @property
+        def client(self) -> BoardClient: ...
+        def note(self, message: str) -> None: ...
+        def _drain_events(self) -> None: ...
+        def refresh_from_client(self) -> None: ...
+
+    @property
+    def capture_paths(self) -> list[Path]:
+        """Every capture file this console wrote in full (one per port used), oldest first:
+        never one that failed or holds nothing (see `capture_failures`)."""
+        written = (
+            s.client.capture_path
+            for s in self._sessions
+            if s.client.capture_failure is None and s.client.capture_records
+        )
+        return [p for p in dict.fromkeys(written) if p is not None and p.exists()]
+
+    @property
+    def capture_failures(self) -> list[str]:
+        """Why each capture that could not be made or stopped did (one line each)."""
+        failures = (s.client.capture_failure for s in self._sessions)
+        return list(dict.fromkeys(f.message for f in failures if f is not None))
+
+    @property
+    def capture_path(self) -> Path | None:
+        """The capture file of the last port used, if one was written (for the CLI to
+        print after the console exits: the status line has no room for all of it)."""
+        paths = self.capture_paths
+        return paths[-1] if paths else None
+
+    def _note_capture(self) -> None:
+        """Name the capture (or say why there is none) before the link's first event."""
+        self.client.open_capture()
+        path = self.client.capture_path
+        if path is not None and self.client.capture_failure is None:
+            self.note(f"capture: {path}")
+
+    def action_pick_port(self) -> None:
+        if self.client.snapshot().link is LinkState.FAULT:
+            # A new port would be a fresh client on the same broken code: restart instead.
+            self.note("cannot switch ports after an internal error (FAULT): restart the console")
+            return
+        if not isinstance(self.screen, PortPicker):
+            self.push_screen(PortPicker(), self._picked)
+
+    def _picked(self, port: str | None) -> None:
+        if port is None:
+            return
+        from ..errors import FapError
+
+        try:
+            session = self._opener(None if port == BUILTIN else port)
+        except (FapError, ValueError, OSError) as error:
+            self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
+            return
+        self._drain_events()  # what the old port said so far, before the switch
+        old, self.session = self.session, session
+        self._sessions.append(session)
+        self._cursor, self._seq, self._shown_readbacks = 0, None, None
+        self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
+        self._errorlog.aliases = session.aliases
+        self._trafficpane.reset()
+        self.note(f"switched to {session.label}")
+        self._note_capture()
+        self.client.start()
+        self.refresh_from_client()  # the badges are the new port's at once, not the old's
+
+        def close_old() -> None:
+            # Closing may wait for a failsafe echo: never on the UI thread.
+            outcome = old.close()
+            if outcome:
+                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
+                    self.call_from_thread(self.note, outcome)
+
+        self.run_worker(close_old, thread=True, exit_on_error=False)
