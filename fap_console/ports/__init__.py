@@ -19,8 +19,6 @@ from .access import (
     hold_exclusively,
     holders,
     permission_message,
-    share_ports,
-    sharing,
 )
 from .listing import (
     BY_ID_DIR,
@@ -37,6 +35,7 @@ from .urls import (
     IGNORE_SET_CONTROL,
     SCHEMES_HELP,
     is_url,
+    register_emulator,
     rfc2217_url,
     scheme,
     unknown_scheme,
@@ -57,14 +56,13 @@ __all__ = [
     "hold_exclusively",
     "holders",
     "is_url",
+    "register_emulator",
     "latency_timer",
     "list_ports",
     "permission_message",
     "ports_hint",
     "rfc2217_url",
     "scheme",
-    "share_ports",
-    "sharing",
     "unknown_scheme",
     "vid_pid_of",
 ]
