@@ -339,7 +339,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--steps", metavar="A,B", help="only these steps (link,switch,sticks,servos,failsafe)"
     )
-    p.add_argument("--report", metavar="DIR", help="reports in DIR (default: state's preflight/)")
+    where = "where reports go (default: preflight/ in the state directory)"
+    p.add_argument("--report", metavar="DIR", help=where)
     p.add_argument(
         "--junit", metavar="FILE", help="also write a JUnit XML report to FILE (and report.xml)"
     )
