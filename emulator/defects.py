@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 from fap_console.protocol import SERVO_COUNT
 
+from .sticks import check_rc
+
 SHORT_TRAVEL = (60, 190)
 """Where a short stick's travel ends: about half of 0-255."""
 JITTER = 6
@@ -44,7 +46,7 @@ class Defects:
         if self.swap is not None:
             a, b = self.swap[0] - 1, self.swap[1] - 1
             values[a], values[b] = values[b], values[a]
-        return tuple(values)  # type: ignore[return-value]
+        return check_rc(values)
 
     def echo(self, servo: int, value: int) -> int:
         """The value the echo of `servo` at `value` carries."""

@@ -78,14 +78,14 @@ class Sticks:
         held = self._hold(now)
         held[_index(channel)] = check_rc([value] * SERVO_COUNT)[0]
         self._sweeps.pop(_index(channel), None)
-        self.fixed = tuple(held)  # type: ignore[assignment]
+        self.fixed = check_rc(held)
         self._hold_sweeping(now)
 
     def sweep(self, channel: int, now: float) -> None:
         """Stick `channel` (1-4) through its full travel and back to where it was, from `now`."""
         held = self._hold(now)
         i = _index(channel)
-        self.fixed = tuple(held)  # type: ignore[assignment]
+        self.fixed = check_rc(held)
         self._hold_sweeping(now)
         self._sweeps[i] = (now, held[i])
 
@@ -95,7 +95,7 @@ class Sticks:
             assert self.fixed is not None
             values = list(self.fixed)
             values[i] = rest
-            self.fixed = tuple(values)  # type: ignore[assignment]
+            self.fixed = check_rc(values)
             self._sweeps[i] = (start, rest)
 
     def at(self, t: float) -> tuple[int, int, int, int]:
@@ -107,7 +107,7 @@ class Sticks:
         values = list(self.fixed)
         for i, (start, rest) in self._sweeps.items():
             values[i] = sweep_value(rest, t - start)
-        return tuple(values)  # type: ignore[return-value]
+        return check_rc(values)
 
 
 def _index(channel: int) -> int:

@@ -13,7 +13,7 @@ import contextlib
 import queue
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 from rich.table import Table
 from rich.text import Text
@@ -125,7 +125,7 @@ class PreflightScreen(Screen[None]):
 
     @property
     def console(self) -> ConsoleApp:
-        return self.app  # type: ignore[return-value]
+        return cast("ConsoleApp", self.app)  # the only app this screen is pushed on
 
     def compose(self) -> ComposeResult:
         with Vertical(id="preflight-box") as box:
