@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from processes import stop_all
 
 from fap_console.cli import main
 
@@ -85,12 +86,4 @@ def pty_board_with(tmp_path: Path) -> Iterator[Callable[..., str]]:
     try:
         yield start
     finally:
-        for proc in procs:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-            proc.stderr.close()  # type: ignore[union-attr]
-            proc.stdin.close()  # type: ignore[union-attr]
+        stop_all(procs)

@@ -2,11 +2,55 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
+
+CONSOLE = [sys.executable, "-m", "fap_console.cli"]
+"""The console's real entry point, as `python -m` runs it."""
+
+
+def console(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
+    """`fap-console ARGV` in a subprocess, stdout and stderr piped as text."""
+    return subprocess.Popen(
+        [*CONSOLE, *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, **(env or {})},
+    )
+
+
+def run_console(*argv: str) -> subprocess.CompletedProcess[str]:
+    """`fap-console ARGV` run to its end: exit code, stdout and stderr as text."""
+    return subprocess.run([*CONSOLE, *argv], capture_output=True, text=True, timeout=60)
+
+
+def reap(proc: subprocess.Popen[Any]) -> None:
+    """Kill `proc` if a failed step left it running, and collect it."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.communicate()
+
+
+def stop_all(procs: list[subprocess.Popen[bytes]]) -> None:
+    """Terminate each helper process (kill one that ignores it for 10 s); close its pipes."""
+    for proc in procs:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        for stream in (proc.stdin, proc.stdout, proc.stderr):
+            if stream is not None:
+                stream.close()
 
 
 def wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
@@ -20,3 +64,31 @@ def wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout:
         time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
     proc.kill()
     pytest.fail(f"{path} never had {count} lines")
+
+
+def signal_after_lines(
+    proc: subprocess.Popen[str], capture: Path, count: int, sig: signal.Signals
+) -> tuple[str, str]:
+    """Once `proc` recorded `count` lines to `capture`, `sig` to it; its stdout and stderr."""
+    try:
+        wait_for_lines(capture, count, proc, timeout=20)
+        proc.send_signal(sig)
+        return proc.communicate(timeout=20)
+    finally:
+        reap(proc)
+
+
+def answer_on_a_terminal(argv: list[str], answer: bytes) -> tuple[int, bytes, bytes]:
+    """`fap-console ARGV` with stdin on a pseudo-terminal, `answer` typed; code, stdout, stderr."""
+    master, slave = os.openpty()
+    proc = subprocess.Popen(
+        [*CONSOLE, *argv], stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    os.close(slave)
+    try:
+        os.write(master, answer)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        reap(proc)
+        os.close(master)
+    return proc.returncode, out, err

@@ -6,14 +6,12 @@ import json
 import os
 import re
 import signal
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
-from processes import wait_for_lines
+from processes import console, run_console, signal_after_lines
 
 from emulator import forget_board, get_board
 
@@ -85,16 +83,6 @@ def test_debug_adds_the_traceback(cli) -> None:
     assert run.err.splitlines()[-1].startswith("fap-console: no such port")
 
 
-def _console(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, **(env or {})},
-    )
-
-
 @pytest.mark.parametrize(
     ("sig", "code", "message"),
     [
@@ -106,29 +94,17 @@ def test_a_long_sweep_stopped_by_a_signal_exits_cleanly(
     tmp_path: Path, sig: signal.Signals, code: int, message: str
 ) -> None:
     capture = tmp_path / "c.jsonl"
-    proc = _console(
+    proc = console(
         "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
     )
-    try:
-        wait_for_lines(capture, 10, proc, timeout=20)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    out, err = signal_after_lines(proc, capture, 10, sig)
     assert proc.returncode == code
     assert err.splitlines()[1:] == message.splitlines()  # line 0 is the capture path
     assert "Traceback" not in err
 
 
 def test_the_real_entry_point_runs_a_command() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "fap_console.cli", "read", "--port", FAST, "--no-record", "--json"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = run_console("read", "--port", FAST, "--no-record", "--json")
     assert (proc.returncode, proc.stderr) == (0, "")
     assert json.loads(proc.stdout)["values"] == [0, 0, 0, 0]
 
@@ -172,17 +148,10 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
 
 def test_an_interrupted_sweep_prints_a_partial_summary(tmp_path: Path) -> None:
     capture = tmp_path / "c.jsonl"
-    proc = _console(
+    proc = console(
         "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
     )
-    try:
-        wait_for_lines(capture, 20, proc, timeout=20)
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    out, err = signal_after_lines(proc, capture, 20, signal.SIGINT)
     assert proc.returncode == 130
     found = re.search(r"^verified (\d+)/(\d+) frames in [\d.]+ s: ", out, re.MULTILINE)
     assert found, out

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from processes import reap
 
 
 def _read_until(fd: int, needle: bytes, proc: subprocess.Popen[bytes], timeout: float) -> bytes:
@@ -49,9 +50,7 @@ def test_the_console_starts_on_the_given_port_and_quits_on_q(tmp_path: Path) -> 
         _read_until(master, b"\0never", proc, timeout=15)
         assert proc.wait(15) == 0
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(proc)
         os.close(master)
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from processes import run_console
 
 from fap_console.cli import main
 from fap_console.commands.args import servo_number, servo_value
@@ -120,12 +121,7 @@ def test_common_options_work_before_or_after_the_subcommand(
 
 
 def test_the_real_entry_point_reports_usage_in_one_line() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "fap_console.cli", "send", "--port", URL, "9", "1"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = run_console("send", "--port", URL, "9", "1")
     assert proc.returncode == 2
     assert proc.stdout == ""
     assert proc.stderr == (

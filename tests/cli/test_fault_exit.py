@@ -6,13 +6,11 @@ import concurrent.futures
 import itertools
 import re
 import threading
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-import emulator
 from emulator import get_board
 from fap_console.capture import CaptureWriter
 from fap_console.client import ClientCore
@@ -24,16 +22,6 @@ LINE = re.compile(
     r"fap-console: internal error in the link thread: failsafe sent \(not confirmed\); "
     r"details in (\S+)"
 )
-_names = itertools.count()
-
-
-@pytest.fixture
-def board_name() -> Iterator[str]:
-    name = f"fault{next(_names)}"
-    yield name
-    emulator.forget_board(name)
-
-
 POINTS: dict[str, tuple[Any, str]] = {
     "the reply decoder": (ReplyDecoder, "feed"),
     "the core's service": (ClientCore, "service"),

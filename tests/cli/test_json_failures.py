@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from processes import console, signal_after_lines
 
 FAILURES = [
     ["send", "--port", "fapemu://?baud=0&drop=all", "1", "2"],
@@ -86,24 +84,11 @@ def test_a_sweep_that_stops_early_prints_its_summary(cli) -> None:
 
 def test_an_interrupted_sweep_prints_its_partial_summary(tmp_path: Path) -> None:
     capture = tmp_path / "c.jsonl"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", "sweep", "--json", "--port", "fapemu://",
-         "--record", str(capture), "--servo", "1", "--repeat", "50"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    proc = console(
+        "sweep", "--json", "--port", "fapemu://", "--record", str(capture), "--servo", "1",
+        "--repeat", "50",
     )  # fmt: skip
-    try:
-        deadline = time.monotonic() + 20
-        while not (capture.exists() and capture.read_text().count("\n") >= 20):
-            assert proc.poll() is None and time.monotonic() < deadline
-            time.sleep(0.02)  # another process's file: nothing to wait on but time
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    out, err = signal_after_lines(proc, capture, 20, signal.SIGINT)
     assert proc.returncode == 130
     final = json.loads(out.splitlines()[-1])
     assert (final["ok"], final["error"]) == (False, "interrupted")

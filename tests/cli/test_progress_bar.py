@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from processes import reap
 
 
 @pytest.mark.pty
@@ -38,9 +39,7 @@ def test_sweep_draws_a_progress_bar_on_a_terminal(tmp_path: Path) -> None:
             seen += chunk
         assert proc.wait(30) == 0
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        reap(proc)
         os.close(master)
     assert b"/193" in seen  # the bar's "done/total" column
     assert "━".encode() in seen

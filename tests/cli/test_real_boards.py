@@ -12,6 +12,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+from processes import stop_all
 
 pytestmark = [
     pytest.mark.pty,
@@ -72,14 +73,7 @@ def ser2net(tmp_path: Path) -> Iterator[Callable[[str], str]]:
     try:
         yield start
     finally:
-        for proc in procs:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-            proc.stderr.close()  # type: ignore[union-attr]
+        stop_all(procs)
 
 
 def test_ser2net_rfc2217_works_by_its_plain_url(cli, pty_board, ser2net) -> None:

@@ -3,35 +3,23 @@
 from __future__ import annotations
 
 import itertools
-import os
 import signal
-import subprocess
-import sys
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from processes import wait_for_lines
+from processes import answer_on_a_terminal, console, signal_after_lines
 
-from emulator import forget_board, get_board
+from emulator import get_board
 from fap_console.capture import read_capture
 from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
 
 ELEVATOR_FAILSAFE = 77
 CONFIG = f"[servo.2]\nfailsafe = {ELEVATOR_FAILSAFE}\n"
-
-
-@pytest.fixture
-def board_name(request: pytest.FixtureRequest) -> Iterator[str]:
-    name = f"cli-safety-{os.getpid()}-{request.node.name}".replace("[", "-").replace("]", "")
-    name = "".join(c if c.isalnum() or c in "._-" else "-" for c in name)
-    yield name
-    forget_board(name)
 
 
 def _config(tmp_path: Path) -> Path:
@@ -55,20 +43,8 @@ def test_a_sweep_stopped_by_a_signal_sends_the_failsafe_value_last(
     capture = tmp_path / "c.jsonl"
     argv = ["sweep", "--port", "fapemu://", "--config", str(_config(tmp_path))]
     argv += ["--record", str(capture), "--servo", "2", "--repeat", "50"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        wait_for_lines(capture, 20, proc, timeout=20)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    proc = console(*argv)
+    out, err = signal_after_lines(proc, capture, 20, sig)
     assert proc.returncode == code, err
     assert "Traceback" not in err
     failsafe = bytes([0x01, ELEVATOR_FAILSAFE, 0xAA])
@@ -162,24 +138,9 @@ def test_a_servo_whose_failsafe_is_not_0_needs_no_yes(cli, tmp_path: Path) -> No
 @pytest.mark.pty
 @pytest.mark.parametrize(("answer", "code"), [(b"y\n", 0), (b"n\n", 1), (b"\n", 1)])
 def test_on_a_terminal_the_throttle_sweep_asks_first(answer: bytes, code: int) -> None:
-    master, slave = os.openpty()
     argv = ["sweep", "--port", "fapemu://?baud=0", "--servo", "3", "--step", "64", "--no-record"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdin=slave,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    os.close(slave)
-    try:
-        os.write(master, answer)
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-        os.close(master)
-    assert proc.returncode == code, err
+    returncode, out, err = answer_on_a_terminal(argv, answer)
+    assert returncode == code, err
     assert b"Sweep it? [y/N]" in err
     if code == 0:
         assert b"verified 9/9 frames" in out

@@ -2,27 +2,12 @@
 
 from __future__ import annotations
 
-import itertools
-import os
-import subprocess
-import sys
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from processes import answer_on_a_terminal
 
-import emulator
 from emulator import get_board
-
-_names = itertools.count()
-
-
-@pytest.fixture
-def board_name() -> Iterator[str]:
-    name = f"gate{next(_names)}"
-    yield name
-    emulator.forget_board(name)
-
 
 GATED = [
     (
@@ -80,24 +65,9 @@ def test_the_gate_follows_the_config_failsafes(cli, tmp_path: Path, board_name: 
 
 @pytest.mark.pty
 def test_on_a_terminal_send_asks_and_a_no_sends_nothing() -> None:
-    master, slave = os.openpty()
     argv = ["send", "--port", "fapemu://?baud=0", "--no-record", "3", "200"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdin=slave,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    os.close(slave)
-    try:
-        os.write(master, b"n\n")
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-        os.close(master)
-    assert proc.returncode == 1, err
+    returncode, out, err = answer_on_a_terminal(argv, b"n\n")
+    assert returncode == 1, err
     assert b"Send it? [y/N]" in err and out == b""
     assert err.endswith(
         b"fap-console: send of servo 3 (throttle) to 200 not confirmed: nothing was sent\n"

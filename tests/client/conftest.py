@@ -2,25 +2,14 @@
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 from benches import QUIET, Bench, FapemuBench, PtyEmulator
 
-import emulator
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
-
-_names = itertools.count()
-
-
-@pytest.fixture
-def board_name() -> Iterator[str]:
-    name = f"client{next(_names)}"
-    yield name
-    emulator.forget_board(name)
 
 
 @pytest.fixture

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import sys
 from collections.abc import Callable, Iterator
 
@@ -12,16 +11,6 @@ from emulator_procs import EmulatorProcess, emulator_command
 import emulator
 
 emulator.register()
-
-_names = itertools.count()
-
-
-@pytest.fixture
-def board_name() -> Iterator[str]:
-    """A board name no other test uses; the board is forgotten afterwards."""
-    name = f"test{next(_names)}"
-    yield name
-    emulator.forget_board(name)
 
 
 @pytest.fixture
