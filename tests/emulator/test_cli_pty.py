@@ -12,15 +12,13 @@ from pathlib import Path
 
 import pytest
 import serial
+from board_answers import FD, FF, check_manual_answers, exchange
 from emulator_procs import EmulatorProcess
 
 from fap_console.protocol import FastRead, FastWrite, ReadIn, SetServo
 
 pytestmark = pytest.mark.pty
 
-FD = bytes([0xFF, 0xFD, 0xAA])
-FE = bytes([0xFF, 0xFE, 0xAA])
-FF = bytes([0xFF, 0xFF, 0xAA])
 
 Start = Callable[..., EmulatorProcess]
 
@@ -30,11 +28,6 @@ def serve_pty(start: Start, path: Path, *options: str, module: bool = False) -> 
     device = emu.line()
     assert device.startswith("/dev/") and os.path.realpath(path) == device
     return emu
-
-
-def exchange(port: serial.SerialBase, request: bytes, size: int) -> bytes:
-    port.write(request)
-    return port.read(size)
 
 
 def test_raw_pyserial_script_gets_the_specs_answers(start_emulator: Start, tmp_path: Path) -> None:
@@ -79,12 +72,7 @@ def test_every_command_in_both_modes_with_mode_switched_from_stdin(
         assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 7, 8, 9, 0xAA])
 
         assert emu.control("mode manual") == "mode manual"
-        for servo in range(1, 5):
-            assert exchange(p, SetServo(servo, 0x3A).encode(), 3) == FE
-        assert exchange(p, FastWrite((1, 2, 3)).encode(), 3) == FE
-        for index, stick in enumerate((11, 22, 33, 44)):
-            assert exchange(p, ReadIn(index).encode(), 3) == bytes([0x04, stick, 0xAA])
-        assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 11, 22, 33, 0xAA])
+        check_manual_answers(p)
         assert exchange(p, bytes([0x04, 0x05, 0xAA]), 3) == FF
         assert exchange(p, bytes([0x99, 0x00, 0xAA]), 3) == FF
         assert exchange(p, bytes([0x06, 0, 0, 0, 0x00]), 3) == FD

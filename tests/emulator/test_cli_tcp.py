@@ -5,16 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import serial
+from board_answers import exchange
 from emulator_procs import EmulatorProcess
 
 from fap_console.protocol import FastRead, ReadIn, SetServo
 
 Start = Callable[..., EmulatorProcess]
-
-
-def exchange(port: serial.SerialBase, request: bytes, size: int) -> bytes:
-    port.write(request)
-    return port.read(size)
 
 
 def client_name(port: serial.SerialBase) -> str:

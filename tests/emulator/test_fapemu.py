@@ -8,18 +8,10 @@ import time
 
 import pytest
 import serial
+from board_answers import FD, FE, FF, check_manual_answers, exchange
 
 import emulator
 from fap_console.protocol import FastRead, FastWrite, ReadIn, SetServo
-
-FD = bytes([0xFF, 0xFD, 0xAA])
-FE = bytes([0xFF, 0xFE, 0xAA])
-FF = bytes([0xFF, 0xFF, 0xAA])
-
-
-def exchange(port: serial.SerialBase, request: bytes, size: int) -> bytes:
-    port.write(request)
-    return port.read(size)
 
 
 @pytest.fixture
@@ -47,12 +39,7 @@ def test_every_command_in_auto(fast_port: serial.SerialBase) -> None:
 
 def test_every_command_in_manual() -> None:
     with serial.serial_for_url("fapemu://?mode=manual&baud=0&rc=11,22,33,44", timeout=1) as p:
-        for servo in range(1, 5):
-            assert exchange(p, SetServo(servo, 0x3A).encode(), 3) == FE
-        assert exchange(p, FastWrite((1, 2, 3)).encode(), 3) == FE
-        for index, stick in enumerate((11, 22, 33, 44)):
-            assert exchange(p, ReadIn(index).encode(), 3) == bytes([0x04, stick, 0xAA])
-        assert exchange(p, FastRead().encode(), 5) == bytes([0x06, 11, 22, 33, 0xAA])
+        check_manual_answers(p)
         assert exchange(p, bytes([0x04, 0x09, 0xAA]), 3) == FF
         assert exchange(p, bytes([0xEE, 0x00, 0xAA]), 3) == FF
         assert exchange(p, bytes([0x05, 1, 2, 3, 0x00]), 3) == FD

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 import pytest
+from board_answers import FD, FE, FF
 from hypothesis import given
 from hypothesis import strategies as st
 
 from emulator.firmware import Firmware, Mode, idle_gap_for
 from emulator.sticks import drift
 from fap_console.protocol import ReplyDecoder, Skipped
-
-FD = bytes([0xFF, 0xFD, 0xAA])
-FE = bytes([0xFF, 0xFE, 0xAA])
-FF = bytes([0xFF, 0xFF, 0xAA])
 
 
 def answers(fw: Firmware, data: bytes, now: float = 0.0) -> list[bytes]:

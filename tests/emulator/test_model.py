@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from board_answers import FD
 
 from emulator.faults import GARBAGE
 from emulator.model import BoardModel
@@ -11,7 +12,6 @@ from fap_console.protocol import FastRead, ReplyDecoder, SetServo, Skipped
 
 BYTE = 10 / 9600
 TURNAROUND = 0.0003
-FD = bytes([0xFF, 0xFD, 0xAA])
 
 
 def model(query: str = "") -> BoardModel:

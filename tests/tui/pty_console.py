@@ -139,6 +139,25 @@ def start_console(
     return proc
 
 
+def console_on_a_terminal(
+    state: Path, port: str, capture: Path, *options: str
+) -> tuple[Terminal, subprocess.Popen[bytes]]:
+    """`fap-console --port PORT --record CAPTURE OPTIONS` on a fresh 80x24 terminal."""
+    term = Terminal()
+    term.start()
+    argv = ["-m", "fap_console.cli", "--port", port, "--record", str(capture), *options]
+    return term, start_console(term, argv, state)
+
+
+def quit_with_q(term: Terminal, proc: subprocess.Popen[bytes]) -> int:
+    """`q`; the console exits 0 and prints its closing lines. Where those lines start."""
+    mark = term.mark()
+    os.write(term.master, b"q")
+    assert proc.wait(DEADLINE) == 0
+    wait(lambda: b"capture: " in term.output(mark), "the lines after the screen")
+    return mark
+
+
 def arm(term: Terminal) -> None:
     """Arm through the question, once the console shows CONNECTED."""
     wait(lambda: b"CONNECTED" in term.output(), "CONNECTED on the screen")
@@ -167,28 +186,24 @@ class PtyBoard:
         )
         wait(path.exists, "fap-emulator's pseudo-terminal")
 
+    def status(self, field: str) -> str:
+        """One `field=value` of the board's `status` line: the value."""
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(b"status\n")
+        self.proc.stdin.flush()
+        while True:
+            line = self.proc.stdout.readline().decode()
+            assert line, "fap-emulator ended"
+            for word in line.split():
+                if word.startswith(f"{field}="):
+                    return word.split("=", 1)[1]
+
     def commanded(self) -> tuple[int, ...]:
         """The values the board holds (what the servos are driven to in AUTO)."""
-        assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(b"status\n")
-        self.proc.stdin.flush()
-        while True:
-            line = self.proc.stdout.readline().decode()
-            assert line, "fap-emulator ended"
-            for word in line.split():
-                if word.startswith("commanded="):
-                    return tuple(int(v) for v in word.split("=", 1)[1].split(","))
+        return tuple(int(v) for v in self.status("commanded").split(","))
 
     def requests(self) -> int:
-        assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(b"status\n")
-        self.proc.stdin.flush()
-        while True:
-            line = self.proc.stdout.readline().decode()
-            assert line, "fap-emulator ended"
-            for word in line.split():
-                if word.startswith("requests="):
-                    return int(word.split("=", 1)[1])
+        return int(self.status("requests"))
 
     def close(self) -> None:
         self.proc.terminate()

@@ -14,7 +14,7 @@ from typing import Any
 
 import pyte
 import pytest
-from pty_console import Terminal, arm, frames, start_console, stop, wait
+from pty_console import arm, console_on_a_terminal, frames, stop, wait
 from textual.pilot import Pilot
 from textual.widgets import Static
 from tui_support import FAST, ManualClock, badge, cursor_now, log_text, sent_writes, shown, until
@@ -133,10 +133,7 @@ def _drive(app: ConsoleApp, scenario: Any) -> None:
 @pytest.mark.pty
 def test_the_real_console_stops_two_seconds_after_the_last_key(tmp_path: Path) -> None:
     capture = tmp_path / "capture.jsonl"
-    term = Terminal()
-    term.start()
-    argv = ["-m", "fap_console.cli", "--port", "fapemu://?baud=0", "--record", str(capture)]
-    proc = start_console(term, [*argv, "--deadman", "2"], tmp_path)
+    term, proc = console_on_a_terminal(tmp_path, "fapemu://?baud=0", capture, "--deadman", "2")
     screen = pyte.Screen(80, 24)
     stream = pyte.ByteStream(screen)
     fed = 0

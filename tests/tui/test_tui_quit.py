@@ -7,11 +7,10 @@ beside the capture path.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
-from pty_console import DEADLINE, Terminal, arm, frames, start_console, stop, wait
+from pty_console import arm, console_on_a_terminal, frames, quit_with_q, stop, wait
 
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ServoEcho
@@ -23,17 +22,11 @@ FAILSAFE = ConsoleConfig().failsafe
 def test_quitting_while_armed_prints_where_the_failsafe_went(tmp_path: Path) -> None:
     capture = tmp_path / "capture.jsonl"
     port = "fapemu://quitting?baud=0"
-    term = Terminal()
-    term.start()
-    argv = ["-m", "fap_console.cli", "--port", port, "--record", str(capture)]
-    proc = start_console(term, argv, tmp_path)
+    term, proc = console_on_a_terminal(tmp_path, port, capture)
     try:
         arm(term)
         wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
-        mark = term.mark()
-        os.write(term.master, b"q")
-        assert proc.wait(DEADLINE) == 0
-        wait(lambda: b"capture: " in term.output(mark), "the lines after the screen")
+        mark = quit_with_q(term, proc)
     finally:
         stop(proc, term)
     after = term.output(mark).split(b"\x1b[?1049l")[-1].decode(errors="replace")
@@ -45,16 +38,10 @@ def test_quitting_while_armed_prints_where_the_failsafe_went(tmp_path: Path) -> 
 @pytest.mark.pty
 def test_quitting_while_disarmed_prints_no_failsafe_line(tmp_path: Path) -> None:
     capture = tmp_path / "capture.jsonl"
-    term = Terminal()
-    term.start()
-    argv = ["-m", "fap_console.cli", "--port", "fapemu://?baud=0", "--record", str(capture)]
-    proc = start_console(term, argv, tmp_path)
+    term, proc = console_on_a_terminal(tmp_path, "fapemu://?baud=0", capture)
     try:
         wait(lambda: b"CONNECTED" in term.output(), "CONNECTED on the screen")
-        mark = term.mark()
-        os.write(term.master, b"q")
-        assert proc.wait(DEADLINE) == 0
-        wait(lambda: b"capture: " in term.output(mark), "the lines after the screen")
+        mark = quit_with_q(term, proc)
     finally:
         stop(proc, term)
     assert b"failsafe" not in term.output(mark).split(b"\x1b[?1049l")[-1]
