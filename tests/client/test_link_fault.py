@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from benches import connected, wait_until
+from benches import FapemuBench, connected, wait_until
 
 from fap_console.capture import CaptureWriter
 from fap_console.client import BoardClient, ClientCore
@@ -87,6 +87,25 @@ def _moved_and_armed(c: BoardClient) -> None:
     c.wait_for(lambda s: s.servos[2].acknowledged == 200 and s.servos[0].acknowledged == 40, 5)
 
 
+def _armed_and_moved(
+    fapemu: Callable[..., FapemuBench], make_client: Callable[..., BoardClient]
+) -> tuple[FapemuBench, BoardClient]:
+    """A client on a fast board, connected, armed, the throttle up and servo 1 moved."""
+    bench = fapemu("baud=0")
+    c = make_client(bench.url, CONFIG)
+    c.wait_for(connected, 5)
+    _moved_and_armed(c)
+    return bench, c
+
+
+def _close_within(c: BoardClient, seconds: float) -> str | None:
+    """`c.close()`, which must return within `seconds`; the line it closed with."""
+    t0 = time.monotonic()
+    line = c.close()
+    assert time.monotonic() - t0 < seconds
+    return line
+
+
 def _crash_file(c: BoardClient) -> Path:
     fault = c.fault
     assert fault is not None and fault.crash_path is not None
@@ -138,9 +157,7 @@ def test_an_internal_error_sends_the_failsafe_and_shows_fault(
         "servo 3 = 255 not sent: the console had an internal error (FAULT): restart it",
     ]
 
-    t0 = time.monotonic()
-    line = c.close()
-    assert time.monotonic() - t0 < PROMPT
+    line = _close_within(c, PROMPT)
     assert line == (
         f"internal error in the link thread: failsafe sent (not confirmed); details in {crash}"
     )
@@ -164,18 +181,13 @@ def test_a_fault_mid_sweep_of_explicit_requests_fails_them_at_once(
     assert "injected fault in decoder" in _crash_file(c).read_text()
     wait_until(lambda: bench.board.requests()[-4:] == FAILSAFE, 3, "the failsafe frames")
     assert bench.board.commanded == CONFIG.failsafe
-    t0 = time.monotonic()
-    c.close()
-    assert time.monotonic() - t0 < PROMPT
+    _close_within(c, PROMPT)
 
 
 def test_a_core_whose_snapshot_raises_shows_fault_and_the_link_sends_the_failsafe(
     monkeypatch: pytest.MonkeyPatch, fapemu, make_client
 ) -> None:
-    bench = fapemu("baud=0")
-    c = make_client(bench.url, CONFIG)
-    c.wait_for(connected, 5)
-    _moved_and_armed(c)
+    bench, c = _armed_and_moved(fapemu, make_client)
 
     def broken(self: ClientCore, now: float, capture_path: str | None) -> Any:
         raise RuntimeError("snapshot exploded")
@@ -188,26 +200,19 @@ def test_a_core_whose_snapshot_raises_shows_fault_and_the_link_sends_the_failsaf
     wait_until(lambda: bench.board.commanded == CONFIG.failsafe, 3, "the failsafe values")
     assert bench.board.requests()[-4:] == FAILSAFE
     assert "RuntimeError: snapshot exploded" in _crash_file(c).read_text()
-    t0 = time.monotonic()
-    c.close()
-    assert time.monotonic() - t0 < PROMPT
+    _close_within(c, PROMPT)
 
 
 def test_a_core_whose_stop_raises_on_close_still_gets_the_failsafe_out(
     monkeypatch: pytest.MonkeyPatch, fapemu, make_client
 ) -> None:
-    bench = fapemu("baud=0")
-    c = make_client(bench.url, CONFIG)
-    c.wait_for(connected, 5)
-    _moved_and_armed(c)
+    bench, c = _armed_and_moved(fapemu, make_client)
 
     def broken(self: ClientCore, *args: Any, **kwargs: Any) -> None:
         raise RuntimeError("stop exploded")
 
     monkeypatch.setattr(ClientCore, "stop", broken)
-    t0 = time.monotonic()
-    line = c.close()  # never raises
-    assert time.monotonic() - t0 < 2
+    line = _close_within(c, 2)  # never raises
     assert line is not None and line.startswith("internal error in the link thread: failsafe sent")
     assert bench.board.commanded == CONFIG.failsafe
     assert bench.board.requests()[-4:] == FAILSAFE
@@ -217,10 +222,7 @@ def test_a_fault_with_the_port_closed_sends_nothing_and_says_so(
     monkeypatch: pytest.MonkeyPatch, trigger: Trigger, fapemu, make_client
 ) -> None:
     monkeypatch.setattr(ClientCore, "link_down", _wrap(ClientCore, "link_down", trigger, "down"))
-    bench = fapemu("baud=0")
-    c = make_client(bench.url, CONFIG)
-    c.wait_for(connected, 5)
-    _moved_and_armed(c)
+    bench, c = _armed_and_moved(fapemu, make_client)
     mark = bench.board.request_mark()
     trigger.fire()
     bench.board.unplug()  # the link thread closes the port, then link_down raises
@@ -237,14 +239,9 @@ def test_a_fault_while_the_close_failsafe_goes_out_still_closes_at_once(
     trigger: Trigger, monkeypatch: pytest.MonkeyPatch, fapemu, make_client
 ) -> None:
     monkeypatch.setattr(ReplyDecoder, "feed", _wrap(ReplyDecoder, "feed", trigger, "decoder"))
-    bench = fapemu("baud=0")
-    c = make_client(bench.url, CONFIG)
-    c.wait_for(connected, 5)
-    _moved_and_armed(c)
+    bench, c = _armed_and_moved(fapemu, make_client)
     trigger.fire()  # the first echo of close()'s failsafe makes the decoder raise
-    t0 = time.monotonic()
-    line = c.close()
-    assert time.monotonic() - t0 < 1.0
+    line = _close_within(c, 1.0)
     assert line is not None and line.startswith("internal error in the link thread: failsafe sent")
     assert bench.board.requests()[-4:] == FAILSAFE
     assert bench.board.commanded == CONFIG.failsafe

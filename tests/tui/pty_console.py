@@ -36,6 +36,7 @@ class Terminal(threading.Thread):
         self.resize(rows, cols)
         self._screen = bytearray()
         self._chunks: list[tuple[float, int]] = []
+        self._last = time.monotonic()
         self._lock = threading.Lock()
         self._halt = threading.Event()
         self._reading = threading.Event()
@@ -57,7 +58,8 @@ class Terminal(threading.Thread):
             if not data:
                 return
             with self._lock:
-                self._chunks.append((time.monotonic(), len(data)))
+                self._last = time.monotonic()
+                self._chunks.append((self._last, len(data)))
                 self._screen += data
 
     def bytes_between(self, start: float, end: float) -> int:
@@ -82,6 +84,11 @@ class Terminal(threading.Thread):
     def mark(self) -> int:
         with self._lock:
             return len(self._screen)
+
+    def quiet_for(self) -> float:
+        """Seconds since the console last wrote anything (since the start if it never did)."""
+        with self._lock:
+            return time.monotonic() - self._last
 
     def stop_reading(self) -> None:
         """Read nothing more (the terminal still open): what the console writes piles up."""
@@ -123,16 +130,20 @@ def frames(capture: Path, direction: str) -> list[object]:
 
 
 def start_console(
-    term: Terminal, argv: Sequence[str], state: Path, **env: str
+    term: Terminal, argv: Sequence[str], state: Path, unset: Sequence[str] = (), **env: str
 ) -> subprocess.Popen[bytes]:
     """`python argv...` with the terminal as stdin, stdout and stderr, in a session of its
-    own (the terminal is not its controlling one: no kernel SIGHUP on hang-up)."""
+    own (the terminal is not its controlling one: no kernel SIGHUP on hang-up); `env` added
+    to this process's environment, the variables named in `unset` taken out."""
+    environ = {**os.environ, "TERM": "xterm-256color", "XDG_STATE_HOME": str(state), **env}
+    for name in unset:
+        environ.pop(name, None)
     proc = subprocess.Popen(
         [sys.executable, *argv],
         stdin=term.slave,
         stdout=term.slave,
         stderr=term.slave,
-        env={**os.environ, "TERM": "xterm-256color", "XDG_STATE_HOME": str(state), **env},
+        env=environ,
         start_new_session=True,
     )
     os.close(term.slave)
