@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from board_watch import wait_for_requests
 from processes import console, run_console, signal_after_lines
 
 from emulator import forget_board, get_board
@@ -115,9 +116,7 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
     unplugged = threading.Event()
 
     def pull_the_cable() -> None:
-        deadline = time.monotonic() + 20
-        while board.status()["counters"]["requests"] < 20 and time.monotonic() < deadline:
-            time.sleep(0.005)  # watching another thread's progress: no event to wait on
+        wait_for_requests(board, 20, time.monotonic() + 20)
         board.unplug()
         unplugged.set()
 

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from board_watch import requests_served, wait_for_requests
 from hypothesis import given
 from hypothesis import strategies as st
 from processes import answer_on_a_terminal, console, signal_after_lines
@@ -158,13 +159,10 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
 
     def take_over_then_hand_back() -> None:
         deadline = time.monotonic() + 20
-        while board.status()["counters"]["requests"] < 20 and time.monotonic() < deadline:
-            time.sleep(0.002)  # watching another thread's progress: no event to wait on
+        wait_for_requests(board, 20, deadline)
         board.set_mode("manual")
         took_over.set()
-        seen = board.status()["counters"]["requests"]
-        while board.status()["counters"]["requests"] < seen + 1 and time.monotonic() < deadline:
-            time.sleep(0.002)
+        wait_for_requests(board, requests_served(board) + 1, deadline)
         board.set_mode("auto")  # control comes back: the sweep must not carry on
 
     pilot = threading.Thread(target=take_over_then_hand_back, daemon=True)
