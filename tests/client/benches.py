@@ -12,11 +12,13 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future
 from pathlib import Path
 
 import emulator
 from fap_console.config import ConsoleConfig
+from fap_console.protocol import Reply
 from fap_console.state import LinkState, Snapshot
 
 emulator.register()
@@ -36,6 +38,19 @@ def wait_until(cond: Callable[[], bool], timeout: float, what: str) -> None:
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout} s waiting for {what}")
         time.sleep(0.005)
+
+
+def results_or_errors(
+    futures: Iterable[Future[Reply]], errors: type[Exception] | tuple[type[Exception], ...]
+) -> list[Reply | Exception]:
+    """Each future's reply, or the error of `errors` it failed with, in order."""
+    out: list[Reply | Exception] = []
+    for f in futures:
+        try:
+            out.append(f.result(10))
+        except errors as e:
+            out.append(e)
+    return out
 
 
 class Bench:

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import pytest
-from benches import QUIET, connected
+from benches import QUIET, FapemuBench, connected
 from virtual import VirtualBench
 
 from emulator import BoardConfig, Mode
+from fap_console.client import BoardClient
 from fap_console.events import ArmChanged, Problem, Traffic
 from fap_console.protocol import ReadIn, ServoEcho, SetServo
 from fap_console.state import ArmState, Control, ErrorKind, LinkState
@@ -21,6 +24,15 @@ def tx_frames(client) -> list:
 
 def failsafe_acked(s) -> bool:
     return tuple(v.acknowledged for v in s.servos) == FAILSAFE
+
+
+def _armed_on(bench: FapemuBench, make_client: Callable[..., BoardClient]) -> BoardClient:
+    """A client on `bench`, connected and armed, the failsafe values echoed."""
+    c = make_client(bench.url)
+    c.wait_for(connected, 5)
+    c.arm()
+    c.wait_for(failsafe_acked, 2)
+    return c
 
 
 def test_disarmed_at_start_and_servo_intents_send_nothing(fapemu, make_client) -> None:
@@ -58,10 +70,7 @@ def test_arming_sends_failsafe_before_any_servo_command(fapemu, make_client) -> 
 
 
 def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
-    c = make_client(fapemu().url)
-    c.wait_for(connected, 5)
-    c.arm()
-    c.wait_for(failsafe_acked, 2)
+    c = _armed_on(fapemu(), make_client)
     c.disarm()
     assert c.snapshot().arm is ArmState.DISARMED
     assert c.set_servo(1, 1) is False
@@ -69,10 +78,7 @@ def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
 
 def test_stop_goes_ahead_of_everything_queued_then_disarms(fapemu, make_client) -> None:
     bench = fapemu("latency=0.03")  # a slow board, so requests really queue
-    c = make_client(bench.url)
-    c.wait_for(connected, 5)
-    c.arm()
-    c.wait_for(failsafe_acked, 2)
+    c = _armed_on(bench, make_client)
     reads = [c.submit(ReadIn(i % 4)) for i in range(5)]
     assert c.set_servo(1, 10) is True  # queued behind the reads
     c.stop()
@@ -190,10 +196,7 @@ def test_arming_while_the_safety_pilot_has_control_says_the_failsafe_was_refused
 
 def test_close_while_armed_says_where_the_failsafe_went(fapemu, make_client) -> None:
     bench = fapemu()
-    c = make_client(bench.url)
-    c.wait_for(connected, 5)
-    c.arm()
-    c.wait_for(failsafe_acked, 2)
+    c = _armed_on(bench, make_client)
     said = c.close()
     assert said == f"failsafe sent to {bench.url} before closing: confirmed by the board"
     assert c.close() is None  # idempotent
@@ -206,10 +209,7 @@ def test_close_while_armed_says_where_the_failsafe_went(fapemu, make_client) -> 
 
 def test_close_on_a_silent_board_says_the_failsafe_is_not_confirmed(fapemu, make_client) -> None:
     bench = fapemu()
-    c = make_client(bench.url)
-    c.wait_for(connected, 5)
-    c.arm()
-    c.wait_for(failsafe_acked, 2)
+    c = _armed_on(bench, make_client)
     bench.fault("drop", "1")
     said = c.close()
     _, events = c.events_since(0)

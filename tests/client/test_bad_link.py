@@ -10,7 +10,7 @@ import tty
 from collections.abc import Callable, Iterator
 
 import pytest
-from benches import connected
+from benches import connected, results_or_errors
 
 from fap_console.config import ConsoleConfig
 from fap_console.errors import CorruptReply, EchoMismatch, RequestTimeout
@@ -205,12 +205,7 @@ def test_corrupted_replies_in_a_stream_fail_only_their_frames(
     c.wait_for(connected, 5)
     frames = [SetServo(1, i) for i in range(40)]
     futures = [c.submit(f) for f in frames]
-    outcomes = []
-    for f in futures:
-        try:
-            outcomes.append(f.result(10))
-        except RequestTimeout as e:
-            outcomes.append(e)
+    outcomes = results_or_errors(futures, RequestTimeout)
     failed = [i for i, o in enumerate(outcomes) if o != ServoEcho(1, i)]
     assert failed == [9, 19, 29, 39]
     assert all(isinstance(outcomes[i], CorruptReply) for i in failed)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from benches import connected
+from benches import connected, results_or_errors
 from virtual import VirtualBench
 
 from emulator import BoardConfig
@@ -184,12 +184,7 @@ def test_fapemu_drop_in_a_window_fails_only_the_dropped_frames(
     c.wait_for(connected, 5)
     frames = [SetServo(1 + i % 4, i) for i in range(100)]
     futures = [c.submit(f) for f in frames]
-    outcomes = []
-    for f in futures:
-        try:
-            outcomes.append(f.result(10))
-        except (RequestTimeout, EchoMismatch) as e:
-            outcomes.append(e)
+    outcomes = results_or_errors(futures, (RequestTimeout, EchoMismatch))
     failed = [i for i, o in enumerate(outcomes) if o != echo_of(frames[i])]
     assert failed == list(range(9, 100, 10))
     assert all(isinstance(outcomes[i], RequestTimeout) for i in failed)
