@@ -13,6 +13,7 @@ from textual.widgets._footer import FooterKey
 from tui_support import (
     armed,
     badge,
+    board_of,
     cursor_now,
     drive,
     fast_app,
@@ -40,8 +41,7 @@ def test_starts_disarmed_and_only_y_arms() -> None:
     async def scenario(pilot: Pilot[Any]) -> None:
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
         assert badge(app, "arm") == "DISARMED"
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         for cancel in ("n", "escape", "q", "enter"):
             await pilot.press("a")
             assert isinstance(app.screen, ArmConfirm)
@@ -99,8 +99,7 @@ def test_slider_keys_send_the_right_frames() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         for keys, servo, value in steps:
             start = cursor_now(app)
             if "equals_sign" in keys:
@@ -147,8 +146,7 @@ def test_stop_from_a_dialog_sends_failsafe_disarms_and_closes_it() -> None:
     app = fast_app()
 
     async def scenario(pilot: Pilot[Any]) -> None:
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         main = app.screen
         for dialog_key, typed, dialog in (
             ("equals_sign", "200", ValueEntry),
@@ -250,8 +248,7 @@ def test_a_refresh_between_two_keys_loses_neither() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         slider = app.query_one("#servo-1", ServoSlider)
         # A loaded machine: a refresh (a poll changed the snapshot) mirrors the servos
         # before the app has taken the first key's Changed, while the client still
@@ -270,8 +267,7 @@ def test_keys_typed_ahead_reach_the_servo_they_were_aimed_at() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         # As a fast typist or a laggy SSH link delivers them: all queued at once.
         for key in ("down", "pageup", "4", "end", "up", "up", "home"):
             app.post_message(events.Key(key, None))

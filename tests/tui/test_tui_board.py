@@ -14,6 +14,7 @@ from textual.widgets._footer import FooterKey
 from tui_support import (
     armed,
     badge,
+    board_of,
     cursor_now,
     drive,
     fast_app,
@@ -104,8 +105,7 @@ def test_errors_reach_the_log_with_counts() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         log = app.query_one(ErrorLog)
         board.set_fault("garbage", 2)
         await until(pilot, lambda: title_count(log, ErrorKind.GARBAGE), "garbage count")
@@ -136,8 +136,7 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         board.unplug()
         await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED badge")
         detail = shown(app.query_one("#mode-detail"))
@@ -279,8 +278,7 @@ def test_a_silent_board_shows_no_response_then_recovers() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         board.set_fault("drop", "all")
         await until(pilot, lambda: badge(app, "link") == "NO RESPONSE", "NO RESPONSE badge")
         detail = shown(app.query_one("#mode-detail"))
@@ -304,8 +302,7 @@ def test_a_click_on_a_track_moves_the_servo() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         slider = app.query_one("#servo-2")
         await pilot.click(slider, offset=(13, 0))
         await until(pilot, lambda: board.commanded[1] == 0, "servo 2 at 0 after a click")
@@ -334,8 +331,7 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
         await pilot.press(*"servo3", "enter")
         await until(pilot, lambda: app.screen.focused is app.query_one("#servo-3"), "servo 3")
         # The throttle at 0: no fuzzy match may send it anywhere (a typo once sent 128).
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         for typed in ("soon", "to255"):  # each once matched "Selected servo to ..." first
             await open_dialog(pilot, CommandPalette, "ctrl+p")
             await pilot.press(*typed, "enter")

@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from tui_support import armed, drive, fast_app, shown
+from tui_support import armed, board_of, drive, fast_app, shown
 
 from fap_console.cli import main
 from fap_console.config import ConfigError, load_config
@@ -42,8 +42,7 @@ def test_names_ranges_and_failsafe_values_come_from_the_file(tmp_path: Path) -> 
         assert "left-ail 100" in question and "motor 7" in question
         await pilot.press("n")
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         assert tuple(board.commanded) == (100, 128, 7, 128)
         assert " 100  70.6°" in first.render().plain  # 100 of 255 over 0-180 degrees
         assert "poll 5 Hz" in app.query_one("#status").render().plain

@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 from pty_console import Terminal, arm, frames, start_console, stop, wait
 from textual.pilot import Pilot
-from tui_support import DEADLINE, FAST, armed, drive, fast_app, until
+from tui_support import DEADLINE, FAST, armed, board_of, drive, fast_app, until
 
 from fap_console.config import ConsoleConfig
 from fap_console.crash import CRASH_EXIT
@@ -45,8 +45,7 @@ async def _throttle_up(pilot: Pilot[Any]) -> None:
     assert isinstance(app, ConsoleApp)
     await armed(pilot)
     await pilot.press("3", "c")  # the throttle, from its failsafe 0 to the centre
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the board holding the throttle up")
 
 
@@ -57,8 +56,7 @@ def test_a_ui_bug_while_armed_sends_the_failsafe_and_exits_70(
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path))
     name = f"crash-{where}-{os.getpid()}"
     app = fast_app(f"fapemu://{name}?{FAST}")
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await _throttle_up(pilot)

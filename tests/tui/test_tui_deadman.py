@@ -17,7 +17,17 @@ import pytest
 from pty_console import arm, console_on_a_terminal, frames, stop, wait
 from textual.pilot import Pilot
 from textual.widgets import Static
-from tui_support import FAST, ManualClock, badge, cursor_now, log_text, sent_writes, shown, until
+from tui_support import (
+    FAST,
+    ManualClock,
+    badge,
+    board_of,
+    cursor_now,
+    log_text,
+    sent_writes,
+    shown,
+    until,
+)
 
 from fap_console.capture import read_capture
 from fap_console.config import ConsoleConfig
@@ -53,8 +63,7 @@ async def arm_and_move(pilot: Pilot[Any]) -> None:
     await pilot.press("a", "y")
     await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
     await pilot.press("3", "c")  # the throttle up: the board holds it
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the throttle held at 128")
 
 
@@ -79,8 +88,7 @@ async def advance(pilot: Pilot[Any], clock: ManualClock, seconds: float, step: f
 def test_no_key_while_armed_warns_for_ten_seconds_then_stops() -> None:
     name = f"deadman-{os.getpid()}"
     app, clock = clocked_app(name, 120)
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await arm_and_move(pilot)

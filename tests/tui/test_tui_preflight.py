@@ -11,7 +11,7 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from tui_support import badge, drive, fast_app, log_text, until
+from tui_support import badge, board_of, drive, fast_app, log_text, until
 
 from fap_console.preflight.model import Limits, StepReport
 from fap_console.tui.app import ConsoleApp
@@ -41,8 +41,7 @@ async def person(pilot: Pilot[Any], screen: PreflightScreen, until_text: str = "
     check ends (or a prompt contains `until_text`)."""
     app = pilot.app
     assert isinstance(app, ConsoleApp)
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
     seen: tuple[str, str] = ("", "")
     while screen.report_path is None:
         prompt = (screen.text, screen.keys)

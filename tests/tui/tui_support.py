@@ -14,6 +14,7 @@ from textual.pilot import Pilot
 from textual.screen import Screen
 from textual.widgets import RichLog, Static
 
+from emulator import Board
 from fap_console.events import Traffic
 from fap_console.protocol import FastWrite, SetServo
 from fap_console.state import ErrorKind
@@ -26,6 +27,13 @@ FAST = "baud=0"
 
 DEADLINE = 10.0
 """Seconds a wait may take before the test fails; generous, the machine is shared."""
+
+
+def board_of(app: ConsoleApp) -> Board:
+    """The in-process board behind an app on the built-in emulator (or a fapemu:// port)."""
+    board = app.session.board()
+    assert board is not None
+    return board
 
 
 def fast_app(port: str | None = None, **kwargs: Any) -> ConsoleApp:
