@@ -16,55 +16,22 @@ from __future__ import annotations
 
 from itertools import pairwise
 
+from frame_strategies import replies, requests
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from fap_console.protocol import (
     FIXED_AA,
     MAX_RUN,
-    ErrorReply,
     Event,
     FastRead,
-    FastReadReply,
-    FastWrite,
-    FastWriteEcho,
     InvalidRequest,
-    ReadIn,
-    ReadInReply,
     ReplyDecoder,
     RequestDecoder,
-    ServoEcho,
-    SetServo,
     Skipped,
 )
 
 relaxed = settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
-
-# 0xAA (the checksum byte) and the start bytes make the interesting collisions.
-values = st.integers(0, 255) | st.sampled_from([0x00, 0x04, 0x05, 0x06, 0xAA, 0xFF])
-triples = st.tuples(values, values, values)
-
-replies = st.one_of(
-    st.builds(ServoEcho, st.integers(1, 4), values),
-    st.builds(ReadInReply, values),
-    st.builds(FastWriteEcho, triples),
-    st.builds(FastReadReply, triples),
-    st.builds(ErrorReply, st.sampled_from([0xFF, 0xFE, 0xFD]) | values),
-)
-
-
-def _invalid(first: int, value: int) -> InvalidRequest:
-    return InvalidRequest(bytes([first, value, 0xAA]))
-
-
-requests = st.one_of(
-    st.builds(SetServo, st.integers(1, 4), values),
-    st.builds(ReadIn, st.integers(0, 3)),
-    st.builds(FastWrite, triples),
-    st.just(FastRead()),
-    st.builds(_invalid, st.integers(0x07, 0xFF), values),
-    st.builds(_invalid, st.just(0x04), st.integers(4, 255)),
-)
 
 reply_garbage = st.binary(max_size=12).map(lambda b: bytes(0x07 + x % 0xF8 for x in b))
 request_garbage = st.lists(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import inspect
 
 import pytest
+from frame_strategies import replies, valid_requests
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -92,19 +93,7 @@ def test_anything_else_is_an_unexpected_frame_not_a_crash() -> None:
         assert reply_text(thing) == "an unexpected frame"
 
 
-values = st.integers(0, 255)
-triples = st.tuples(values, values, values)
-frames = st.one_of(
-    st.builds(SetServo, st.integers(1, 4), values),
-    st.builds(ReadIn, st.integers(0, 3)),
-    st.builds(FastWrite, triples),
-    st.just(FastRead()),
-    st.builds(ServoEcho, st.integers(1, 4), values),
-    st.builds(ReadInReply, values),
-    st.builds(FastWriteEcho, triples),
-    st.builds(FastReadReply, triples),
-    st.builds(ErrorReply, values),
-)
+frames = valid_requests | replies
 
 
 def _decoded(data: bytes) -> list[object]:
