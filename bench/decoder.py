@@ -12,6 +12,7 @@ from __future__ import annotations
 import random
 import sys
 import time
+from collections.abc import Callable, Sequence
 
 from report import emit, table
 
@@ -36,36 +37,43 @@ CHUNKS = (1, 3, 20, 4096)
 SIZE = 600_000
 
 
-def reply_stream(rng: random.Random, size: int) -> bytes:
+def _triple(rng: random.Random) -> tuple[int, int, int]:
+    return (rng.randrange(256), rng.randrange(256), rng.randrange(256))
+
+
+Mix = Sequence[tuple[float, Callable[[random.Random], bytes]]]
+"""(upper bound of one `rng.random()` draw, what that draw adds), the bounds increasing."""
+
+REPLY_MIX: Mix = [
+    (0.5, lambda rng: ServoEcho(rng.randint(1, 4), rng.randrange(256)).encode()),
+    (0.7, lambda rng: ReadInReply(rng.randrange(256)).encode()),
+    (0.85, lambda rng: FastReadReply(_triple(rng)).encode()),
+    (0.9, lambda rng: FastWriteEcho(_triple(rng)).encode()),
+    (0.97, lambda rng: ErrorReply(rng.choice([0xFF, 0xFE, 0xFD])).encode()),
+    (1.0, lambda rng: bytes(rng.randrange(256) for _ in range(rng.randint(1, 4)))),  # noise
+]
+REQUEST_MIX: Mix = [
+    (0.6, lambda rng: SetServo(rng.randint(1, 4), rng.randrange(256)).encode()),
+    (0.8, lambda rng: ReadIn(rng.randrange(4)).encode()),
+    (1.0, lambda rng: FastWrite(_triple(rng)).encode()),
+]
+
+
+def stream(rng: random.Random, size: int, mix: Mix) -> bytes:
+    """At least `size` bytes of frames drawn from `mix`."""
     out = bytearray()
     while len(out) < size:
         r = rng.random()
-        if r < 0.5:
-            out += ServoEcho(rng.randint(1, 4), rng.randrange(256)).encode()
-        elif r < 0.7:
-            out += ReadInReply(rng.randrange(256)).encode()
-        elif r < 0.85:
-            out += FastReadReply(tuple(rng.randrange(256) for _ in range(3))).encode()
-        elif r < 0.9:
-            out += FastWriteEcho(tuple(rng.randrange(256) for _ in range(3))).encode()
-        elif r < 0.97:
-            out += ErrorReply(rng.choice([0xFF, 0xFE, 0xFD])).encode()
-        else:
-            out += bytes(rng.randrange(256) for _ in range(rng.randint(1, 4)))  # line noise
+        out += next(add for bound, add in mix if r < bound)(rng)
     return bytes(out)
+
+
+def reply_stream(rng: random.Random, size: int) -> bytes:
+    return stream(rng, size, REPLY_MIX)
 
 
 def request_stream(rng: random.Random, size: int) -> bytes:
-    out = bytearray()
-    while len(out) < size:
-        r = rng.random()
-        if r < 0.6:
-            out += SetServo(rng.randint(1, 4), rng.randrange(256)).encode()
-        elif r < 0.8:
-            out += ReadIn(rng.randrange(4)).encode()
-        else:
-            out += FastWrite(tuple(rng.randrange(256) for _ in range(3))).encode()
-    return bytes(out)
+    return stream(rng, size, REQUEST_MIX)
 
 
 def throughput(decoder_type: type, data: bytes, chunk: int) -> tuple[float, int]:
