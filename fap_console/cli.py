@@ -64,6 +64,10 @@ def _config(args: argparse.Namespace) -> ConsoleConfig:
         changes["window"] = args.window
     if getattr(args, "deadman", None) is not None:
         changes["deadman"] = args.deadman
+    if getattr(args, "boot_wait", None) is not None:
+        changes["boot_wait"] = args.boot_wait
+    if getattr(args, "no_reset", False):
+        changes["no_reset"] = True  # an option of the port: it reaches the opener in the config
     return replace(config, **changes) if changes else config
 
 

@@ -10,6 +10,7 @@ from typing import NoReturn
 from .commands.args import (
     NUMBERS_HELP,
     at_least,
+    boot_seconds,
     deadman_seconds,
     port_url,
     seconds,
@@ -43,8 +44,8 @@ class _Parser(argparse.ArgumentParser):
 SUB = "sub_"
 """Prefix of the dest of a common option given after the subcommand (see `merge_levels`)."""
 
-_VALUED = ("config", "port", "baud", "record")
-_FLAGS = ("debug", "json", "no_record", "share")
+_VALUED = ("config", "port", "baud", "record", "boot_wait")
+_FLAGS = ("debug", "json", "no_record", "share", "no_reset")
 
 
 def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
@@ -102,6 +103,24 @@ def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
         "are then split between you), and let others open it too; by default that is "
         "refused, naming the program",
     )
+    group.add_argument(
+        "--boot-wait",
+        dest=f"{pre}boot_wait",
+        metavar="SECONDS",
+        type=boot_seconds,
+        default=default,
+        help="after opening the port, wait up to this long for the board to answer a read "
+        "before the first command (boards that reset when the port opens take 1-2 s; "
+        "default 3, or the config's `boot_wait`; 0: no wait)",
+    )
+    group.add_argument(
+        "--no-reset",
+        dest=f"{pre}no_reset",
+        action="store_true",
+        default=flag,
+        help="open a local device with DTR and RTS low, so a board that resets on DTR "
+        "may not (some USB adapters pulse DTR anyway; no effect on sockets or URLs)",
+    )
     rec = group.add_mutually_exclusive_group()
     rec.add_argument(
         "--record",
@@ -147,7 +166,15 @@ an object with "ok": false and the same "error".
 """
 
 
-_BOARD_OPTIONS = ("--port", "--baud", "--record", "--no-record", "--share")
+_BOARD_OPTIONS = (
+    "--port",
+    "--baud",
+    "--record",
+    "--no-record",
+    "--share",
+    "--boot-wait",
+    "--no-reset",
+)
 _NO_BOARD = {
     "decode": "it reads a capture file and opens no port",
     "ports": "it lists this machine's serial ports and opens none",
@@ -199,7 +226,15 @@ def merge_levels(args: argparse.Namespace) -> None:
             flag
             for flag, value in zip(
                 _BOARD_OPTIONS,
-                (args.port, args.baud, args.record, args.no_record, args.share),
+                (
+                    args.port,
+                    args.baud,
+                    args.record,
+                    args.no_record,
+                    args.share,
+                    args.boot_wait is not None,
+                    args.no_reset,
+                ),
                 strict=True,
             )
             if value

@@ -52,6 +52,11 @@ class ConsoleConfig:
     """Upper bound on mode probes while armed."""
     deadman: float = 120.0
     """Seconds without a key while armed before the console STOPs (0: off)."""
+    boot_wait: float = 3.0
+    """Seconds the client waits after opening the port for the board to answer a read
+    before its first real command (boards that reset on open); 0: no wait."""
+    no_reset: bool = False
+    """--no-reset: open with DTR and RTS low, so boards that reset on DTR may not."""
 
     def __post_init__(self) -> None:
         if len(self.servos) != SERVO_COUNT:
@@ -62,6 +67,8 @@ class ConsoleConfig:
             raise ValueError(f"window must be >= 1, got {self.window}")
         if not math.isfinite(self.deadman) or not 0 <= self.deadman <= MAX_DEADMAN:
             raise ValueError(f"deadman must be 0-{MAX_DEADMAN:g} s, got {self.deadman}")
+        if not math.isfinite(self.boot_wait) or not 0 <= self.boot_wait <= MAX_BOOT_WAIT:
+            raise ValueError(f"boot_wait must be 0-{MAX_BOOT_WAIT:g} s, got {self.boot_wait}")
 
     @property
     def failsafe(self) -> tuple[int, ...]:
@@ -72,7 +79,7 @@ class ConsoleConfig:
 #
 # Schema (docs/example-config.toml):
 #   port = "/dev/ttyUSB0"   baud = 9600   poll_hz = 10.0   window = 1   probe_hz = 2.0
-#   deadman = 120
+#   deadman = 120   boot_wait = 3.0
 #   [servo.1] name = "rudder"  low = 20.0  high = 80.0  failsafe = 128      (servos 1-4)
 #   (low is the angle at value 0, high at 255: low = 80, high = 20 is a reversed servo)
 # Every key is optional; what a file leaves out keeps its default.
@@ -94,7 +101,7 @@ class ConfigError(FapError):
         super().__init__(f"bad config {where}: {problem}")
 
 
-_TOP_KEYS = {"port", "baud", "poll_hz", "window", "probe_hz", "deadman", "servo"}
+_TOP_KEYS = {"port", "baud", "poll_hz", "window", "probe_hz", "deadman", "boot_wait", "servo"}
 _SERVO_KEYS = {"name", "low", "high", "failsafe"}
 MAX_WINDOW = 8
 """More frames in flight than this buys nothing at 9600 baud and hides a silent board."""
@@ -103,6 +110,8 @@ MAX_PROBE_HZ = 2.0
 MAX_NAME = 16
 MAX_DEADMAN = 86_400.0
 """A day: longer is no operator-presence check at all (0 says that honestly)."""
+MAX_BOOT_WAIT = 60.0
+"""Seconds: a board that has not answered a minute after the port opened is not booting."""
 
 
 def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None) -> ConsoleConfig:
@@ -260,6 +269,9 @@ class _Checker:
         if "deadman" in doc:
             # 0 is allowed: the check is off.
             changes["deadman"] = self.number(("deadman",), doc["deadman"], 0.0, MAX_DEADMAN)
+        if "boot_wait" in doc:
+            # 0 is allowed: no wait (a board that never resets on open).
+            changes["boot_wait"] = self.number(("boot_wait",), doc["boot_wait"], 0.0, MAX_BOOT_WAIT)
         if "window" in doc:
             changes["window"] = self.integer(("window",), doc["window"], 1, MAX_WINDOW)
         if "servo" in doc:

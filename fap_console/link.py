@@ -103,13 +103,18 @@ PortOpener = Callable[[str, int], serial.Serial]
 """Opens a port URL at a baud: `open_port`, or a test's own."""
 
 
-def opener_for(share: bool) -> PortOpener:
-    """`open_port` with --share given explicitly."""
-    return functools.partial(open_port, share=share)
+def opener_for(share: bool, no_reset: bool = False) -> PortOpener:
+    """`open_port` with --share and --no-reset given explicitly."""
+    return functools.partial(open_port, share=share, no_reset=no_reset)
 
 
 def open_port(
-    url: str, baud: int = 9600, timeout: float = READ_TIMEOUT, *, share: bool = False
+    url: str,
+    baud: int = 9600,
+    timeout: float = READ_TIMEOUT,
+    *,
+    share: bool = False,
+    no_reset: bool = False,
 ) -> serial.Serial:
     """Open a device path or pyserial URL at `baud` 8N1; raise PortError with one line.
 
@@ -118,7 +123,10 @@ def open_port(
     can open it while we hold it. `share` (--share, passed down from the
     command line through BoardClient) skips all three. `rfc2217://` URLs get
     what ser2net needs (see `ports.rfc2217_url`). `baud` 0 means "unpaced" to the console's
-    timing; the port itself is then opened at 9600.
+    timing; the port itself is then opened at 9600. `no_reset` (--no-reset)
+    opens a local device with DTR and RTS already low, so a board that resets
+    on DTR may stay up (some USB adapters pulse DTR at open anyway; sockets and
+    URLs have no such lines and are opened as they are).
     """
     if not isinstance(url, str) or not url.strip():
         raise PortError("no port given: name a device (e.g. /dev/ttyUSB0) or a URL (fapemu://)")
@@ -139,8 +147,15 @@ def open_port(
         if busy:
             raise PortError(ports.busy_message(url, busy, ports.vid_pid_of(url)))
         kwargs["exclusive"] = True
+    if local and no_reset:
+        kwargs["do_not_open"] = True
     try:
         port = serial.serial_for_url(target, **kwargs)
+        if not port.is_open:
+            # pyserial applies dtr/rts set before open() as the port opens.
+            port.dtr = False
+            port.rts = False
+            port.open()
     except ValueError as e:
         text = str(e)
         if "protocol" in text and "not known" in text:

@@ -29,6 +29,8 @@ class Origin(StrEnum):
     PROBE = "probe"
     SYNC = "sync"
     """A read sent after a timeout, before the next read, to prove no late reply is left."""
+    BOOT = "boot"
+    """The boot wait's read after the port opened (bootwait.py)."""
 
 
 Done = Callable[[Reply | None, BaseException | None], None]

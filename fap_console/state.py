@@ -14,6 +14,9 @@ from .protocol import ServoRange
 
 class LinkState(StrEnum):
     CONNECTING = "CONNECTING"
+    WAITING = "WAITING"
+    """The port is open; the board has not answered the boot wait's read yet (it may be
+    rebooting: boards that reset when the port opens take 1-2 s)."""
     CONNECTED = "CONNECTED"
     NO_RESPONSE = "NO RESPONSE"
     """The port is open but the board answers nothing (timeouts)."""
@@ -53,6 +56,8 @@ class ErrorKind(StrEnum):
     DISCONNECT = "disconnect"
     REFUSED = "refused by console"
     """A servo intent the console itself did not send (disarmed)."""
+    SLOW = "slow round trips"
+    """Round trips far over the wire's time (a USB adapter's latency timer): said once."""
     CONSOLE = "console problem"
     """The console's own trouble, not the board's: its capture file cannot be written."""
     INTERNAL = "internal error"

@@ -11,9 +11,11 @@ from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
+from ..bootwait import BootWait
 from ..config import ConsoleConfig
 from ..errors import LinkDown, LossKind
 from ..events import ClientEvent, LinkChanged, Problem
+from ..latency import LatencyAdvisor, usb_device
 from ..protocol import SERVO_COUNT, Reply, ReplyDecoder
 from ..scheduler import Outgoing, Scheduler
 from ..state import ArmState, Control, ControlChange, ErrorKind, LinkState
@@ -90,6 +92,10 @@ class CoreBase:
         """Set by a closing client: its own failsafe is the last batch, none is owed after it."""
         self._loss = LossKind.CLOSED
         """Why the link went down last (the link words a LOST one itself)."""
+        self.boot = BootWait(config.boot_wait)
+        """The wait for a first answer after each open (boot.py)."""
+        self.latency = LatencyAdvisor(config.baud, usb_device(port))
+        """Round trips against the wire's time, said once when far over (boot.py)."""
 
     @property
     def in_flight(self) -> deque[Pending]:

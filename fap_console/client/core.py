@@ -32,10 +32,11 @@ from ..protocol import (
     echo_of,
 )
 from ..protocol.words import mismatch_words
-from ..scheduler import Outgoing
+from ..scheduler import Origin, Outgoing
 from ..state import ArmState, Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
 from . import messages, safety
 from .base import UP
+from .boot import BootRules
 from .control import ControlRules
 from .matching import Late, Matched, Pending, is_write
 from .messages import Corruption
@@ -43,7 +44,7 @@ from .safety import Safety, Trigger, step
 from .writes import Writes
 
 
-class ClientCore(Safety, ControlRules, Writes):
+class ClientCore(Safety, ControlRules, Writes, BootRules):
     """State and decisions of one board client; see the module docstring."""
 
     # -- the link thread ----------------------------------------------------------
@@ -52,7 +53,7 @@ class ClientCore(Safety, ControlRules, Writes):
         self._timeouts_in_row = 0
         self.matcher.reset()
         self._next_poll = now
-        self._set_link(wall, LinkState.CONNECTED, "")
+        self._boot_start(now, wall)  # CONNECTED, or CONNECTING until the board answers
 
     def link_down(
         self, detail: str, now: float, wall: float, kind: LossKind = LossKind.LOST
@@ -60,6 +61,7 @@ class ClientCore(Safety, ControlRules, Writes):
         """The link is down; `kind` says why (LOST: `detail` is the link's own sentence)."""
         self._wall = wall
         self._loss = kind
+        self.boot.ended()
         armed = self.arm is ArmState.ARMED
         owe = step(self.arm, Trigger.LINK_LOST).owes or self.failsafe_pending or self._owed
         self.fail_all(self._link_down_error(detail))
@@ -85,18 +87,23 @@ class ClientCore(Safety, ControlRules, Writes):
         if share != self._share:
             self._share = share
             self._changed()
-        if self.link not in UP:
+        booting = self._boot_waiting(now, wall)
+        if self.link not in UP and not booting:
             return b""
-        if self._owed_due(now):
-            self._send_owed(now, wall)
-        self._schedule_poll(now)
+        if not booting:
+            if self._owed_due(now):
+                self._send_owed(now, wall)
+            self._schedule_poll(now)
         # After a timeout only failsafe may go until the line is quiet: its echo
         # names servo and value, so even a late reply cannot be taken for it.
-        # While the failsafe is owed nothing else goes either.
-        hold = self.matcher.guarding(now) or self._owed
+        # While the failsafe is owed, or the board has not answered since the
+        # port opened, nothing else goes either.
+        hold = self.matcher.guarding(now) or self._owed or booting
         out = bytearray()
         while len(self.in_flight) < self.config.window:
             o = self._next_frame(now, failsafe_only=hold)
+            if o is None and booting:
+                o = self._boot_probe(now)
             if o is None:
                 break
             self.matcher.send(o, now)
@@ -219,6 +226,9 @@ class ClientCore(Safety, ControlRules, Writes):
             # Its reply may still come: hold the next request until the line is quiet.
             if not self.matcher.timed_out(p, now):
                 continue
+            if p.out.origin is Origin.BOOT:
+                self._boot_unanswered(wall)  # expected while it boots: not a timeout in a row
+                continue
             self._timeouts_in_row += 1
             if (
                 self._timeouts_in_row >= safety.NO_RESPONSE_AFTER
@@ -243,6 +253,10 @@ class ClientCore(Safety, ControlRules, Writes):
         asked = messages.what(p.out.frame, p.out.data)
         effect = "; the command may still take effect" if is_write(p.out.frame) else ""
         self._unconfirmed(p.out)
+        if p.out.origin is Origin.BOOT and not p.skipped:
+            self._resolve(p.out, None, RequestTimeout(f"no answer to {asked}"))
+            return  # the boot wait's own read: expected to go unanswered for a while
+        effect += self._boot_hint()
         if p.skipped:
             # Its skipped runs are this one corrupted reply: reported once, here.
             p.garbage.clear()
@@ -281,7 +295,8 @@ class ClientCore(Safety, ControlRules, Writes):
         req = p.out.frame
         self.rtt.add(now - p.sent_at)
         self._timeouts_in_row = 0
-        if self.link is LinkState.NO_RESPONSE:
+        # The board's first answer since the port opened ends the boot wait (CONNECTED).
+        if not self._heard(p, reply, now, wall) and self.link is LinkState.NO_RESPONSE:
             self._set_link(wall, LinkState.CONNECTED, "")
         error: FapError | None = None
         if isinstance(reply, ErrorReply):

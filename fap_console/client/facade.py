@@ -89,7 +89,7 @@ class BoardClient(Requests, Faults):
         self._link = Link(
             port,
             LinkSide(self),
-            opener=opener if opener is not None else opener_for(share),
+            opener=opener if opener is not None else opener_for(share, config.no_reset),
             baud=config.baud,
             reconnect=reconnect,
             failsafe=failsafe_frames(config),

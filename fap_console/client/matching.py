@@ -128,6 +128,9 @@ class Pending:
     garbage: list[tuple[float, bytes]] = field(default_factory=list)
     """(wall time, bytes) of those runs, not yet reported: garbage if a good reply
     follows, else one corrupted reply (reported once, never as both)."""
+    alone: bool = False
+    """Nothing else was in flight when it went out: its round trip is the wire's plus
+    the board's and the adapter's delays (what the latency advisor compares)."""
 
     def add_skipped(self, wall: float, data: bytes) -> None:
         room = SKIPPED_SHOWN - len(self.skipped_head)
@@ -218,7 +221,7 @@ class Matcher:
         timeout = out.timeout
         if timeout is None:
             timeout = self.auto_timeout(out, ahead=len(self.in_flight))
-        self.in_flight.append(Pending(out, now, now + timeout))
+        self.in_flight.append(Pending(out, now, now + timeout, alone=not self.in_flight))
 
     def expired(self, now: float) -> Pending | None:
         """The oldest request whose deadline passed, taken out of the window."""

@@ -144,7 +144,7 @@ class Safety(CoreBase):
         names it when the link is down and nothing is sent.
         """
         self._wall = wall
-        if self.link in UP:
+        if self.link in UP or self.boot.waiting:  # the port is open: never held back
             self._queue_failsafe(subject)
             for out in self.sched.take_explicit_writes():
                 self._resolve(out, None, FapError("cancelled by STOP"))

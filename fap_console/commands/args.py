@@ -87,6 +87,23 @@ def port_url(text: str) -> str:
     return text.strip()
 
 
+def boot_seconds(text: str) -> float:
+    """The boot wait: 0 (no wait) or a number of seconds, at most a minute."""
+    from ..config import MAX_BOOT_WAIT
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"must be a number of seconds (0: no wait), got {text!r}"
+        ) from None
+    if not math.isfinite(value) or not 0 <= value <= MAX_BOOT_WAIT:
+        raise argparse.ArgumentTypeError(
+            f"must be 0 (no wait) or up to {MAX_BOOT_WAIT:g} seconds, got {text}"
+        )
+    return value
+
+
 def deadman_seconds(text: str) -> float:
     """The dead-man's timeout: 0 (off) or a positive number of seconds, at most a day."""
     from ..config import MAX_DEADMAN

@@ -211,6 +211,9 @@ def open_client(
         snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
         if snap.link is LinkState.DISCONNECTED:
             raise PortError(port_hint(port, snap.link_detail or f"could not open {port}"))
+        if snap.link is LinkState.WAITING:
+            # The board did not answer the boot wait's first read; requests wait for it.
+            out.note(snap.link_detail)
         yield client
     finally:
         client.close()

@@ -21,7 +21,7 @@ register_emulator()  # fapemu:// for this script, as the CLI does
 
 def main() -> None:
     port, capture = sys.argv[1], sys.argv[2]
-    client = BoardClient(port, ConsoleConfig(poll_hz=0), record=capture)
+    client = BoardClient(port, ConsoleConfig(poll_hz=0, boot_wait=0), record=capture)
     client.start()
     install_signal_handlers(client)
     client.wait_for(lambda s: s.link is LinkState.CONNECTED, 10)

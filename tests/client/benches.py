@@ -21,8 +21,9 @@ from fap_console.state import LinkState, Snapshot
 
 emulator.register()
 
-QUIET = ConsoleConfig(poll_hz=0)
-"""No polling: only the frames a test asks for cross the wire."""
+QUIET = ConsoleConfig(poll_hz=0, boot_wait=0)
+"""No polling and no boot wait (a board already up; the wait has its own tests): only
+the frames a test asks for cross the wire."""
 
 
 def connected(s: Snapshot) -> bool:

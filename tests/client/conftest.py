@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -61,8 +62,13 @@ def make_client() -> Iterator[Callable[..., BoardClient]]:
     """Started clients (capture off unless `record` is given), all closed at teardown."""
     clients: list[BoardClient] = []
 
-    def make(port: str, config: ConsoleConfig = QUIET, **kw: object) -> BoardClient:
+    def make(
+        port: str, config: ConsoleConfig = QUIET, *, boot_wait: bool = False, **kw: object
+    ) -> BoardClient:
+        """`boot_wait` False: the board is up already (the boot wait has its own tests)."""
         kw.setdefault("record", False)
+        if not boot_wait:
+            config = replace(config, boot_wait=0)
         c = BoardClient(port, config, **kw)  # type: ignore[arg-type]
         clients.append(c)
         c.start()

@@ -244,7 +244,8 @@ def test_share_reaches_the_port_through_the_client(pty_pair) -> None:
         snap = refused.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
         assert "is busy" in snap.link_detail
         shared.wait_for(lambda s: s.link is not LinkState.CONNECTING, 5)
-        assert shared.snapshot().link in (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+        opened = (LinkState.CONNECTED, LinkState.NO_RESPONSE, LinkState.WAITING)
+        assert shared.snapshot().link in opened  # nothing answers on the pty: it may wait
     finally:
         for c in clients:
             c.close()

@@ -24,7 +24,7 @@ from fap_console.protocol import (
 from fap_console.scheduler import Origin, Outgoing
 from fap_console.state import ErrorKind
 
-QUIET = ConsoleConfig(poll_hz=0)
+QUIET = ConsoleConfig(poll_hz=0, boot_wait=0)  # a board already up: no boot read
 VALUES = (11, 22, 33, 44)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 from emulator import BoardConfig, BoardModel
 from fap_console.client import ClientCore
@@ -22,7 +23,17 @@ Outcome = Reply | BaseException
 class VirtualBench:
     """A core and a board model on one virtual clock, wired together."""
 
-    def __init__(self, config: ConsoleConfig = DEFAULT, board: BoardConfig | None = None):
+    def __init__(
+        self,
+        config: ConsoleConfig = DEFAULT,
+        board: BoardConfig | None = None,
+        *,
+        boot_wait: bool = False,
+    ):
+        """`boot_wait` False: the board is taken to be up already (no boot wait; that
+        has its own tests), so only the frames a test asks for cross the wire."""
+        if not boot_wait:
+            config = replace(config, boot_wait=0)
         self.events: list = []
         self.core = ClientCore(config, self.events.append, "virtual")
         self.model = BoardModel(board)

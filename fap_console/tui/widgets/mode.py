@@ -31,6 +31,7 @@ def timeline_text(changes: tuple[ControlChange, ...], width: int) -> str:
 
 _LINK_CLASS = {
     LinkState.CONNECTING: "-connecting",
+    LinkState.WAITING: "-connecting",
     LinkState.CONNECTED: "-connected",
     LinkState.NO_RESPONSE: "-no-response",
     LinkState.DISCONNECTED: "-disconnected",
@@ -162,6 +163,8 @@ class ModeBar(Vertical):
         if snapshot.link is LinkState.FAULT:
             # What went on the wire and what to do: nothing more will be sent by this console.
             return f"FAULT: {snapshot.link_detail}; restart the console"
+        if snapshot.link is LinkState.WAITING:
+            return snapshot.link_detail  # the words say what it waits for, and why
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             # The hint first: a long reason may be cut at the second line.
