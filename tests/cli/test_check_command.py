@@ -55,7 +55,16 @@ def wrong_echo_board() -> Iterator[str]:
 def test_a_hung_board_stops_check_after_two_timeouts(cli, tmp_path: Path) -> None:
     junit = tmp_path / "report.xml"
     start = time.monotonic()
-    run = cli("check", "--port", "fapemu://?drop=all", "--no-record", "--junit", str(junit))
+    run = cli(
+        "check",
+        "--boot-wait",
+        "0",
+        "--port",
+        "fapemu://?drop=all",
+        "--no-record",
+        "--junit",
+        str(junit),
+    )
     assert time.monotonic() - start < 2.5  # two timeouts, not thirteen
     assert run.code == 1
     assert run.error_line() == (
@@ -70,7 +79,7 @@ def test_a_hung_board_stops_check_after_two_timeouts(cli, tmp_path: Path) -> Non
 
 
 def test_a_hung_board_in_json(cli) -> None:
-    run = cli("check", "--port", "fapemu://?drop=all", "--no-record", "--json")
+    run = cli("check", "--boot-wait", "0", "--port", "fapemu://?drop=all", "--no-record", "--json")
     records = [json.loads(line) for line in run.out.splitlines()]
     assert [r["ran"] for r in records[:-1]] == [True, True] + [False] * 11
     assert (records[-1]["not_run"], records[-1]["failed"], records[-1]["ok"]) == (11, 2, False)
@@ -131,7 +140,7 @@ def test_send_and_sweep_describe_a_wrong_echo_in_words(cli, wrong_echo_board) ->
 
 
 def test_check_piped_fits_80_columns_with_every_frame_on_its_row(cli) -> None:
-    run = cli("check", "--port", "fapemu://?baud=0&drop=3", "--no-record")
+    run = cli("check", "--boot-wait", "0", "--port", "fapemu://?baud=0&drop=3", "--no-record")
     assert run.code == 1
     lines = run.out.splitlines()
     assert all(len(line.rstrip()) <= 80 for line in lines), max(lines, key=len)

@@ -41,7 +41,7 @@ def test_a_port_that_cannot_be_opened_is_one_line_exit_1(
 
 def test_a_silent_board_is_reported_within_a_second(cli) -> None:
     start = time.monotonic()
-    run = cli("send", "--port", "fapemu://?drop=all", "--no-record", "1", "2")
+    run = cli("send", "--boot-wait", "0", "--port", "fapemu://?drop=all", "--no-record", "1", "2")
     assert time.monotonic() - start < 3
     assert run.code == 1
     assert "no answer" in run.error_line()
@@ -55,7 +55,7 @@ def test_a_write_without_its_echo_says_it_may_still_have_taken_effect(
     cli, fault: str, command: list[str]
 ) -> None:
     url = f"fapemu://?baud=0&{fault}"
-    run = cli(command[0], "--port", url, "--no-record", *command[1:])
+    run = cli(command[0], "--boot-wait", "0", "--port", url, "--no-record", *command[1:])
     assert run.code == 1
     line = run.error_line()
     # The board may have obeyed and only the echo been lost or garbled: say so,

@@ -87,7 +87,7 @@ def test_a_fault_during_send_exits_70_with_one_line_and_json(
     board = get_board(board_name)
     _raises_after(monkeypatch, "the reply decoder", 0)
     run = cli("send", "--port", f"fapemu://{board_name}?baud=0", "--no-record", "--json",
-              "1", "200")  # fmt: skip
+              "--boot-wait", "0", "1", "200")  # fmt: skip
     assert run.code == 70
     _crash_file(run.error_line())
     assert '"ok": false' in run.out and "internal error in the link thread" in run.out

@@ -45,7 +45,8 @@ def test_a_sweep_on_a_loopback_sends_no_sweep_frames(cli, tmp_path: Path) -> Non
     assert run.code == 1
     sent = [r.data.hex() for r in read_capture(capture) if r.dir == "tx"]
     # The two probes, then only the failsafe value (harmless, and what every exit sends).
-    assert sent == ["065aa53caa", "06a55ac3aa", "0180aa"]
+    # The boot wait's read (a loopback "answers" it), then the check that unmasks it.
+    assert sent == ["06000000aa", "065aa53caa", "06a55ac3aa", "0180aa"]
     assert "failsafe: servo 2 (elevator) to 128 (50.1°) sent, but no board is there" in run.out
 
 

@@ -30,6 +30,8 @@ FAILURES = [
 @pytest.mark.parametrize("argv", FAILURES, ids=[" ".join(a) for a in FAILURES])
 def test_a_failure_ends_in_a_json_object_with_ok_false_and_the_error(cli, argv: list[str]) -> None:
     flags = ["--json"] if argv[0] == "decode" else ["--json", "--no-record"]
+    if "drop=all" in " ".join(argv):
+        flags += ["--boot-wait", "0"]  # the silent board's own path (the wait has its tests)
     run = cli(argv[0], *flags, *argv[1:])
     assert run.code in (1, 2)
     final = json.loads(run.out.splitlines()[-1])
@@ -39,7 +41,17 @@ def test_a_failure_ends_in_a_json_object_with_ok_false_and_the_error(cli, argv: 
 
 
 def test_send_json_without_an_answer_still_says_what_was_sent(cli) -> None:
-    run = cli("send", "--json", "--no-record", "--port", "fapemu://?baud=0&drop=all", "2", "9")
+    run = cli(
+        "send",
+        "--json",
+        "--no-record",
+        "--boot-wait",
+        "0",
+        "--port",
+        "fapemu://?baud=0&drop=all",
+        "2",
+        "9",
+    )
     (record,) = [json.loads(line) for line in run.out.splitlines()]
     assert (record["sent"], record["reply"], record["servos"], record["values"]) == (
         "0109aa",
@@ -65,7 +77,9 @@ def test_a_command_whose_port_never_opened_sent_nothing(cli, argv: list[str]) ->
 
 
 def test_checks_that_were_not_run_sent_nothing(cli) -> None:
-    run = cli("check", "--json", "--no-record", "--port", "fapemu://?baud=0&drop=all")
+    run = cli(
+        "check", "--json", "--no-record", "--boot-wait", "0", "--port", "fapemu://?baud=0&drop=all"
+    )
     assert run.code == 1
     lines = [json.loads(line) for line in run.out.splitlines()[:-1]]
     ran = [line for line in lines if line["ran"]]

@@ -49,7 +49,10 @@ def test_a_capture_of_a_pty_run_decodes(cli, pty_board: str, tmp_path: Path) -> 
     # The request and its reply (headless commands do not poll). A fresh board
     # reads zeros, so the reply equals the request, as a loopback's would: one
     # fast read with other don't-care bytes tells them apart.
+    # First the boot wait's read (the board answers it at once).
     assert [(r["dir"], r["hex"]) for r in records if r["kind"] == "frame"] == [
+        ("tx", "06000000aa"),
+        ("rx", "06000000aa"),
         ("tx", "06000000aa"),
         ("rx", "06000000aa"),
         ("tx", "065aa53caa"),

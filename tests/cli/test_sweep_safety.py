@@ -208,7 +208,8 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
 
     pilot = threading.Thread(target=take_over_then_hand_back, daemon=True)
     pilot.start()
-    run = cli("sweep", "--port", f"fapemu://{board_name}", "--no-record", "--servo", "1")
+    run = cli("sweep", "--port", f"fapemu://{board_name}", "--no-record", "--servo", "1",
+              "--boot-wait", "0")  # fmt: skip
     pilot.join(20)
     assert took_over.is_set()
     assert run.code == 1

@@ -125,7 +125,7 @@ def test_reply_problems_say_the_frames_in_words_and_hex_never_a_class_name() -> 
 
 
 def test_an_echo_for_a_later_request_fails_the_earlier_ones_and_matches() -> None:
-    core = ClientCore(ConsoleConfig(poll_hz=0, window=3), [].append, "t")
+    core = ClientCore(ConsoleConfig(poll_hz=0, window=3, boot_wait=0), [].append, "t")
     core.link_up(0.0, 0.0)
     answers: dict[int, object] = {}
     for v in (1, 2, 3):
