@@ -63,12 +63,11 @@ def make_client() -> Iterator[Callable[..., BoardClient]]:
     clients: list[BoardClient] = []
 
     def make(
-        port: str, config: ConsoleConfig = QUIET, *, boot_wait: bool = False, **kw: object
+        port: str, config: ConsoleConfig = QUIET, *, boot_wait: float = 0.0, **kw: object
     ) -> BoardClient:
-        """`boot_wait` False: the board is up already (the boot wait has its own tests)."""
+        """`boot_wait` 0: the board is up already (the boot wait has its own tests)."""
         kw.setdefault("record", False)
-        if not boot_wait:
-            config = replace(config, boot_wait=0)
+        config = replace(config, boot_wait=boot_wait)
         c = BoardClient(port, config, **kw)  # type: ignore[arg-type]
         clients.append(c)
         c.start()
