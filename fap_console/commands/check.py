@@ -260,6 +260,17 @@ def write_junit(path: str, port: str, mode: str, results: list[Result], started:
         raise CommandFailed(f"cannot write the JUnit report {path}: {e.strerror or e}") from None
 
 
+def latency_note(client: Any) -> str | None:
+    """The client's one line about round trips far over the wire's time, if it said one."""
+    from ..events import Problem
+    from ..state import ErrorKind
+
+    for event in client.events_since(0)[1]:
+        if isinstance(event, Problem) and event.kind is ErrorKind.SLOW:
+            return event.message
+    return None
+
+
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     port = resolve_port(args, config)
     if args.junit:
@@ -268,6 +279,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     with open_client(args, config, out) as client:
         test = SelfTest(client, config)
         test.run()
+        slow = latency_note(client)
     results = test.results
     passed = sum(r.passed for r in results)
     not_run = test.not_run
@@ -293,6 +305,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         "failed": failed,
         "not_run": not_run,
     }
+    if slow is not None:
+        summary["latency"] = slow
     if failed == 0 and not_run == 0:
         out.result({**summary, "ok": True})
     else:
@@ -328,6 +342,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 out.line(textwrap.fill(text, width, subsequent_indent="   "))
         tail = f", {not_run} not run" if not_run else ""
         out.line(f"{len(results)} checks: {passed} passed, {failed} failed{tail}")
+        if slow is not None:
+            out.line(textwrap.fill(slow, max(40, out.console.width)))
         if test.mode == AUTO:
             out.line("reads in AUTO must return the values just commanded (the failsafe values)")
         elif test.mode == MANUAL:

@@ -75,3 +75,18 @@ def test_boot_wait_on_the_command_line_and_in_the_config(cli, tmp_path) -> None:
     config.write_text('boot_wait = "soon"\n')
     run = cli("read", "--config", str(config), "--port", BOOTING, "--no-record")
     assert run.code == 1 and "line 1, key boot_wait" in run.err
+
+
+def test_check_explains_a_usb_latency_timer_once(cli) -> None:
+    run = cli("check", "--port", "fapemu://?latency=16ms", "--no-record")
+    assert run.code == 0
+    text = " ".join(run.out.split())
+    assert text.count("ms over the wire: a USB adapter's latency timer?") == 1
+    assert "echo 1 | sudo tee /sys/bus/usb-serial/devices/ttyUSB0/latency_timer" in text
+    assert "round trips 2" in text  # ~23 ms where the wire needs 6.6
+
+
+def test_check_on_a_healthy_board_says_nothing_about_latency(cli) -> None:
+    run = cli("check", "--port", "fapemu://", "--no-record")
+    assert run.code == 0
+    assert "latency" not in run.out
