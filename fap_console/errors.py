@@ -49,6 +49,10 @@ class CorruptReply(RequestTimeout):
     """
 
 
+class NotSent(FapError):
+    """A queued request was withdrawn before it reached the wire (nothing was sent)."""
+
+
 class EchoMismatch(FapError):
     """The board echoed something other than what was sent."""
 

@@ -21,7 +21,7 @@ from typing import Literal
 from ..capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
 from ..config import ConsoleConfig
 from ..crash import write_crash_file
-from ..errors import LinkDown, RequestTimeout
+from ..errors import LinkDown, NotSent, RequestTimeout
 from ..events import ClientEvent, Problem
 from ..fault import REFUSAL, FaultReport, FaultState, failsafe_frames
 from ..link import Link, PortOpener, opener_for
@@ -254,6 +254,12 @@ class BoardClient(Requests, Faults):
                 f"servo {servo} = {value} not sent",
             )
         )
+
+    def cancel_queued_writes(self, reason: str) -> None:
+        """Explicit writes still queued (not yet on the wire) are never sent: their
+        futures fail with NotSent(`reason`). Those on the wire keep their outcome."""
+        error = NotSent(reason)
+        self._intent(lambda now, wall: self._core.cancel_queued_writes(error), "not cancelled")
 
     def set_fast_write(self, on: bool) -> None:
         """Servo 1-3 changes go out as one 0x05 frame."""

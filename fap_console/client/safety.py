@@ -153,6 +153,15 @@ class Safety(CoreBase):
         self.disarm(now, wall, reason)
         self._changed()
 
+    def cancel_queued_writes(self, error: FapError) -> int:
+        """End the explicit writes not yet on the wire with `error` (never sent); how many."""
+        taken = self.sched.take_explicit_writes()
+        for out in taken:
+            self._resolve(out, None, error)
+        if taken:
+            self._changed()
+        return len(taken)
+
     def fail_all(
         self, error: FapError, why: str = messages.LOST_BEFORE, wall: float | None = None
     ) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from collections import Counter, deque
 from collections.abc import Callable
@@ -11,7 +12,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..config import ConsoleConfig
-from ..errors import EchoMismatch, FapError, LinkDown, RequestTimeout
+from ..errors import EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from ..state import ErrorKind
 from .common import (
@@ -69,6 +70,19 @@ class Tally:
         self.failures: Counter[str] = Counter()
         self.timeouts_in_a_row = 0
         self.judged = 0
+        self.not_sent = 0
+        """Frames withdrawn, never sent, when the sweep stopped early."""
+
+    def after_stop(self, rest: list[tuple[SetServo, Reply | BaseException]]) -> None:
+        """The frames queued when the sweep stopped: those that had gone out are
+        judged (never raising again), those withdrawn are counted as never sent."""
+        self.not_sent = 0
+        for frame, outcome in rest:
+            if isinstance(outcome, NotSent):
+                self.not_sent += 1
+                continue
+            with contextlib.suppress(CommandFailed, FapError):
+                self.judge(frame, outcome)
 
     def judge(self, frame: SetServo, outcome: Reply | BaseException) -> None:
         self.judged += 1
@@ -112,10 +126,10 @@ class Tally:
             )
 
 
-def _outcome(future: Future[Reply]) -> Reply | BaseException:
+def _outcome(future: Future[Reply], *also: type[BaseException]) -> Reply | BaseException:
     try:
         return future.result()
-    except (RequestTimeout, EchoMismatch, LinkDown) as e:
+    except (RequestTimeout, EchoMismatch, LinkDown, *also) as e:
         return e
 
 
@@ -188,16 +202,24 @@ def _sweep(
     # a slot, with no round trip through this thread (stop-and-wait stays
     # stop-and-wait on the wire). Timeouts start when a frame is sent.
     queued: deque[tuple[SetServo, Future[Reply]]] = deque()
-    for frame in frames:
-        if len(queued) >= window + LOOKAHEAD:
+    try:
+        for frame in frames:
+            if len(queued) >= window + LOOKAHEAD:
+                sent, future = queued.popleft()
+                tally.judge(sent, _outcome(future))
+                advance(1)
+            queued.append((frame, client.submit(frame)))
+        while queued:
             sent, future = queued.popleft()
             tally.judge(sent, _outcome(future))
             advance(1)
-        queued.append((frame, client.submit(frame)))
-    while queued:
-        sent, future = queued.popleft()
-        tally.judge(sent, _outcome(future))
-        advance(1)
+    except BaseException:
+        # Stopped early (5 timeouts, the safety pilot, Ctrl-C): the frames still
+        # queued are never sent, and those already on the wire are reported, so
+        # nothing goes out that the run does not account for.
+        client.cancel_queued_writes("sweep stopped")
+        tally.after_stop([(f, _outcome(fut, NotSent)) for f, fut in queued])
+        raise
 
 
 @dataclass(frozen=True)

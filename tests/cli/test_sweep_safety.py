@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -21,6 +22,7 @@ from emulator import forget_board, get_board
 from fap_console.capture import read_capture
 from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
+from fap_console.protocol import RequestDecoder, SetServo
 
 ELEVATOR_FAILSAFE = 77
 CONFIG = f"[servo.2]\nfailsafe = {ELEVATOR_FAILSAFE}\n"
@@ -234,3 +236,18 @@ def test_a_signal_during_the_failsafe_is_held_until_it_is_out() -> None:
     assert guard.take_held() is None
     with pytest.raises(SystemExit):
         guard.raise_or_hold(SystemExit(143))  # unshielded: raised at once
+
+
+def test_a_sweep_stopped_early_sends_nothing_it_does_not_report(cli, board_name: str) -> None:
+    """Issue 9: after 5 timeouts two queued frames still went out, unreported, before the
+    failsafe. Now what is still queued is withdrawn and what is on the wire is reported."""
+    board = get_board(board_name)
+    run = cli("sweep", "--port", f"fapemu://{board_name}?drop=all", "--no-record", "--json",
+              "--boot-wait", "0", "--servo", "1")  # fmt: skip
+    assert run.code == 1
+    lines = [json.loads(line) for line in run.out.splitlines()]
+    reported = [r["value"] for r in lines if r.get("event") == "failure"]
+    frames = [RequestDecoder().feed(f)[0] for f in board.requests()]
+    sent = [f for f in frames if isinstance(f, SetServo)]  # (the loopback check reads first)
+    assert frames[-1] == SetServo(1, 128)  # the failsafe, last
+    assert [f.value for f in sent[:-1]] == reported  # every sweep frame sent was reported
