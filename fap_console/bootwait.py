@@ -16,7 +16,10 @@ from __future__ import annotations
 import math
 
 WAITING = "waiting for the board to answer (boards that reset when the port opens take 1-2 s)"
-"""What the user sees while the console waits (the mode bar, stderr of a command)."""
+"""What the user sees while the console waits (stderr of a command, the link detail)."""
+
+WAITING_BAR = "waiting for the board (boards that reset when the port opens take 1-2 s)"
+"""The same on the mode bar, next to its WAITING badge: one line at 80 columns."""
 
 RETRY = 0.25
 """Seconds between the boot wait's reads."""

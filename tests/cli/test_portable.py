@@ -4,8 +4,7 @@ The subprocess below removes signal.SIGHUP and signal.SIGQUIT, and makes every
 POSIX-only module (termios, fcntl, tty, pty, grp, pwd) fail to import from
 `fap_console` and `emulator`. pyserial itself still loads its POSIX backend,
 which it needs on this machine; what is checked is that our code never needs
-those names on these paths. (The TUI's part, under a headless pilot, comes
-with the fix to tui/app.py's EXIT_SIGNALS.)
+those names on these paths, the TUI's under a headless pilot included.
 """
 
 from __future__ import annotations
@@ -14,6 +13,7 @@ import json
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 WRAPPER = textwrap.dedent(
     """
@@ -34,7 +34,10 @@ WRAPPER = textwrap.dedent(
     builtins.__import__ = windows_like_import
     module, *sys.argv[1:] = sys.argv[1:]
     sys.argv[0] = module
-    runpy.run_module(module, run_name="__main__", alter_sys=True)
+    if module.endswith(".py"):
+        runpy.run_path(module, run_name="__main__")
+    else:
+        runpy.run_module(module, run_name="__main__", alter_sys=True)
     """
 )
 
@@ -79,3 +82,12 @@ def test_the_tcp_emulator_serves_the_console_without_posix_names() -> None:
     finally:
         emu.kill()
         emu.wait(10)
+
+
+def test_the_tui_arms_moves_and_stops_without_posix_names() -> None:
+    """Headless pilot (portable_tui.py): arm, move servo 1, STOP, as a user would."""
+    run = _run(str(Path(__file__).with_name("portable_tui.py")), timeout=120)
+    assert run.returncode == 0, run.stderr[-2000:]
+    seen = json.loads(run.stdout.splitlines()[-1])
+    assert seen["moved"] == seen["failsafe"] + 1
+    assert seen["after_stop"] == seen["failsafe"]

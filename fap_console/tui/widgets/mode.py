@@ -7,6 +7,7 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
+from ...bootwait import WAITING_BAR
 from ...state import ArmState, Control, ControlChange, LinkState, Snapshot
 from ..format import clock_time, shorten
 
@@ -164,7 +165,7 @@ class ModeBar(Vertical):
             # What went on the wire and what to do: nothing more will be sent by this console.
             return f"FAULT: {snapshot.link_detail}; restart the console"
         if snapshot.link is LinkState.WAITING:
-            return snapshot.link_detail  # the words say what it waits for, and why
+            return WAITING_BAR  # what it waits for, and why, on one line at 80 columns
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             # The hint first: a long reason may be cut at the second line.
