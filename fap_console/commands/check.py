@@ -34,7 +34,7 @@ from ..protocol import (
     echo_of,
 )
 from ..protocol.words import reply_text, reply_words
-from .common import CommandFailed, Output, open_client, resolve_port
+from .common import CommandFailed, Output, latency_note, open_client, resolve_port
 from .describe import hexs, mismatch_text, servo_name
 from .honesty import loopback_message, returned_request
 
@@ -258,17 +258,6 @@ def write_junit(path: str, port: str, mode: str, results: list[Result], started:
         tree.write(path, encoding="utf-8", xml_declaration=True)
     except OSError as e:
         raise CommandFailed(f"cannot write the JUnit report {path}: {e.strerror or e}") from None
-
-
-def latency_note(client: Any) -> str | None:
-    """The client's one line about round trips far over the wire's time, if it said one."""
-    from ..events import Problem
-    from ..state import ErrorKind
-
-    for event in client.events_since(0)[1]:
-        if isinstance(event, Problem) and event.kind is ErrorKind.SLOW:
-            return event.message
-    return None
 
 
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:

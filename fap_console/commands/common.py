@@ -173,6 +173,17 @@ def port_hint(port: str, message: str) -> str:
     return message
 
 
+def latency_note(client: Any) -> str | None:
+    """The client's one line about round trips far over the wire's time, if it said one."""
+    from ..events import Problem
+    from ..state import ErrorKind
+
+    for event in client.events_since(0)[1]:
+        if isinstance(event, Problem) and event.kind is ErrorKind.SLOW:
+            return event.message
+    return None
+
+
 def record_arg(args: argparse.Namespace) -> Any:
     """The client's `record` argument: a path, False for --no-record, None for the default."""
     if getattr(args, "no_record", False):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import textwrap
 import time
 from collections import Counter, deque
 from collections.abc import Callable
@@ -20,6 +21,7 @@ from .common import (
     CommandFailed,
     Output,
     confirm_full_travel,
+    latency_note,
     open_client,
     resolve_port,
 )
@@ -72,6 +74,8 @@ class Tally:
         self.judged = 0
         self.not_sent = 0
         """Frames withdrawn, never sent, when the sweep stopped early."""
+        self.latency: str | None = None
+        """The client's line about round trips far over the wire's, if it said one."""
 
     def after_stop(self, rest: list[tuple[SetServo, Reply | BaseException]]) -> None:
         """The frames queued when the sweep stopped: those that had gone out are
@@ -169,6 +173,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         late = SIGNALS.take_held()  # Ctrl-C or a signal while the failsafe was out
         ended = ended if ended is not None else late
         snap = client.snapshot()
+        tally.latency = latency_note(client)
     return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
 
 
@@ -335,6 +340,8 @@ def _report(
             f"p99 {rtt.p99 * 1000:.2f} ms over {rtt.count} replies"
         )
     out.line("errors: " + (", ".join(f"{k} x{n}" for k, n in sorted(errors.items())) or "none"))
+    if tally.latency is not None:
+        out.line(textwrap.fill(tally.latency, max(40, out.console.width)))
     out.line(failsafe.line)
     if ended is not None:
         raise ended

@@ -90,3 +90,10 @@ def test_check_on_a_healthy_board_says_nothing_about_latency(cli) -> None:
     run = cli("check", "--port", "fapemu://", "--no-record")
     assert run.code == 0
     assert "latency" not in run.out
+
+
+def test_sweep_explains_a_usb_latency_timer_once(cli) -> None:
+    run = cli("sweep", "--port", "fapemu://?latency=16ms", "--no-record", "--servo", "1",
+              "--step", "16")  # fmt: skip
+    assert run.code == 0
+    assert run.out.count("ms over the wire: a USB adapter's latency timer?") == 1
