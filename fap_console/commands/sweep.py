@@ -130,10 +130,10 @@ class Tally:
             )
 
 
-def _outcome(future: Future[Reply], *also: type[BaseException]) -> Reply | BaseException:
+def _outcome(future: Future[Reply]) -> Reply | BaseException:
     try:
         return future.result()
-    except (RequestTimeout, EchoMismatch, LinkDown, *also) as e:
+    except (RequestTimeout, EchoMismatch, LinkDown, NotSent) as e:
         return e
 
 
@@ -223,7 +223,7 @@ def _sweep(
         # queued are never sent, and those already on the wire are reported, so
         # nothing goes out that the run does not account for.
         client.cancel_queued_writes("sweep stopped")
-        tally.after_stop([(f, _outcome(fut, NotSent)) for f, fut in queued])
+        tally.after_stop([(f, _outcome(fut)) for f, fut in queued])
         raise
 
 

@@ -32,8 +32,12 @@ def _ms(seconds: float) -> float:
 
 
 def link(run: Preflight, step: StepReport) -> None:
-    snap = run.client.snapshot()
-    if snap.link is not LinkState.CONNECTED:
+    # A board that resets when the port opens: the client waits for its first answer.
+    snap = run.client.wait_for(
+        lambda s: s.link is not LinkState.WAITING, run.config.boot_wait + ECHO_WAIT
+    )
+    # NO RESPONSE (it never answered): the reads below time out and say so, with the hint.
+    if snap.link not in (LinkState.CONNECTED, LinkState.NO_RESPONSE):
         step.result, step.summary = FAIL, f"link {snap.link}: {snap.link_detail}"
         return
     if is_loopback(run.client):
