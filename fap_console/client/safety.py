@@ -144,7 +144,7 @@ class Safety(CoreBase):
         names it when the link is down and nothing is sent.
         """
         self._wall = wall
-        if self.link in UP:
+        if self.link in UP or self.boot.waiting:  # the port is open: never held back
             self._queue_failsafe(subject)
             for out in self.sched.take_explicit_writes():
                 self._resolve(out, None, FapError("cancelled by STOP"))
@@ -152,6 +152,15 @@ class Safety(CoreBase):
             reason = messages.no_failsafe_sent(action, self.link)
         self.disarm(now, wall, reason)
         self._changed()
+
+    def cancel_queued_writes(self, error: FapError) -> int:
+        """End the explicit writes not yet on the wire with `error` (never sent); how many."""
+        taken = self.sched.take_explicit_writes()
+        for out in taken:
+            self._resolve(out, None, error)
+        if taken:
+            self._changed()
+        return len(taken)
 
     def fail_all(
         self, error: FapError, why: str = messages.LOST_BEFORE, wall: float | None = None

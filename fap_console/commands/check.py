@@ -34,7 +34,7 @@ from ..protocol import (
     echo_of,
 )
 from ..protocol.words import reply_text, reply_words
-from .common import CommandFailed, Output, open_client, resolve_port
+from .common import CommandFailed, Output, latency_note, open_client, resolve_port
 from .describe import hexs, mismatch_text, servo_name
 from .honesty import loopback_message, returned_request
 
@@ -268,6 +268,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     with open_client(args, config, out) as client:
         test = SelfTest(client, config)
         test.run()
+        slow = latency_note(client)
     results = test.results
     passed = sum(r.passed for r in results)
     not_run = test.not_run
@@ -293,6 +294,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         "failed": failed,
         "not_run": not_run,
     }
+    if slow is not None:
+        summary["latency"] = slow
     if failed == 0 and not_run == 0:
         out.result({**summary, "ok": True})
     else:
@@ -328,6 +331,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 out.line(textwrap.fill(text, width, subsequent_indent="   "))
         tail = f", {not_run} not run" if not_run else ""
         out.line(f"{len(results)} checks: {passed} passed, {failed} failed{tail}")
+        if slow is not None:
+            out.line(textwrap.fill(slow, max(40, out.console.width)))
         if test.mode == AUTO:
             out.line("reads in AUTO must return the values just commanded (the failsafe values)")
         elif test.mode == MANUAL:

@@ -173,6 +173,17 @@ def port_hint(port: str, message: str) -> str:
     return message
 
 
+def latency_note(client: Any) -> str | None:
+    """The client's one line about round trips far over the wire's time, if it said one."""
+    from ..events import Problem
+    from ..state import ErrorKind
+
+    for event in client.events_since(0)[1]:
+        if isinstance(event, Problem) and event.kind is ErrorKind.SLOW:
+            return event.message
+    return None
+
+
 def record_arg(args: argparse.Namespace) -> Any:
     """The client's `record` argument: a path, False for --no-record, None for the default."""
     if getattr(args, "no_record", False):
@@ -211,6 +222,9 @@ def open_client(
         snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
         if snap.link is LinkState.DISCONNECTED:
             raise PortError(port_hint(port, snap.link_detail or f"could not open {port}"))
+        if snap.link is LinkState.WAITING:
+            # The board did not answer the boot wait's first read; requests wait for it.
+            out.note(snap.link_detail)
         yield client
     finally:
         client.close()

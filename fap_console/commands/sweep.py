@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import textwrap
 import time
 from collections import Counter, deque
 from collections.abc import Callable
@@ -11,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..config import ConsoleConfig
-from ..errors import EchoMismatch, FapError, LinkDown, RequestTimeout
+from ..errors import EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from ..state import ErrorKind
 from .common import (
@@ -19,6 +21,7 @@ from .common import (
     CommandFailed,
     Output,
     confirm_full_travel,
+    latency_note,
     open_client,
     resolve_port,
 )
@@ -69,6 +72,21 @@ class Tally:
         self.failures: Counter[str] = Counter()
         self.timeouts_in_a_row = 0
         self.judged = 0
+        self.not_sent = 0
+        """Frames withdrawn, never sent, when the sweep stopped early."""
+        self.latency: str | None = None
+        """The client's line about round trips far over the wire's, if it said one."""
+
+    def after_stop(self, rest: list[tuple[SetServo, Reply | BaseException]]) -> None:
+        """The frames queued when the sweep stopped: those that had gone out are
+        judged (never raising again), those withdrawn are counted as never sent."""
+        self.not_sent = 0
+        for frame, outcome in rest:
+            if isinstance(outcome, NotSent):
+                self.not_sent += 1
+                continue
+            with contextlib.suppress(CommandFailed, FapError):
+                self.judge(frame, outcome)
 
     def judge(self, frame: SetServo, outcome: Reply | BaseException) -> None:
         self.judged += 1
@@ -115,7 +133,7 @@ class Tally:
 def _outcome(future: Future[Reply]) -> Reply | BaseException:
     try:
         return future.result()
-    except (RequestTimeout, EchoMismatch, LinkDown) as e:
+    except (RequestTimeout, EchoMismatch, LinkDown, NotSent) as e:
         return e
 
 
@@ -155,6 +173,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         late = SIGNALS.take_held()  # Ctrl-C or a signal while the failsafe was out
         ended = ended if ended is not None else late
         snap = client.snapshot()
+        tally.latency = latency_note(client)
     return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
 
 
@@ -188,16 +207,24 @@ def _sweep(
     # a slot, with no round trip through this thread (stop-and-wait stays
     # stop-and-wait on the wire). Timeouts start when a frame is sent.
     queued: deque[tuple[SetServo, Future[Reply]]] = deque()
-    for frame in frames:
-        if len(queued) >= window + LOOKAHEAD:
+    try:
+        for frame in frames:
+            if len(queued) >= window + LOOKAHEAD:
+                sent, future = queued.popleft()
+                tally.judge(sent, _outcome(future))
+                advance(1)
+            queued.append((frame, client.submit(frame)))
+        while queued:
             sent, future = queued.popleft()
             tally.judge(sent, _outcome(future))
             advance(1)
-        queued.append((frame, client.submit(frame)))
-    while queued:
-        sent, future = queued.popleft()
-        tally.judge(sent, _outcome(future))
-        advance(1)
+    except BaseException:
+        # Stopped early (5 timeouts, the safety pilot, Ctrl-C): the frames still
+        # queued are never sent, and those already on the wire are reported, so
+        # nothing goes out that the run does not account for.
+        client.cancel_queued_writes("sweep stopped")
+        tally.after_stop([(f, _outcome(fut)) for f, fut in queued])
+        raise
 
 
 @dataclass(frozen=True)
@@ -313,6 +340,8 @@ def _report(
             f"p99 {rtt.p99 * 1000:.2f} ms over {rtt.count} replies"
         )
     out.line("errors: " + (", ".join(f"{k} x{n}" for k, n in sorted(errors.items())) or "none"))
+    if tally.latency is not None:
+        out.line(textwrap.fill(tally.latency, max(40, out.console.width)))
     out.line(failsafe.line)
     if ended is not None:
         raise ended
