@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import sys
 from collections.abc import Callable, Iterator
@@ -95,7 +96,7 @@ class Output:
     def progress(self, total: int, label: str) -> Iterator[Callable[[int], None]]:
         """Yields `advance(n)`; a rich progress bar only when a person is watching."""
         if not self.interactive:
-            yield lambda n=1: None
+            yield _no_progress
             return
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
@@ -108,13 +109,17 @@ class Output:
             transient=True,
         ) as bar:
             task = bar.add_task(label, total=total)
-            yield lambda n=1: bar.advance(task, n)
+            yield functools.partial(bar.advance, task)
+
+
+def _no_progress(n: int = 1) -> None:
+    """No bar to advance: nobody is watching."""
 
 
 def is_terminal(stream: object) -> bool:
     """Is `stream` a terminal a person types at? (False for pipes, files, pytest's stand-ins.)"""
     try:
-        return bool(stream.isatty())  # type: ignore[attr-defined]
+        return bool(stream.isatty())  # type: ignore[attr-defined]  # no isatty: AttributeError, caught
     except (AttributeError, OSError, ValueError):
         return False
 
@@ -168,6 +173,17 @@ def port_hint(port: str, message: str) -> str:
     return message
 
 
+def latency_note(client: Any) -> str | None:
+    """The client's one line about round trips far over the wire's time, if it said one."""
+    from ..events import Problem
+    from ..state import ErrorKind
+
+    for event in client.events_since(0)[1]:
+        if isinstance(event, Problem) and event.kind is ErrorKind.SLOW:
+            return event.message
+    return None
+
+
 def record_arg(args: argparse.Namespace) -> Any:
     """The client's `record` argument: a path, False for --no-record, None for the default."""
     if getattr(args, "no_record", False):
@@ -195,7 +211,9 @@ def open_client(
     # turns it off from the first byte) would share the wire with the requests
     # and skew a sweep's timing.
     quiet = replace(config, poll_hz=0.0)
-    client = BoardClient(port, quiet, record=record_arg(args), reconnect=False)
+    client = BoardClient(
+        port, quiet, record=record_arg(args), reconnect=False, share=bool(args.share)
+    )
     restore = _install_signal_handlers()
     try:
         client.start()
@@ -204,6 +222,9 @@ def open_client(
         snap = client.wait_for(lambda s: s.link is not LinkState.CONNECTING, OPEN_TIMEOUT)
         if snap.link is LinkState.DISCONNECTED:
             raise PortError(port_hint(port, snap.link_detail or f"could not open {port}"))
+        if snap.link is LinkState.WAITING:
+            # The board did not answer the boot wait's first read; requests wait for it.
+            out.note(snap.link_detail)
         yield client
     finally:
         client.close()

@@ -22,8 +22,10 @@ from collections.abc import Iterable
 from typing import TypeGuard
 
 from ..capture import CaptureRecord
+from ..client.core import ClientCore
+from ..client.matching import Pending as _Pending
+from ..client.matching import parse_raw
 from ..config import ConsoleConfig
-from ..core import ClientCore, _Pending, parse_raw
 from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
 from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
 from ..scheduler import Origin, Outgoing
@@ -68,7 +70,9 @@ class ReplayEngine:
         self.shown_config = config
         self.capture_path = capture_path
         self.events: list[ClientEvent] = []
-        self._core = ClientCore(self.config, self.events.append, port, polling=False)
+        # A mirror waits for nothing: a boot read in the capture is one more recorded frame.
+        mirror = dataclasses.replace(self.config, boot_wait=0.0)
+        self._core = ClientCore(mirror, self.events.append, port, polling=False)
         self._core.polling = config.poll_hz > 0
         self.arm = ArmState.DISARMED
         self.fault: str | None = None

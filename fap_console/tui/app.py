@@ -7,13 +7,11 @@ become client intents (all non-blocking). The app never touches the port.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterable
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from textual import events
@@ -27,12 +25,13 @@ from ..deadman import Deadman, Fire, Warn
 from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
 from .palette import console_commands
+from .port_switch import PortSwitching
 from .screens.confirm import ArmConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
-from .screens.ports import BUILTIN, PortPicker
+from .screens.preflight import PreflightScreen
 from .screens.value_entry import ValueEntry
-from .session import Opener, Record, Session
+from .session import Opener, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
 from .textual_compat import UnhandledExceptionHook
 from .widgets.errorlog import ErrorLog
@@ -41,7 +40,7 @@ from .widgets.mode import ModeBar
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
-from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
+from .widgets.status import VOLATILE_PERIOD, StatusLine
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
@@ -62,12 +61,12 @@ OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.M
 __all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
 
 
-class ConsoleApp(UnhandledExceptionHook):
+class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     """The console. Build it with `create_app`; it starts its client on mount, closes it on exit."""
 
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
-    HORIZONTAL_BREAKPOINTS: ClassVar[list[tuple[int, str]]] = [(0, "-narrow"), (WIDE, "-wide")]
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (WIDE, "-wide")]
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
@@ -77,6 +76,7 @@ class ConsoleApp(UnhandledExceptionHook):
         Binding("t", "traffic", "Traffic"),
         Binding("m", "flip_mode", "Switch", show=False),
         Binding("o", "pick_port", "Port"),
+        Binding("P", "preflight", "Pre-flight", show=False),
         Binding("ctrl+l", "clear_log", "Clear log", show=False),
         Binding("question_mark", "help", "Help"),
         Binding("q", "quit", "Quit"),
@@ -90,7 +90,10 @@ class ConsoleApp(UnhandledExceptionHook):
         wall_clock: Callable[[], float] = time.time,
         refresh_hz: float = REFRESH_HZ,
         spark_hz: float = SPARK_HZ,
-        steady: bool = False,
+        animations: bool = True,
+        blink_cursors: bool = True,
+        status_period: float = VOLATILE_PERIOD,
+        readback_hz: float = READBACK_HZ,
     ) -> None:
         super().__init__()
         self.session = session
@@ -100,8 +103,10 @@ class ConsoleApp(UnhandledExceptionHook):
         self._wall_clock = wall_clock
         self._refresh_hz = min(refresh_hz, 30.0)
         self._spark_hz = spark_hz
-        self.steady = steady
-        """No animation, no cursor blink, no repaint throttles: what tests need."""
+        self.blink_cursors = blink_cursors
+        """Text fields in dialogs blink their cursor (off: a screenshot is the same every time)."""
+        self._status_period = status_period
+        self._readback_period = 1 / readback_hz if readback_hz > 0 else 0.0
         self._cursor = 0
         self._seq: int | None = None
         self._shown_readbacks: tuple[int | None, ...] | None = None
@@ -118,7 +123,7 @@ class ConsoleApp(UnhandledExceptionHook):
         self.exit_signal: int | None = None
         """The signal (SIGTERM, SIGHUP, SIGINT) that ended the console, if one did; then
         `return_code` is 128 + its number, as a shell reports a signalled process."""
-        if steady:
+        if not animations:
             self.animation_level = "none"
 
     @property
@@ -151,7 +156,7 @@ class ConsoleApp(UnhandledExceptionHook):
                 yield log
             yield TrafficPane(id="traffic")
         # Steady (snapshot tests): every change shows at once, none waits for the throttle.
-        yield StatusLine(period=0.0 if self.steady else VOLATILE_PERIOD, id="status")
+        yield StatusLine(period=self._status_period, id="status")
         yield ConsoleFooter(compact=True)
 
     def on_mount(self) -> None:
@@ -190,8 +195,8 @@ class ConsoleApp(UnhandledExceptionHook):
         now = time.monotonic()
         readbacks = tuple(s.readback for s in snapshot.servos)
         if readbacks != self._shown_readbacks and now >= self._next_readback:
-            # Steady (tests): no throttle, each read-back shows at the next refresh.
-            self._next_readback = now + (0.0 if self.steady else 1 / READBACK_HZ)
+            # readback_hz 0: no throttle, each read-back shows at the next refresh.
+            self._next_readback = now + self._readback_period
             self._shown_readbacks = readbacks
             self._servopane.show_readback(snapshot)
             self._readbackpane.show_readback(snapshot)
@@ -210,66 +215,6 @@ class ConsoleApp(UnhandledExceptionHook):
         if events:
             self._errorlog.add_events(events)
             self._trafficpane.add_events(events)
-
-    def is_current(self) -> bool:
-        """True when every pane shows the client's latest snapshot and events (for tests)."""
-        snapshot = self.client.snapshot()
-        return (
-            self._seq == snapshot.seq
-            and self._shown_readbacks == tuple(s.readback for s in snapshot.servos)
-            and self._cursor == self.client.events_since(self._cursor)[0]
-            and self._statusline.fields == status_fields(snapshot)
-        )
-
-    async def wait_until(
-        self, predicate: Callable[[Snapshot], object], timeout: float = 5.0
-    ) -> Snapshot:
-        """Let the app run until `predicate(client.snapshot())` holds (for headless tests).
-
-        Raises TimeoutError naming the state reached if it does not within `timeout` s.
-        """
-        deadline = time.monotonic() + timeout
-        while True:
-            snapshot = self.client.snapshot()
-            if predicate(snapshot):
-                return snapshot
-            if time.monotonic() > deadline:
-                raise TimeoutError(
-                    f"state not reached within {timeout:g} s "
-                    f"(link {snapshot.link}, {snapshot.control}, {snapshot.arm})"
-                )
-            await asyncio.sleep(0.01)
-
-    @property
-    def capture_paths(self) -> list[Path]:
-        """Every capture file this console wrote in full (one per port used), oldest first:
-        never one that failed or holds nothing (see `capture_failures`)."""
-        written = (
-            s.client.capture_path
-            for s in self._sessions
-            if s.client.capture_failure is None and s.client.capture_records
-        )
-        return [p for p in dict.fromkeys(written) if p is not None and p.exists()]
-
-    @property
-    def capture_failures(self) -> list[str]:
-        """Why each capture that could not be made or stopped did (one line each)."""
-        failures = (s.client.capture_failure for s in self._sessions)
-        return list(dict.fromkeys(f.message for f in failures if f is not None))
-
-    @property
-    def capture_path(self) -> Path | None:
-        """The capture file of the last port used, if one was written (for the CLI to
-        print after the console exits: the status line has no room for all of it)."""
-        paths = self.capture_paths
-        return paths[-1] if paths else None
-
-    def _note_capture(self) -> None:
-        """Name the capture (or say why there is none) before the link's first event."""
-        self.client.open_capture()
-        path = self.client.capture_path
-        if path is not None and self.client.capture_failure is None:
-            self.note(f"capture: {path}")
 
     def note(self, message: str) -> None:
         """A line in the log from the console itself, after every client event before it
@@ -352,20 +297,17 @@ class ConsoleApp(UnhandledExceptionHook):
                 "(no servo command is sent while disarmed)"
             )
 
+    def action_preflight(self) -> None:
+        """The guided pre-flight check, with its report (it runs on the current port)."""
+        if not isinstance(self.screen, PreflightScreen):
+            self.push_screen(PreflightScreen())
+
     def action_clear_log(self) -> None:
         self._errorlog.clear()
 
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpScreen):
             self.push_screen(HelpScreen())
-
-    def action_pick_port(self) -> None:
-        if self.client.snapshot().link is LinkState.FAULT:
-            # A new port would be a fresh client on the same broken code: restart instead.
-            self.note("cannot switch ports after an internal error (FAULT): restart the console")
-            return
-        if not isinstance(self.screen, PortPicker):
-            self.push_screen(PortPicker(), self._picked)
 
     async def action_quit(self) -> None:
         """Quit; the client sends failsafe values first if armed."""
@@ -375,7 +317,7 @@ class ConsoleApp(UnhandledExceptionHook):
     def on_unmount(self) -> None:
         self.close_session()
 
-    def run(self, *, headless: bool = False, **kwargs: Any) -> None:  # type: ignore[override]
+    def run(self, *, headless: bool = False, **kwargs: Any) -> None:
         """Run on the terminal, guarded: a signal (SIGTERM, SIGHUP, SIGINT) or the terminal
         going away ends the console with the failsafe, even while the screen cannot be
         written (see terminal_guard.py). Headless (tests) runs unguarded."""
@@ -428,83 +370,13 @@ class ConsoleApp(UnhandledExceptionHook):
             ValueEntry(slider.number, slider.servo_name, slider.servo_range, slider.value), entered
         )
 
-    def _picked(self, port: str | None) -> None:
-        if port is None:
-            return
-        from ..errors import FapError
-
-        try:
-            session = self._opener(None if port == BUILTIN else port)
-        except (FapError, ValueError, OSError) as error:
-            self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
-            return
-        self._drain_events()  # what the old port said so far, before the switch
-        old, self.session = self.session, session
-        self._sessions.append(session)
-        self._cursor, self._seq, self._shown_readbacks = 0, None, None
-        self._modebar.set_port(session.label, emulator=session.emulator, aliases=session.aliases)
-        self._errorlog.aliases = session.aliases
-        self._trafficpane.reset()
-        self.note(f"switched to {session.label}")
-        self._note_capture()
-        self.client.start()
-        self.refresh_from_client()  # the badges are the new port's at once, not the old's
-
-        def close_old() -> None:
-            # Closing may wait for a failsafe echo: never on the UI thread.
-            outcome = old.close()
-            if outcome:
-                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
-                    self.call_from_thread(self.note, outcome)
-
-        self.run_worker(close_old, thread=True, exit_on_error=False)
-
     # -- command palette -------------------------------------------------------------------
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         # Ours only: see palette.py for why none of textual's.
         yield from console_commands(self, self._servopane)
 
 
-def create_app(
-    port: str | None = None,
-    config: ConsoleConfig | None = None,
-    *,
-    clock: Callable[[], float] | None = None,
-    wall_clock: Callable[[], float] | None = None,
-    record: Record = None,
-    client: BoardClient | None = None,
-    emulator: str = "",
-    refresh_hz: float = REFRESH_HZ,
-    spark_hz: float = SPARK_HZ,
-    steady: bool = False,
-    **client_options: Any,
-) -> ConsoleApp:
-    """The console on `port` (None: the config's port, else the built-in emulator).
+# The factory is its own module; importing it from here keeps `tui.app.create_app`.
+from .factory import create_app  # noqa: E402
 
-    Args:
-        port: Device path or pyserial URL; None for `config.port` or the built-in emulator.
-        config: Servo names, ranges, failsafe values, rates; defaults if None.
-        clock: Monotonic clock for the client (timeouts, round trips), default time.monotonic.
-        wall_clock: Unix-time clock stamping events and log lines, default time.time.
-        record: Capture file path, None for the default location, False for none.
-        client: A BoardClient you built; the app starts it and closes it on exit.
-        emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
-        refresh_hz: Screen refreshes per second from the client's state (at most 30).
-        spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
-        steady: No animation, no cursor blink, no status-line or read-back throttle
-            (for snapshot and pilot tests: every change shows at the next refresh).
-        client_options: Passed on to BoardClient (e.g. reconnect=False).
-    """
-    config = config or ConsoleConfig()
-    if port is None:
-        port = config.port
-    opener = Opener(config, clock, wall_clock, record, emulator, client_options)
-    session = opener.adopt(client) if client is not None else opener(port)
-    return ConsoleApp(
-        session,
-        opener,
-        wall_clock=wall_clock or time.time,
-        refresh_hz=refresh_hz,
-        spark_hz=spark_hz,
-        steady=steady,
-    )
+__all__ = ["ConsoleApp", "create_app"]

@@ -190,7 +190,7 @@ class ReplayApp(ConsoleApp):
     def __init__(self, player: Player, label: str, **kwargs: Any) -> None:
         self.player = player
         client = ReplayClient(player)
-        session = Session(client, label, label, emulator=False)  # type: ignore[arg-type]
+        session = Session(client, label, label, emulator=False)  # type: ignore[arg-type]  # duck-typed client
         opener = Opener(player.config, record=False)
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
@@ -276,7 +276,7 @@ class ReplayApp(ConsoleApp):
         self.show_position()
 
     def action_jump(self, kind: str, forward: bool) -> None:
-        mark = self.player.jump(kind, forward)  # type: ignore[arg-type]
+        mark = self.player.jump(kind, forward)  # type: ignore[arg-type]  # a binding's str
         if mark is None:
             which = "error" if kind == "error" else "control change"
             self.note(f"replay: no {which} {'after' if forward else 'before'} this point")

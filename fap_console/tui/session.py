@@ -5,8 +5,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from os import PathLike
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 from ..config import ConsoleConfig
@@ -15,9 +14,7 @@ from .format import shorten
 if TYPE_CHECKING:
     from emulator import Board
 
-    from ..client import BoardClient
-
-Record = str | PathLike[str] | None | Literal[False]
+    from ..client import BoardClient, Record
 
 BUILTIN_LABEL = "built-in emulator"
 _names = itertools.count(1)
@@ -98,6 +95,7 @@ class Opener:
         from ..client import BoardClient
 
         own = False
+        name: str | None
         if port is None or (is_emulator(port) and emulator_name(port) is None):
             # An unnamed fapemu:// board is private to its port; naming it keeps it
             # just as fresh and lets `m` reach its switch.

@@ -6,13 +6,13 @@ import json
 import os
 import re
 import signal
-import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
 
 import pytest
+from board_watch import wait_for_requests
+from processes import console, run_console, signal_after_lines
 
 from emulator import forget_board, get_board
 
@@ -40,7 +40,7 @@ def test_a_port_that_cannot_be_opened_is_one_line_exit_1(
 
 def test_a_silent_board_is_reported_within_a_second(cli) -> None:
     start = time.monotonic()
-    run = cli("send", "--port", "fapemu://?drop=all", "--no-record", "1", "2")
+    run = cli("send", "--boot-wait", "0", "--port", "fapemu://?drop=all", "--no-record", "1", "2")
     assert time.monotonic() - start < 3
     assert run.code == 1
     assert "no answer" in run.error_line()
@@ -54,7 +54,7 @@ def test_a_write_without_its_echo_says_it_may_still_have_taken_effect(
     cli, fault: str, command: list[str]
 ) -> None:
     url = f"fapemu://?baud=0&{fault}"
-    run = cli(command[0], "--port", url, "--no-record", *command[1:])
+    run = cli(command[0], "--boot-wait", "0", "--port", url, "--no-record", *command[1:])
     assert run.code == 1
     line = run.error_line()
     # The board may have obeyed and only the echo been lost or garbled: say so,
@@ -84,28 +84,6 @@ def test_debug_adds_the_traceback(cli) -> None:
     assert run.err.splitlines()[-1].startswith("fap-console: no such port")
 
 
-def _console(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
-    return subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, **(env or {})},
-    )
-
-
-def _wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            pytest.fail(f"console exited early: {proc.communicate()}")
-        if path.exists() and path.read_text().count("\n") >= count:
-            return
-        time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
-    proc.kill()
-    pytest.fail(f"{path} never had {count} lines")
-
-
 @pytest.mark.parametrize(
     ("sig", "code", "message"),
     [
@@ -117,29 +95,17 @@ def test_a_long_sweep_stopped_by_a_signal_exits_cleanly(
     tmp_path: Path, sig: signal.Signals, code: int, message: str
 ) -> None:
     capture = tmp_path / "c.jsonl"
-    proc = _console(
+    proc = console(
         "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
     )
-    try:
-        _wait_for_lines(capture, 10, proc, timeout=20)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    out, err = signal_after_lines(proc, capture, 10, sig)
     assert proc.returncode == code
     assert err.splitlines()[1:] == message.splitlines()  # line 0 is the capture path
     assert "Traceback" not in err
 
 
 def test_the_real_entry_point_runs_a_command() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "fap_console.cli", "read", "--port", FAST, "--no-record", "--json"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    proc = run_console("read", "--port", FAST, "--no-record", "--json")
     assert (proc.returncode, proc.stderr) == (0, "")
     assert json.loads(proc.stdout)["values"] == [0, 0, 0, 0]
 
@@ -150,9 +116,7 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
     unplugged = threading.Event()
 
     def pull_the_cable() -> None:
-        deadline = time.monotonic() + 20
-        while board.status()["counters"]["requests"] < 20 and time.monotonic() < deadline:
-            time.sleep(0.005)  # watching another thread's progress: no event to wait on
+        wait_for_requests(board, 20, time.monotonic() + 20)
         board.unplug()
         unplugged.set()
 
@@ -183,17 +147,10 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
 
 def test_an_interrupted_sweep_prints_a_partial_summary(tmp_path: Path) -> None:
     capture = tmp_path / "c.jsonl"
-    proc = _console(
+    proc = console(
         "sweep", "--port", "fapemu://", "--record", str(capture), "--servo", "1", "--repeat", "50"
     )
-    try:
-        _wait_for_lines(capture, 20, proc, timeout=20)
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    out, err = signal_after_lines(proc, capture, 20, signal.SIGINT)
     assert proc.returncode == 130
     found = re.search(r"^verified (\d+)/(\d+) frames in [\d.]+ s: ", out, re.MULTILINE)
     assert found, out

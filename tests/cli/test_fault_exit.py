@@ -6,17 +6,15 @@ import concurrent.futures
 import itertools
 import re
 import threading
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-import emulator
 from emulator import get_board
 from fap_console.capture import CaptureWriter
+from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import ClientCore
 from fap_console.protocol import ReplyDecoder, SetServo
 
 FAILSAFE = [SetServo(i + 1, v).encode() for i, v in enumerate(ConsoleConfig().failsafe)]
@@ -24,16 +22,6 @@ LINE = re.compile(
     r"fap-console: internal error in the link thread: failsafe sent \(not confirmed\); "
     r"details in (\S+)"
 )
-_names = itertools.count()
-
-
-@pytest.fixture
-def board_name() -> Iterator[str]:
-    name = f"fault{next(_names)}"
-    yield name
-    emulator.forget_board(name)
-
-
 POINTS: dict[str, tuple[Any, str]] = {
     "the reply decoder": (ReplyDecoder, "feed"),
     "the core's service": (ClientCore, "service"),
@@ -87,7 +75,7 @@ def test_a_fault_during_send_exits_70_with_one_line_and_json(
     board = get_board(board_name)
     _raises_after(monkeypatch, "the reply decoder", 0)
     run = cli("send", "--port", f"fapemu://{board_name}?baud=0", "--no-record", "--json",
-              "1", "200")  # fmt: skip
+              "--boot-wait", "0", "1", "200")  # fmt: skip
     assert run.code == 70
     _crash_file(run.error_line())
     assert '"ok": false' in run.out and "internal error in the link thread" in run.out

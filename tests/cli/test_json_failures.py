@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from processes import console, signal_after_lines
 
 FAILURES = [
     ["send", "--port", "fapemu://?baud=0&drop=all", "1", "2"],
@@ -30,6 +28,8 @@ FAILURES = [
 @pytest.mark.parametrize("argv", FAILURES, ids=[" ".join(a) for a in FAILURES])
 def test_a_failure_ends_in_a_json_object_with_ok_false_and_the_error(cli, argv: list[str]) -> None:
     flags = ["--json"] if argv[0] == "decode" else ["--json", "--no-record"]
+    if "drop=all" in " ".join(argv):
+        flags += ["--boot-wait", "0"]  # the silent board's own path (the wait has its tests)
     run = cli(argv[0], *flags, *argv[1:])
     assert run.code in (1, 2)
     final = json.loads(run.out.splitlines()[-1])
@@ -39,7 +39,17 @@ def test_a_failure_ends_in_a_json_object_with_ok_false_and_the_error(cli, argv: 
 
 
 def test_send_json_without_an_answer_still_says_what_was_sent(cli) -> None:
-    run = cli("send", "--json", "--no-record", "--port", "fapemu://?baud=0&drop=all", "2", "9")
+    run = cli(
+        "send",
+        "--json",
+        "--no-record",
+        "--boot-wait",
+        "0",
+        "--port",
+        "fapemu://?baud=0&drop=all",
+        "2",
+        "9",
+    )
     (record,) = [json.loads(line) for line in run.out.splitlines()]
     assert (record["sent"], record["reply"], record["servos"], record["values"]) == (
         "0109aa",
@@ -65,7 +75,9 @@ def test_a_command_whose_port_never_opened_sent_nothing(cli, argv: list[str]) ->
 
 
 def test_checks_that_were_not_run_sent_nothing(cli) -> None:
-    run = cli("check", "--json", "--no-record", "--port", "fapemu://?baud=0&drop=all")
+    run = cli(
+        "check", "--json", "--no-record", "--boot-wait", "0", "--port", "fapemu://?baud=0&drop=all"
+    )
     assert run.code == 1
     lines = [json.loads(line) for line in run.out.splitlines()[:-1]]
     ran = [line for line in lines if line["ran"]]
@@ -86,24 +98,11 @@ def test_a_sweep_that_stops_early_prints_its_summary(cli) -> None:
 
 def test_an_interrupted_sweep_prints_its_partial_summary(tmp_path: Path) -> None:
     capture = tmp_path / "c.jsonl"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", "sweep", "--json", "--port", "fapemu://",
-         "--record", str(capture), "--servo", "1", "--repeat", "50"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
+    proc = console(
+        "sweep", "--json", "--port", "fapemu://", "--record", str(capture), "--servo", "1",
+        "--repeat", "50",
     )  # fmt: skip
-    try:
-        deadline = time.monotonic() + 20
-        while not (capture.exists() and capture.read_text().count("\n") >= 20):
-            assert proc.poll() is None and time.monotonic() < deadline
-            time.sleep(0.02)  # another process's file: nothing to wait on but time
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    out, err = signal_after_lines(proc, capture, 20, signal.SIGINT)
     assert proc.returncode == 130
     final = json.loads(out.splitlines()[-1])
     assert (final["ok"], final["error"]) == (False, "interrupted")

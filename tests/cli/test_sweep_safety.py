@@ -3,34 +3,26 @@
 from __future__ import annotations
 
 import itertools
-import os
+import json
 import signal
-import subprocess
-import sys
 import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from board_watch import requests_served, wait_for_requests
 from hypothesis import given
 from hypothesis import strategies as st
+from processes import answer_on_a_terminal, console, signal_after_lines
 
-from emulator import forget_board, get_board
+from emulator import get_board
 from fap_console.capture import read_capture
 from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
+from fap_console.protocol import RequestDecoder, SetServo
 
 ELEVATOR_FAILSAFE = 77
 CONFIG = f"[servo.2]\nfailsafe = {ELEVATOR_FAILSAFE}\n"
-
-
-@pytest.fixture
-def board_name(request: pytest.FixtureRequest) -> Iterator[str]:
-    name = f"cli-safety-{os.getpid()}-{request.node.name}".replace("[", "-").replace("]", "")
-    name = "".join(c if c.isalnum() or c in "._-" else "-" for c in name)
-    yield name
-    forget_board(name)
 
 
 def _config(tmp_path: Path) -> Path:
@@ -41,18 +33,6 @@ def _config(tmp_path: Path) -> Path:
 
 def _frames(capture: Path, direction: str) -> list[bytes]:
     return [r.data for r in read_capture(capture) if r.dir == direction]
-
-
-def _wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            pytest.fail(f"console exited early: {proc.communicate()}")
-        if path.exists() and path.read_text().count("\n") >= count:
-            return
-        time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
-    proc.kill()
-    pytest.fail(f"{path} never had {count} lines")
 
 
 @pytest.mark.parametrize(
@@ -66,20 +46,8 @@ def test_a_sweep_stopped_by_a_signal_sends_the_failsafe_value_last(
     capture = tmp_path / "c.jsonl"
     argv = ["sweep", "--port", "fapemu://", "--config", str(_config(tmp_path))]
     argv += ["--record", str(capture), "--servo", "2", "--repeat", "50"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        _wait_for_lines(capture, 20, proc, timeout=20)
-        proc.send_signal(sig)
-        out, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
+    proc = console(*argv)
+    out, err = signal_after_lines(proc, capture, 20, sig)
     assert proc.returncode == code, err
     assert "Traceback" not in err
     failsafe = bytes([0x01, ELEVATOR_FAILSAFE, 0xAA])
@@ -173,24 +141,9 @@ def test_a_servo_whose_failsafe_is_not_0_needs_no_yes(cli, tmp_path: Path) -> No
 @pytest.mark.pty
 @pytest.mark.parametrize(("answer", "code"), [(b"y\n", 0), (b"n\n", 1), (b"\n", 1)])
 def test_on_a_terminal_the_throttle_sweep_asks_first(answer: bytes, code: int) -> None:
-    master, slave = os.openpty()
     argv = ["sweep", "--port", "fapemu://?baud=0", "--servo", "3", "--step", "64", "--no-record"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", *argv],
-        stdin=slave,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-    )
-    os.close(slave)
-    try:
-        os.write(master, answer)
-        out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
-        os.close(master)
-    assert proc.returncode == code, err
+    returncode, out, err = answer_on_a_terminal(argv, answer)
+    assert returncode == code, err
     assert b"Sweep it? [y/N]" in err
     if code == 0:
         assert b"verified 9/9 frames" in out
@@ -208,18 +161,16 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
 
     def take_over_then_hand_back() -> None:
         deadline = time.monotonic() + 20
-        while board.status()["counters"]["requests"] < 20 and time.monotonic() < deadline:
-            time.sleep(0.002)  # watching another thread's progress: no event to wait on
+        wait_for_requests(board, 20, deadline)
         board.set_mode("manual")
         took_over.set()
-        seen = board.status()["counters"]["requests"]
-        while board.status()["counters"]["requests"] < seen + 1 and time.monotonic() < deadline:
-            time.sleep(0.002)
+        wait_for_requests(board, requests_served(board) + 1, deadline)
         board.set_mode("auto")  # control comes back: the sweep must not carry on
 
     pilot = threading.Thread(target=take_over_then_hand_back, daemon=True)
     pilot.start()
-    run = cli("sweep", "--port", f"fapemu://{board_name}", "--no-record", "--servo", "1")
+    run = cli("sweep", "--port", f"fapemu://{board_name}", "--no-record", "--servo", "1",
+              "--boot-wait", "0")  # fmt: skip
     pilot.join(20)
     assert took_over.is_set()
     assert run.code == 1
@@ -244,3 +195,18 @@ def test_a_signal_during_the_failsafe_is_held_until_it_is_out() -> None:
     assert guard.take_held() is None
     with pytest.raises(SystemExit):
         guard.raise_or_hold(SystemExit(143))  # unshielded: raised at once
+
+
+def test_a_sweep_stopped_early_sends_nothing_it_does_not_report(cli, board_name: str) -> None:
+    """Issue 9: after 5 timeouts two queued frames still went out, unreported, before the
+    failsafe. Now what is still queued is withdrawn and what is on the wire is reported."""
+    board = get_board(board_name)
+    run = cli("sweep", "--port", f"fapemu://{board_name}?drop=all", "--no-record", "--json",
+              "--boot-wait", "0", "--servo", "1")  # fmt: skip
+    assert run.code == 1
+    lines = [json.loads(line) for line in run.out.splitlines()]
+    reported = [r["value"] for r in lines if r.get("event") == "failure"]
+    frames = [RequestDecoder().feed(f)[0] for f in board.requests()]
+    sent = [f for f in frames if isinstance(f, SetServo)]  # (the loopback check reads first)
+    assert frames[-1] == SetServo(1, 128)  # the failsafe, last
+    assert [f.value for f in sent[:-1]] == reported  # every sweep frame sent was reported

@@ -12,13 +12,16 @@ import sys
 
 from fap_console.client import BoardClient, install_signal_handlers
 from fap_console.config import ConsoleConfig
+from fap_console.ports import register_emulator
 from fap_console.protocol import SetServo
 from fap_console.state import LinkState
+
+register_emulator()  # fapemu:// for this script, as the CLI does
 
 
 def main() -> None:
     port, capture = sys.argv[1], sys.argv[2]
-    client = BoardClient(port, ConsoleConfig(poll_hz=0), record=capture)
+    client = BoardClient(port, ConsoleConfig(poll_hz=0, boot_wait=0), record=capture)
     client.start()
     install_signal_handlers(client)
     client.wait_for(lambda s: s.link is LinkState.CONNECTED, 10)

@@ -12,17 +12,20 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
+from concurrent.futures import Future
 from pathlib import Path
 
 import emulator
 from fap_console.config import ConsoleConfig
+from fap_console.protocol import Reply
 from fap_console.state import LinkState, Snapshot
 
 emulator.register()
 
-QUIET = ConsoleConfig(poll_hz=0)
-"""No polling: only the frames a test asks for cross the wire."""
+QUIET = ConsoleConfig(poll_hz=0, boot_wait=0)
+"""No polling and no boot wait (a board already up; the wait has its own tests): only
+the frames a test asks for cross the wire."""
 
 
 def connected(s: Snapshot) -> bool:
@@ -36,6 +39,19 @@ def wait_until(cond: Callable[[], bool], timeout: float, what: str) -> None:
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout} s waiting for {what}")
         time.sleep(0.005)
+
+
+def results_or_errors(
+    futures: Iterable[Future[Reply]], errors: type[Exception] | tuple[type[Exception], ...]
+) -> list[Reply | Exception]:
+    """Each future's reply, or the error of `errors` it failed with, in order."""
+    out: list[Reply | Exception] = []
+    for f in futures:
+        try:
+            out.append(f.result(10))
+        except errors as e:
+            out.append(e)
+    return out
 
 
 class Bench:

@@ -2,25 +2,15 @@
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from benches import QUIET, Bench, FapemuBench, PtyEmulator
 
-import emulator
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
-
-_names = itertools.count()
-
-
-@pytest.fixture
-def board_name() -> Iterator[str]:
-    name = f"client{next(_names)}"
-    yield name
-    emulator.forget_board(name)
 
 
 @pytest.fixture
@@ -61,8 +51,12 @@ def make_client() -> Iterator[Callable[..., BoardClient]]:
     """Started clients (capture off unless `record` is given), all closed at teardown."""
     clients: list[BoardClient] = []
 
-    def make(port: str, config: ConsoleConfig = QUIET, **kw: object) -> BoardClient:
+    def make(
+        port: str, config: ConsoleConfig = QUIET, *, boot_wait: float = 0.0, **kw: object
+    ) -> BoardClient:
+        """`boot_wait` 0: the board is up already (the boot wait has its own tests)."""
         kw.setdefault("record", False)
+        config = replace(config, boot_wait=boot_wait)
         c = BoardClient(port, config, **kw)  # type: ignore[arg-type]
         clients.append(c)
         c.start()

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import pytest
-from benches import connected
+from benches import connected, results_or_errors
 from virtual import VirtualBench
 
 from emulator import BoardConfig
+from fap_console.client import GUARD_TURNAROUND, ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.core import GUARD_TURNAROUND, ClientCore
 from fap_console.errors import EchoMismatch, RequestTimeout
 from fap_console.events import Problem, Traffic
 from fap_console.protocol import (
@@ -24,7 +24,7 @@ from fap_console.protocol import (
 from fap_console.scheduler import Origin, Outgoing
 from fap_console.state import ErrorKind
 
-QUIET = ConsoleConfig(poll_hz=0)
+QUIET = ConsoleConfig(poll_hz=0, boot_wait=0)  # a board already up: no boot read
 VALUES = (11, 22, 33, 44)
 
 
@@ -125,7 +125,7 @@ def test_reply_problems_say_the_frames_in_words_and_hex_never_a_class_name() -> 
 
 
 def test_an_echo_for_a_later_request_fails_the_earlier_ones_and_matches() -> None:
-    core = ClientCore(ConsoleConfig(poll_hz=0, window=3), [].append, "t")
+    core = ClientCore(ConsoleConfig(poll_hz=0, window=3, boot_wait=0), [].append, "t")
     core.link_up(0.0, 0.0)
     answers: dict[int, object] = {}
     for v in (1, 2, 3):
@@ -184,12 +184,7 @@ def test_fapemu_drop_in_a_window_fails_only_the_dropped_frames(
     c.wait_for(connected, 5)
     frames = [SetServo(1 + i % 4, i) for i in range(100)]
     futures = [c.submit(f) for f in frames]
-    outcomes = []
-    for f in futures:
-        try:
-            outcomes.append(f.result(10))
-        except (RequestTimeout, EchoMismatch) as e:
-            outcomes.append(e)
+    outcomes = results_or_errors(futures, (RequestTimeout, EchoMismatch))
     failed = [i for i, o in enumerate(outcomes) if o != echo_of(frames[i])]
     assert failed == list(range(9, 100, 10))
     assert all(isinstance(outcomes[i], RequestTimeout) for i in failed)

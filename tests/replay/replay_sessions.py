@@ -82,9 +82,11 @@ def _events(client: BoardClient) -> list[ClientEvent]:
 
 
 def record_short(path: Path, options: str) -> Live:
-    """Connect, arm, one write, STOP, close: for boards that lose replies."""
+    """Connect, arm, one write, STOP, close: for boards that lose replies (no boot wait:
+    its read's silent timeouts would eat the lost replies this is about)."""
     name = f"replay-{next(_names)}"
-    client = BoardClient(f"fapemu://{name}?{options}", ConsoleConfig(), record=path)
+    config = ConsoleConfig(boot_wait=0.0)
+    client = BoardClient(f"fapemu://{name}?{options}", config, record=path)
     try:
         client.start()
         client.wait_for(lambda s: s.counters.error_count("timeout") >= 2, WAIT)  # type: ignore[arg-type]

@@ -13,6 +13,7 @@ from textual.pilot import Pilot
 from fap_console.config import ConsoleConfig
 from fap_console.replay.player import Player
 from fap_console.replay.source import CaptureSource
+from fap_console.testing import STEADY, is_current
 from fap_console.tui.replay import REFUSED, ReplayApp
 from fap_console.tui.widgets.errorlog import ErrorLog
 
@@ -24,7 +25,7 @@ def replay_app(at: float | None = None, path: Path = BENCH) -> ReplayApp:
     player = Player(CaptureSource.open(path), ConsoleConfig())
     if at is not None:
         player.seek_offset(at)
-    return ReplayApp(player, player.scout.port.split("?", 1)[0], spark_hz=0, steady=True)
+    return ReplayApp(player, player.scout.port.split("?", 1)[0], **{**STEADY, "spark_hz": 0})
 
 
 async def shown(pilot: Pilot[Any]) -> None:
@@ -32,7 +33,7 @@ async def shown(pilot: Pilot[Any]) -> None:
     assert isinstance(app, ReplayApp)
     for _ in range(200):
         await pilot.pause()
-        if app.is_current():
+        if is_current(app):
             return
     raise AssertionError("the screen never caught up with the replay")
 

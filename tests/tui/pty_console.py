@@ -28,13 +28,15 @@ DEADLINE = 20.0
 
 
 class Terminal(threading.Thread):
-    """The console's terminal: keys in, everything it draws kept."""
+    """The console's terminal: keys in, everything it draws kept (with when it came)."""
 
     def __init__(self, rows: int = 24, cols: int = 80) -> None:
         super().__init__(name="terminal", daemon=True)
         self.master, self.slave = os.openpty()
         self.resize(rows, cols)
         self._screen = bytearray()
+        self._chunks: list[tuple[float, int]] = []
+        self._last = time.monotonic()
         self._lock = threading.Lock()
         self._halt = threading.Event()
         self._reading = threading.Event()
@@ -56,7 +58,24 @@ class Terminal(threading.Thread):
             if not data:
                 return
             with self._lock:
+                self._last = time.monotonic()
+                self._chunks.append((self._last, len(data)))
                 self._screen += data
+
+    def bytes_between(self, start: float, end: float) -> int:
+        """Bytes drawn between two `time.monotonic()` readings."""
+        with self._lock:
+            return sum(n for t, n in self._chunks if start <= t < end)
+
+    def seen(self, text: bytes, since: int = 0) -> bool:
+        with self._lock:
+            return text in self._screen[since:]
+
+    def press(self, key: bytes) -> float:
+        """Type `key`; returns the wall time it was typed."""
+        wall = time.time()
+        os.write(self.master, key)
+        return wall
 
     def output(self, since: int = 0) -> bytes:
         with self._lock:
@@ -65,6 +84,11 @@ class Terminal(threading.Thread):
     def mark(self) -> int:
         with self._lock:
             return len(self._screen)
+
+    def quiet_for(self) -> float:
+        """Seconds since the console last wrote anything (since the start if it never did)."""
+        with self._lock:
+            return time.monotonic() - self._last
 
     def stop_reading(self) -> None:
         """Read nothing more (the terminal still open): what the console writes piles up."""
@@ -106,20 +130,43 @@ def frames(capture: Path, direction: str) -> list[object]:
 
 
 def start_console(
-    term: Terminal, argv: Sequence[str], state: Path, **env: str
+    term: Terminal, argv: Sequence[str], state: Path, unset: Sequence[str] = (), **env: str
 ) -> subprocess.Popen[bytes]:
     """`python argv...` with the terminal as stdin, stdout and stderr, in a session of its
-    own (the terminal is not its controlling one: no kernel SIGHUP on hang-up)."""
+    own (the terminal is not its controlling one: no kernel SIGHUP on hang-up); `env` added
+    to this process's environment, the variables named in `unset` taken out."""
+    environ = {**os.environ, "TERM": "xterm-256color", "XDG_STATE_HOME": str(state), **env}
+    for name in unset:
+        environ.pop(name, None)
     proc = subprocess.Popen(
         [sys.executable, *argv],
         stdin=term.slave,
         stdout=term.slave,
         stderr=term.slave,
-        env={**os.environ, "TERM": "xterm-256color", "XDG_STATE_HOME": str(state), **env},
+        env=environ,
         start_new_session=True,
     )
     os.close(term.slave)
     return proc
+
+
+def console_on_a_terminal(
+    state: Path, port: str, capture: Path, *options: str
+) -> tuple[Terminal, subprocess.Popen[bytes]]:
+    """`fap-console --port PORT --record CAPTURE OPTIONS` on a fresh 80x24 terminal."""
+    term = Terminal()
+    term.start()
+    argv = ["-m", "fap_console.cli", "--port", port, "--record", str(capture), *options]
+    return term, start_console(term, argv, state)
+
+
+def quit_with_q(term: Terminal, proc: subprocess.Popen[bytes]) -> int:
+    """`q`; the console exits 0 and prints its closing lines. Where those lines start."""
+    mark = term.mark()
+    os.write(term.master, b"q")
+    assert proc.wait(DEADLINE) == 0
+    wait(lambda: b"capture: " in term.output(mark), "the lines after the screen")
+    return mark
 
 
 def arm(term: Terminal) -> None:
@@ -150,28 +197,24 @@ class PtyBoard:
         )
         wait(path.exists, "fap-emulator's pseudo-terminal")
 
+    def status(self, field: str) -> str:
+        """One `field=value` of the board's `status` line: the value."""
+        assert self.proc.stdin is not None and self.proc.stdout is not None
+        self.proc.stdin.write(b"status\n")
+        self.proc.stdin.flush()
+        while True:
+            line = self.proc.stdout.readline().decode()
+            assert line, "fap-emulator ended"
+            for word in line.split():
+                if word.startswith(f"{field}="):
+                    return word.split("=", 1)[1]
+
     def commanded(self) -> tuple[int, ...]:
         """The values the board holds (what the servos are driven to in AUTO)."""
-        assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(b"status\n")
-        self.proc.stdin.flush()
-        while True:
-            line = self.proc.stdout.readline().decode()
-            assert line, "fap-emulator ended"
-            for word in line.split():
-                if word.startswith("commanded="):
-                    return tuple(int(v) for v in word.split("=", 1)[1].split(","))
+        return tuple(int(v) for v in self.status("commanded").split(","))
 
     def requests(self) -> int:
-        assert self.proc.stdin is not None and self.proc.stdout is not None
-        self.proc.stdin.write(b"status\n")
-        self.proc.stdin.flush()
-        while True:
-            line = self.proc.stdout.readline().decode()
-            assert line, "fap-emulator ended"
-            for word in line.split():
-                if word.startswith("requests="):
-                    return int(word.split("=", 1)[1])
+        return int(self.status("requests"))
 
     def close(self) -> None:
         self.proc.terminate()

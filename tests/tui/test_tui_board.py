@@ -14,6 +14,7 @@ from textual.widgets._footer import FooterKey
 from tui_support import (
     armed,
     badge,
+    board_of,
     cursor_now,
     drive,
     fast_app,
@@ -29,6 +30,7 @@ import emulator
 from fap_console.events import Traffic
 from fap_console.protocol import ErrorReply, FastReadReply, FastWrite, SetServo
 from fap_console.state import ErrorKind
+from fap_console.testing import wait_until
 from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
@@ -103,8 +105,7 @@ def test_errors_reach_the_log_with_counts() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         log = app.query_one(ErrorLog)
         board.set_fault("garbage", 2)
         await until(pilot, lambda: title_count(log, ErrorKind.GARBAGE), "garbage count")
@@ -135,8 +136,7 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         board.unplug()
         await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED badge")
         detail = shown(app.query_one("#mode-detail"))
@@ -178,7 +178,7 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
         await until(pilot, lambda: "cannot arm" in log_text(log), "the refusal")
         assert log_text(log).count("cannot arm: the link is DISCONNECTED (o: pick a port)") == 1
         with pytest.raises(TimeoutError, match="link DISCONNECTED"):
-            await app.wait_until(lambda s: s.link == "CONNECTED", timeout=0.2)
+            await wait_until(app, lambda s: s.link == "CONNECTED", timeout=0.2)
         await pilot.press("o")
         assert isinstance(app.screen, PortPicker)
         options = app.screen.query_one(OptionList)
@@ -278,8 +278,7 @@ def test_a_silent_board_shows_no_response_then_recovers() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         board.set_fault("drop", "all")
         await until(pilot, lambda: badge(app, "link") == "NO RESPONSE", "NO RESPONSE badge")
         detail = shown(app.query_one("#mode-detail"))
@@ -303,8 +302,7 @@ def test_a_click_on_a_track_moves_the_servo() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         slider = app.query_one("#servo-2")
         await pilot.click(slider, offset=(13, 0))
         await until(pilot, lambda: board.commanded[1] == 0, "servo 2 at 0 after a click")
@@ -333,8 +331,7 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
         await pilot.press(*"servo3", "enter")
         await until(pilot, lambda: app.screen.focused is app.query_one("#servo-3"), "servo 3")
         # The throttle at 0: no fuzzy match may send it anywhere (a typo once sent 128).
-        board = app.session.board()
-        assert board is not None
+        board = board_of(app)
         for typed in ("soon", "to255"):  # each once matched "Selected servo to ..." first
             await open_dialog(pilot, CommandPalette, "ctrl+p")
             await pilot.press(*typed, "enter")
@@ -345,7 +342,7 @@ def test_the_command_palette_runs_console_actions_and_never_moves_a_servo() -> N
             assert app.screen is app.screen_stack[0], typed
         # Nothing commanded moved (set_servo records a command at once), and the board
         # holds what was acknowledged.
-        await app.wait_until(lambda s: all(v.acknowledged == v.commanded for v in s.servos))
+        await wait_until(app, lambda s: all(v.acknowledged == v.commanded for v in s.servos))
         failsafe = app.config.failsafe
         assert tuple(s.commanded for s in app.client.snapshot().servos) == failsafe
         assert tuple(board.commanded) == failsafe
@@ -361,7 +358,7 @@ def test_the_capture_path_is_logged_in_full_and_kept_for_after_exit() -> None:
     async def scenario(pilot: Pilot[Any]) -> None:
         log = app.query_one(ErrorLog)
         await until(pilot, lambda: f"capture: {path}" in log_text(log), "the full path logged")
-        await app.wait_until(lambda s: s.counters.rx_frames > 0)
+        await wait_until(app, lambda s: s.counters.rx_frames > 0)
         await pilot.press("q")
 
     drive(app, scenario)

@@ -14,14 +14,25 @@ from typing import Any
 
 import pyte
 import pytest
-from pty_console import Terminal, arm, frames, start_console, stop, wait
+from pty_console import arm, console_on_a_terminal, frames, stop, wait
 from textual.pilot import Pilot
 from textual.widgets import Static
-from tui_support import FAST, ManualClock, badge, cursor_now, log_text, sent_writes, shown, until
+from tui_support import (
+    FAST,
+    ManualClock,
+    badge,
+    board_of,
+    cursor_now,
+    log_text,
+    sent_writes,
+    shown,
+    until,
+)
 
 from fap_console.capture import read_capture
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import RequestDecoder, ServoEcho, SetServo
+from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
 from fap_console.tui.widgets.errorlog import ErrorLog
 
@@ -35,7 +46,7 @@ def clocked_app(name: str, deadman: float) -> tuple[ConsoleApp, ManualClock]:
         ConsoleConfig(deadman=deadman),
         clock=clock,
         record=False,
-        steady=True,
+        **STEADY,
         spark_hz=0,
     )
     return app, clock
@@ -52,8 +63,7 @@ async def arm_and_move(pilot: Pilot[Any]) -> None:
     await pilot.press("a", "y")
     await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
     await pilot.press("3", "c")  # the throttle up: the board holds it
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the throttle held at 128")
 
 
@@ -78,8 +88,7 @@ async def advance(pilot: Pilot[Any], clock: ManualClock, seconds: float, step: f
 def test_no_key_while_armed_warns_for_ten_seconds_then_stops() -> None:
     name = f"deadman-{os.getpid()}"
     app, clock = clocked_app(name, 120)
-    board = app.session.board()
-    assert board is not None
+    board = board_of(app)
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await arm_and_move(pilot)
@@ -132,10 +141,7 @@ def _drive(app: ConsoleApp, scenario: Any) -> None:
 @pytest.mark.pty
 def test_the_real_console_stops_two_seconds_after_the_last_key(tmp_path: Path) -> None:
     capture = tmp_path / "capture.jsonl"
-    term = Terminal()
-    term.start()
-    argv = ["-m", "fap_console.cli", "--port", "fapemu://?baud=0", "--record", str(capture)]
-    proc = start_console(term, [*argv, "--deadman", "2"], tmp_path)
+    term, proc = console_on_a_terminal(tmp_path, "fapemu://?baud=0", capture, "--deadman", "2")
     screen = pyte.Screen(80, 24)
     stream = pyte.ByteStream(screen)
     fed = 0

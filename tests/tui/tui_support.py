@@ -14,9 +14,11 @@ from textual.pilot import Pilot
 from textual.screen import Screen
 from textual.widgets import RichLog, Static
 
+from emulator import Board
 from fap_console.events import Traffic
 from fap_console.protocol import FastWrite, SetServo
 from fap_console.state import ErrorKind
+from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
 from fap_console.tui.widgets.errorlog import SHORT_NAMES, ErrorLog
 
@@ -27,10 +29,18 @@ DEADLINE = 10.0
 """Seconds a wait may take before the test fails; generous, the machine is shared."""
 
 
+def board_of(app: ConsoleApp) -> Board:
+    """The in-process board behind an app on the built-in emulator (or a fapemu:// port)."""
+    board = app.session.board()
+    assert board is not None
+    return board
+
+
 def fast_app(port: str | None = None, **kwargs: Any) -> ConsoleApp:
     """The console on an unpaced built-in emulator, no capture file, nothing blinking."""
     kwargs.setdefault("record", False)
-    kwargs.setdefault("steady", True)
+    for name, value in STEADY.items():
+        kwargs.setdefault(name, value)
     if port is None:
         kwargs.setdefault("emulator", FAST)
     return create_app(port, **kwargs)

@@ -7,6 +7,7 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
+from ...bootwait import WAITING_BAR
 from ...state import ArmState, Control, ControlChange, LinkState, Snapshot
 from ..format import clock_time, shorten
 
@@ -31,6 +32,7 @@ def timeline_text(changes: tuple[ControlChange, ...], width: int) -> str:
 
 _LINK_CLASS = {
     LinkState.CONNECTING: "-connecting",
+    LinkState.WAITING: "-connecting",
     LinkState.CONNECTED: "-connected",
     LinkState.NO_RESPONSE: "-no-response",
     LinkState.DISCONNECTED: "-disconnected",
@@ -162,6 +164,8 @@ class ModeBar(Vertical):
         if snapshot.link is LinkState.FAULT:
             # What went on the wire and what to do: nothing more will be sent by this console.
             return f"FAULT: {snapshot.link_detail}; restart the console"
+        if snapshot.link is LinkState.WAITING:
+            return WAITING_BAR  # what it waits for, and why, on one line at 80 columns
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             # The hint first: a long reason may be cut at the second line.
