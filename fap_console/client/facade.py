@@ -22,7 +22,7 @@ from ..capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_
 from ..config import ConsoleConfig
 from ..crash import write_crash_file
 from ..errors import LinkDown, NotSent, RequestTimeout
-from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
+from ..events import ClientEvent, Problem
 from ..fault import REFUSAL, FaultReport, FaultState, failsafe_frames
 from ..link import Link, PortOpener, opener_for
 from ..protocol import Reply
@@ -31,6 +31,7 @@ from . import messages
 from .core import ClientCore
 from .faults import CLOSE_FAILSAFE_WAIT, Faults
 from .linkside import LinkSide
+from .notes import note_of
 from .process import _live_clients
 from .requests import Requests, Settle
 
@@ -39,7 +40,6 @@ EVENT_HISTORY = 4096
 
 Record = str | os.PathLike[str] | None | Literal[False]
 
-_NOTED = (ErrorKind.REFUSED, ErrorKind.CONSOLE, ErrorKind.INTERNAL)
 """Problems the capture's bytes cannot show, so the client notes them in it (`_note`)."""
 
 
@@ -354,29 +354,16 @@ class BoardClient(Requests, Faults):
         self._note(event)
 
     def _note(self, event: ClientEvent | None) -> None:
-        """Record what the bytes do not show, for `replay`: the link going up and down,
-        arming, STOP and its outcome, and the console's own refusals and problems.
-
-        A note is a record with no bytes (`"hex": ""`, so `decode` and older readers
-        pass over it) and a `note` key. Notes wait (a few) until the first bytes are
-        recorded, so a run that never talked to a board still leaves no file; `_record`
-        calls this with None to write them first. Each sent record also names why each
-        of its frames went out (`origin`, in `_record`). After an internal error
-        nothing is noted (the fault's own events must not touch the capture), and a
-        note that raises is one more internal error, contained like any other.
-        """
+        """Record what the bytes do not show, for `replay` (notes.py): a record with no
+        bytes, so `decode` and older readers pass over it. Notes wait until the first
+        bytes are recorded (a run that never talked to a board leaves no file; `_record`
+        calls this with None to write them first). After an internal error nothing is
+        noted, and a note that raises is one more internal error, contained."""
         cap = self._capture
         if cap is None or self.faulted:
             return
         notes = self._notes
-        line: dict[str, object] | None = None
-        if isinstance(event, LinkChanged):
-            line = {"note": "link", "state": event.state.value, "detail": event.detail}
-            line.update(port=self.port, baud=self.config.baud)
-        elif isinstance(event, ArmChanged):
-            line = {"note": "arm", "state": event.state.value, "reason": event.reason}
-        elif isinstance(event, Problem) and event.kind in _NOTED:
-            line = {"note": "problem", "kind": event.kind.name, "message": event.message}
+        line = note_of(event, self.port, self.config.baud)
         if line is not None and event is not None:
             notes.append((event.t, line))
         if event is not None and not cap.records:
