@@ -122,13 +122,42 @@ def as_junit(report: Report) -> bytes:
     return ET.tostring(root, encoding="utf-8", xml_declaration=True)
 
 
+PLOT = "plot.png"
+"""The run's capture plotted, beside report.md (needs the `plot` extra, matplotlib)."""
+
+
+def plot(report: Report, folder: Path) -> str:
+    """Draw the run's capture into `folder`/PLOT; the lines report.md shows for it.
+
+    A plot never costs the report: without matplotlib, or on any failure, report.md
+    says why there is none instead.
+    """
+    if not report.capture or not Path(report.capture).is_file():
+        return ""
+    # Lazy: the report needs no plotting library unless a capture is there to plot.
+    from ..commands.plot import draw
+    from ..config import ConsoleConfig
+    from ..replay.series import plot_data
+    from ..replay.source import CaptureSource
+
+    try:
+        data = plot_data(CaptureSource.open(Path(report.capture)), ConsoleConfig())
+        draw(data, [1, 2, 3, 4], folder / PLOT)
+    except Exception as e:  # noqa: BLE001 - matplotlib missing (CommandFailed) or a bad capture
+        return f"\n(no plot of the run: {e})\n"
+    return (
+        "\n## The run, plotted\n\n"
+        f"![commanded, echoed and read-back values per servo, control bands shaded]({PLOT})\n"
+    )
+
+
 def write(report: Report, folder: Path, *, junit: bool) -> Path:
     """Write the report's files into `folder` (made if needed); returns report.md's path."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
         files = {
             "report.json": (json.dumps(as_json(report), indent=2) + "\n").encode(),
-            "report.md": as_markdown(report).encode(),
+            "report.md": (as_markdown(report) + plot(report, folder)).encode(),
         }
         if junit:
             files["report.xml"] = as_junit(report)
