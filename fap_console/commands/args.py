@@ -87,35 +87,31 @@ def port_url(text: str) -> str:
     return text.strip()
 
 
-def boot_seconds(text: str) -> float:
-    """The boot wait: 0 (no wait) or a number of seconds, at most a minute."""
-    from ..config import MAX_BOOT_WAIT
-
+def _zero_or_seconds(text: str, most: float, number: str, zero: str) -> float:
+    """`text` as 0 or seconds up to `most`; `number` and `zero` say what 0 means in each
+    of the two messages ("0: no wait" / "no wait", "0 turns it off" / "off")."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"must be a number of seconds (0: no wait), got {text!r}"
+            f"must be a number of seconds ({number}), got {text!r}"
         ) from None
-    if not math.isfinite(value) or not 0 <= value <= MAX_BOOT_WAIT:
+    if not math.isfinite(value) or not 0 <= value <= most:
         raise argparse.ArgumentTypeError(
-            f"must be 0 (no wait) or up to {MAX_BOOT_WAIT:g} seconds, got {text}"
+            f"must be 0 ({zero}) or up to {most:g} seconds, got {text}"
         )
     return value
+
+
+def boot_seconds(text: str) -> float:
+    """The boot wait: 0 (no wait) or a number of seconds, at most a minute."""
+    from ..config import MAX_BOOT_WAIT
+
+    return _zero_or_seconds(text, MAX_BOOT_WAIT, "0: no wait", "no wait")
 
 
 def deadman_seconds(text: str) -> float:
     """The dead-man's timeout: 0 (off) or a positive number of seconds, at most a day."""
     from ..config import MAX_DEADMAN
 
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"must be a number of seconds (0 turns it off), got {text!r}"
-        ) from None
-    if not math.isfinite(value) or not 0 <= value <= MAX_DEADMAN:
-        raise argparse.ArgumentTypeError(
-            f"must be 0 (off) or up to {MAX_DEADMAN:g} seconds, got {text}"
-        )
-    return value
+    return _zero_or_seconds(text, MAX_DEADMAN, "0 turns it off", "off")
