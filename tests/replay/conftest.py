@@ -1,26 +1,17 @@
-"""Replay test setup: fapemu:// registered, local time in UTC (the screens show clock times)."""
+"""Replay test setup: local time in UTC (the screens show clock times); fapemu:// is the rootdir
+conftest's."""
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from replay_sessions import Live, record_session
 
-import emulator
-
-emulator.register()
-
 
 @pytest.fixture(autouse=True)
-def _utc(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    monkeypatch.setenv("TZ", "UTC")
-    time.tzset()
-    yield
-    monkeypatch.undo()
-    time.tzset()
+def _utc(utc: None) -> None:
+    """Every test here reads local time off the screen or a report: pinned to UTC."""
 
 
 @pytest.fixture(scope="session")

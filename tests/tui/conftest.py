@@ -1,27 +1,15 @@
-"""Console test setup: fapemu:// registered, local time in UTC so log timestamps are fixed,
+"""Console test setup: local time in UTC so log timestamps are fixed (fapemu:// is the rootdir conftest's),
 and textual's key-press idle wait sized for an app that is never idle."""
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator
-
 import pytest
 import textual._wait
 
-import emulator
-
-emulator.register()
-
 
 @pytest.fixture(autouse=True)
-def _utc(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
-    """Log lines show local time: pin it, so a snapshot reads the same on every machine."""
-    monkeypatch.setenv("TZ", "UTC")
-    time.tzset()
-    yield
-    monkeypatch.undo()
-    time.tzset()
+def _utc(utc: None) -> None:
+    """Every test here reads local time off the screen or a report: pinned to UTC."""
 
 
 @pytest.fixture(autouse=True)
