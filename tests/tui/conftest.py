@@ -1,5 +1,5 @@
-"""Console test setup: local time in UTC so log timestamps are fixed (fapemu:// is the rootdir conftest's),
-and textual's key-press idle wait sized for an app that is never idle."""
+"""Console test setup: local time in UTC so log timestamps are fixed (fapemu:// is the
+rootdir conftest's), and textual's key-press idle wait sized for an app that is never idle."""
 
 from __future__ import annotations
 
