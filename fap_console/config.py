@@ -9,11 +9,12 @@ from __future__ import annotations
 import math
 import os
 import re
+import stat
 import tomllib
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
+from . import display_text
 from .errors import FapError
 from .protocol import SERVO_COUNT, ServoRange
 
@@ -61,6 +62,13 @@ class ConsoleConfig:
     def __post_init__(self) -> None:
         if len(self.servos) != SERVO_COUNT:
             raise ValueError(f"need {SERVO_COUNT} servos, got {len(self.servos)}")
+        # load_config says which line; a config built in code is refused here all the same.
+        for number, servo in enumerate(self.servos, start=1):
+            why = display_text.problem(servo.name)
+            if why is not None:
+                raise ValueError(f"servo {number}'s name {servo.name!r} {why}")
+        if self.port is not None and display_text.problem(self.port):
+            raise ValueError(f"port {self.port!r} {display_text.problem(self.port)}")
         if self.baud < 0:
             raise ValueError(f"baud must be >= 0, got {self.baud}")
         if self.window < 1:
@@ -93,11 +101,12 @@ class ConfigError(FapError):
         self.key = key
         self.line = line
         self.problem = problem
-        where = path
+        # Both reach the terminal: a file name or a quoted TOML key may hold an escape.
+        where = display_text.escape(path)
         if line is not None:
             where += f", line {line}"
         if key:
-            where += f", key {key}"
+            where += f", key {display_text.escape(key)}"
         super().__init__(f"bad config {where}: {problem}")
 
 
@@ -112,6 +121,9 @@ MAX_DEADMAN = 86_400.0
 """A day: longer is no operator-presence check at all (0 says that honestly)."""
 MAX_BOOT_WAIT = 60.0
 """Seconds: a board that has not answered a minute after the port opened is not booting."""
+MAX_CONFIG_BYTES = 1_000_000
+"""The example config is 2 kB; a file over a megabyte is not a console config (and a
+device such as /dev/zero, never a file, would be read for ever)."""
 
 
 def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None) -> ConsoleConfig:
@@ -123,16 +135,10 @@ def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None)
     """
     base = base if base is not None else ConsoleConfig()
     name = os.fspath(path)
+    raw = _read_config(name)
     try:
-        raw = Path(name).read_bytes()
-    except FileNotFoundError:
-        raise ConfigError(name, "no such file") from None
-    except IsADirectoryError:
-        raise ConfigError(name, "is a directory, not a file") from None
-    except OSError as e:
-        raise ConfigError(name, f"cannot read it: {e.strerror or e}") from None
-    try:
-        text = raw.decode("utf-8")
+        # utf-8-sig: a BOM (Windows editors write one) is not TOML, so it is dropped.
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = raw[: e.start].count(b"\n") + 1
         raise ConfigError(name, "not UTF-8 text (is it a TOML file?)", line=line) from None
@@ -141,6 +147,61 @@ def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None)
     except tomllib.TOMLDecodeError as e:
         raise _syntax_error(name, text, e) from None
     return _Checker(name, text).build(doc, base)
+
+
+_KINDS = (
+    (stat.S_ISDIR, "is a directory, not a file"),
+    (stat.S_ISFIFO, "is a pipe (FIFO), not a file"),
+    (stat.S_ISCHR, "is a character device, not a file"),
+    (stat.S_ISBLK, "is a block device, not a file"),
+    (stat.S_ISSOCK, "is a socket, not a file"),
+)
+
+
+def _not_a_file(mode: int) -> str | None:
+    if stat.S_ISREG(mode):
+        return None
+    return next((why for test, why in _KINDS if test(mode)), "is not a regular file")
+
+
+def _read_config(name: str) -> bytes:
+    """The file's bytes, refusing at once what is not a regular file of at most 1 MB.
+
+    Opened non-blocking, so a FIFO with no writer is refused rather than waited on,
+    and checked again on the open file (it may have been swapped since the stat).
+    """
+    try:
+        fd = os.open(name, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except FileNotFoundError:
+        raise ConfigError(name, "no such file") from None
+    except IsADirectoryError:  # Windows: a directory cannot be opened at all
+        raise ConfigError(name, "is a directory, not a file") from None
+    except OSError as e:
+        raise ConfigError(name, f"cannot read it: {e.strerror or e}") from None
+    try:
+        info = os.fstat(fd)
+        kind = _not_a_file(info.st_mode)
+        if kind is not None:
+            raise ConfigError(name, kind)
+        if info.st_size > MAX_CONFIG_BYTES:
+            raise ConfigError(name, _too_big(info.st_size))
+        # One byte over the limit: a file that grew after the stat is still caught.
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)
+    except OSError as e:
+        raise ConfigError(name, f"cannot read it: {e.strerror or e}") from None
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(name, _too_big(len(raw)))
+    return raw
+
+
+def _too_big(size: int) -> str:
+    return (
+        f"is {size:,} bytes, over the {MAX_CONFIG_BYTES:,}-byte limit for a config "
+        "(is it a TOML config file?)"
+    )
 
 
 def _syntax_error(name: str, text: str, e: tomllib.TOMLDecodeError) -> ConfigError:
@@ -225,6 +286,14 @@ class _Checker:
         choices = ", ".join(sorted(known))
         return self.fail(path, f"unknown key (known keys: {choices})")
 
+    def shown(self, path: tuple[str, ...], value: str) -> str:
+        """`value` if every character of it shows on a terminal as itself (it is displayed)."""
+        why = display_text.problem(value)
+        if why is not None:
+            # repr escapes every character display_text calls unsafe.
+            raise self.fail(path, f"must be plain text, no control characters: {value!r} {why}")
+        return value
+
     def integer(self, path: tuple[str, ...], value: object, low: int, high: int | None) -> int:
         if not isinstance(value, int) or isinstance(value, bool):
             raise self.fail(path, f"must be an integer, got {_show(value)}")
@@ -258,7 +327,7 @@ class _Checker:
                 raise self.fail(
                     ("port",), f"must be a device path or URL string, got {_show(port)}"
                 )
-            changes["port"] = port.strip()
+            changes["port"] = self.shown(("port",), port.strip())
         if "baud" in doc:
             changes["baud"] = self.integer(("baud",), doc["baud"], 1, 4_000_000)
         if "poll_hz" in doc:
@@ -319,7 +388,7 @@ class _Checker:
                     (*path, "name"),
                     f"must be a name of 1-{MAX_NAME} characters, got {_show(value)}",
                 )
-            name = value.strip()
+            name = self.shown((*path, "name"), value.strip())
         low = (
             self.number((*path, "low"), entry["low"], -360, 360)
             if "low" in entry

@@ -7,6 +7,7 @@ import math
 import re
 from collections.abc import Callable
 
+from .. import display_text
 from ..protocol import SERVO_COUNT
 
 # One rule for every number on the command line: decimal digits (a leading zero
@@ -79,10 +80,16 @@ def seconds(text: str) -> float:
 
 
 def port_url(text: str) -> str:
-    """A device path or pyserial URL; only emptiness is caught here, the link judges the rest."""
+    """A device path or pyserial URL, as text the screen can show; the CLI checks the
+    URL itself before a command opens it (`ports.url_problem`)."""
     if not text.strip():
         raise argparse.ArgumentTypeError(
             "must be a device path or URL, e.g. /dev/ttyUSB0 or fapemu://"
+        )
+    why = display_text.problem(text.strip())
+    if why is not None:
+        raise argparse.ArgumentTypeError(
+            f"must be plain text, no control characters: {text!r} {why}"
         )
     return text.strip()
 
