@@ -352,7 +352,7 @@ def build_parser() -> argparse.ArgumentParser:
         "sent its failsafe value (from the config) before the port closes. A servo whose "
         "failsafe is 0 runs to 255 only with --yes, or a 'y' typed at the prompt. The sweep "
         "stops at the first safety pilot refusal (0xFE), after 5 frames in a row with no "
-        "answer, or when the board is disconnected. Exit 0 only if every frame was verified, "
+        "valid answer (a timeout, or a reply with a bad checksum), or when the board is disconnected. Exit 0 only if every frame was verified, "
         "at a rate the wire allows (a faster one means a loopback, or a wrong --baud), and "
         "the failsafe was echoed. A loopback is found before any frame is sent."
     )

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ..config import ConsoleConfig
-from ..errors import EchoMismatch, LinkDown, RequestTimeout
+from ..errors import CorruptReply, EchoMismatch, LinkDown, RequestTimeout
 from ..protocol import (
     SERVO_COUNT,
     ErrorCode,
@@ -34,6 +34,7 @@ from ..protocol import (
     echo_of,
 )
 from ..protocol.words import reply_text, reply_words
+from ..state import ErrorKind
 from .common import CommandFailed, Output, latency_note, open_client, resolve_port
 from .describe import hexs, mismatch_text, servo_name
 from .honesty import loopback_message, returned_request
@@ -106,6 +107,10 @@ class SelfTest:
         except EchoMismatch as e:
             reply = e.received if isinstance(e.received, _REPLY_TYPES) else None
             got = reply_text(reply) if reply is not None else mismatch_text(e)
+        except CorruptReply:
+            # An answer, damaged: the board is there (not a step towards "hung"), and the
+            # words are the client's error kind for it, as in the error counts.
+            got = str(ErrorKind.CORRUPT_REPLY)
         except RequestTimeout:
             got = "no reply (timeout)"
             timed_out = True

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..config import ConsoleConfig
-from ..errors import EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
+from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from ..state import ErrorKind
 from .common import (
@@ -32,6 +32,9 @@ LOOKAHEAD = 2
 """Frames queued in the client beyond its window: enough that it never waits for us."""
 
 MAX_TIMEOUTS_IN_A_ROW = 5
+"""Frames in a row with no valid answer (timeouts, replies with bad checksums) that end
+the sweep."""
+_UNANSWERED = (str(ErrorKind.TIMEOUT), str(ErrorKind.CORRUPT_REPLY))
 """A board silent for this many frames is gone: stop instead of timing out every frame."""
 
 
@@ -71,6 +74,9 @@ class Tally:
         self.verified = 0
         self.failures: Counter[str] = Counter()
         self.timeouts_in_a_row = 0
+        """Frames in a row with no valid answer (a timeout or a reply with a bad checksum)."""
+        self.unanswered: Counter[str] = Counter()
+        """Those frames by kind, for the line that stops the sweep."""
         self.judged = 0
         self.not_sent = 0
         """Frames withdrawn, never sent, when the sweep stopped early."""
@@ -91,8 +97,12 @@ class Tally:
     def judge(self, frame: SetServo, outcome: Reply | BaseException) -> None:
         self.judged += 1
         why: str | None = None
-        if isinstance(outcome, RequestTimeout):
-            why = "timeout"
+        # The failure's word is the client's ErrorKind for it, so "failed" and "errors"
+        # in the summary name the same thing the same way.
+        if isinstance(outcome, CorruptReply):
+            why = str(ErrorKind.CORRUPT_REPLY)
+        elif isinstance(outcome, RequestTimeout):
+            why = str(ErrorKind.TIMEOUT)
         elif isinstance(outcome, EchoMismatch):
             why = "echo mismatch"
         elif isinstance(outcome, BaseException):
@@ -101,7 +111,12 @@ class Tally:
             why = outcome.label
         elif outcome != echo_of(frame):
             why = "echo mismatch"
-        self.timeouts_in_a_row = self.timeouts_in_a_row + 1 if why == "timeout" else 0
+        if why in _UNANSWERED:
+            self.timeouts_in_a_row += 1
+            self.unanswered[why] += 1
+        else:
+            self.timeouts_in_a_row = 0
+            self.unanswered.clear()
         if why is None:
             self.verified += 1
             return
@@ -124,10 +139,21 @@ class Tally:
             # even if control comes back a moment later.
             raise CommandFailed(f"safety pilot took control at frame {self.judged}: sweep stopped")
         if self.timeouts_in_a_row >= MAX_TIMEOUTS_IN_A_ROW:
-            raise CommandFailed(
-                f"sweep stopped: no answer to {self.timeouts_in_a_row} frames in a row "
-                f"({self.verified} verified before that); is the board powered and on this port?"
+            raise CommandFailed(self._stopped_line())
+
+    def _stopped_line(self) -> str:
+        n = self.timeouts_in_a_row
+        if set(self.unanswered) == {str(ErrorKind.TIMEOUT)}:
+            return (
+                f"sweep stopped: no answer to {n} frames in a row ({self.verified} verified "
+                "before that); is the board powered and on this port?"
             )
+        kinds = ", ".join(f"{kind} x{count}" for kind, count in self.unanswered.items())
+        return (
+            f"sweep stopped: no valid answer to {n} frames in a row ({kinds}; {self.verified} "
+            "verified before that); the board answers but its bytes arrive damaged: check "
+            "the wiring, the ground and --baud"
+        )
 
 
 def _outcome(future: Future[Reply]) -> Reply | BaseException:
