@@ -1,7 +1,7 @@
 """The `fap-console` command: the TUI with no subcommand, headless subcommands for scripts and CI.
 
 Exit codes: 0 success, 1 a runtime failure (port, board, file), 2 a usage
-error (and the console started with no terminal), 70 an internal error (after
+error (a bad port URL too, and the console started with no terminal), 70 an internal error (after
 the failsafe; a crash file has the traceback), 128+N ended by signal N (129
 also when the console's terminal went away), 130 interrupted. Every failure
 is one line on stderr; --debug adds the traceback.
@@ -22,6 +22,7 @@ from .cli_parser import (
     EXIT_FAILURE,
     EXIT_INTERRUPTED,
     EXIT_USAGE,
+    NO_BOARD,
     PROG,
     UsageExit,
     build_parser,
@@ -54,10 +55,16 @@ def _runner(command: str) -> Callable[..., int]:
     return module.run
 
 
+_NO_CONFIG = {"ports"}
+"""Commands that read nothing of a config: a bad --config (a shared alias may give one
+to every command) is not theirs to fail on."""
+
+
 def _config(args: argparse.Namespace) -> ConsoleConfig:
     from .config import ConsoleConfig, load_config
 
-    config = load_config(args.config) if args.config else ConsoleConfig()
+    use = args.config and args.command not in _NO_CONFIG
+    config = load_config(args.config) if use else ConsoleConfig()
     changes = {}
     if getattr(args, "baud", None):
         changes["baud"] = args.baud
@@ -111,8 +118,22 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     return app.return_code or 0
 
 
+def _check_port(args: argparse.Namespace, config: ConsoleConfig) -> None:
+    """A port URL that can never open is a usage error, said before anything starts."""
+    from .ports import BadPortURL, url_problem
+
+    if config.port is None or args.command in NO_BOARD:
+        return
+    problem = url_problem(config.port)
+    if problem is None:
+        return
+    where = f"the port in {args.config}" if args.config and not getattr(args, "port", None) else ""
+    raise BadPortURL(config.port, problem, where)
+
+
 def _run(args: argparse.Namespace, out: Output) -> int:
     config = _config(args)
+    _check_port(args, config)
     if args.command is None:
         return _tui(args, config)
     return _runner(args.command)(args, config, out)
@@ -170,10 +191,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         from .commands.common import UsageError
         from .crash import CRASH_EXIT
         from .errors import FapError, InternalFault
+        from .ports import BadPortURL
 
         if isinstance(e, InternalFault):
             code, message = CRASH_EXIT, str(e)
-        elif isinstance(e, UsageError):
+        elif isinstance(e, UsageError | BadPortURL):
             code, message = EXIT_USAGE, str(e)
         elif isinstance(e, FapError):
             code, message = EXIT_FAILURE, str(e)

@@ -154,15 +154,20 @@ EPILOG = """\
 Every board command writes a capture of every byte (see --record) and prints its
 path on stderr; `fap-console decode FILE` shows one.
 
+Output files (--record, --junit, preflight --report, plot -o) go where they are
+named, and a folder missing on the way is made (as mkdir -p would). A report
+that cannot be written is refused before the board is touched; a capture that
+cannot be written is said on stderr, and the command runs without one.
+
 {numbers}
 
 Exit status: 0 success; 1 a runtime failure (port, board, file, a check or
-sweep that did not pass); 2 a usage error, or the console started without a
-terminal; 70 an internal error (failsafe first; the crash file is named);
-130 interrupted (Ctrl-C); 128+N stopped by signal N (143 SIGTERM, 129 SIGHUP;
-129 also when the console's terminal went away). Errors are one line on
-stderr (--debug adds the traceback); with --json the last line on stdout is
-an object with "ok": false and the same "error".
+sweep that did not pass); 2 a usage error (a bad port URL too), or the console
+started without a terminal; 70 an internal error (failsafe first; the crash
+file is named); 130 interrupted (Ctrl-C); 128+N stopped by signal N (143
+SIGTERM, 129 SIGHUP; 129 also when the console's terminal went away). Errors
+are one line on stderr (--debug adds the traceback); with --json the last line
+on stdout is an object with "ok": false and the same "error".
 """
 
 
@@ -175,7 +180,7 @@ _BOARD_OPTIONS = (
     "--boot-wait",
     "--no-reset",
 )
-_NO_BOARD = {
+NO_BOARD = {
     "decode": "it reads a capture file and opens no port",
     "ports": "it lists this machine's serial ports and opens none",
     "replay": "it replays a capture file and opens no port",
@@ -193,8 +198,8 @@ def unrecognized(args: argparse.Namespace, extras: list[str]) -> NoReturn:
         raise UsageExit(f"{PROG}: unrecognized arguments: {' '.join(extras)} (see '{PROG} --help')")
     for flag in extras:
         name = flag.split("=", 1)[0]
-        if name in _BOARD_OPTIONS and args.command in _NO_BOARD:
-            parser.error(f"takes no {name}: {_NO_BOARD[args.command]}")
+        if name in _BOARD_OPTIONS and args.command in NO_BOARD:
+            parser.error(f"takes no {name}: {NO_BOARD[args.command]}")
     parser.error(f"unrecognized arguments: {' '.join(extras)}")
 
 
@@ -224,7 +229,7 @@ def merge_levels(args: argparse.Namespace) -> None:
             delattr(args, SUB + name)
     if args.record is not None and args.no_record:
         raise UsageError("--record and --no-record conflict: give one")
-    if args.command in _NO_BOARD:
+    if args.command in NO_BOARD:
         given = [
             flag
             for flag, value in zip(
@@ -243,7 +248,7 @@ def merge_levels(args: argparse.Namespace) -> None:
             if value
         ]
         if given:
-            raise UsageError(f"{args.command} takes no {given[0]}: {_NO_BOARD[args.command]}")
+            raise UsageError(f"{args.command} takes no {given[0]}: {NO_BOARD[args.command]}")
     if args.deadman is not None and args.command is not None:
         raise UsageError(f"--deadman is for the terminal console; {args.command} does not take it")
     if args.json and args.command is None:
@@ -352,7 +357,8 @@ def build_parser() -> argparse.ArgumentParser:
         "sent its failsafe value (from the config) before the port closes. A servo whose "
         "failsafe is 0 runs to 255 only with --yes, or a 'y' typed at the prompt. The sweep "
         "stops at the first safety pilot refusal (0xFE), after 5 frames in a row with no "
-        "valid answer (a timeout, or a reply with a bad checksum), or when the board is disconnected. Exit 0 only if every frame was verified, "
+        "valid answer (a timeout, or a reply with a bad checksum), or when the board is "
+        "disconnected. Exit 0 only if every frame was verified, "
         "at a rate the wire allows (a faster one means a loopback, or a wrong --baud), and "
         "the failsafe was echoed. A loopback is found before any frame is sent."
     )

@@ -54,12 +54,18 @@ class Serial(SerialBase):
             raise SerialException("Port is already open.")
         if self.port is None:
             raise SerialException("Port must be configured before it can be used.")
-        name, config = parse_url(str(self.portstr))
+        name, config = self.from_url(str(self.portstr))
         board = get_board(name) if name else Board("", config)
         self._session = board.attach(config)
         self._board = board
         self._cancel_read = False
         self.is_open = True
+
+    def from_url(self, url: str) -> tuple[str, BoardConfig]:
+        """The URL's board name and options; SerialException if it has none. What every
+        pyserial handler offers under this name: it parses, and opens nothing, so a
+        console can check a URL before it opens the port."""
+        return parse_url(url)
 
     def close(self) -> None:
         if self.is_open and self._board is not None:

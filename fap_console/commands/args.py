@@ -4,29 +4,19 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 from collections.abc import Callable
 
-from .. import display_text
+from .. import display_text, typed_numbers
 from ..protocol import SERVO_COUNT
 
-# One rule for every number on the command line: decimal digits (a leading zero
-# is still decimal: 010 is 10), and for servo values also hex written 0x80.
-# No 0b/0o prefixes, underscores or non-ASCII digits, which int() would take.
-_DECIMAL = re.compile(r"-?[0-9]+")
-_HEX = re.compile(r"0[xX][0-9a-fA-F]+")
-
-NUMBERS_HELP = (
-    "Numbers are decimal (a leading zero is still decimal: 010 is 10); servo values "
-    "may also be written in hex as 0x00-0xFF."
-)
+NUMBERS_HELP = typed_numbers.NUMBERS_HELP
 
 
 def _decimal(text: str, what: str, span: str) -> int:
-    t = text.strip()
-    if not _DECIMAL.fullmatch(t):
-        raise argparse.ArgumentTypeError(f"{what} must be a decimal number {span}, got {text!r}")
-    return int(t, 10)
+    try:
+        return typed_numbers.decimal(text, what, span)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def servo_number(text: str) -> int:
@@ -39,19 +29,12 @@ def servo_number(text: str) -> int:
 
 
 def servo_value(text: str) -> int:
-    """A servo value: 0-255 in decimal, or 0x00-0xFF in hex."""
-    t = text.strip()
-    if _HEX.fullmatch(t):
-        n = int(t, 16)
-    elif _DECIMAL.fullmatch(t):
-        n = int(t, 10)
-    else:
-        raise argparse.ArgumentTypeError(
-            f"value must be 0-255 (decimal) or 0x00-0xFF (hex), got {text!r}"
-        )
-    if not 0 <= n <= 255:
-        raise argparse.ArgumentTypeError(f"value must be 0-255, got {text}")
-    return n
+    """A servo value: 0-255 in decimal, or 0x00-0xFF in hex (the console's `=` box takes the
+    same, through the same parser)."""
+    try:
+        return typed_numbers.servo_value(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
 
 
 def at_least(low: int, what: str, high: int | None = None) -> Callable[[str], int]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import functools
 import operator
-import os
 import socket
 import textwrap
 import time
@@ -13,11 +12,11 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any
 
 from ..config import ConsoleConfig
 from ..errors import CorruptReply, EchoMismatch, LinkDown, RequestTimeout
+from ..outputs import prepare
 from ..protocol import (
     SERVO_COUNT,
     ErrorCode,
@@ -203,21 +202,6 @@ class SelfTest:
 _REPLY_TYPES = (ServoEcho, ReadInReply, FastWriteEcho, FastReadReply, ErrorReply)
 
 
-def check_writable(path: str) -> None:
-    """Fail now, in one line, if a report cannot be written to `path` later."""
-    target = Path(path)
-    folder = target.parent
-    problem = None
-    if target.is_dir():
-        problem = "it is a directory"
-    elif not folder.is_dir():
-        problem = f"no such directory {folder}"
-    elif not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        problem = "permission denied"
-    if problem is not None:
-        raise CommandFailed(f"cannot write the JUnit report {path}: {problem}")
-
-
 def write_junit(path: str, port: str, mode: str, results: list[Result], started: datetime) -> None:
     """A JUnit XML report: one testcase per check, a <failure> for each that failed."""
     failures = sum(r.ran and not r.passed for r in results)
@@ -268,7 +252,8 @@ def write_junit(path: str, port: str, mode: str, results: list[Result], started:
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     port = resolve_port(args, config)
     if args.junit:
-        check_writable(args.junit)  # before the board is touched, not after 13 checks
+        # Before the board is touched, not after 13 checks.
+        prepare(args.junit, "the JUnit report")
     started = datetime.now(UTC)
     with open_client(args, config, out) as client:
         test = SelfTest(client, config)

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from ..config import ConsoleConfig
+from ..outputs import prepare
 from ..replay.series import PlotData, plot_data
 from ..replay.source import CaptureSource, NotACapture
 from ..replay.textplot import text_plot
@@ -96,7 +97,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         out.line(text_plot(data, servos, title(data)))
         out.result({"command": "plot", "ok": True, "terminal": True})
         return 0
-    target = output or default_output(path)
+    target = prepare(output or default_output(path), "the plot")  # the rule in outputs.py
     draw(data, servos, target)
     out.note(f"plot: {target}")
     out.result({"command": "plot", "output": str(target), "ok": True})

@@ -18,10 +18,10 @@ from typing import Any
 from ..capture import state_dir
 from ..config import ConsoleConfig
 from ..errors import FapError
+from ..outputs import prepare
 from ..preflight import report as reports
 from ..preflight.model import STEPS, Limits, Report, StepReport
 from ..preflight.runner import Preflight, Stopped
-from .check import check_writable
 from .common import SIGNALS, Output, UsageError, open_client, resolve_port
 
 EXIT_INTERRUPTED = 130
@@ -88,9 +88,10 @@ def limits_from(args: argparse.Namespace) -> Limits:
 
 
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
-    steps = parse_steps(args.steps) if args.steps else list(STEPS)
+    # --steps "" names no step: a usage error, not "all of them".
+    steps = parse_steps(args.steps) if args.steps is not None else list(STEPS)
     if args.junit:
-        check_writable(args.junit)
+        prepare(args.junit, "the JUnit report")
     port = resolve_port(args, config)
     started = time.time()
     reports.check_base(report_base(args))

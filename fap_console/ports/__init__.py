@@ -34,11 +34,13 @@ from .urls import (
     EMULATOR_URL,
     IGNORE_SET_CONTROL,
     SCHEMES_HELP,
+    BadPortURL,
     is_url,
     register_emulator,
     rfc2217_url,
     scheme,
     unknown_scheme,
+    url_problem,
 )
 
 __all__ = [
@@ -49,6 +51,7 @@ __all__ = [
     "PROC",
     "SCHEMES_HELP",
     "USB_SERIAL_SYSFS",
+    "BadPortURL",
     "Holder",
     "PortInfo",
     "busy_message",
@@ -64,5 +67,6 @@ __all__ = [
     "rfc2217_url",
     "scheme",
     "unknown_scheme",
+    "url_problem",
     "vid_pid_of",
 ]

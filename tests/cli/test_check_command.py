@@ -88,7 +88,8 @@ def test_a_hung_board_in_json(cli) -> None:
 @pytest.mark.parametrize(
     ("junit", "problem"),
     [
-        ("no/such/dir/report.xml", "no such directory"),
+        # A missing folder is made (tests/cli/test_usage_rules.py); a file in its way is not.
+        ("notes.txt/report.xml", "a file is in the way of a folder on its path"),
         (".", "it is a directory"),
     ],
 )
@@ -98,6 +99,7 @@ def test_an_unusable_junit_path_fails_before_the_board_is_touched(
     name = f"check-junit-{tmp_path.name}"
     board = get_board(name)
     try:
+        (tmp_path / "notes.txt").write_text("a file\n")
         target = tmp_path / junit
         run = cli("check", "--port", f"fapemu://{name}?baud=0", "--no-record", "--junit",
                   str(target))  # fmt: skip

@@ -23,9 +23,6 @@ FAST = "fapemu://?baud=0"
     ("port", "words"),
     [
         ("/dev/ttyFAP-does-not-exist", "no such port /dev/ttyFAP-does-not-exist"),
-        ("nosuch://board", "bad port URL nosuch://board: unknown scheme 'nosuch'"),
-        ("fapemu://?mode=sideways", "mode: expected auto or manual"),
-        ("fapemu://bad name", "bad fapemu URL"),
     ],
 )
 @pytest.mark.parametrize("command", [["send", "1", "2"], ["read"], ["check"]])

@@ -126,8 +126,8 @@ def test_value_entry_refuses_bad_text_in_one_line() -> None:
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
         for text, reason in (
-            ("300", "out of range"),
-            ("abc", "is not a value"),
+            ("300", "must be 0-255, got 300"),
+            ("abc", "got 'abc'"),
             ("99deg", "outside"),
         ):
             await open_dialog(pilot, ValueEntry, "equals_sign")

@@ -2,43 +2,33 @@
 
 from __future__ import annotations
 
-import re
-
 from textual.app import ComposeResult
 from textual.containers import Vertical
 from textual.widgets import Input, Static
 
+from ... import typed_numbers
 from ...protocol import ServoRange
 from .dialog import DialogInput, InputDialog
 
-_ANGLE = re.compile(r"^\s*([-+]?\d+(?:\.\d+)?)\s*(?:°|deg|d)\s*$", re.IGNORECASE)
+ANGLE_FORM = "an angle like 45°"
 
 
 def parse_value(text: str, servo_range: ServoRange) -> int:
     """The servo value `text` means; ValueError with a one-line reason if it means none.
 
-    Accepts a decimal value `0`-`255`, a hex value `0x00`-`0xFF`, or an angle
-    inside the permitted range written `45°`, `45deg` or `45d`.
+    Accepts what the command line accepts (`typed_numbers.servo_value`: `0`-`255`,
+    `0x00`-`0xFF`), or an angle inside the permitted range written `45°`, `45deg` or
+    `45d`, its number written by the same rule.
     """
-    stripped = text.strip()
-    if not stripped:
-        raise ValueError("type a value 0-255, a hex value like 0x3A, or an angle like 45°")
-    angle = _ANGLE.match(stripped)
-    if angle:
-        degrees = float(angle.group(1))
-        low, high = servo_range.low, servo_range.high
-        if not servo_range.smallest <= degrees <= servo_range.largest:
-            raise ValueError(f"{degrees:g}° is outside the permitted {low:g}°-{high:g}°")
-        return servo_range.value(degrees)
-    try:
-        value = int(stripped, 16) if stripped.lower().startswith("0x") else int(stripped, 10)
-    except ValueError:
-        raise ValueError(
-            f"{stripped!r} is not a value: type 0-255, a hex value like 0x3A, or an angle like 45°"
-        ) from None
-    if not 0 <= value <= 255:
-        raise ValueError(f"{value} is out of range: servo values are 0-255")
-    return value
+    if not text.strip():
+        raise ValueError(f"type a value 0-255, a hex value like 0x3A, or {ANGLE_FORM}")
+    degrees = typed_numbers.angle(text)
+    if degrees is None:
+        return typed_numbers.servo_value(text, or_also=ANGLE_FORM)
+    low, high = servo_range.low, servo_range.high
+    if not servo_range.smallest <= degrees <= servo_range.largest:
+        raise ValueError(f"{degrees:g}° is outside the permitted {low:g}°-{high:g}°")
+    return servo_range.value(degrees)
 
 
 class ValueEntry(InputDialog[int | None]):
