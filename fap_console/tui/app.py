@@ -40,7 +40,7 @@ from .widgets.mode import ModeBar
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
-from .widgets.status import VOLATILE_PERIOD, StatusLine
+from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
@@ -202,6 +202,17 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._readbackpane.show_readback(snapshot)
         self._statusline.show(snapshot, now)
         self._drain_events()
+
+    def shows(self, snapshot: Snapshot) -> bool:
+        """True when every pane shows `snapshot` (read-backs and the status line too) and
+        the log holds every client event so far: what a pilot test settles on
+        (`fap_console.testing.settle`)."""
+        return (
+            self._seq == snapshot.seq
+            and self._shown_readbacks == tuple(s.readback for s in snapshot.servos)
+            and self._cursor == self.client.events_since(self._cursor)[0]
+            and self._statusline.fields == status_fields(snapshot)
+        )
 
     def _check_deadman(self, snapshot: Snapshot) -> None:
         verdict = self._deadman.tick(self._clock(), snapshot.arm is ArmState.ARMED)

@@ -11,6 +11,8 @@ tests/test_private_textual.py keeps private names out of every other module.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from importlib.metadata import version
 from typing import TYPE_CHECKING, Any
 
@@ -151,3 +153,72 @@ def repaint_pending(screen: Screen[Any]) -> bool | None:
         or screen._dirty_widgets
         or screen._compositor._dirty_regions
     )
+
+
+# -- for pilot tests: key presses without waiting for an idle process --------------------
+IDLE_WINDOW = 0.005
+"""Seconds of sleep that count as idle inside `short_idle_waits` unless all of it was CPU."""
+
+
+@contextlib.contextmanager
+def short_idle_waits(window: float = IDLE_WINDOW) -> Iterator[None]:
+    """Inside the block, `Pilot.press` stops waiting ~100 ms a key for the process to idle.
+
+    textual 8.2.8's pilot waits twice per key until the process looks idle
+    (`textual._wait`: under 1 ms of CPU in a 20 ms sleep, for up to 1 s). A running
+    console never is (its link thread polls, the emulator answers, the screen refreshes
+    at 20 Hz), so 7 key presses took 0.7-1.2 s. Here a `window`-second sleep counts as
+    idle unless the process was busy all of it. Nothing may rely on the wait: pilot
+    tests wait on state (`fap_console.testing`). Restored on leaving; on another textual
+    version: stock waits."""
+    if not EXACT:
+        yield
+        return
+    import textual._wait as wait
+
+    saved = wait.SLEEP_GRANULARITY, wait.SLEEP_IDLE
+    wait.SLEEP_GRANULARITY = wait.SLEEP_IDLE = window
+    try:
+        yield
+    finally:
+        wait.SLEEP_GRANULARITY, wait.SLEEP_IDLE = saved
+
+
+def idle_waits() -> tuple[float, float] | None:
+    """textual's idle-wait settings now (sleep, idle CPU), for tests; None on another version."""
+    if not EXACT:
+        return None
+    import textual._wait as wait
+
+    return wait.SLEEP_GRANULARITY, wait.SLEEP_IDLE
+
+
+def screen_text(app: App[Any]) -> str:
+    """The running app's screen as plain text, one line per row (what a person would read).
+
+    textual 8.2.8's `App.export_screenshot` renders `screen._compositor.render_update(full=
+    True, ...)` into a recording rich Console and exports SVG; no public call gives the
+    text. This renders the same and exports text. Another textual version: NotImplementedError
+    (nothing stock to fall back to; the pin is exact)."""
+    if not EXACT:
+        raise NotImplementedError(
+            f"screen_text reads textual {WRITTEN_FOR}'s compositor; "
+            f"textual {INSTALLED} is installed"
+        )
+    import io
+
+    width, height = app.size
+    console = Console(
+        width=width,
+        height=height,
+        file=io.StringIO(),
+        record=True,
+        force_terminal=True,
+        color_system=None,
+        legacy_windows=False,
+        safe_box=False,
+    )
+    console.print(
+        app.screen._compositor.render_update(full=True, screen_stack=app._background_screens)
+    )
+    return console.export_text(styles=False)
