@@ -9,7 +9,8 @@ from textual.containers import Vertical
 from textual.widgets import Input, OptionList, Static
 from textual.widgets.option_list import Option
 
-from ...ports import SCHEMES_HELP, list_ports, unknown_scheme
+from ... import display_text
+from ...ports import SCHEMES_HELP, list_ports, unknown_scheme, url_problem
 from .dialog import DialogInput, InputDialog
 
 BUILTIN = ""
@@ -59,10 +60,17 @@ class PortPicker(InputDialog[str | None]):
         if not url:
             return
         scheme = unknown_scheme(url)
-        if scheme is not None:
-            # It would never open: say so here rather than "retrying" for ever.
-            self.query_one("#ports-error", Static).update(
-                f"unknown scheme {scheme!r}: {SCHEMES_HELP}"
-            )
+        # It would never open: say so here rather than "retrying" for ever (the CLI's
+        # checks: url_problem, and text the mode bar can show).
+        unshown = display_text.problem(url)
+        problem = (
+            f"unknown scheme {scheme!r}: {SCHEMES_HELP}"
+            if scheme is not None
+            else f"the URL {unshown}: type plain text"
+            if unshown is not None
+            else url_problem(url)
+        )
+        if problem is not None:
+            self.query_one("#ports-error", Static).update(display_text.escape(problem))
             return
         self.dismiss(url)
