@@ -67,7 +67,7 @@ SNAPSHOT_FIELDS = (
 )
 """The `Snapshot` fields a pilot test may read (the others are the screen's bookkeeping)."""
 
-POLL = 0.005
+POLL = 0.01
 """Seconds between looks at the state while waiting: the app runs in between."""
 
 
