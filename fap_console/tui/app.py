@@ -19,6 +19,7 @@ from textual.app import ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
+from textual.widgets import Input
 
 from ..config import ConsoleConfig
 from ..deadman import Deadman, Fire, Warn
@@ -233,6 +234,13 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         if not self._session_closed:
             self._drain_events()
         self._errorlog.note(self._wall_clock(), message)
+
+    def on_descendant_focus(self, event: events.DescendantFocus) -> None:
+        # Every text field, textual's own too (the command palette's), stops blinking
+        # when blink_cursors is off: a blink between two reads of the screen would make
+        # a screenshot, or a test comparing the terminal with a full render, differ.
+        if not self.blink_cursors and isinstance(event.widget, Input):
+            event.widget.cursor_blink = False
 
     async def on_event(self, event: events.Event) -> None:
         # Space is STOP on every screen, even where a text field would type it (the

@@ -198,3 +198,28 @@ def test_status_line_fields_changing_length() -> None:
             ("fast", False),
         ],
     )
+
+
+@pytest.mark.parametrize("keys", [("ctrl+p",), ("equals_sign",)], ids=["palette", "value"])
+def test_no_text_field_blinks_in_a_steady_console(keys: tuple[str, ...]) -> None:
+    """With blink_cursors off, a focused text field, textual's command palette's too, shows a
+    steady cursor: a blink between two reads of the screen made the terminal differ from a
+    full render (seen at 120x40 after ctrl+p under load)."""
+    from textual.widgets import Input
+    from tui_support import drive, fast_app, until
+
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press(*keys)
+
+        def focused_input() -> Input | None:
+            field = app.screen.focused
+            return field if isinstance(field, Input) else None
+
+        await until(pilot, lambda: focused_input() is not None, f"a text field after {keys}")
+        field = focused_input()
+        assert field is not None
+        assert field.cursor_blink is False
+
+    drive(app, scenario)

@@ -38,11 +38,6 @@ class InputDialog(Dialog[ResultT]):
 
     BINDINGS: ClassVar[list[BindingType]] = [Binding("escape", "cancel", "Cancel")]
 
-    def on_mount(self) -> None:
-        if not getattr(self.app, "blink_cursors", True):
-            for field in self.query(Input):
-                field.cursor_blink = False
-
     def action_cancel(self) -> None:
         self.dismiss(None)
 
