@@ -8,12 +8,14 @@ creates the file with its first line, so a run that never talked to a board
 file and line number.
 
 A clean close ends the file with a closing record,
-`{"t": ..., "dir": "rx", "hex": "", "end": "closed", "records": N}`: zero bytes
-received, so a reader that knows nothing of it (an older `decode`, a script
-joining the bytes) takes it in its stride, while `decode` knows that a file
-without one ended early (killed, disk full, or still being written). A file
-that can no longer be written stops the capture, never the console: the writer
-keeps why (`failure`) for the console to say.
+`{"t": ..., "dir": "rx", "hex": "", "end": "closed", "records": N, "summary": {...}}`:
+zero bytes received, so a reader that knows nothing of it (an older `decode`, a
+script joining the bytes) takes it in its stride, while `decode` knows that a file
+without one ended early (killed, disk full, or still being written). Its summary
+(`Tally.summary`: start, end, port, frames, errors by kind, link losses, armed
+spans, and the bytes before it) lets `captures` read a file's last line instead of
+the whole file. A file that can no longer be written stops the capture, never the
+console: the writer keeps why (`failure`) for the console to say.
 """
 
 from __future__ import annotations
@@ -22,16 +24,17 @@ import contextlib
 import errno
 import getpass
 import json
+import math
 import os
 import re
 import tempfile
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from typing import IO, Any, Literal
+from typing import IO, Any, Literal, cast
 
 import platformdirs
 
@@ -113,6 +116,64 @@ def default_capture_path(port: str, when: float) -> Path:
     return captures_dir() / f"{stamp}-{slug}-{os.getpid()}.jsonl"
 
 
+SUMMARY_KEY = "summary"
+"""The closing record's key for the session's summary (`Tally.summary`)."""
+
+
+@dataclass
+class Tally:
+    """What a writer saw go by, for the closing record's summary: the times, the port,
+    link losses and armed spans come from the records and notes themselves; frames and
+    errors by kind are the client's own counts, handed over at close."""
+
+    start: float | None = None
+    end: float | None = None
+    port: str = ""
+    link_losses: int = 0
+    armed_times: int = 0
+    armed_seconds: float = 0.0
+    _armed_since: float | None = None
+    written: int = 0
+    """Bytes written (whole lines), so a reader can tell the file was changed since."""
+
+    def add(self, t: float, data: bytes, extra: dict[str, Any], size: int) -> None:
+        if self.start is None:
+            self.start = t
+        self.end = t if self.end is None else max(self.end, t)
+        self.written += size
+        if data:
+            return
+        note = extra.get("note")
+        if note == "link":
+            if isinstance(extra.get("port"), str) and not self.port:
+                self.port = extra["port"]
+            if extra.get("state") == "DISCONNECTED" and extra.get("detail") != "closed":
+                self.link_losses += 1
+        elif note == "arm":
+            armed = extra.get("state") == "ARMED"
+            if armed and self._armed_since is None:
+                self._armed_since = t
+                self.armed_times += 1
+            elif not armed and self._armed_since is not None:
+                self.armed_seconds += max(t - self._armed_since, 0.0)
+                self._armed_since = None
+
+    def summary(self, counts: dict[str, Any] | None) -> dict[str, Any]:
+        """The closing record's summary; `counts` the client's frames and errors."""
+        armed = self.armed_seconds
+        if self._armed_since is not None and self.end is not None:
+            armed += max(self.end - self._armed_since, 0.0)
+        out: dict[str, Any] = {
+            "start": self.start,
+            "end": self.end,
+            "port": self.port,
+            "link_losses": self.link_losses,
+            "armed": {"times": self.armed_times, "seconds": round(armed, 6)},
+            "bytes": self.written,
+        }
+        return {**out, **(counts or {})}
+
+
 def encode_record(t: float, direction: Direction, data: bytes, **extra: Any) -> str:
     """The JSON line (no newline) for one capture record."""
     return json.dumps({"t": round(t, 6), "dir": direction, "hex": data.hex(), **extra})
@@ -154,6 +215,8 @@ class CaptureWriter:
         self._closed = False
         self.records = 0
         """Records written in full (the closing record not counted)."""
+        self.tally = Tally()
+        """What went by, for the closing record's summary."""
         self.failure: CaptureFailure | None = None
         """Why writing stopped (disk full, ...), or None while all is well."""
         try:
@@ -193,20 +256,28 @@ class CaptureWriter:
             try:
                 if self._file is None:
                     self._file = self._open()
+                    self.tally.written = self._file.tell()  # appended to an older capture
                 self._file.write(line)
             except OSError as e:
                 self._fail(e, t)
                 return
             self.records += 1
+            self.tally.add(t, data, extra, len(line.encode()))
 
-    def close(self, t: float | None = None) -> None:
-        """Write the closing record (if anything was recorded) and close; idempotent."""
+    def close(self, t: float | None = None, counts: dict[str, Any] | None = None) -> None:
+        """Write the closing record (if anything was recorded) and close; idempotent.
+
+        `counts` (the client's frames and errors by kind) go into its summary."""
         with self._lock:
             if self._closed:
                 return
             if self._file is not None and self.failure is None:
                 when = time.time() if t is None else t
-                line = encode_record(when, "rx", b"", **{END_KEY: "closed"}, records=self.records)
+                summary = self.tally.summary(counts)
+                line = encode_record(
+                    when, "rx", b"", **{END_KEY: "closed"}, records=self.records,
+                    **{SUMMARY_KEY: summary},
+                )  # fmt: skip
                 try:
                     self._file.write(line + "\n")
                     self._file.flush()
@@ -235,31 +306,212 @@ class CaptureWriter:
             self._file = None
 
 
-def parse_record(text: str, line: int = 0, where: str = "capture") -> CaptureRecord:
-    """One capture line as a record; raises CaptureError naming `where` and `line`."""
+# -- reading ------------------------------------------------------------------------------
+MAX_T = 1e10
+"""The latest time a record may carry (unix seconds: the year 2286); later, or before
+1970, is a bad line, never a time to compute with."""
 
-    def bad(why: str) -> CaptureError:
-        return CaptureError(f"{where}:{line}: {why}")
+MAX_LINE = 1 << 16
+"""A capture line is well under a kilobyte; a longer one is a bad line, read no further
+(so a file with no newline at all never fills the memory)."""
 
+TIME_SLACK = 0.001
+"""Seconds a record may be stamped before the one above it and count as the same moment
+(two threads stamp their records a moment before taking the writer's lock)."""
+
+_loads: Callable[[bytes | str], Any]
+try:  # orjson parses a record line in a seventh of the stdlib's time (docs/benchmarks.md)
+    from orjson import loads as _loads
+except ImportError:  # a platform with no wheel: the stdlib's, slower
+    _loads = cast(Callable[[bytes | str], Any], json.loads)
+
+
+class BadRecord(CaptureError):
+    """A line that is not a capture record; `why` says what is wrong with it."""
+
+    def __init__(self, why: str) -> None:
+        super().__init__(why)
+        self.why = why
+
+
+def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
+    """One capture line as a record; BadRecord (why, without file or line) otherwise."""
     try:
-        obj = json.loads(text)
-    except ValueError as e:
+        obj = _loads(raw)
+    except ValueError as e:  # orjson's JSONDecodeError and UnicodeDecodeError are ValueErrors
+        if isinstance(e, UnicodeDecodeError) or "UTF-8" in str(e):
+            raise BadRecord("not UTF-8 text") from None
         why = e.msg if isinstance(e, json.JSONDecodeError) else str(e)
-        raise bad(f"not a JSON object ({why})") from None
+        raise BadRecord(f"not a JSON object ({why})") from None
+    except RecursionError:
+        raise BadRecord("not a JSON object (nested too deep)") from None
     if not isinstance(obj, dict):
-        raise bad("not a JSON object")
+        raise BadRecord("not a JSON object")
     t, direction, hexdata = obj.pop("t", None), obj.pop("dir", None), obj.pop("hex", None)
     if isinstance(t, bool) or not isinstance(t, int | float):
-        raise bad('"t" must be a number (unix seconds)')
+        raise BadRecord('"t" must be a number (unix seconds)')
+    if not 0 <= t <= MAX_T:  # NaN fails this too
+        raise BadRecord(f'"t" is out of range (unix seconds from 0 to {MAX_T:.0e}): {t!r:.40}')
     if direction not in ("tx", "rx"):
-        raise bad(f'"dir" must be "tx" or "rx", got {direction!r}')
+        raise BadRecord(f'"dir" must be "tx" or "rx", got {shown(repr(direction), 40)}')
     if not isinstance(hexdata, str):
-        raise bad('"hex" must be a string of hex digits')
+        raise BadRecord('"hex" must be a string of hex digits')
     try:
         data = bytes.fromhex(hexdata)
     except ValueError:
-        raise bad(f'"hex" is not hex digits: {hexdata[:40]!r}') from None
+        data = None
+    if data is None or 2 * len(data) != len(hexdata):  # fromhex takes spaces too
+        raise BadRecord(f'"hex" is not hex digits: {shown(repr(hexdata), 40)}')
     return CaptureRecord(float(t), direction, data, line, obj)
+
+
+def parse_record(text: str, line: int = 0, where: str = "capture") -> CaptureRecord:
+    """One capture line as a record; raises CaptureError naming `where` and `line`."""
+    try:
+        return record_of(text, line)
+    except BadRecord as e:
+        raise CaptureError(f"{where}:{line}: {e.why}") from None
+
+
+_UNSAFE = re.compile(r"[\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+
+
+def shown(text: str, limit: int = 200) -> str:
+    """`text` safe for a terminal: control characters (C0, DEL, C1, bidi overrides) as
+    escapes, at most `limit` characters. For what a capture says (ports, messages)."""
+    if len(text) > limit:
+        text = text[: limit - 1] + "…"
+    return _UNSAFE.sub(lambda m: m[0].encode("unicode_escape").decode("ascii"), text)
+
+
+@dataclass(frozen=True)
+class BadLine:
+    """A line of a capture file that is no record."""
+
+    number: int
+    why: str
+    """What is wrong with the line, without the file and line number."""
+    cut_off: bool = False
+    """The line has no newline: the last line of the file, as a killed run leaves it."""
+    looks_like_record: bool = False
+    """It starts like a capture record (`{`): a record cut short, not some other file."""
+
+
+@dataclass(frozen=True)
+class TimeBack:
+    """The record on line `number` is stamped `seconds` before the one above it: it is
+    read as happening at that earlier record's time (time never runs backwards here)."""
+
+    number: int
+    seconds: float
+
+
+Line = CaptureRecord | BadLine | TimeBack
+
+
+class CaptureLines:
+    """A capture file as a stream of records, bad lines and steps back in time, from a
+    byte offset on; nothing is held but the line being read.
+
+    `offset` and `line` say where the next read starts (after the last whole line
+    read), `last_t` the time of the last record. With `final` False a last line with
+    no newline is left unread (a capture still being written); with `final` True it is
+    a bad line, `cut_off`.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        offset: int = 0,
+        line: int = 0,
+        last_t: float = -math.inf,
+        *,
+        final: bool = True,
+    ) -> None:
+        self.path = Path(path)
+        self.offset = offset
+        self.line = line
+        self.last_t = last_t
+        self.final = final
+
+    def open(self) -> IO[bytes]:
+        """The file at `offset`; CaptureError (one line) if it cannot be read."""
+        where = str(self.path)
+        try:
+            f = self.path.open("rb")
+        except FileNotFoundError:
+            raise CaptureError(f"no such capture file: {where}") from None
+        except IsADirectoryError:
+            raise CaptureError(f"{where} is a directory, not a capture file") from None
+        except OSError as e:
+            raise CaptureError(f"cannot read capture file {where}: {e.strerror or e}") from None
+        if self.offset:
+            f.seek(self.offset)
+        return f
+
+    def __iter__(self) -> Iterator[Line]:
+        with self.open() as f:
+            yield from self.read(f)
+
+    def read(self, f: IO[bytes]) -> Iterator[Line]:
+        """The lines of `f` (opened by `open`) from `offset` on."""
+        readline = f.readline
+        while True:
+            raw = readline(MAX_LINE)
+            if not raw:
+                return
+            size = len(raw)
+            if raw[-1:] != b"\n":
+                if size >= MAX_LINE:
+                    size += _skip_line(f)
+                    self.line += 1
+                    self.offset += size
+                    yield BadLine(self.line, f"longer than {MAX_LINE // 1024} KB: not a record")
+                    continue
+                if not self.final:
+                    f.seek(self.offset)  # a line still being written: read again next time
+                    return
+                self.line += 1
+                self.offset += size
+                yield self._bad(raw, cut_off=True)
+                return
+            self.line += 1
+            self.offset += size
+            if raw.isspace():
+                continue
+            try:
+                record = record_of(raw, self.line)
+            except BadRecord as e:
+                yield BadLine(self.line, e.why, False, raw.lstrip().startswith(b"{"))
+                continue
+            if record.t < self.last_t:
+                back = self.last_t - record.t
+                if back > TIME_SLACK:
+                    yield TimeBack(self.line, back)
+                record = CaptureRecord(
+                    self.last_t, record.dir, record.data, self.line, record.extra
+                )
+            else:
+                self.last_t = record.t
+            yield record
+
+    def _bad(self, raw: bytes, cut_off: bool) -> BadLine:
+        looks = raw.lstrip().startswith(b"{")
+        try:
+            record_of(raw, self.line)
+        except BadRecord as e:
+            return BadLine(self.line, e.why, cut_off, looks)
+        return BadLine(self.line, "no newline at its end: cut off", cut_off, looks)
+
+
+def _skip_line(f: IO[bytes]) -> int:
+    """Read past the rest of an overlong line; the bytes skipped."""
+    skipped = 0
+    while chunk := f.readline(MAX_LINE):
+        skipped += len(chunk)
+        if chunk.endswith(b"\n"):
+            break
+    return skipped
 
 
 def read_capture(path: str | os.PathLike[str]) -> Iterator[CaptureRecord]:
@@ -271,16 +523,8 @@ def read_capture(path: str | os.PathLike[str]) -> Iterator[CaptureRecord]:
     cut short by a crash is reported like any other bad line.
     """
     where = str(path)
-    try:
-        f = open(path, encoding="utf-8")  # noqa: SIM115 - closed below
-    except OSError as e:
-        raise CaptureError(f"cannot read capture file {where}: {e.strerror or e}") from None
-    with f:
-        try:
-            for n, text in enumerate(f, start=1):
-                if text.strip():
-                    record = parse_record(text, n, where)
-                    if not is_closing(record):
-                        yield record
-        except UnicodeDecodeError:
-            raise CaptureError(f"{where}: not a capture file (not UTF-8 text)") from None
+    for item in CaptureLines(path):
+        if isinstance(item, BadLine):
+            raise CaptureError(f"{where}:{item.number}: {item.why}")
+        if isinstance(item, CaptureRecord) and not is_closing(item):
+            yield item

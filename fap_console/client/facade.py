@@ -31,7 +31,7 @@ from . import messages
 from .core import ClientCore
 from .faults import CLOSE_FAILSAFE_WAIT, Faults
 from .linkside import LinkSide
-from .notes import note_of
+from .notes import closing_counts, note_of
 from .process import _live_clients
 from .requests import Requests, Settle
 
@@ -196,7 +196,11 @@ class BoardClient(Requests, Faults):
                     FaultReport(error, closed, write_crash_file("client", error), "client")
                 )
             if self._capture is not None:
-                self._capture.close(self._wall())
+                c = self._core
+                counts = closing_counts(
+                    c.tx_frames, c.rx_frames, c.errors, c.link.value, c.link_detail
+                )
+                self._capture.close(self._wall(), counts)
                 self._check_capture(self._wall())
             self._changed()
         self.settle()

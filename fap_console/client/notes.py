@@ -8,6 +8,9 @@ from ..state import ErrorKind
 NOTED = (ErrorKind.REFUSED, ErrorKind.CONSOLE, ErrorKind.INTERNAL)
 """Problems the capture's bytes cannot show, so the client notes them in it."""
 
+NOT_TROUBLE = (ErrorKind.REFUSED, ErrorKind.CONSOLE)
+"""The console's own refusals and its own trouble: not the board's or the link's errors."""
+
 
 def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object] | None:
     """The extra keys of the note `event` makes (a record with no bytes), or None."""
@@ -24,3 +27,17 @@ def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object
     if isinstance(event, Problem) and event.kind in NOTED:
         return {"note": "problem", "kind": event.kind.name, "message": event.message}
     return None
+
+
+def closing_counts(
+    tx_frames: int, rx_frames: int, errors: dict[ErrorKind, int], link: str, detail: str
+) -> dict[str, object]:
+    """The client's own counts for the capture's closing summary: frames each way, and
+    errors by kind (the board's and the link's, not the console's refusals or its own
+    trouble, and not the link closing because the client closed it)."""
+    counted = {k.name: n for k, n in errors.items() if k not in NOT_TROUBLE}
+    if link == "DISCONNECTED" and detail == "closed" and counted.get("DISCONNECT"):
+        counted["DISCONNECT"] -= 1  # the clean close itself
+        if not counted["DISCONNECT"]:
+            del counted["DISCONNECT"]
+    return {"frames": {"tx": tx_frames, "rx": rx_frames}, "errors": counted}

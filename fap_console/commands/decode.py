@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
@@ -11,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..capture import CaptureRecord, is_closing, parse_record
+from ..capture import BadLine, CaptureLines, CaptureRecord, TimeBack, is_closing
 from ..client.matching import REPLY_MARGIN
 from ..config import ConsoleConfig
 from ..errors import CaptureError
@@ -50,47 +49,16 @@ GIVEN_UP = REPLY_MARGIN
 (the client's shortest reply timeout); a reply after that is a late one."""
 
 
-@dataclass(frozen=True)
-class BadLine:
-    number: int
-    why: str
-    """What is wrong with the line, without the file and line number."""
-    cut_off: bool = False
-    """The line has no newline: the last line of the file, as a killed run leaves it."""
-    looks_like_record: bool = False
-    """It starts like a capture record (`{`): a record cut short, not some other file."""
-
-
-def read_lines(path: Path) -> Iterator[CaptureRecord | BadLine]:
-    """Every record of a capture file, or why a line is not one; a bad line does not stop it."""
-    where = str(path)
+def read_lines(path: Path) -> Iterator[CaptureRecord | BadLine | TimeBack]:
+    """Every record of a capture file, or why a line is not one, or where time went back;
+    a bad line does not stop it. Streamed: nothing is held but the line being read."""
+    lines = CaptureLines(path, final=True)
     try:
-        handle = path.open("rb")
-    except FileNotFoundError:
-        raise CommandFailed(f"no such capture file: {where}") from None
-    except IsADirectoryError:
-        raise CommandFailed(f"{where} is a directory, not a capture file") from None
-    except OSError as e:
-        raise CommandFailed(f"cannot read capture file {where}: {e.strerror or e}") from None
-    with handle:
-        for number, raw in enumerate(handle, start=1):
-            if not raw.strip():
-                continue
-            cut_off = not raw.endswith(b"\n")
-            looks = raw.lstrip().startswith(b"{")
-            try:
-                record = parse_record(raw.decode("utf-8"), number, where)
-            except UnicodeDecodeError:
-                yield BadLine(number, "not UTF-8 text", cut_off, looks)
-                continue
-            except CaptureError as e:
-                why = str(e).removeprefix(f"{where}:{number}: ")
-                yield BadLine(number, why, cut_off, looks)
-                continue
-            if not math.isfinite(record.t):
-                yield BadLine(number, '"t" must be a finite number', cut_off, looks)
-                continue
-            yield record
+        f = lines.open()
+    except CaptureError as e:
+        raise CommandFailed(str(e)) from None
+    with f:
+        yield from lines.read(f)
 
 
 @dataclass
@@ -167,10 +135,16 @@ class Decoding:
         self.run_records = 0
         """Records since the last closing record (one file may hold several runs)."""
         self.not_recorded = 0
+        self.backs = 0
+        """Records stamped before the record above them."""
+        self.first_back: int | None = None
 
-    def feed(self, item: CaptureRecord | BadLine) -> None:
+    def feed(self, item: CaptureRecord | BadLine | TimeBack) -> None:
         if isinstance(item, BadLine):
             self._bad(item)
+            return
+        if isinstance(item, TimeBack):
+            self._back(item)
             return
         self.records += 1
         self.last_line = item.line
@@ -235,6 +209,19 @@ class Decoding:
         reason = f"{self.where}:{item.number}: {item.why}"
         self.out.line(f"bad capture line {reason}")
         self.out.emit({"kind": "bad_line", "line": item.number, "error": reason})
+
+    def _back(self, item: TimeBack) -> None:
+        self.backs += 1
+        if self.first_back is None:
+            self.first_back = item.number
+        text = (
+            f"--- line {item.number} is stamped {item.seconds:.3f} s before the line above it: "
+            "time goes backwards (out of order; shown at the time before it) ---"
+        )
+        self.out.line(text)
+        self.out.emit(
+            {"kind": "time_backwards", "line": item.number, "seconds": round(item.seconds, 6)}
+        )
 
     def _flush(self, t: float, number: int) -> None:
         for direction, decoder in self.decoders.items():
@@ -369,6 +356,7 @@ class Decoding:
             "cut_off_line": self.cut_off,
             "closed": self.closed,
             "not_recorded": self.not_recorded,
+            "time_backwards": self.backs,
         }
         if self.bad:
             self.out.partial = summary
@@ -381,6 +369,11 @@ class Decoding:
             f"replies to no request: {self.unmatched}; skipped bytes: tx {self.garbage['tx']}, "
             f"rx {self.garbage['rx']}; gaps over {self.gap:g} s: {self.gaps}; "
             f"bad lines: {self.bad}"
+            + (
+                f"; TIME GOES BACKWARDS {self.backs}x (first at line {self.first_back})"
+                if self.backs
+                else ""
+            )
             + ("" if self.closed else f"; ENDED EARLY, replies not recorded: {self.not_recorded}")
         )
 

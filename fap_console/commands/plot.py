@@ -7,11 +7,12 @@ import argparse
 import time
 from pathlib import Path
 
+from ..capture import shown
 from ..config import ConsoleConfig
 from ..replay.series import PlotData, plot_data
 from ..replay.source import CaptureSource, NotACapture
 from ..replay.textplot import text_plot
-from .common import CommandFailed, Output
+from .common import CommandFailed, Output, UsageError
 
 INSTALL = "plot needs matplotlib: pip install 'fap-console[plot]' (or --terminal for a text plot)"
 FORMATS = (".png", ".svg")
@@ -22,7 +23,40 @@ SIZE = (10.0, 2.2)
 
 def title(data: PlotData) -> str:
     when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(data.start))
-    return f"{data.port or '?'}  {when}  ({data.seconds:.1f} s)"
+    return f"{shown(data.port or '?', 60)}  {when}  ({data.seconds:.1f} s)"
+
+
+def broken(
+    points: list[tuple[float, int]], gaps: list[tuple[float, float]]
+) -> tuple[list[float], list[float]]:
+    """The points as x and y, with a break (NaN) wherever the link was down between two."""
+    t: list[float] = []
+    v: list[float] = []
+    g = 0
+    for when, value in points:
+        while g < len(gaps) and gaps[g][1] <= when:
+            if t and t[-1] <= gaps[g][0]:
+                t.append(gaps[g][0])
+                v.append(float("nan"))
+            g += 1
+        t.append(when)
+        v.append(float(value))
+    return t, v
+
+
+def skipped(data: PlotData) -> str | None:
+    """What the plot left out of the file, in one line (None when nothing)."""
+    parts = []
+    if data.bad:
+        n = sum(data.bad.values())
+        why = "; ".join(f"{k} x{c}" for k, c in data.bad.most_common(3))
+        parts.append(f"skipped {n} bad line{'s' if n != 1 else ''} ({why})")
+    if data.backs:
+        parts.append(
+            f"time goes backwards {data.backs}x, first at line {data.first_back} "
+            "(drawn at the time before it)"
+        )
+    return "; ".join(parts) if parts else None
 
 
 def default_output(path: Path) -> Path:
@@ -52,12 +86,18 @@ def draw(data: PlotData, servos: list[int], output: Path) -> None:
             )
         for t, _ in data.errors:
             ax.axvline(t, color="#d62728", lw=0.8, alpha=0.7)
-        if s.commanded.t:
-            ax.step(s.commanded.t, s.commanded.v, where="post", lw=1.6, label="commanded (sent)")
-        if s.echoed.t:
-            ax.plot(s.echoed.t, s.echoed.v, "o", ms=3, label="echoed")
-        if s.readback.t:
-            ax.plot(s.readback.t, s.readback.v, "-", lw=1, alpha=0.8, label="read-back")
+        if s.commanded.count:
+            commanded = s.commanded.points()
+            ax.step(
+                [p[0] for p in commanded], [p[1] for p in commanded], where="post", lw=1.6,
+                label="commanded (sent)",
+            )  # fmt: skip
+        if s.echoed.count:
+            echoed = s.echoed.points()
+            ax.plot([p[0] for p in echoed], [p[1] for p in echoed], "o", ms=3, label="echoed")
+        if s.readback.count:
+            xs, ys = broken(s.readback.points(), data.gaps)
+            ax.plot(xs, ys, "-", lw=1, alpha=0.8, label="read-back")
         ax.set_xlim(0, max(data.seconds, 1e-3))
         ax.set_ylim(-8, 263)
         ax.set_yticks([0, 64, 128, 192, 255])
@@ -83,14 +123,17 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     path = Path(args.file)
     output = Path(args.output) if args.output else None
     if output is not None and output.suffix.lower() not in FORMATS:
-        raise CommandFailed(f"cannot write {output}: give a .png or .svg file name")
+        raise UsageError(f"cannot write {output}: give a .png or .svg file name")
     try:
         source = CaptureSource.open(path)
     except NotACapture as e:
         raise CommandFailed(str(e)) from None
-    if not source.records:
+    if source.first is None:
         raise CommandFailed(f"{path} holds no records: nothing to plot")
     data = plot_data(source, config)
+    flaws = skipped(data)
+    if flaws is not None:
+        out.note(f"plot: {path}: {flaws}")
     servos = sorted(set(args.servo)) if args.servo else [1, 2, 3, 4]
     if args.terminal:
         out.line(text_plot(data, servos, title(data)))

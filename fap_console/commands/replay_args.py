@@ -37,9 +37,8 @@ def add_commands(command: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument(
         "--speed",
         type=_typed(parse_speed),
-        default=1.0,
         metavar="X",
-        help="playback speed, 0.25 to 64 (1)",
+        help="playback speed, 0.25 to 64 (1); with --at or --speed the replay plays at once",
     )
     p.epilog = (
         "Read-only: no port is opened and nothing is sent. The capture's bytes go through the "

@@ -1,38 +1,45 @@
-"""The replay engine: a capture's records fed through the client's own logic (ClientCore).
+"""The replay engine: a capture's records fed through the client's own logic (a mirror core).
 
-This is the one module of the replay that imports the client's internals, so that
-a change to them is fixed here only.
+The core (`client.mirror.MirrorCore`) is driven as a passive mirror of the recorded
+session. It is never armed and never asked for frames: every recorded sent frame is
+put on its wire as it was sent (with the origin the capture names: poll, write,
+failsafe, probe...), every received byte goes through its decoder and matching, and
+deadlines expire when the link thread could first have noticed them. So values,
+echoes, read-backs, control, timeouts, late replies and the error counts are the
+core's own conclusions. What bytes cannot show comes from the client's notes in the
+capture: the link going up and down, arming, STOP and its outcome, and the console's
+refusals; those are taken as recorded.
 
-The core is driven as a passive mirror of the recorded session. It is never armed
-and never asked for frames: every recorded sent frame is put on its wire as it was
-sent (with the origin the capture names: poll, write, failsafe, probe...), every
-received byte goes through its decoder and matching, and deadlines expire when the
-link thread could first have noticed them. So
-values, echoes, read-backs, control, timeouts, late replies and the error counts
-are the core's own conclusions. What bytes cannot show comes from the client's
-notes in the capture: the link going up and down, arming, STOP and its outcome, and
-the console's refusals; those are taken as recorded.
+An engine keeps only the latest events (`History`: what the console's log and traffic
+pane can show), so an hour-long capture plays in flat memory; `checkpoint` and
+`restore` take it to a moment without playing what lies before it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable
+from collections import deque
+from collections.abc import Callable, Iterable
+from functools import lru_cache
 from typing import TypeGuard
 
 from ..capture import CaptureRecord
-from ..client.core import ClientCore
-from ..client.matching import Pending as _Pending
 from ..client.matching import parse_raw
+from ..client.mirror import MirrorCore
 from ..config import ConsoleConfig
-from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
+from ..events import ArmChanged, ClientEvent, LinkChanged, Problem, Traffic
 from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
 from ..scheduler import Origin, Outgoing
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
 _ORIGINS = {o.value: o for o in Origin}
 _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+
+LOG_KEPT = 500
+"""Log events (all but traffic) an engine keeps: as many as the console's log shows."""
+TRAFFIC_KEPT = 1000
+"""Traffic events an engine keeps: as many as the traffic pane shows."""
 
 
 def is_trouble(event: object) -> TypeGuard[Problem]:
@@ -53,6 +60,12 @@ def split_frames(data: bytes, count: int) -> list[bytes] | None:
     return parts if len(parts) == count and i == len(data) else None
 
 
+@lru_cache(maxsize=4096)
+def _frame(data: bytes) -> Request | None:
+    # A capture repeats a few hundred distinct frames; frames are immutable values.
+    return parse_raw(data)
+
+
 def _guess_origin(frame: object) -> Origin:
     """For a capture made before sent records named their origin."""
     if isinstance(frame, FastRead | ReadIn):
@@ -62,17 +75,87 @@ def _guess_origin(frame: object) -> Origin:
     return Origin.EXPLICIT
 
 
-class ReplayEngine:
-    """One pass through a capture, forward only; `advance(t)` plays it up to time `t`."""
+class History:
+    """The latest events, numbered in the order they came: the last LOG_KEPT log events
+    and the last TRAFFIC_KEPT traffic events (what a view of the console can show;
+    `kept` says other numbers)."""
 
-    def __init__(self, config: ConsoleConfig, port: str = "", capture_path: str = "") -> None:
+    def __init__(
+        self,
+        total: int = 0,
+        log: Iterable[tuple[int, ClientEvent]] = (),
+        kept: tuple[int, int] = (LOG_KEPT, TRAFFIC_KEPT),
+    ) -> None:
+        self.total = total
+        """Events emitted so far (kept or not)."""
+        self.log: deque[tuple[int, ClientEvent]] = deque(log, maxlen=kept[0])
+        self.traffic: deque[tuple[int, ClientEvent]] = deque(maxlen=kept[1])
+
+    def append(self, event: ClientEvent) -> None:
+        (self.traffic if isinstance(event, Traffic) else self.log).append((self.total, event))
+        self.total += 1
+
+    def since(self, cursor: int) -> list[ClientEvent]:
+        """The kept events numbered `cursor` or later, in order."""
+        merged = self._after(self.log, cursor) + self._after(self.traffic, cursor)
+        merged.sort(key=lambda numbered: numbered[0])
+        return [e for _, e in merged]
+
+    @staticmethod
+    def _after(kept: deque[tuple[int, ClientEvent]], cursor: int) -> list[tuple[int, ClientEvent]]:
+        held = list(kept)  # one step under the GIL: a seek thread may be appending
+        if not held or held[-1][0] < cursor:
+            return []
+        if held[0][0] >= cursor:
+            return held
+        return [ne for ne in held if ne[0] >= cursor]
+
+    def events(self) -> list[ClientEvent]:
+        """Every kept event, in order."""
+        return self.since(0)
+
+
+@dataclasses.dataclass(frozen=True)
+class EngineState:
+    """An engine at a moment, as bytes and counts: what a checkpoint holds."""
+
+    core: bytes
+    arm: ArmState
+    fault: str | None
+    now: float
+    last: float
+    fed: int
+    ended: bool
+    events: int
+    """Events emitted before this moment."""
+
+
+class ReplayEngine:
+    """One pass through a capture, forward only; `advance(t)` plays it up to time `t`.
+
+    Events go to `sink` if one is given (the indexer's), else to `history`; `on_sent`
+    is told of every frame sent, with why it went."""
+
+    def __init__(
+        self,
+        config: ConsoleConfig,
+        port: str = "",
+        capture_path: str = "",
+        sink: Callable[[ClientEvent], None] | None = None,
+        on_sent: Callable[[float, Origin, Request | None], None] | None = None,
+        kept: tuple[int, int] = (LOG_KEPT, TRAFFIC_KEPT),
+    ) -> None:
         self.config = dataclasses.replace(config, poll_hz=0.0, probe_hz=0.0)
         self.shown_config = config
         self.capture_path = capture_path
-        self.events: list[ClientEvent] = []
+        self.kept = kept
+        self.history = History(kept=kept)
+        self._sink = sink
+        self._on_sent = on_sent
+        """Told of every frame sent (the plots' commanded values)."""
         # A mirror waits for nothing: a boot read in the capture is one more recorded frame.
         mirror = dataclasses.replace(self.config, boot_wait=0.0)
-        self._core = ClientCore(mirror, self.events.append, port, polling=False)
+        self._core = MirrorCore(mirror, self._emit, port, polling=False)
         self._core.polling = config.poll_hz > 0
         self.arm = ArmState.DISARMED
         self.fault: str | None = None
@@ -83,53 +166,71 @@ class ReplayEngine:
         self.fed = 0
         """Records fed so far."""
         self.ended = False
-        self.sent: list[tuple[float, Origin, Request | None]] = []
-        """(time, origin, frame) of every frame sent, for the plots."""
+        self.emitted = 0
+        """Events emitted so far."""
+        self._closing = False
+
+    def _emit(self, event: ClientEvent) -> None:
+        if self._closing and isinstance(event, Problem):
+            return  # the console closed the port: no error to log (the link's change is)
+        self.emitted += 1
+        if self._sink is not None:
+            self._sink(event)
+        else:
+            self.history.append(event)
 
     @property
     def port(self) -> str:
         return self._core.port
 
+    # -- checkpoints ----------------------------------------------------------------------
+    def checkpoint(self) -> EngineState:
+        return EngineState(
+            self._core.checkpoint(),
+            self.arm,
+            self.fault,
+            self.now,
+            self._last,
+            self.fed,
+            self.ended,
+            self.emitted,
+        )
+
+    def restore(self, state: EngineState, log: Iterable[tuple[int, ClientEvent]] = ()) -> None:
+        """Be the engine `state` was taken of; `log` the log events before it, numbered."""
+        self._core = MirrorCore.restore(state.core, self._emit)
+        self.arm, self.fault, self.now, self._last = state.arm, state.fault, state.now, state.last
+        self.fed, self.ended, self.emitted = state.fed, state.ended, state.events
+        self.history = History(state.events, log, self.kept)
+
     # -- feeding ----------------------------------------------------------------------
     def feed(self, records: Iterable[CaptureRecord]) -> None:
         for record in records:
-            self._feed(record)
+            self.feed_one(record)
 
-    def _feed(self, r: CaptureRecord) -> None:
+    def feed_one(self, r: CaptureRecord) -> None:
         t = max(r.t, self._last)  # a note stamped a moment before the bytes it follows
         self.fed += 1
-        if r.data and self._core.link is LinkState.CONNECTING:
-            self._core.link_up(t, t)  # a capture with no link notes (an older console's)
-        if r.data and r.dir == "tx":
-            self._expire(t, strict=False)  # service() runs before every write
-            self._sent(r, t)
-        elif r.data:
-            self._expire(t)
-            self._core.received(r.data, t, t)
+        core = self._core
+        if r.data:
+            if core.link is LinkState.CONNECTING:
+                core.link_up(t, t)  # a capture with no link notes (an older console's)
+            if r.dir == "tx":
+                core.expire_until(t, strict=False)  # service() runs before every write
+                self._sent(r, t)
+            else:
+                core.expire_until(t)
+                core.received(r.data, t, t)
         else:
-            self._expire(t)
+            core.expire_until(t)
             self._noted(r, t)
         self._last = self.now = t
 
     def advance(self, t: float) -> None:
         """Play on to time `t` with no record: deadlines that fall due expire."""
         if t > self.now:
-            self._expire(t)  # as strict as before a record: seek and play agree
+            self._core.expire_until(t)  # as strict as before a record: seek and play agree
             self.now = t
-
-    def _expire(self, t: float, strict: bool = True) -> None:
-        """Expire the deadlines before `t` (`strict` False: at `t` too), each at its time.
-
-        The live link thread noticed a deadline at its next wake-up, up to its read
-        timeout later; replaying it at the deadline itself keeps the quiet guard after
-        it no longer than it was live, so a reply the live console matched is matched.
-        """
-        core = self._core
-        while core.in_flight:
-            deadline = core.in_flight[0].deadline
-            if deadline > t or (strict and deadline == t):
-                return
-            core._expire(deadline, deadline)
 
     def _sent(self, r: CaptureRecord, t: float) -> None:
         core = self._core
@@ -140,13 +241,11 @@ class ReplayEngine:
         if parts is None:
             parts = split_frames(r.data, len(r.data) // 3 or 1)
             names = None
-            if parts is None or any(parse_raw(p) is None for p in parts):
+            if parts is None or any(_frame(p) is None for p in parts):
                 parts = [r.data]
         for i, data in enumerate(parts):
-            frame = parse_raw(data)
+            frame = _frame(data)
             origin = _ORIGINS[names[i]] if names else _guess_origin(frame)
-            out = Outgoing(origin, frame, data)
-            self.sent.append((t, origin, frame))
             if origin in (Origin.WRITE, Origin.FAILSAFE) and isinstance(frame, SetServo):
                 core.commanded[frame.servo - 1] = frame.value
                 if origin is Origin.WRITE and frame.servo <= 3:
@@ -154,9 +253,9 @@ class ReplayEngine:
             elif origin is Origin.WRITE and isinstance(frame, FastWrite):
                 core.commanded[:3] = list(frame.values)
                 core.fast_write = True
-            deadline = t + core.auto_timeout(out, ahead=len(core.in_flight))
-            core.in_flight.append(_Pending(out, t, deadline))
-            core._unsent.append(out)
+            core.put_on_wire(Outgoing(origin, frame, data), t)
+            if self._on_sent is not None:
+                self._on_sent(t, origin, frame)
         core.sent(r.data, t, t)
 
     def _noted(self, r: CaptureRecord, t: float) -> None:
@@ -167,18 +266,24 @@ class ReplayEngine:
                 core.port = r.extra["port"]
             if state == LinkState.CONNECTED and core.link not in _UP:
                 core.link_up(t, t)
+            elif state == LinkState.DISCONNECTED and detail == "closed":
+                self._closing = True
+                try:
+                    core.closed_down(t)
+                finally:
+                    self._closing = False
             elif state == LinkState.DISCONNECTED:
                 core.link_down(detail, t, t)
             elif state == LinkState.FAULT:
                 self.fault = detail
-                self.events.append(LinkChanged(t, LinkState.FAULT, detail))
+                self._emit(LinkChanged(t, LinkState.FAULT, detail))
         elif note == "arm":
             self.arm = ArmState.ARMED if r.extra.get("state") == "ARMED" else ArmState.DISARMED
-            self.events.append(ArmChanged(t, self.arm, str(r.extra.get("reason", ""))))
+            self._emit(ArmChanged(t, self.arm, str(r.extra.get("reason", ""))))
             core.seq += 1
         elif note == "problem":
             kind = ErrorKind.__members__.get(str(r.extra.get("kind")), ErrorKind.CONSOLE)
-            core._problem(t, kind, str(r.extra.get("message", "")))
+            core.noted_problem(t, kind, str(r.extra.get("message", "")))
 
     def close(self) -> None:
         """The capture's closing record: the client stopped polling as it closed."""
@@ -190,7 +295,18 @@ class ReplayEngine:
     def readbacks(self) -> list[tuple[float, int | None]]:
         """(when last read, value) of each servo's read-back."""
         core = self._core
-        return list(zip(core._readback_at, core.readback, strict=True))
+        return list(zip(core.readback_times(), core.readback, strict=True))
+
+    @property
+    def tx_frames(self) -> int:
+        return self._core.tx_frames
+
+    @property
+    def rx_frames(self) -> int:
+        return self._core.rx_frames
+
+    def error_counts(self) -> dict[ErrorKind, int]:
+        return dict(self._core.errors)
 
     def snapshot(self) -> Snapshot:
         """The state the live console showed at `now`."""

@@ -1,37 +1,35 @@
 """The player: a virtual clock over a capture, with play, pause, speed, seek and marks.
 
-Seeking forward plays on; seeking back replays from the start (the client's logic
-only runs forward). Measured on this machine: 81,000 records (about half an hour at
-the default poll rate) open in 1.0 s, seek to the end in 0.7 s, back to the middle
-in 0.3 s; longer sessions would want checkpoints.
+The capture is never held: an `Index` (index.py) is built as the file is read, on a
+thread of its own with `background=True`, or cached from an earlier open. A seek
+restores the engine from the nearest checkpoint before the moment and plays only what
+lies between (`request_seek` does it on the player's own thread, so a view stays
+live); playing on reads the file on from where the engine is. The end is the closing
+record's (read from the file's last line), or what is indexed so far.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 import os
-from dataclasses import dataclass
-from typing import Literal
+import threading
+from collections.abc import Iterator
 
-from ..capture import CaptureRecord
+from ..capture import SUMMARY_KEY, CaptureLines, CaptureRecord, is_closing
 from ..config import ConsoleConfig
-from ..events import ArmChanged, ControlChanged
-from ..state import ArmState, Snapshot
-from .engine import ReplayEngine, is_trouble
-from .source import CaptureSource
+from ..events import ClientEvent
+from ..state import Snapshot
+from .engine import LOG_KEPT, TRAFFIC_KEPT, ReplayEngine
+from .index import CHECKPOINT_SECONDS, Index, Indexer, Mark, MarkKind, load_cached, save
+from .source import CaptureSource, closing_record
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 """The speeds `faster` and `slower` step through."""
 
-MarkKind = Literal["error", "control", "arm"]
+GROW_CHECK = 0.5
+"""Seconds between looks at a capture still being written."""
 
-
-@dataclass(frozen=True)
-class Mark:
-    t: float
-    kind: MarkKind
-    text: str
+__all__ = ["SPEEDS", "Mark", "MarkKind", "Player", "parse_at", "parse_speed", "span_text"]
 
 
 def parse_speed(text: str) -> float:
@@ -46,94 +44,270 @@ def parse_speed(text: str) -> float:
 
 
 def parse_at(text: str) -> float:
-    """ "90", "1:30", "0:01:30.5": seconds from the capture's start; ValueError otherwise."""
+    """ "90", "1:30", "1:00:00.5": seconds from the capture's start; ValueError otherwise.
+    Minutes and seconds after a colon are under 60 (the clock's own form, `span_text`)."""
     parts = text.strip().split(":")
+    bad = ValueError(f"bad time {text!r}: give seconds from the start, or M:SS, H:MM:SS")
+    if not 1 <= len(parts) <= 3 or any(not p.strip() for p in parts):
+        raise bad
     try:
-        if not 1 <= len(parts) <= 3 or any(not p.strip() for p in parts):
-            raise ValueError
-        seconds = 0.0
-        for p in parts:
-            seconds = seconds * 60 + float(p)
+        values = [float(p) for p in parts]
     except ValueError:
-        raise ValueError(
-            f"bad time {text!r}: give seconds from the start, or M:SS, H:MM:SS"
-        ) from None
-    if not math.isfinite(seconds) or seconds < 0:
+        raise bad from None
+    if not all(math.isfinite(v) for v in values) or any(v < 0 for v in values):
         raise ValueError(f"bad time {text!r}: it must be 0 or more seconds from the start")
+    if any(not p.strip().isdigit() for p in parts[:-1]):
+        raise bad  # hours and minutes are whole numbers
+    if len(values) > 1 and (values[-1] >= 60 or (len(values) == 3 and values[1] >= 60)):
+        raise ValueError(f"bad time {text!r}: minutes and seconds go up to 59")
+    seconds = 0.0
+    for v in values:
+        seconds = seconds * 60 + v
     return seconds
+
+
+def span_text(seconds: float) -> str:
+    """`0:59.9`, `1:00:00.0`: M:SS.s, or H:MM:SS.s from an hour (the forms `--at` takes);
+    tenths cut, not rounded, so 59.97 s is never shown as 0:60.0."""
+    tenths = int(max(seconds, 0.0) * 10 + 1e-6)
+    whole, tenth = divmod(tenths, 10)
+    minutes, s = divmod(whole, 60)
+    hours, minutes = divmod(minutes, 60)
+    if hours:
+        return f"{hours}:{minutes:02d}:{s:02d}.{tenth}"
+    return f"{minutes}:{s:02d}.{tenth}"
 
 
 class Player:
     """Where the replay is, how fast it goes, and the engine that shows that moment."""
 
-    def __init__(self, source: CaptureSource, config: ConsoleConfig) -> None:
+    def __init__(
+        self,
+        source: CaptureSource,
+        config: ConsoleConfig,
+        *,
+        background: bool = False,
+        every: float = CHECKPOINT_SECONDS,
+        kept: tuple[int, int] = (LOG_KEPT, TRAFFIC_KEPT),
+    ) -> None:
         self.source = source
         self.config = config
-        self.scout = self._engine()
-        """Plays every record as soon as it is read: the marks and the end come from it."""
-        self.marks: list[Mark] = []
-        self._scouted = 0
-        self._armed = ArmState.DISARMED
-        self._take(source.records)
-        self.engine = self._engine()
+        closing = closing_record(source.path, source.size)
+        summary = closing.extra.get(SUMMARY_KEY) if closing is not None else None
+        end = summary.get("end") if isinstance(summary, dict) else None
+        if not isinstance(end, int | float) and closing is not None:
+            end = closing.t  # an older closing record: the close came just after the end
+        self._closing_end = (
+            float(end) if isinstance(end, int | float) and source.start <= end < math.inf else None
+        )
+        """The end the closing record gives, until the index reaches it."""
+        self.kept = kept
+        self.indexer = Indexer(source, config, every=every, kept=kept)
+        cached = load_cached(source, self.indexer.index)
+        if cached is not None:
+            self.indexer.index = cached
+        self.index: Index = self.indexer.index
         self.position = self.start
         self.speed = 1.0
         self.playing = False
         self.epoch = 0
         """Grows whenever the engine is rebuilt (a seek back): a view starts its log again."""
-        self.seek(self.start)
+        self._lock = threading.RLock()
+        """Held while the engine moves (a seek on the player's thread, or a tick)."""
+        self._wanted: float | None = None
+        self._seeking = False
+        self._wake = threading.Condition()
+        self._closed = False
+        self._shown: Snapshot | None = None
+        self.engine = self._fresh_engine()
+        self._lines = self.source.lines()
+        self._items: Iterator[object] | None = None
+        self._ahead: CaptureRecord | None = None
+        self._threads: list[threading.Thread] = []
+        self._play_to(self.engine, self.start)  # the first moment: a few records at most
+        if cached is None and not background:
+            self.indexer.run()
+            save(self.index)
+        elif cached is None:
+            self._spawn(self._index_loop, "replay-index")
+        if background:
+            self._spawn(self._seek_loop, "replay-seek")
 
-    def _engine(self) -> ReplayEngine:
-        return ReplayEngine(self.config, capture_path=os.fspath(self.source.path))
+    def _spawn(self, target: object, name: str) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)  # type: ignore[arg-type]
+        self._threads.append(thread)
+        thread.start()
 
+    def _fresh_engine(self) -> ReplayEngine:
+        return ReplayEngine(self.config, capture_path=os.fspath(self.source.path), kept=self.kept)
+
+    # -- what is known of the capture -------------------------------------------------------
     @property
     def start(self) -> float:
-        records = self.source.records
-        return records[0].t if records else 0.0
+        return self.source.start
 
     @property
     def end(self) -> float:
-        return max(self.scout.now, self.start)
+        index = self.index
+        if self._closing_end is not None and not index.done:
+            return self._closing_end
+        return max(index.end, self.start)
 
     @property
     def closed(self) -> bool:
-        return self.source.closed
+        return self.index.closed or (self._closing_end is not None and not self.index.done)
 
-    def _take(self, records: list[CaptureRecord]) -> None:
-        self.scout.feed(records)
-        if self.source.closed and not self.scout.ended:
-            self.scout.close()
-        for ev in self.scout.events[self._scouted :]:
-            if is_trouble(ev):
-                self.marks.append(Mark(ev.t, "error", ev.message))
-            elif isinstance(ev, ControlChanged):
-                self.marks.append(Mark(ev.t, "control", ev.new.value))
-            elif isinstance(ev, ArmChanged) and ev.state is not self._armed:
-                self._armed = ev.state
-                self.marks.append(Mark(ev.t, "arm", ev.state.value))
-        self._scouted = len(self.scout.events)
+    @property
+    def marks(self) -> list[Mark]:
+        return self.index.marks
+
+    @property
+    def indexing(self) -> float | None:
+        """How much of the file is indexed (0 to 1) while it is being indexed, else None."""
+        return None if self.index.done else self.index.progress()
+
+    @property
+    def seeking(self) -> bool:
+        """A requested seek is still under way."""
+        return self._wanted is not None or self._seeking
+
+    @property
+    def port(self) -> str:
+        """The port the capture names (its link notes), as recorded."""
+        first = self.source.first
+        named = first.extra.get("port") if first is not None else None
+        return self.index.port or self.engine.port or (named if isinstance(named, str) else "")
+
+    @property
+    def failure(self) -> BaseException | None:
+        return self.indexer.failure
+
+    def close(self) -> None:
+        """Stop indexing and seeking (the threads are daemons: nothing waits for them)."""
+        self._closed = True
+        self.indexer.stop()
+        with self._wake:
+            self._wake.notify_all()
+        with self.indexer.changed:
+            self.indexer.changed.notify_all()
+
+    # -- the background threads -------------------------------------------------------------
+    def _index_loop(self) -> None:
+        indexer = self.indexer
+        saved = False
+        while not indexer.stopped:
+            index = indexer.run()
+            if index.done and not saved:
+                saved = True
+                save(index)
+            if index.closed or indexer.failure is not None:
+                return
+            with self._wake:  # a capture still being written: look again in a while
+                self._wake.wait(GROW_CHECK)
+
+    def _seek_loop(self) -> None:
+        while not self._closed:
+            with self._wake:
+                while self._wanted is None and not self._closed:
+                    self._wake.wait()
+                target, self._wanted = self._wanted, None
+                self._seeking = target is not None
+            if target is not None:
+                try:
+                    self.seek(target)
+                finally:
+                    self._seeking = False
+
+    def request_seek(self, t: float) -> None:
+        """Seek to `t` on the player's thread (`seeking` until done); the latest wins.
+        Without that thread (`background` False) the seek is done at once."""
+        if not any(thread.name == "replay-seek" for thread in self._threads):
+            self.seek(t)
+            return
+        with self._wake:
+            self._wanted = min(max(t, self.start), self.end)
+            self._wake.notify_all()
+
+    @property
+    def aim(self) -> float:
+        """Where the player is going: the pending seek's target, else the position."""
+        wanted = self._wanted
+        return wanted if wanted is not None else self.position
 
     def refresh(self) -> int:
-        """Read what the file gained since; the number of new records."""
-        new = self.source.poll()
-        self._take(new)
-        return len(new)
+        """Index what the file gained since (at once without a background thread); the
+        number of new records."""
+        before = self.index.records
+        if not any(t.name == "replay-index" for t in self._threads) and not self.index.closed:
+            self.indexer.run()
+        return self.index.records - before
 
-    # -- the clock ----------------------------------------------------------------------
+    # -- the clock --------------------------------------------------------------------------
+    def _wait_indexed(self, t: float) -> None:
+        """Until the index reaches `t` (or the file's end, or the player closes)."""
+        index, changed = self.index, self.indexer.changed
+        with changed:
+            while not (index.done or index.end >= t or self._closed or self.indexer.stopped):
+                changed.wait(0.1)
+
     def seek(self, t: float) -> None:
         """Show the moment `t` (capture time, clamped to the capture)."""
         t = min(max(t, self.start), self.end)
-        engine = self.engine
-        if t < engine.now:
-            self.engine = engine = self._engine()
-            self.epoch += 1
-        records = self.source.records
-        stop = bisect.bisect_right(records, t, lo=engine.fed, key=lambda r: r.t)
-        engine.feed(records[engine.fed : stop])
-        if stop == len(records) and self.source.closed and not engine.ended:
-            engine.close()
+        self._wait_indexed(t)
+        t = min(t, self.end)
+        with self._lock:
+            engine = self.engine
+            cp = self.index.checkpoint_for(t)
+            behind = t < engine.now
+            far = cp is not None and cp.t > engine.now + 2 * self.index.every
+            if behind or far:
+                engine = self._fresh_engine()
+                if cp is not None:
+                    engine.restore(cp.state, self.index.log_before(cp))
+                    lines = CaptureLines(self.source.path, cp.offset, cp.line, cp.t, final=False)
+                else:
+                    lines = self.source.lines()
+                self._drop_reader()
+                self._lines = lines
+                self._play_to(engine, t)
+                self.engine = engine
+                self.epoch += 1
+            else:
+                self._play_to(engine, t)
+            self.position = t
+            self._shown = None
+
+    def _drop_reader(self) -> None:
+        items, self._items, self._ahead = self._items, None, None
+        close = getattr(items, "close", None)
+        if close is not None:
+            close()
+
+    def _next_record(self) -> CaptureRecord | None:
+        """The next record after the engine's (read ahead, kept until fed)."""
+        if self._ahead is not None:
+            return self._ahead
+        for _ in range(2):
+            if self._items is None:
+                self._items = iter(self._lines)
+            for item in self._items:
+                if isinstance(item, CaptureRecord):
+                    self._ahead = item
+                    return item
+            self._items = None  # at the end of the file as it is: read again if it grew
+        return None
+
+    def _play_to(self, engine: ReplayEngine, t: float) -> None:
+        while (r := self._next_record()) is not None:
+            if is_closing(r):
+                if t >= self.end and not engine.ended:
+                    engine.close()
+                break
+            if r.t > t:
+                break
+            engine.feed_one(r)
+            self._ahead = None
         engine.advance(t)
-        self.position = t
 
     def seek_offset(self, seconds: float) -> None:
         """`--at`: seconds from the start."""
@@ -141,29 +315,38 @@ class Player:
 
     def tick(self, dt: float) -> None:
         """`dt` real seconds went by: move on at the speed, and stop at the end."""
-        if not self.playing:
+        if not self.playing or self.seeking:
             return
-        target = self.position + dt * self.speed
-        if target >= self.end and self.closed:
-            self.playing = False
-        self.seek(target)
+        if not self._lock.acquire(blocking=False):
+            return  # a seek is under way on the player's thread
+        try:
+            target = self.position + dt * self.speed
+            if not self.index.done:
+                target = min(target, self.index.end)  # wait at what is indexed so far
+            elif target >= self.end and self.closed:
+                self.playing = False
+            self.seek(target)
+        finally:
+            self._lock.release()
 
     def step(self, seconds: float) -> None:
         self.seek(self.position + seconds)
 
+    def find(
+        self, kind: MarkKind | tuple[MarkKind, ...], forward: bool, at: float | None = None
+    ) -> Mark | None:
+        """The next (or previous) mark of `kind` from `at` (the position), or None."""
+        kinds = (kind,) if isinstance(kind, str) else kind
+        here = self.position if at is None else at
+        eps = 1e-6
+        marks = list(self.marks)
+        if forward:
+            return next((m for m in marks if m.kind in kinds and m.t > here + eps), None)
+        return next((m for m in reversed(marks) if m.kind in kinds and m.t < here - eps), None)
+
     def jump(self, kind: MarkKind | tuple[MarkKind, ...], forward: bool) -> Mark | None:
         """Go to the next (or previous) mark of `kind`; None (and stay) if there is none."""
-        kinds = (kind,) if isinstance(kind, str) else kind
-        eps = 1e-6
-        if forward:
-            found = next(
-                (m for m in self.marks if m.kind in kinds and m.t > self.position + eps), None
-            )
-        else:
-            found = next(
-                (m for m in reversed(self.marks) if m.kind in kinds and m.t < self.position - eps),
-                None,
-            )
+        found = self.find(kind, forward)
         if found is not None:
             self.seek(found.t)
         return found
@@ -175,4 +358,25 @@ class Player:
         self.speed = next((s for s in reversed(SPEEDS) if s < self.speed), SPEEDS[0])
 
     def snapshot(self) -> Snapshot:
-        return self.engine.snapshot()
+        """The engine's state; while a seek is under way, the last one taken."""
+        if not self._lock.acquire(blocking=False):
+            if self._shown is None:
+                with self._lock:
+                    return self.snapshot()
+            return self._shown
+        try:
+            if self._shown is None:
+                self._shown = self.engine.snapshot()
+            return self._shown
+        finally:
+            self._lock.release()
+
+    def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
+        """(events so far, the kept ones numbered `cursor` on); nothing new mid-seek."""
+        if not self._lock.acquire(blocking=False):
+            return cursor, []
+        try:
+            history = self.engine.history
+            return history.total, history.since(cursor)
+        finally:
+            self._lock.release()

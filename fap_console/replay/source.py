@@ -1,19 +1,33 @@
-"""Reading a capture as it grows: whole lines only, a bad line skipped and counted.
+"""Opening a capture for replay, plot or a summary: its first record and its last line.
 
-A capture still being written ends in a line cut short; it is kept back until its
-newline arrives. A file that ended early (killed, disk full) just has no closing
-record, and a last line cut short stays unread.
+Nothing here reads the whole file: the readers stream it (`capture.CaptureLines`) from
+the offsets they keep. A capture still being written ends in a line cut short; the
+readers leave it until its newline arrives. A file that ended early (killed, disk
+full) just has no closing record.
 """
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-from ..capture import CaptureRecord, is_closing, parse_record
+from ..capture import (
+    SUMMARY_KEY,
+    BadLine,
+    CaptureLines,
+    CaptureRecord,
+    TimeBack,
+    is_closing,
+    record_of,
+)
 from ..errors import CaptureError, FapError
+
+HEAD_LINES = 1000
+"""Lines read for a first record before a file is taken for no capture at all."""
+TAIL_BYTES = 1 << 16
+"""Bytes read from a file's end for its closing record (a record is well under this)."""
 
 
 class NotACapture(FapError):
@@ -22,61 +36,103 @@ class NotACapture(FapError):
 
 @dataclass
 class CaptureSource:
-    """A capture file read from where the last `poll` stopped."""
+    """A capture file: where it is, its first record, and how big it was when opened."""
 
     path: Path
-    records: list[CaptureRecord] = field(default_factory=list)
-    bad_lines: int = 0
-    closed: bool = False
-    """The closing record was read: the session ended cleanly and nothing more comes."""
-    _offset: int = 0
-    _line: int = 0
-    _tail: bytes = b""
+    first: CaptureRecord | None
+    """The first record (None: the file holds none yet)."""
+    size: int
+    mtime: float
+    head_bad: list[BadLine] = field(default_factory=list)
+    """Bad lines before the first record."""
 
     @classmethod
     def open(cls, path: str | os.PathLike[str]) -> CaptureSource:
-        """Read what the file holds now; NotACapture (one line) if it is not a capture."""
-        source = cls(Path(path))
+        """Open `path` and read up to its first record; NotACapture (one line) if it is
+        no capture file."""
         where = str(path)
-        if not source.path.exists():
-            raise NotACapture(f"no such capture file: {where}")
-        if source.path.is_dir():
-            raise NotACapture(f"{where} is a directory, not a capture file")
-        source.poll()
-        if not source.records and source.bad_lines:
-            raise NotACapture(f"{where} is not a capture file (no line is a capture record)")
-        return source
-
-    def poll(self) -> list[CaptureRecord]:
-        """The records appended since the last call (none once the file is closed)."""
-        if self.closed:
-            return []
+        p = Path(path)
+        lines = CaptureLines(p, final=False)
         try:
-            with self.path.open("rb") as f:
-                f.seek(self._offset)
-                chunk = f.read()
-        except OSError as e:
-            raise NotACapture(f"cannot read capture file {self.path}: {e.strerror or e}") from None
-        self._offset += len(chunk)
-        data = self._tail + chunk
-        lines = data.split(b"\n")
-        self._tail = lines.pop()  # b"" after a newline, else a line still being written
-        new: list[CaptureRecord] = []
-        for raw in lines:
-            self._line += 1
-            if not raw.strip():
-                continue
-            try:
-                record = parse_record(raw.decode("utf-8"), self._line, str(self.path))
-            except (CaptureError, UnicodeDecodeError):
-                self.bad_lines += 1
-                continue
-            if not math.isfinite(record.t):
-                self.bad_lines += 1
-                continue
-            if is_closing(record):
-                self.closed = True
-                break
-            new.append(record)
-        self.records.extend(new)
-        return new
+            f = lines.open()
+        except CaptureError as e:
+            raise NotACapture(str(e)) from None
+        with f:
+            stat = os.fstat(f.fileno())
+            first: CaptureRecord | None = None
+            bad: list[BadLine] = []
+            for item in lines.read(f):
+                if isinstance(item, CaptureRecord):
+                    first = item
+                    break
+                if isinstance(item, BadLine):
+                    bad.append(item)
+                if lines.line >= HEAD_LINES:
+                    break
+            if first is None and not bad:
+                # A last line with no newline is left unread above: read it as final.
+                rest = CaptureLines(p, lines.offset, lines.line, final=True)
+                for item in rest.read(f):
+                    if isinstance(item, BadLine) and not (item.cut_off and item.looks_like_record):
+                        bad.append(item)
+        if first is None and bad:
+            head = bad[0]
+            raise NotACapture(f"{where} is not a capture file (line {head.number}: {head.why})")
+        return cls(p, first, stat.st_size, stat.st_mtime, bad)
+
+    @property
+    def start(self) -> float:
+        return self.first.t if self.first is not None else 0.0
+
+    def lines(
+        self, offset: int = 0, line: int = 0, last_t: float = float("-inf"), final: bool = False
+    ) -> CaptureLines:
+        return CaptureLines(self.path, offset, line, last_t, final=final)
+
+    def changed(self) -> bool:
+        """Has the file changed (grown, been rewritten) since it was opened?"""
+        try:
+            stat = self.path.stat()
+        except OSError:
+            return True
+        return (stat.st_size, stat.st_mtime) != (self.size, self.mtime)
+
+
+def closing_record(path: Path, size: int | None = None) -> CaptureRecord | None:
+    """The file's last line if it is a closing record (read from the end only)."""
+    try:
+        with path.open("rb") as f:
+            end = f.seek(0, os.SEEK_END) if size is None else size
+            start = max(0, end - TAIL_BYTES)
+            f.seek(start)
+            tail = f.read(end - start)
+    except OSError:
+        return None
+    if not tail.endswith(b"\n"):
+        return None
+    lines = tail[:-1].rsplit(b"\n", 1)
+    if len(lines) == 1 and start > 0:
+        return None  # the last line is longer than the tail read: no record
+    try:
+        record = record_of(lines[-1])
+    except CaptureError:
+        return None
+    return record if is_closing(record) else None
+
+
+def closing_summary(record: CaptureRecord | None) -> dict[str, Any] | None:
+    """The summary a closing record carries, if it is one."""
+    if record is None:
+        return None
+    summary = record.extra.get(SUMMARY_KEY)
+    return summary if isinstance(summary, dict) else None
+
+
+__all__ = [
+    "BadLine",
+    "CaptureSource",
+    "NotACapture",
+    "TimeBack",
+    "closing_record",
+    "closing_summary",
+]

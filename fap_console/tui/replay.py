@@ -9,6 +9,7 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -20,7 +21,7 @@ from textual.containers import VerticalScroll
 from textual.widgets import Static
 
 from ..events import ClientEvent
-from ..replay.player import Player
+from ..replay.player import Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
 from .format import clock_time
@@ -31,11 +32,7 @@ from .widgets.mode import ModeBar
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
 
-EVENT_HISTORY = 4096
-"""Events a view is handed at most at once (a jump to the end of a long capture)."""
 TICK_HZ = 20.0
-GROW_CHECK = 0.5
-"""Seconds between looks at a capture still being written."""
 
 REPLAY_KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("enter", "play / pause", "Replay"),
@@ -64,17 +61,18 @@ def markdown_table() -> str:
     return "\n".join(rows)
 
 
-def span_text(seconds: float) -> str:
-    minutes, s = divmod(max(seconds, 0.0), 60)
-    return f"{int(minutes)}:{s:04.1f}"
-
-
 def timeline(player: Player, width: int) -> Text:
-    """`playing x4 ──!──◆──●──── 0:12.3/1:05.0`: state, speed, marks, where the replay is."""
-    state = "playing" if player.playing else "paused"
+    """`playing x4 ──!──◆──●──── 0:12.3/1:05.0`: state, speed, marks, where the replay is;
+    `seeking...` while a seek is under way, `indexing 43 %` while the file is read."""
+    state = "seeking..." if player.seeking else ("playing" if player.playing else "paused")
     head = f"{state} x{player.speed:g} "
     span = player.end - player.start
     tail = f" {span_text(player.position - player.start)}/{span_text(span)}"
+    indexing = player.indexing
+    if indexing is not None:
+        tail += f" indexing {int(indexing * 100)} %"
+    elif player.failure is not None:
+        tail += " (index failed)"
     if not player.closed:
         tail += " (still written or ended early)" if width >= 100 else " (open)"
     cells = max(width - len(head) - len(tail), 4)
@@ -123,10 +121,7 @@ class ReplayClient:
         return replace(snap, seq=self._seq)
 
     def events_since(self, cursor: int) -> tuple[int, list[ClientEvent]]:
-        events = self.player.engine.events
-        total = len(events)
-        start = max(cursor, total - EVENT_HISTORY)
-        return total, events[start:] if start < total else []
+        return self.player.events_since(cursor)
 
     def start(self) -> None:
         pass
@@ -144,6 +139,11 @@ class ReplayClient:
 
 
 class ReplayHelp(HelpScreen):
+    # A replay has nothing to STOP: space is no key to offer in the footer here.
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("space", "app.stop", "STOP", show=False),
+    ]
+
     def compose_dialog(self) -> ComposeResult:
         table = Table(box=None, show_header=False, pad_edge=False, expand=True)
         for column, style in (("group", "dim"), ("key", "bold"), ("what", "")):
@@ -187,16 +187,27 @@ class ReplayApp(ConsoleApp):
         Binding("c", "refuse('servo to centre')", show=False, priority=True),
     ]
 
-    def __init__(self, player: Player, label: str, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        player: Player,
+        label: str,
+        *,
+        play: bool = False,
+        clock: Callable[[], float] = time.monotonic,
+        **kwargs: Any,
+    ) -> None:
         self.player = player
+        self._clock_of_play = clock
+        """Real seconds for playing (a test freezes it to hold the replay still)."""
+        self._play_at_start = play
+        """Start playing once the first seek is done (`--at`, `--speed`)."""
         client = ReplayClient(player)
         session = Session(client, label, label, emulator=False)  # type: ignore[arg-type]  # duck-typed client
         opener = Opener(player.config, record=False)
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
-        self._last_tick = time.monotonic()
-        self._next_grow = 0.0
+        self._last_tick = self._clock_of_play()
 
     def compose(self) -> ComposeResult:
         for widget in super().compose():
@@ -210,6 +221,7 @@ class ReplayApp(ConsoleApp):
         badge.display = True
         self._badge = badge
         self._line = self.query_one("#replay-line", Static)
+        self._modebar.lost_hint = ""  # no port to pick in a replay
         self.note(
             f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
             "enter plays, ? lists the keys"
@@ -219,12 +231,14 @@ class ReplayApp(ConsoleApp):
 
     # -- the clock --------------------------------------------------------------------
     def tick(self) -> None:
-        now = time.monotonic()
+        now = self._clock_of_play()
         dt, self._last_tick = now - self._last_tick, now
-        if not self.player.closed and now >= self._next_grow:
-            self._next_grow = now + GROW_CHECK
-            self.player.refresh()
-        self.player.tick(dt)
+        p = self.player
+        if self._play_at_start and not p.seeking:
+            self._play_at_start = False
+            p.playing = True
+            dt = 0.0
+        p.tick(dt)
         self.show_position()
 
     def show_position(self) -> None:
@@ -247,24 +261,26 @@ class ReplayApp(ConsoleApp):
         pass  # nobody is driving anything: no dead-man
 
     # -- replay keys ------------------------------------------------------------------
+    # Seeks run on the player's own thread (`seeking...` shows meanwhile); the keys aim
+    # from where the last one asked to go, so three presses of right go on 3 s.
     def action_play(self) -> None:
         p = self.player
-        if not p.playing and p.position >= p.end and p.closed:
-            p.seek(p.start)  # at the end: play again from the start
+        if not p.playing and p.aim >= p.end and p.closed:
+            p.request_seek(p.start)  # at the end: play again from the start
         p.playing = not p.playing
-        self._last_tick = time.monotonic()
+        self._last_tick = self._clock_of_play()
         self.show_position()
 
     def action_step(self, seconds: float) -> None:
-        self.player.step(seconds)
+        self.player.request_seek(self.player.aim + seconds)
         self.show_position()
 
     def action_seek_start(self) -> None:
-        self.player.seek(self.player.start)
+        self.player.request_seek(self.player.start)
         self.show_position()
 
     def action_seek_end(self) -> None:
-        self.player.seek(self.player.end)
+        self.player.request_seek(self.player.end)
         self.show_position()
 
     def action_faster(self) -> None:
@@ -276,11 +292,21 @@ class ReplayApp(ConsoleApp):
         self.show_position()
 
     def action_jump(self, kind: str, forward: bool) -> None:
-        mark = self.player.jump(kind, forward)  # type: ignore[arg-type]  # a binding's str
+        mark = self.player.find(kind, forward, self.player.aim)  # type: ignore[arg-type]  # a binding's str
         if mark is None:
             which = "error" if kind == "error" else "control change"
             self.note(f"replay: no {which} {'after' if forward else 'before'} this point")
+        else:
+            self.player.request_seek(mark.t)
         self.show_position()
+
+    async def action_quit(self) -> None:
+        self.player.close()  # at once, even while the file is being indexed
+        await super().action_quit()
+
+    def on_unmount(self) -> None:
+        self.player.close()
+        super().on_unmount()
 
     # -- what a replay refuses ----------------------------------------------------------
     def action_refuse(self, what: str) -> None:

@@ -132,7 +132,7 @@ def test_without_matplotlib_it_says_how_to_install(
         (["missing.jsonl"], 1, "no such capture file"),
         (["junk.txt"], 1, "is not a capture file"),
         (["empty.jsonl"], 1, "holds no records"),
-        (["k.jsonl", "-o", "out.pdf"], 1, "give a .png or .svg"),
+        (["k.jsonl", "-o", "out.pdf"], 2, "give a .png or .svg"),  # usage
         (["k.jsonl", "--servo", "5"], 2, "bad servo '5'"),
     ],
 )

@@ -13,13 +13,14 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from replay_sessions import Live, record_short
 
+from fap_console.capture import read_capture
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
-from fap_console.events import ClientEvent, Traffic
+from fap_console.events import ClientEvent, Problem, Traffic
 from fap_console.replay.engine import ReplayEngine
 from fap_console.replay.player import Player, parse_at, parse_speed
 from fap_console.replay.source import CaptureSource, NotACapture
-from fap_console.state import Snapshot
+from fap_console.state import ErrorKind, Snapshot
 
 COMPARED = (
     "link", "link_detail", "control", "arm", "servos", "counters", "readback_stale",
@@ -30,11 +31,23 @@ COMPARED = (
 def replayed(path: Path) -> tuple[Snapshot, list[ClientEvent]]:
     player = Player(CaptureSource.open(path), ConsoleConfig())
     player.seek(player.end)
-    events = [e for e in player.engine.events if not isinstance(e, Traffic)]
+    events = [e for e in player.engine.history.events() if not isinstance(e, Traffic)]
     return player.snapshot(), events
 
 
-def same_state(a: Snapshot, b: Snapshot) -> None:
+def cleanly_closed(live: Snapshot) -> Snapshot:
+    """The live client's last snapshot with its own clean close not counted as a lost
+    link, as a replay shows it (the console closed the port: nothing was lost)."""
+    errors = dict(live.counters.errors)
+    if live.link_detail == "closed" and errors.get(ErrorKind.DISCONNECT):
+        errors[ErrorKind.DISCONNECT] -= 1
+        if not errors[ErrorKind.DISCONNECT]:
+            del errors[ErrorKind.DISCONNECT]
+    return dataclasses.replace(live, counters=dataclasses.replace(live.counters, errors=errors))
+
+
+def same_state(a: Snapshot, live: Snapshot) -> None:
+    b = cleanly_closed(live)
     for name in COMPARED:
         assert getattr(a, name) == getattr(b, name), name
     assert a.rtt.count == b.rtt.count
@@ -48,12 +61,17 @@ def entries(events: list[ClientEvent]) -> list[tuple[str, tuple[object, ...]]]:
     return [(type(e).__name__, tuple(v for k, v in vars(e).items() if k != "t")) for e in events]
 
 
+def logged(live: list[ClientEvent]) -> list[ClientEvent]:
+    """The live client's events as a replay logs them: its own clean close is no error."""
+    return [e for e in live if not (isinstance(e, Problem) and e.message == "closed")]
+
+
 def test_full_speed_replay_ends_in_the_live_state(bench_session: Live) -> None:
     snap, events = replayed(bench_session.path)
     same_state(snap, bench_session.snapshot)
     assert snap.counters.probe_refusals >= 1  # the session reached SAFETY PILOT and back
-    assert entries(events) == entries(bench_session.events)
-    for ours, theirs in zip(events, bench_session.events, strict=True):
+    assert entries(events) == entries(logged(bench_session.events))
+    for ours, theirs in zip(events, logged(bench_session.events), strict=True):
         assert ours.t == pytest.approx(theirs.t, abs=0.05)
 
 
@@ -63,7 +81,7 @@ def test_replay_with_lost_replies_agrees_on_timeouts(tmp_path: Path) -> None:
     snap, events = replayed(live.path)
     assert snap.counters.error_count("timeout") > 0  # type: ignore[arg-type]
     same_state(snap, live.snapshot)
-    assert entries(events) == entries(live.events)
+    assert entries(events) == entries(logged(live.events))
 
 
 def test_a_capture_without_notes_still_replays_its_bytes(
@@ -83,26 +101,33 @@ def test_a_capture_without_notes_still_replays_its_bytes(
     ]  # fmt: skip
 
 
+KEPT = (5, 10)
+"""A view's history cut down (log, traffic events) so a capture of a second has many
+checkpoints a seek restores from, each with less history than the capture before it."""
+
+
 @settings(
     max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(st.lists(st.floats(min_value=-0.1, max_value=1.1), min_size=1, max_size=6))
 def test_seek_lands_where_playing_gets(bench_session: Live, fractions: list[float]) -> None:
     source = CaptureSource.open(bench_session.path)
-    player = Player(source, ConsoleConfig())
+    player = Player(source, ConsoleConfig(), every=0.05, kept=KEPT)
+    assert len(player.index.checkpoints) > 10
+    records = list(read_capture(bench_session.path))
     span = player.end - player.start
     for f in fractions:
         target = player.start + f * span
         player.seek(target)
-        played = ReplayEngine(ConsoleConfig(), capture_path=str(bench_session.path))
+        played = ReplayEngine(ConsoleConfig(), capture_path=str(bench_session.path), kept=KEPT)
         at = min(max(target, player.start), player.end)
-        played.feed(r for r in source.records if r.t <= at)
+        played.feed(r for r in records if r.t <= at)
         if at >= player.end:
             played.close()
         played.advance(at)
         a, b = player.snapshot(), played.snapshot()
         assert dataclasses.replace(a, seq=0) == dataclasses.replace(b, seq=0)
-        assert entries(player.engine.events) == entries(played.events)
+        assert entries(player.engine.history.events()) == entries(played.history.events())
 
 
 def test_playing_in_ticks_reaches_the_end_and_stops(bench_session: Live) -> None:
@@ -147,13 +172,13 @@ def test_a_growing_capture_is_read_as_it_grows(tmp_path: Path) -> None:
     with client:
         client.wait_for(lambda s: s.counters.rx_frames >= 4, 5.0)
         player = Player(CaptureSource.open(path), ConsoleConfig())
-        first_end, first = player.end, len(player.source.records)
+        first_end, first = player.end, player.index.records
         deadline = time.monotonic() + 5.0
         while player.end <= first_end and time.monotonic() < deadline:
             player.refresh()
             time.sleep(0.01)  # a file's growth has no event to wait on
-        assert player.end > first_end and len(player.source.records) > first
-        assert not player.closed and player.source.bad_lines == 0
+        assert player.end > first_end and player.index.records > first
+        assert not player.closed and not player.index.bad
         player.seek(player.end)
         assert player.snapshot().link == "CONNECTED"
     player.refresh()
@@ -164,7 +189,7 @@ def test_a_capture_that_ended_early_replays_what_it_holds(bench_capture: Path) -
     lines = bench_capture.read_bytes().splitlines(keepends=True)
     bench_capture.write_bytes(b"".join(lines[: len(lines) // 2]) + lines[len(lines) // 2][:10])
     player = Player(CaptureSource.open(bench_capture), ConsoleConfig())
-    assert not player.closed and player.source.records
+    assert not player.closed and player.index.records
     player.seek(player.end)
     assert player.snapshot().counters.tx_frames > 0
 

@@ -25,7 +25,7 @@ def replay_app(at: float | None = None, path: Path = BENCH) -> ReplayApp:
     player = Player(CaptureSource.open(path), ConsoleConfig())
     if at is not None:
         player.seek_offset(at)
-    return ReplayApp(player, player.scout.port.split("?", 1)[0], **{**STEADY, "spark_hz": 0})
+    return ReplayApp(player, player.port.split("?", 1)[0], **{**STEADY, "spark_hz": 0})
 
 
 async def shown(pilot: Pilot[Any]) -> None:
@@ -127,7 +127,8 @@ def test_a_click_on_a_track_is_refused_and_the_slider_shows_the_record() -> None
 
 
 def test_replay_keys_move_the_clock() -> None:
-    app = replay_app()
+    player = Player(CaptureSource.open(BENCH), ConsoleConfig())
+    app = ReplayApp(player, "bench", clock=lambda: 0.0, **{**STEADY, "spark_hz": 0})  # held still
 
     async def scenario(pilot: Pilot[Any]) -> None:
         p = app.player

@@ -104,6 +104,8 @@ class ModeBar(Vertical):
         self._port = Static("", id="port", markup=False)
         self._detail_line = Static("", id="mode-detail", markup=False)
         self._snapshot = snapshot
+        self.lost_hint = " (o: pick a port)"
+        """Said after a lost link's state (a replay, which cannot pick one, says nothing)."""
         self.show(snapshot)
 
     def compose(self) -> ComposeResult:
@@ -169,6 +171,6 @@ class ModeBar(Vertical):
         if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             # The hint first: a long reason may be cut at the second line.
-            hint = " (o: pick a port)" if lost else ""
+            hint = self.lost_hint if lost else ""
             return f"{snapshot.link.value}{hint}: {snapshot.link_detail}"
         return timeline_text(snapshot.control_timeline, self.size.width)

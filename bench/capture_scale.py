@@ -1,0 +1,389 @@
+"""How the capture readers scale: a 1-minute and a 1-hour capture, side by side.
+
+Run: python bench/capture_scale.py [--runs N] [--only decode,captures,plot,replay]
+     (about 3 minutes with the default 3 runs; --keep DIR keeps the made captures)
+
+Both captures are made from one real recorded one (docs/sweep-capture.jsonl: a sweep on
+the emulator at 9600 baud, about 590 records/s): its records between the link's notes are
+repeated, shifted in time, to fill 1 minute and 1 hour (2.1 million records, 122 MB), and
+end as a clean close does (the link note, then the closing record with the session's
+summary, as the writer makes it).
+
+Each command runs as a user runs it, in a process of its own (`python -m fap_console.cli`),
+timed from its start to its exit, with its peak resident memory (`wait4`):
+- decode FILE > /dev/null;
+- captures DIR, DIR holding that one file (its time less that of an empty DIR: the
+  per-file cost, without Python's start-up), and a copy with no closing record (a killed
+  run): the first listing scans it, the second reads the cached summary;
+- plot FILE -o x.png (matplotlib);
+- replay FILE on a pseudo-terminal of its own at 80x24 (TERM=xterm-256color), read with
+  pyte: the first paint (the REPLAY badge and the timeline on screen), the index built
+  (no `indexing` left on the screen), `end` and `shift+left` (back 10 s) each from the key
+  to the screen showing the new position, the resident memory after them, `q` to exit;
+  then a second open of the same file (the cached index), and `q` pressed at the first
+  paint while a fresh index is being built.
+
+The machine is shared with other engineers' test runs: every figure is the best of
+`--runs` runs. The ratios are 1 h over 1 min (how the cost grows: 60 is linear; 1 is flat).
+Exit 0 only when every goal holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from report import emit, table
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "tui"))
+from pty_console import Terminal, start_console  # noqa: E402
+
+SOURCE = ROOT / "docs" / "sweep-capture.jsonl"
+SIZES = {"1 min": 60.0, "1 h": 3600.0}
+CLI = ["-m", "fap_console.cli"]
+
+END = b"\x1b[F"
+BACK_10 = b"\x1b[1;2D"
+QUIT = b"q"
+
+GOALS = {
+    "decode_s": 10.0,
+    "captures_file_s": 0.1,
+    "plot_s": 8.0,
+    "plot_mb": 200.0,
+    "first_paint_s": 1.0,
+    "end_s": 0.1,
+    "back_s": 0.1,
+    "replay_rss_mb": 150.0,
+}
+"""Goals for the 1-hour capture (issue 18's table)."""
+
+
+# -- making the captures ----------------------------------------------------------------
+def make_capture(source: Path, seconds: float, out: Path) -> int:
+    """`source`'s traffic repeated to last `seconds`; the number of records written."""
+    from fap_console.capture import encode_record
+
+    objs = [json.loads(x) for x in source.read_text().splitlines() if x.strip()]
+    body = [o for o in objs if not ("end" in o and not o["hex"])]
+    first = next(i for i, o in enumerate(body) if o["hex"])
+    last = max(i for i, o in enumerate(body) if o["hex"])
+    head, middle, tail = body[:first], body[first : last + 1], body[last + 1 :]
+    span = middle[-1]["t"] - middle[0]["t"]
+    period = span + span / (len(middle) - 1)
+    written = 0
+    with out.open("w", encoding="utf-8") as f:
+
+        def put(o: dict[str, object], t: float) -> None:
+            nonlocal written
+            extra = {k: v for k, v in o.items() if k not in ("t", "dir", "hex")}
+            f.write(encode_record(t, o["dir"], bytes.fromhex(str(o["hex"])), **extra) + "\n")  # type: ignore[arg-type]
+            written += 1
+
+        for o in head:
+            put(o, float(o["t"]))
+        k = 0
+        while k * period + span <= seconds:
+            for o in middle:
+                put(o, float(o["t"]) + k * period)
+            k += 1
+        shift = (k - 1) * period
+        for o in tail:
+            put(o, float(o["t"]) + shift)
+    return written
+
+
+def close_capture(path: Path, records: int) -> None:
+    """Append the closing record a clean close writes, with the summary if the writer
+    makes one (scanned once here, as `captures` would for a file without one)."""
+    from fap_console import capture
+
+    last = json.loads(path.read_bytes().rsplit(b"\n", 2)[-2])
+    extra: dict[str, object] = {capture.END_KEY: "closed", "records": records}
+    scan = getattr(__import__("fap_console.replay.summary", fromlist=["x"]), "scan_file", None)
+    if scan is not None:
+        extra["summary"] = scan(path).closing_summary()
+    with path.open("a", encoding="utf-8") as f:
+        f.write(capture.encode_record(last["t"] + 0.0002, "rx", b"", **extra) + "\n")
+
+
+# -- running a command ------------------------------------------------------------------
+def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """(seconds from start to exit, peak RSS in MB) of `python -m fap_console.cli args`."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(
+        [sys.executable, *CLI, *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    _, status, usage = os.wait4(proc.pid, 0)
+    seconds = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    err = proc.stderr.read().decode() if proc.stderr else ""
+    if proc.returncode not in (0,):
+        raise SystemExit(f"{' '.join(args)} exited {proc.returncode}: {err.strip()[-400:]}")
+    return seconds, usage.ru_maxrss / 1024
+
+
+def best(runs: int, f: Callable[[], tuple[float, ...]]) -> tuple[float, ...]:
+    """Each figure the best (lowest) of `runs`."""
+    results = [f() for _ in range(runs)]
+    return tuple(min(r[i] for r in results) for i in range(len(results[0])))
+
+
+# -- replay on a terminal -----------------------------------------------------------------
+POSITION = re.compile(r"(\d+(?::\d\d){1,2}\.\d)/(\d+(?::\d\d){1,2}\.\d)")
+
+
+def clock_seconds(text: str) -> float:
+    seconds = 0.0
+    for part in text.split(":"):
+        seconds = seconds * 60 + float(part)
+    return seconds
+
+
+class Screen:
+    """The replay's terminal as a person sees it (pyte), read as it changes."""
+
+    def __init__(self, term: Terminal) -> None:
+        import pyte
+
+        self.term = term
+        self.screen = pyte.Screen(80, 24)
+        self.stream = pyte.ByteStream(self.screen)
+        self.fed = 0
+
+    def text(self) -> str:
+        out = self.term.output(self.fed)
+        if out:
+            self.fed += len(out)
+            self.stream.feed(out)
+        return "\n".join(self.screen.display)
+
+    def until(self, what: str, ok: Callable[[str], bool], timeout: float = 600.0) -> float:
+        """Seconds until the screen satisfies `ok` (polled every millisecond)."""
+        t0 = time.perf_counter()
+        while True:
+            if ok(self.text()):
+                return time.perf_counter() - t0
+            if time.perf_counter() - t0 > timeout:
+                raise SystemExit(f"replay: no {what} within {timeout:.0f} s:\n{self.text()}")
+            time.sleep(0.001)
+
+
+def position(text: str) -> tuple[float, float] | None:
+    if "seeking" in text:
+        return None
+    found = POSITION.search(text)
+    return (clock_seconds(found[1]), clock_seconds(found[2])) if found else None
+
+
+def painted(text: str) -> bool:
+    return "REPLAY" in text and position(text) is not None
+
+
+def indexed(text: str) -> bool:
+    return painted(text) and "indexing" not in text
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+def replay_once(path: Path, env: dict[str, str], *, quit_at_paint: bool = False) -> dict[str, float]:
+    term = Terminal(24, 80)
+    term.start()
+    state = Path(env["XDG_STATE_HOME"])
+    t0 = time.perf_counter()
+    proc = start_console(term, [*CLI, "replay", str(path)], state)
+    screen = Screen(term)
+    out: dict[str, float] = {}
+    try:
+        screen.until("first paint", painted)
+        out["first_paint_s"] = time.perf_counter() - t0
+        if quit_at_paint:
+            t1 = time.perf_counter()
+            term.press(QUIT)
+            proc.wait(120)
+            out["quit_s"] = time.perf_counter() - t1
+            return out
+        screen.until("index", indexed)
+        out["indexed_s"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        term.press(END)
+        screen.until("end", lambda s: (p := position(s)) is not None and p[0] == p[1])
+        out["end_s"] = time.perf_counter() - t1
+        end = position(screen.text())
+        assert end is not None
+        t1 = time.perf_counter()
+        term.press(BACK_10)
+        screen.until(
+            "back 10 s",
+            lambda s: (p := position(s)) is not None and abs(p[0] - (end[0] - 10)) < 0.15,
+        )
+        out["back_s"] = time.perf_counter() - t1
+        out["replay_rss_mb"] = rss_mb(proc.pid)
+        t1 = time.perf_counter()
+        term.press(QUIT)
+        proc.wait(120)
+        out["quit_s"] = time.perf_counter() - t1
+        return out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        term.hang_up()
+
+
+# -- the bench ----------------------------------------------------------------------------
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=3, help="best of N (3)")
+    parser.add_argument("--only", default="decode,captures,plot,replay")
+    parser.add_argument("--source", type=Path, default=SOURCE)
+    parser.add_argument("--keep", type=Path, help="make the captures here and keep them")
+    parser.add_argument("--sizes", default=",".join(SIZES), help="1 min,1 h")
+    opts = parser.parse_args()
+    only = set(opts.only.split(","))
+    work = Path(tempfile.mkdtemp(prefix="capture-scale-"))
+    where = opts.keep or work
+    where.mkdir(parents=True, exist_ok=True)
+    env = {**os.environ, "XDG_STATE_HOME": str(work / "state"), "PYTHONPATH": str(ROOT)}
+    results: dict[str, dict[str, float]] = {}
+    try:
+        for label in opts.sizes.split(","):
+            seconds = SIZES[label]
+            path = where / f"scale-{int(seconds)}s.jsonl"
+            unclosed = where / f"scale-{int(seconds)}s-killed.jsonl"
+            if not path.exists():
+                records = make_capture(opts.source, seconds, unclosed)
+                shutil.copyfile(unclosed, path)
+                close_capture(path, records)
+            r = results[label] = {"mb": path.stat().st_size / 1e6}
+            print(f"{label}: {path} ({r['mb']:.1f} MB)", flush=True)
+            if "decode" in only:
+                r["decode_s"], r["decode_mb"] = best(
+                    opts.runs, lambda p=path: run_cli(["decode", str(p)], env)
+                )
+            if "captures" in only:
+                one, empty = work / "one", work / "empty"
+                for d in (one, empty):
+                    shutil.rmtree(d, ignore_errors=True)
+                    d.mkdir()
+                os.link(path, one / path.name)
+                base, _ = best(opts.runs, lambda: run_cli(["captures", str(empty)], env))
+                t, r["captures_mb"] = best(opts.runs, lambda: run_cli(["captures", str(one)], env))
+                r["captures_file_s"] = max(t - base, 0.0)
+                killed = work / "killed"
+                shutil.rmtree(killed, ignore_errors=True)
+                killed.mkdir()
+                os.link(unclosed, killed / unclosed.name)
+                shutil.rmtree(work / "state", ignore_errors=True)  # no cached summary yet
+                t, r["scan_mb"] = run_cli(["captures", str(killed)], env)
+                r["scan_s"] = max(t - base, 0.0)
+                t, _ = best(opts.runs, lambda: run_cli(["captures", str(killed)], env))
+                r["cached_s"] = max(t - base, 0.0)
+            if "plot" in only:
+                png = work / "x.png"
+                r["plot_s"], r["plot_mb"] = best(
+                    opts.runs, lambda p=path: run_cli(["plot", str(p), "-o", str(png)], env)
+                )
+            if "replay" in only:
+                shutil.rmtree(work / "state", ignore_errors=True)
+                runs = []
+                for _ in range(opts.runs):
+                    shutil.rmtree(work / "state", ignore_errors=True)  # a fresh index each run
+                    runs.append(replay_once(path, env))
+                for k in runs[0]:
+                    r[k] = min(x[k] for x in runs)
+                again = replay_once(path, env)  # the index of the last run is cached
+                r["again_paint_s"], r["again_indexed_s"] = (
+                    again["first_paint_s"],
+                    again["indexed_s"],
+                )
+                shutil.rmtree(work / "state", ignore_errors=True)
+                r["quit_indexing_s"] = replay_once(path, env, quit_at_paint=True)["quit_s"]
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    report(results)
+    return 0 if passed(results) else 1
+
+
+ROWS = (
+    ("decode", "decode_s", "decode_mb", "<= 10 s, memory flat"),
+    ("captures (one file)", "captures_file_s", "captures_mb", "<= 0.1 s a file"),
+    ("captures, killed: 1st scan", "scan_s", "scan_mb", "once"),
+    ("captures, killed: cached", "cached_s", None, "<= 0.1 s a file"),
+    ("plot PNG", "plot_s", "plot_mb", "<= 8 s / <= 200 MB"),
+    ("replay: first paint", "first_paint_s", None, "<= 1 s"),
+    ("replay: index built", "indexed_s", None, "in the background"),
+    ("replay: end", "end_s", None, "<= 0.1 s once indexed"),
+    ("replay: back 10 s", "back_s", None, "<= 0.1 s once indexed"),
+    ("replay: RSS after seeks", None, "replay_rss_mb", "<= 150 MB"),
+    ("replay: q", "quit_s", None, "at once"),
+    ("replay again: first paint", "again_paint_s", None, "<= 1 s"),
+    ("replay again: indexed", "again_indexed_s", None, "instant (cached)"),
+    ("replay: q while indexing", "quit_indexing_s", None, "at once"),
+)
+
+
+def _fig(r: dict[str, float], s: str | None, m: str | None) -> str:
+    parts = []
+    if s is not None and s in r:
+        parts.append(f"{r[s]:.3f} s" if r[s] < 10 else f"{r[s]:.1f} s")
+    if m is not None and m in r:
+        parts.append(f"{r[m]:.0f} MB")
+    return " / ".join(parts) or "-"
+
+
+def _ratio(results: dict[str, dict[str, float]], key: str | None) -> str:
+    a, b = results.get("1 min", {}), results.get("1 h", {})
+    if key is None or key not in a or key not in b or a[key] <= 0:
+        return "-"
+    return f"{b[key] / a[key]:.1f}x"
+
+
+def report(results: dict[str, dict[str, float]]) -> None:
+    rows = []
+    for name, s, m, goal in ROWS:
+        if not any((s in r) or (m in r) for r in results.values()):
+            continue
+        rows.append(
+            [name]
+            + [_fig(results.get(label, {}), s, m) for label in SIZES]
+            + [_ratio(results, s), _ratio(results, m), goal]
+        )
+    table(
+        "capture readers, 1 min vs 1 h (best of N on a shared 2-core machine)",
+        ["", "1 min", "1 h", "time 1h/1min", "memory 1h/1min", "goal for 1 h"],
+        rows,
+    )
+    hour = results.get("1 h", {})
+    ratios = {k: GOALS[k] / hour[k] for k in GOALS if hour.get(k)}
+    emit("capture_scale", ratios, results=results, **{"pass": passed(results)})
+
+
+def passed(results: dict[str, dict[str, float]]) -> bool:
+    hour, minute = results.get("1 h", {}), results.get("1 min", {})
+    ok = all(hour[k] <= goal for k, goal in GOALS.items() if k in hour)
+    if "decode_mb" in hour and "decode_mb" in minute:
+        ok = ok and hour["decode_mb"] <= minute["decode_mb"] * 1.25  # memory flat
+    return ok
+
+
+if __name__ == "__main__":
+    sys.exit(main())
