@@ -31,10 +31,10 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
-from typing import IO, Any, Literal, cast
+from typing import IO, Any, Literal, NamedTuple, cast
 
 import platformdirs
 
@@ -73,9 +73,11 @@ class CaptureFailure:
     """One line saying what failed, since when, and what the file holds."""
 
 
-@dataclass(frozen=True)
-class CaptureRecord:
-    """One line of a capture: bytes that crossed the wire in one direction."""
+class CaptureRecord(NamedTuple):
+    """One line of a capture: bytes that crossed the wire in one direction.
+
+    A named tuple, not a dataclass: an hour's capture is two million of them, read
+    one by one, and a tuple is made in a third of a frozen dataclass's time."""
 
     t: float
     """Wall-clock time (unix seconds) the bytes were written or read."""
@@ -83,7 +85,7 @@ class CaptureRecord:
     data: bytes
     line: int = 0
     """Line number in the file (1-based; 0 when not read from a file)."""
-    extra: dict[str, Any] = field(default_factory=dict)
+    extra: dict[str, Any] = {}  # noqa: RUF012 - never changed in place (a NamedTuple default)
     """Any other keys on the line."""
 
 
@@ -345,16 +347,17 @@ def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
         raise BadRecord(f"not a JSON object ({why})") from None
     except RecursionError:
         raise BadRecord("not a JSON object (nested too deep)") from None
-    if not isinstance(obj, dict):
+    if type(obj) is not dict:
         raise BadRecord("not a JSON object")
     t, direction, hexdata = obj.pop("t", None), obj.pop("dir", None), obj.pop("hex", None)
-    if isinstance(t, bool) or not isinstance(t, int | float):
+    kind = type(t)  # exact types, and no union built per line: this runs for every line
+    if kind is not float and kind is not int:
         raise BadRecord('"t" must be a number (unix seconds)')
     if not 0 <= t <= MAX_T:  # NaN fails this too
         raise BadRecord(f'"t" is out of range (unix seconds from 0 to {MAX_T:.0e}): {t!r:.40}')
-    if direction not in ("tx", "rx"):
+    if direction != "tx" and direction != "rx":
         raise BadRecord(f'"dir" must be "tx" or "rx", got {shown(repr(direction), 40)}')
-    if not isinstance(hexdata, str):
+    if type(hexdata) is not str:
         raise BadRecord('"hex" must be a string of hex digits')
     try:
         data = bytes.fromhex(hexdata)
@@ -362,7 +365,7 @@ def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
         data = None
     if data is None or 2 * len(data) != len(hexdata):  # fromhex takes spaces too
         raise BadRecord(f'"hex" is not hex digits: {shown(repr(hexdata), 40)}')
-    return CaptureRecord(float(t), direction, data, line, obj)
+    return CaptureRecord(t if kind is float else float(t), direction, data, line, obj)
 
 
 def parse_record(text: str, line: int = 0, where: str = "capture") -> CaptureRecord:
@@ -416,7 +419,8 @@ class CaptureLines:
     `offset` and `line` say where the next read starts (after the last whole line
     read), `last_t` the time of the last record. With `final` False a last line with
     no newline is left unread (a capture still being written); with `final` True it is
-    a bad line, `cut_off`.
+    a bad line, `cut_off`. With `ordered` (the default) a record stamped before the one
+    above it comes after a TimeBack, at that record's time; without, as it is written.
     """
 
     def __init__(
@@ -427,12 +431,14 @@ class CaptureLines:
         last_t: float = -math.inf,
         *,
         final: bool = True,
+        ordered: bool = True,
     ) -> None:
         self.path = Path(path)
         self.offset = offset
         self.line = line
         self.last_t = last_t
         self.final = final
+        self.ordered = ordered
 
     def open(self) -> IO[bytes]:
         """The file at `offset`; CaptureError (one line) if it cannot be read."""
@@ -461,7 +467,7 @@ class CaptureLines:
             if not raw:
                 return
             size = len(raw)
-            if raw[-1:] != b"\n":
+            if not raw.endswith(b"\n"):
                 if size >= MAX_LINE:
                     size += _skip_line(f)
                     self.line += 1
@@ -484,13 +490,11 @@ class CaptureLines:
             except BadRecord as e:
                 yield BadLine(self.line, e.why, False, raw.lstrip().startswith(b"{"))
                 continue
-            if record.t < self.last_t:
+            if record.t < self.last_t and self.ordered:
                 back = self.last_t - record.t
                 if back > TIME_SLACK:
                     yield TimeBack(self.line, back)
-                record = CaptureRecord(
-                    self.last_t, record.dir, record.data, self.line, record.extra
-                )
+                record = record._replace(t=self.last_t)
             else:
                 self.last_t = record.t
             yield record
@@ -523,8 +527,16 @@ def read_capture(path: str | os.PathLike[str]) -> Iterator[CaptureRecord]:
     cut short by a crash is reported like any other bad line.
     """
     where = str(path)
-    for item in CaptureLines(path):
-        if isinstance(item, BadLine):
-            raise CaptureError(f"{where}:{item.number}: {item.why}")
-        if isinstance(item, CaptureRecord) and not is_closing(item):
-            yield item
+    lines = CaptureLines(path, ordered=False)
+    try:
+        f = open(path, "rb")  # noqa: SIM115 - closed below
+    except OSError as e:
+        raise CaptureError(f"cannot read capture file {where}: {e.strerror or e}") from None
+    with f:
+        for item in lines.read(f):
+            if isinstance(item, BadLine):
+                if item.why == "not UTF-8 text":
+                    raise CaptureError(f"{where}: not a capture file (not UTF-8 text)")
+                raise CaptureError(f"{where}:{item.number}: {item.why}")
+            if isinstance(item, CaptureRecord) and not is_closing(item):
+                yield item

@@ -38,8 +38,9 @@ _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 
 LOG_KEPT = 500
 """Log events (all but traffic) an engine keeps: as many as the console's log shows."""
-TRAFFIC_KEPT = 1000
-"""Traffic events an engine keeps: as many as the traffic pane shows."""
+TRAFFIC_KEPT = 200
+"""Traffic events an engine keeps: the traffic pane's screenful many times over (a seek
+replays at least this many, so it costs little to keep it small)."""
 
 
 def is_trouble(event: object) -> TypeGuard[Problem]:

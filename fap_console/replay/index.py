@@ -30,11 +30,11 @@ from ..state import ArmState
 from .engine import LOG_KEPT, TRAFFIC_KEPT, EngineState, ReplayEngine, is_trouble
 from .source import CaptureSource
 
-CHECKPOINT_SECONDS = 2.0
+CHECKPOINT_SECONDS = 1.0
 """Capture seconds between checkpoints: a seek replays at most this much (plus the
 traffic pane's worth) from the checkpoint before it."""
 
-VERSION = 1
+VERSION = 2
 """Of the cached index's layout (and of what a checkpoint holds)."""
 
 MarkKind = Literal["error", "control", "arm"]

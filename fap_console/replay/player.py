@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from ..capture import SUMMARY_KEY, CaptureLines, CaptureRecord, is_closing
 from ..config import ConsoleConfig
@@ -118,6 +118,8 @@ class Player:
         self._seeking = False
         self._wake = threading.Condition()
         self._closed = False
+        self.on_seeked: Callable[[], None] | None = None
+        """Called on the player's thread when a requested seek is done (a view repaints)."""
         self._shown: Snapshot | None = None
         self.engine = self._fresh_engine()
         self._lines = self.source.lines()
@@ -217,6 +219,8 @@ class Player:
                     self.seek(target)
                 finally:
                     self._seeking = False
+                if self._wanted is None and self.on_seeked is not None:
+                    self.on_seeked()
 
     def request_seek(self, t: float) -> None:
         """Seek to `t` on the player's thread (`seeking` until done); the latest wins.

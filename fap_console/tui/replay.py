@@ -18,6 +18,8 @@ from rich.text import Text
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import VerticalScroll
+from textual.message import Message
+from textual.widget import Widget
 from textual.widgets import Static
 
 from ..events import ClientEvent
@@ -97,6 +99,25 @@ def timeline(player: Player, width: int) -> Text:
         text.append(char, style=style or "dim")
     text.append(tail)
     return text
+
+
+class ReplayLine(Widget):
+    """The timeline under the mode bar: one line, repainted (never laid out) as it moves,
+    twenty times a second while playing."""
+
+    DEFAULT_CSS = "ReplayLine { height: 1; }"
+
+    def __init__(self, id: str | None = None) -> None:  # noqa: A002 - textual's name
+        super().__init__(id=id)
+        self._text = Text()
+
+    def show(self, text: Text) -> None:
+        if text != self._text:
+            self._text = text
+            self.refresh()
+
+    def render(self) -> Text:
+        return self._text
 
 
 class ReplayClient:
@@ -213,14 +234,18 @@ class ReplayApp(ConsoleApp):
         for widget in super().compose():
             yield widget
             if isinstance(widget, ModeBar):
-                yield Static("", id="replay-line", markup=False)
+                yield ReplayLine(id="replay-line")
 
     def on_mount(self) -> None:
         super().on_mount()
         badge = self.query_one("#emulator-badge", Static)
         badge.display = True
         self._badge = badge
-        self._line = self.query_one("#replay-line", Static)
+        self._line = self.query_one(ReplayLine)
+        self._badge_text = ""
+        # A finished seek repaints at once, not at the next tick (posted: thread-safe,
+        # and it never waits on an app that is closing).
+        self.player.on_seeked = self._seeked
         self._modebar.lost_hint = ""  # no port to pick in a replay
         self.note(
             f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
@@ -228,6 +253,15 @@ class ReplayApp(ConsoleApp):
         )
         self.show_position()
         self.set_interval(1 / TICK_HZ, self.tick)
+
+    class Seeked(Message):
+        """The player's thread finished a seek."""
+
+    def _seeked(self) -> None:
+        self.post_message(self.Seeked())
+
+    def on_replay_app_seeked(self, _: ReplayApp.Seeked) -> None:
+        self.show_position()
 
     # -- the clock --------------------------------------------------------------------
     def tick(self) -> None:
@@ -244,8 +278,11 @@ class ReplayApp(ConsoleApp):
     def show_position(self) -> None:
         """Badge, timeline line and panes at the player's position."""
         p = self.player
-        self._badge.update(f" REPLAY {clock_time(p.position, millis=False)} ")
-        self._line.update(timeline(p, self._line.size.width or 80))
+        badge = f" REPLAY {clock_time(p.position, millis=False)} "
+        if badge != self._badge_text:  # a Static's update lays the screen out again
+            self._badge_text = badge
+            self._badge.update(badge)
+        self._line.show(timeline(p, self._line.size.width or 80))
         self.refresh_from_client()
 
     def refresh_from_client(self) -> None:

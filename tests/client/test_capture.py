@@ -165,7 +165,8 @@ def test_a_lazy_writer_creates_the_file_with_its_first_record(tmp_path: Path) ->
     assert not (tmp_path / "never.jsonl").exists()
     CaptureWriter(tmp_path / "eager.jsonl").close(5.0)
     # Not lazy: made at once, and closed cleanly with nothing in it.
-    assert [json.loads(line) for line in (tmp_path / "eager.jsonl").read_text().splitlines()] == [
+    lines = [json.loads(line) for line in (tmp_path / "eager.jsonl").read_text().splitlines()]
+    assert [{k: v for k, v in o.items() if k != "summary"} for o in lines] == [
         {"t": 5.0, "dir": "rx", "hex": "", "end": "closed", "records": 0}
     ]
     assert list(read_capture(tmp_path / "eager.jsonl")) == []
@@ -231,7 +232,14 @@ def test_a_clean_close_ends_the_file_with_a_closing_record_old_readers_skip(
     w.close(2.0)
     w.close(3.0)  # idempotent: one closing record
     last = path.read_text().splitlines()[-1]
-    assert json.loads(last) == {"t": 2.0, "dir": "rx", "hex": "", "end": "closed", "records": 2}
+    closing = json.loads(last)
+    summary = closing.pop("summary")
+    assert closing == {"t": 2.0, "dir": "rx", "hex": "", "end": "closed", "records": 2}
+    # The session in brief, for `captures`: what the writer saw (no client: no counts).
+    assert summary == {
+        "start": 1.0, "end": 1.006, "port": "", "link_losses": 0,
+        "armed": {"times": 0, "seconds": 0.0}, "bytes": len(path.read_bytes()) - len(last) - 1,
+    }  # fmt: skip
     # A reader of the plain record format takes it as zero bytes received.
     old = parse_record(last)
     assert (old.dir, old.data) == ("rx", b"")
