@@ -204,7 +204,9 @@ def rss_mb(pid: int) -> float:
     return 0.0
 
 
-def replay_once(path: Path, env: dict[str, str], *, quit_at_paint: bool = False) -> dict[str, float]:
+def replay_once(
+    path: Path, env: dict[str, str], *, quit_at_paint: bool = False
+) -> dict[str, float]:
     term = Terminal(24, 80)
     term.start()
     state = Path(env["XDG_STATE_HOME"])
@@ -285,8 +287,10 @@ def main() -> int:
                     shutil.rmtree(d, ignore_errors=True)
                     d.mkdir()
                 os.link(path, one / path.name)
-                base, _ = best(opts.runs, lambda: run_cli(["captures", str(empty)], env))
-                t, r["captures_mb"] = best(opts.runs, lambda: run_cli(["captures", str(one)], env))
+                base, _ = best(opts.runs, lambda d=empty: run_cli(["captures", str(d)], env))
+                t, r["captures_mb"] = best(
+                    opts.runs, lambda d=one: run_cli(["captures", str(d)], env)
+                )
                 r["captures_file_s"] = max(t - base, 0.0)
                 killed = work / "killed"
                 shutil.rmtree(killed, ignore_errors=True)
@@ -295,12 +299,12 @@ def main() -> int:
                 shutil.rmtree(work / "state", ignore_errors=True)  # no cached summary yet
                 t, r["scan_mb"] = run_cli(["captures", str(killed)], env)
                 r["scan_s"] = max(t - base, 0.0)
-                t, _ = best(opts.runs, lambda: run_cli(["captures", str(killed)], env))
+                t, _ = best(opts.runs, lambda d=killed: run_cli(["captures", str(d)], env))
                 r["cached_s"] = max(t - base, 0.0)
             if "plot" in only:
                 png = work / "x.png"
                 r["plot_s"], r["plot_mb"] = best(
-                    opts.runs, lambda p=path: run_cli(["plot", str(p), "-o", str(png)], env)
+                    opts.runs, lambda p=path, o=png: run_cli(["plot", str(p), "-o", str(o)], env)
                 )
             if "replay" in only:
                 shutil.rmtree(work / "state", ignore_errors=True)

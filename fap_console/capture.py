@@ -139,6 +139,7 @@ class Tally:
     """Bytes written (whole lines), so a reader can tell the file was changed since."""
 
     def add(self, t: float, data: bytes, extra: dict[str, Any], size: int) -> None:
+        t = round(t, 6)  # as the record has it (encode_record)
         if self.start is None:
             self.start = t
         self.end = t if self.end is None else max(self.end, t)

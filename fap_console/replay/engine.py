@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterable
 from functools import lru_cache
 from typing import TypeGuard
 
-from ..capture import CaptureRecord
+from ..capture import CaptureRecord, shown
 from ..client.matching import parse_raw
 from ..client.mirror import MirrorCore
 from ..config import ConsoleConfig
@@ -260,11 +260,12 @@ class ReplayEngine:
         core.sent(r.data, t, t)
 
     def _noted(self, r: CaptureRecord, t: float) -> None:
+        # What a note says reaches the screen: its control characters as escapes.
         core, note = self._core, r.extra.get("note")
         if note == "link":
-            state, detail = r.extra.get("state"), str(r.extra.get("detail", ""))
+            state, detail = r.extra.get("state"), shown(str(r.extra.get("detail", "")))
             if isinstance(r.extra.get("port"), str) and not core.port:
-                core.port = r.extra["port"]
+                core.port = shown(r.extra["port"])
             if state == LinkState.CONNECTED and core.link not in _UP:
                 core.link_up(t, t)
             elif state == LinkState.DISCONNECTED and detail == "closed":
@@ -280,11 +281,11 @@ class ReplayEngine:
                 self._emit(LinkChanged(t, LinkState.FAULT, detail))
         elif note == "arm":
             self.arm = ArmState.ARMED if r.extra.get("state") == "ARMED" else ArmState.DISARMED
-            self._emit(ArmChanged(t, self.arm, str(r.extra.get("reason", ""))))
+            self._emit(ArmChanged(t, self.arm, shown(str(r.extra.get("reason", "")))))
             core.seq += 1
         elif note == "problem":
             kind = ErrorKind.__members__.get(str(r.extra.get("kind")), ErrorKind.CONSOLE)
-            core.noted_problem(t, kind, str(r.extra.get("message", "")))
+            core.noted_problem(t, kind, shown(str(r.extra.get("message", "")), 400))
 
     def close(self) -> None:
         """The capture's closing record: the client stopped polling as it closed."""

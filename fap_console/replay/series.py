@@ -231,8 +231,8 @@ def plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
             backs += 1
             first_back = first_back or item.number
     end = last - start
-    if collect.down_since is not None:
-        collect.gaps.append((collect.down_since, max(end, collect.down_since)))
+    if collect.down_since is not None and end > collect.down_since:
+        collect.gaps.append((collect.down_since, end))  # down to the capture's end
     bands = collect.bands
     if end > collect.since or not bands:
         bands.append(Band(collect.since, max(end, collect.since), collect.control))
