@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
@@ -88,18 +89,31 @@ def _fits(request: FrameEvent, reply: FrameEvent) -> bool:
 def answered_by(pending: Iterable[Sent], reply: FrameEvent) -> Sent | None:
     """The request `reply` answers: the board answers in order, so the oldest that fits;
     an echo goes to the write it repeats if one is waiting (its value names it)."""
-    waiting = list(pending)
     if isinstance(reply, ServoEcho | FastWriteEcho):
-        for sent in waiting:
-            if isinstance(sent.frame, SetServo | FastWrite) and echo_of(sent.frame) == reply:
+        for sent in pending:
+            if isinstance(sent.frame, SetServo | FastWrite) and _echo(sent.frame) == reply:
                 return sent
-    return next((sent for sent in waiting if _fits(sent.frame, reply)), None)
+    return next((sent for sent in pending if _fits(sent.frame, reply)), None)
+
+
+_echo = functools.lru_cache(maxsize=1024)(echo_of)
+"""The echo a write gets (frames are values: one made per distinct write, not per frame)."""
 
 
 def clock_text(t: float) -> str:
     """Local time of day with milliseconds: "14:03:07.125"."""
     whole, ms = divmod(round(t * 1000), 1000)
-    return time.strftime("%H:%M:%S", time.localtime(whole)) + f".{ms:03d}"
+    return f"{_time_of_day(whole)}.{ms:03d}"
+
+
+@functools.lru_cache(maxsize=8)
+def _time_of_day(whole: int) -> str:
+    # Hundreds of frames a second share their second: the clock is read once per second.
+    return time.strftime("%H:%M:%S", time.localtime(whole))
+
+
+BATCH = 512
+"""Lines written at once (a write and a flush per line cost more than the decoding)."""
 
 
 class Decoding:
@@ -138,19 +152,43 @@ class Decoding:
         self.backs = 0
         """Records stamped before the record above them."""
         self.first_back: int | None = None
+        self._said: list[str] = []
+        self._described: dict[tuple[object, object], str] = {}
+        self._sizes: dict[type, int] = {}
+
+    def _say(self, text: str) -> None:
+        said = self._said
+        said.append(text)
+        if len(said) >= BATCH:
+            self.flush_lines()
+
+    def flush_lines(self) -> None:
+        """Write the lines said so far."""
+        if self._said:
+            self.out.line("\n".join(self._said))
+            self._said.clear()
+
+    def _describe(self, event: FrameEvent, request: FrameEvent | None) -> str:
+        key = (event, request)
+        text = self._described.get(key)
+        if text is None:
+            if len(self._described) > 4096:
+                self._described.clear()
+            text = self._described[key] = describe(event, self.config, request)
+        return text
 
     def feed(self, item: CaptureRecord | BadLine | TimeBack) -> None:
-        if isinstance(item, BadLine):
-            self._bad(item)
-            return
-        if isinstance(item, TimeBack):
-            self._back(item)
+        if type(item) is not CaptureRecord:  # the rare cases first, by exact type: fast
+            if isinstance(item, BadLine):
+                self._bad(item)
+            elif isinstance(item, TimeBack):
+                self._back(item)
             return
         self.records += 1
         self.last_line = item.line
         if self.start is None:
             self.start = item.t
-            self.out.line(
+            self._say(
                 f"capture starts {time.strftime('%Y-%m-%d %H:%M:%S %Z', time.localtime(item.t))}"
             )
         if self.last_t is not None and item.t - self.last_t > self.gap:
@@ -158,7 +196,7 @@ class Decoding:
             self._give_up(lambda sent: True)  # after a silence no request is still awaited
             self.gaps += 1
             silence = item.t - self.last_t
-            self.out.line(f"--- {silence:.3f} s of silence ---")
+            self._say(f"--- {silence:.3f} s of silence ---")
             self.out.emit({"kind": "gap", "t": self.last_t, "seconds": round(silence, 6)})
         self.last_t = item.t if self.last_t is None else max(self.last_t, item.t)
         if is_closing(item):
@@ -167,7 +205,8 @@ class Decoding:
         self.closed = False
         self.run_records += 1
         horizon = REPLY_WINDOW if item.dir == "rx" else GIVEN_UP
-        self._give_up(lambda sent: item.t - sent.t > horizon)
+        if self.pending and item.t - self.pending[0].t > horizon:
+            self._give_up(lambda sent: item.t - sent.t > horizon)
         self.unshown[item.dir] += item.data
         events = self.decoders[item.dir].feed(item.data)
         if item.dir == "tx":
@@ -185,7 +224,7 @@ class Decoding:
         text = f"--- capture closed (line {item.line})"
         if isinstance(said, int) and not isinstance(said, bool) and said != self.run_records:
             text += f": it says {said} records were written, this run has {self.run_records}"
-        self.out.line(text + " ---")
+        self._say(text + " ---")
         self.out.emit({"kind": "closed", "t": item.t, "line": item.line, "records": said})
         self.closed = True
         self.run_records = 0
@@ -199,7 +238,7 @@ class Decoding:
         if item.cut_off and item.looks_like_record:
             self.cut_off = item.number
             self.closed = False
-            self.out.line(
+            self._say(
                 f"--- line {item.number}, the last, is cut off (the capture ended while "
                 "writing it): ignored ---"
             )
@@ -207,7 +246,7 @@ class Decoding:
             return
         self.bad += 1
         reason = f"{self.where}:{item.number}: {item.why}"
-        self.out.line(f"bad capture line {reason}")
+        self._say(f"bad capture line {reason}")
         self.out.emit({"kind": "bad_line", "line": item.number, "error": reason})
 
     def _back(self, item: TimeBack) -> None:
@@ -218,7 +257,7 @@ class Decoding:
             f"--- line {item.number} is stamped {item.seconds:.3f} s before the line above it: "
             "time goes backwards (out of order; shown at the time before it) ---"
         )
-        self.out.line(text)
+        self._say(text)
         self.out.emit(
             {"kind": "time_backwards", "line": item.number, "seconds": round(item.seconds, 6)}
         )
@@ -242,7 +281,7 @@ class Decoding:
             {"kind": "no_reply", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
              "text": text}
         )  # fmt: skip
-        self.out.line(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
+        self._say(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
 
     def _words(self, frame: FrameEvent) -> str:
         if isinstance(frame, Skipped):
@@ -253,9 +292,15 @@ class Decoding:
         return f"+{t - (self.start if self.start is not None else t):9.3f}"
 
     def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
-        size = len(event.data if isinstance(event, Skipped) else event.encode())
-        data = bytes(self.unshown[direction][:size])
-        del self.unshown[direction][:size]
+        if isinstance(event, Skipped):
+            size = len(event.data)
+        else:
+            size = self._sizes.get(type(event), 0) or self._sizes.setdefault(
+                type(event), len(event.encode())  # 3 or 5: one size for each kind of frame
+            )
+        unshown = self.unshown[direction]
+        data = bytes(unshown[:size])
+        del unshown[:size]
         answered: Sent | None = None
         if direction == "tx":
             self.pending.append(Sent(t, number, event, data))
@@ -266,25 +311,31 @@ class Decoding:
                 self._give_up(lambda sent: sent is not answered)
                 self.pending.popleft()
         request = answered.frame if answered is not None else None
-        text = describe(event, self.config, request)
-        record: dict[str, Any] = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
+        text = self._describe(event, request)
+        json_mode = self.out.json
+        record: dict[str, Any] = {}
+        if json_mode:
+            record = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
         if isinstance(event, Skipped):
             self.garbage[direction] += len(data)
-            record.update(kind="skipped", bytes=len(data))
+            if json_mode:
+                record.update(kind="skipped", bytes=len(data))
         elif isinstance(event, ErrorReply):
             self.frames[direction] += 1
             self.errors[event.label] += 1
-            record.update(kind="error", code=event.code, error=event.label)
+            if json_mode:
+                record.update(kind="error", code=event.code, error=event.label)
         else:
             self.frames[direction] += 1
-            record.update(kind="frame", frame=type(event).__name__)
-        record["text"] = text
+            if json_mode:
+                record.update(kind="frame", frame=type(event).__name__)
         suffix = ""
         if answered is not None:
             rtt = t - answered.t
-            record.update(rtt_ms=round(rtt * 1000, 3), answers_line=answered.line)
             suffix = f"  (+{rtt * 1000:.1f} ms)"
-            wrong = isinstance(request, SetServo | FastWrite) and echo_of(request) != event
+            if json_mode:
+                record.update(rtt_ms=round(rtt * 1000, 3), answers_line=answered.line)
+            wrong = isinstance(request, SetServo | FastWrite) and _echo(request) != event
             if wrong and isinstance(event, ServoEcho | FastWriteEcho):
                 record["mismatch"] = True
                 suffix += f" NOT the echo of line {answered.line}"
@@ -292,10 +343,13 @@ class Decoding:
             self.unmatched += 1
             record["unmatched"] = True
             suffix = "  (answers no request)"
-        self.out.emit(record)
-        self.out.line(
-            f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(data):<15} {text}{suffix}"
-        )
+        if json_mode:
+            record["text"] = text
+            self.out.emit(record)
+        else:
+            self._say(
+                f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(data):<15} {text}{suffix}"
+            )
 
     def _not_recorded(self, sent: Sent) -> None:
         """A request near the end of a capture that ended early: its reply may have come."""
@@ -308,12 +362,12 @@ class Decoding:
             {"kind": "not_recorded", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
              "text": text}
         )  # fmt: skip
-        self.out.line(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
+        self._say(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
 
     def _ended_early(self) -> None:
         where = f"after line {self.last_line}" if self.last_line else "with no record at all"
         text = f"the capture ends early, {where}: no closing record ({ENDED_EARLY})"
-        self.out.line(f"--- {text} ---")
+        self._say(f"--- {text} ---")
         self.out.emit({"kind": "ended_early", "t": self.last_t, "line": self.last_line,
                        "text": text})  # fmt: skip
 
@@ -325,7 +379,7 @@ class Decoding:
             text = f"the capture ends mid-frame: {hexs(bytes(data))} (the rest was not recorded)"
             self.out.emit({"kind": "cut_frame", "t": t, "line": self.last_line, "dir": direction,
                            "hex": data.hex(), "text": text})  # fmt: skip
-            self.out.line(f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(bytes(data)):<15} "
+            self._say(f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(bytes(data)):<15} "
                           f"{text}")  # fmt: skip
             data.clear()
             self.decoders[direction] = ReplyDecoder() if direction == "rx" else RequestDecoder()
@@ -363,7 +417,7 @@ class Decoding:
         else:
             self.out.result({**summary, "ok": True})
         errors = ", ".join(f"{k} x{n}" for k, n in sorted(self.errors.items())) or "none"
-        self.out.line(
+        self._say(
             f"summary: {duration:.3f} s, {self.frames['tx']} frames tx, {self.frames['rx']} rx; "
             f"board errors: {errors}; no reply: {self.unanswered}; "
             f"replies to no request: {self.unmatched}; skipped bytes: tx {self.garbage['tx']}, "
@@ -380,9 +434,12 @@ class Decoding:
 
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     decoding = Decoding(config, out, args.gap, args.file)
-    for item in read_lines(Path(args.file)):
-        decoding.feed(item)
-    decoding.finish()
+    try:
+        for item in read_lines(Path(args.file)):
+            decoding.feed(item)
+        decoding.finish()
+    finally:
+        decoding.flush_lines()  # what was decoded before a failure is shown too
     if decoding.bad:
         raise CommandFailed(
             f"{args.file}: {decoding.bad} bad capture line{'s' if decoding.bad != 1 else ''} "

@@ -103,7 +103,8 @@ class Player:
         """The end the closing record gives, until the index reaches it."""
         self.kept = kept
         self.indexer = Indexer(source, config, every=every, kept=kept)
-        cached = load_cached(source, self.indexer.index)
+        # The cache of an hour-long capture takes a moment to load: in the background too.
+        cached = None if background else load_cached(source, self.indexer.index)
         if cached is not None:
             self.indexer.index = cached
         self.index: Index = self.indexer.index
@@ -127,11 +128,11 @@ class Player:
         self._ahead: CaptureRecord | None = None
         self._threads: list[threading.Thread] = []
         self._play_to(self.engine, self.start)  # the first moment: a few records at most
-        if cached is None and not background:
+        if background:
+            self._spawn(self._index_loop, "replay-index")
+        elif cached is None:
             self.indexer.run()
             save(self.index)
-        elif cached is None:
-            self._spawn(self._index_loop, "replay-index")
         if background:
             self._spawn(self._seek_loop, "replay-seek")
 
@@ -196,6 +197,12 @@ class Player:
     # -- the background threads -------------------------------------------------------------
     def _index_loop(self) -> None:
         indexer = self.indexer
+        cached = load_cached(self.source, indexer.index)
+        if cached is not None:
+            self.index = indexer.index = cached
+            with indexer.changed:
+                indexer.changed.notify_all()
+            return  # the very file indexed before (same size and time): nothing more to read
         saved = False
         while not indexer.stopped:
             index = indexer.run()
@@ -249,9 +256,11 @@ class Player:
     # -- the clock --------------------------------------------------------------------------
     def _wait_indexed(self, t: float) -> None:
         """Until the index reaches `t` (or the file's end, or the player closes)."""
-        index, changed = self.index, self.indexer.changed
+        changed = self.indexer.changed
         with changed:
-            while not (index.done or index.end >= t or self._closed or self.indexer.stopped):
+            while not (self.index.done or self.index.end >= t or self._closed):
+                if self.indexer.stopped:
+                    return
                 changed.wait(0.1)
 
     def seek(self, t: float) -> None:
