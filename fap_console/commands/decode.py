@@ -296,7 +296,8 @@ class Decoding:
             size = len(event.data)
         else:
             size = self._sizes.get(type(event), 0) or self._sizes.setdefault(
-                type(event), len(event.encode())  # 3 or 5: one size for each kind of frame
+                type(event),
+                len(event.encode()),  # 3 or 5: one size for each kind of frame
             )
         unshown = self.unshown[direction]
         data = bytes(unshown[:size])

@@ -101,6 +101,22 @@ def timeline(player: Player, width: int) -> Text:
     return text
 
 
+def flaws_text(player: Player) -> str | None:
+    """What the replay skipped or had to mend in the file, in one line (None: nothing)."""
+    index, parts = player.index, []
+    bad = sum(index.bad.values())
+    if bad:
+        why = "; ".join(f"{k} x{n}" for k, n in index.bad.most_common(2))
+        parts.append(f"skipped {bad} bad line{'s' if bad != 1 else ''} of {player.source.path.name}"
+                     f", the first line {index.first_bad} ({why})")  # fmt: skip
+    if index.backs:
+        parts.append(
+            f"time goes backwards {index.backs}x, first at line {index.first_back} "
+            "(shown at the time before it)"
+        )
+    return "; ".join(parts) or None
+
+
 class ReplayLine(Widget):
     """The timeline under the mode bar: one line, repainted (never laid out) as it moves,
     twenty times a second while playing."""
@@ -228,6 +244,7 @@ class ReplayApp(ConsoleApp):
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
+        self._flaws_told = False
         self._last_tick = self._clock_of_play()
 
     def compose(self) -> ComposeResult:
@@ -268,6 +285,11 @@ class ReplayApp(ConsoleApp):
         now = self._clock_of_play()
         dt, self._last_tick = now - self._last_tick, now
         p = self.player
+        if not self._flaws_told and p.index.done:
+            self._flaws_told = True
+            flaws = flaws_text(p)
+            if flaws is not None:
+                self.note(f"replay: {flaws}")
         if self._play_at_start and not p.seeking:
             self._play_at_start = False
             p.playing = True

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from fap_console import capture
 from fap_console.capture import MAX_T, CaptureLines, TimeBack, shown
 from fap_console.cli import main
 from fap_console.config import ConsoleConfig
@@ -68,7 +69,17 @@ def no_traceback(err: str) -> None:
     assert "Traceback" not in err and "internal error" not in err
 
 
-def test_each_hostile_line_is_a_bad_line_and_time_back_is_flagged(tmp_path: Path) -> None:
+@pytest.fixture(params=["orjson", "stdlib json"])
+def parser(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Each line parsed by orjson, and by the stdlib's json where orjson has no wheel."""
+    if request.param == "stdlib json":
+        monkeypatch.setattr(capture, "_loads", json.loads)
+    return str(request.param)
+
+
+def test_each_hostile_line_is_a_bad_line_and_time_back_is_flagged(
+    tmp_path: Path, parser: str
+) -> None:
     path = hostile_capture(tmp_path / "h.jsonl")
     items = list(CaptureLines(path))
     bad = [i for i in items if type(i).__name__ == "BadLine"]
@@ -152,10 +163,23 @@ def test_replay_plays_it_to_the_end_and_shows_what_it_says_escaped(tmp_path: Pat
             await pilot.pause()
             lines = app.query_one(ErrorLog).entry_texts
             assert any("cleared" in line for line in lines)
+            said = f"replay: skipped {len(HOSTILE)} bad lines of h.jsonl, the first line 11"
+            assert any(said in line for line in lines)
+            assert any("time goes backwards 1x" in line for line in lines)
             assert not any(CONTROL.search(line) for line in lines)
             assert not CONTROL.search(app.client.snapshot().port)
 
     asyncio.run(main_())
+
+
+def test_replay_of_it_on_no_terminal_checks_the_file_then_refuses(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = hostile_capture(tmp_path / "h.jsonl")
+    assert main(["replay", str(path)]) == 2  # a good enough file, then: no terminal (usage)
+    err = capsys.readouterr().err
+    no_traceback(err)
+    assert err.count("\n") == 1 and "needs a terminal" in err
 
 
 @pytest.mark.parametrize("content", [b"\x00" * 1000, b"{" + b"x" * 10_000_000])
