@@ -67,6 +67,29 @@ def _frame(data: bytes) -> Request | None:
     return parse_raw(data)
 
 
+_Sent = tuple[tuple[bytes, Request | None, Origin], ...]
+_SENT: dict[tuple[bytes, tuple[object, ...] | None], _Sent] = {}
+"""What each distinct sent record put on the wire (frames and origins are values)."""
+
+
+def _sent_frames(data: bytes, names: object) -> _Sent:
+    """The frames a sent record's bytes hold, with why each went out."""
+    parts = None
+    if isinstance(names, list) and names and all(type(n) is str and n in _ORIGINS for n in names):
+        parts = split_frames(data, len(names))
+    if parts is None:
+        parts = split_frames(data, len(data) // 3 or 1)
+        names = None
+        if parts is None or any(_frame(p) is None for p in parts):
+            parts = [data]
+    out = []
+    for i, part in enumerate(parts):
+        frame = _frame(part)
+        origin = _ORIGINS[names[i]] if isinstance(names, list) else _guess_origin(frame)
+        out.append((part, frame, origin))
+    return tuple(out)
+
+
 def _guess_origin(frame: object) -> Origin:
     """For a capture made before sent records named their origin."""
     if isinstance(frame, FastRead | ReadIn):
@@ -236,17 +259,14 @@ class ReplayEngine:
     def _sent(self, r: CaptureRecord, t: float) -> None:
         core = self._core
         names = r.extra.get("origin")
-        parts = None
-        if isinstance(names, list) and names and all(n in _ORIGINS for n in names):
-            parts = split_frames(r.data, len(names))
-        if parts is None:
-            parts = split_frames(r.data, len(r.data) // 3 or 1)
-            names = None
-            if parts is None or any(_frame(p) is None for p in parts):
-                parts = [r.data]
-        for i, data in enumerate(parts):
-            frame = _frame(data)
-            origin = _ORIGINS[names[i]] if names else _guess_origin(frame)
+        plain = isinstance(names, list) and all(type(n) is str for n in names)
+        key = (r.data, tuple(names) if plain else None)  # type: ignore[arg-type]  # a list
+        frames = _SENT.get(key) if plain or names is None else None
+        if frames is None:
+            frames = _sent_frames(r.data, names)
+            if (plain or names is None) and len(_SENT) < 4096:  # a few hundred distinct sends
+                _SENT[key] = frames
+        for data, frame, origin in frames:
             if origin in (Origin.WRITE, Origin.FAILSAFE) and isinstance(frame, SetServo):
                 core.commanded[frame.servo - 1] = frame.value
                 if origin is Origin.WRITE and frame.servo <= 3:

@@ -10,13 +10,17 @@ import re
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fap_console import capture
 from fap_console.capture import MAX_T, CaptureLines, TimeBack, shown
 from fap_console.cli import main
 from fap_console.config import ConsoleConfig
 from fap_console.replay.player import Player, parse_at, span_text
-from fap_console.replay.source import CaptureSource
+from fap_console.replay.series import plot_data
+from fap_console.replay.source import CaptureSource, NotACapture
+from fap_console.replay.summary import summarize
 from fap_console.testing import STEADY
 from fap_console.tui.replay import ReplayApp
 from fap_console.tui.widgets.errorlog import ErrorLog
@@ -236,3 +240,57 @@ def test_a_time_past_max_t_is_out_of_range() -> None:
 
     with pytest.raises(BadRecord, match="out of range"):
         record_of(json.dumps({"t": MAX_T * 2, "dir": "tx", "hex": ""}))
+
+
+def test_odd_origins_and_notes_replay_as_bytes(tmp_path: Path) -> None:
+    lines = [json.loads(x) for x in BENCH.read_text().splitlines()]
+    odd = [{**lines[1], "origin": [["poll"]]}, {**lines[4], "origin": "poll"},
+           {**lines[7], "note": ["x"], "kind": {}, "message": None}]  # fmt: skip
+    path = tmp_path / "odd.jsonl"
+    path.write_text("".join(json.dumps(o) + "\n" for o in [*lines[:1], *odd, *lines[1:]]))
+    player = Player(CaptureSource.open(path), ConsoleConfig())
+    player.seek(player.end)
+    assert player.snapshot().counters.tx_frames > 0
+
+
+_values = st.one_of(
+    st.none(), st.booleans(), st.integers(), st.floats(), st.text(max_size=8),
+    st.lists(st.text(max_size=4), max_size=3), st.dictionaries(st.text(max_size=3), st.integers()),
+)  # fmt: skip
+_keys = st.sampled_from(
+    ["note", "state", "detail", "port", "origin", "kind", "message", "reason", "end", "records",
+     "summary", "baud"]
+)  # fmt: skip
+_good_t = st.floats(1.7e9, 1.7e9 + 5)
+_good_hex = st.binary(max_size=6).map(bytes.hex)
+_records = st.fixed_dictionaries(
+    {  # mostly good records, so the odd keys reach the engine
+        "t": st.one_of(_good_t, _good_t, _good_t, st.floats(), st.integers(), st.text()),
+        "dir": st.sampled_from(["tx", "rx", "tx", "rx", "tx", "rx", "up", 1]),
+        "hex": st.one_of(_good_hex, _good_hex, _good_hex, st.text(max_size=4)),
+    },
+    optional={k: _values for k in ("note", "state", "origin", "end")},
+).flatmap(lambda r: st.dictionaries(_keys, _values, max_size=3).map(lambda x: {**x, **r}))
+
+
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(st.lists(_records, min_size=1, max_size=25))
+def test_any_lines_at_all_never_break_a_reader(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], records: list[dict[str, object]]
+) -> None:
+    path = tmp_path / "fuzz.jsonl"
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    try:
+        source = CaptureSource.open(path)
+    except NotACapture:
+        return  # said in one line; every command exits 1 on it
+    player = Player(source, ConsoleConfig(), every=0.5, kept=(3, 3))
+    assert player.failure is None
+    player.seek(player.end)
+    player.seek(player.start)
+    plot_data(source, ConsoleConfig())
+    summarize(path)
+    assert main(["decode", str(path)]) in (0, 1)
+    no_traceback(capsys.readouterr().err)
