@@ -10,18 +10,20 @@ end as a clean close does (the link note, then the closing record with the sessi
 summary, as the writer makes it).
 
 Each command runs as a user runs it, in a process of its own (`python -m fap_console.cli`),
-timed from its start to its exit, with its peak resident memory (`wait4`):
+timed from its start to its exit, with the CPU time it used and its peak resident memory
+(`wait4`; on a machine shared with other work the CPU time is the steadier figure):
 - decode FILE > /dev/null;
-- captures DIR, DIR holding that one file (its time less that of an empty DIR: the
-  per-file cost, without Python's start-up), and a copy with no closing record (a killed
-  run): the first listing scans it, the second reads the cached summary;
+- captures DIR, DIR holding 20 names of that one file (its time less that of an empty
+  DIR, over 20: the per-file cost, without Python's start-up), and a copy with no closing
+  record (a killed run): the first listing scans it, the second reads the cached summary;
 - plot FILE -o x.png (matplotlib);
 - replay FILE on a pseudo-terminal of its own at 80x24 (TERM=xterm-256color), read with
   pyte: the first paint (the REPLAY badge and the timeline on screen), the index built
   (no `indexing` left on the screen), `end` and `shift+left` (back 10 s) each from the key
   to the screen showing the new position, the resident memory after them, `q` to exit;
-  then a second open of the same file (the cached index), and `q` pressed at the first
-  paint while a fresh index is being built.
+  then a second open of the same file (the cached index), `q` pressed at the first paint
+  while a fresh index is being built, and the first paint of the 0.7 s source capture
+  (what Python and textual's start-up alone cost here).
 
 The machine is shared with other engineers' test runs: every figure is the best of
 `--runs` runs. The ratios are 1 h over 1 min (how the cost grows: 60 is linear; 1 is flat).
@@ -55,6 +57,10 @@ CLI = ["-m", "fap_console.cli"]
 END = b"\x1b[F"
 BACK_10 = b"\x1b[1;2D"
 QUIT = b"q"
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+LINKS = 20
+"""Names of one closed capture in the folder `captures` lists: its time less an empty
+folder's, over this, is the cost of one file (Python's start-up left out, noise averaged)."""
 
 GOALS = {
     "decode_s": 10.0,
@@ -118,8 +124,9 @@ def close_capture(path: Path, records: int) -> None:
 
 
 # -- running a command ------------------------------------------------------------------
-def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, float]:
-    """(seconds from start to exit, peak RSS in MB) of `python -m fap_console.cli args`."""
+def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, float, float]:
+    """(seconds from start to exit, CPU seconds, peak RSS in MB) of
+    `python -m fap_console.cli args`."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(
         [sys.executable, *CLI, *args],
@@ -133,7 +140,7 @@ def run_cli(args: list[str], env: dict[str, str]) -> tuple[float, float]:
     err = proc.stderr.read().decode() if proc.stderr else ""
     if proc.returncode not in (0,):
         raise SystemExit(f"{' '.join(args)} exited {proc.returncode}: {err.strip()[-400:]}")
-    return seconds, usage.ru_maxrss / 1024
+    return seconds, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
 def best(runs: int, f: Callable[[], tuple[float, ...]]) -> tuple[float, ...]:
@@ -197,6 +204,12 @@ def indexed(text: str) -> bool:
     return painted(text) and "indexing" not in text
 
 
+def cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) the process has used so far (/proc/PID/stat)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
 def rss_mb(pid: int) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -217,6 +230,7 @@ def replay_once(
     try:
         screen.until("first paint", painted)
         out["first_paint_s"] = time.perf_counter() - t0
+        out["first_paint_cpu"] = cpu_s(proc.pid)
         if quit_at_paint:
             t1 = time.perf_counter()
             term.press(QUIT)
@@ -225,19 +239,22 @@ def replay_once(
             return out
         screen.until("index", indexed)
         out["indexed_s"] = time.perf_counter() - t0
-        t1 = time.perf_counter()
+        time.sleep(0.5)  # let it settle after the index: the seeks are timed on their own
+        t1, c1 = time.perf_counter(), cpu_s(proc.pid)
         term.press(END)
         screen.until("end", lambda s: (p := position(s)) is not None and p[0] == p[1])
         out["end_s"] = time.perf_counter() - t1
+        out["end_cpu"] = cpu_s(proc.pid) - c1
         end = position(screen.text())
         assert end is not None
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), cpu_s(proc.pid)
         term.press(BACK_10)
         screen.until(
             "back 10 s",
             lambda s: (p := position(s)) is not None and abs(p[0] - (end[0] - 10)) < 0.15,
         )
         out["back_s"] = time.perf_counter() - t1
+        out["back_cpu"] = cpu_s(proc.pid) - c1
         out["replay_rss_mb"] = rss_mb(proc.pid)
         t1 = time.perf_counter()
         term.press(QUIT)
@@ -252,6 +269,28 @@ def replay_once(
 
 
 # -- the bench ----------------------------------------------------------------------------
+def captures(
+    r: dict[str, float], work: Path, path: Path, unclosed: Path, env: dict[str, str], runs: int
+) -> None:
+    """`captures` of the closed file (LINKS names of it), and of the killed copy twice."""
+    many, empty, killed = work / "many", work / "empty", work / "killed"
+    for d in (many, empty, killed):
+        shutil.rmtree(d, ignore_errors=True)
+        d.mkdir()
+    for i in range(LINKS):
+        os.link(path, many / f"{i:02d}-{path.name}")
+    os.link(unclosed, killed / unclosed.name)
+    base, base_cpu, _ = best(runs, lambda: run_cli(["captures", str(empty)], env))
+    t, cpu, r["captures_mb"] = best(runs, lambda: run_cli(["captures", str(many)], env))
+    r["captures_file_s"] = max(t - base, 0.0) / LINKS
+    r["captures_file_cpu"] = max(cpu - base_cpu, 0.0) / LINKS
+    shutil.rmtree(work / "state", ignore_errors=True)  # no cached summary yet
+    t, cpu, r["scan_mb"] = run_cli(["captures", str(killed)], env)
+    r["scan_s"], r["scan_cpu"] = max(t - base, 0.0), max(cpu - base_cpu, 0.0)
+    t, cpu, _ = best(runs, lambda: run_cli(["captures", str(killed)], env))
+    r["cached_s"], r["cached_cpu"] = max(t - base, 0.0), max(cpu - base_cpu, 0.0)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=int, default=3, help="best of N (3)")
@@ -278,32 +317,14 @@ def main() -> int:
             r = results[label] = {"mb": path.stat().st_size / 1e6}
             print(f"{label}: {path} ({r['mb']:.1f} MB)", flush=True)
             if "decode" in only:
-                r["decode_s"], r["decode_mb"] = best(
+                r["decode_s"], r["decode_cpu"], r["decode_mb"] = best(
                     opts.runs, lambda p=path: run_cli(["decode", str(p)], env)
                 )
             if "captures" in only:
-                one, empty = work / "one", work / "empty"
-                for d in (one, empty):
-                    shutil.rmtree(d, ignore_errors=True)
-                    d.mkdir()
-                os.link(path, one / path.name)
-                base, _ = best(opts.runs, lambda d=empty: run_cli(["captures", str(d)], env))
-                t, r["captures_mb"] = best(
-                    opts.runs, lambda d=one: run_cli(["captures", str(d)], env)
-                )
-                r["captures_file_s"] = max(t - base, 0.0)
-                killed = work / "killed"
-                shutil.rmtree(killed, ignore_errors=True)
-                killed.mkdir()
-                os.link(unclosed, killed / unclosed.name)
-                shutil.rmtree(work / "state", ignore_errors=True)  # no cached summary yet
-                t, r["scan_mb"] = run_cli(["captures", str(killed)], env)
-                r["scan_s"] = max(t - base, 0.0)
-                t, _ = best(opts.runs, lambda d=killed: run_cli(["captures", str(d)], env))
-                r["cached_s"] = max(t - base, 0.0)
+                captures(r, work, path, unclosed, env, opts.runs)
             if "plot" in only:
                 png = work / "x.png"
-                r["plot_s"], r["plot_mb"] = best(
+                r["plot_s"], r["plot_cpu"], r["plot_mb"] = best(
                     opts.runs, lambda p=path, o=png: run_cli(["plot", str(p), "-o", str(o)], env)
                 )
             if "replay" in only:
@@ -321,6 +342,10 @@ def main() -> int:
                 )
                 shutil.rmtree(work / "state", ignore_errors=True)
                 r["quit_indexing_s"] = replay_once(path, env, quit_at_paint=True)["quit_s"]
+                floor = [
+                    replay_once(opts.source, env, quit_at_paint=True) for _ in range(opts.runs)
+                ]
+                r["tiny_paint_s"] = min(x["first_paint_s"] for x in floor)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     report(results)
@@ -328,27 +353,36 @@ def main() -> int:
 
 
 ROWS = (
-    ("decode", "decode_s", "decode_mb", "<= 10 s, memory flat"),
-    ("captures (one file)", "captures_file_s", "captures_mb", "<= 0.1 s a file"),
-    ("captures, killed: 1st scan", "scan_s", "scan_mb", "once"),
-    ("captures, killed: cached", "cached_s", None, "<= 0.1 s a file"),
-    ("plot PNG", "plot_s", "plot_mb", "<= 8 s / <= 200 MB"),
-    ("replay: first paint", "first_paint_s", None, "<= 1 s"),
-    ("replay: index built", "indexed_s", None, "in the background"),
-    ("replay: end", "end_s", None, "<= 0.1 s once indexed"),
-    ("replay: back 10 s", "back_s", None, "<= 0.1 s once indexed"),
+    ("decode", "decode", "decode_mb", "<= 10 s, memory flat"),
+    ("captures (one file)", "captures_file", "captures_mb", "<= 0.1 s a file"),
+    ("captures, killed: 1st scan", "scan", "scan_mb", "once"),
+    ("captures, killed: cached", "cached", None, "<= 0.1 s a file"),
+    ("plot PNG", "plot", "plot_mb", "<= 8 s / <= 200 MB"),
+    ("replay: first paint", "first_paint", None, "<= 1 s"),
+    ("replay: first paint, 0.7 s capture", "tiny_paint", None, "(Python's start-up)"),
+    ("replay: index built", "indexed", None, "in the background"),
+    ("replay: end", "end", None, "<= 0.1 s once indexed"),
+    ("replay: back 10 s", "back", None, "<= 0.1 s once indexed"),
     ("replay: RSS after seeks", None, "replay_rss_mb", "<= 150 MB"),
-    ("replay: q", "quit_s", None, "at once"),
-    ("replay again: first paint", "again_paint_s", None, "<= 1 s"),
-    ("replay again: indexed", "again_indexed_s", None, "instant (cached)"),
-    ("replay: q while indexing", "quit_indexing_s", None, "at once"),
+    ("replay: q", "quit", None, "at once"),
+    ("replay again: first paint", "again_paint", None, "<= 1 s"),
+    ("replay again: indexed", "again_indexed", None, "instant (cached)"),
+    ("replay: q while indexing", "quit_indexing", None, "at once"),
 )
+"""(row, figure's key without _s / _cpu, memory key, goal)."""
+
+
+def _secs(v: float) -> str:
+    return f"{v:.3f} s" if v < 10 else f"{v:.1f} s"
 
 
 def _fig(r: dict[str, float], s: str | None, m: str | None) -> str:
     parts = []
-    if s is not None and s in r:
-        parts.append(f"{r[s]:.3f} s" if r[s] < 10 else f"{r[s]:.1f} s")
+    if s is not None and f"{s}_s" in r:
+        text = _secs(r[f"{s}_s"])
+        if f"{s}_cpu" in r:
+            text += f" (cpu {_secs(r[f'{s}_cpu'])})"
+        parts.append(text)
     if m is not None and m in r:
         parts.append(f"{r[m]:.0f} MB")
     return " / ".join(parts) or "-"
@@ -364,12 +398,13 @@ def _ratio(results: dict[str, dict[str, float]], key: str | None) -> str:
 def report(results: dict[str, dict[str, float]]) -> None:
     rows = []
     for name, s, m, goal in ROWS:
-        if not any((s in r) or (m in r) for r in results.values()):
+        if not any((f"{s}_s" in r) or (m in r) for r in results.values()):
             continue
+        time_key = f"{s}_s" if s is not None else None
         rows.append(
             [name]
             + [_fig(results.get(label, {}), s, m) for label in SIZES]
-            + [_ratio(results, s), _ratio(results, m), goal]
+            + [_ratio(results, time_key), _ratio(results, m), goal]
         )
     table(
         "capture readers, 1 min vs 1 h (best of N on a shared 2-core machine)",
