@@ -157,7 +157,8 @@ class Indexer:
         self._next_checkpoint = -float("inf")
         self._traffic = 0
         self._pruned = 0
-        self.failure: BaseException | None = None
+        self.failure: Exception | None = None
+        """What stopped the indexing (a bug: the capture's own faults are bad lines)."""
 
     def stop(self) -> None:
         self._stop.set()
@@ -220,7 +221,7 @@ class Indexer:
                     self._publish()
                     if self._stop.is_set():
                         break
-        except BaseException as e:  # a thread has no one to raise to: the player says it
+        except Exception as e:  # a thread has no one to raise to: the player says it
             self.failure = e
             index.done = True
             self._publish()

@@ -182,7 +182,7 @@ class Player:
         return self.index.port or self.engine.port or (named if isinstance(named, str) else "")
 
     @property
-    def failure(self) -> BaseException | None:
+    def failure(self) -> Exception | None:
         return self.indexer.failure
 
     def close(self) -> None:

@@ -214,7 +214,10 @@ def scan_file(
     """Play `path` through the client's logic once (streamed, flat memory)."""
     source = source or CaptureSource.open(path)
     indexer = Indexer(source, config or ConsoleConfig(), checkpoints=False)
-    return Scan(path, source, indexer.run(final=True))
+    index = indexer.run(final=True)
+    if indexer.failure is not None:
+        raise indexer.failure  # a bug, not the file's fault: the command says so as one
+    return Scan(path, source, index)
 
 
 def _cache_path(path: Path) -> Path:

@@ -23,6 +23,7 @@ from textual.widget import Widget
 from textual.widgets import Static
 
 from ..events import ClientEvent
+from ..capture import shown
 from ..replay.player import Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
@@ -104,6 +105,10 @@ def timeline(player: Player, width: int) -> Text:
 def flaws_text(player: Player) -> str | None:
     """What the replay skipped or had to mend in the file, in one line (None: nothing)."""
     index, parts = player.index, []
+    if player.failure is not None:
+        e = player.failure
+        parts.append(f"indexing stopped at line {index.line}: internal error: "
+                     f"{type(e).__name__}: {shown(str(e), 120)}")  # fmt: skip
     bad = sum(index.bad.values())
     if bad:
         why = "; ".join(f"{k} x{n}" for k, n in index.bad.most_common(2))
