@@ -22,8 +22,8 @@ from textual.message import Message
 from textual.widget import Widget
 from textual.widgets import Static
 
-from ..events import ClientEvent
 from ..capture import shown
+from ..events import ClientEvent
 from ..replay.player import Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
