@@ -139,7 +139,14 @@ class Player:
     def _spawn(self, target: object, name: str) -> None:
         thread = threading.Thread(target=target, name=name, daemon=True)  # type: ignore[arg-type]
         self._threads.append(thread)
-        thread.start()
+
+    def go(self) -> None:
+        """Start the background threads (`background`); idempotent. A view starts them once
+        its first screen is drawn: indexing shares the interpreter with it, and would
+        slow its start-up to half speed."""
+        for thread in self._threads:
+            if thread.ident is None:
+                thread.start()
 
     def _fresh_engine(self) -> ReplayEngine:
         return ReplayEngine(self.config, capture_path=os.fspath(self.source.path), kept=self.kept)

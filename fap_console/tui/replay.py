@@ -275,6 +275,7 @@ class ReplayApp(ConsoleApp):
         )
         self.show_position()
         self.set_interval(1 / TICK_HZ, self.tick)
+        self.call_after_refresh(self.player.go)  # index and seek once the screen is up
 
     class Seeked(Message):
         """The player's thread finished a seek."""

@@ -112,6 +112,7 @@ def test_a_replay_in_the_background_seeks_on_its_own_thread_and_stops_at_once(
     player = Player(CaptureSource.open(path), ConsoleConfig(), background=True)
     seeked = threading.Event()
     player.on_seeked = seeked.set  # told on the player's thread, as a view is
+    player.go()
     try:
         player.request_seek(player.end)
         assert seeked.wait(10)
@@ -133,6 +134,7 @@ def test_closing_stops_the_indexer_part_way(tmp_path: Path) -> None:
             for r in records:
                 f.write(json.dumps({**r, "t": r["t"] + k * span}) + "\n")
     player = Player(CaptureSource.open(big), ConsoleConfig(), background=True)
+    player.go()
     player.close()
     for thread in player._threads:
         thread.join(10)
