@@ -136,8 +136,8 @@ class Player:
         if background:
             self._spawn(self._seek_loop, "replay-seek")
 
-    def _spawn(self, target: object, name: str) -> None:
-        thread = threading.Thread(target=target, name=name, daemon=True)  # type: ignore[arg-type]
+    def _spawn(self, target: Callable[[], None], name: str) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)
         self._threads.append(thread)
 
     def go(self) -> None:
