@@ -49,7 +49,7 @@ REPLAY_KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("t", "traffic pane on/off", "Screen"),
     KeyHelp("ctrl+l", "clear the log", "Screen"),
     KeyHelp("?", "this help (escape closes)", "Screen"),
-    KeyHelp("q", "quit", "Screen"),
+    KeyHelp("q, ctrl+c", "quit (at once, even while indexing)", "Screen"),
     KeyHelp("space", "nothing: no port is open, nothing to STOP", "Screen"),
     KeyHelp("a, f, r, p, m, o, c", "refused with a note: a replay drives no board", "Screen"),
 )
@@ -205,6 +205,8 @@ class ReplayApp(ConsoleApp):
 
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("space", "stop", "STOP", show=False, priority=True),
+        # Nothing to copy in a replay: ctrl+c quits, as a user at a terminal expects.
+        Binding("ctrl+c", "quit", "Quit", show=False, priority=True),
         Binding("t", "traffic", "Traffic", show=False),
         Binding("enter", "play", "Play", priority=True),
         Binding("left", "step(-1)", "-1s", show=False, priority=True),

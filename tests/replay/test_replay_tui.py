@@ -177,3 +177,15 @@ def test_playing_to_the_end_shows_the_recorded_end(tmp_path: Path) -> None:
         assert any("STOP: failsafe confirmed by the board" in line for line in log_lines(app))
 
     run(app, scenario)
+
+
+@pytest.mark.parametrize("key", ["q", "ctrl+c"])
+def test_q_and_ctrl_c_quit_at_once_stopping_the_index(key: str) -> None:
+    app = replay_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press(key)
+        await pilot.pause()
+        assert app.return_code == 0 and app.player.indexer.stopped
+
+    run(app, scenario)
