@@ -38,6 +38,7 @@ from typing import IO, Any, Literal, NamedTuple, cast
 
 import platformdirs
 
+from . import display_text
 from .errors import CaptureError
 
 Direction = Literal["tx", "rx"]
@@ -377,15 +378,12 @@ def parse_record(text: str, line: int = 0, where: str = "capture") -> CaptureRec
         raise CaptureError(f"{where}:{line}: {e.why}") from None
 
 
-_UNSAFE = re.compile(r"[\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]")
-
-
 def shown(text: str, limit: int = 200) -> str:
-    """`text` safe for a terminal: control characters (C0, DEL, C1, bidi overrides) as
-    escapes, at most `limit` characters. For what a capture says (ports, messages)."""
+    """`text` safe for a terminal (display_text's rule: control, format and bidi characters
+    as escapes), at most `limit` characters. For what a capture says (ports, messages)."""
     if len(text) > limit:
         text = text[: limit - 1] + "…"
-    return _UNSAFE.sub(lambda m: m[0].encode("unicode_escape").decode("ascii"), text)
+    return display_text.escape(text)
 
 
 @dataclass(frozen=True)
