@@ -86,10 +86,11 @@ class Board:
         with self._cond:
             self._model.firmware.sticks.move(channel, value, self._now())
 
-    def sweep_stick(self, channel: int) -> None:
-        """The person's hand: stick `channel` (1-4) through its full travel and back to rest."""
+    def sweep_stick(self, channel: int, end: int | None = None) -> None:
+        """The person's hand: stick `channel` (1-4) through its full travel and back to where
+        it rested, or to `end` (a self-centring stick's centre, a throttle's low end)."""
         with self._cond:
-            self._model.firmware.sticks.sweep(channel, self._now())
+            self._model.firmware.sticks.sweep(channel, self._now(), end)
 
     def set_defect(self, name: str, value: str) -> None:
         """Make the board faulty (see defects.py): ("swap", "1:2"), ("stuck_switch", "1")."""

@@ -87,7 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--turnaround",
         type=_typed("turnaround", lambda t: parse_seconds("turnaround", t)),
-        help="seconds (0.0003)",
+        metavar="TIME",
+        help="the board's time between a request and its reply (0.3ms; a unit is required)",
     )
     p.add_argument(
         "--boot-ms",
@@ -106,14 +107,15 @@ def build_parser() -> argparse.ArgumentParser:
         "drop": "drop every Nth reply (all = a hung board)",
         "corrupt": "corrupt the checksum of every Nth reply",
         "garbage": "send N garbage bytes before every reply",
-        "split": "seconds of silence between reply bytes (or 2ms)",
-        "latency": "extra seconds before every reply (or 16ms: a USB adapter's latency timer)",
+        "split": "silence between reply bytes (2ms or 0.002s: a unit is required)",
+        "latency": "extra time before every reply (16ms: a USB adapter's latency timer; "
+        "a unit is required)",
     }
     for name in FAULT_NAMES:
         p.add_argument(
             f"--{name}",
             type=_typed(name, functools.partial(parse_fault, name)),
-            metavar="N|all" if name == "drop" else ("S" if name in ("split", "latency") else "N"),
+            metavar={"drop": "N|all", "split": "TIME", "latency": "TIME"}.get(name, "N"),
             help=helps[name],
         )
     p.add_argument(
@@ -146,6 +148,14 @@ def _defects(p: argparse.ArgumentParser, args: argparse.Namespace) -> Defects | 
             except ValueError as e:
                 p.error(str(e))
     return defects
+
+
+def connect_hint(path: str) -> str:
+    """What to run next, for a person who started `fap-emulator --pty PATH` by hand."""
+    return (
+        f"fap-emulator: serving a board at {path}; connect with: fap-console --port {path} "
+        "(type help here for the switch, sticks and faults)"
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> BoardConfig:
@@ -186,7 +196,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             try:
                 # select() waits on sockets only on Windows: no stdin control there.
                 server = Server(board, transport, control_fd=0 if os.name == "posix" else None)
-                server.say(announce)
+                server.say(announce)  # stdout's first line: the device, for scripts
+                if args.pty:
+                    server.say(connect_hint(args.pty), server.err)
                 server.run()
             except OSError as e:
                 print(f"fap-emulator: stopped serving: {e.strerror or e}", file=sys.stderr)

@@ -2,11 +2,13 @@
 
     mode manual | mode auto          rc 10,20,30,40 | rc drift
     stick 2 200 | stick 2 sweep      (the person's hand on one stick; the others rest)
+    stick 3 sweep 0                  (... and let go of it there: a throttle left closed)
     defect swap 1:2 | defect NAME off (a faulty board: see defects.py)
     fault drop 3 | fault drop all    fault corrupt 5 | fault garbage 2
-    fault split 0.002                fault latency 0.05 | fault latency 16ms | fault NAME off
+    fault split 2ms                  fault latency 16ms | fault latency 0.05s | fault NAME off
     fault clear                      status | requests | help | quit
 
+Times carry their unit (16ms, 0.05s; a bare number other than 0 is refused).
 Each accepted line returns one short confirmation; a bad line raises
 `ControlError` with a one-line message and changes nothing.
 """
@@ -21,7 +23,7 @@ from .faults import FAULT_NAMES, format_fault
 from .options import OptionError, parse_fault, parse_mode, parse_rc
 
 HELP = (
-    "commands: mode auto|manual; rc V1,V2,V3,V4|drift; stick N VALUE|sweep; "
+    "commands: mode auto|manual; rc V1,V2,V3,V4|drift; stick N VALUE|sweep [END]; "
     f"defect {'|'.join(DEFECT_NAMES)} VALUE|off; "
     f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; status; requests; help; quit"
 )
@@ -114,14 +116,24 @@ def _fault(board: Board, args: list[str], line: str) -> str:
 
 
 def _stick(board: Board, args: list[str], line: str) -> str:
-    usage = f"stick: expected 'stick N VALUE' or 'stick N sweep' (N 1-4, VALUE 0-255), got {line!r}"
-    if len(args) != 2 or not args[0].isdigit() or not 1 <= int(args[0]) <= 4:
+    usage = (
+        "stick: expected 'stick N VALUE' or 'stick N sweep [END]' (N 1-4, VALUE and END "
+        f"0-255), got {line!r}"
+    )
+    if len(args) not in (2, 3) or not args[0].isdigit() or not 1 <= int(args[0]) <= 4:
         raise ControlError(usage)
     channel, what = int(args[0]), args[1].lower()
     if what == "sweep":
-        board.sweep_stick(channel)
-        return f"stick {channel} sweep"
-    if not what.isdigit() or not what.isascii() or int(what) > 255:
+        end = _stick_value(args[2], usage) if len(args) == 3 else None
+        board.sweep_stick(channel, end)
+        return f"stick {channel} sweep" + ("" if end is None else f" {end}")
+    if len(args) != 2:
         raise ControlError(usage)
-    board.move_stick(channel, int(what))
+    board.move_stick(channel, _stick_value(what, usage))
     return f"stick {channel} {int(what)}"
+
+
+def _stick_value(text: str, usage: str) -> int:
+    if not text.isdigit() or not text.isascii() or int(text) > 255:
+        raise ControlError(usage)
+    return int(text)

@@ -48,6 +48,8 @@ def format_fault(name: str, value: int | float) -> str:
         return "all"
     if value == 0:
         return "off"
+    if name in ("split", "latency"):  # times carry their unit: a bare number is refused
+        return f"{value * 1000:g}ms" if value < 1 else f"{value:g}s"
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 

@@ -80,20 +80,28 @@ def parse_baud(text: str) -> int:
 
 
 def parse_seconds(name: str, text: str) -> float:
-    """Seconds ("0.016", "0.016s") or milliseconds with their unit ("16ms")."""
+    """Seconds ("0.016s") or milliseconds ("16ms"); a bare number only for 0.
+
+    A bare "16" is refused rather than read as 16 s: written for a USB adapter's
+    16 ms latency timer, it would make every reply a quarter of a minute late.
+    """
     t = text.strip().lower()
-    scale = 1.0
+    scale: float | None = None
     if t.endswith("ms"):
         t, scale = t[:-2], 0.001
     elif t.endswith("s"):
-        t = t[:-1]
+        t, scale = t[:-1], 1.0
     try:
-        value = float(t) * scale
+        value = float(t.strip()) * (scale or 1.0)
     except ValueError:
         value = math.nan
     if not math.isfinite(value) or not 0 <= value <= MAX_SECONDS:
         raise OptionError(
-            f"{name}: expected seconds 0-{MAX_SECONDS:g} (or milliseconds as 16ms), got {text!r}"
+            f"{name}: expected seconds 0-{MAX_SECONDS:g}s or milliseconds (16ms), got {text!r}"
+        )
+    if scale is None and value != 0:
+        raise OptionError(
+            f"{name}: a time needs its unit: {t}ms or {t}s, got {text!r} (only 0 goes bare)"
         )
     return value
 

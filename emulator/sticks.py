@@ -39,9 +39,13 @@ SWEEP_SECONDS = 2.4
 """How long `stick N sweep` takes: from where the stick rests to 255, down to 0, and back."""
 
 
-def sweep_value(rest: int, elapsed: float, seconds: float = SWEEP_SECONDS) -> int:
-    """A stick swept rest -> 255 -> 0 -> rest at an even speed, `elapsed` s after it started."""
-    legs = ((rest, 255), (255, 0), (0, rest))
+def sweep_value(
+    rest: int, elapsed: float, seconds: float = SWEEP_SECONDS, end: int | None = None
+) -> int:
+    """A stick swept rest -> 255 -> 0 -> rest (or `end`, where the hand lets it go) at an even
+    speed, `elapsed` s after it started."""
+    end = rest if end is None else end
+    legs = ((rest, 255), (255, 0), (0, end))
     total = sum(abs(b - a) for a, b in legs) or 1
     travelled = max(0.0, min(1.0, elapsed / seconds)) * total
     for a, b in legs:
@@ -58,8 +62,8 @@ class Sticks:
 
     def __init__(self, rc: tuple[int, ...] | None = None) -> None:
         self.fixed: tuple[int, int, int, int] | None = None
-        self._sweeps: dict[int, tuple[float, int]] = {}
-        """Channel index -> (when its sweep started, where it rests)."""
+        self._sweeps: dict[int, tuple[float, int, int]] = {}
+        """Channel index -> (when its sweep started, where it started, where it ends)."""
         self.set(rc)
 
     def set(self, rc: tuple[int, ...] | list[int] | None) -> None:
@@ -81,22 +85,23 @@ class Sticks:
         self.fixed = check_rc(held)
         self._hold_sweeping(now)
 
-    def sweep(self, channel: int, now: float) -> None:
-        """Stick `channel` (1-4) through its full travel and back to where it was, from `now`."""
+    def sweep(self, channel: int, now: float, end: int | None = None) -> None:
+        """Stick `channel` (1-4) through its full travel from `now`, and back to where it was
+        (or to `end`: where its spring, or the pilot's hand, leaves it)."""
         held = self._hold(now)
         i = _index(channel)
         self.fixed = check_rc(held)
+        self._sweeps[i] = (now, held[i], held[i] if end is None else check_rc([end] * 4)[0])
         self._hold_sweeping(now)
-        self._sweeps[i] = (now, held[i])
 
     def _hold_sweeping(self, now: float) -> None:
-        # A sweep still under way keeps going (its rest value is in `fixed` already).
-        for i, (start, rest) in list(self._sweeps.items()):
+        # A sweep still under way keeps going (where it ends is in `fixed` already).
+        for i, (start, rest, end) in list(self._sweeps.items()):
             assert self.fixed is not None
             values = list(self.fixed)
-            values[i] = rest
+            values[i] = end
             self.fixed = check_rc(values)
-            self._sweeps[i] = (start, rest)
+            self._sweeps[i] = (start, rest, end)
 
     def at(self, t: float) -> tuple[int, int, int, int]:
         """Stick values at time `t`."""
@@ -105,8 +110,8 @@ class Sticks:
         if not self._sweeps:
             return self.fixed
         values = list(self.fixed)
-        for i, (start, rest) in self._sweeps.items():
-            values[i] = sweep_value(rest, t - start)
+        for i, (start, rest, end) in self._sweeps.items():
+            values[i] = sweep_value(rest, t - start, end=end)
         return check_rc(values)
 
 

@@ -1,9 +1,9 @@
 """pyserial handler for `fapemu://[NAME][?options]`: an emulated board, in process.
 
 Options: mode=auto|manual, baud=9600 (0 = instant), rc=V1,V2,V3,V4|drift,
-turnaround=S, ranges=L:H,L:H,L:H,L:H (degrees), boot=MS (deaf for MS ms after
+turnaround=T, ranges=L:H,L:H,L:H,L:H (degrees), boot=MS (deaf for MS ms after
 each open, a board that resets on open), drop=N|all, corrupt=N, garbage=N,
-split=S, latency=S (seconds, or milliseconds written 16ms). A named board is shared (see
+split=T, latency=T (a time with its unit: 16ms or 0.016s). A named board is shared (see
 `emulator.get_board`); its options apply on its first open only, so a reconnect
 finds the board as it was. pyserial's own `baudrate` setting is ignored: the
 board's `baud` option paces the bytes.

@@ -77,7 +77,7 @@ def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
 
 
 def test_stop_goes_ahead_of_everything_queued_then_disarms(fapemu, make_client) -> None:
-    bench = fapemu("latency=0.03")  # a slow board, so requests really queue
+    bench = fapemu("latency=30ms")  # a slow board, so requests really queue
     c = _armed_on(bench, make_client)
     reads = [c.submit(ReadIn(i % 4)) for i in range(5)]
     assert c.set_servo(1, 10) is True  # queued behind the reads

@@ -224,12 +224,12 @@ def test_split_replies_are_reassembled(bench_split_url: str, make_client) -> Non
 @pytest.fixture(params=["fapemu", pytest.param("pty", marks=pytest.mark.pty)])
 def bench_split_url(request: pytest.FixtureRequest, fapemu, pty_emulator) -> str:
     if request.param == "fapemu":
-        return fapemu("split=0.002").url
+        return fapemu("split=2ms").url
     return pty_emulator("--split", "0.002").url
 
 
 def test_a_late_reply_is_unmatched_and_the_link_goes_on(fapemu, make_client) -> None:
-    bench = fapemu("latency=0.6")
+    bench = fapemu("latency=600ms")
     c = make_client(bench.url)
     c.wait_for(connected, 5)
     with pytest.raises(RequestTimeout):

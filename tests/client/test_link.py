@@ -251,7 +251,7 @@ def test_a_request_in_flight_when_the_board_goes_says_board_disconnected(
 ) -> None:
     from fap_console.errors import LinkDown
 
-    bench = fapemu("latency=2")
+    bench = fapemu("latency=2s")
     c = make_client(bench.url)
     c.wait_for(connected, 5)
     future = c.submit(SetServo(1, 5))

@@ -96,10 +96,10 @@ def test_fapemu_latency_in_milliseconds_delays_every_reply(board_name: str) -> N
 
 def test_latency_and_split_take_seconds_or_milliseconds() -> None:
     assert parse_fault("latency", "16ms") == pytest.approx(0.016)
-    assert parse_fault("latency", "0.016") == pytest.approx(0.016)
     assert parse_fault("latency", "0.016s") == pytest.approx(0.016)
     assert parse_fault("split", "2ms") == pytest.approx(0.002)
-    with pytest.raises(OptionError, match=r"or milliseconds as 16ms\), got '16 fortnights'"):
+    assert parse_fault("latency", "0") == 0  # nothing, in any unit
+    with pytest.raises(OptionError, match=r"or milliseconds \(16ms\), got '16 fortnights'"):
         parse_fault("latency", "16 fortnights")
     with pytest.raises(OptionError, match="boot: at most 60000 ms"):
         parse_query("boot=90000")
@@ -162,7 +162,7 @@ def test_pty_latency_fault_from_stdin_in_milliseconds(
 
     with serial.Serial(str(link), timeout=2) as p:
         plain = min(round_trip(p) for _ in range(5))
-        assert emu.control("fault latency 16ms") == "fault latency 0.016"
+        assert emu.control("fault latency 16ms") == "fault latency 16ms"
         slow = min(round_trip(p) for _ in range(5))
     assert slow >= 0.016
     assert slow - plain >= 0.012  # the 16 ms, give or take the plain trip's own time

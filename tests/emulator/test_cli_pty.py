@@ -27,6 +27,8 @@ def serve_pty(start: Start, path: Path, *options: str, module: bool = False) -> 
     emu = start("--pty", str(path), *options, module=module)
     device = emu.line()
     assert device.startswith("/dev/") and os.path.realpath(path) == device
+    # A person who started it by hand is told what to run next (stdout stays the device).
+    assert f"connect with: fap-console --port {path} " in emu.err_line()
     return emu
 
 

@@ -47,7 +47,7 @@ def test_three_byte_exchange_at_9600_takes_6_25_ms_plus_turnaround() -> None:
 
 
 def test_five_byte_exchange_and_custom_turnaround() -> None:
-    m = model("turnaround=0.002&baud=19200")
+    m = model("turnaround=2ms&baud=19200")
     m.write(FastRead().encode(), 0.0)
     seen = arrival_times(m, 0.0, 1.0)
     assert seen[-1][0] == pytest.approx(10 * 10 / 19200 + 0.002, rel=0.01)
@@ -178,7 +178,7 @@ def test_garbage_before_every_reply_cannot_start_a_frame_and_is_resynced() -> No
 
 
 def test_split_puts_a_gap_between_reply_bytes() -> None:
-    m = model("baud=0&turnaround=0&split=0.002")
+    m = model("baud=0&turnaround=0&split=2ms")
     m.write(SetServo(1, 1).encode(), 0.0)
     assert m.read(0.0) == b"\x00"
     assert m.read(0.0019) == b""
@@ -187,7 +187,7 @@ def test_split_puts_a_gap_between_reply_bytes() -> None:
 
 
 def test_latency_delays_the_reply() -> None:
-    m = model("latency=0.05")
+    m = model("latency=50ms")
     m.write(SetServo(1, 1).encode(), 0.0)
     seen = arrival_times(m, 0.0, 1.0)
     assert seen[-1][0] == pytest.approx(6 * BYTE + TURNAROUND + 0.05, rel=0.01)

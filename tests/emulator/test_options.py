@@ -23,7 +23,7 @@ from fap_console.protocol import ServoRange
 
 
 def test_query_options() -> None:
-    c = parse_query("mode=MANUAL&baud=0&rc=1,2,3,255&turnaround=0.001&drop=all&split=0.002")
+    c = parse_query("mode=MANUAL&baud=0&rc=1,2,3,255&turnaround=1ms&drop=all&split=2ms")
     assert (c.mode, c.baud, c.rc, c.turnaround) == ("manual", 0, (1, 2, 3, 255), 0.001)
     assert c.faults == {"drop": ALL, "split": 0.002}
     assert parse_query("rc=drift").rc_given and parse_query("rc=drift").rc is None
@@ -74,7 +74,7 @@ def test_fault_values() -> None:
     assert parse_fault("drop", "3") == 3
     assert parse_fault("drop", "all") == ALL
     assert parse_fault("corrupt", "off") == 0
-    assert parse_fault("latency", "0.05") == 0.05
+    assert parse_fault("latency", "0.05s") == 0.05
     for name, text in [("garbage", "all"), ("split", "-1"), ("latency", "inf"), ("drop", "")]:
         with pytest.raises(OptionError, match=name):
             parse_fault(name, text)
@@ -114,12 +114,12 @@ def test_control_lines(board: Board) -> None:
     assert handle(board, "fault drop all") == "fault drop all"
     assert handle(board, "fault corrupt 5") == "fault corrupt 5"
     assert handle(board, "fault garbage 2") == "fault garbage 2"
-    assert handle(board, "fault split 0.002") == "fault split 0.002"
-    assert handle(board, "fault latency 0.05") == "fault latency 0.05"
+    assert handle(board, "fault split 2ms") == "fault split 2ms"
+    assert handle(board, "fault latency 0.05s") == "fault latency 50ms"
     assert board.faults == {"drop": 1, "corrupt": 5, "garbage": 2, "split": 0.002, "latency": 0.05}
     status = handle(board, "status")
     assert status is not None and "\n" not in status
-    assert "faults=drop=all,corrupt=5,garbage=2,split=0.002,latency=0.05" in status
+    assert "faults=drop=all,corrupt=5,garbage=2,split=2ms,latency=50ms" in status
     assert handle(board, "fault clear") == "fault clear"
     assert "faults=none" in (handle(board, "status") or "")
     assert handle(board, "") is None
