@@ -124,6 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="a faulty board: the safety pilot's switch never takes over",
     )
     p.add_argument("--swap", metavar="A:B", help="a wiring fault: sticks A and B swapped")
+    p.add_argument(
+        "--mix", metavar="A:B", help="a mixing fault: channel B moves with stick A, in step"
+    )
     p.add_argument("--short-stick", metavar="N", help="stick N never reaches its ends")
     p.add_argument("--jitter-stick", metavar="N", help="stick N never rests (it jitters)")
     p.add_argument("--bad-echo", metavar="N", help="servo N's echo carries another value")
@@ -134,6 +137,7 @@ def _defects(p: argparse.ArgumentParser, args: argparse.Namespace) -> Defects | 
     given = {
         "stuck_switch": "1" if args.stuck_switch else None,
         "swap": args.swap,
+        "mix": args.mix,
         "short_stick": args.short_stick,
         "jitter_stick": args.jitter_stick,
         "bad_echo": args.bad_echo,

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from collections import deque
 
+from .ports.listing import latency_timer_path, usb_serial_name
+
 TURNAROUND = 0.0004
 """Seconds the board takes between a request's last byte and its reply's first."""
 
@@ -23,11 +25,11 @@ SAMPLES = 10
 """Replies in a row whose round trips are all over the wire by more than EXCESS."""
 
 
-def usb_device(port: str) -> str:
-    """The usb-serial device name to show in the advice: the port's own if it is a
-    /dev/ttyUSBn path, else ttyUSB0 as the example."""
-    name = port.rstrip("/").rsplit("/", 1)[-1]
-    return name if name.startswith("ttyUSB") and name[6:].isdigit() else "ttyUSB0"
+def usb_device(port: str) -> str | None:
+    """The Linux usb-serial device (ttyUSBn) behind `port`, following its links (a
+    /dev/serial/by-id name, an alias), or None when it is none: a pty, a socket://
+    or fapemu:// URL, a CDC-ACM ttyACMn. Only a usb-serial device has a latency timer."""
+    return usb_serial_name(port)
 
 
 def wire_time(request: int, reply: int, baud: int) -> float:
@@ -35,11 +37,18 @@ def wire_time(request: int, reply: int, baud: int) -> float:
     return (request + reply) * 10 / baud + TURNAROUND
 
 
-def advice(rtt: float, over: float, device: str = "ttyUSB0") -> str:
-    path = f"/sys/bus/usb-serial/devices/{device}/latency_timer"
+def advice(rtt: float, over: float, device: str | None = "ttyUSB0") -> str:
+    """The line that explains slow round trips; it names `device`'s latency timer file, or,
+    with no usb-serial device, says the timer is not the cause."""
+    said = f"round trips {rtt * 1000:.0f} ms, {over * 1000:.0f} ms over the wire"
+    if device is None:
+        return (
+            f"{said}; the port is no USB serial device, so no latency timer holds the "
+            "replies: a slow board, or a slow link in between (sweep --window 4 hides it)"
+        )
+    path = latency_timer_path(device)
     return (
-        f"round trips {rtt * 1000:.0f} ms, {over * 1000:.0f} ms over the wire: "
-        f"a USB adapter's latency timer? On Linux: cat {path}; "
+        f"{said}: a USB adapter's latency timer? On Linux: cat {path}; "
         f"echo 1 | sudo tee {path} (sweep --window 4 hides it)"
     )
 
@@ -47,7 +56,9 @@ def advice(rtt: float, over: float, device: str = "ttyUSB0") -> str:
 class LatencyAdvisor:
     """Watches round trips against the wire; see the module docstring."""
 
-    def __init__(self, baud: int, device: str = "ttyUSB0") -> None:
+    def __init__(self, baud: int, device: str | None = "ttyUSB0") -> None:
+        """`device`: the usb-serial device to name in the advice (`usb_device(port)`),
+        None when the port is no USB serial device."""
         self.baud = baud
         self.device = device
         self.note: str | None = None

@@ -43,19 +43,30 @@ def report_base(args: argparse.Namespace) -> Path:
 
 
 class Prompter:
-    """The person at a terminal (or a script on a pipe): questions on stderr, answers on stdin."""
+    """The person at a terminal (or a script on a pipe): questions on stderr, answers on stdin.
+
+    At a terminal, what is typed before a question is asked answers nothing (it is
+    flushed first: an answer can start a servo), and waits show a countdown on a
+    line of their own that the next line replaces.
+    """
 
     def __init__(self, out: Output) -> None:
         self.out = out
+        self._live = False
+        """A countdown line is on the terminal, to be replaced by the next line."""
 
     def _say(self, text: str, end: str) -> None:
+        if self._live:
+            text = "\r\033[K" + text
+            self._live = False
         sys.stderr.write(text + end)
         sys.stderr.flush()
 
-    def tell(self, text: str) -> None:
+    def tell(self, text: str, cue: str = "") -> None:
         self._say(text, "\n")
 
     def ask(self, text: str, keys: str) -> str:
+        _flush_typeahead(sys.stdin)
         self._say(text, " ")
         try:
             line = sys.stdin.readline()
@@ -71,14 +82,42 @@ class Prompter:
         return "" if "y" not in keys or not answer else "n"  # only y is a yes
 
     def show(self, text: str) -> None:
-        pass  # live values are for the TUI; the report has the measurement
+        # Live values and countdowns are for a person watching; a script reads the report.
+        if _is_terminal(sys.stderr):
+            sys.stderr.write("\r\033[K" + text)
+            sys.stderr.flush()
+            self._live = True
+
+    def begin(self, name: str) -> None:
+        pass  # the step's line comes when it ends
 
     def done(self, step: StepReport) -> None:
+        if self._live:
+            self._say("", "")
         self.out.line(f"{step.name}: {step.result}: {step.summary}")
         self.out.emit({"event": "step", **step.as_json()})
 
     def check(self) -> None:
         pass  # Ctrl-C arrives as KeyboardInterrupt in the main thread
+
+
+def _is_terminal(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
+def _flush_typeahead(stream: Any) -> None:
+    """Drop what was typed at a terminal before now (not a pipe: a script answers ahead)."""
+    if not _is_terminal(stream):
+        return
+    try:
+        import termios
+
+        termios.tcflush(stream.fileno(), termios.TCIFLUSH)
+    except (ImportError, OSError, ValueError):  # Windows: no termios; the line is read as is
+        pass
 
 
 def limits_from(args: argparse.Namespace) -> Limits:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 
 BY_ID_DIR = "/dev/serial/by-id"
@@ -37,6 +38,23 @@ def by_id_names(directory: str = BY_ID_DIR) -> dict[str, list[str]]:
         link = os.path.join(directory, entry)
         names.setdefault(os.path.realpath(link), []).append(link)
     return names
+
+
+def usb_serial_name(port: str) -> str | None:
+    """`ttyUSB0` for a port that is (or links to) a Linux usb-serial device, else None.
+
+    Those devices (FTDI, CP210x, CH340...) are all named ttyUSBn and each has a
+    latency timer; a pty, a URL or a CDC-ACM ttyACMn has none.
+    """
+    if "://" in port:
+        return None
+    name = os.path.basename(os.path.realpath(port))
+    return name if re.fullmatch(r"ttyUSB\d+", name) else None
+
+
+def latency_timer_path(name: str, sysfs: str = USB_SERIAL_SYSFS) -> str:
+    """The latency timer file of usb-serial device `name` (`usb_serial_name`)."""
+    return f"{sysfs}/{name}/latency_timer"
 
 
 def latency_timer(device: str, sysfs: str = USB_SERIAL_SYSFS) -> int | None:

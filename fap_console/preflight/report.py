@@ -151,22 +151,68 @@ def plot(report: Report, folder: Path) -> str:
     )
 
 
-def write(report: Report, folder: Path, *, junit: bool) -> Path:
-    """Write the report's files into `folder` (made if needed); returns report.md's path."""
+CAPTURE = "capture.jsonl"
+"""The run's own capture, beside its report."""
+
+
+def slice_capture(source: Path, dest: Path, start: float, end: float) -> int:
+    """Copy the records of `source` (a capture still being written, perhaps) from `start`
+    to `end` (unix seconds) into `dest`, closed; how many. The console's capture covers
+    its whole session, and the check's report is about the check."""
+    from ..capture import CaptureError, encode_record, is_closing, parse_record
+
+    kept = 0
+    with source.open(encoding="utf-8", errors="replace") as f, dest.open("w") as out:
+        for n, text in enumerate(f, start=1):
+            if not text.endswith("\n"):
+                break  # a line the console is writing now, or one cut short
+            try:
+                record = parse_record(text, n, str(source))
+            except CaptureError:
+                continue
+            if start <= record.t <= end and not is_closing(record):
+                out.write(text)
+                kept += 1
+        out.write(encode_record(end, "rx", b"", end="closed", records=kept) + "\n")
+    return kept
+
+
+def write(report: Report, folder: Path, *, junit: bool, with_plot: bool = True) -> Path:
+    """Write the report's files into `folder` (made if needed); returns report.md's path.
+
+    Without `with_plot` report.md says its plot is on its way: `add_plot` draws it
+    (seconds, with matplotlib) and writes report.md again.
+    """
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        drawn = plot(report, folder) if with_plot else "\n(the plot of the run is being drawn)\n"
         files = {
             "report.json": (json.dumps(as_json(report), indent=2) + "\n").encode(),
-            "report.md": (as_markdown(report) + plot(report, folder)).encode(),
+            "report.md": (as_markdown(report) + drawn).encode(),
         }
         if junit:
             files["report.xml"] = as_junit(report)
-        for name, data in files.items():
-            tmp = folder / f".{name}.tmp"
-            tmp.write_bytes(data)
-            os.replace(tmp, folder / name)
+        _replace(folder, files)
     except OSError as e:
         raise ReportUnwritable(
             f"cannot write the pre-flight report in {folder}: {e.strerror or e}"
         ) from None
     return folder / "report.md"
+
+
+def add_plot(report: Report, folder: Path) -> None:
+    """Draw the run's plot beside report.md and write report.md again, with it."""
+    try:
+        _replace(folder, {"report.md": (as_markdown(report) + plot(report, folder)).encode()})
+    except OSError as e:
+        raise ReportUnwritable(
+            f"cannot write the pre-flight report in {folder}: {e.strerror or e}"
+        ) from None
+
+
+def _replace(folder: Path, files: dict[str, bytes]) -> None:
+    """Each file whole or not at all: a reader never sees half a report."""
+    for name, data in files.items():
+        tmp = folder / f".{name}.tmp"
+        tmp.write_bytes(data)
+        os.replace(tmp, folder / name)

@@ -9,6 +9,7 @@ DISARMED, and the report holds every step that ran.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
@@ -33,14 +34,21 @@ class Stopped(Exception):
 class Person(Protocol):
     """Who the check talks to; every method may raise Stopped (or KeyboardInterrupt)."""
 
-    def tell(self, text: str) -> None:
-        """An instruction that needs no key (the console watches for it to happen)."""
+    def tell(self, text: str, cue: str = "") -> None:
+        """An instruction that needs no key (the console watches for it to happen).
+
+        `cue` is what is asked, as the emulator's control line that would do it
+        (`mode manual`, `stick 2 sweep 128`): the console's built-in emulator offers
+        a key for it; "" when nothing is asked of the hands."""
 
     def ask(self, text: str, keys: str) -> str:
         """A question; returns one of `keys` ("" is Enter). Text ends [y/n] or press Enter."""
 
     def show(self, text: str) -> None:
         """What is being measured now (the TUI shows it live; headless may drop it)."""
+
+    def begin(self, name: str) -> None:
+        """Step `name` is the one under way (next, or again when a failed step repeats)."""
 
     def done(self, step: StepReport) -> None:
         """A step ended."""
@@ -76,6 +84,8 @@ class Preflight:
         self.hands = Hands(client, clock, person.check)
         self.report = Report(client.snapshot().port, wall())
         self.current: str | None = None
+        self.rearm = False
+        """The person's y to repeating a failed armed step was the consent to arm again."""
 
     # -- the run --------------------------------------------------------------------
     def run(self) -> Report:
@@ -85,17 +95,20 @@ class Preflight:
         try:
             for index, name in enumerate(self.steps):
                 self.current = name
+                self.person.begin(name)
                 if index and not self._start(index, name):
                     self._record(StepReport(name, SKIPPED, "skipped by the person"))
                     continue
                 while True:
                     step = self._timed(name, getattr(step_code, name))
+                    self.rearm = False
                     self._record(step)
                     if step.result != FAIL:
                         break
-                    if self.person.ask(f"{name}: FAIL. Repeat this step? [y/n]", "yn") != "y":
+                    if not self._repeat(step):
                         break
                     self.report.steps.remove(step)
+                    self.person.begin(name)
             self.current = None
         except BaseException as e:  # Ctrl-C, STOP, the person gone: failsafe, partial report
             self.interrupted(e)
@@ -104,6 +117,20 @@ class Preflight:
             with self.shield():
                 self.finish()
         return self.report
+
+    def _repeat(self, step: StepReport) -> bool:
+        """Ask whether to repeat a failed step; armed, STOP first (nothing moves while the
+        person reads), and a y arms again."""
+        if not self.armed():
+            return self.person.ask(f"{step.name}: FAIL. Repeat this step? [y/n]", "yn") == "y"
+        line = self.stop()
+        step.evidence["stopped"] = line
+        question = (
+            f"{step.name}: FAIL, so {line}. y arms again (the failsafe values first) and "
+            "repeats it. Repeat this step? [y/n]"
+        )
+        self.rearm = self.person.ask(question, "yn") == "y"
+        return self.rearm
 
     def _start(self, index: int, name: str) -> bool:
         text = f"Next, {name} ({index + 1} of {len(self.steps)}): {TITLES[name]}."
@@ -177,11 +204,12 @@ class Preflight:
         To MANUAL: the first evidence is a read-back that left the held values
         or a refusal; detection is the refusal (0xFE) of a probe. To AUTO: an echo.
         """
-        self.person.tell(prompt)
+        self.person.tell(prompt, f"mode {target.lower()}")
         shown = self.clock()
         first: tuple[float, str] | None = None
         deadline = shown + self.limits.timeout
         while self.clock() < deadline:
+            self.person.show(f"waiting for {target}: {countdown(deadline - self.clock())}")
             mode = self.hands.probe(1)
             if mode is None:
                 raise NoAnswer("no held value to probe with (did the step start in MANUAL?)")
@@ -227,6 +255,11 @@ class Preflight:
 
     def armed(self) -> bool:
         return self.client.snapshot().arm is ArmState.ARMED
+
+
+def countdown(seconds: float) -> str:
+    """`12 s left`: a wait's time to go, in whole seconds rounded up (0 only at the end)."""
+    return f"{max(0, math.ceil(seconds))} s left"
 
 
 def _signal_name(number: int) -> str:

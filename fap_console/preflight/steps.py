@@ -11,7 +11,8 @@ from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, FastReadReply, ReadIn
 from ..state import ErrorKind, LinkState
 from .model import FAIL, PASS, SKIPPED, StepReport
 from .probes import AUTO, MANUAL
-from .sticks import analyse, at_rest_after_travel
+from .runner import countdown
+from .sticks import Channel, Kind, analyse, at_rest_after_travel, kind_of, noisy_note
 
 if TYPE_CHECKING:
     from .runner import Preflight
@@ -27,8 +28,16 @@ ECHO_WAIT = 1.0
 POSITIONS = (("low", 0), ("centre", 128), ("high", 255))
 
 
+RTT_DEFINITION = "request written to reply read, timed by the client (the status line's RTT)"
+
+
 def _ms(seconds: float) -> float:
     return round(seconds * 1000, 2)
+
+
+def _rtt_text(times: list[float]) -> str:
+    mean = sum(times) / len(times)
+    return f"mean {_ms(mean)} ms (min {_ms(min(times))}, max {_ms(max(times))}, {len(times)} reads)"
 
 
 def link(run: Preflight, step: StepReport) -> None:
@@ -46,24 +55,38 @@ def link(run: Preflight, step: StepReport) -> None:
     times = []
     for _ in range(ROUND_TRIPS):
         run.person.check()
-        started = run.clock()
         reply = run.client.request(ReadIn(0), timeout=0.5)
         if not isinstance(reply, ReadInReply):
             step.result, step.summary = FAIL, f"a read was answered {reply!r}"
             return
-        times.append(run.clock() - started)
+        # The client's own figure, as the status line's RTT shows it: from the request's
+        # bytes written to its reply's read. Timing the call here would add the hops
+        # between this thread and the link thread, and read as a slow board.
+        rtt = run.client.snapshot().rtt.last
+        if rtt is not None:
+            times.append(rtt)
+    if not times:
+        step.result, step.summary = FAIL, "the client measured no round trip"
+        return
     baud, _how = wire_baud(snap.port, run.config)
     wire = 6 * 10 / baud if baud else None  # 3 bytes each way, 10 bits a byte
+    mean = sum(times) / len(times)
     step.evidence["rtt_ms"] = {
         "min": _ms(min(times)),
-        "mean": _ms(sum(times) / len(times)),
+        "mean": _ms(mean),
         "max": _ms(max(times)),
         "count": len(times),
+        "definition": RTT_DEFINITION,
     }
     step.evidence["wire_ms"] = _ms(wire) if wire else None
-    step.table.append(("round trip (0x04)", f"mean {_ms(sum(times) / len(times))} ms"))
+    step.table.append(("round trip (0x04), as the status line's RTT", _rtt_text(times)))
     if wire:
-        step.table.append(("wire time at the baud", f"{_ms(wire)} ms"))
+        rest = (
+            f"; the other {_ms(mean - wire)} ms are the board's and the port's"
+            if mean > wire
+            else ""
+        )
+        step.table.append(("wire time at the baud", f"{_ms(wire)} ms{rest}"))
     checks = {}
     fast = run.client.request_raw(bytes([0x06, 0, 0, 0, 0xAA]), timeout=0.5)
     checks["fast read"] = isinstance(fast, FastReadReply)
@@ -77,7 +100,6 @@ def link(run: Preflight, step: StepReport) -> None:
     for name, ok in checks.items():
         step.table.append((name, "as the spec says" if ok else "WRONG answer"))
     failed = [n for n, ok in checks.items() if not ok]
-    mean = sum(times) / len(times)
     if failed:
         step.result, step.summary = FAIL, "protocol self-check failed: " + ", ".join(failed)
     else:
@@ -120,6 +142,19 @@ def switch(run: Preflight, step: StepReport) -> None:
     )
 
 
+HAND_RESTS = {"motor": 0, "centring": 128}
+"""Where a hand lets each kind of stick go: a throttle closed, a sprung stick at its centre."""
+
+
+def stick_prompt(n: int, name: str, kind: Kind) -> str:
+    if kind == "motor":
+        return (
+            f"Move stick {n} ({name}) through its full travel and back, then leave it at its "
+            "low end (closed)"
+        )
+    return f"Move stick {n} ({name}) through its full travel and back, then let it go"
+
+
 def sticks(run: Preflight, step: StepReport) -> None:
     auto = run.hands.learn_held() == AUTO
     if auto and not run.wait_for_mode(
@@ -130,10 +165,9 @@ def sticks(run: Preflight, step: StepReport) -> None:
         return
     channels = []
     for n in range(1, SERVO_COUNT + 1):
-        name = run.config.servos[n - 1].name
-        run.person.tell(
-            f"Move stick {n} ({name}) through its full travel and back, then let it rest"
-        )
+        servo = run.config.servos[n - 1]
+        name, kind = servo.name, kind_of(servo.name, servo.failsafe)
+        run.person.tell(stick_prompt(n, name, kind), f"stick {n} sweep {HAND_RESTS[kind]}")
         samples: list[tuple[float, tuple[int, ...]]] = []
         deadline = run.clock() + run.limits.timeout
         rested = False
@@ -142,6 +176,7 @@ def sticks(run: Preflight, step: StepReport) -> None:
             values = [v[n - 1] for _, v in samples]
             run.person.show(
                 f"stick {n} ({name}): now {values[-1]}, min {min(values)}, max {max(values)}"
+                f" · {countdown(deadline - run.clock())}"
             )
             if at_rest_after_travel(samples):
                 rested = True
@@ -156,20 +191,23 @@ def sticks(run: Preflight, step: StepReport) -> None:
             name,
             samples,
             run.limits,
+            kind=kind,
             said_high_first={"y": True, "n": False}.get(said),
             rested=rested,
         )
         channels.append(channel)
-        problems = "; ".join(channel.problems) or "ok"
+        found = "; ".join(channel.problems) or "ok"
+        if (note := noisy_note(channel)) is not None:
+            found += f"; {note}"
         step.table.append(
             (
                 f"stick {n} ({name})",
                 f"min {channel.min}, centre {channel.centre}, max {channel.max}, "
-                f"jitter {channel.jitter}: {problems}",
+                f"jitter {channel.jitter}: {found}",
             )
         )
     step.evidence["channels"] = [c.as_json() for c in channels]
-    run.report.suggested_config = suggested_config(run, channels)
+    run.report.suggested_config = suggested_config(run.report.port, channels)
     back = True
     if auto:
         back = run.wait_for_mode(AUTO, "Sticks done: switch to AUTO again", step, "to_auto")
@@ -183,15 +221,23 @@ def sticks(run: Preflight, step: StepReport) -> None:
         step.summary = "four sticks: " + ", ".join(f"{c.min}-{c.centre}-{c.max}" for c in channels)
 
 
-def suggested_config(run: Preflight, channels: list) -> str:
+def suggested_config(port: str, channels: list[Channel]) -> str:
+    """The config block of the measured rests (report.md's end), for the `--config` file."""
     lines = [
-        f"# Measured by fap-console preflight on {run.report.port}: the safety pilot's sticks.",
-        "# failsafe = where each stick rests (its trim); min/max are the stick's travel.",
+        f"# Measured by fap-console preflight on {port}: the safety pilot's sticks.",
+        "# failsafe = where each sprung stick rests (its trim); a motor's is 0 (motor off);",
+        "# min/max are the stick's travel.",
     ]
     for c in channels:
         lines.append(f"[servo.{c.servo}]")
         found = f"{c.name}: stick {c.min}-{c.max}, jitter {c.jitter}"
-        if c.passed:
+        if c.kind == "motor":
+            # Whatever its stick reads, a motor fails safe off, and a failsafe of 0 keeps
+            # the console's guards on it (--yes, [y/n], the LOCK).
+            lines.append(f"failsafe = 0  # {found}; a motor: its low end, motor off")
+            if not c.passed:
+                lines.append("# its stick FAILED the check: fix it before you fly")
+        elif c.passed:
             lines.append(f"failsafe = {c.centre}  # {found}")
         else:  # a rest measured on a faulty stick is no trim to fly with
             lines.append(f"# failsafe = {c.centre}  # {found}: FAILED, fix it first")
@@ -208,7 +254,7 @@ def servos(run: Preflight, step: StepReport) -> None:
         f"Arm? The servos go to their failsafe values first ({moves}), then each runs "
         "low, centre, high and back [y/n]"
     )
-    if run.person.ask(question, "yn") != "y":
+    if not run.rearm and run.person.ask(question, "yn") != "y":
         step.result, step.summary = SKIPPED, "not armed: the person said no"
         return
     cursor, _ = run.client.events_since(0)
@@ -245,10 +291,12 @@ def _arming_outcome(run: Preflight, cursor: int) -> str:
 def _one_servo(run: Preflight, step: StepReport, n: int) -> dict:
     servo = run.config.servos[n - 1]
     out: dict = {"servo": n, "name": servo.name, "positions": [], "result": SKIPPED, "why": ""}
-    if servo.failsafe == 0 and (
+    what = "has failsafe 0 (a motor or a release?)"
+    if servo.failsafe:
+        what = f"is a motor by its name (failsafe {servo.failsafe}: should be 0)"
+    if kind_of(servo.name, servo.failsafe) == "motor" and (
         run.person.ask(
-            f"Servo {n} ({servo.name}) has failsafe 0 (a motor or a release?): run it low, "
-            "centre, high and back? [y/n]",
+            f"Servo {n} ({servo.name}) {what}: run it low, centre, high and back? [y/n]",
             "yn",
         )
         != "y"

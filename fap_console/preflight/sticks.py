@@ -1,21 +1,49 @@
-"""Stick analysis, sans-I/O: read-back samples in, min / centre / max, jitter, wiring out."""
+"""Stick analysis, sans-I/O: read-back samples in, min / centre / max, jitter, wiring out.
+
+Two kinds of stick, judged by where they rest: a self-centring stick (rudder,
+elevator, aileron) springs back to the middle of its travel; a motor's stick
+(the throttle, or any servo whose failsafe is 0) stays where it is left, so it
+must be left at its low end, and its failsafe is that end (0, motor off). A
+channel that moves with the swept stick, in step with it, is coupled (mixed or
+cross-wired); one that wanders on its own is only noisy, and named as such.
+"""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from statistics import median
+from statistics import fmean, median
+from typing import Literal
 
 from .model import Limits
 
 Sample = tuple[float, tuple[int, ...]]
 """(seconds on any monotonic clock, the four channels' read-back values)."""
+Kind = Literal["centring", "motor"]
 
 MOVED = 32
 """A channel whose values spread this far has been moved (not jitter)."""
 REST_SECONDS = 1.0
 """A stick rests once every channel has stayed within REST_BAND for this long."""
 REST_BAND = 24
+REST_SHARE = 0.10
+"""How far from where it should rest (its centre, or a motor's low end) a stick may
+rest, as a share of its measured travel."""
+IN_STEP = 0.9
+"""|Pearson r| between the swept stick and another channel, over the sweep, from which
+the other channel is moving with it (a linear mix is 1.0; a wandering channel is far
+below it, because over the sweep the swept stick covers its whole travel)."""
+MOTOR_NAMES = ("throttle", "motor", "esc")
+
+
+def kind_of(name: str, failsafe: int) -> Kind:
+    """A motor when the console treats it as one (failsafe 0: --yes, [y/n], the LOCK), or
+    when its name says so: a config that once took a wrong rest as the throttle's failsafe
+    must not turn the throttle into a self-centring stick."""
+    if failsafe == 0 or any(word in name.lower() for word in MOTOR_NAMES):
+        return "motor"
+    return "centring"
 
 
 def spread(values: Sequence[int]) -> int:
@@ -61,6 +89,26 @@ def settled(samples: Sequence[Sample]) -> list[Sample]:
     return rest_window(samples, REST_SECONDS / 2) if rest_window(samples) else []
 
 
+def sweep_span(values: Sequence[int]) -> slice:
+    """The samples between the stick's first and last visit to an end of its travel: the
+    part of the movement that crosses it whole (within 5 % of an end counts as there)."""
+    low, high = min(values), max(values)
+    near = max(2.0, 0.05 * (high - low))
+    ends = [i for i, v in enumerate(values) if v - low <= near or high - v <= near]
+    return slice(ends[0], ends[-1] + 1) if ends else slice(0, 0)
+
+
+def pearson(xs: Sequence[float], ys: Sequence[float]) -> float:
+    """The correlation of two series (0.0 when either stands still)."""
+    if len(xs) < 2:
+        return 0.0
+    mx, my = fmean(xs), fmean(ys)
+    sxy = sum((x - mx) * (y - my) for x, y in zip(xs, ys, strict=True))
+    sxx = sum((x - mx) ** 2 for x in xs)
+    syy = sum((y - my) ** 2 for y in ys)
+    return sxy / math.sqrt(sxx * syy) if sxx and syy else 0.0
+
+
 @dataclass
 class Channel:
     """One stick's measurement: what the report's table and JSON hold."""
@@ -69,13 +117,17 @@ class Channel:
     name: str
     min: int
     centre: int
+    """Where it rests (the median of its settled read-back), whatever its kind."""
     max: int
     jitter: int
     travel: float
     moved: int | None
     """The channel that moved most (1-4), None if none did."""
+    kind: Kind = "centring"
     coupled: list[int] = field(default_factory=list)
-    """Other channels that moved with it."""
+    """Other channels that moved with it, in step: mixed or cross-wired."""
+    noisy: list[int] = field(default_factory=list)
+    """Other channels that moved, but on their own (not with it): named, not failed."""
     first: str | None = None
     """Which way it went first: "high" or "low"."""
     reversed: bool | None = None
@@ -86,10 +138,17 @@ class Channel:
     def passed(self) -> bool:
         return not self.problems
 
+    @property
+    def failsafe(self) -> int:
+        """The failsafe its rest suggests: a motor's is its low end (0, motor off) whatever
+        its stick reads, so the console keeps guarding it as a motor."""
+        return 0 if self.kind == "motor" else self.centre
+
     def as_json(self) -> dict[str, object]:
         return {
             "servo": self.servo,
             "name": self.name,
+            "kind": self.kind,
             "min": self.min,
             "centre": self.centre,
             "max": self.max,
@@ -97,8 +156,10 @@ class Channel:
             "travel": round(self.travel, 3),
             "moved_channel": self.moved,
             "coupled": self.coupled,
+            "noisy": self.noisy,
             "first": self.first,
             "reversed": self.reversed,
+            "suggested_failsafe": self.failsafe,
             "result": "PASS" if self.passed else "FAIL",
             "problems": self.problems,
         }
@@ -120,18 +181,60 @@ def first_direction(values: Sequence[int]) -> str | None:
     return None
 
 
+def rest_problem(ch: Channel) -> str | None:
+    """Why where `ch` rests is wrong for its kind, or None."""
+    span = ch.max - ch.min
+    allowed = REST_SHARE * span
+    if ch.kind == "motor":
+        if ch.centre - ch.min > allowed:
+            return (
+                f"a motor's stick rests at {ch.centre}, not at its low end {ch.min} "
+                f"(at most {math.floor(allowed)} above it): leave the throttle closed"
+            )
+        return None
+    middle = (ch.min + ch.max) / 2
+    off = abs(ch.centre - middle)
+    if off > allowed:
+        return (
+            f"rests at {ch.centre}, {off:g} from the centre of its travel ({middle:g}; at most "
+            f"{allowed:.1f}, {REST_SHARE:.0%} of {ch.min}-{ch.max}): it does not centre"
+        )
+    return None
+
+
+def others_moving(servo: int, samples: Sequence[Sample], limit: int) -> tuple[list[int], list[int]]:
+    """(coupled, noisy): the other channels that spread more than `limit`, split by whether
+    they moved in step with channel `servo` while it crossed its travel."""
+    xs = [v[servo - 1] for _, v in samples]
+    span = sweep_span(xs)
+    coupled: list[int] = []
+    noisy: list[int] = []
+    for n in range(1, len(samples[0][1]) + 1):
+        if n == servo:
+            continue
+        ys = [v[n - 1] for _, v in samples]
+        if spread(ys) <= limit:
+            continue
+        if spread(ys[span]) > limit and abs(pearson(xs[span], ys[span])) >= IN_STEP:
+            coupled.append(n)
+        else:
+            noisy.append(n)
+    return coupled, noisy
+
+
 def analyse(
     servo: int,
     name: str,
     samples: Sequence[Sample],
     limits: Limits = Limits(),  # noqa: B008 - frozen
     *,
+    kind: Kind = "centring",
     said_high_first: bool | None = None,
     rested: bool = True,
 ) -> Channel:
-    """Stick `servo` (1-4) was moved while `samples` were read; judge it against `limits`."""
+    """Stick `servo` (1-4), of `kind`, was moved while `samples` were read; judge it."""
     if not samples:
-        return Channel(servo, name, 0, 0, 0, 0, 0.0, None, problems=["no read-back at all"])
+        return Channel(servo, name, 0, 0, 0, 0, 0.0, None, kind, problems=["no read-back at all"])
     i = servo - 1
     values = [v[i] for _, v in samples]
     window = settled(samples) or list(samples[-1:])
@@ -146,10 +249,10 @@ def analyse(
         spread(resting),
         spread(values) / 255,
         moved,
+        kind,
         first=first_direction(values),
     )
-    others = [n for n in range(1, len(samples[0][1]) + 1) if n != servo]
-    ch.coupled = [n for n in others if spread([v[n - 1] for _, v in samples]) > limits.coupling]
+    ch.coupled, ch.noisy = others_moving(servo, samples, limits.coupling)
     if moved is None:
         ch.problems.append(f"no channel moved (largest spread under {MOVED})")
     elif moved != servo:
@@ -161,13 +264,25 @@ def analyse(
             )
         if ch.coupled:
             names = ", ".join(map(str, ch.coupled))
-            ch.problems.append(f"channel {names} moved with it: cross-coupled or mixed")
+            ch.problems.append(f"channel {names} moved with it, in step: cross-coupled or mixed")
         if said_high_first is not None and ch.first is not None:
             ch.reversed = (ch.first == "high") != said_high_first
             if ch.reversed:
                 ch.problems.append("reversed: the read-back went the other way")
+        if rested and (why := rest_problem(ch)) is not None:
+            ch.problems.append(why)
     if not rested:
-        ch.problems.append("never came to rest (spread over the last second above 24)")
+        ch.problems.append(f"never came to rest (spread over the last second above {REST_BAND})")
     elif ch.jitter > limits.jitter:
         ch.problems.append(f"jitter {ch.jitter} at rest (at most {limits.jitter})")
     return ch
+
+
+def noisy_note(ch: Channel) -> str | None:
+    """The words that name channels that wandered on their own while `ch` was read."""
+    if not ch.noisy:
+        return None
+    if len(ch.noisy) == 1:
+        return f"channel {ch.noisy[0]} wandered on its own (noisy, not coupled)"
+    names = ", ".join(map(str, ch.noisy))
+    return f"channels {names} wandered on their own (noisy, not coupled)"

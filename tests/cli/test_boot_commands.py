@@ -81,8 +81,9 @@ def test_check_explains_a_usb_latency_timer_once(cli) -> None:
     run = cli("check", "--port", "fapemu://?latency=16ms", "--no-record")
     assert run.code == 0
     text = " ".join(run.out.split())
-    assert text.count("ms over the wire: a USB adapter's latency timer?") == 1
-    assert "echo 1 | sudo tee /sys/bus/usb-serial/devices/ttyUSB0/latency_timer" in text
+    # The emulator is no USB serial device: no latency timer file is named for it.
+    assert text.count("ms over the wire; the port is no USB serial device") == 1
+    assert "latency_timer" not in text
     assert "round trips 2" in text  # ~23 ms where the wire needs 6.6
 
 
@@ -96,4 +97,4 @@ def test_sweep_explains_a_usb_latency_timer_once(cli) -> None:
     run = cli("sweep", "--port", "fapemu://?latency=16ms", "--no-record", "--servo", "1",
               "--step", "16")  # fmt: skip
     assert run.code == 0
-    assert run.out.count("ms over the wire: a USB adapter's latency timer?") == 1
+    assert run.out.count("ms over the wire; the port is no USB serial device") == 1

@@ -58,5 +58,5 @@ def test_unpaced_links_have_no_wire_to_compare() -> None:
 
 def test_the_advice_names_the_ports_own_usb_device() -> None:
     assert usb_device("/dev/ttyUSB3") == "ttyUSB3"
-    assert usb_device("/dev/ttyACM0") == "ttyUSB0"
-    assert usb_device("fapemu://?latency=16ms") == "ttyUSB0"
+    assert usb_device("/dev/ttyACM0") is None  # CDC-ACM: no latency timer
+    assert usb_device("fapemu://?latency=16ms") is None

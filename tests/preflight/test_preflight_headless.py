@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from scripted_person import Emulator, run_preflight
+from scripted_person import BIN, Emulator, run_preflight
 
 from fap_console.capture import read_capture
 from fap_console.cli import main
@@ -77,8 +77,9 @@ def test_the_whole_check_passes_with_a_person_at_the_bench(bench, tmp_path: Path
         (("--short-stick", "4"), "sticks", "sticks", lambda s: s["channels"][3]["travel"] < 0.9),
         (("--jitter-stick", "2"), "sticks", "sticks", lambda s: s["channels"][1]["jitter"] > 4),
         (("--bad-echo", "1"), "servos", "servos", lambda s: s["servos"][0]["result"] == "FAIL"),
+        (("--mix", "1:2"), "sticks", "sticks", lambda s: s["channels"][0]["coupled"] == [2]),
     ],
-    ids=["stuck-switch", "swapped-sticks", "short-stick", "jittering-stick", "wrong-echo"],
+    ids=["stuck-switch", "swapped-sticks", "short-stick", "jittering-stick", "wrong-echo", "mix"],
 )
 def test_a_faulty_board_fails_the_right_step_with_its_evidence(
     bench, tmp_path: Path, defect: tuple[str, ...], steps: str, failed: str, evidence: Any
@@ -202,6 +203,35 @@ def test_bad_steps_and_an_unwritable_report_folder_are_one_line(tmp_path: Path, 
     assert err.count("\n") == 1
 
 
+def test_drifting_sticks_left_where_they_stop_fail_and_the_throttle_is_suggested_0(
+    tmp_path: Path,
+) -> None:
+    """Issue 20's first contact: the default pty emulator (drifting sticks), `stick N sweep` for
+    each. The sticks rest where the drift left them: the sprung ones off their centre, the
+    throttle open. That FAILs, saying why, and the throttle's failsafe stays 0."""
+    board = Emulator(tmp_path / "drifting")
+    try:
+        outcome = run_preflight(board, tmp_path / "r", "--steps", "sticks")
+    finally:
+        board.stop()
+    sticks = step(report_of(outcome), "sticks")
+    assert outcome.code == 1 and sticks["result"] == "FAIL"
+    channels = sticks["channels"]
+    assert [c["kind"] for c in channels] == ["centring", "centring", "motor", "centring"]
+    for c in channels:
+        assert c["coupled"] == [], c  # the drift is noise, not wiring
+        off = abs(c["centre"] - (c["min"] + c["max"]) / 2)
+        centred = off <= 0.1 * (c["max"] - c["min"])
+        if c["kind"] == "centring":
+            assert any("does not centre" in p for p in c["problems"]) == (not centred), c
+    throttle = channels[2]
+    closed = throttle["centre"] - throttle["min"] <= 0.1 * (throttle["max"] - throttle["min"])
+    assert any("not at its low end" in p for p in throttle["problems"]) == (not closed)
+    assert throttle["suggested_failsafe"] == 0
+    suggested = report_of(outcome)["suggested_config"]
+    assert "[servo.3]\nfailsafe = 0  # throttle: stick " in suggested
+
+
 def test_the_emulator_is_the_persons_hands(tmp_path: Path) -> None:
     board = Emulator(tmp_path / "b", "--rc", "128,128,0,128")
     try:
@@ -229,3 +259,36 @@ def test_a_silent_board_fails_the_link_step_and_says_the_failsafe_was_not_confir
     link = step(report, "link")
     assert link["result"] == "FAIL" and link["summary"].startswith("the board stopped answering")
     assert "NOT confirmed" in report["failsafe"]
+
+
+def test_keys_typed_ahead_at_a_terminal_answer_no_question(bench, tmp_path: Path) -> None:
+    """A `y` typed before the arming question is asked must not arm: at a terminal, what is
+    typed ahead is flushed before each question (a script on a pipe still answers ahead)."""
+    import os
+    import time
+
+    board = bench()
+    master, slave = os.openpty()
+    os.write(master, b"y\ny\n")  # typed ahead, before the console asks anything
+    proc = subprocess.Popen(
+        [str(BIN / "fap-console"), "preflight", "--port", str(board.path), "--report",
+         str(tmp_path / "r"), "--steps", "servos", "--hold", "0.02", "--no-record"],
+        stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    os.close(slave)
+    try:
+        assert proc.stderr is not None
+        err = b""
+        deadline = time.monotonic() + 30
+        while b"Arm?" not in err:
+            assert time.monotonic() < deadline, err
+            err += os.read(proc.stderr.fileno(), 4096)
+        os.write(master, b"n\n")  # the answer, typed after the question
+        out, rest = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        os.close(master)
+    last = out.decode().splitlines()[-1]
+    report = json.loads(Path(last.removeprefix("report: ")).with_name("report.json").read_text())
+    assert step(report, "servos")["summary"] == "not armed: the person said no"

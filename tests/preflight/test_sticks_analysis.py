@@ -3,17 +3,41 @@
 from __future__ import annotations
 
 import re
+from typing import Any
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emulator.defects import Defects, apply_defect
 from emulator.sticks import SWEEP_SECONDS, Sticks, sweep_value
+from fap_console.config import load_config
 from fap_console.preflight.model import Limits
-from fap_console.preflight.sticks import analyse, at_rest_after_travel
+from fap_console.preflight.steps import suggested_config
+from fap_console.preflight.sticks import Kind, analyse, at_rest_after_travel, noisy_note
 
 RATE = 50.0  # samples a second, about what a 9600-baud board gives
+
+
+def steady(values: list[int], rest_for: float, channel: int | None = None) -> list:
+    """Samples of one stick (channel 1, or `channel`, others at 128) stepping through
+    `values` a tenth of a second each, then resting at the last for `rest_for` s."""
+    samples: list = []
+    t = 0.0
+    for v in [*values[:-1], *[values[-1]] * int(rest_for * RATE)]:
+        reading = [128, 128, 128, 128]
+        reading[(channel or 1) - 1] = v
+        samples.append((t, tuple(reading)))
+        t += 0.1 if len(samples) < len(values) else 1 / RATE
+    return samples
+
+
+def load_config_text(text: str) -> Any:
+    import tempfile
+
+    with tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False) as f:
+        f.write(text)
+    return load_config(f.name)
 
 
 def sampled(sticks: Sticks, defects: Defects, start: float, seconds: float) -> list:
@@ -31,38 +55,113 @@ def test_a_sweep_stays_on_the_stick_and_ends_where_it_rested(rest: int, elapsed:
     assert sweep_value(rest, min(elapsed, 0.0)) == rest
 
 
+HAND_RESTS = {"centring": 128, "motor": 0}
+
+
 @given(
     channel=st.integers(1, 4),
     rests=st.tuples(*[st.integers(0, 255)] * 4),
     jitter=st.integers(1, 4),
+    kind=st.sampled_from(["centring", "motor"]),
 )
-def test_a_good_stick_passes_whatever_its_rest(channel: int, rests: tuple, jitter: int) -> None:
+def test_a_good_stick_passes_whatever_the_others_rest_at(
+    channel: int, rests: tuple, jitter: int, kind: Kind
+) -> None:
     sticks = Sticks(rests)
-    sticks.sweep(channel, 0.0)
+    sticks.sweep(channel, 0.0, end=HAND_RESTS[kind])  # let go where its kind rests
     samples = sampled(sticks, Defects(), 0.0, SWEEP_SECONDS + 1.2)
     assert at_rest_after_travel(samples)
     # The sweep goes up first; from the very top, up is nowhere, so the person cannot say.
     said = True if rests[channel - 1] < 253 else None
-    result = analyse(channel, "x", samples, Limits(jitter=jitter), said_high_first=said)
+    result = analyse(channel, "x", samples, Limits(jitter=jitter), kind=kind, said_high_first=said)
     assert result.problems == [] and result.passed
     # Sampled at 50 Hz, the ends are caught within a few counts.
-    assert result.min <= 4 and result.max >= 251 and result.centre == rests[channel - 1]
-    assert result.jitter == 0 and result.moved == channel
+    assert result.min <= 4 and result.max >= 251 and result.centre == HAND_RESTS[kind]
+    assert result.jitter == 0 and result.moved == channel and result.coupled == []
+    assert result.failsafe == HAND_RESTS[kind]
 
 
-@given(channel=st.integers(1, 4), other=st.integers(1, 4))
-def test_swapped_sticks_name_the_channel_that_moved(channel: int, other: int) -> None:
-    if channel == other:
+@given(rest=st.integers(0, 255), low=st.integers(0, 40), high=st.integers(215, 255))
+def test_a_self_centring_stick_must_rest_near_its_centre(rest: int, low: int, high: int) -> None:
+    values = [128, high, low, rest]
+    samples = steady(values, rest_for=1.2)
+    result = analyse(1, "rudder", samples, kind="centring")
+    assert (result.min, result.max, result.centre) == (min(low, rest), max(high, rest), rest)
+    off = abs(rest - (result.min + result.max) / 2)
+    wrong = [p for p in result.problems if "does not centre" in p]
+    assert bool(wrong) == (off > 0.1 * (result.max - result.min)), (rest, result.problems)
+    if wrong:
+        assert wrong[0].startswith(f"rests at {rest}, {off:g} from the centre of its travel")
+
+
+@given(rest=st.integers(0, 255), low=st.integers(0, 20))
+def test_a_motors_stick_must_rest_at_its_low_end_and_its_failsafe_is_0(rest: int, low: int) -> None:
+    """The throttle stays where it is left: left open, the motor runs on failsafe."""
+    samples = steady([low, 255, low, rest], rest_for=1.2, channel=3)
+    result = analyse(3, "throttle", samples, kind="motor")
+    assert (result.min, result.max) == (min(low, rest), 255)
+    wrong = [p for p in result.problems if "not at its low end" in p]
+    assert bool(wrong) == (rest - result.min > 0.1 * (255 - result.min)), (rest, result.problems)
+    assert result.failsafe == 0  # whatever it read: a failsafe of 0 keeps it guarded
+    block = suggested_config("P", [result])
+    assert "[servo.3]\nfailsafe = 0  # throttle: stick " in block
+    assert ("FAILED" in block) == bool(wrong)
+
+
+def test_the_issues_drifting_rests_fail_and_the_throttle_is_never_suggested_above_0() -> None:
+    """`fap-emulator --pty` with drifting sticks, `stick N sweep` for each: rests 83/32/37/207."""
+    channels = []
+    for n, (rest, kind) in enumerate(
+        [(83, "centring"), (32, "centring"), (37, "motor"), (207, "centring")], start=1
+    ):
+        values = [rest, 255, 0, rest]
+        channels.append(analyse(n, f"s{n}", steady(values, rest_for=1.2, channel=n), kind=kind))
+    assert [c.passed for c in channels] == [False, False, False, False]
+    assert channels[2].problems == [
+        "a motor's stick rests at 37, not at its low end 0 (at most 25 above it): "
+        "leave the throttle closed"
+    ]
+    block = suggested_config("/dev/pts/1", channels)
+    assert "failsafe = 37" not in block and "[servo.3]\nfailsafe = 0  #" in block
+    assert load_config_text(block).failsafe == (128, 128, 0, 128)  # the rest commented out
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    channel=st.integers(1, 4),
+    start=st.floats(0, 60),
+    delay=st.floats(0, 8),
+)
+def test_drifting_sticks_are_noisy_not_coupled(channel: int, start: float, delay: float) -> None:
+    """The emulator's sticks drift until a hand takes one (the others stop where they are):
+    the swept stick passes, and whatever drifted while it was read is named as noisy."""
+    sticks = Sticks(None)  # drift
+    pressed = start + delay
+    samples = []
+    for i in range(int((delay + SWEEP_SECONDS + 1.2) * RATE)):
+        t = start + i / RATE
+        if t >= pressed and not samples or (samples and samples[-1][0] < pressed <= t):
+            sticks.sweep(channel, t, end=128)
+        samples.append((t, sticks.at(t)))
+    result = analyse(channel, "x", samples)
+    assert result.coupled == [] and result.passed, result.problems
+    for n in result.noisy:
+        assert n != channel
+    assert noisy_note(result) is None or "noisy, not coupled" in noisy_note(result)  # type: ignore[operator]
+
+
+@given(a=st.integers(1, 4), b=st.integers(1, 4), rests=st.tuples(*[st.integers(60, 196)] * 4))
+def test_a_channel_mixed_with_the_stick_is_coupled_and_fails(a: int, b: int, rests: tuple) -> None:
+    if a == b:
         return
-    defects = Defects(swap=(channel, other))
-    sticks = Sticks((128, 128, 128, 128))
-    sticks.sweep(channel, 0.0)
-    result = analyse(channel, "x", sampled(sticks, defects, 0.0, SWEEP_SECONDS + 1.2))
-    assert result.moved == other
-    assert result.problems == [f"stick {channel} moved channel {other}: wiring swapped?"]
+    sticks = Sticks(rests)
+    sticks.sweep(a, 0.0, end=128)
+    result = analyse(a, "x", sampled(sticks, Defects(mix=(a, b)), 0.0, SWEEP_SECONDS + 1.2))
+    assert result.coupled == [b] and result.noisy == []
+    assert f"channel {b} moved with it, in step: cross-coupled or mixed" in result.problems
 
 
-def test_short_jittering_reversed_and_coupled_sticks_each_say_why() -> None:
+def test_short_jittering_and_reversed_sticks_each_say_why() -> None:
     sticks = Sticks((128, 128, 0, 128))
     sticks.sweep(4, 0.0)
     short = analyse(4, "aux", sampled(sticks, Defects(short_stick=4), 0, SWEEP_SECONDS + 1.2))
@@ -75,11 +174,6 @@ def test_short_jittering_reversed_and_coupled_sticks_each_say_why() -> None:
     backwards = analyse(1, "r", sampled(sticks, Defects(), 20, 4), said_high_first=False)
     assert backwards.reversed is True
     assert backwards.problems == ["reversed: the read-back went the other way"]
-    # Two sticks moving together: one is mixed into the other.
-    sticks.sweep(1, 30.0)
-    sticks.sweep(3, 30.0)
-    mixed = analyse(1, "r", sampled(sticks, Defects(), 30, 4))
-    assert mixed.coupled == [3]
 
 
 def test_no_movement_and_no_rest_are_failures_not_passes() -> None:
@@ -96,7 +190,7 @@ def test_no_movement_and_no_rest_are_failures_not_passes() -> None:
         ("short_stick", "5", "short_stick: expected a channel 1-4 (or off), got '5'"),
         ("stuck_switch", "maybe", "stuck_switch: expected 1 or 0 (on or off), got 'maybe'"),
         ("wings", "1", "unknown defect 'wings' (choose from stuck_switch, swap, short_stick, "
-         "jitter_stick, bad_echo)"),
+         "jitter_stick, bad_echo, mix)"),
     ],
 )  # fmt: skip
 def test_a_bad_defect_is_one_line_naming_it(name: str, value: str, message: str) -> None:

@@ -18,8 +18,10 @@ CRAMPED_WIDTH = 60
 """Below this many columns the mode bar shows only the link, control and arm words."""
 
 
-def too_small_text(width: int, height: int) -> str:
-    return f"terminal too small: {width}x{height}, needs at least {MIN_WIDTH}x{MIN_HEIGHT}"
+def too_small_text(
+    width: int, height: int, min_width: int = MIN_WIDTH, min_height: int = MIN_HEIGHT
+) -> str:
+    return f"terminal too small: {width}x{height}, needs at least {min_width}x{min_height}"
 
 
 class TooSmall(Static):

@@ -4,7 +4,12 @@ The check runs on a worker thread against the app's client (the same runner as
 `fap-console preflight`); this screen is its person: it shows each instruction
 and question and hands back the key pressed. Space is STOP here as everywhere:
 the app sends the failsafe and closes the screen, the run stops at once, and the
-partial report is written (the log says where).
+partial report is written (the log says where). On the built-in emulator the
+person's hands are keys: `m` flips the switch, `w` moves the stick asked for.
+
+The prompt and the live line sit at the bottom, above the footer, so that no
+terminal size that fits the screen at all hides the step under way; the step
+table scrolls above them.
 """
 
 from __future__ import annotations
@@ -17,9 +22,10 @@ from typing import TYPE_CHECKING, Any, ClassVar, cast
 
 from rich.table import Table
 from rich.text import Text
+from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Vertical
+from textual.containers import Vertical, VerticalScroll
 from textual.screen import Screen
 from textual.widgets import Static
 
@@ -29,6 +35,7 @@ from ...preflight.model import FAIL, PASS, STEPS, TITLES, Limits, Report, StepRe
 from ...preflight.runner import Preflight, Stopped
 from ...state import ArmState
 from ..widgets.footer import ConsoleFooter
+from .main import TooSmall, too_small_text
 
 if TYPE_CHECKING:
     from ..app import ConsoleApp
@@ -53,8 +60,8 @@ class ScreenPerson:
         with contextlib.suppress(RuntimeError):  # the app is closing
             self.screen.app.call_from_thread(method, *args)
 
-    def tell(self, text: str) -> None:
-        self._ui(self.screen.prompt, text, "")
+    def tell(self, text: str, cue: str = "") -> None:
+        self._ui(self.screen.prompt, text, "", cue)
 
     def ask(self, text: str, keys: str) -> str:
         while not self.answers.empty():  # keys typed before the question answer nothing
@@ -78,6 +85,9 @@ class ScreenPerson:
             self._shown = now
             self._ui(self.screen.live, text)
 
+    def begin(self, name: str) -> None:
+        self._ui(self.screen.step_begin, name)
+
     def done(self, step: StepReport) -> None:
         self._ui(self.screen.step_done, step)
 
@@ -86,16 +96,37 @@ class ScreenPerson:
             raise Stopped(self.stopped)
 
 
+MIN_WIDTH = 40
+"""Columns the check's screen needs: a step's name, its result and a few words of it."""
+MIN_HEIGHT = 12
+"""Rows it needs: border 2, state 1, two rows of the table, a prompt of 3, the live
+line, the footer. Below it (or MIN_WIDTH) only a line saying so, and the keys."""
+
+
+def emulator_hint(cue: str) -> str:
+    """The key that does what `cue` asks, on the built-in emulator (its hands are keys)."""
+    if cue.startswith("mode "):
+        return "built-in emulator: m flips the switch"
+    if cue.startswith("stick "):
+        return "built-in emulator: w moves the stick for you"
+    return ""
+
+
 class PreflightScreen(Screen[None]):
     """The check's screen; `limits` is what `fap-console preflight`'s defaults are."""
 
     limits: ClassVar[Limits] = Limits()
     DEFAULT_CSS = """
+    PreflightScreen { overflow: hidden hidden; }
     PreflightScreen #preflight-box { border: round $accent; height: 1fr; padding: 0 1; }
-    PreflightScreen #preflight-state { height: 1; margin-bottom: 1; }
-    PreflightScreen #preflight-steps { height: auto; margin-bottom: 1; }
-    PreflightScreen #preflight-prompt { height: auto; min-height: 3; }
-    PreflightScreen #preflight-live { height: auto; color: $text-muted; }
+    PreflightScreen #preflight-state { height: 1; }
+    PreflightScreen #preflight-table { height: 1fr; min-height: 2; scrollbar-size-vertical: 1; }
+    PreflightScreen .preflight-step { height: auto; }
+    PreflightScreen #preflight-prompt { height: auto; min-height: 3; text-style: bold; }
+    PreflightScreen #preflight-live { height: 1; }
+    PreflightScreen #too-small { display: none; height: auto; text-style: bold; }
+    PreflightScreen.-too-small #too-small { display: block; }
+    PreflightScreen.-too-small #preflight-box { display: none; }
     """
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("space", "app.stop", "STOP"),
@@ -104,11 +135,13 @@ class PreflightScreen(Screen[None]):
         Binding("r", "answer('r')", "reversed"),
         Binding("s", "answer('s')", "skip"),
         Binding("enter", "answer('')", "go on"),
+        Binding("m", "flip", "flip the switch"),
+        Binding("w", "hand", "move the stick"),
         Binding("escape", "leave", "leave"),
         Binding("q", "quit_console", "Quit"),
-        # Another port, arming, fast write or polling under a running check would
-        # pull the board from under it: the check does those itself.
-        Binding("a,o,f,p", "blocked", show=False),
+        # Another port, arming, fast write, polling or the throttle's unlock under a
+        # running check would pull the board from under it: the check does those itself.
+        Binding("a,o,f,p,u", "blocked", show=False),
     ]
 
     def __init__(self, base: Path | None = None, *, autostart: bool = True) -> None:
@@ -118,20 +151,27 @@ class PreflightScreen(Screen[None]):
         self.person = ScreenPerson(self)
         self.keys = ""
         """The keys the current question takes ("\\n" is Enter); empty when none is asked."""
+        self.cue = ""
+        """What the current instruction asks of the hands (the runner's cue), or ""."""
         self.results: dict[str, StepReport] = {}
         self.current: str | None = STEPS[0]
         self.text = ""
         self.report_path: Path | None = None
+        self.verdict: str | None = None
+        """PASS / FAIL / INCOMPLETE once the run has ended (the report may still be written)."""
 
     @property
     def console(self) -> ConsoleApp:
         return cast("ConsoleApp", self.app)  # the only app this screen is pushed on
 
     def compose(self) -> ComposeResult:
+        yield TooSmall("", id="too-small", markup=False)
         with Vertical(id="preflight-box") as box:
             box.border_title = "Pre-flight check (space STOPs, escape leaves)"
             yield Static(id="preflight-state", markup=False)
-            yield Static(id="preflight-steps", markup=False)
+            with VerticalScroll(id="preflight-table"):
+                for name in STEPS:
+                    yield Static(id=f"step-{name}", classes="preflight-step", markup=False)
             yield Static(id="preflight-prompt", markup=False)
             yield Static(id="preflight-live", markup=False)
         yield ConsoleFooter(compact=True, show_command_palette=False)
@@ -146,50 +186,93 @@ class PreflightScreen(Screen[None]):
     def on_unmount(self) -> None:
         self.person.stopped = self.person.stopped or "STOP"
 
+    def on_resize(self, event: events.Resize) -> None:
+        width, height = event.size
+        self.set_class(width < MIN_WIDTH or height < MIN_HEIGHT, "-too-small")
+        self.query_one(TooSmall).update(
+            too_small_text(width, height, MIN_WIDTH, MIN_HEIGHT) + " (space STOPs, q quits)"
+        )
+
     # -- what the runner shows ------------------------------------------------------
-    def prompt(self, text: str, keys: str) -> None:
+    def prompt(self, text: str, keys: str, cue: str = "") -> None:
         if text or not keys:
             self.text = text
+            self.cue = cue
         self.keys = keys
         self._paint()
         self.refresh_bindings()
 
     def live(self, text: str) -> None:
         with contextlib.suppress(Exception):
-            self.query_one("#preflight-live", Static).update(text)
+            self.query_one("#preflight-live", Static).update(Text(text, style="dim"))
+
+    def step_begin(self, name: str) -> None:
+        """`name` is under way: the marker is on it (again, when a failed step repeats)."""
+        self.current = name
+        self.results.pop(name, None)
+        self._paint()
 
     def step_done(self, step: StepReport) -> None:
         self.results[step.name] = step
-        later = [s for s in STEPS if s not in self.results]
-        self.current = later[0] if later else None
         self.live("")
         self._paint()
 
-    def finished(self, report: Report, path: Path | None, error: str | None) -> None:
+    def writing(self, report: Report) -> None:
+        """The run ended: its verdict at once, while the report is written."""
         self.current = None
+        self.verdict = report.result
+        self.text = f"Pre-flight {report.result}. {report.failsafe}.\nWriting the report..."
+        self.keys = self.cue = ""
+        self.live("")
+        self._paint()
+        self.refresh_bindings()
+
+    def finished(
+        self, report: Report, path: Path | None, error: str | None, drawing: bool = False
+    ) -> None:
+        self.current = None
+        self.verdict = report.result
         self.report_path = path
         where = f"report: {path}" if path is not None else f"no report: {error}"
+        if drawing:
+            where += " (drawing its plot...)"
         self.text = f"Pre-flight {report.result}. {report.failsafe}.\n{where}"
-        self.keys = ""
+        self.keys = self.cue = ""
         self._paint()
+        self.refresh_bindings()
+
+    def _board(self) -> Any:
+        return self.console.session.board()
+
+    def _prompt_text(self) -> Text:
+        text = Text(self.text)
+        hint = emulator_hint(self.cue) if self._board() is not None else ""
+        if hint:
+            text.append(f"\n({hint})", style="not bold")
+        return text
 
     def _paint(self) -> None:
-        table = Table(box=None, show_header=False, pad_edge=False, expand=True)
-        table.add_column("step", no_wrap=True)
-        table.add_column("result", no_wrap=True)
-        table.add_column("found", ratio=1)
         for name in STEPS:
             step = self.results.get(name)
             word = step.result if step else ("running" if name == self.current else "")
             mark = ">" if name == self.current else " "
-            table.add_row(
+            row = Table.grid(expand=True)
+            row.add_column("step", no_wrap=True, width=11)
+            row.add_column("result", no_wrap=True, width=8)
+            row.add_column("found", ratio=1)
+            row.add_row(
                 Text(f"{mark} {name}", style="bold" if name == self.current else ""),
-                Text(word, style=STYLES.get(word, "dim")),
-                Text(step.summary if step else TITLES[name], style="" if step else "dim"),
+                Text(word, style=STYLES.get(word, "")),
+                Text(step.summary)
+                if step
+                else Text(TITLES[name], overflow="ellipsis", no_wrap=True),
             )
-        with contextlib.suppress(Exception):  # not mounted yet, or gone after STOP
-            self.query_one("#preflight-steps", Static).update(table)
-            self.query_one("#preflight-prompt", Static).update(Text(self.text, style="bold"))
+            with contextlib.suppress(Exception):  # not mounted yet, or gone after STOP
+                self.query_one(f"#step-{name}", Static).update(row)
+        with contextlib.suppress(Exception):
+            self.query_one("#preflight-prompt", Static).update(self._prompt_text())
+            if self.current is not None:
+                self.query_one(f"#step-{self.current}", Static).scroll_visible(animate=False)
 
     def show_state(self) -> None:
         """Who has the board, in words: the check arms, and the switch moves control."""
@@ -197,7 +280,7 @@ class PreflightScreen(Screen[None]):
         text = Text()
         text.append(f"link {snap.link}", style="bold")
         text.append(f"   control {snap.control}   ")
-        text.append(str(snap.arm), style="bold red" if snap.arm is ArmState.ARMED else "bold")
+        text.append(str(snap.arm), style="bold reverse" if snap.arm is ArmState.ARMED else "bold")
         with contextlib.suppress(Exception):
             self.query_one("#preflight-state", Static).update(text)
 
@@ -206,11 +289,28 @@ class PreflightScreen(Screen[None]):
         if action == "answer":
             key = str(parameters[0]) if parameters else ""
             return (key or "\n") in self.keys
+        if action == "flip":
+            return self.cue.startswith("mode ") and self._board() is not None
+        if action == "hand":
+            return self.cue.startswith("stick ") and self._board() is not None
         return True
 
     def action_answer(self, key: str) -> None:
         if (key or "\n") in self.keys:
             self.person.answers.put(key)
+
+    def action_flip(self) -> None:
+        self.console.action_flip_mode()
+
+    def action_hand(self) -> None:
+        """The built-in emulator's hand does what the instruction asks of the sticks."""
+        board = self._board()
+        if board is None or not self.cue.startswith("stick "):
+            return
+        from emulator.control import handle
+
+        handle(board, self.cue)
+        self.console.note(f"emulator: {self.cue}")
 
     async def action_quit_console(self) -> None:
         """Quit as `q` does everywhere; the report says the console quit, not STOP."""
@@ -229,7 +329,7 @@ class PreflightScreen(Screen[None]):
 
     # -- the worker thread ------------------------------------------------------------
     def _run(self) -> None:
-        app = self.console
+        app = self._app = self.console  # kept: once STOP has removed the screen, it has no app
         check = Preflight(app.client, app.config, self.person, limits=self.limits)
         try:
             report = check.run()
@@ -238,24 +338,48 @@ class PreflightScreen(Screen[None]):
         except Exception as e:  # a bug must not lose the report; the runner STOPped already
             check.report.interrupted = check.report.interrupted or f"internal error: {e}"
             report = check.report
+        self._to_ui(self._shown_if_attached, "writing", report)
         base = self.base or state_dir() / "preflight"
         path: Path | None = None
         error: str | None = None
         try:
             reports.check_base(base)
-            path = reports.write(
-                report, reports.run_folder(base, report.port, report.started), junit=False
-            )
-        except reports.ReportUnwritable as e:
-            error = str(e)
+            folder = reports.run_folder(base, report.port, report.started)
+            folder.mkdir(parents=True)
+            self._keep_the_checks_capture(report, folder)
+            path = reports.write(report, folder, junit=False, with_plot=False)
+            self._to_ui(self._shown_if_attached, "finished", report, path, None, True)
+            reports.add_plot(report, folder)
+        except (reports.ReportUnwritable, OSError) as e:
+            error = str(e) if isinstance(e, reports.ReportUnwritable) else e.strerror or str(e)
         line = f"pre-flight {report.result}" + (
             f" ({report.interrupted})" if report.interrupted else ""
         )
         line += f": report: {path}" if path else f": {error}"
-        with contextlib.suppress(RuntimeError):
-            app.call_from_thread(self._after, report, path, error, line)
+        self._to_ui(self._after, report, path, error, line)
+
+    @staticmethod
+    def _keep_the_checks_capture(report: Report, folder: Path) -> None:
+        """The console's capture covers its whole session: the report keeps the check's part
+        (its plot shows the check, not the session before it)."""
+        if report.capture is None or report.finished is None:
+            return
+        mine = folder / reports.CAPTURE
+        try:
+            reports.slice_capture(Path(report.capture), mine, report.started, report.finished)
+        except OSError:
+            return  # the session's capture stays named; the plot then shows all of it
+        report.capture = str(mine)
+
+    def _to_ui(self, method: Any, *args: Any) -> None:
+        with contextlib.suppress(RuntimeError):  # the app is closing
+            self._app.call_from_thread(method, *args)
+
+    def _shown_if_attached(self, what: str, *args: Any) -> None:
+        if self.is_attached:
+            getattr(self, what)(*args)
 
     def _after(self, report: Report, path: Path | None, error: str | None, line: str) -> None:
-        self.console.note(line)
+        self._app.note(line)
         if self.is_attached:
             self.finished(report, path, error)
