@@ -158,10 +158,12 @@ CAPTURE = "capture.jsonl"
 def slice_capture(source: Path, dest: Path, start: float, end: float) -> int:
     """Copy the records of `source` (a capture still being written, perhaps) from `start`
     to `end` (unix seconds) into `dest`, closed; how many. The console's capture covers
-    its whole session, and the check's report is about the check."""
+    its whole session, and the check's report is about the check. The state notes from
+    before `start` (the link's port and baud, arming) open the slice, stamped `start`."""
     from ..capture import CaptureError, encode_record, is_closing, parse_record
 
     kept = 0
+    notes: dict[str, str] = {}
     with source.open(encoding="utf-8", errors="replace") as f, dest.open("w") as out:
         for n, text in enumerate(f, start=1):
             if not text.endswith("\n"):
@@ -170,9 +172,20 @@ def slice_capture(source: Path, dest: Path, start: float, end: float) -> int:
                 record = parse_record(text, n, str(source))
             except CaptureError:
                 continue
-            if start <= record.t <= end and not is_closing(record):
-                out.write(text)
+            if is_closing(record) or record.t > end:
+                continue
+            if record.t < start:
+                if not record.data and isinstance(record.extra.get("note"), str):
+                    notes[record.extra["note"]] = encode_record(
+                        start, record.dir, b"", **record.extra
+                    )
+                continue
+            for note in notes.values():
+                out.write(note + "\n")
                 kept += 1
+            notes.clear()
+            out.write(text)
+            kept += 1
         out.write(encode_record(end, "rx", b"", end="closed", records=kept) + "\n")
     return kept
 

@@ -42,7 +42,12 @@ if TYPE_CHECKING:
 
 SHOW_EVERY = 0.1
 """Seconds between live-value repaints (a stick read-back changes at every sample)."""
-STYLES = {PASS: "bold green", FAIL: "bold red", "running": "bold yellow"}
+STYLES = {
+    PASS: "bold green",
+    FAIL: "bold red",
+    "running": "bold yellow",
+    "INCOMPLETE": "bold yellow",
+}
 ANSWER_KEYS = {"y": "y", "Y": "y", "n": "n", "N": "n", "r": "r", "s": "s", "enter": ""}
 
 
@@ -120,7 +125,7 @@ class PreflightScreen(Screen[None]):
     PreflightScreen { overflow: hidden hidden; }
     PreflightScreen #preflight-box { border: round $accent; height: 1fr; padding: 0 1; }
     PreflightScreen #preflight-state { height: 1; }
-    PreflightScreen #preflight-table { height: 1fr; min-height: 2; scrollbar-size-vertical: 1; }
+    PreflightScreen #preflight-table { height: auto; max-height: 50%; scrollbar-size-vertical: 1; }
     PreflightScreen .preflight-step { height: auto; }
     PreflightScreen #preflight-prompt { height: auto; min-height: 3; text-style: bold; }
     PreflightScreen #preflight-live { height: 1; }
@@ -143,6 +148,9 @@ class PreflightScreen(Screen[None]):
         # running check would pull the board from under it: the check does those itself.
         Binding("a,o,f,p,u", "blocked", show=False),
     ]
+
+    _app: ConsoleApp
+    """The app, kept by the worker thread (a screen STOP removed has no app of its own)."""
 
     def __init__(self, base: Path | None = None, *, autostart: bool = True) -> None:
         super().__init__()
@@ -246,6 +254,8 @@ class PreflightScreen(Screen[None]):
 
     def _prompt_text(self) -> Text:
         text = Text(self.text)
+        if self.verdict is not None and self.text.startswith("Pre-flight "):
+            text.stylize(STYLES.get(self.verdict, ""), 11, 11 + len(self.verdict))
         hint = emulator_hint(self.cue) if self._board() is not None else ""
         if hint:
             text.append(f"\n({hint})", style="not bold")

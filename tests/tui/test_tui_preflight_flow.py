@@ -1,0 +1,218 @@
+"""The console's pre-flight as a new user meets it: keys alone on the quick start's built-in
+emulator (drifting sticks), the verdict and the report path on the panel at once, a failed
+armed step STOPped before it is repeated, the marker on the step under way, and a report
+about the check rather than the session before it."""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+from typing import Any
+
+import pytest
+from textual.pilot import Pilot
+from textual.widget import Widget
+from tui_support import badge, drive, fast_app, until
+
+from fap_console.capture import read_capture
+from fap_console.preflight import report as reports
+from fap_console.preflight.model import STEPS, Limits
+from fap_console.testing import STEADY
+from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.screens.preflight import PreflightScreen
+
+RESTING = "baud=0&rc=128,128,0,128"
+DEADLINE = 30.0
+"""Seconds for one prompt to be answered and the next to come (a stick takes ~3.5 s)."""
+
+
+@pytest.fixture(autouse=True)
+def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=20, hold=0.01))
+
+
+async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
+    app = pilot.app
+    assert isinstance(app, ConsoleApp)
+    await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+    await pilot.press("P")
+    await until(pilot, lambda: isinstance(app.screen, PreflightScreen), "the pre-flight screen")
+    assert isinstance(app.screen, PreflightScreen)
+    return app.screen
+
+
+def drawn(widget: Widget) -> str:
+    """What `widget` shows on the terminal, line by line."""
+    return "\n".join(widget.render_line(y).text for y in range(widget.size.height))
+
+
+def the_key_for(screen: PreflightScreen) -> str | None:
+    """What a person reading the screen presses, from the prompt and the footer's keys alone."""
+    text = " ".join(drawn(screen.query_one("#preflight-prompt")).split())
+    if "m flips the switch" in text:
+        return "m"
+    if "w moves the stick for you" in text:
+        return "w"
+    if "Repeat this step?" in text:
+        return "n"
+    if text.rstrip().endswith("[y/n]"):
+        return "y"
+    if text.rstrip().endswith("press Enter"):
+        return "enter"
+    return None
+
+
+async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list[str]:
+    """Answer each prompt once, with keys only, until the verdict shows; the keys pressed."""
+    pressed: list[str] = []
+    answered = ""
+    while screen.verdict is None:
+        prompt = screen.text
+        key = the_key_for(screen)
+        if key is not None and prompt != answered and (screen.keys or key in "mw"):
+            answered = prompt
+            pressed.append(key)
+            await pilot.press(key)
+        await pilot.pause(0.02)
+    return pressed
+
+
+def test_a_new_user_passes_the_check_on_the_quick_start_emulator_with_keys_alone() -> None:
+    """The README's words: `P`, then Enter, `m`, `w`, `y` as the screen asks. The quick
+    start's emulator (9600 baud, sticks drifting until a hand takes them): every step PASSes."""
+    app = create_app(record=False, **STEADY)  # the built-in emulator as `fap-console` starts it
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        keys = await person_at_the_keys(pilot, screen)
+        assert screen.verdict == "PASS", [
+            (s.name, s.result, s.summary) for s in screen.results.values()
+        ]
+        assert [screen.results[n].result for n in STEPS] == ["PASS"] * 5
+        assert set(keys) == {"enter", "m", "w", "y"}
+        assert keys.count("w") == 4  # each stick moved by its key, none by the test
+        await until(pilot, lambda: screen.report_path is not None, "the report's path")
+        report = json.loads(screen.report_path.with_name("report.json").read_text())  # type: ignore[union-attr]
+        channels = report["steps"][2]["channels"]
+        assert [c["centre"] for c in channels] == [128, 128, 0, 128]
+        assert [c["coupled"] for c in channels] == [[], [], [], []]
+        assert "failsafe = 0  # throttle" in report["suggested_config"]
+        assert app.client.snapshot().arm.value == "DISARMED"
+
+    drive(app, scenario)
+
+
+def test_the_verdict_and_the_report_path_show_on_the_panel_while_the_plot_is_drawn(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    drawing = threading.Event()
+    go_on = threading.Event()
+    real = reports.add_plot
+
+    def slow_plot(report: Any, folder: Path) -> None:
+        drawing.set()
+        go_on.wait(DEADLINE)  # the plot takes seconds: the panel must not wait for it
+        real(report, folder)
+
+    monkeypatch.setattr(reports, "add_plot", slow_plot)
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        await skip_all_but_the_link(pilot, screen)
+        await until(pilot, drawing.is_set, "the plot being drawn")
+        await until(pilot, lambda: screen.report_path is not None, "the path on the panel")
+        shown = drawn(screen.query_one("#preflight-prompt"))
+        assert shown.startswith("Pre-flight INCOMPLETE. STOP: failsafe confirmed by the board.")
+        assert f"report:{screen.report_path}" in "".join(shown.split())  # wrapped anywhere
+        assert "(drawing its plot...)" in shown
+        assert screen.report_path is not None and screen.report_path.is_file()
+        go_on.set()
+        await until(pilot, lambda: "drawing" not in screen.text, "the plot drawn")
+
+    try:
+        drive(app, scenario)
+    finally:
+        go_on.set()
+
+
+def test_a_failed_armed_step_stops_before_it_asks_and_keeps_its_marker() -> None:
+    """servo 1's echo carries another value: the servos step FAILs while armed. The console
+    STOPs (DISARMED) before it asks to repeat, the marker stays on servos, and y arms again
+    without a second arming question."""
+    app = fast_app(emulator=RESTING + "&bad_echo=1")
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        for name in ("switch", "sticks"):
+            await skip(pilot, screen, name)
+        await until(pilot, lambda: "Next, servos" in screen.text and screen.keys, "servos next")
+        await pilot.press("enter")
+        await until(pilot, lambda: "Arm?" in screen.text and screen.keys, "the arming question")
+        await pilot.press("y")
+        await answer_until(pilot, screen, "Repeat this step?")
+        assert screen.current == "servos" and screen.results["servos"].result == "FAIL"
+        assert app.client.snapshot().arm.value == "DISARMED"
+        assert screen.text.startswith("servos: FAIL, so STOP: failsafe ")  # (servo 1: wrong echo)
+        assert drawn(screen.query_one("#step-servos")).startswith("> servos")
+        await pilot.press("y")
+        await until(pilot, lambda: app.client.snapshot().arm.value == "ARMED", "armed again")
+        assert "Arm?" not in screen.text  # the y to repeating it was the consent
+        await until(pilot, lambda: "servos" not in screen.results, "the step running again")
+        assert screen.current == "servos"
+        await answer_until(pilot, screen, "Repeat this step?")
+        await pilot.press("n")
+        await until(pilot, lambda: screen.current == "failsafe", "the next step")
+
+    drive(app, scenario)
+
+
+async def skip(pilot: Pilot[Any], screen: PreflightScreen, name: str) -> None:
+    await until(pilot, lambda: f"Next, {name} " in screen.text and screen.keys, f"{name} next")
+    await pilot.press("s")
+    await until(pilot, lambda: name in screen.results, f"{name} skipped")
+
+
+async def skip_all_but_the_link(pilot: Pilot[Any], screen: PreflightScreen) -> None:
+    for name in STEPS[1:]:
+        await skip(pilot, screen, name)
+
+
+async def answer_until(pilot: Pilot[Any], screen: PreflightScreen, text: str) -> None:
+    """y to every servo question until one containing `text` is asked."""
+    seen = ""
+    while True:
+        await until(
+            pilot, lambda seen=seen: screen.keys and screen.text != seen, "a question", DEADLINE
+        )
+        if text in screen.text:
+            return
+        seen = screen.text
+        await pilot.press("y")
+
+
+def test_the_report_is_about_the_check_not_the_session_before_it(tmp_path: Path) -> None:
+    capture = tmp_path / "session.jsonl"
+    app = fast_app(emulator=RESTING, record=str(capture))
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        await until(pilot, lambda: sum(1 for _ in read_capture(capture)) > 50, "a session")
+        screen = await open_check(pilot)
+        await skip_all_but_the_link(pilot, screen)
+        await until(pilot, lambda: screen.report_path and "drawing" not in screen.text, "report")
+        assert screen.report_path is not None
+        folder = screen.report_path.parent
+        report = json.loads((folder / "report.json").read_text())
+        assert report["capture"] == str(folder / "capture.jsonl")
+        mine = list(read_capture(folder / "capture.jsonl"))
+        session = list(read_capture(capture))
+        started = min(r.t for r in mine)
+        assert mine and len(mine) < len(session)
+        assert any(r.t < started for r in session), "the session before the check is left out"
+        # The slice opens with the link's state (port, baud), stamped when the check began.
+        assert mine[0].extra.get("note") == "link" and mine[0].extra.get("port")
+        assert (folder / "plot.png").is_file()
+
+    drive(app, scenario)
