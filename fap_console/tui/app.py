@@ -26,7 +26,7 @@ from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
 from .palette import console_commands
 from .port_switch import PortSwitching
-from .screens.confirm import ArmConfirm
+from .screens.confirm import ArmConfirm, UnlockConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.preflight import PreflightScreen
@@ -34,6 +34,7 @@ from .screens.value_entry import ValueEntry
 from .session import Opener, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
 from .textual_compat import UnhandledExceptionHook
+from .throttle_lock import UNLOCK_KEY, ThrottleLock
 from .widgets.errorlog import ErrorLog
 from .widgets.footer import ConsoleFooter
 from .widgets.mode import ModeBar
@@ -70,6 +71,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
+        Binding(UNLOCK_KEY, "unlock", "Unlock"),
         Binding("f", "fast_write", "Fast"),
         Binding("r", "read_once", "Read"),
         Binding("p", "polling", "Poll"),
@@ -115,6 +117,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._close_lock = threading.Lock()
         self._clock = opener.clock or time.monotonic
         self._deadman = Deadman(opener.config.deadman)
+        self.throttle = ThrottleLock(opener.config)
+        """The motors' own lock, once armed (the console's gate: see throttle_lock.py)."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
@@ -167,6 +171,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._trafficpane = self.query_one(TrafficPane)
         self._statusline = self.query_one(StatusLine)
         self._trafficpane.set_open(False)
+        self._servopane.guard(self.throttle.guarded, self.throttle.hint)
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
         self._note_capture()
@@ -185,6 +190,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         if self._session_closed:
             return
         snapshot = self.client.snapshot()
+        if self.throttle.observe(snapshot.arm):
+            self._throttle_changed()
         if snapshot.seq != self._seq:
             self._seq = snapshot.seq
             self._modebar.show(snapshot)
@@ -240,6 +247,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         with no answer (a value typed before STOP is not sent after it), and the main
         screen shows what STOP did."""
         self.client.stop()
+        if self.throttle.lock():
+            self._throttle_changed()
         while len(self.screen_stack) > 1:
             self.screen.dismiss(None)
         self.refresh_from_client()
@@ -248,6 +257,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         snapshot = self.client.snapshot()
         if snapshot.arm is ArmState.ARMED:
             self.client.disarm()
+            if self.throttle.lock():
+                self._throttle_changed()
             return
         if snapshot.link is LinkState.DISCONNECTED:
             # No board to send the failsafe values to: refuse now, not after the question.
@@ -266,6 +277,33 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
                 self.note("arming cancelled (only y arms)")
 
         self.push_screen(ArmConfirm(self.config), answered)
+
+    def action_unlock(self) -> None:
+        """Unlock the motors (the throttle) for this arming, after their own `y`."""
+        if not self.throttle.can_unlock(self.client.snapshot().arm) or isinstance(
+            self.screen, UnlockConfirm
+        ):
+            return
+
+        def answered(yes: bool | None) -> None:
+            # Armed still? A STOP or a disarm while the question was up answers it no.
+            if yes and self.throttle.can_unlock(self.client.snapshot().arm):
+                self.throttle.unlock()
+                self._throttle_changed()
+                self.note(f"{' and '.join(self.throttle.names)} unlocked until STOP or disarm")
+            elif yes is not None:
+                self.note(f"{' and '.join(self.throttle.names)} still LOCKED (only y unlocks)")
+
+        self.push_screen(UnlockConfirm(self.config, self.throttle.motors), answered)
+
+    def _throttle_changed(self) -> None:
+        self._servopane.guard(self.throttle.guarded, self.throttle.hint)
+        self.refresh_bindings()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "unlock":  # in the footer only when there is a lock to open
+            return self.throttle.can_unlock(self.client.snapshot().arm)
+        return True
 
     def action_fast_write(self) -> None:
         on = not self.client.snapshot().fast_write
@@ -351,13 +389,27 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     # -- messages from the panes ---------------------------------------------------------
     def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
+        event.slider.delivered()  # the next refresh may mirror the client's value again
+        if self.throttle.holds(event.slider.number):
+            self._held(event.slider)  # a move that beat the lock's repaint: never sent
+            return
         # Refused only in a race with a disarm; the client logs and counts that itself.
         self.client.set_servo(event.slider.number, event.value)
-        event.slider.delivered()  # the next refresh may mirror the client's value again
 
     def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
+        if self.client.snapshot().arm is ArmState.ARMED and self.throttle.holds(
+            event.slider.number
+        ):
+            self._held(event.slider)
+            return
         # Through the client all the same, so the refusal is logged and counted in one place.
         self.client.set_servo(event.slider.number, event.value)
+
+    def _held(self, slider: ServoSlider) -> None:
+        self.note(
+            f"servo {slider.number} ({slider.servo_name}) is LOCKED: {self.throttle.hint} "
+            "(a motor: its failsafe is 0); nothing sent"
+        )
 
     def on_servo_pane_value_wanted(self, event: ServoPane.ValueWanted) -> None:
         slider = event.slider

@@ -16,6 +16,7 @@ class KeyHelp:
 KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("space", "STOP, on any screen: failsafe, then disarm", "Safety"),
     KeyHelp("a", "arm (asks for y) / disarm", "Safety"),
+    KeyHelp("u", "armed: unlock the throttle (failsafe 0), asks for y; STOP locks it", "Safety"),
     KeyHelp("q", "quit (failsafe first if armed)", "Safety"),
     KeyHelp("1-4, up/down", "select a servo", "Servos"),
     KeyHelp("left/right", "selected servo -1 / +1", "Servos"),
@@ -31,6 +32,7 @@ KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("m", "emulator only: flip the safety pilot's switch", "Board"),
     KeyHelp("o", "pick another port", "Board"),
     KeyHelp("P", "guided pre-flight check, with a report", "Board"),
+    KeyHelp("w", "emulator only, in the pre-flight: move the stick it asks for", "Board"),
     KeyHelp("t", "traffic pane on/off", "Screen"),
     KeyHelp("ctrl+l", "clear the log", "Screen"),
     KeyHelp("?", "this help (escape closes)", "Screen"),

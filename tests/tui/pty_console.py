@@ -177,6 +177,15 @@ def arm(term: Terminal) -> None:
     os.write(term.master, b"y")
 
 
+def unlock_throttle(term: Terminal) -> None:
+    """Armed: the throttle's own yes (`u`, then `y`), before its keys move it."""
+    mark = term.mark()
+    os.write(term.master, b"u")
+    wait(lambda: b"Press y to unlock" in term.output(mark), "the unlock question")
+    os.write(term.master, b"y")
+    wait(lambda: b"unlocked until STOP" in term.output(mark), "the throttle unlocked")
+
+
 def stop(proc: subprocess.Popen[bytes], term: Terminal) -> None:
     if proc.poll() is None:
         proc.kill()

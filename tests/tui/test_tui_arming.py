@@ -92,7 +92,7 @@ def test_slider_keys_send_the_right_frames() -> None:
         (("end",), 1, 255),
         (("c",), 1, 128),
         (("down", "right"), 2, 129),
-        (("3", "shift+right"), 3, 16),
+        (("3", "u", "y", "shift+right"), 3, 16),  # the throttle: its own yes first
         (("up", "shift+left"), 2, 113),
         (("4", "equals_sign", *"42", "enter"), 4, 42),
     ]

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from pty_console import Terminal, arm, frames, start_console, stop, wait
+from pty_console import Terminal, arm, frames, start_console, stop, unlock_throttle, wait
 from textual.pilot import Pilot
 from tui_support import DEADLINE, FAST, armed, board_of, drive, fast_app, until
 
@@ -44,7 +44,7 @@ async def _throttle_up(pilot: Pilot[Any]) -> None:
     app = pilot.app
     assert isinstance(app, ConsoleApp)
     await armed(pilot)
-    await pilot.press("3", "c")  # the throttle, from its failsafe 0 to the centre
+    await pilot.press("u", "y", "3", "c")  # the throttle unlocked, from its failsafe 0 up
     board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the board holding the throttle up")
 
@@ -122,6 +122,7 @@ def test_the_real_console_exits_70_with_one_line_naming_the_crash_file(
     try:
         arm(term)
         wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
+        unlock_throttle(term)
         os.write(term.master, b"3c")
         wait(lambda: ServoEcho(3, 128) in frames(capture, "rx"), "the throttle moved")
         mark = term.mark()

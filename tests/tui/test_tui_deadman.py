@@ -14,7 +14,7 @@ from typing import Any
 
 import pyte
 import pytest
-from pty_console import arm, console_on_a_terminal, frames, stop, wait
+from pty_console import arm, console_on_a_terminal, frames, stop, unlock_throttle, wait
 from textual.pilot import Pilot
 from textual.widgets import Static
 from tui_support import (
@@ -62,7 +62,7 @@ async def arm_and_move(pilot: Pilot[Any]) -> None:
     await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
     await pilot.press("a", "y")
     await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
-    await pilot.press("3", "c")  # the throttle up: the board holds it
+    await pilot.press("u", "y", "3", "c")  # the throttle unlocked and up: the board holds it
     board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the throttle held at 128")
 
@@ -156,6 +156,7 @@ def test_the_real_console_stops_two_seconds_after_the_last_key(tmp_path: Path) -
     try:
         arm(term)
         wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
+        unlock_throttle(term)
         os.write(term.master, b"3c")
         last_key = time.time()
         wait(lambda: ServoEcho(3, 128) in frames(capture, "rx"), "the throttle moved")

@@ -35,7 +35,7 @@ def test_after_a_fault_the_screen_says_fault_refuses_and_q_quits_at_once(
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        await pilot.press("3", "end")  # the throttle to 255
+        await pilot.press("u", "y", "3", "end")  # the throttle unlocked, to 255
         await until(pilot, lambda: board.commanded[2] == 255, "the throttle at 255")
         mark = board.request_mark()
         original = ReplyDecoder.feed

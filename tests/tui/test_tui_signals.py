@@ -16,7 +16,17 @@ import time
 from pathlib import Path
 
 import pytest
-from pty_console import DEADLINE, PtyBoard, Terminal, arm, frames, start_console, stop, wait
+from pty_console import (
+    DEADLINE,
+    PtyBoard,
+    Terminal,
+    arm,
+    frames,
+    start_console,
+    stop,
+    unlock_throttle,
+    wait,
+)
 
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ServoEcho, SetServo
@@ -45,6 +55,7 @@ def armed_console(
     proc = start_console(term, ["-c", CONSOLE, str(capture), *port], tmp_path)
     arm(term)
     wait(lambda: ServoEcho(4, FAILSAFE[3]) in frames(capture, "rx"), "the arming failsafe")
+    unlock_throttle(term)
     # Plain keys, not an arrow: an escape sequence split by a slow machine is a
     # lone escape and two letters.
     os.write(term.master, b"3c")

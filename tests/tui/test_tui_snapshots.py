@@ -230,7 +230,7 @@ def internal_error(monkeypatch: pytest.MonkeyPatch) -> Scenario:
         app = pilot.app
         await connected(pilot)
         await arm(pilot)
-        await press_settled(pilot, "3", *["shift+right"] * 2)
+        await press_settled(pilot, "u", "y", "3", *["shift+right"] * 2)
         real = fap_console.link.write_crash_file
 
         def stable(where: str, error: BaseException) -> Path | None:

@@ -1,4 +1,5 @@
-"""ArmConfirm: arming moves real servos, so it waits for a deliberate `y`."""
+"""ArmConfirm and UnlockConfirm: arming moves real servos and unlocking lets a key run the
+motor, so each waits for a deliberate `y`."""
 
 from __future__ import annotations
 
@@ -52,3 +53,34 @@ class ArmConfirm(Dialog[bool]):
         if not self._answered:  # keys typed ahead while the dialog closes answer nothing
             self._answered = True
             self.dismiss(yes)
+
+
+def unlock_question(config: ConsoleConfig, motors: tuple[int, ...]) -> str:
+    named = ", ".join(
+        f"servo {n} ({config.servos[n - 1].name}, failsafe {config.servos[n - 1].failsafe})"
+        for n in motors
+    )
+    return (
+        f"UNLOCK {named}?\n"
+        "A motor: once unlocked, its keys run it (end is full power).\n"
+        "It locks again on STOP and when DISARMED.\n\n"
+        "Press y to unlock. Any other key keeps it LOCKED."
+    )
+
+
+class UnlockConfirm(ArmConfirm):
+    """The throttle's own yes, once armed: True on `y` or `Y`, False on any other key."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("y", "answer(True)", "Unlock"),
+        Binding("escape", "answer(False)", "Keep it LOCKED (any other key)"),
+    ]
+
+    def __init__(self, config: ConsoleConfig, motors: tuple[int, ...]) -> None:
+        super().__init__(config)
+        self._motors = motors
+
+    def compose_dialog(self) -> ComposeResult:
+        with Vertical(id="arm-box") as box:
+            box.border_title = "Unlock the throttle"
+            yield Static(unlock_question(self._config, self._motors), markup=False)

@@ -47,6 +47,10 @@ class ServoPane(Vertical):
     def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
         super().__init__(id=id)
         self._title: str | None = None
+        self._guarded: frozenset[int] = frozenset()
+        """Servos held LOCKED even while armed (the motors, until unlocked)."""
+        self._hint = ""
+        self._snapshot = snapshot
         self._sliders = [
             ServoSlider(number, servo.name, servo.range, id=f"servo-{number}")
             for number, servo in enumerate(snapshot.servos, start=1)
@@ -84,22 +88,35 @@ class ServoPane(Vertical):
     def action_enter_value(self) -> None:
         self.post_message(self.ValueWanted(self.selected))
 
+    def guard(self, servos: frozenset[int], hint: str) -> None:
+        """Hold `servos` LOCKED while armed, their tracks saying `hint` (the throttle's lock)."""
+        self._guarded, self._hint = servos, hint
+        self.show(self._snapshot)
+
     def show(self, snapshot: Snapshot) -> None:
         """Mirror the client's state; sets only what changed."""
-        locked = snapshot.arm is not ArmState.ARMED
+        self._snapshot = snapshot
+        armed = snapshot.arm is ArmState.ARMED
         for slider, servo in zip(self.sliders, snapshot.servos, strict=True):
+            held = armed and slider.number in self._guarded
+            locked = not armed or held
             if slider.locked != locked:
                 slider.locked = locked
+            hint = self._hint if held else ""
+            if slider.lock_hint != hint:
+                slider.lock_hint = hint
             if slider.value != servo.commanded and not slider.moving:
                 slider.value = servo.commanded
             if slider.acknowledged != servo.acknowledged:
                 slider.acknowledged = servo.acknowledged
             if slider.readback_stale != snapshot.readback_stale:
                 slider.readback_stale = snapshot.readback_stale
-        if locked:
+        if not armed:
             title = "Servos: LOCKED while DISARMED (a arms)"
         elif snapshot.control is Control.SAFETY_PILOT:
             title = "Servos: ARMED, SAFETY PILOT has control"
+        elif self._guarded:
+            title = "Servos: ARMED, throttle LOCKED"
         else:
             title = "Servos: ARMED"
         if title != self._title:

@@ -139,6 +139,10 @@ class ServoSlider(Widget, can_focus=True):
     locked: reactive[bool] = reactive(True)
     """While True (disarmed) every move is refused and the slider says LOCKED."""
 
+    lock_hint: reactive[str] = reactive("")
+    """While locked though armed (a motor before its own yes): what unlocks it, written
+    on the track (`LOCKED: u unlocks the throttle`)."""
+
     class Changed(Message):
         """Posted when the user moves the slider (keys, mouse or an exact entry).
 
@@ -311,6 +315,8 @@ class ServoSlider(Widget, can_focus=True):
                 cell = self._cell(value, cells)
                 track[cell] = glyph
                 kinds[cell] = kind
+        if self.locked and self.lock_hint:
+            self._write_hint(track, kinds)
         track_style = style("slider--track")
         start = 0
         while start < cells:
@@ -330,6 +336,19 @@ class ServoSlider(Widget, can_focus=True):
         text.append(" ")
         text.append("LOCKED" if self.locked else "      ", style("slider--locked"))
         return text
+
+    def _write_hint(self, track: list[str], kinds: list[str | None]) -> None:
+        """The lock's hint on the track, where marks are not (they win their cells); shorter,
+        or none, where it does not fit. Always in the same cells: a mark that moves repaints
+        only the cells it left and entered, and those show the hint again."""
+        start = 2  # clear of a mark at 0 (a motor's failsafe) and the cell beside it
+        for text in (f" LOCKED: {self.lock_hint} ", f" {self.lock_hint} ", " LOCKED "):
+            if start + len(text) <= len(track):
+                for i, ch in enumerate(text):
+                    if kinds[start + i] is None:
+                        track[start + i] = ch
+                        kinds[start + i] = "slider--locked"
+                return
 
     # -- mouse ----------------------------------------------------------------------
     def _value_at(self, x: int) -> int | None:
