@@ -8,6 +8,7 @@ become client intents (all non-blocking). The app never touches the port.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import threading
 import time
@@ -97,7 +98,11 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         status_period: float = VOLATILE_PERIOD,
         readback_hz: float = READBACK_HZ,
     ) -> None:
-        super().__init__()
+        # NO_COLOR (as textual reads it: set at all): the terminal's own colours, which
+        # textual then strips, so every cell is its foreground on its background, bold
+        # and reverse kept. (Without this, textual greys every colour instead, and the
+        # log's lines came out 237 on 234.)
+        super().__init__(ansi_color=True if "NO_COLOR" in os.environ else None)
         self.session = session
         self._sessions = [session]
         """Every session this console had, for `capture_paths`."""
@@ -361,6 +366,11 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         written (see terminal_guard.py). Headless (tests) runs unguarded."""
         if headless:
             return super().run(headless=True, **kwargs)
+        if self.console.color_system == "standard":
+            # 16 colours (TERM=xterm, many SSH setups): the terminal's own ANSI colours.
+            # Converted to the theme's truecolour first and back to 16, red came out
+            # magenta (the arm lines' colour) and yellow bright red.
+            self.ansi_color = True
         guard = TerminalGuard(self.close_session, self._exit_on_signal).start()
         try:
             return super().run(**kwargs)

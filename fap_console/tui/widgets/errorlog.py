@@ -102,13 +102,15 @@ _STYLES = {
 }
 
 
-def entry_text(t: float, body: str, kind: str, repeats: int = 1) -> Text:
+def entry_text(t: float, body: str, kind: str, repeats: int = 1, *, plain: bool = False) -> Text:
     """`12:00:00.123 body`, and ` (×N)` when the same entry came N times in a row.
 
     Each gap ends the run before it: an SVG export (a screenshot) draws a run that
-    starts with a space without it, gluing the time to the text."""
+    starts with a space without it, gluing the time to the text. `plain` (NO_COLOR):
+    the time is not dimmed, so every line is the terminal's own foreground (the kinds
+    that matter keep their bold)."""
     text = Text(overflow="fold", end="")
-    text.append(clock_time(t) + " ", "dim")
+    text.append(clock_time(t) + " ", "" if plain else "dim")
     text.append(body, _STYLES[kind])
     if repeats > 1:
         text.append(" ", _STYLES[kind])
@@ -159,8 +161,8 @@ class _Entry:
     kind: str
     repeats: int = 1
 
-    def text(self) -> Text:
-        return entry_text(self.t, self.body, self.kind, self.repeats)
+    def text(self, plain: bool = False) -> Text:
+        return entry_text(self.t, self.body, self.kind, self.repeats, plain=plain)
 
 
 class ErrorLog(RichLog):
@@ -219,7 +221,7 @@ class ErrorLog(RichLog):
         last = self._entries[-1] if self._entries else None
         if last is not None and (last.body, last.kind) == (body, kind):
             last.t, last.repeats = t, last.repeats + 1
-            if not self._wrapped_at or self._rewrite_last(last.text()):
+            if not self._wrapped_at or self._rewrite_last(last.text(self.app.no_color)):
                 return
             if not can_edit_lines(self):
                 self._rewrap()
@@ -235,7 +237,7 @@ class ErrorLog(RichLog):
             self._write(entry)
 
     def _write(self, entry: _Entry, scroll: bool | None = None) -> None:
-        text = entry.text()
+        text = entry.text(self.app.no_color)
         follow = self._following if scroll is None else scroll
         before = len(self.lines)
         self.write(text, width=self._wrapped_at, scroll_end=follow)
