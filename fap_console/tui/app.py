@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from textual import events
 from textual.app import ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
+from textual.command import CommandPalette
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 
@@ -58,6 +59,10 @@ SPARK_HZ = 1.0
 """Sparkline samples per second: each sample shifts the whole line."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
+TALL = 22
+"""Below this many rows an open traffic pane takes the read-back pane's rows (the tracks
+still show each read-back as ▲): at 60x16 the log and the traffic had none at all."""
+PALETTE_PROMPT = "Search for a command… (space is STOP here too)"
 OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.MouseScrollUp)
 """What the person at the terminal does; the dead-man counts only these (and pastes)."""
 __all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
@@ -69,6 +74,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
     HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (WIDE, "-wide")]
+    VERTICAL_BREAKPOINTS = [(0, "-short"), (TALL, "-tall")]
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
@@ -323,6 +329,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def action_traffic(self) -> None:
         self._trafficpane.set_open(not self._trafficpane.is_open)
+        self._trafficpane.screen.set_class(self._trafficpane.is_open, "-traffic-open")
 
     def action_flip_mode(self) -> None:
         board = self.session.board()
@@ -433,6 +440,12 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         )
 
     # -- command palette -------------------------------------------------------------------
+    def action_command_palette(self) -> None:
+        """The palette, saying in its prompt what space does there: STOP, as everywhere
+        (a search cannot hold a space; the entries need none)."""
+        if self.use_command_palette and not CommandPalette.is_open(self):
+            self.push_screen(CommandPalette(id="--command-palette", placeholder=PALETTE_PROMPT))
+
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         # Ours only: see palette.py for why none of textual's.
         yield from console_commands(self, self._servopane)

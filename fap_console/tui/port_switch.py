@@ -3,15 +3,36 @@
 from __future__ import annotations
 
 import contextlib
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..state import LinkState
+from ..events import ArmChanged
+from ..state import ArmState, LinkState
+from .screens.confirm import SwitchConfirm
 from .screens.ports import BUILTIN, PortPicker
 from .session import Opener, Session
 
+FAILSAFE_WAIT = 3.0
+"""Seconds to wait for the old port's answer to its STOP before switching all the same."""
+
+
+def stop_outcome(client: BoardClient, cursor: int, timeout: float) -> str | None:
+    """The client's line on how the STOP after `cursor` went (its failsafe confirmed or
+    not), once it has one, or None after `timeout` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        cursor, events = client.events_since(cursor)
+        for e in events:
+            if isinstance(e, ArmChanged) and "failsafe" in e.reason and "sending" not in e.reason:
+                return e.reason
+        time.sleep(0.02)
+    return None
+
+
 if TYPE_CHECKING:
     from ..client import BoardClient
+    from ..config import ConsoleConfig
     from .widgets.errorlog import ErrorLog
     from .widgets.mode import ModeBar
     from .widgets.traffic import TrafficPane
@@ -28,6 +49,9 @@ else:
 class PortSwitching(_Base):
     """A part of ConsoleApp: its sessions, one per port used."""
 
+    _stopped_for_switch: int | None = None
+    """The events cursor of a STOP made to switch ports, until the switch."""
+
     if TYPE_CHECKING:
         session: Session
         _sessions: list[Session]
@@ -40,7 +64,10 @@ class PortSwitching(_Base):
         _trafficpane: TrafficPane
 
         @property
+        def config(self) -> ConsoleConfig: ...
+        @property
         def client(self) -> BoardClient: ...
+        def action_stop(self) -> None: ...
         def note(self, message: str) -> None: ...
         def _drain_events(self) -> None: ...
         def refresh_from_client(self) -> None: ...
@@ -81,10 +108,26 @@ class PortSwitching(_Base):
             # A new port would be a fresh client on the same broken code: restart instead.
             self.note("cannot switch ports after an internal error (FAULT): restart the console")
             return
-        if not isinstance(self.screen, PortPicker):
-            self.push_screen(PortPicker(), self._picked)
+        if isinstance(self.screen, (PortPicker, SwitchConfirm)):
+            return
+        if self.client.snapshot().arm is ArmState.ARMED:
+            self.push_screen(SwitchConfirm(self.config, self.session.label), self._stop_then_pick)
+            return
+        self.push_screen(PortPicker(), self._picked)
+
+    def _stop_then_pick(self, yes: bool | None) -> None:
+        """Armed: STOP this port first (its failsafe), then pick the next one."""
+        if not yes:
+            if yes is not None:  # None: STOP closed the question
+                self.note(f"still on {self.session.label} (only y switches while ARMED)")
+            return
+        self._stopped_for_switch = self.client.events_since(0)[0]
+        self.note(f"STOP before another port: the failsafe values to {self.session.label}")
+        self.action_stop()
+        self.push_screen(PortPicker(), self._picked)
 
     def _picked(self, port: str | None) -> None:
+        stopped, self._stopped_for_switch = self._stopped_for_switch, None
         if port is None:
             return
         from ..errors import FapError
@@ -94,6 +137,21 @@ class PortSwitching(_Base):
         except (FapError, ValueError, OSError) as error:
             self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
             return
+        if stopped is None:
+            self._switch_to(session)
+            return
+        old = self.client
+
+        def after_the_stop() -> None:
+            # The old port's answer to its STOP goes in the log before the new port says
+            # anything (waiting for it may take seconds: never on the UI thread).
+            stop_outcome(old, stopped, FAILSAFE_WAIT)
+            with contextlib.suppress(RuntimeError):  # the console quit meanwhile
+                self.call_from_thread(self._switch_to, session)
+
+        self.run_worker(after_the_stop, thread=True, exit_on_error=False)
+
+    def _switch_to(self, session: Session) -> None:
         self._drain_events()  # what the old port said so far, before the switch
         old, self.session = self.session, session
         self._sessions.append(session)

@@ -16,8 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 from rich.console import Console
 from rich.control import Control
-from textual.app import App
+from textual.app import App, ComposeResult
 from textual.screen import Screen
+from textual.widget import Widget
 from textual.widgets import Footer, RichLog
 
 if TYPE_CHECKING:
@@ -85,9 +86,16 @@ class SteadyFooter(Footer):
     those change. On another version: textual's own behaviour."""
 
     _shown: object = None
+    drop_first: tuple[str, ...] = ()
+    """Actions whose keys give way first, in this order, when the keys do not fit the
+    footer's width (textual crops the row: at 60 columns `? Help` and `q Quit` went)."""
 
     def shown_keys(self, screen: Screen[Any]) -> object:
         raise NotImplementedError
+
+    def compose(self) -> ComposeResult:
+        keys = list(super().compose())
+        yield from fit_keys(keys, self.app.size.width, self.drop_first) if EXACT else keys
 
     def bindings_changed(self, screen: Screen[Any]) -> None:
         if not EXACT:
@@ -101,6 +109,28 @@ class SteadyFooter(Footer):
             return
         self._shown = keys
         super().bindings_changed(screen)
+
+
+def fit_keys(keys: list[Widget], width: int, drop_first: tuple[str, ...]) -> list[Widget]:
+    """`keys` (8.2.8's FooterKey widgets, undocumented) less those `drop_first` names, one
+    action at a time, until they fit `width` cells (a compact footer: `key description`
+    and a gap each; the command palette's key docked right behind a one-cell rule)."""
+
+    def cells(key: Widget) -> int:
+        text = str(getattr(key, "key_display", ""))
+        description = str(getattr(key, "description", ""))
+        # A gap after each key; the palette's, docked right, has its rule instead.
+        return len(text) + (1 + len(description) if description else 0) + 1
+
+    def action(key: Widget) -> str:
+        return str(getattr(key, "action", "")).rsplit(".", 1)[-1]
+
+    kept = list(keys)
+    for name in drop_first:
+        if sum(cells(k) for k in kept) <= width:
+            break
+        kept = [k for k in kept if action(k) != name]
+    return kept
 
 
 # -- RichLog ---------------------------------------------------------------------------

@@ -29,9 +29,9 @@ from tui_support import (
 import emulator
 from fap_console.events import Traffic
 from fap_console.protocol import ErrorReply, FastReadReply, FastWrite, SetServo
-from fap_console.state import ErrorKind
+from fap_console.state import ArmState, ErrorKind
 from fap_console.testing import wait_until
-from fap_console.tui.screens.confirm import ArmConfirm
+from fap_console.tui.screens.confirm import ArmConfirm, SwitchConfirm
 from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
@@ -191,17 +191,27 @@ def test_bad_port_starts_says_why_and_the_picker_reaches_the_emulator() -> None:
         await armed(pilot)
         await pilot.press("end")
         await until(pilot, lambda: first.commanded[0] == 255, "servo 1 moved")
-        # Another port while armed: the old board gets its failsafe, and the log says so.
-        await open_dialog(pilot, PortPicker, "o")
+        # Another port while armed: asked first; y STOPs the old board (its failsafe) and
+        # the log says how that went before the new port says anything.
+        await open_dialog(pilot, SwitchConfirm, "o")
+        await pilot.press("n")
+        await until(pilot, lambda: "only y switches while ARMED" in log_text(log), "stayed")
+        assert badge(app, "arm") == "ARMED" and first.commanded[0] == 255
+        await open_dialog(pilot, SwitchConfirm, "o")
+        await pilot.press("y")
+        await until(pilot, lambda: isinstance(app.screen, PortPicker), "the port picker")
+        assert app.client.snapshot().arm is ArmState.DISARMED  # STOPped before the choice
         await pilot.press("tab")
         await pilot.press(*f"fapemu://{SECOND}?baud=0", "enter")
-        await until(
-            pilot,
-            lambda: "failsafe sent to built-in emulator before closing" in log_text(log),
-            "where the failsafe went",
-        )
+        await until(pilot, lambda: "switched to fapemu://" in log_text(log), "the switch")
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "the new port CONNECTED")
         assert tuple(first.commanded) == app.config.failsafe
         assert badge(app, "arm") == "DISARMED"
+        lines = log.entry_texts
+        stopped = next(i for i, t in enumerate(lines) if "(STOP: failsafe confirmed" in t)
+        switched = next(i for i, t in enumerate(lines) if "switched to fapemu://" in t)
+        connected = max(i for i, t in enumerate(lines) if "link CONNECTED" in t)
+        assert stopped < switched < connected, "\n".join(lines)
         times = [line.split(" ", 1)[0] for line in log.entry_texts]
         assert times == sorted(times), "\n".join(log.entry_texts)
 

@@ -84,3 +84,27 @@ class UnlockConfirm(ArmConfirm):
         with Vertical(id="arm-box") as box:
             box.border_title = "Unlock the throttle"
             yield Static(unlock_question(self._config, self._motors), markup=False)
+
+
+class SwitchConfirm(ArmConfirm):
+    """Another port while ARMED: True on `y` (this port STOPs first), False on any other key."""
+
+    BINDINGS: ClassVar[list[BindingType]] = [
+        Binding("y", "answer(True)", "STOP, pick a port"),
+        Binding("escape", "answer(False)", "Stay (any other key)"),
+    ]
+
+    def __init__(self, config: ConsoleConfig, port: str) -> None:
+        super().__init__(config)
+        self._port = port
+
+    def compose_dialog(self) -> ComposeResult:
+        with Vertical(id="arm-box") as box:
+            box.border_title = "Another port"
+            yield Static(
+                f"ARMED on {self._port}.\n"
+                "Another port STOPs this one first: the failsafe values, then\n"
+                "DISARMED, and the log says how it went.\n\n"
+                "Press y to STOP and pick a port. Any other key stays.",
+                markup=False,
+            )

@@ -27,21 +27,28 @@ class StatusFields:
     capture: str
     capture_failed: bool = False
     """The capture could not be made or stopped: said first, so no width hides it."""
+    volatile_short: str = ""
+    """`volatile` without the p99, for a narrow line ("" : the same as `volatile`)."""
+    steady_short: str = ""
+    """`steady` without the write mode when it is the default one ("" : the same)."""
 
 
 def status_fields(snapshot: Snapshot) -> StatusFields:
     rtt = snapshot.rtt
+    short = ""
     if snapshot.link in (LinkState.DISCONNECTED, LinkState.FAULT):
         # No port: the last round trip and wire share would read as live figures.
         volatile = "RTT -- │ wire --"
     else:
+        wire = f" │ wire {snapshot.wire_share * 100:.0f}%"
         if snapshot.link is LinkState.NO_RESPONSE:
             volatile = "RTT -- (no reply)"  # what is still sent still fills the wire
         else:
             volatile = f"RTT {millis_text(rtt.last)}"
             if rtt.p99 is not None:
+                short = volatile + wire
                 volatile += f" (p99 {millis_text(rtt.p99)})"
-        volatile += f" │ wire {snapshot.wire_share * 100:.0f}%"
+        volatile += wire
     poll = f"poll {snapshot.poll_hz:g} Hz" if snapshot.polling else "poll off"
     writes = "fast write 0x05" if snapshot.fast_write else "single writes"
     capture = snapshot.capture_path or "off"
@@ -49,9 +56,21 @@ def status_fields(snapshot: Snapshot) -> StatusFields:
     if capture.startswith(home + os.sep):
         capture = "~" + capture[len(home) :]
     steady = f"{poll} │ {writes}"
+    steady_short = poll if not snapshot.fast_write else ""
     if snapshot.capture_failed:
         return StatusFields(volatile, steady, f"FAILED: {snapshot.capture_failed}", True)
-    return StatusFields(volatile, steady, capture)
+    return StatusFields(volatile, steady, capture, False, short, steady_short)
+
+
+def elide_middle(name: str, room: int) -> str:
+    """`name` in `room` cells: its start (the session's date and time) and its end (the
+    process and the extension) around an ellipsis."""
+    if len(name) <= room:
+        return name
+    if room < 2:
+        return ""
+    tail = min(len(name) // 3, (room - 1) // 2)
+    return name[: room - 1 - tail] + "…" + name[len(name) - tail :]
 
 
 class StatusLine(Widget):
@@ -85,16 +104,27 @@ class StatusLine(Widget):
         self.fields = fields
 
     def _line(self, fields: StatusFields | None) -> str:
+        """The line at this width. The capture's file name is what finds the session again
+        (`fap-console captures` lists them by it): its folder gives way first, then the
+        p99 and the default write mode, and only then the middle of the name."""
         if fields is None:
             return ""
         if fields.capture_failed:
             return f" capture {fields.capture} │ {fields.volatile} │ {fields.steady}"
-        head = f" {fields.volatile} │ {fields.steady} │ capture "
-        room = self.size.width - len(head)
-        capture = fields.capture
-        if len(capture) > room:
-            capture = "…" + capture[-(room - 1) :] if room > 1 else ""
-        return head + capture
+        name = os.path.basename(fields.capture)
+        volatile_short = fields.volatile_short or fields.volatile
+        steady_short = fields.steady_short or fields.steady
+        for volatile, steady, capture in (
+            (fields.volatile, fields.steady, fields.capture),
+            (fields.volatile, fields.steady, name),
+            (volatile_short, fields.steady, name),
+            (volatile_short, steady_short, name),
+        ):
+            line = f" {volatile} │ {steady} │ capture {capture}"
+            if len(line) <= self.size.width:
+                return line
+        head = f" {volatile_short} │ {steady_short} │ capture "
+        return head + elide_middle(name, self.size.width - len(head))
 
     def watch_fields(self, old: StatusFields | None, new: StatusFields | None) -> None:
         span = changed_span(self._line(old), self._line(new))
