@@ -130,6 +130,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._deadman = Deadman(opener.config.deadman)
         self.throttle = ThrottleLock(opener.config)
         """The motors' own lock, once armed (the console's gate: see throttle_lock.py)."""
+        self._unlock_offered = False
+        """Whether the footer was last told that u works (see check_action)."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
@@ -203,6 +205,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         snapshot = self.client.snapshot()
         if self.throttle.observe(snapshot.arm):
             self._throttle_changed()
+        elif self.throttle.can_unlock(snapshot.arm) != self._unlock_offered:
+            self.refresh_bindings()  # u comes and goes with arming
         if snapshot.seq != self._seq:
             self._seq = snapshot.seq
             self._modebar.show(snapshot)
@@ -313,7 +317,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
         if action == "unlock":  # in the footer only when there is a lock to open
-            return self.throttle.can_unlock(self.client.snapshot().arm)
+            self._unlock_offered = self.throttle.can_unlock(self.client.snapshot().arm)
+            return self._unlock_offered
         return True
 
     def action_fast_write(self) -> None:
@@ -443,7 +448,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     def action_command_palette(self) -> None:
         """The palette, saying in its prompt what space does there: STOP, as everywhere
         (a search cannot hold a space; the entries need none)."""
-        if self.use_command_palette and not CommandPalette.is_open(self):
+        open_already = any(isinstance(s, CommandPalette) for s in self.screen_stack)
+        if self.use_command_palette and not open_already:
             self.push_screen(CommandPalette(id="--command-palette", placeholder=PALETTE_PROMPT))
 
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 PALETTE: tuple[tuple[str, str, str], ...] = (
     ("STOP", "failsafe to every servo, then disarm (space)", "stop"),
     ("Arm / disarm", "arming asks for y (a)", "arm"),
+    ("Unlock the throttle", "armed: its own y first; STOP locks it again (u)", "unlock"),
     ("Fast write on/off", "servos 1-3 as one 0x05 frame (f)", "fast_write"),
     ("Read once", "read every servo now (r)", "read_once"),
     ("Polling on/off", "read-back polling (p)", "polling"),

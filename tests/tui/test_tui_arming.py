@@ -26,9 +26,8 @@ from tui_support import (
 
 from fap_console.protocol import SetServo
 from fap_console.state import ArmState, ErrorKind
-from fap_console.tui.screens.confirm import ArmConfirm
+from fap_console.tui.screens.confirm import ArmConfirm, SwitchConfirm
 from fap_console.tui.screens.help import HelpScreen
-from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.servos import ServoPane
@@ -151,7 +150,7 @@ def test_stop_from_a_dialog_sends_failsafe_disarms_and_closes_it() -> None:
         for dialog_key, typed, dialog in (
             ("equals_sign", "200", ValueEntry),
             ("question_mark", "", HelpScreen),
-            ("o", "", PortPicker),
+            ("o", "", SwitchConfirm),  # armed: another port is asked for first
             ("ctrl+p", "read", CommandPalette),
         ):
             await armed(pilot)
@@ -224,7 +223,7 @@ def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe()
         assert board is not None
         for key, dialog, expected in (
             ("equals_sign", ValueEntry, ["space", "escape"]),
-            ("o", PortPicker, ["space", "escape"]),
+            ("o", SwitchConfirm, ["space", "y", "escape"]),  # armed: asked first
             ("question_mark", HelpScreen, ["space", "escape", "q"]),
         ):
             await open_dialog(pilot, dialog, key)

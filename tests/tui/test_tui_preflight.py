@@ -23,7 +23,10 @@ FAILSAFE = (128, 128, 0, 128)
 
 @pytest.fixture(autouse=True)
 def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01))
+    # travel 50 %: these tests are about the flow, and on a loaded machine (the sampling
+    # thread starved for a few hundred ms) a 2.4 s sweep's top can fall between two reads;
+    # the travel check itself is tested sans-I/O (tests/preflight/test_sticks_analysis.py).
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01, travel=0.5))
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
@@ -80,8 +83,12 @@ def test_the_whole_check_passes_in_the_console() -> None:
             (n, "PASS") for n in ("link", "switch", "sticks", "servos", "failsafe")
         ]
         assert "Pre-flight PASS" in screen.text and str(screen.report_path) in screen.text
-        notes = [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
-        report = report_at(notes[-1])
+
+        def notes() -> list[str]:
+            return [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
+
+        await until(pilot, notes, "the report's line in the log (its plot drawn)")
+        report = report_at(notes()[-1])
         assert report["result"] == "PASS"
         assert [c["centre"] for c in report["steps"][2]["channels"]] == list(FAILSAFE)
         board = app.session.board()

@@ -29,7 +29,9 @@ DEADLINE = 30.0
 
 @pytest.fixture(autouse=True)
 def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=20, hold=0.01))
+    # travel 50 %: about the flow; a starved sampling thread can miss a sweep's top (the
+    # travel check is tested sans-I/O in tests/preflight/test_sticks_analysis.py).
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=20, hold=0.01, travel=0.5))
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:

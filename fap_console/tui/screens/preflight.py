@@ -26,6 +26,7 @@ from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical, VerticalScroll
+from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Static
 
@@ -85,10 +86,13 @@ class ScreenPerson:
                 return answer
 
     def show(self, text: str) -> None:
+        self.check()
         now = time.monotonic()
         if now - self._shown >= SHOW_EVERY:
             self._shown = now
-            self._ui(self.screen.live, text)
+            # Posted, not called: the sampling loop must never wait for a busy screen (a
+            # stick swept in 2.4 s crosses 36 counts in a 170 ms wait, and its top is missed).
+            self.screen.post_message(PreflightScreen.Live(text))
 
     def begin(self, name: str) -> None:
         self._ui(self.screen.step_begin, name)
@@ -151,6 +155,16 @@ class PreflightScreen(Screen[None]):
 
     _app: ConsoleApp
     """The app, kept by the worker thread (a screen STOP removed has no app of its own)."""
+
+    class Live(Message):
+        """What is being measured now (from the check's thread: post_message is safe)."""
+
+        def __init__(self, text: str) -> None:
+            super().__init__()
+            self.text = text
+
+    def on_preflight_screen_live(self, message: Live) -> None:
+        self.live(message.text)
 
     def __init__(self, base: Path | None = None, *, autostart: bool = True) -> None:
         super().__init__()
