@@ -153,21 +153,28 @@ DONE = {
     "servos": StepReport("servos", "PASS", "4 servos echoed and confirmed by the person"),
 }  # fmt: skip
 AT = {
-    "link": ("", "", ""),
-    "switch": ("Flip the safety pilot's switch to MANUAL now", "", ""),
+    "link": ("", "", "", ""),
+    "switch": (
+        "Flip the safety pilot's switch to MANUAL now", "", "waiting for MANUAL: 28 s left",
+        "mode manual",
+    ),
     "sticks": (
-        "Move stick 2 (elevator) through its full travel and back, then let it rest",
+        "Move stick 2 (elevator) through its full travel and back, then let it go",
         "",
-        "stick 2 (elevator): now 201, min 0, max 255",
+        "stick 2 (elevator): now 201, min 0, max 255 · 27 s left",
+        "stick 2 sweep 128",
     ),
     "servos": (
         "Servo 3 (throttle) has failsafe 0 (a motor or a release?): run it low, centre, high "
         "and back? [y/n]",
         "yn",
         "",
+        "",
     ),
-    "failsafe": ("", "", ""),
-}
+    "failsafe": ("", "", "", ""),
+}  # fmt: skip
+"""What each step shows: its prompt, the keys it takes, the live line, what it asks of the
+hands (the built-in emulator offers a key for it)."""
 
 
 def shown_at(name: str) -> Any:
@@ -179,9 +186,11 @@ def shown_at(name: str) -> Any:
         for done in DONE.values():
             if done.name == name:
                 break
+            screen.step_begin(done.name)
             screen.step_done(done)
-        text, keys, live = AT[name]
-        screen.prompt(text, keys)
+        screen.step_begin(name)
+        text, keys, live, cue = AT[name]
+        screen.prompt(text, keys, cue)
         screen.live(live)
         await pilot.pause()
 

@@ -129,9 +129,11 @@ class PreflightScreen(Screen[None]):
     PreflightScreen { overflow: hidden hidden; }
     PreflightScreen #preflight-box { border: round $accent; height: 1fr; padding: 0 1; }
     PreflightScreen #preflight-state { height: 1; }
-    PreflightScreen #preflight-table { height: auto; max-height: 50%; scrollbar-size-vertical: 1; }
+    PreflightScreen #preflight-table { height: auto; max-height: 40%; scrollbar-size-vertical: 1; }
     PreflightScreen .preflight-step { height: auto; }
-    PreflightScreen #preflight-prompt { height: auto; min-height: 3; text-style: bold; }
+    PreflightScreen #preflight-prompt {
+        height: auto; min-height: 3; margin-top: 1; text-style: bold;
+    }
     PreflightScreen #preflight-live { height: 1; }
     PreflightScreen #too-small { display: none; height: auto; text-style: bold; }
     PreflightScreen.-too-small #too-small { display: block; }

@@ -265,8 +265,9 @@ class ServoSlider(Widget, can_focus=True):
         self._refresh_marks(self.readback)
 
     def _refresh_marks(self, *values: int | None) -> None:
-        """Repaint just the track cells a mark left and entered."""
-        if not self.size.width:
+        """Repaint just the track cells a mark left and entered (the whole line while the
+        lock's hint shows: it moves out of the marks' way)."""
+        if not self.size.width or (self.locked and self.lock_hint):
             self.refresh()
             return
         cells = self._track_width()
@@ -338,16 +339,18 @@ class ServoSlider(Widget, can_focus=True):
         return text
 
     def _write_hint(self, track: list[str], kinds: list[str | None]) -> None:
-        """The lock's hint on the track, where marks are not (they win their cells); shorter,
-        or none, where it does not fit. Always in the same cells: a mark that moves repaints
-        only the cells it left and entered, and those show the hint again."""
-        start = 2  # clear of a mark at 0 (a motor's failsafe) and the cell beside it
-        for text in (f" LOCKED: {self.lock_hint} ", f" {self.lock_hint} ", " LOCKED "):
-            if start + len(text) <= len(track):
-                for i, ch in enumerate(text):
-                    if kinds[start + i] is None:
-                        track[start + i] = ch
-                        kinds[start + i] = "slider--locked"
+        """The lock's hint on the track, in the widest stretch free of marks (a moving
+        read-back never covers it; see `_refresh_marks`); shorter, or none, if none fits."""
+        marks = [i for i, kind in enumerate(kinds) if kind is not None]
+        edges = [-2, *marks, len(track) + 1]
+        gaps = [(b - a - 3, a + 2) for a, b in zip(edges, edges[1:], strict=False)]
+        room, start = max(gaps)
+        for text in (f"LOCKED: {self.lock_hint}", self.lock_hint, "LOCKED"):
+            if len(text) + 2 <= room:
+                at = start + 1
+                for i, ch in enumerate(f" {text} "):
+                    track[at - 1 + i] = ch
+                    kinds[at - 1 + i] = "slider--locked" if ch != " " else None
                 return
 
     # -- mouse ----------------------------------------------------------------------
