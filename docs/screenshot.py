@@ -13,6 +13,7 @@ import asyncio
 import os
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from fap_console.state import ArmState
@@ -42,9 +43,9 @@ class StillClock:
             self._t += seconds
 
 
-async def until(app: ConsoleApp, condition: object, what: str) -> None:
+async def until(app: ConsoleApp, condition: Callable[[], object], what: str) -> None:
     deadline = time.monotonic() + DEADLINE
-    while not condition():  # type: ignore[operator]
+    while not condition():
         if time.monotonic() > deadline:
             raise TimeoutError(f"screenshot: timed out waiting for {what}")
         await asyncio.sleep(0.01)
