@@ -13,7 +13,7 @@ from typing import Any
 import pytest
 from textual.pilot import Pilot
 from textual.widget import Widget
-from tui_support import badge, drive, fast_app, until
+from tui_support import badge, drive, fast_app, log_text, until
 
 from fap_console.capture import read_capture
 from fap_console.preflight import report as reports
@@ -216,5 +216,26 @@ def test_the_report_is_about_the_check_not_the_session_before_it(tmp_path: Path)
         # The slice opens with the link's state (port, baud), stamped when the check began.
         assert mine[0].extra.get("note") == "link" and mine[0].extra.get("port")
         assert (folder / "plot.png").is_file()
+
+    drive(app, scenario)
+
+
+def test_the_emulators_keys_wait_for_their_prompt() -> None:
+    """m or w pressed when the check does not ask for them changes nothing (the switch
+    flipped mid-stick would read as the stick moving), and the log says why."""
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        await until(pilot, lambda: "Next, switch" in screen.text and screen.keys, "a question")
+        board = app.session.board()
+        assert board is not None
+        await pilot.press("m", "w")
+        await until(pilot, lambda: "not now: the pre-flight says" in log_text(app._errorlog), "no")
+        assert str(board.mode) == "auto" and board.sticks == (128, 128, 0, 128)
+        await pilot.press("enter")
+        await until(pilot, lambda: "switch to MANUAL now" in screen.text, "the switch prompt")
+        await pilot.press("m")
+        await until(pilot, lambda: str(board.mode) == "manual", "m, now that it is asked for")
 
     drive(app, scenario)

@@ -148,6 +148,9 @@ class PreflightScreen(Screen[None]):
         Binding("enter", "answer('')", "go on"),
         Binding("m", "flip", "flip the switch"),
         Binding("w", "hand", "move the stick"),
+        # Not asked for: the emulator's switch flipped mid-stick would be measured as a
+        # stick moving (AUTO's values read back), so it waits for its prompt.
+        Binding("m,w", "not_now", show=False),
         Binding("escape", "leave", "leave"),
         Binding("q", "quit_console", "Quit"),
         # Another port, arming, fast write, polling or the throttle's unlock under a
@@ -327,6 +330,12 @@ class PreflightScreen(Screen[None]):
 
     def action_flip(self) -> None:
         self.console.action_flip_mode()
+
+    def action_not_now(self) -> None:
+        if self._board() is not None:
+            self.console.note(
+                "not now: the pre-flight says when to flip the switch or move a stick"
+            )
 
     def action_hand(self) -> None:
         """The built-in emulator's hand does what the instruction asks of the sticks."""
