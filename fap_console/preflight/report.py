@@ -213,10 +213,43 @@ def write(report: Report, folder: Path, *, junit: bool, with_plot: bool = True) 
     return folder / "report.md"
 
 
-def add_plot(report: Report, folder: Path) -> None:
-    """Draw the run's plot beside report.md and write report.md again, with it."""
+PLOT_TIMEOUT = 120.0
+"""Seconds a plot drawn in a child process may take."""
+
+
+def plot_in_child(report: Report, folder: Path) -> str:
+    """As `plot`, drawn by `fap-console plot` in a process of its own: a console that is
+    still driving a board must not lend matplotlib its interpreter (drawing held the link
+    thread off the port for whole round trips: late replies read as board errors)."""
+    if not report.capture or not Path(report.capture).is_file():
+        return ""
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "fap_console.cli", "plot", report.capture]
+    command += ["-o", str(folder / PLOT)]
     try:
-        _replace(folder, {"report.md": (as_markdown(report) + plot(report, folder)).encode()})
+        done = subprocess.run(
+            command, capture_output=True, text=True, timeout=PLOT_TIMEOUT, check=False
+        )
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return f"\n(no plot of the run: {e})\n"
+    if done.returncode != 0:
+        why = (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1]
+        return f"\n(no plot of the run: {why.removeprefix('fap-console: ')})\n"
+    return (
+        "\n## The run, plotted\n\n"
+        f"![commanded, echoed and read-back values per servo, control bands shaded]({PLOT})\n"
+    )
+
+
+def add_plot(report: Report, folder: Path) -> None:
+    """Draw the run's plot beside report.md (in a child process) and write report.md again,
+    with it."""
+    try:
+        _replace(
+            folder, {"report.md": (as_markdown(report) + plot_in_child(report, folder)).encode()}
+        )
     except OSError as e:
         raise ReportUnwritable(
             f"cannot write the pre-flight report in {folder}: {e.strerror or e}"

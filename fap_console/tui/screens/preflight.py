@@ -329,7 +329,13 @@ class PreflightScreen(Screen[None]):
             self.person.answers.put(key)
 
     def action_flip(self) -> None:
-        self.console.action_flip_mode()
+        """The built-in emulator's switch, as the instruction asks (the check sees it)."""
+        board = self._board()
+        if board is None or not self.cue.startswith("mode "):
+            return
+        mode = self.cue.removeprefix("mode ")
+        board.set_mode(mode)
+        self.console.note(f"emulator: switch set to {mode}")
 
     def action_not_now(self) -> None:
         if self._board() is not None:
