@@ -225,7 +225,7 @@ def test_split_replies_are_reassembled(bench_split_url: str, make_client) -> Non
 def bench_split_url(request: pytest.FixtureRequest, fapemu, pty_emulator) -> str:
     if request.param == "fapemu":
         return fapemu("split=2ms").url
-    return pty_emulator("--split", "0.002").url
+    return pty_emulator("--split", "2ms").url
 
 
 def test_a_late_reply_is_unmatched_and_the_link_goes_on(fapemu, make_client) -> None:
