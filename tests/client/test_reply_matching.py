@@ -163,7 +163,7 @@ def test_fapemu_late_replies_give_no_false_answers(fapemu, make_client) -> None:
     c.wait_for(connected, 5)
     for i, x in enumerate(VALUES):
         assert c.request(SetServo(i + 1, x)) == ServoEcho(i + 1, x)
-    bench.board.set_fault("latency", "0.3")
+    bench.board.set_fault("latency", "300ms")
     frames = [SetServo(1, 11), SetServo(2, 22), ReadIn(0), ReadIn(1)]
     outcomes: list[Reply | BaseException] = []
     for f in frames:
