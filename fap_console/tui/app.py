@@ -73,6 +73,9 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
+    MOTOR_LOCK: ClassVar[bool] = True
+    """Hold the motors LOCKED once armed until their own yes (False: a view that drives
+    nothing, as the replay, has no lock to show or to open)."""
     HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (WIDE, "-wide")]
     VERTICAL_BREAKPOINTS = [(0, "-short"), (TALL, "-tall")]
     BINDINGS: ClassVar[list[BindingType]] = [
@@ -128,7 +131,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._close_lock = threading.Lock()
         self._clock = opener.clock or time.monotonic
         self._deadman = Deadman(opener.config.deadman)
-        self.throttle = ThrottleLock(opener.config)
+        self.throttle = ThrottleLock(opener.config, enabled=self.MOTOR_LOCK)
         """The motors' own lock, once armed (the console's gate: see throttle_lock.py)."""
         self._unlock_offered = False
         """Whether the footer was last told that u works (see check_action)."""

@@ -161,6 +161,8 @@ class ReplayHelp(HelpScreen):
 class ReplayApp(ConsoleApp):
     """The console's screens over a Player; see the module docstring."""
 
+    MOTOR_LOCK = False  # a replay drives nothing: no throttle lock to show or to open
+
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("space", "stop", "STOP", show=False, priority=True),
         Binding("t", "traffic", "Traffic", show=False),

@@ -20,11 +20,12 @@ UNLOCK_KEY = "u"
 class ThrottleLock:
     """Which servos are motors, and whether this arming has unlocked them."""
 
-    def __init__(self, config: ConsoleConfig) -> None:
+    def __init__(self, config: ConsoleConfig, *, enabled: bool = True) -> None:
+        """`enabled` False: no motor is held (a view that drives nothing: the replay)."""
         self.motors: tuple[int, ...] = tuple(
             n
             for n, servo in enumerate(config.servos, start=1)
-            if kind_of(servo.name, servo.failsafe) == "motor"
+            if enabled and kind_of(servo.name, servo.failsafe) == "motor"
         )
         self.names = tuple(config.servos[n - 1].name for n in self.motors)
         self.unlocked = False
