@@ -42,8 +42,10 @@ def _rtt_text(times: list[float]) -> str:
 
 def link(run: Preflight, step: StepReport) -> None:
     # A board that resets when the port opens: the client waits for its first answer.
+    # (A port still opening is no answer either: CONNECTING read as a failed link.)
     snap = run.client.wait_for(
-        lambda s: s.link is not LinkState.WAITING, run.config.boot_wait + ECHO_WAIT
+        lambda s: s.link not in (LinkState.WAITING, LinkState.CONNECTING),
+        run.config.boot_wait + ECHO_WAIT,
     )
     # NO RESPONSE (it never answered): the reads below time out and say so, with the hint.
     if snap.link not in (LinkState.CONNECTED, LinkState.NO_RESPONSE):

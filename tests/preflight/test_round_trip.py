@@ -19,8 +19,11 @@ class Quiet:
     def tell(self, text: str, cue: str = "") -> None:
         pass
 
+    last: StepReport | None = None
+
     def ask(self, text: str, keys: str) -> str:
-        raise AssertionError(f"the link step asked {text!r}")
+        found = (self.last.summary, self.last.evidence) if self.last else None
+        raise AssertionError(f"the link step asked {text!r} after {found}")
 
     def show(self, text: str) -> None:
         pass
@@ -29,7 +32,7 @@ class Quiet:
         pass
 
     def done(self, step: StepReport) -> None:
-        pass
+        self.last = step
 
     def check(self) -> None:
         pass
