@@ -61,6 +61,10 @@ async def person(pilot: Pilot[Any], screen: PreflightScreen, until_text: str = "
                 board.sweep_stick(int(m.group(1)))
             elif "Repeat" in text and keys:
                 await pilot.press("n")
+            elif "high end first" in text and keys:
+                # Unsure: on a loaded machine the first samples can miss the sweep's rise,
+                # and these tests are about the flow (reversal: test_sticks_analysis.py).
+                await pilot.press("enter")
             elif text.endswith("[y/n]") and keys:
                 await pilot.press("y")
             elif text.endswith("press Enter") and keys:
@@ -114,8 +118,9 @@ def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str) -> N
             return [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
 
         await until(pilot, noted, "the partial report's line in the log")
-        assert "pre-flight INCOMPLETE (STOP): report: " in noted()[-1]
         report = report_at(noted()[-1])
+        steps = "\n".join(f"{s['name']} {s['result']}: {s['summary']}" for s in report["steps"])
+        assert "pre-flight INCOMPLETE (STOP): report: " in noted()[-1], steps
         assert report["complete"] is False and report["interrupted"] == "STOP"
         assert report["failsafe"] == "STOP: failsafe confirmed by the board"
         board = app.session.board()

@@ -71,6 +71,10 @@ async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list
     answered = ""
     while screen.verdict is None:
         prompt = screen.text
+        shown = " ".join(drawn(screen.query_one("#preflight-prompt")).split())
+        if not shown.startswith(" ".join(prompt.split())[:30]):
+            await pilot.pause(0.02)  # the screen has not drawn this prompt yet: read it first
+            continue
         key = the_key_for(screen)
         if key is not None and prompt != answered and (screen.keys or key in "mw"):
             answered = prompt
@@ -88,9 +92,8 @@ def test_a_new_user_passes_the_check_on_the_quick_start_emulator_with_keys_alone
     async def scenario(pilot: Pilot[Any]) -> None:
         screen = await open_check(pilot)
         keys = await person_at_the_keys(pilot, screen)
-        assert screen.verdict == "PASS", [
-            (s.name, s.result, s.summary) for s in screen.results.values()
-        ]
+        found = "\n".join(f"{s.name} {s.result}: {s.summary}" for s in screen.results.values())
+        assert screen.verdict == "PASS", f"keys {keys}\n{found}"
         assert [screen.results[n].result for n in STEPS] == ["PASS"] * 5
         assert set(keys) == {"enter", "m", "w", "y"}
         assert keys.count("w") == 4  # each stick moved by its key, none by the test
