@@ -8,6 +8,7 @@ become client intents (all non-blocking). The app never touches the port.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import threading
 import time
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 from textual import events
 from textual.app import ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
+from textual.command import CommandPalette
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Input
@@ -27,7 +29,7 @@ from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
 from .palette import console_commands
 from .port_switch import PortSwitching
-from .screens.confirm import ArmConfirm
+from .screens.confirm import ArmConfirm, UnlockConfirm
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.preflight import PreflightScreen
@@ -35,6 +37,7 @@ from .screens.value_entry import ValueEntry
 from .session import Opener, Session
 from .terminal_guard import EXIT_SIGNALS, TerminalGuard
 from .textual_compat import UnhandledExceptionHook
+from .throttle_lock import UNLOCK_KEY, ThrottleLock
 from .widgets.errorlog import ErrorLog
 from .widgets.footer import ConsoleFooter
 from .widgets.mode import ModeBar
@@ -57,6 +60,10 @@ SPARK_HZ = 1.0
 """Sparkline samples per second: each sample shifts the whole line."""
 WIDE = 110
 """From this many columns the traffic pane opens beside the log instead of below it."""
+TALL = 22
+"""Below this many rows an open traffic pane takes the read-back pane's rows (the tracks
+still show each read-back as ▲): at 60x16 the log and the traffic had none at all."""
+PALETTE_PROMPT = "Search for a command… (space is STOP here too)"
 OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.MouseScrollUp)
 """What the person at the terminal does; the dead-man counts only these (and pastes)."""
 __all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
@@ -67,10 +74,15 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
+    MOTOR_LOCK: ClassVar[bool] = True
+    """Hold the motors LOCKED once armed until their own yes (False: a view that drives
+    nothing, as the replay, has no lock to show or to open)."""
     HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (WIDE, "-wide")]
+    VERTICAL_BREAKPOINTS = [(0, "-short"), (TALL, "-tall")]
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
+        Binding(UNLOCK_KEY, "unlock", "Unlock"),
         Binding("f", "fast_write", "Fast"),
         Binding("r", "read_once", "Read"),
         Binding("p", "polling", "Poll"),
@@ -96,7 +108,11 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         status_period: float = VOLATILE_PERIOD,
         readback_hz: float = READBACK_HZ,
     ) -> None:
-        super().__init__()
+        # NO_COLOR (as textual reads it: set at all): the terminal's own colours, which
+        # textual then strips, so every cell is its foreground on its background, bold
+        # and reverse kept. (Without this, textual greys every colour instead, and the
+        # log's lines came out 237 on 234.)
+        super().__init__(ansi_color=True if "NO_COLOR" in os.environ else None)
         self.session = session
         self._sessions = [session]
         """Every session this console had, for `capture_paths`."""
@@ -116,6 +132,10 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._close_lock = threading.Lock()
         self._clock = opener.clock or time.monotonic
         self._deadman = Deadman(opener.config.deadman)
+        self.throttle = ThrottleLock(opener.config, enabled=self.MOTOR_LOCK)
+        """The motors' own lock, once armed (the console's gate: see throttle_lock.py)."""
+        self._unlock_offered = False
+        """Whether the footer was last told that u works (see check_action)."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
@@ -168,6 +188,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._trafficpane = self.query_one(TrafficPane)
         self._statusline = self.query_one(StatusLine)
         self._trafficpane.set_open(False)
+        self._servopane.guard(self.throttle.guarded, self.throttle.hint)
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
         self._note_capture()
@@ -186,6 +207,10 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         if self._session_closed:
             return
         snapshot = self.client.snapshot()
+        if self.throttle.observe(snapshot.arm):
+            self._throttle_changed()
+        elif self.throttle.can_unlock(snapshot.arm) != self._unlock_offered:
+            self.refresh_bindings()  # u comes and goes with arming
         if snapshot.seq != self._seq:
             self._seq = snapshot.seq
             self._modebar.show(snapshot)
@@ -259,6 +284,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         with no answer (a value typed before STOP is not sent after it), and the main
         screen shows what STOP did."""
         self.client.stop()
+        if self.throttle.lock():
+            self._throttle_changed()
         while len(self.screen_stack) > 1:
             self.screen.dismiss(None)
         self.refresh_from_client()
@@ -267,6 +294,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         snapshot = self.client.snapshot()
         if snapshot.arm is ArmState.ARMED:
             self.client.disarm()
+            if self.throttle.lock():
+                self._throttle_changed()
             return
         if snapshot.link is LinkState.DISCONNECTED:
             # No board to send the failsafe values to: refuse now, not after the question.
@@ -286,6 +315,34 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
         self.push_screen(ArmConfirm(self.config), answered)
 
+    def action_unlock(self) -> None:
+        """Unlock the motors (the throttle) for this arming, after their own `y`."""
+        if not self.throttle.can_unlock(self.client.snapshot().arm) or isinstance(
+            self.screen, UnlockConfirm
+        ):
+            return
+
+        def answered(yes: bool | None) -> None:
+            # Armed still? A STOP or a disarm while the question was up answers it no.
+            if yes and self.throttle.can_unlock(self.client.snapshot().arm):
+                self.throttle.unlock()
+                self._throttle_changed()
+                self.note(f"{' and '.join(self.throttle.names)} unlocked until STOP or disarm")
+            elif yes is not None:
+                self.note(f"{' and '.join(self.throttle.names)} still LOCKED (only y unlocks)")
+
+        self.push_screen(UnlockConfirm(self.config, self.throttle.motors), answered)
+
+    def _throttle_changed(self) -> None:
+        self._servopane.guard(self.throttle.guarded, self.throttle.hint)
+        self.refresh_bindings()
+
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action == "unlock":  # in the footer only when there is a lock to open
+            self._unlock_offered = self.throttle.can_unlock(self.client.snapshot().arm)
+            return self._unlock_offered
+        return True
+
     def action_fast_write(self) -> None:
         on = not self.client.snapshot().fast_write
         self.client.set_fast_write(on)
@@ -299,6 +356,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def action_traffic(self) -> None:
         self._trafficpane.set_open(not self._trafficpane.is_open)
+        self._trafficpane.screen.set_class(self._trafficpane.is_open, "-traffic-open")
 
     def action_flip_mode(self) -> None:
         board = self.session.board()
@@ -342,6 +400,11 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         written (see terminal_guard.py). Headless (tests) runs unguarded."""
         if headless:
             return super().run(headless=True, **kwargs)
+        if self.console.color_system == "standard":
+            # 16 colours (TERM=xterm, many SSH setups): the terminal's own ANSI colours.
+            # Converted to the theme's truecolour first and back to 16, red came out
+            # magenta (the arm lines' colour) and yellow bright red.
+            self.ansi_color = True
         guard = TerminalGuard(self.close_session, self._exit_on_signal).start()
         try:
             return super().run(**kwargs)
@@ -370,13 +433,27 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     # -- messages from the panes ---------------------------------------------------------
     def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:
+        event.slider.delivered()  # the next refresh may mirror the client's value again
+        if self.throttle.holds(event.slider.number):
+            self._held(event.slider)  # a move that beat the lock's repaint: never sent
+            return
         # Refused only in a race with a disarm; the client logs and counts that itself.
         self.client.set_servo(event.slider.number, event.value)
-        event.slider.delivered()  # the next refresh may mirror the client's value again
 
     def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
+        if self.client.snapshot().arm is ArmState.ARMED and self.throttle.holds(
+            event.slider.number
+        ):
+            self._held(event.slider)
+            return
         # Through the client all the same, so the refusal is logged and counted in one place.
         self.client.set_servo(event.slider.number, event.value)
+
+    def _held(self, slider: ServoSlider) -> None:
+        self.note(
+            f"servo {slider.number} ({slider.servo_name}) is LOCKED: {self.throttle.hint} "
+            "(a motor: its failsafe is 0); nothing sent"
+        )
 
     def on_servo_pane_value_wanted(self, event: ServoPane.ValueWanted) -> None:
         slider = event.slider
@@ -390,6 +467,13 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         )
 
     # -- command palette -------------------------------------------------------------------
+    def action_command_palette(self) -> None:
+        """The palette, saying in its prompt what space does there: STOP, as everywhere
+        (a search cannot hold a space; the entries need none)."""
+        open_already = any(isinstance(s, CommandPalette) for s in self.screen_stack)
+        if self.use_command_palette and not open_already:
+            self.push_screen(CommandPalette(id="--command-palette", placeholder=PALETTE_PROMPT))
+
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         # Ours only: see palette.py for why none of textual's.
         yield from console_commands(self, self._servopane)

@@ -203,6 +203,8 @@ class ReplayHelp(HelpScreen):
 class ReplayApp(ConsoleApp):
     """The console's screens over a Player; see the module docstring."""
 
+    MOTOR_LOCK = False  # a replay drives nothing: no throttle lock to show or to open
+
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("space", "stop", "STOP", show=False, priority=True),
         # Nothing to copy in a replay: ctrl+c quits, as a user at a terminal expects.

@@ -23,7 +23,10 @@ FAILSAFE = (128, 128, 0, 128)
 
 @pytest.fixture(autouse=True)
 def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01))
+    # travel 50 %: these tests are about the flow, and on a loaded machine (the sampling
+    # thread starved for a few hundred ms) a 2.4 s sweep's top can fall between two reads;
+    # the travel check itself is tested sans-I/O (tests/preflight/test_sticks_analysis.py).
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01, travel=0.5))
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
@@ -58,6 +61,10 @@ async def person(pilot: Pilot[Any], screen: PreflightScreen, until_text: str = "
                 board.sweep_stick(int(m.group(1)))
             elif "Repeat" in text and keys:
                 await pilot.press("n")
+            elif "high end first" in text and keys:
+                # Unsure: on a loaded machine the first samples can miss the sweep's rise,
+                # and these tests are about the flow (reversal: test_sticks_analysis.py).
+                await pilot.press("enter")
             elif text.endswith("[y/n]") and keys:
                 await pilot.press("y")
             elif text.endswith("press Enter") and keys:
@@ -80,8 +87,12 @@ def test_the_whole_check_passes_in_the_console() -> None:
             (n, "PASS") for n in ("link", "switch", "sticks", "servos", "failsafe")
         ]
         assert "Pre-flight PASS" in screen.text and str(screen.report_path) in screen.text
-        notes = [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
-        report = report_at(notes[-1])
+
+        def notes() -> list[str]:
+            return [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
+
+        await until(pilot, notes, "the report's line in the log (its plot drawn)")
+        report = report_at(notes()[-1])
         assert report["result"] == "PASS"
         assert [c["centre"] for c in report["steps"][2]["channels"]] == list(FAILSAFE)
         board = app.session.board()
@@ -107,8 +118,9 @@ def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str) -> N
             return [line for line in log_text(app._errorlog).splitlines() if "report: " in line]
 
         await until(pilot, noted, "the partial report's line in the log")
-        assert "pre-flight INCOMPLETE (STOP): report: " in noted()[-1]
         report = report_at(noted()[-1])
+        steps = "\n".join(f"{s['name']} {s['result']}: {s['summary']}" for s in report["steps"])
+        assert "pre-flight INCOMPLETE (STOP): report: " in noted()[-1], steps
         assert report["complete"] is False and report["interrupted"] == "STOP"
         assert report["failsafe"] == "STOP: failsafe confirmed by the board"
         board = app.session.board()
@@ -146,21 +158,28 @@ DONE = {
     "servos": StepReport("servos", "PASS", "4 servos echoed and confirmed by the person"),
 }  # fmt: skip
 AT = {
-    "link": ("", "", ""),
-    "switch": ("Flip the safety pilot's switch to MANUAL now", "", ""),
+    "link": ("", "", "", ""),
+    "switch": (
+        "Flip the safety pilot's switch to MANUAL now", "", "waiting for MANUAL: 28 s left",
+        "mode manual",
+    ),
     "sticks": (
-        "Move stick 2 (elevator) through its full travel and back, then let it rest",
+        "Move stick 2 (elevator) through its full travel and back, then let it go",
         "",
-        "stick 2 (elevator): now 201, min 0, max 255",
+        "stick 2 (elevator): now 201, min 0, max 255 · 27 s left",
+        "stick 2 sweep 128",
     ),
     "servos": (
         "Servo 3 (throttle) has failsafe 0 (a motor or a release?): run it low, centre, high "
         "and back? [y/n]",
         "yn",
         "",
+        "",
     ),
-    "failsafe": ("", "", ""),
-}
+    "failsafe": ("", "", "", ""),
+}  # fmt: skip
+"""What each step shows: its prompt, the keys it takes, the live line, what it asks of the
+hands (the built-in emulator offers a key for it)."""
 
 
 def shown_at(name: str) -> Any:
@@ -172,9 +191,11 @@ def shown_at(name: str) -> Any:
         for done in DONE.values():
             if done.name == name:
                 break
+            screen.step_begin(done.name)
             screen.step_done(done)
-        text, keys, live = AT[name]
-        screen.prompt(text, keys)
+        screen.step_begin(name)
+        text, keys, live, cue = AT[name]
+        screen.prompt(text, keys, cue)
         screen.live(live)
         await pilot.pause()
 

@@ -139,6 +139,10 @@ class ServoSlider(Widget, can_focus=True):
     locked: reactive[bool] = reactive(True)
     """While True (disarmed) every move is refused and the slider says LOCKED."""
 
+    lock_hint: reactive[str] = reactive("")
+    """While locked though armed (a motor before its own yes): what unlocks it, written
+    on the track (`LOCKED: u unlocks the throttle`)."""
+
     class Changed(Message):
         """Posted when the user moves the slider (keys, mouse or an exact entry).
 
@@ -261,8 +265,9 @@ class ServoSlider(Widget, can_focus=True):
         self._refresh_marks(self.readback)
 
     def _refresh_marks(self, *values: int | None) -> None:
-        """Repaint just the track cells a mark left and entered."""
-        if not self.size.width:
+        """Repaint just the track cells a mark left and entered (the whole line while the
+        lock's hint shows: it moves out of the marks' way)."""
+        if not self.size.width or (self.locked and self.lock_hint):
             self.refresh()
             return
         cells = self._track_width()
@@ -311,6 +316,8 @@ class ServoSlider(Widget, can_focus=True):
                 cell = self._cell(value, cells)
                 track[cell] = glyph
                 kinds[cell] = kind
+        if self.locked and self.lock_hint:
+            self._write_hint(track, kinds)
         track_style = style("slider--track")
         start = 0
         while start < cells:
@@ -330,6 +337,21 @@ class ServoSlider(Widget, can_focus=True):
         text.append(" ")
         text.append("LOCKED" if self.locked else "      ", style("slider--locked"))
         return text
+
+    def _write_hint(self, track: list[str], kinds: list[str | None]) -> None:
+        """The lock's hint on the track, in the widest stretch free of marks (a moving
+        read-back never covers it; see `_refresh_marks`); shorter, or none, if none fits."""
+        marks = [i for i, kind in enumerate(kinds) if kind is not None]
+        edges = [-2, *marks, len(track) + 1]
+        gaps = [(b - a - 3, a + 2) for a, b in zip(edges, edges[1:], strict=False)]
+        room, start = max(gaps)
+        for text in (f"LOCKED: {self.lock_hint}", self.lock_hint, "LOCKED"):
+            if len(text) + 2 <= room:
+                at = start + 1
+                for i, ch in enumerate(f" {text} "):
+                    track[at - 1 + i] = ch
+                    kinds[at - 1 + i] = "slider--locked" if ch != " " else None
+                return
 
     # -- mouse ----------------------------------------------------------------------
     def _value_at(self, x: int) -> int | None:
