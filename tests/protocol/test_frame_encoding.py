@@ -56,9 +56,11 @@ def test_codes_are_the_spec_bytes() -> None:
     assert (ErrorCode.GENERAL, ErrorCode.SAFETY_PILOT, ErrorCode.CHECKSUM) == (0xFF, 0xFE, 0xFD)
 
 
-@pytest.mark.parametrize("first", range(256))
-def test_length_is_fixed_by_the_first_byte(first: int) -> None:
-    assert frame_length(first) == (5 if first in (0x05, 0x06) else 3)
+def test_length_is_fixed_by_the_first_byte() -> None:
+    # All 256 first bytes: 0x05 and 0x06 start 5-byte frames, every other byte a 3-byte one.
+    lengths = {first: frame_length(first) for first in range(256)}
+    assert {first for first, n in lengths.items() if n == 5} == {0x05, 0x06}
+    assert {n for first, n in lengths.items() if first not in (0x05, 0x06)} == {3}
 
 
 def test_write_echoes_are_byte_for_byte() -> None:

@@ -199,27 +199,32 @@ def test_flush_cuts_a_long_pending_run_at_max_run() -> None:
     assert [len(e.data) for e in decoder.flush()] == [MAX_RUN, 2]  # type: ignore[union-attr]
 
 
-@pytest.mark.parametrize("first", range(0x07, 0xFF))
-def test_bytes_that_cannot_start_a_reply_are_skipped(first: int) -> None:
-    decoder = ReplyDecoder()
-    # 0x07-0xFE never start a reply, even followed by a perfect frame tail.
-    assert decoder.feed(bytes([first, 0x00, 0xAA])) == []
-    assert decoder.flush() == [Skipped(bytes([first, 0x00, 0xAA]))]
+def test_bytes_that_cannot_start_a_reply_are_skipped() -> None:
+    # 0x07-0xFE never start a reply, even followed by a perfect frame tail: every one of them.
+    wrong = []
+    for first in range(0x07, 0xFF):
+        decoder = ReplyDecoder()
+        raw = bytes([first, 0x00, 0xAA])
+        if (decoder.feed(raw), decoder.flush()) != ([], [Skipped(raw)]):
+            wrong.append(f"{first:02X}")
+    assert wrong == [], "started a reply: " + " ".join(wrong)
 
 
 # --- the board's side -------------------------------------------------------------
 
 
-@pytest.mark.parametrize("first", range(0x07, 0x100))
-def test_unknown_command_is_an_invalid_request(first: int) -> None:
-    raw = bytes([first, 0x12, 0xAA])
-    assert RequestDecoder().feed(raw) == [InvalidRequest(raw)]
+def test_unknown_command_is_an_invalid_request() -> None:
+    # Every first byte 0x07-0xFF.
+    raws = [bytes([first, 0x12, 0xAA]) for first in range(0x07, 0x100)]
+    wrong = [raw.hex(" ") for raw in raws if RequestDecoder().feed(raw) != [InvalidRequest(raw)]]
+    assert wrong == [], "not one invalid request: " + ", ".join(wrong)
 
 
-@pytest.mark.parametrize("index", range(4, 256, 7))
-def test_read_index_above_3_is_an_invalid_request(index: int) -> None:
-    raw = bytes([0x04, index, 0xAA])
-    assert RequestDecoder().feed(raw) == [InvalidRequest(raw)]
+def test_read_index_above_3_is_an_invalid_request() -> None:
+    # Every index byte 0x04-0xFF (0-3 are the four read-ins).
+    raws = [bytes([0x04, index, 0xAA]) for index in range(4, 256)]
+    wrong = [raw.hex(" ") for raw in raws if RequestDecoder().feed(raw) != [InvalidRequest(raw)]]
+    assert wrong == [], "not one invalid request: " + ", ".join(wrong)
 
 
 def test_fast_read_ignores_its_middle_bytes() -> None:
