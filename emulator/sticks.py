@@ -38,17 +38,30 @@ def check_rc(values: tuple[int, ...] | list[int]) -> tuple[int, int, int, int]:
 SWEEP_SECONDS = 2.4
 """How long `stick N sweep` takes: from where the stick rests to 255, down to 0, and back."""
 
+SWEEP_DWELL = 0.4
+"""Seconds of the sweep the hand holds the stick at each end (255, then 0), as a person
+does to feel the stop: a reader sampling more often than this sees the ends exactly,
+however its samples fall on the way there."""
 
-def sweep_value(rest: int, elapsed: float, seconds: float = SWEEP_SECONDS) -> int:
-    """A stick swept rest -> 255 -> 0 -> rest at an even speed, `elapsed` s after it started."""
-    legs = ((rest, 255), (255, 0), (0, rest))
-    total = sum(abs(b - a) for a, b in legs) or 1
-    travelled = max(0.0, min(1.0, elapsed / seconds)) * total
-    for a, b in legs:
-        length = abs(b - a)
-        if travelled <= length:
-            return round(a + (b - a) * (travelled / length if length else 1.0))
-        travelled -= length
+
+def sweep_value(
+    rest: int, elapsed: float, seconds: float = SWEEP_SECONDS, dwell: float = SWEEP_DWELL
+) -> int:
+    """A stick swept rest -> 255 -> 0 -> rest at an even speed, held `dwell` s at each end,
+    `elapsed` s after the sweep started (`seconds` in all)."""
+    moves = ((rest, 255), (255, 0), (0, rest))
+    total = sum(abs(b - a) for a, b in moves) or 1
+    speed = total / max(seconds - 2 * dwell, 1e-9)  # counts a second while moving
+    t = max(0.0, elapsed)
+    for n, (a, b) in enumerate(moves):
+        leg = abs(b - a) / speed
+        if t <= leg:
+            return round(a + (b - a) * (t / leg if leg else 1.0))
+        t -= leg
+        if n < 2:  # the hold at 255, then at 0
+            if t <= dwell:
+                return b
+            t -= dwell
     return rest
 
 

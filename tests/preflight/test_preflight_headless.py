@@ -14,6 +14,7 @@ from typing import Any
 import pytest
 from scripted_person import Emulator, run_preflight
 
+from emulator.sticks import SWEEP_DWELL
 from fap_console.capture import read_capture
 from fap_console.cli import main
 from fap_console.config import load_config
@@ -22,6 +23,8 @@ from fap_console.protocol import RequestDecoder, SetServo
 pytestmark = pytest.mark.pty
 
 FAILSAFE = "128,128,0,128"
+READ_ALL_SECONDS = (5 + 5 + 3 + 3) * 10 / 9600
+"""One read of the four sticks on the wire: a 0x06 and a 0x04 request and their replies, 8N1."""
 
 
 def report_of(outcome: Any) -> dict[str, Any]:
@@ -49,13 +52,18 @@ def test_the_whole_check_passes_with_a_person_at_the_bench(bench, tmp_path: Path
     assert switch["refused"] == switch["echoed"] == "4/4"
     channels = step(report, "sticks")["channels"]
     assert [c["servo"] for c in channels] == [1, 2, 3, 4]
+    # The emulated hand holds each end for SWEEP_DWELL s, the time of many reads of the
+    # four sticks at 9600 baud: the check reads the ends themselves, however loaded the
+    # machine, not whichever value on the way its last read happened to catch.
+    assert SWEEP_DWELL > 10 * READ_ALL_SECONDS
     for c, rest in zip(channels, (128, 128, 0, 128), strict=True):
-        assert c["min"] <= 2 and c["max"] >= 253 and c["centre"] == rest and c["jitter"] == 0
+        assert (c["min"], c["centre"], c["max"], c["jitter"]) == (0, rest, 255, 0)
     # The suggested block is a config file the console takes, with each stick's rest.
     suggested = tmp_path / "suggested.toml"
     suggested.write_text(report["suggested_config"])
     assert load_config(str(suggested)).failsafe == (128, 128, 0, 128)
-    assert "[servo.3]\nfailsafe = 0  # throttle: stick 0-25" in report["suggested_config"]
+    throttle = "[servo.3]\nfailsafe = 0  # throttle: stick 0-255, jitter 0\n"
+    assert throttle in report["suggested_config"]
     # Every step has its table in the readable report, and the run's capture is beside it.
     md = (outcome.report_dir / "report.md").read_text()
     for name in ("link", "switch", "sticks", "servos", "failsafe"):

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from emulator.defects import Defects, apply_defect
-from emulator.sticks import SWEEP_SECONDS, Sticks, sweep_value
+from emulator.sticks import SWEEP_DWELL, SWEEP_SECONDS, Sticks, sweep_value
 from fap_console.preflight.model import Limits
 from fap_console.preflight.sticks import analyse, at_rest_after_travel
 
@@ -31,6 +31,19 @@ def test_a_sweep_stays_on_the_stick_and_ends_where_it_rested(rest: int, elapsed:
     assert sweep_value(rest, min(elapsed, 0.0)) == rest
 
 
+@given(rest=st.integers(0, 255))
+def test_a_sweep_holds_each_end_for_the_dwell(rest: int) -> None:
+    # Read every millisecond: 255, then 0, each held unbroken for SWEEP_DWELL s.
+    values = [sweep_value(rest, ms / 1000) for ms in range(round(SWEEP_SECONDS * 1000) + 1)]
+    for end in (255, 0):
+        longest = run = 0
+        for v in values:
+            run = run + 1 if v == end else 0
+            longest = max(longest, run)
+        assert (longest - 1) / 1000 >= SWEEP_DWELL - 1e-9
+    assert values.index(255) < values.index(0, values.index(255))  # up first, then down
+
+
 @given(
     channel=st.integers(1, 4),
     rests=st.tuples(*[st.integers(0, 255)] * 4),
@@ -45,8 +58,9 @@ def test_a_good_stick_passes_whatever_its_rest(channel: int, rests: tuple, jitte
     said = True if rests[channel - 1] < 253 else None
     result = analyse(channel, "x", samples, Limits(jitter=jitter), said_high_first=said)
     assert result.problems == [] and result.passed
-    # Sampled at 50 Hz, the ends are caught within a few counts.
-    assert result.min <= 4 and result.max >= 251 and result.centre == rests[channel - 1]
+    # Sampled at 50 Hz, far more often than the hand's hold at each end: the ends exactly.
+    assert 1 / RATE < SWEEP_DWELL
+    assert result.min == 0 and result.max == 255 and result.centre == rests[channel - 1]
     assert result.jitter == 0 and result.moved == channel
 
 
