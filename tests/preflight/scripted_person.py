@@ -84,10 +84,12 @@ def run_preflight(
     timeout: float = 120,
 ) -> Outcome:
     """Run the check with the person answering every prompt; `on_cue` may take one over
-    (return True: handled)."""
+    (return True: handled). The person gets the check's own time to act (a test that
+    waits for a timeout passes a short `--timeout` in `args`): a timeout only ends a wait
+    nobody answers, and on a loaded machine the scripted person reacts late."""
     proc = subprocess.Popen(
         [str(BIN / "fap-console"), "preflight", "--port", str(emulator.path), "--report",
-         str(report), "--timeout", "5", "--hold", "0.02", *args],
+         str(report), "--hold", "0.02", *args],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )  # fmt: skip
     assert proc.stdin and proc.stdout and proc.stderr

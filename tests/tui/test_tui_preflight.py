@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import json
 import re
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from textual.pilot import Pilot
 from tui_support import badge, board_of, drive, fast_app, log_text, until
+from waiting import wait_for
 
 from fap_console.preflight.model import Limits, StepReport
 from fap_console.tui.app import ConsoleApp
@@ -23,7 +23,10 @@ FAILSAFE = (128, 128, 0, 128)
 
 @pytest.fixture(autouse=True)
 def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01))
+    # Servos held only briefly. A person keeps the check's own time to act (the timeout
+    # only ends a wait nobody answers): the scripted one reacts late on a loaded machine
+    # (a key press waits for the app to look idle), and a sweep and a rest take 3.4 s.
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(hold=0.01))
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
@@ -199,11 +202,9 @@ def test_quitting_mid_check_writes_a_partial_report_that_says_so(
         await pilot.press("q")
 
     drive(app, scenario)
-    deadline = time.monotonic() + 10
-    found: list[Path] = []
-    while not found and time.monotonic() < deadline:
-        found = list((_isolated_state_dir / "fap-console" / "preflight").glob("*/report.json"))
-        time.sleep(0.05)
-    assert found, "no report after quitting"
+    found = wait_for(
+        lambda: list((_isolated_state_dir / "fap-console" / "preflight").glob("*/report.json")),
+        "the partial report after quitting",
+    )
     report = json.loads(found[0].read_text())
     assert report["interrupted"] == "the console quit" and report["complete"] is False
