@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+from waiting import wait_for
 
 from emulator import Board
 
@@ -11,7 +11,6 @@ def requests_served(board: Board) -> int:
     return int(board.status()["counters"]["requests"])
 
 
-def wait_for_requests(board: Board, count: int, deadline: float) -> None:
-    """Until `board` has served `count` requests, or `deadline` (time.monotonic) passed."""
-    while requests_served(board) < count and time.monotonic() < deadline:
-        time.sleep(0.002)  # watching another thread's progress: no event to wait on
+def wait_for_requests(board: Board, count: int, timeout: float) -> None:
+    """Until `board` has served `count` requests (AssertionError after `timeout` s)."""
+    wait_for(lambda: requests_served(board) >= count, f"{count} requests served", timeout)

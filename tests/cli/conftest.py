@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from processes import stop_all
+from waiting import wait_for
 
 from fap_console.cli import main
 
@@ -61,7 +62,6 @@ def pty_board_with(tmp_path: Path) -> Iterator[Callable[..., str]]:
     import os
     import subprocess
     import sys
-    import time
 
     procs: list[subprocess.Popen[bytes]] = []
 
@@ -74,13 +74,13 @@ def pty_board_with(tmp_path: Path) -> Iterator[Callable[..., str]]:
             stderr=subprocess.PIPE,
         )
         procs.append(proc)
-        deadline = time.monotonic() + 20
-        while not os.path.exists(link):
+
+        def made() -> bool:
             if proc.poll() is not None:
                 pytest.fail(f"fap-emulator exited: {proc.stderr.read().decode()}")  # type: ignore[union-attr]
-            if time.monotonic() > deadline:
-                pytest.fail("fap-emulator never made its pseudo-terminal")
-            time.sleep(0.01)  # waiting on another process's symlink: no event to wait on
+            return os.path.exists(link)
+
+        wait_for(made, "fap-emulator's pseudo-terminal", 20)
         return str(link)
 
     try:

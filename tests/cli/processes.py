@@ -6,11 +6,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
+from waiting import wait_for
 
 CONSOLE = [sys.executable, "-m", "fap_console.cli"]
 """The console's real entry point, as `python -m` runs it."""
@@ -55,15 +55,17 @@ def stop_all(procs: list[subprocess.Popen[bytes]]) -> None:
 
 def wait_for_lines(path: Path, count: int, proc: subprocess.Popen[str], timeout: float) -> None:
     """Until `path` (written by `proc`) has `count` lines; fails if `proc` exits first."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+
+    def written() -> bool:
         if proc.poll() is not None:
             pytest.fail(f"console exited early: {proc.communicate()}")
-        if path.exists() and path.read_text().count("\n") >= count:
-            return
-        time.sleep(0.02)  # polling a file another process writes: there is no event to wait on
-    proc.kill()
-    pytest.fail(f"{path} never had {count} lines")
+        return path.exists() and path.read_text().count("\n") >= count
+
+    try:
+        wait_for(written, f"{path} to have {count} lines", timeout)
+    except AssertionError:
+        proc.kill()
+        raise
 
 
 def signal_after_lines(

@@ -113,7 +113,7 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
     unplugged = threading.Event()
 
     def pull_the_cable() -> None:
-        wait_for_requests(board, 20, time.monotonic() + 20)
+        wait_for_requests(board, 20, 20)
         board.unplug()
         unplugged.set()
 

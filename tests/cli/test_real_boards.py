@@ -7,12 +7,12 @@ import shutil
 import socket
 import subprocess
 import sys
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 from processes import stop_all
+from waiting import wait_for
 
 pytestmark = [
     pytest.mark.pty,
@@ -27,17 +27,16 @@ def _free_port() -> int:
 
 
 def _listening(port: int, proc: subprocess.Popen[bytes], timeout: float = 10) -> None:
-    deadline = time.monotonic() + timeout
-    while True:
+    def accepts() -> bool:
         if proc.poll() is not None:
             pytest.fail(f"ser2net exited {proc.returncode}: {proc.stderr.read().decode()}")  # type: ignore[union-attr]
         try:
             with socket.create_connection(("127.0.0.1", port), timeout=1):
-                return
+                return True
         except OSError:
-            if time.monotonic() > deadline:
-                pytest.fail(f"ser2net never listened on 127.0.0.1:{port}")
-            time.sleep(0.02)  # another process's listen(): no event to wait on
+            return False
+
+    wait_for(accepts, f"ser2net listening on 127.0.0.1:{port}", timeout)
 
 
 @pytest.fixture

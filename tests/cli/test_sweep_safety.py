@@ -6,7 +6,6 @@ import itertools
 import json
 import signal
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -160,11 +159,10 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
     took_over = threading.Event()
 
     def take_over_then_hand_back() -> None:
-        deadline = time.monotonic() + 20
-        wait_for_requests(board, 20, deadline)
+        wait_for_requests(board, 20, 20)
         board.set_mode("manual")
         took_over.set()
-        wait_for_requests(board, requests_served(board) + 1, deadline)
+        wait_for_requests(board, requests_served(board) + 1, 20)
         board.set_mode("auto")  # control comes back: the sweep must not carry on
 
     pilot = threading.Thread(target=take_over_then_hand_back, daemon=True)

@@ -11,10 +11,11 @@ import queue
 import subprocess
 import sys
 import threading
-import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Future
 from pathlib import Path
+
+from waiting import wait_for
 
 import emulator
 from fap_console.config import ConsoleConfig
@@ -34,11 +35,7 @@ def connected(s: Snapshot) -> bool:
 
 def wait_until(cond: Callable[[], bool], timeout: float, what: str) -> None:
     """Poll a condition outside the client (a subprocess, a board) with a deadline."""
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-        time.sleep(0.005)
+    wait_for(cond, what, timeout)
 
 
 def results_or_errors(

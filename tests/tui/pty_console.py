@@ -20,6 +20,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from waiting import wait_for
+
 from fap_console.capture import read_capture
 from fap_console.protocol import ReplyDecoder, RequestDecoder
 
@@ -110,11 +112,7 @@ class Terminal(threading.Thread):
 
 
 def wait(condition: Callable[[], object], what: str, timeout: float = DEADLINE) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.01)
+    wait_for(condition, what, timeout)
 
 
 def frames(capture: Path, direction: str) -> list[object]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import re
 import threading
-import time
 from collections.abc import Awaitable, Callable
 from typing import Any
 
@@ -13,6 +12,7 @@ from rich.text import Text
 from textual.pilot import Pilot
 from textual.screen import Screen
 from textual.widgets import RichLog, Static
+from waiting import DEADLINE, wait_for_async
 
 from emulator import Board
 from fap_console.events import Traffic
@@ -24,9 +24,6 @@ from fap_console.tui.widgets.errorlog import SHORT_NAMES, ErrorLog
 
 FAST = "baud=0"
 """The built-in emulator without wire pacing: replies are instant."""
-
-DEADLINE = 10.0
-"""Seconds a wait may take before the test fails; generous, the machine is shared."""
 
 
 def board_of(app: ConsoleApp) -> Board:
@@ -64,11 +61,7 @@ async def until(
     pilot: Pilot[Any], condition: Callable[[], object], what: str, timeout: float = DEADLINE
 ) -> None:
     """Let the app run until `condition()` holds; fail naming `what` after `timeout` s."""
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        await pilot.pause(0.01)
+    await wait_for_async(condition, what, lambda: pilot.pause(0.01), timeout)
 
 
 async def open_dialog(pilot: Pilot[Any], kind: type[Screen[Any]], *keys: str) -> None:
