@@ -264,9 +264,13 @@ def test_fast_write_read_once_polling_and_traffic() -> None:
         assert traffic.display
         await until(pilot, lambda: "TX 06 00 00 00 AA" in log_text(traffic), "0x06 in traffic")
         assert "fast read" in log_text(traffic)
+        # The pane shows "set servo 1 = 128" since arming: wait for one more, and the write.
+        before = log_text(traffic).count("set servo 1 = 128")
         await pilot.press("left")
-        await until(pilot, lambda: "set servo 1 = 128" in log_text(traffic), "decoded write")
-        assert SetServo(1, 128) in sent_writes(app, start)
+        await until(pilot, lambda: SetServo(1, 128) in sent_writes(app, start), "the write")
+        await until(
+            pilot, lambda: log_text(traffic).count("set servo 1 = 128") > before, "decoded write"
+        )
         await pilot.press("t")
         assert not traffic.display
 
