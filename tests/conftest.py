@@ -1,18 +1,36 @@
-"""Suite-wide fixtures: the user's real state directory kept out; fresh fapemu:// board names."""
+"""Suite-wide setup: the user's real state directory kept out, fresh fapemu:// board names,
+and Ctrl-C reaching the consoles the tests start."""
 
 from __future__ import annotations
 
 import itertools
+import signal
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 import emulator
 from fap_console.ports import register_emulator
 
 register_emulator()  # as the CLI and create_app do: fapemu:// opens like any port
+
+# Hypothesis's per-example deadline (200 ms) and its too-slow health check judge how fast
+# the machine is, not the code: a loaded machine failed decode properties at 218 ms.
+settings.register_profile("suite", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("suite")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Tests press Ctrl-C (SIGINT) at consoles they start, as at a terminal. A suite run
+    as a background job (`pytest &`, `cmd & wait` in a script) starts with SIGINT
+    ignored, and a child inherits an ignored signal: its Ctrl-C would do nothing and the
+    test would wait out its deadline. A handled signal is reset to the default in a child,
+    as a terminal's foreground job has it."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(autouse=True)

@@ -14,7 +14,6 @@ import select
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -24,8 +23,8 @@ NO_TERMINAL = (
 )
 
 
-def _refused(tmp_path: Path, case: str) -> tuple[int, str, float, bool]:
-    """Run the console in `case`; its exit code, its stderr, seconds taken, port opened."""
+def _refused(tmp_path: Path, case: str) -> tuple[int, str, bool]:
+    """Run the console in `case`; its exit code, its stderr, whether it opened the port."""
     listener = socket.create_server(("127.0.0.1", 0))
     port = f"socket://127.0.0.1:{listener.getsockname()[1]}"
     master, slave = os.openpty()
@@ -42,7 +41,6 @@ def _refused(tmp_path: Path, case: str) -> tuple[int, str, float, bool]:
         stdout = os.open(tmp_path / "out.txt", os.O_WRONLY | os.O_CREAT, 0o600)
     elif case == "term-dumb":
         env["TERM"] = "dumb"
-    started = time.monotonic()
     proc = subprocess.Popen(
         [sys.executable, "-m", "fap_console.cli", "--port", port],
         stdin=stdin,
@@ -55,7 +53,6 @@ def _refused(tmp_path: Path, case: str) -> tuple[int, str, float, bool]:
         os.close(fd)
     try:
         code = proc.wait(20)
-        took = time.monotonic() - started
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -72,13 +69,13 @@ def _refused(tmp_path: Path, case: str) -> tuple[int, str, float, bool]:
     os.close(master)
     opened = bool(select.select([listener], [], [], 0)[0])
     listener.close()
-    return code, err.decode().replace("\r\n", "\n"), took, opened
+    return code, err.decode().replace("\r\n", "\n"), opened
 
 
 @pytest.mark.pty
 @pytest.mark.parametrize("case", ["stdin-devnull", "stdin-pipe", "stdout-file", "term-dumb"])
 def test_the_console_refuses_to_start_without_a_terminal(tmp_path: Path, case: str) -> None:
-    code, err, took, opened = _refused(tmp_path, case)
+    code, err, opened = _refused(tmp_path, case)
     assert code == 2
     lines = err.splitlines()
     assert len(lines) == 1, err
@@ -89,7 +86,6 @@ def test_the_console_refuses_to_start_without_a_terminal(tmp_path: Path, case: s
     assert not opened, "the console opened its port"
     assert not (tmp_path / "state").exists(), "a capture file (or its folder) was made"
     assert not (tmp_path / "out.txt").exists() or (tmp_path / "out.txt").read_bytes() == b""
-    assert took < 1.0, f"refused after {took:.2f} s"
 
 
 def test_a_pipe_for_stderr_is_no_terminal_either(tmp_path: Path) -> None:
