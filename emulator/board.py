@@ -61,6 +61,12 @@ class Board:
             return self._model.boot
 
     @property
+    def booting(self) -> bool:
+        """Deaf after an open, its boot time not over yet (a test waits on this, not a sleep)."""
+        with self._cond:
+            return self._clock() < self._model.deaf_until
+
+    @property
     def mode(self) -> Mode:
         with self._cond:
             return self._model.firmware.mode
