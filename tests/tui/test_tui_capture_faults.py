@@ -17,11 +17,21 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from tui_support import DEADLINE, ManualClock, WallClock, badge, drive, fast_app, log_text, until
+from tui_support import (
+    DEADLINE,
+    ManualClock,
+    WallClock,
+    badge,
+    drive,
+    fast_app,
+    log_text,
+    title_count,
+    until,
+)
 
 from fap_console.config import ConsoleConfig
 from fap_console.state import ErrorKind
-from fap_console.testing import STEADY, is_current, wait_until
+from fap_console.testing import STEADY, is_current
 from fap_console.tui.app import ConsoleApp, create_app
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.status import StatusLine
@@ -41,11 +51,17 @@ async def failed_and_shown(pilot: Pilot[Any], reason: str) -> None:
     await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
     await until(pilot, lambda: app.client.snapshot().capture_failed == reason, reason)
     await until(pilot, lambda: status_text(app).startswith(f" capture FAILED: {reason} │ "), "s")
-    await until(pilot, lambda: "console problem" in title(app), "the count in the log title")
+    log = app.query_one(ErrorLog)
+    # By its count, under its full or short name (many kinds at once shorten the names).
+    await until(pilot, lambda: title_count(log, ErrorKind.CONSOLE), "the count in the log title")
 
 
 def test_disk_full_from_the_start_is_on_the_status_line_and_in_the_log() -> None:
-    app = fast_app(record="/dev/full")
+    # The client's clock moves only when told: no request times out and no round trip is
+    # slow however loaded the machine, so the log holds the capture's failure and nothing
+    # else (on the real clock, a loaded machine's slow round trips joined it in the title).
+    clock = ManualClock()
+    app = fast_app(record="/dev/full", clock=clock, wall_clock=WallClock(clock))
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await failed_and_shown(pilot, "no space left")
@@ -58,9 +74,19 @@ def test_disk_full_from_the_start_is_on_the_status_line_and_in_the_log() -> None
         )
         await until(pilot, lambda: entry in log_text(log), "the failure in the log")
         assert "0xFF" not in log_text(log)
-        # The board is still polled and answers.
+        # The board is still polled and answers (the clock moved a poll period at a time,
+        # only while nothing is in flight).
         rx = app.client.snapshot().counters.rx_frames
-        await wait_until(app, lambda s: s.counters.rx_frames > rx + 2)
+
+        def polled() -> bool:
+            counters = app.client.snapshot().counters
+            if counters.rx_frames > rx + 2:
+                return True
+            if counters.tx_frames == counters.rx_frames:
+                clock.advance(1 / app.config.poll_hz)
+            return False
+
+        await until(pilot, polled, "three more polls answered")
         await pilot.press("q")
 
     drive(app, scenario)
