@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 from fap_console.capture import read_capture
+from fap_console.commands import sweep as sweep_command
 from fap_console.commands.honesty import wire_baud, wire_limit
 from fap_console.config import ConsoleConfig
 
@@ -74,9 +76,13 @@ def test_a_paced_board_is_measured_against_its_own_wire(cli) -> None:
 
 
 @pytest.mark.pty
-def test_a_rate_faster_than_the_wire_fails_the_sweep(cli, pty_board_with) -> None:
+def test_a_rate_faster_than_the_wire_fails_the_sweep(cli, pty_board_with, monkeypatch) -> None:
     # An unpaced board behind a real serial device, the console told 9600 baud:
-    # the echoes are right, but no board on a 9600-baud wire answers this fast.
+    # the echoes are right, but no board on a 9600-baud wire answers this fast. The
+    # sweep's stopwatch reads 10 ms for the run: on a loaded machine the loopback itself
+    # fell under 160/s, and what is tested is the verdict on a rate no wire gives.
+    readings = iter([0.0, 0.01])
+    monkeypatch.setattr(sweep_command, "time", SimpleNamespace(perf_counter=lambda: next(readings)))
     port = pty_board_with("--baud", "0")
     run = cli("sweep", "--port", port, "--no-record", "--servo", "1", "--step", "8")
     assert run.code == 1
