@@ -7,6 +7,7 @@ import time
 
 from benches import connected
 from virtual import VirtualBench
+from waiting import DEADLINE
 
 from emulator import BoardConfig, Mode
 from fap_console.config import ConsoleConfig
@@ -64,18 +65,18 @@ def test_hand_back_adopts_read_backs_and_never_replays_refusals(fapemu, make_cli
     c = make_client(bench.url, POLLING)
     c.wait_for(connected, 5)
     c.arm()
-    c.wait_for(lambda s: tuple(v.acknowledged for v in s.servos) == FAILSAFE, 2)
+    c.wait_for(lambda s: tuple(v.acknowledged for v in s.servos) == FAILSAFE, DEADLINE)
     bench.set_mode("manual")
-    c.wait_for(lambda s: s.control is Control.SAFETY_PILOT, 2)
+    c.wait_for(lambda s: s.control is Control.SAFETY_PILOT, DEADLINE)
     assert c.set_servo(1, 200) is True  # sent: the board refuses it
-    s = c.wait_for(lambda s: s.servos[0].readback == 11, 2)  # the safety pilot's stick
+    s = c.wait_for(lambda s: s.servos[0].readback == 11, DEADLINE)  # the safety pilot's stick
     assert s.counters.error_count(ErrorKind.SAFETY_PILOT) >= 1
     bench.set_mode("auto")
     s = c.wait_for(
         lambda s: (
             s.control is Control.AUTOPILOT and tuple(v.commanded for v in s.servos) == FAILSAFE
         ),
-        2,
+        DEADLINE,  # a bound for a broken run: 2 s ran out on a loaded machine
     )
     # Board and screen agree: the commanded values are what the board reports,
     # and the refused 200 never went out again.

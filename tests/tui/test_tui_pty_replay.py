@@ -5,6 +5,7 @@ repaint (a resize by a column and back), cell for cell (issue 8)."""
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import time
 from collections.abc import Callable
@@ -101,7 +102,11 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
             term.resize(HEIGHT, width)
             proc.send_signal(signal.SIGWINCH)
             wait(lambda m=mark: term.output(m), f"a repaint at {width} columns")
-            wait(lambda: term.quiet_for() > 0.3, "the repaint written")
+        # The full-width repaint may come late and in pieces (after another small write,
+        # on a loaded machine): wait for it to be whole. What still differs at the
+        # deadline is the finding, shown below.
+        with contextlib.suppress(AssertionError):
+            wait(lambda: grid(emulate(term.output(mark))) == before, "the whole repaint")
         after = emulate(term.output(mark))
         assert proc.poll() is None, "the console died"
         term.press(b"q")
