@@ -74,6 +74,14 @@ async def advance(pilot: Pilot[Any], clock: ManualClock, seconds: float, step: f
     left = seconds
     while left > 1e-9:
         dt = min(step, left)
+        # Jump only with nothing in flight: a request still unanswered when the clock
+        # jumps 10 s has timed out before its reply is read (a loaded machine's link
+        # thread is slow to read it), and the test waited for polls that never came.
+        await until(
+            pilot,
+            lambda: (c := app.client.snapshot().counters).tx_frames == c.rx_frames,
+            "nothing in flight",
+        )
         before = app.client.snapshot().counters.tx_frames
         clock.advance(dt)
         left -= dt
