@@ -23,11 +23,19 @@ def spread(values: Sequence[int]) -> int:
 
 
 def rest_window(samples: Sequence[Sample], seconds: float = REST_SECONDS) -> list[Sample]:
-    """The samples of the last `seconds` (empty until the samples cover that long)."""
+    """The samples of the last `seconds`, from the last one read at or before their start
+    (empty until the samples cover that long).
+
+    Reads can stall (a loaded machine, a slow link): after a gap longer than `seconds`
+    the last second alone may hold one read, which would look still while the stick was
+    mid-travel. The read before the window starts makes the window span `seconds` of
+    what was seen.
+    """
     if not samples or samples[-1][0] - samples[0][0] < seconds:
         return []
-    end = samples[-1][0]
-    return [s for s in samples if s[0] >= end - seconds]
+    start = samples[-1][0] - seconds
+    first = max(i for i, s in enumerate(samples) if s[0] <= start)
+    return list(samples[first:])
 
 
 def moved_channel(samples: Sequence[Sample]) -> int | None:

@@ -96,6 +96,18 @@ def test_short_jittering_reversed_and_coupled_sticks_each_say_why() -> None:
     assert mixed.coupled == [3]
 
 
+def test_a_gap_in_the_reads_is_no_rest() -> None:
+    # The reads stalled for 1.5 s mid-travel (a loaded machine): the one read since then
+    # is not a second of rest; a second of reads at rest after it is.
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(3, 0.0)
+    before = sampled(sticks, Defects(), 0.0, 0.5)  # on the way up
+    stalled = (1.7, sticks.at(1.7))  # on the way down again, at 96
+    assert not at_rest_after_travel([*before, stalled])
+    after = sampled(sticks, Defects(), SWEEP_SECONDS, 1.2)
+    assert at_rest_after_travel([*before, stalled, *after])
+
+
 def test_no_movement_and_no_rest_are_failures_not_passes() -> None:
     still = [(i / RATE, (128, 128, 0, 128)) for i in range(200)]
     assert not at_rest_after_travel(still)
