@@ -14,10 +14,9 @@ import time
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, Any, ClassVar
 
-from textual import events, on
+from textual import events
 from textual.app import ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
-from textual.command import CommandPalette
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 from textual.widgets import Input
@@ -177,16 +176,6 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
         if self._spark_hz > 0:
             self.set_interval(1 / self._spark_hz, self.sample_sparklines)
-
-    @on(CommandPalette.Opened)
-    def _steady_palette(self) -> None:
-        # blink_cursors off must hold for textual's palette too: its search field would
-        # blink on its own timer, and two screenshots a moment apart would differ.
-        if not self.blink_cursors:
-            for screen in self.screen_stack:
-                if isinstance(screen, CommandPalette):
-                    for field in screen.query(Input):
-                        field.cursor_blink = False
 
     def sample_sparklines(self) -> None:
         """Advance every read-back sparkline by one sample (the timer calls this)."""
