@@ -65,8 +65,12 @@ def at_rest_after_travel(samples: Sequence[Sample]) -> bool:
 
 
 def settled(samples: Sequence[Sample]) -> list[Sample]:
-    """The second half of the rest window: clear of the stick's last movement into it."""
-    return rest_window(samples, REST_SECONDS / 2) if rest_window(samples) else []
+    """The reads of the rest window's second half: clear of the stick's last movement into
+    it (only these: the read before it may be from that movement)."""
+    if not rest_window(samples):
+        return []
+    start = samples[-1][0] - REST_SECONDS / 2
+    return [s for s in samples if s[0] >= start]
 
 
 @dataclass

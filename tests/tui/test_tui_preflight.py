@@ -11,8 +11,9 @@ from typing import Any
 import pytest
 from textual.pilot import Pilot
 from tui_support import badge, board_of, drive, fast_app, log_text, until
-from waiting import wait_for
+from waiting import DEADLINE, wait_for
 
+from fap_console.preflight import probes
 from fap_console.preflight.model import Limits, StepReport
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.screens.preflight import PreflightScreen
@@ -27,6 +28,9 @@ def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
     # only ends a wait nobody answers): the scripted one reacts late on a loaded machine
     # (a key press waits for the app to look idle), and a sweep and a rest take 3.4 s.
     monkeypatch.setattr(PreflightScreen, "limits", Limits(hold=0.01))
+    # Likewise a read's 0.5 s timeout: the emulator here answers at once, but under load
+    # the check's thread waited longer than that for its turn ("no answer to SetServo").
+    monkeypatch.setattr(probes, "REQUEST_TIMEOUT", DEADLINE)
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:

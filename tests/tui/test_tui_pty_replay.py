@@ -5,7 +5,6 @@ repaint (a resize by a column and back), cell for cell (issue 8)."""
 
 from __future__ import annotations
 
-import contextlib
 import signal
 import time
 from collections.abc import Callable
@@ -101,20 +100,8 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
             mark = term.mark()
             term.resize(HEIGHT, width)
             proc.send_signal(signal.SIGWINCH)
-            # Drawn whole at this width, top and bottom rows: any other write (a scrollbar
-            # cell) is not the repaint, and resizing again before the console has read
-            # this size would leave it nothing to repaint.
-            wait(
-                lambda m=mark, w=width: all(
-                    emulate(term.output(m), w).display[row].strip() for row in (0, HEIGHT - 1)
-                ),
-                f"a full repaint at {width} columns",
-            )
-        # The full-width repaint may come late and in pieces (after another small write,
-        # on a loaded machine): wait for it to be whole. What still differs at the
-        # deadline is the finding, shown below.
-        with contextlib.suppress(AssertionError):
-            wait(lambda: grid(emulate(term.output(mark))) == before, "the whole repaint")
+            wait(lambda m=mark: term.output(m), f"a repaint at {width} columns")
+            wait(lambda: term.quiet_for() > 0.3, "the repaint written")
         after = emulate(term.output(mark))
         assert proc.poll() is None, "the console died"
         term.press(b"q")
