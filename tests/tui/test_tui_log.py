@@ -45,12 +45,20 @@ def test_lines_wrapped_in_a_narrow_log_unwrap_when_it_widens() -> None:
         log, traffic = app.query_one(ErrorLog), app.query_one(TrafficPane)
         await pilot.press("t")  # at 120 columns: beside the log, which gets half the width
         await until(pilot, lambda: traffic.display and log.size.width < 70, "a narrow log")
-        app.note("a console note long enough to need two lines in a log half the screen wide")
-        await until(pilot, lambda: len(log.lines) > len(log.entry_texts), "a wrapped entry")
+        # Judged on the note's own lines: other entries may come and wrap meanwhile (a
+        # loaded machine's round trips are slow, and the console says so, at length).
+        note = "a console note long enough to need two lines in a log half the screen wide"
+
+        def on_one_line() -> bool:
+            return any(note in line.text for line in log.lines)
+
+        def wrapped() -> bool:
+            tail = any(line.text.rstrip().endswith("half the screen wide") for line in log.lines)
+            return tail and not on_one_line()
+
+        app.note(note)
+        await until(pilot, wrapped, "the note wrapped")
         await pilot.press("t")
-        await until(
-            pilot, lambda: len(log.lines) == len(log.entry_texts), "one line per entry again"
-        )
-        assert log.lines[-1].text.rstrip().endswith("half the screen wide")
+        await until(pilot, on_one_line, "the note on one line again")
 
     drive(app, scenario, size=(120, 40))
