@@ -51,11 +51,19 @@ def spread(values: Sequence[int]) -> int:
 
 
 def rest_window(samples: Sequence[Sample], seconds: float = REST_SECONDS) -> list[Sample]:
-    """The samples of the last `seconds` (empty until the samples cover that long)."""
+    """The samples of the last `seconds`, from the last one read at or before their start
+    (empty until the samples cover that long).
+
+    Reads can stall (a loaded machine, a slow link): after a gap longer than `seconds`
+    the last second alone may hold one read, which would look still while the stick was
+    mid-travel. The read before the window starts makes the window span `seconds` of
+    what was seen.
+    """
     if not samples or samples[-1][0] - samples[0][0] < seconds:
         return []
-    end = samples[-1][0]
-    return [s for s in samples if s[0] >= end - seconds]
+    start = samples[-1][0] - seconds
+    first = max(i for i, s in enumerate(samples) if s[0] <= start)
+    return list(samples[first:])
 
 
 def moved_channel(samples: Sequence[Sample]) -> int | None:
@@ -85,8 +93,12 @@ def at_rest_after_travel(samples: Sequence[Sample]) -> bool:
 
 
 def settled(samples: Sequence[Sample]) -> list[Sample]:
-    """The second half of the rest window: clear of the stick's last movement into it."""
-    return rest_window(samples, REST_SECONDS / 2) if rest_window(samples) else []
+    """The reads of the rest window's second half: clear of the stick's last movement into
+    it (only these: the read before it may be from that movement)."""
+    if not rest_window(samples):
+        return []
+    start = samples[-1][0] - REST_SECONDS / 2
+    return [s for s in samples if s[0] >= start]
 
 
 def sweep_span(values: Sequence[int]) -> slice:

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from emulator.defects import Defects, apply_defect
-from emulator.sticks import SWEEP_SECONDS, Sticks, sweep_value
+from emulator.sticks import SWEEP_DWELL, SWEEP_SECONDS, Sticks, sweep_value
 from fap_console.config import load_config
 from fap_console.preflight.model import Limits
 from fap_console.preflight.steps import suggested_config
@@ -55,6 +55,19 @@ def test_a_sweep_stays_on_the_stick_and_ends_where_it_rested(rest: int, elapsed:
     assert sweep_value(rest, min(elapsed, 0.0)) == rest
 
 
+@given(rest=st.integers(0, 255))
+def test_a_sweep_holds_each_end_for_the_dwell(rest: int) -> None:
+    # Read every millisecond: 255, then 0, each held unbroken for SWEEP_DWELL s.
+    values = [sweep_value(rest, ms / 1000) for ms in range(round(SWEEP_SECONDS * 1000) + 1)]
+    for end in (255, 0):
+        longest = run = 0
+        for v in values:
+            run = run + 1 if v == end else 0
+            longest = max(longest, run)
+        assert (longest - 1) / 1000 >= SWEEP_DWELL - 1e-9
+    assert values.index(255) < values.index(0, values.index(255))  # up first, then down
+
+
 HAND_RESTS = {"centring": 128, "motor": 0}
 
 
@@ -75,8 +88,9 @@ def test_a_good_stick_passes_whatever_the_others_rest_at(
     said = True if rests[channel - 1] < 253 else None
     result = analyse(channel, "x", samples, Limits(jitter=jitter), kind=kind, said_high_first=said)
     assert result.problems == [] and result.passed
-    # Sampled at 50 Hz, the ends are caught within a few counts.
-    assert result.min <= 4 and result.max >= 251 and result.centre == HAND_RESTS[kind]
+    # Sampled at 50 Hz, far more often than the hand's hold at each end: the ends exactly.
+    assert 1 / RATE < SWEEP_DWELL
+    assert result.min == 0 and result.max == 255 and result.centre == HAND_RESTS[kind]
     assert result.jitter == 0 and result.moved == channel and result.coupled == []
     assert result.failsafe == HAND_RESTS[kind]
 
@@ -174,6 +188,18 @@ def test_short_jittering_and_reversed_sticks_each_say_why() -> None:
     backwards = analyse(1, "r", sampled(sticks, Defects(), 20, 4), said_high_first=False)
     assert backwards.reversed is True
     assert backwards.problems == ["reversed: the read-back went the other way"]
+
+
+def test_a_gap_in_the_reads_is_no_rest() -> None:
+    # The reads stalled for 1.5 s mid-travel (a loaded machine): the one read since then
+    # is not a second of rest; a second of reads at rest after it is.
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(3, 0.0)
+    before = sampled(sticks, Defects(), 0.0, 0.5)  # on the way up
+    stalled = (1.7, sticks.at(1.7))  # on the way down again, at 96
+    assert not at_rest_after_travel([*before, stalled])
+    after = sampled(sticks, Defects(), SWEEP_SECONDS, 1.2)
+    assert at_rest_after_travel([*before, stalled, *after])
 
 
 def test_no_movement_and_no_rest_are_failures_not_passes() -> None:

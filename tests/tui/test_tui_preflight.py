@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import json
 import re
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from textual.pilot import Pilot
 from tui_support import badge, board_of, drive, fast_app, log_text, until
+from waiting import DEADLINE, wait_for
 
+from fap_console.preflight import probes
 from fap_console.preflight.model import Limits, StepReport
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.screens.preflight import PreflightScreen
@@ -23,10 +24,13 @@ FAILSAFE = (128, 128, 0, 128)
 
 @pytest.fixture(autouse=True)
 def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
-    # travel 50 %: these tests are about the flow, and on a loaded machine (the sampling
-    # thread starved for a few hundred ms) a 2.4 s sweep's top can fall between two reads;
-    # the travel check itself is tested sans-I/O (tests/preflight/test_sticks_analysis.py).
-    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=5, hold=0.01, travel=0.5))
+    # Servos held only briefly. A person keeps the check's own time to act (the timeout
+    # only ends a wait nobody answers): the scripted one reacts late on a loaded machine
+    # (a key press waits for the app to look idle), and a sweep and a rest take 3.4 s.
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(hold=0.01))
+    # Likewise a read's 0.5 s timeout: the emulator here answers at once, but under load
+    # the check's thread waited longer than that for its turn ("no answer to SetServo").
+    monkeypatch.setattr(probes, "REQUEST_TIMEOUT", DEADLINE)
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
@@ -220,11 +224,9 @@ def test_quitting_mid_check_writes_a_partial_report_that_says_so(
         await pilot.press("q")
 
     drive(app, scenario)
-    deadline = time.monotonic() + 10
-    found: list[Path] = []
-    while not found and time.monotonic() < deadline:
-        found = list((_isolated_state_dir / "fap-console" / "preflight").glob("*/report.json"))
-        time.sleep(0.05)
-    assert found, "no report after quitting"
+    found = wait_for(
+        lambda: list((_isolated_state_dir / "fap-console" / "preflight").glob("*/report.json")),
+        "the partial report after quitting",
+    )
     report = json.loads(found[0].read_text())
     assert report["interrupted"] == "the console quit" and report["complete"] is False
