@@ -16,6 +16,7 @@ from textual.widget import Widget
 from tui_support import badge, drive, fast_app, log_text, until
 
 from fap_console.capture import read_capture
+from fap_console.preflight import probes
 from fap_console.preflight import report as reports
 from fap_console.preflight.model import STEPS, Limits
 from fap_console.testing import STEADY
@@ -29,9 +30,11 @@ DEADLINE = 30.0
 
 @pytest.fixture(autouse=True)
 def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
-    # travel 50 %: about the flow; a starved sampling thread can miss a sweep's top (the
-    # travel check is tested sans-I/O in tests/preflight/test_sticks_analysis.py).
-    monkeypatch.setattr(PreflightScreen, "limits", Limits(timeout=20, hold=0.01, travel=0.5))
+    # Servos held only briefly; the check's own travel limit and timeout (the emulated hand
+    # holds each end of a sweep for SWEEP_DWELL s, so the reads catch the ends); a read's
+    # timeout as the suite's deadline (under load the check's thread waits for its turn).
+    monkeypatch.setattr(PreflightScreen, "limits", Limits(hold=0.01))
+    monkeypatch.setattr(probes, "REQUEST_TIMEOUT", DEADLINE)
 
 
 async def open_check(pilot: Pilot[Any]) -> PreflightScreen:
