@@ -231,13 +231,15 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def shows(self, snapshot: Snapshot) -> bool:
         """True when every pane shows `snapshot` (read-backs and the status line too) and
-        the log holds every client event so far: what a pilot test settles on
+        the log holds every client event so far, scrolled to the newest: what a pilot test
+        settles on
         (`fap_console.testing.settle`)."""
         return (
             self._seq == snapshot.seq
             and self._shown_readbacks == tuple(s.readback for s in snapshot.servos)
             and self._cursor == self.client.events_since(self._cursor)[0]
             and self._statusline.fields == status_fields(snapshot)
+            and self._errorlog.caught_up
         )
 
     def _check_deadman(self, snapshot: Snapshot) -> None:

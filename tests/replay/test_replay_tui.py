@@ -4,11 +4,13 @@ bench capture (fixed times), the replay keys, and the board keys refused."""
 from __future__ import annotations
 
 import asyncio
+import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 from textual.pilot import Pilot
+from waiting import DEADLINE
 
 from fap_console.config import ConsoleConfig
 from fap_console.replay.player import Player
@@ -29,13 +31,20 @@ def replay_app(at: float | None = None, path: Path = BENCH) -> ReplayApp:
 
 
 async def shown(pilot: Pilot[Any]) -> None:
+    """Until the screen shows the replay's latest state, with the capture indexed and no seek
+    under way (the timeline's marks and the status words depend on both)."""
     app = pilot.app
     assert isinstance(app, ReplayApp)
-    for _ in range(200):
-        await pilot.pause()
-        if is_current(app):
-            return
-    raise AssertionError("the screen never caught up with the replay")
+    player = app.player
+
+    def steady() -> bool:
+        return player.indexing is None and not player.seeking and is_current(app)
+
+    deadline = time.monotonic() + DEADLINE
+    while not steady():
+        if time.monotonic() > deadline:
+            raise AssertionError("the screen never caught up with the replay")
+        await pilot.pause(0.01)
 
 
 def log_lines(app: ReplayApp) -> list[str]:
@@ -187,5 +196,20 @@ def test_q_and_ctrl_c_quit_at_once_stopping_the_index(key: str) -> None:
         await pilot.press(key)
         await pilot.pause()
         assert app.return_code == 0 and app.player.indexer.stopped
+
+    run(app, scenario)
+
+
+def test_the_log_shows_its_newest_entry_when_entries_came_before_it_had_a_size() -> None:
+    """A replay opened part-way (`--at`) has its log entries before the log has a size: the
+    view must still end at the newest entry, the scrollbar's thumb with it (the view stayed
+    at the top, and the thumb too once the view was forced down)."""
+    app = replay_app(at=1.0)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        log = app.query_one(ErrorLog)
+        assert log.max_scroll_y > 0, "the log must overflow for this test to mean anything"
+        assert log.scroll_y == log.max_scroll_y
+        assert log.vertical_scrollbar.position == log.scroll_y
 
     run(app, scenario)

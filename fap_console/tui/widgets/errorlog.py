@@ -196,6 +196,17 @@ class ErrorLog(RichLog):
         """Every entry kept, as plain text on one line each (however it is wrapped)."""
         return [entry.text().plain for entry in self._entries]
 
+    @property
+    def caught_up(self) -> bool:
+        """The view is where it will come to rest: scrolled back by the person, or at the
+        newest entry (a write's scroll to the end lands only after the next refresh), with
+        the scrollbar's thumb where the view is."""
+        if self._following and self.scroll_y < self.max_scroll_y:
+            return False
+        return not self.show_vertical_scrollbar or (
+            self.vertical_scrollbar.position == self.scroll_y
+        )
+
     def show(self, snapshot: Snapshot) -> None:
         """Update the counts in the title line if they changed."""
         self.title_line.show(snapshot)
@@ -240,7 +251,9 @@ class ErrorLog(RichLog):
         text = entry.text(self.app.no_color)
         follow = self._following if scroll is None else scroll
         before = len(self.lines)
-        self.write(text, width=self._wrapped_at, scroll_end=follow)
+        self.write(text, width=self._wrapped_at, scroll_end=False)
+        if follow:
+            self._follow()
         added = len(self.lines) - before
         if len(self.lines) >= MAX_LINES:
             # The oldest lines were dropped to make room: count what this entry takes.
@@ -254,13 +267,25 @@ class ErrorLog(RichLog):
             self._rewrap()
         if self._following:
             # Shrinking keeps the top line in view; the newest one is what matters.
-            self.scroll_end(animate=False, immediate=False, x_axis=False)
+            self._follow()
+
+    def _follow(self) -> None:
+        # After the next refresh (the lines' new height is known then). Forced: until that
+        # layout has given the pane its scrollbar, a plain scroll_end is refused as
+        # overflow the style does not allow, and the newest lines stayed out of view.
+        self.scroll_end(animate=False, immediate=False, x_axis=False, force=True)
 
     def _rewrap(self) -> None:
         RichLog.clear(self)  # the lines, not the entries (ErrorLog.clear drops those)
         for entry in self._entries:
             self._write(entry, scroll=False)
         self.refresh()
+
+    def watch_show_vertical_scrollbar(self, shown: bool) -> None:
+        # textual 8.2.8 moves the scrollbar's thumb on a scroll only while the bar is shown:
+        # a scroll to the end before the layout that shows it left the thumb at the top.
+        if shown:
+            self.vertical_scrollbar.position = self.scroll_y
 
     def watch_scroll_y(self, old_value: float, new_value: float) -> None:
         super().watch_scroll_y(old_value, new_value)
