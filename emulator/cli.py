@@ -108,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
         "garbage": "send N garbage bytes before every reply",
         "split": "seconds of silence between reply bytes (or 2ms)",
         "latency": "extra seconds before every reply (or 16ms: a USB adapter's latency timer)",
+        "noise": "the next N servo commands arrive damaged: answered 0xFD, nothing applied",
     }
     for name in FAULT_NAMES:
         p.add_argument(

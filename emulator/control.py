@@ -5,7 +5,9 @@
     defect swap 1:2 | defect NAME off (a faulty board: see defects.py)
     fault drop 3 | fault drop all    fault corrupt 5 | fault garbage 2
     fault split 0.002                fault latency 0.05 | fault latency 16ms | fault NAME off
-    fault clear                      status | requests | help | quit
+    fault clear                      fault noise 3 (the next 3 servo commands damaged)
+    unplug 3 (pull the cable for 3 s; the board keeps its state) | replug
+    status | requests | help | quit
 
 Each accepted line returns one short confirmation; a bad line raises
 `ControlError` with a one-line message and changes nothing.
@@ -23,7 +25,8 @@ from .options import OptionError, parse_fault, parse_mode, parse_rc
 HELP = (
     "commands: mode auto|manual; rc V1,V2,V3,V4|drift; stick N VALUE|sweep; "
     f"defect {'|'.join(DEFECT_NAMES)} VALUE|off; "
-    f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; status; requests; help; quit"
+    f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; unplug SECONDS; replug; "
+    "status; requests; help; quit"
 )
 
 
@@ -35,14 +38,23 @@ class Quit(Exception):
     """The `quit` line: the server should stop."""
 
 
+MAX_UNPLUG = 600.0
+"""Seconds an `unplug` may last at most (longer is surely a typo)."""
+
+
 def handle(
-    board: Board, line: str, *, client_present: Callable[[], bool | None] | None = None
+    board: Board,
+    line: str,
+    *,
+    client_present: Callable[[], bool | None] | None = None,
+    unplug: Callable[[float | None], str] | None = None,
 ) -> str | None:
     """Apply one control line to `board`; the confirmation, or None for a blank line.
 
     `client_present` tells `status` whether a console is on the other end, when
     the board's own port session cannot (a pty's session lasts as long as the
-    server); None from it drops the `client=` field rather than guess.
+    server); None from it drops the `client=` field rather than guess. `unplug`
+    pulls the server's cable for some seconds (None: plugs it back now).
     """
     words = line.split()
     if not words:
@@ -80,6 +92,8 @@ def handle(
             return "rc drift" if rc is None else "rc " + ",".join(map(str, rc))
         if cmd == "fault":
             return _fault(board, args, line)
+        if cmd in ("unplug", "replug"):
+            return _unplug(cmd, args, line, unplug)
         if cmd == "stick":
             return _stick(board, args, line)
         if cmd == "defect":
@@ -90,6 +104,26 @@ def handle(
     except OptionError as e:
         raise ControlError(str(e)) from None
     raise ControlError(f"unknown command {words[0]!r} ({HELP})")
+
+
+def _unplug(
+    cmd: str, args: list[str], line: str, unplug: Callable[[float | None], str] | None
+) -> str:
+    if unplug is None:
+        raise ControlError(f"{cmd}: this board has no cable to pull")
+    if cmd == "replug":
+        _nothing_after(cmd, args, line)
+        return unplug(None)
+    usage = f"unplug: expected 'unplug SECONDS' (0-{MAX_UNPLUG:g}), got {line!r}"
+    if len(args) != 1:
+        raise ControlError(usage)
+    try:
+        seconds = float(args[0])
+    except ValueError:
+        raise ControlError(usage) from None
+    if not 0 < seconds <= MAX_UNPLUG:
+        raise ControlError(usage)
+    return unplug(seconds)
 
 
 def _nothing_after(cmd: str, args: list[str], line: str) -> None:

@@ -1,11 +1,12 @@
-"""Fault injection on the board's replies: drop, corrupt, garbage, split, latency."""
+"""Fault injection on the board's line: drop, corrupt, garbage, split, latency (replies), noise
+(requests)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
 
-FAULT_NAMES = ("drop", "corrupt", "garbage", "split", "latency")
+FAULT_NAMES = ("drop", "corrupt", "garbage", "split", "latency", "noise")
 """Every fault, as named in URL options, CLI options and control lines."""
 
 GARBAGE = bytes([0x3C, 0x99, 0x5A, 0xC3, 0x7E])
@@ -32,6 +33,9 @@ class Faults:
     """Seconds of silence between the bytes of a reply."""
     latency: float = 0.0
     """Extra seconds before a reply starts."""
+    noise: int = 0
+    """The next this many servo commands reach the board damaged (a noisy line): each is
+    answered 0xFD and changes nothing. Counts down; 0 when they have all come."""
 
     def describe(self) -> str:
         """One line, e.g. "drop=all garbage=2", or "none"."""
@@ -55,7 +59,7 @@ def check_fault(name: str, value: object) -> int | float:
     """Validate `value` for fault `name` (numbers; "all"/"off" strings are the parser's job)."""
     if name not in FAULT_NAMES:
         raise ValueError(f"unknown fault {name!r} (choose from {', '.join(FAULT_NAMES)})")
-    if name in ("drop", "corrupt", "garbage"):
+    if name in ("drop", "corrupt", "garbage", "noise"):
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ValueError(f"{name}: expected a whole number >= 0, got {value!r}")
         if name == "garbage" and value > 1000:
@@ -78,7 +82,7 @@ class FaultInjector:
         self.faults = faults if faults is not None else Faults()
         self._replies = 0
         self._sent = 0
-        self.counters = {"dropped": 0, "corrupted": 0}
+        self.counters = {"dropped": 0, "corrupted": 0, "damaged": 0}
 
     def set(self, name: str, value: int | float) -> None:
         """Turn fault `name` to `value`; "every Nth" counts restart from here."""
@@ -92,6 +96,14 @@ class FaultInjector:
         """All faults off."""
         self.faults = Faults()
         self._replies = self._sent = 0
+
+    def damaged(self) -> bool:
+        """Does the servo command arriving now come damaged (`noise`)? Counts it down."""
+        if self.faults.noise <= 0:
+            return False
+        self.faults.noise -= 1
+        self.counters["damaged"] += 1
+        return True
 
     def apply(self, frame: bytes) -> bytes | None:
         """The bytes to put on the wire for `frame`, or None to send nothing."""

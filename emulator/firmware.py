@@ -13,6 +13,8 @@ Behaviour (decided in issue 2):
   `06 v1 v2 v3 AA`. Reads return the sticks in MANUAL and the last values the
   autopilot commanded in AUTO (0 at power-up).
 - An unknown command byte is a 3-byte frame answered `FF FF AA` (general error).
+- A servo command that `damaged()` says came damaged (a noisy line: the `noise`
+  fault) is answered `FF FD AA` and changes nothing, as a bad checksum is.
 - Checksum errors and resync: the RequestDecoder steps one byte past a false start
   and reports each run of skipped bytes as one `Skipped` event. Every byte can start
   a request, so a skipped run is always a bad checksum, and the firmware answers
@@ -26,6 +28,7 @@ Behaviour (decided in issue 2):
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from enum import StrEnum
 
 from fap_console.protocol import (
@@ -115,6 +118,8 @@ class Firmware:
         self.counters = {"requests": 0, "refused": 0, "general_errors": 0, "checksum_errors": 0}
         self.log = RequestLog()
         """What the board received: tests assert on it (the failsafe frames came first)."""
+        self.damaged: Callable[[], bool] = lambda: False
+        """Whether the servo command arriving now came damaged (the model's `noise` fault)."""
 
     # -- state -----------------------------------------------------------------------
     @property
@@ -173,6 +178,9 @@ class Firmware:
 
     def _answer(self, event: Event, now: float) -> bytes:
         if isinstance(event, Skipped):
+            self.counters["checksum_errors"] += 1
+            return self._error(ErrorCode.CHECKSUM)
+        if isinstance(event, SetServo | FastWrite) and self.damaged():
             self.counters["checksum_errors"] += 1
             return self._error(ErrorCode.CHECKSUM)
         self.counters["requests"] += 1

@@ -42,6 +42,7 @@ class BoardModel:
             self.firmware.defects = config.defects
             self.firmware.set_mode(self.firmware.mode)
         self.injector = FaultInjector()
+        self.firmware.damaged = self.injector.damaged
         for name, value in config.faults.items():
             self.injector.set(name, value)
         self.boot = config.boot or 0.0

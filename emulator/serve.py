@@ -72,6 +72,17 @@ class Transport:
         """Whether a console is on the other end now; None when that cannot be told."""
         return None
 
+    @property
+    def plugged(self) -> bool:
+        return True
+
+    def unplug(self) -> None:
+        """Pull the cable (the board keeps its state: it has its own power)."""
+        raise ControlError("unplug: only a --pty board can be unplugged")
+
+    def replug(self) -> None:
+        raise ControlError("replug: only a --pty board can be unplugged")
+
     def close(self) -> None:
         raise NotImplementedError
 
@@ -100,30 +111,65 @@ class PtyTransport(Transport):
         try:
             if os.path.lexists(link) and not os.path.islink(link):
                 raise OSError(f"{link} exists and is not a symlink; not replacing it")
-            self.master, self.slave = os.openpty()
+            self._open()
         except BaseException:
-            self.lock.release()
-            raise
-        try:
-            tty.setraw(self.master)
-            tty.setraw(self.slave)  # flushes: before packet mode, so it is no "open"
-            self.packets = board.boot > 0 and hasattr(termios, "TIOCPKT")
-            if self.packets:
-                fcntl.ioctl(self.master, termios.TIOCPKT, struct.pack("i", 1))
-            os.set_blocking(self.master, False)
-            self.device = os.ttyname(self.slave)
-            if os.path.islink(link):
-                os.unlink(link)  # a stale link from an earlier run
-            os.symlink(self.device, link)
-        except BaseException:
-            os.close(self.master)
-            os.close(self.slave)
             self.lock.release()
             raise
         self.session = board.attach()
 
+    def _open(self) -> None:
+        """A new pair, symlinked at the link path (replacing a stale link)."""
+        self.master, self.slave = os.openpty()
+        try:
+            tty.setraw(self.master)
+            tty.setraw(self.slave)  # flushes: before packet mode, so it is no "open"
+            self.packets = self.board.boot > 0 and hasattr(termios, "TIOCPKT")
+            if self.packets:
+                fcntl.ioctl(self.master, termios.TIOCPKT, struct.pack("i", 1))
+            os.set_blocking(self.master, False)
+            self.device = os.ttyname(self.slave)
+            if os.path.islink(self.link):
+                os.unlink(self.link)  # a stale link from an earlier run
+            os.symlink(self.device, self.link)
+        except BaseException:
+            os.close(self.master)
+            os.close(self.slave)
+            raise
+
+    @property
+    def plugged(self) -> bool:
+        return self.master >= 0
+
+    def unplug(self) -> None:
+        """Pull the cable: the pair is closed (the console's open port fails, as a pulled
+        USB adapter's does) and the link path goes until `replug`; the board keeps its
+        state. The lock stays: the path is still this emulator's."""
+        if not self.plugged:
+            return
+        self.board.detach(self.session)
+        self.board.unplug()
+        self._drop_link()
+        os.close(self.master)
+        if self.slave >= 0:
+            os.close(self.slave)
+        self.master = self.slave = -1
+
+    def replug(self) -> None:
+        """Plug it back in: a new pair at the same path, the same board behind it."""
+        if self.plugged:
+            return
+        self._open()
+        self.board.replug()
+        self.session = self.board.attach()
+
+    def _drop_link(self) -> None:
+        # Only our own link goes; one re-pointed elsewhere meanwhile is someone else's.
+        with contextlib.suppress(OSError):
+            if os.readlink(self.link) == self.device:
+                os.unlink(self.link)
+
     def fds(self) -> list[int]:
-        return [self.master]
+        return [self.master] if self.plugged else []
 
     def readable(self, fd: int) -> None:
         try:
@@ -145,8 +191,9 @@ class PtyTransport(Transport):
 
     def send(self, data: bytes) -> None:
         # Nobody reading and the pty buffer full: the bytes are lost, as on a real line.
-        with contextlib.suppress(BlockingIOError):
-            os.write(self.master, data)
+        if self.plugged:
+            with contextlib.suppress(BlockingIOError):
+                os.write(self.master, data)
 
     def client_present(self) -> bool | None:
         """Whether anyone but us has the slave open (Linux; elsewhere None: unknown).
@@ -156,6 +203,8 @@ class PtyTransport(Transport):
         descriptor is left, and clears that when one is opened. The pair, its raw
         termios and queued bytes survive while we hold the master.
         """
+        if not self.plugged:
+            return False
         if not sys.platform.startswith("linux") or self._exclusive() is not False:
             # Under TIOCEXCL our reopen could fail (EBUSY unless root) and lose the
             # keep-alive: rather not know than risk serving.
@@ -182,13 +231,11 @@ class PtyTransport(Transport):
         return struct.unpack("i", flag)[0] != 0
 
     def close(self) -> None:
-        # Only our own link goes; one re-pointed elsewhere meanwhile is someone else's.
-        with contextlib.suppress(OSError):
-            if os.readlink(self.link) == self.device:
-                os.unlink(self.link)
-        os.close(self.master)
-        if self.slave >= 0:
-            os.close(self.slave)
+        if self.plugged:
+            self._drop_link()
+            os.close(self.master)
+            if self.slave >= 0:
+                os.close(self.slave)
         self.lock.release()
 
 
@@ -330,6 +377,8 @@ class Server:
         self.out = out
         self.err = err
         self._pending = b""
+        self._replug_at: float | None = None
+        """When an `unplug SECONDS` ends (board clock)."""
         if isinstance(transport, TcpTransport):
             # Connection events are diagnostics: stderr keeps stdout one reply per control line.
             transport.say = lambda line: self.say(line, self.err)
@@ -346,10 +395,14 @@ class Server:
             fds = transport.fds()
             if self.control_fd is not None:
                 fds.append(self.control_fd)
-            deadline = board.next_deadline()
+            deadlines = [t for t in (board.next_deadline(), self._replug_at) if t is not None]
             now = board.clock()
-            timeout = None if deadline is None else max(0.0, deadline - now)
+            timeout = max(0.0, min(deadlines) - now) if deadlines else None
             ready, _, _ = select.select(fds, [], [], timeout)
+            if self._replug_at is not None and board.clock() >= self._replug_at:
+                self._replug_at = None
+                transport.replug()
+                self.say("replugged", self.err)  # stdout: one reply per control line
             for fd in ready:
                 if fd == self.control_fd:
                     if self._control() is Quit:
@@ -361,11 +414,21 @@ class Server:
     def _pump(self) -> None:
         t = self.transport
         session = getattr(t, "session", 0)
-        if isinstance(t, TcpTransport) and t.client is None:
+        if (isinstance(t, TcpTransport) and t.client is None) or not t.plugged:
             return
         data = self.board.read(session, 1 << 16, 0)
         if data:
             t.send(data)
+
+    def _unplug(self, seconds: float | None) -> str:
+        """`unplug SECONDS` (None: `replug`, at once)."""
+        if seconds is None:
+            self._replug_at = None
+            self.transport.replug()
+            return "replugged"
+        self.transport.unplug()
+        self._replug_at = self.board.clock() + seconds
+        return f"unplugged for {seconds:g} s"
 
     def _control(self) -> object:
         assert self.control_fd is not None
@@ -383,7 +446,12 @@ class Server:
         for raw in lines:
             line = raw.decode("utf-8", errors="replace").strip()
             try:
-                reply = handle(self.board, line, client_present=self.transport.client_present)
+                reply = handle(
+                    self.board,
+                    line,
+                    client_present=self.transport.client_present,
+                    unplug=self._unplug,
+                )
             except Quit:
                 self.say("quit")
                 return Quit

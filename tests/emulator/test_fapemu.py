@@ -272,7 +272,14 @@ def test_faults_at_run_time(board_name: str) -> None:
         assert exchange(p, SetServo(1, 3).encode(), 3) == SetServo(1, 3).encode()
         assert time.perf_counter() - t0 >= 0.03 + 2 * 0.01 * 0.9
         board.clear_faults()
-        assert board.faults == {"drop": 0, "corrupt": 0, "garbage": 0, "split": 0, "latency": 0}
+        assert board.faults == {
+            "drop": 0,
+            "corrupt": 0,
+            "garbage": 0,
+            "split": 0,
+            "latency": 0,
+            "noise": 0,
+        }
         with pytest.raises(ValueError, match="drop"):
             board.set_fault("drop", "lots")
         with pytest.raises(ValueError, match="unknown fault"):

@@ -116,7 +116,14 @@ def test_control_lines(board: Board) -> None:
     assert handle(board, "fault garbage 2") == "fault garbage 2"
     assert handle(board, "fault split 0.002") == "fault split 0.002"
     assert handle(board, "fault latency 0.05") == "fault latency 0.05"
-    assert board.faults == {"drop": 1, "corrupt": 5, "garbage": 2, "split": 0.002, "latency": 0.05}
+    assert board.faults == {
+        "drop": 1,
+        "corrupt": 5,
+        "garbage": 2,
+        "split": 0.002,
+        "latency": 0.05,
+        "noise": 0,
+    }
     status = handle(board, "status")
     assert status is not None and "\n" not in status
     assert "faults=drop=all,corrupt=5,garbage=2,split=0.002,latency=0.05" in status
