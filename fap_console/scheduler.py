@@ -86,9 +86,11 @@ class Scheduler:
     def has_polls(self) -> bool:
         return bool(self.polls)
 
-    def replace_failsafe(self, frames: list[Outgoing]) -> None:
-        """A new failsafe batch: it replaces any unsent one, and no queued write goes after it."""
-        self._writes.clear()
+    def replace_failsafe(self, frames: list[Outgoing], keep_writes: bool = False) -> None:
+        """A new failsafe round: it replaces any unsent one; no queued write goes after it
+        unless `keep_writes` (the unpaid frames again: the latest values still wait)."""
+        if not keep_writes:
+            self._writes.clear()
         self.failsafe = deque(frames)
 
     def take_failsafe(self) -> Outgoing | None:

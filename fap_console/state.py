@@ -7,7 +7,7 @@ changes (its `seq` grows), so a view repaints only when `seq` moved.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import StrEnum
+from enum import Enum, StrEnum, auto
 
 from .protocol import ServoRange
 
@@ -62,6 +62,65 @@ class ErrorKind(StrEnum):
     """The console's own trouble, not the board's: its capture file cannot be written."""
     INTERNAL = "internal error"
     """A bug in the console itself (the link thread ended: FAULT); see the crash file."""
+
+
+class Garble(Enum):
+    """What came instead of a failsafe frame's echo: the board answered, and nothing says
+    it applied the value."""
+
+    CHECKSUM = auto()
+    """0xFD: the board saw a bad checksum (the frame was damaged on the way)."""
+    GENERAL = auto()
+    """0xFF."""
+    UNKNOWN_CODE = auto()
+    """An error frame with a code the spec does not name."""
+    WRONG_ECHO = auto()
+    """An echo of another servo or value."""
+    CORRUPT_REPLY = auto()
+    """Bytes that made no valid frame."""
+
+
+class Silence(Enum):
+    """Why a failsafe frame that went out got no answer."""
+
+    TIMEOUT = auto()
+    LINK_LOST = auto()
+    CLOSED = auto()
+    """The console closed the port first."""
+
+
+@dataclass(frozen=True)
+class Echoed:
+    """The board echoed the servo with its failsafe value: paid."""
+
+
+@dataclass(frozen=True)
+class Refused:
+    """0xFE: the safety pilot has the aircraft (the board applied nothing)."""
+
+
+@dataclass(frozen=True)
+class Corrupted:
+    """The board answered, but not with the echo (see `Garble`)."""
+
+    why: Garble
+
+
+@dataclass(frozen=True)
+class Unanswered:
+    """The frame went out and no answer came."""
+
+    why: Silence
+
+
+@dataclass(frozen=True)
+class NotSent:
+    """Owed, and not (yet) on the wire: the link was down, or it was withdrawn unsent."""
+
+
+Outcome = Echoed | Refused | Corrupted | Unanswered | NotSent
+"""What one failsafe frame got, as the safety table (client/safety.py) counts it: only
+`Echoed` pays a servo's debt."""
 
 
 @dataclass(frozen=True)
@@ -145,3 +204,13 @@ class Snapshot:
     capture_failed: str | None = None
     """Why the capture file could not be made or stopped, in a few words ("no space
     left"); None while it is fine or off. `capture_path` still names the file."""
+    owed: tuple[tuple[int, Outcome], ...] = ()
+    """The failsafe still owed: (servo index, what its latest frame got) for each servo
+    the board has not echoed its failsafe value for. Empty: nothing owed."""
+    control_seen: float | None = None
+    """Set when `control` is old news: the wall time of the last answer that showed it
+    (no answer since tells AUTO from MANUAL). None: `control` is current."""
+
+    @property
+    def failsafe_owed(self) -> bool:
+        return bool(self.owed)

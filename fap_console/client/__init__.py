@@ -4,7 +4,7 @@
 that touches the port), turns intents from any thread into wake-ups of that
 thread, records every byte to the capture file, and offers blocking one-shot
 requests for the command line. Each rule has one home (see core.py):
-matching, safety, control, writes, messages.
+safety (the failsafe's table), matching, control, writes, messages.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from .faults import CLOSE_FAILSAFE_WAIT, FAULT_LOCK_WAIT
 from .matching import GUARD_TURNAROUND, REPLY_MARGIN, parse_raw
 from .process import install_signal_handlers
 from .requests import REQUEST_GRACE
-from .safety import NO_RESPONSE_AFTER, FailsafeBatch
+from .safety import NO_RESPONSE_AFTER, SafetyTable
 
 __all__ = [
     "CLOSE_FAILSAFE_WAIT",
@@ -24,9 +24,9 @@ __all__ = [
     "NO_RESPONSE_AFTER",
     "REPLY_MARGIN",
     "REQUEST_GRACE",
+    "SafetyTable",
     "BoardClient",
     "ClientCore",
-    "FailsafeBatch",
     "Record",
     "install_signal_handlers",
     "parse_raw",

@@ -1,7 +1,9 @@
 """The state one board client holds, and the few helpers every rule uses.
 
 `ClientCore` (core.py) is this state plus the rules, each in its own module:
-matching.py, safety.py, control.py, writes.py; their words are in messages.py.
+matching.py, control.py, writes.py; their words are in messages.py. The arm
+state and the failsafe debt are not fields here: they are the `SafetyTable`'s
+(safety.py), a part the core owns and asks.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from ..state import ArmState, Control, ControlChange, ErrorKind, LinkState
 from ..stats import RttStats, WireMeter
 from . import messages
 from .matching import Matcher, Pending
+from .safety import SafetyTable, Silence
 
 TIMELINE = 8
 """Control changes kept in `Snapshot.control_timeline`."""
@@ -49,7 +52,8 @@ class CoreBase:
         self.control = Control.UNKNOWN
         self._known_control = Control.UNKNOWN
         """The last control other than UNKNOWN (a hand-back can go through UNKNOWN)."""
-        self.arm = ArmState.DISARMED
+        self.safety = SafetyTable(config.failsafe, config.probe_hz)
+        """The arm state and the failsafe debt: the table every rule asks (safety.py)."""
         self.commanded: list[int | None] = [None] * SERVO_COUNT
         self.acknowledged: list[int | None] = [None] * SERVO_COUNT
         self.readback: list[int | None] = [None] * SERVO_COUNT
@@ -79,23 +83,33 @@ class CoreBase:
         self._next_poll = -math.inf
         self._last_probe = -math.inf
         self._last_evidence = -math.inf
+        self._evidence_wall = 0.0
+        """The wall time of the last evidence of who has control."""
+        self._control_stale = False
+        """No evidence for CONTROL_FRESH (control.py): `control` is old news."""
         self._probe_wanted = False
         self._adopt: set[int] = set()
         self.failsafe_outcome: str | None = None
-        """The outcome line of the latest failsafe, once all four frames are answered."""
+        """The outcome line of the latest failsafe round, once every frame of it is answered."""
         self._wall = 0.0
         """The wall time of the latest call, for events raised where none is passed."""
+        self._now = 0.0
+        """The monotonic time of the latest call, for outcomes reached in a callback."""
         self._timeouts_in_row = 0
         self._share = 0.0
-        self._fail_why = messages.LOST_BEFORE
-        self.closing = False
-        """Set by a closing client: its own failsafe is the last batch, none is owed after it."""
+        self._fail_why = Silence.LINK_LOST
+        """What a frame that `fail_all` ends got: the link lost, or the port closed."""
         self._loss = LossKind.CLOSED
         """Why the link went down last (the link words a LOST one itself)."""
         self.boot = BootWait(config.boot_wait)
         """The wait for a first answer after each open (boot.py)."""
         self.latency = LatencyAdvisor(config.baud, usb_device(port))
         """Round trips against the wire's time, said once when far over (boot.py)."""
+
+    @property
+    def arm(self) -> ArmState:
+        """Armed or not: the safety table's (nothing else changes it)."""
+        return self.safety.arm
 
     @property
     def in_flight(self) -> deque[Pending]:
@@ -132,16 +146,12 @@ class CoreBase:
 
     if TYPE_CHECKING:  # the rules' modules call each other through self (see core.py)
 
-        def disarm(self, now: float, wall: float, reason: str = ...) -> None: ...
         def read_once(self) -> None: ...
         def _set_control(self, now: float, wall: float, new: Control) -> None: ...
-        def _owe(self, owe: bool, now: float = ..., subject: str = ...) -> None: ...
-        @property
-        def failsafe_pending(self) -> bool: ...
         def _unconfirmed(self, out: Outgoing) -> None: ...
         def _resend(self, out: Outgoing) -> None: ...
         def _probe(self, now: float) -> Outgoing | None: ...
-        def _read_back(self, i: int, value: int, now: float) -> None: ...
+        def _read_back(self, i: int, value: int, now: float, wall: float) -> None: ...
         def _board_error(self, out: Outgoing, reply: Reply, now: float, wall: float) -> None: ...
         def _report_garbage(self, p: Pending) -> None: ...
         def _in_flight_write(self, key: int) -> object: ...

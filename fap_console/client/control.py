@@ -1,6 +1,11 @@
 """Who has the aircraft: probes, adopting read-backs on a hand-back, the values the board holds.
 
 Rules kept here:
+- evidence of who has control: an echo (AUTO), a 0xFE (MANUAL), and a read-back
+  that left a value the board holds (MANUAL: in AUTO a read-back is the autopilot's
+  last command); armed or not, with or without a debt;
+- with no evidence for CONTROL_FRESH the word is old news: the snapshot says when
+  it was last seen (`control_seen`) instead of stating it;
 - a mode probe re-sends only a value the board holds (acknowledged, else a
   read-back read just before), so in AUTO it moves nothing and in MANUAL it is
   refused; a write that went unconfirmed makes its servo's value unknown;
@@ -31,6 +36,10 @@ from .matching import is_write, servos_of
 PROBE_READ_FRESH = 0.05
 """Seconds a probe's own read-back stays good enough to re-send as the probe."""
 
+CONTROL_FRESH = 2.0
+"""Seconds without evidence after which the control word is shown as last seen, not
+as now (at least 2.5 probe periods: armed, probes bring evidence in time)."""
+
 _ERROR_KINDS: dict[ErrorCode | None, ErrorKind] = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,
     ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
@@ -43,7 +52,10 @@ class ControlRules(CoreBase):
 
     def _set_control(self, now: float, wall: float, new: Control) -> None:
         if new is not Control.UNKNOWN:
-            self._last_evidence = now
+            self._last_evidence, self._evidence_wall = now, wall
+            if self._control_stale:
+                self._control_stale = False
+                self._changed()
         old = self.control
         if new is old:
             return
@@ -85,16 +97,18 @@ class ControlRules(CoreBase):
         if reply.kind is not ErrorCode.SAFETY_PILOT:
             self._problem(wall, kind, messages.board_error(reply.label, asked))
             return
-        if out.origin is Origin.PROBE and self.control is Control.SAFETY_PILOT:
-            # The expected answer: it confirms the mode. Counted apart, so the
-            # user's own refused commands stand out in the log and the count.
+        if out.origin in (Origin.PROBE, Origin.FAILSAFE) and self.control is Control.SAFETY_PILOT:
+            # The expected answer: it confirms the mode (an owed failsafe goes again at
+            # the probe rate: a probe too). Counted apart, so the user's own refused
+            # commands stand out in the log and the count; the failsafe's round line
+            # says how it went.
             self.probe_refusals += 1
         else:
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
             self._problem(wall, kind, messages.refused(whose, asked))
         self._set_control(now, wall, Control.SAFETY_PILOT)
 
-    def _read_back(self, i: int, value: int, now: float) -> None:
+    def _read_back(self, i: int, value: int, now: float, wall: float) -> None:
         self.readback[i] = value
         self._readback_at[i] = now
         self.readback_stale = False
@@ -102,14 +116,19 @@ class ControlRules(CoreBase):
             self._adopt.discard(i)
             self.commanded[i] = value
             self._expected[i] = value
-        elif (
-            self.arm is ArmState.ARMED
-            and self.control is Control.AUTOPILOT
-            and self._expected[i] is not None
-            and value != self._expected[i]
-        ):
-            # The board reports something we did not command: maybe a takeover.
-            self._probe_wanted = True
+        elif self._expected[i] is not None and value != self._expected[i]:
+            # In AUTO a read-back is what the board holds: one that left it is the
+            # safety pilot's stick. (Armed, a probe confirms it soon.)
+            self._probe_wanted = self.arm is ArmState.ARMED
+            self._set_control(now, wall, Control.SAFETY_PILOT)
+
+    def _check_staleness(self, now: float) -> None:
+        """Mark the control word old news once no answer has shown it for CONTROL_FRESH."""
+        fresh = max(CONTROL_FRESH, 2.5 * self.safety.probe_period)
+        stale = self.control is not Control.UNKNOWN and now - self._last_evidence > fresh
+        if stale != self._control_stale:
+            self._control_stale = stale
+            self._changed()
 
     def _probe(self, now: float) -> Outgoing | None:
         """A write of a value the board already holds, at most probe_hz, to learn who has control.

@@ -5,21 +5,28 @@ deadlines, round trips and rates) and `wall` (unix seconds, for event stamps),
 so the same core runs on the link thread or on virtual time in a test.
 
 One object, one import (`from fap_console.client import ClientCore`); each rule
-has one home, mixed in here:
+has one home:
+- safety.py: the arm state and the failsafe debt, as one table (`SafetyTable`, a
+  part this core owns and asks; the failsafe's frames, outcomes and reports are
+  glued to the wire here);
 - matching.py: replies matched to requests, timeouts, the quiet guard, late
   replies (a `Matcher` that returns outcomes; this module acts on them);
-- safety.py: arming, STOP, failsafe batches, the owed failsafe, the transitions;
-- control.py: who has control (AUTO / SAFETY PILOT), probes, adopted read-backs;
-- writes.py: latest-value-wins writes, re-sends, polls, the next frame;
+- control.py: who has control (AUTO / SAFETY PILOT), probes, adopted read-backs
+  (mixed in);
+- writes.py: latest-value-wins writes, re-sends, polls, the next frame (mixed in);
 - messages.py: every sentence.
 """
 
 from __future__ import annotations
 
-from ..errors import CorruptReply, EchoMismatch, FapError, LossKind, RequestTimeout
-from ..events import Problem, Traffic
+from dataclasses import dataclass
+
+from .. import errors
+from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, LossKind, RequestTimeout
+from ..events import ArmChanged, Problem, Traffic
 from ..protocol import (
     SERVO_COUNT,
+    ErrorCode,
     ErrorReply,
     FastReadReply,
     FastWrite,
@@ -33,22 +40,162 @@ from ..protocol import (
 )
 from ..protocol.words import mismatch_words
 from ..scheduler import Origin, Outgoing
-from ..state import ArmState, Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
+from ..state import Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
 from . import messages, safety
 from .base import UP
 from .boot import BootRules
 from .control import ControlRules
 from .matching import Late, Matched, Pending, is_write
 from .messages import Corruption
-from .safety import Safety, Trigger, step
+from .safety import (
+    Corrupted,
+    Debt,
+    Echoed,
+    Event,
+    FailsafeFrame,
+    Garble,
+    NotSent,
+    Outcome,
+    Refused,
+    Report,
+    Silence,
+    Unanswered,
+)
 from .writes import Writes
 
+_GARBLES: dict[ErrorCode | None, Garble] = {
+    ErrorCode.CHECKSUM: Garble.CHECKSUM,
+    ErrorCode.GENERAL: Garble.GENERAL,
+}
 
-class ClientCore(Safety, ControlRules, Writes, BootRules):
+
+@dataclass(eq=False)
+class _FailsafeOut(Outgoing):
+    """A failsafe frame on its way, with the debt it is to pay."""
+
+    debt: FailsafeFrame | None = None
+
+
+def outcome_of(
+    req: SetServo, reply: Reply | None, error: BaseException | None, lost: Silence
+) -> Outcome:
+    """What a failsafe frame got, as the safety table counts it (only its echo pays);
+    `lost`: what a frame the link's end cut off got (the link lost, or the port closed)."""
+    if error is None and reply == echo_of(req):
+        return Echoed()
+    if isinstance(reply, ErrorReply):
+        if reply.kind is ErrorCode.SAFETY_PILOT:
+            return Refused()
+        return Corrupted(_GARBLES.get(reply.kind, Garble.UNKNOWN_CODE))
+    if isinstance(error, EchoMismatch) or (error is None and reply is not None):
+        return Corrupted(Garble.WRONG_ECHO)
+    if isinstance(error, CorruptReply):
+        return Corrupted(Garble.CORRUPT_REPLY)
+    if isinstance(error, errors.NotSent):
+        return NotSent()
+    if isinstance(error, LinkDown):
+        return Unanswered(lost)
+    return Unanswered(Silence.TIMEOUT)
+
+
+class ClientCore(ControlRules, Writes, BootRules):
     """State and decisions of one board client; see the module docstring."""
+
+    # -- intents: arming and the failsafe (the table decides) ----------------------
+    def arm_now(self, now: float, wall: float) -> bool:
+        """Arm from the failsafe values (sent first); False if the link is not up."""
+        self._at(now, wall)
+        if self.safety.armed:
+            return True
+        if not self.safety.can_arm(self.link):
+            self._problem(wall, ErrorKind.REFUSED, messages.cannot_arm(self.link))
+            return False
+        self._safety_event(Event.ARM, now, wall, messages.ARMED)
+        return True
+
+    def disarm(self, now: float, wall: float, reason: str = messages.DISARMED_BY_USER) -> None:
+        """Disarm: no command of ours is left standing, so the failsafe goes out too."""
+        self._at(now, wall)
+        if self.safety.armed:
+            self._safety_event(Event.DISARM, now, wall, reason)
+
+    def stop(
+        self, now: float, wall: float, reason: str = messages.STOP_REASON, action: str = "STOP"
+    ) -> None:
+        """Failsafe values ahead of everything queued, then disarm.
+
+        Queued explicit writes are cancelled too (they would move servos after
+        the failsafe); queued reads stay. With the link down the failsafe is owed
+        and goes first on the next link (`action` names it in the reason).
+        """
+        self._at(now, wall)
+        if not self._port_open:
+            reason = messages.no_failsafe_sent(action, self.link)
+        for out in self.sched.take_explicit_writes():
+            self._resolve(out, None, FapError("cancelled by STOP"))
+        self._safety_event(Event.STOP, now, wall, reason)
+
+    def close_failsafe(self, now: float, wall: float) -> bool:
+        """The client is closing: the failsafe if armed, else what is still owed, at once
+        (polling off first, so it is the last word). True if anything goes out."""
+        self._at(now, wall)
+        self.set_polling(False, now)
+        armed = self.safety.armed
+        if not armed and not self.safety.owed:
+            return False
+        if not self._port_open:
+            reason = messages.no_failsafe_sent("closing", self.link)
+        else:
+            reason = messages.closing(self.port, armed)
+        if armed:
+            for out in self.sched.take_explicit_writes():
+                self._resolve(out, None, FapError("cancelled: the console is closing"))
+        self._safety_event(Event.CLOSE, now, wall, reason)
+        return self._port_open
+
+    @property
+    def failsafe_owed(self) -> bool:
+        """The board may hold a command the console no longer stands behind."""
+        return self.safety.owed
+
+    def failsafe_settled(self) -> bool:
+        """On closing: nothing more worth waiting for (paid, refused, or a silent board)."""
+        return self.safety.settled(self.link is LinkState.NO_RESPONSE)
+
+    def cancel_queued_writes(self, error: FapError) -> int:
+        """End the explicit writes not yet on the wire with `error` (never sent); how many."""
+        taken = self.sched.take_explicit_writes()
+        for out in taken:
+            self._resolve(out, None, error)
+        if taken:
+            self._changed()
+        return len(taken)
+
+    def fail_all(
+        self, error: FapError, why: Silence = Silence.LINK_LOST, wall: float | None = None
+    ) -> None:
+        """End every queued and in-flight request with `error` (closing, link lost).
+
+        A failsafe frame on the wire ends `Unanswered(why)`; one still queued `NotSent`.
+        """
+        self._fail_why = why
+        if wall is not None:
+            self._wall = wall
+        for p in self.in_flight:
+            self._report_garbage(p)
+        pending = [p.out for p in self.in_flight]
+        self.in_flight.clear()
+        queued = self.sched.take_all()
+        self._unsent.clear()
+        for out in pending:
+            self._resolve(out, None, error)
+        for out in queued:
+            unsent = out.origin is Origin.FAILSAFE
+            self._resolve(out, None, errors.NotSent(str(error)) if unsent else error)
 
     # -- the link thread ----------------------------------------------------------
     def link_up(self, now: float, wall: float) -> None:
+        self._at(now, wall)
         self._decoder = ReplyDecoder()
         self._timeouts_in_row = 0
         self.matcher.reset()
@@ -59,17 +206,19 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
         self, detail: str, now: float, wall: float, kind: LossKind = LossKind.LOST
     ) -> None:
         """The link is down; `kind` says why (LOST: `detail` is the link's own sentence)."""
-        self._wall = wall
+        self._at(now, wall)
         self._loss = kind
         self.boot.ended()
-        armed = self.arm is ArmState.ARMED
-        owe = step(self.arm, Trigger.LINK_LOST).owes or self.failsafe_pending or self._owed
-        self.fail_all(self._link_down_error(detail))
+        armed = self.safety.armed
+        closed = kind is LossKind.CLOSED
+        self.fail_all(
+            self._link_down_error(detail), Silence.CLOSED if closed else Silence.LINK_LOST
+        )
         self._decoder = ReplyDecoder()
         self._adopt.clear()
         self._probe_wanted = False
-        self._owe(owe)
-        self.disarm(now, wall, messages.LINK_LOST_ARMED if armed else messages.LINK_LOST)
+        reason = messages.LINK_LOST_ARMED if armed else None
+        self._safety_event(Event.LINK_LOST, now, wall, reason, port_open=False)
         # The board may have been reset behind the lost link: nothing is known of it.
         self._expected = [None] * SERVO_COUNT
         self._set_control(now, wall, Control.UNKNOWN)
@@ -81,8 +230,9 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
 
     def service(self, now: float, wall: float) -> bytes:
         """Expire deadlines, then hand out as many frames as the window allows."""
-        self._wall = wall
+        self._at(now, wall)
         self._expire(now, wall)
+        self._check_staleness(now)
         share = round(self.wire.share(now), 3)
         if share != self._share:
             self._share = share
@@ -90,18 +240,22 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
         booting = self._boot_waiting(now, wall)
         if self.link not in UP and not booting:
             return b""
+        self._failsafe_round(now, wall)
         if not booting:
-            if self._owed_due(now):
-                self._send_owed(now, wall)
             self._schedule_poll(now)
-        # After a timeout only failsafe may go until the line is quiet: its echo
-        # names servo and value, so even a late reply cannot be taken for it.
-        # While the failsafe is owed, or the board has not answered since the
-        # port opened, nothing else goes either.
-        hold = self.matcher.guarding(now) or self._owed or booting
+        # After a timeout nothing goes until the line is quiet (a late reply could be
+        # taken for the next answer) but a failsafe a person asked for: its echo names
+        # servo and value. While the failsafe is owed, or the board has not answered
+        # since the port opened, nothing but failsafe frames goes.
+        guard = self.matcher.guarding(now)
+        failsafe_only = guard or self.safety.owed or booting
         out = bytearray()
         while len(self.in_flight) < self.config.window:
-            o = self._next_frame(now, failsafe_only=hold)
+            o: Outgoing | None
+            if guard and not self.safety.urgent:
+                o = None
+            else:
+                o = self._next_frame(now, failsafe_only=failsafe_only)
             if o is None and booting:
                 o = self._boot_probe(now)
             if o is None:
@@ -120,18 +274,27 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
         self._unsent.clear()
         self._changed()
 
+    @property
+    def unsent(self) -> tuple[Outgoing, ...]:
+        """The frames `service` handed out whose bytes are not yet reported `sent`."""
+        return tuple(self._unsent)
+
     def received(self, data: bytes, now: float, wall: float) -> None:
-        self._wall = wall
+        self._at(now, wall)
         self.rx_bytes += len(data)
-        guarding = self.matcher.guarding(now)  # as the line was before these bytes
+        self.matcher.received(now)
+        stray = not self.in_flight
         for ev in self._decoder.feed(data):
             if isinstance(ev, Skipped):
                 self._garbage(wall, ev.data)
+                stray = True
             else:
                 self.rx_frames += 1
                 self._emit(Traffic(wall, "rx", ev.encode(), ev))
-                self._answer(ev, now, wall, guarding)  # type: ignore[arg-type]  # a ReplyDecoder's
-        self.matcher.received(now)
+                answered = self._answer(ev, now, wall)  # type: ignore[arg-type]  # a ReplyDecoder's
+                stray = stray or not answered
+        if stray:
+            self.matcher.stray(now)
         self._changed()
 
     def guard_time(self) -> float:
@@ -186,7 +349,80 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
             capture_path=capture_path,
             control_timeline=tuple(self.timeline),
             readback_stale=self.readback_stale,
+            owed=self.safety.unpaid,
+            control_seen=self._evidence_wall if self._control_stale else None,
         )
+
+    # -- the failsafe, glued to the wire ----------------------------------------------
+    @property
+    def _port_open(self) -> bool:
+        return self.link in UP or self.boot.waiting
+
+    def _at(self, now: float, wall: float) -> None:
+        self._now, self._wall = now, wall
+
+    def _safety_event(
+        self,
+        event: Event,
+        now: float,
+        wall: float,
+        reason: str | None,
+        port_open: bool | None = None,
+    ) -> None:
+        """Put `event` through the table and act on its row."""
+        was_armed = self.safety.armed
+        open_ = self._port_open if port_open is None else port_open
+        row = self.safety.handle(event, port_open=open_)
+        if was_armed and not self.safety.armed:
+            self.sched.drop_writes()
+            self._adopt.clear()
+            self._probe_wanted = False
+            self._probe_read = None
+        if row.debt is Debt.OWE:
+            self.sched.replace_failsafe([])  # an older debt's frames not yet sent: withdrawn
+            for i, value in enumerate(self.config.failsafe):
+                self.commanded[i] = value
+        if reason is not None:
+            self._emit(ArmChanged(wall, self.safety.arm, reason))
+        if open_:
+            self._failsafe_round(now, wall)
+        self._changed()
+
+    def _failsafe_round(self, now: float, wall: float) -> None:
+        """Queue the unpaid frames when the table says a round is due and it may go:
+        urgent ones at once, the rest once the board answers and the line is quiet."""
+        if not self._port_open or not self.safety.due(now, self.link is LinkState.NO_RESPONSE):
+            return
+        if not self.safety.urgent and (self.boot.waiting or self.matcher.guarding(now)):
+            return
+        frames = self.safety.take_round()
+        if self.safety.announce:
+            self._emit(ArmChanged(wall, self.safety.arm, messages.OWED))
+        outs: list[Outgoing] = []
+        for frame in frames:
+            req = SetServo(frame.servo + 1, frame.value)
+
+            def done(
+                reply: Reply | None,
+                error: BaseException | None,
+                frame: FailsafeFrame = frame,
+                req: SetServo = req,
+            ) -> None:
+                outcome = outcome_of(req, reply, error, self._fail_why)
+                report = self.safety.answered(frame, outcome, self._now)
+                if report is not None:
+                    self._report(report)
+
+            outs.append(_FailsafeOut(Origin.FAILSAFE, req, req.encode(), done, debt=frame))
+        self.sched.replace_failsafe(outs, keep_writes=True)
+        self._changed()
+
+    def _report(self, report: Report) -> None:
+        line = messages.failsafe_line(report.subject, report.outcomes, self.port)
+        self.failsafe_outcome = line
+        if not report.repeat:
+            self._emit(ArmChanged(self._wall, self.safety.arm, line))
+        self._changed()
 
     # -- acting on what matching decided --------------------------------------------
     def _garbage(self, wall: float, data: bytes, during: Pending | None = None) -> None:
@@ -213,6 +449,11 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
             self._garbage_problem(wall, data)
         p.garbage.clear()
 
+    def expire(self, now: float, wall: float) -> None:
+        """End what timed out by `now` (`service` does it first; a mirror calls it alone)."""
+        self._at(now, wall)
+        self._expire(now, wall)
+
     def _expire(self, now: float, wall: float) -> None:
         while (p := self.matcher.expired(now)) is not None:
             if not self.in_flight:
@@ -222,9 +463,10 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
                     if isinstance(ev, Skipped):  # flush() returns nothing else
                         self._garbage(wall, ev.data, p)
             ms = (p.deadline - p.sent_at) * 1000
+            silent = self.matcher.timed_out(p, now)
             self._unanswered(p, wall, f" within {ms:.0f} ms")
             # Its reply may still come: hold the next request until the line is quiet.
-            if not self.matcher.timed_out(p, now):
+            if not silent:
                 continue
             if p.out.origin is Origin.BOOT:
                 self._boot_unanswered(wall)  # expected while it boots: not a timeout in a row
@@ -239,9 +481,8 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
                 )
                 # A silent board says nothing about who drives the servos.
                 self._set_control(now, wall, Control.UNKNOWN)
-                if step(self.arm, Trigger.NO_RESPONSE).owes or self.failsafe_pending:
-                    self._owe(True, now, messages.AGAIN)
-                    self.disarm(now, wall, messages.NO_RESPONSE_ARMED)
+                reason = messages.NO_RESPONSE_ARMED if self.safety.armed else None
+                self._safety_event(Event.SILENT, now, wall, reason)
 
     def _unanswered(self, p: Pending, wall: float, within: str = "") -> None:
         """End `p` without a valid reply: none came in time (`within`), or it was lost.
@@ -275,19 +516,27 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
         self._resolve(p.out, None, error)
         self._resend(p.out)
 
-    def _answer(self, reply: Reply, now: float, wall: float, guarding: bool) -> None:
-        """Act on what matching says `reply` is."""
-        outcome = self.matcher.match(reply, now, guarding)
+    def _answer(self, reply: Reply, now: float, wall: float) -> bool:
+        """Act on what matching says `reply` is; True if it answered a request in flight."""
+        outcome = self.matcher.match(reply, now)
         if isinstance(outcome, Matched):
             for lost in outcome.lost:  # the board already answered a later request
                 self._unanswered(lost, wall)
             self._match(outcome.pending, reply, now, wall)
-        elif isinstance(outcome, Late):
+            return True
+        if isinstance(outcome, Late):
             self._problem(wall, ErrorKind.UNMATCHED, messages.late(reply, outcome.lateness))
-        else:
-            oldest = outcome.oldest
-            asked = None if oldest is None else messages.what(oldest.out.frame, oldest.out.data)
-            self._problem(wall, ErrorKind.UNMATCHED, messages.unmatched(reply, asked))
+            late = outcome.echo_of
+            if late is not None and isinstance(late.out, _FailsafeOut) and late.out.debt:
+                # Its own echo, only late: the board holds that failsafe value.
+                report = self.safety.paid_late(late.out.debt)
+                if report is not None:
+                    self._report(report)
+            return False
+        oldest = outcome.oldest
+        asked = None if oldest is None else messages.what(oldest.out.frame, oldest.out.data)
+        self._problem(wall, ErrorKind.UNMATCHED, messages.unmatched(reply, asked))
+        return False
 
     def _match(self, p: Pending, reply: Reply, now: float, wall: float) -> None:
         """`reply` answers `p` (already taken out of the window)."""
@@ -310,8 +559,8 @@ class ClientCore(Safety, ControlRules, Writes, BootRules):
                 self._unconfirmed(p.out)
                 error = EchoMismatch(message, sent=req, received=reply)
         elif isinstance(reply, ReadInReply) and isinstance(req, ReadIn):
-            self._read_back(req.index, reply.value, now)
+            self._read_back(req.index, reply.value, now, wall)
         elif isinstance(reply, FastReadReply):
             for i, v in enumerate(reply.values):
-                self._read_back(i, v, now)
+                self._read_back(i, v, now, wall)
         self._resolve(p.out, reply, error)

@@ -26,8 +26,7 @@ from ..events import ClientEvent, Problem
 from ..fault import REFUSAL, FaultReport, FaultState, failsafe_frames
 from ..link import Link, PortOpener, opener_for
 from ..protocol import Reply
-from ..state import ArmState, ErrorKind, Snapshot
-from . import messages
+from ..state import ErrorKind, Silence, Snapshot
 from .core import ClientCore
 from .faults import CLOSE_FAILSAFE_WAIT, Faults
 from .linkside import LinkSide
@@ -102,6 +101,10 @@ class BoardClient(Requests, Faults):
         )
         self._started = False
         self._closed = False
+        """close() began: intents are refused from here on."""
+        self._close_sent = False
+        """close() put a failsafe on its way (armed, or one still owed)."""
+        self._close_done = False
 
     # -- life cycle ---------------------------------------------------------------
     def start(self) -> None:
@@ -137,59 +140,52 @@ class BoardClient(Requests, Faults):
             self._changed()
 
     def close(self) -> str | None:
-        """Failsafe first if armed (bounded wait for it to go out), then close; idempotent.
+        """The failsafe first if armed or still owed (a bounded wait for the board's
+        answer), then close; idempotent, and a close cut short (a second Ctrl-C) is
+        finished by the next call (the atexit one).
 
         Returns, when it sent the failsafe, the one line that says where it went
         and whether the board confirmed it ("failsafe sent to PORT before closing:
-        confirmed by the board"; also the last ArmChanged event), else None.
+        confirmed by the board"; also the last ArmChanged event), else None. What
+        is still owed after it is in `snapshot().owed`.
         """
         with self._lock:
-            if self._closed:
+            if self._close_done:
                 return None
+            first = not self._closed
             self._closed = True
             started = self._started
-            armed = False
-            if not self.faulted:
+            if first and not self.faulted:
                 try:
-                    armed = self._core.arm is ArmState.ARMED
-                    self._core.closing = True
-                    self._core.set_polling(False, self._clock())  # the failsafe is the last word
-                    if armed:
-                        self._core.stop(
-                            self._clock(),
-                            self._wall(),
-                            f"console closing: sending failsafe values to {self.port} first",
-                            f"failsafe sent to {self.port} before closing:",
-                            "closing",
-                        )
-                        self._changed()
+                    self._close_sent = self._core.close_failsafe(self._clock(), self._wall())
+                    self._changed()
                 except Exception as error:  # the core broke: the link's minimal path takes over
-                    armed = False
                     self._internal_error(error)
         self.settle()
         if self.faulted:
+            self._close_done = True
             return self._close_after_fault(started)
-        if started and armed:
+        if started and self._close_sent:
             self._link.wake()
             deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
             with self._cond:
-                while not self.faulted and self._core.failsafe_pending and self._link.running:
+                while not self.faulted and self._link.running and not self._core.failsafe_settled():
                     left = deadline - time.monotonic()
                     if left <= 0:
                         break
                     self._cond.wait(left)
         if self.faulted:  # the link thread broke while the failsafe was going out
+            self._close_done = True
             return self._close_after_fault(started)
         self._link.stop()
         with self._lock:
+            self._close_done = True
             outcome = None
             try:
                 self._core.fail_all(
-                    LinkDown(f"client for {self.port} is closed"),
-                    messages.CLOSED_BEFORE,
-                    self._wall(),
+                    LinkDown(f"client for {self.port} is closed"), Silence.CLOSED, self._wall()
                 )
-                outcome = self._core.failsafe_outcome if armed else None
+                outcome = self._core.failsafe_outcome if self._close_sent else None
             except Exception as error:  # the port is closed already: only the record is left
                 closed = "nothing more sent: the port was closed already"
                 self._faulted(
@@ -384,7 +380,7 @@ class BoardClient(Requests, Faults):
             return
         self._note(None)  # the notes made before the first bytes, first
         # Why each frame went out (poll, write, failsafe...), which the bytes do not say.
-        origin = [o.origin.value for o in self._core._unsent] if direction == "tx" else []
+        origin = [o.origin.value for o in self._core.unsent] if direction == "tx" else []
         cap.write(wall, direction, data, **({"origin": origin} if origin else {}))
         self._check_capture(wall)
 

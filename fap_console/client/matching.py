@@ -1,20 +1,27 @@
 """Matching replies to requests: the request window, deadlines, the quiet guard, late replies.
 
 The board answers in order, but a reply can be lost, corrupted or late (after
-its request was given up). A 0x04 reply does not say which servo it is for, so
-the client never lets a late reply answer a later request:
-- a reply that cannot answer the oldest request in flight (a read reply while a
-  write is oldest) is UNMATCHED and consumes nothing;
-- an echo names its servo and value: one that equals a later write in flight
-  means the replies before it were lost (those fail at once), one that equals a
-  write that timed out is that write's late reply (LATE);
-- after a timeout nothing but failsafe is sent until the line has been quiet
-  for a guard (two reply frames + turnaround, longer once late replies have
-  been seen), and what arrives meanwhile is counted as late, not matched;
-- then, before the next read (whose reply could be mistaken for a late one), a
-  sync read of the other kind goes out (0x06 before a 0x04, 0x04 before a
-  0x06); only its own kind of reply answers it, and as the board answers in
-  order, once it is in no late reply can still be on its way.
+its request was given up). A 0x04 reply does not say which servo it is for, and
+an error frame says nothing of what it answers, so a late reply must never be
+taken for a later request's answer; nor may a fresh answer be taken for a late
+one (a board that answers would be shown as silent). By time:
+- a request that timed out stays a candidate for a late reply while its *late
+  window* is open: the guard time after its timeout (two reply frames +
+  turnaround, longer once late echoes have been seen), from the last stray bytes;
+- a reply that fits a candidate whose window is open is LATE; otherwise it is
+  the answer of the request in flight that it fits: an echo names its servo and
+  value (one that equals a later write in flight means the replies before it were
+  lost), anything else answers the oldest request;
+- an echo that equals an expired write and nothing in flight is that write's late
+  reply however late (within LATE_HORIZON); only such exact echoes teach how late
+  this board's replies come (an error frame cannot be pinned to its request);
+- a 0xFE answers servo commands only (the board refuses nothing else), so it is
+  never taken for a read's answer;
+- after a timeout nothing goes out until the guard is over (the core lets a
+  failsafe a person asked for through: its echo names servo and value), then,
+  before the next read (whose reply could be a late one's twin), a sync read of
+  the other kind goes out; only its own kind of reply answers it, and as the board
+  answers in order, once it is in no late reply can still be on its way.
 
 `Matcher` holds the window and decides; it returns outcomes (`Matched`, `Late`,
 `Unmatched`) as values and never calls out: the core acts on them.
@@ -28,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import TypeGuard
 
 from ..protocol import (
+    ErrorCode,
     ErrorReply,
     FastRead,
     FastReadReply,
@@ -84,10 +92,13 @@ def parse_raw(data: bytes) -> Request | None:
     return None
 
 
-def fits(request: Request, reply: Reply) -> bool:
-    """Could `reply` be the answer to `request`? (An error frame answers anything.)"""
-    if isinstance(reply, ErrorReply):
+def fits(request: Request | None, reply: Reply) -> bool:
+    """Could `reply` be the answer to `request` (None: raw bytes, anything answers)? An error
+    frame answers anything, but 0xFE only a servo command (the spec's safety pilot error)."""
+    if request is None:
         return True
+    if isinstance(reply, ErrorReply):
+        return reply.kind is not ErrorCode.SAFETY_PILOT or is_write(request)
     if isinstance(request, SetServo):
         return isinstance(reply, ServoEcho)
     if isinstance(request, FastWrite):
@@ -131,6 +142,9 @@ class Pending:
     alone: bool = False
     """Nothing else was in flight when it went out: its round trip is the wire's plus
     the board's and the adapter's delays (what the latency advisor compares)."""
+    heard: bool = False
+    """Bytes came while it was in flight (answers to others, late ones): the board is
+    not silent, even if this one times out."""
 
     def add_skipped(self, wall: float, data: bytes) -> None:
         room = SKIPPED_SHOWN - len(self.skipped_head)
@@ -154,6 +168,8 @@ class Late:
 
     lateness: float | None
     """Seconds after the timeout of the request it most likely answers (None: unknown)."""
+    echo_of: Pending | None = None
+    """The timed-out request this reply is the exact echo of (its servo and value)."""
 
 
 @dataclass(frozen=True)
@@ -178,12 +194,14 @@ class Matcher:
         """A new link: nothing late can come over it."""
         self._guard_from: float | None = None
         """When the last timeout started the quiet guard (None: no guard)."""
-        self.last_rx = -math.inf
+        self.last_stray = -math.inf
+        """When bytes last came that answered nothing in flight (late, unmatched,
+        garbage): a slow board's late replies keep the guard up while they come."""
         self._last_expiry: float | None = None
         """When the last request timed out, until a reply is matched again."""
-        self._expired: deque[tuple[Request | None, float]] = deque(maxlen=LATE_MEMORY)
-        """(request, when) of requests that timed out, oldest first: their
-        replies may still come, in this order."""
+        self._expired: deque[tuple[Pending, float]] = deque(maxlen=LATE_MEMORY)
+        """(request, when it timed out) of requests whose replies may still come,
+        oldest first, in this order."""
         self._lateness: deque[float] = deque(maxlen=LATE_MEMORY)
         self._sync_due = False
         """A request (not a sync) timed out and no reply has been matched since."""
@@ -209,12 +227,17 @@ class Matcher:
         return REPLY_MARGIN + WIRE_FACTOR * wire * (ahead + 1)
 
     def guarding(self, now: float) -> bool:
+        """In the quiet guard after a timeout: nothing but an urgent failsafe goes out."""
         if self._guard_from is None:
             return False
-        if now < max(self._guard_from, self.last_rx) + self.guard_time():
+        if now < max(self._guard_from, self.last_stray) + self.guard_time():
             return True
         self._guard_from = None
         return False
+
+    def _window_open(self, timed_out_at: float, now: float) -> bool:
+        """Can a reply now still be the late reply of a request that timed out then?"""
+        return now < max(timed_out_at, self.last_stray) + self.guard_time()
 
     def send(self, out: Outgoing, now: float) -> None:
         """`out` goes on the wire now: into the window with its deadline."""
@@ -237,13 +260,19 @@ class Matcher:
         self._sync_due = p.out.origin is not Origin.SYNC
         if p.skipped:
             return False  # the board answered (badly): not a silent board, no late reply
-        self._expired.append((p.out.frame, now))
-        return True
+        self._expired.append((p, now))
+        return not p.heard
 
     def received(self, now: float) -> None:
-        self.last_rx = now
+        """Bytes came: the board is not silent to what is in flight."""
+        for p in self.in_flight:
+            p.heard = True
         if self._last_expiry is not None:
             self._episode_rx = True
+
+    def stray(self, now: float) -> None:
+        """Bytes came that answered nothing in flight: the line is not quiet yet."""
+        self.last_stray = now
 
     def sync_for(self, out: Outgoing, now: float) -> Outgoing | None:
         """The sync read to send before `out`, if its reply could be taken for a late one."""
@@ -257,29 +286,31 @@ class Matcher:
         return None
 
     # -- replies ------------------------------------------------------------------------
-    def match(self, reply: Reply, now: float, guarding: bool) -> Outcome:
+    def match(self, reply: Reply, now: float) -> Outcome:
         """What `reply` is (module docstring); a Matched one is taken out of the window."""
         flight = self.in_flight
         if isinstance(reply, ServoEcho | FastWriteEcho):
+            exact = self._find_expired(reply, now, exact=True)
+            if exact is not None and self._window_open(self._expired[exact][1], now):
+                return self._late(reply, now, exact)
             for i, p in enumerate(flight):
                 if is_write(p.out.frame) and echo_of(p.out.frame) == reply:
                     lost = tuple(flight.popleft() for _ in range(i))
                     return self._matched(flight.popleft(), lost)
-            if guarding or self._find_expired(reply) is not None:
-                return self._late(reply, now)
-            if flight and (flight[0].out.frame is None or fits(flight[0].out.frame, reply)):
-                # The oldest write's echo, wrong: a board or line fault (the
-                # fixed checksum cannot catch a damaged value byte).
-                return self._matched(flight.popleft())
-        elif guarding or (
-            flight and flight[0].out.origin is Origin.SYNC and isinstance(reply, ErrorReply)
-        ):
+            if exact is not None:
+                return self._late(reply, now, exact)
+        elif flight and flight[0].out.origin is Origin.SYNC and isinstance(reply, ErrorReply):
             # A sync is answered by its own kind of reply only: an error frame could be late.
-            return self._late(reply, now)
-        elif flight and (flight[0].out.frame is None or fits(flight[0].out.frame, reply)):
+            return self._late(reply, now, self._find_expired(reply, now))
+        candidate = self._find_expired(reply, now)
+        if candidate is not None:
+            return self._late(reply, now, candidate)
+        if flight and fits(flight[0].out.frame, reply):
+            # For an echo: the oldest write's, wrong (a board or line fault; the fixed
+            # checksum cannot catch a damaged value byte).
             return self._matched(flight.popleft())
         if self._since_expiry(now) is not None:
-            return self._late(reply, now)
+            return self._late(reply, now, None)
         return Unmatched(flight[0] if flight else None)
 
     def _matched(self, p: Pending, lost: tuple[Pending, ...] = ()) -> Matched:
@@ -295,26 +326,28 @@ class Matcher:
             return None
         return now - self._last_expiry
 
-    def _find_expired(self, reply: Reply) -> int | None:
-        """Index of the oldest timed-out request `reply` can be the late answer to."""
-        for i, (frame, _) in enumerate(self._expired):
-            if isinstance(reply, ServoEcho | FastWriteEcho):
-                if is_write(frame) and echo_of(frame) == reply:
+    def _find_expired(self, reply: Reply, now: float, exact: bool = False) -> int | None:
+        """Index of the oldest timed-out request `reply` can be the late answer to: its
+        exact echo (`exact`; within LATE_HORIZON), else one it fits whose window is open."""
+        for i, (p, when) in enumerate(self._expired):
+            frame = p.out.frame
+            if exact:
+                if is_write(frame) and echo_of(frame) == reply and now - when <= LATE_HORIZON:
                     return i
-            elif frame is None or fits(frame, reply):
+            elif fits(frame, reply) and self._window_open(when, now):
                 return i
         return None
 
-    def _late(self, reply: Reply, now: float) -> Late:
-        """How late it was (from the request it most likely answers, in order)
-        lengthens the guard after later timeouts."""
-        i = self._find_expired(reply)
-        if i is not None:
-            lateness: float | None = now - self._expired[i][1]
-            for _ in range(i + 1):  # in order: the ones before it will not answer now
-                self._expired.popleft()
-        else:
-            lateness = self._since_expiry(now)
-        if lateness is not None:
+    def _late(self, reply: Reply, now: float, i: int | None) -> Late:
+        """A late reply, to the `i`th timed-out request if known. An exact echo's lateness
+        lengthens the guard after later timeouts (only it is known to be that late)."""
+        if i is None:
+            return Late(self._since_expiry(now))
+        p, when = self._expired[i]
+        for _ in range(i + 1):  # in order: the ones before it will not answer now
+            self._expired.popleft()
+        lateness = now - when
+        exact = is_write(p.out.frame) and echo_of(p.out.frame) == reply
+        if exact:
             self._lateness.append(lateness)
-        return Late(lateness)
+        return Late(lateness, p if exact else None)

@@ -12,19 +12,31 @@ from enum import Enum
 
 from ..protocol import Command, Reply, Request, frame_length
 from ..protocol.words import frame_hex, reply_text, request_words
-from ..state import ErrorKind, LinkState
+from ..state import (
+    Corrupted,
+    Echoed,
+    ErrorKind,
+    Garble,
+    LinkState,
+    Outcome,
+    Refused,
+    Silence,
+    Unanswered,
+)
+from .safety import Subject
 
-LINK_BACK = "link back: failsafe sent,"
-"""How the outcome of the failsafe owed after a loss (or NO RESPONSE) starts."""
+_SUBJECTS = {
+    Subject.ARMING: "arming: failsafe",
+    Subject.STOP: "STOP: failsafe",
+    Subject.DISARM: "disarmed: failsafe",
+    Subject.LINK_BACK: "link back: failsafe sent,",
+    Subject.AGAIN: "failsafe sent again,",
+}
+"""How a failsafe round's outcome line starts (closing names the port: `subject`)."""
 
-AGAIN = "failsafe sent again,"
-"""... and of the one owed because a failsafe frame (a STOP's, say) got no answer."""
-
-STOP_SUBJECT = "STOP: failsafe"
 STOP_REASON = "STOP: sending failsafe values"
 ARMED = "armed: sending failsafe values first"
-ARMING_SUBJECT = "arming: failsafe"
-DISARMED_BY_USER = "disarmed by user"
+DISARMED_BY_USER = "disarmed by user: sending failsafe values"
 LINK_LOST = "link lost"
 LINK_LOST_ARMED = "link lost while ARMED: the failsafe goes out first when the link is back"
 NO_RESPONSE_ARMED = (
@@ -34,9 +46,6 @@ NO_RESPONSE_ARMED = (
 OWED = (
     "the board may still hold the last commands: sending the failsafe values before anything else"
 )
-LOST_BEFORE = "link lost before {} answered"
-"""What a failsafe outcome says about frames a lost link ended ("{}": their servos)."""
-CLOSED_BEFORE = "the port was closed before {} answered"
 PILOT = "refused by the safety pilot (0xFE)"
 LOST_REPLY = "its reply was lost (the board answered a later request)"
 SKIPPED_SHOWN = 16
@@ -139,21 +148,92 @@ def refused(whose: str, asked: str) -> str:
     return f"board refused {whose}{asked}: safety pilot has control (0xFE)"
 
 
-def failsafe_line(subject: str, outcomes: dict[int, str]) -> str:
-    """A failsafe batch's outcome in one line: servo index -> "ok", "refused" or why not."""
-    ok = [i for i, o in outcomes.items() if o == "ok"]
-    refused_ = [i for i, o in outcomes.items() if o == "refused"]
+_GARBLES = {
+    Garble.CHECKSUM: "checksum (0xFD)",
+    Garble.GENERAL: "general error (0xFF)",
+    Garble.UNKNOWN_CODE: "an unknown error code",
+    Garble.WRONG_ECHO: "a wrong echo",
+    Garble.CORRUPT_REPLY: "a corrupted reply",
+}
+_SILENCES = {
+    Silence.TIMEOUT: "no answer",
+    Silence.LINK_LOST: "link lost before {} answered",
+    Silence.CLOSED: "the port was closed before {} answered",
+}
+"""Why a frame was not confirmed, in a round's line ("{}": the servos it names)."""
+_OWED_WHY = {
+    Silence.TIMEOUT: "no answer",
+    Silence.LINK_LOST: "link lost",
+    Silence.CLOSED: "port closed",
+}
+
+
+def subject(which: Subject, port: str) -> str:
+    if which is Subject.CLOSING:
+        return f"failsafe sent to {port} before closing:"
+    return _SUBJECTS[which]
+
+
+def closing(port: str, armed: bool) -> str:
+    """Why a closing client sends the failsafe: it was armed, or the failsafe is still owed."""
+    if armed:
+        return f"console closing: sending failsafe values to {port} first"
+    return f"console closing: sending the failsafe still owed to {port} first"
+
+
+def _why_not(outcome: Outcome) -> str:
+    """Why a frame that was not refused is not confirmed, in a round's line."""
+    if isinstance(outcome, Corrupted):
+        return _GARBLES[outcome.why]
+    if isinstance(outcome, Unanswered):
+        return _SILENCES[outcome.why]
+    return "not sent"
+
+
+def owed_words(owed: tuple[tuple[int, Outcome], ...]) -> str:
+    """The debt in one line, for the mode bar and stderr: "FAILSAFE OWED: servo 3 not
+    confirmed (checksum (0xFD))"; empty when nothing is owed."""
+    if not owed:
+        return ""
+    groups: dict[str, list[int]] = {}
+    for i, outcome in owed:
+        if isinstance(outcome, Refused):
+            said = PILOT
+        elif isinstance(outcome, Corrupted):
+            said = f"not confirmed ({_GARBLES[outcome.why]})"
+        elif isinstance(outcome, Unanswered):
+            said = f"not confirmed ({_OWED_WHY[outcome.why]})"
+        else:
+            said = "not sent yet"
+        groups.setdefault(said, []).append(i)
+    return "FAILSAFE OWED: " + "; ".join(f"{servos(ix)} {said}" for said, ix in groups.items())
+
+
+def owed_fields(owed: tuple[tuple[int, Outcome], ...]) -> dict[str, object]:
+    """The debt as a final JSON object's `"failsafe"` value."""
+    return {
+        "owed": bool(owed),
+        "servos": [i + 1 for i, _ in owed],
+        "why": owed_words(owed),
+    }
+
+
+def failsafe_line(which: Subject, outcomes: tuple[tuple[int, Outcome], ...], port: str = "") -> str:
+    """A failsafe round's outcome in one line: (servo index, outcome) for each of its frames."""
+    head = subject(which, port)
+    ok = [i for i, o in outcomes if isinstance(o, Echoed)]
+    refused_ = [i for i, o in outcomes if isinstance(o, Refused)]
     whys: dict[str, list[int]] = {}
-    for i, o in sorted(outcomes.items()):
-        if o not in ("ok", "refused"):
-            whys.setdefault(o, []).append(i)
+    for i, o in outcomes:
+        if not isinstance(o, Echoed | Refused):
+            whys.setdefault(_why_not(o), []).append(i)
     if len(ok) == len(outcomes):
-        return f"{subject} confirmed by the board"
+        return f"{head} confirmed by the board"
     if not whys:
         if not ok:
-            return f"{subject} {PILOT}: the servos are where the safety pilot put them"
+            return f"{head} {PILOT}: the servos are where the safety pilot put them"
         return (
-            f"{subject} {PILOT} for {servos(refused_)}: "
+            f"{head} {PILOT} for {servos(refused_)}: "
             f"{'it is' if len(refused_) == 1 else 'they are'} where the safety pilot put them"
         )
     parts = [
@@ -162,4 +242,4 @@ def failsafe_line(subject: str, outcomes: dict[int, str]) -> str:
     ]
     if refused_:
         parts.append(f"{PILOT} for {servos(refused_)}")
-    return f"{subject} NOT confirmed by the board ({'; '.join(parts)})"
+    return f"{head} NOT confirmed by the board ({'; '.join(parts)})"

@@ -1,258 +1,336 @@
-"""Arming, STOP, failsafe batches and the owed failsafe; the link / arm transitions as a table.
+"""The failsafe's one table: the arm state, the debt per servo, and what pays it.
 
-Safety rules kept here:
-- the failsafe an arm, STOP or close sends is reported when all four frames
-  are answered: confirmed, refused by the safety pilot, or NOT confirmed (why);
-- a link lost (or NO RESPONSE) while ARMED, or while a failsafe is unanswered,
-  disarms and owes the failsafe: once the link is up again nothing but failsafe
-  frames go out until all four are answered (to a silent board, one batch per
-  OWED_RETRY), reported as "link back: failsafe sent, ...".
+Modelled on h11's `_state.py`: everything that changes the arm state or the
+failsafe debt goes through `SafetyTable`; `TABLE` *is* the rule (a pair it does
+not name is a bug, and raises); the table answers with values (frames to send,
+round reports), never callbacks, and the core acts on them. It is pure: no
+clock of its own, no port, no events; time is an argument.
+
+The rules (docs/safety.md states each with its test):
+- a STOP, a disarm, a close while armed, arming, and a link lost or silent while
+  armed each start a new debt (an *epoch*): every servo's failsafe frame owed;
+- a servo's debt is paid only by the board's echo of that servo with its failsafe
+  value, to a frame of the current epoch. Every other outcome (`Refused` 0xFE,
+  `Corrupted`: 0xFD, 0xFF, a wrong echo, a corrupted reply; `Unanswered`: no
+  reply, the link lost mid-batch; `NotSent`) leaves it owed;
+- the unpaid frames go again, as one round: to a board that answered badly or
+  lost a reply within RETRY_SOON, after a refusal at the probe rate (harmless:
+  in MANUAL they are refused, in AUTO they are the failsafe, so the first servo
+  command the board accepts after a hand-back is the failsafe), to a silent board
+  once every OWED_RETRY;
+- while anything is owed only failsafe frames go out (the core holds everything
+  else), armed or not;
+- a round a person asked for (STOP, disarm, close, arming) is *urgent*: it goes at
+  once, past the boot wait and the quiet guard; the rest wait for both.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import Enum, auto
 
-from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, RequestTimeout
-from ..events import ArmChanged
-from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, Reply, ServoEcho, SetServo
-from ..scheduler import Origin, Outgoing
-from ..state import ArmState, ErrorKind, LinkState
-from . import messages
-from .base import UP, CoreBase
+from ..state import (
+    ArmState,
+    Corrupted,
+    Echoed,
+    Garble,
+    LinkState,
+    NotSent,
+    Outcome,
+    Refused,
+    Silence,
+    Unanswered,
+)
+
+__all__ = [
+    "TABLE",
+    "Corrupted",
+    "Debt",
+    "Echoed",
+    "Event",
+    "FailsafeFrame",
+    "Garble",
+    "NotSent",
+    "Outcome",
+    "Refused",
+    "Report",
+    "SafetyTable",
+    "Silence",
+    "Step",
+    "Subject",
+    "Unanswered",
+]
 
 OWED_RETRY = 1.0
-"""Seconds between failsafe batches owed to a board that does not answer them."""
+"""Seconds between rounds owed to a board that does not answer them."""
+
+RETRY_SOON = 0.1
+"""Seconds before the unpaid frames go again to a board that answered them badly
+(0xFD, 0xFF, a wrong echo, a corrupted reply) or lost one reply: well within 250 ms."""
 
 NO_RESPONSE_AFTER = 2
 """Timeouts in a row that make the link NO RESPONSE (one lost reply does not)."""
-
-
-class Trigger(Enum):
-    """What can change the arm state."""
-
-    ARM = "arm"
-    DISARM = "disarm"
-    STOP = "stop"
-    LINK_LOST = "link lost"
-    NO_RESPONSE = "no response"
-
-
-@dataclass(frozen=True)
-class Step:
-    arm: ArmState
-    owes: bool
-    """The board may hold a command the console no longer stands behind: failsafe first."""
-
-
-_A, _D = ArmState.ARMED, ArmState.DISARMED
-
-TRANSITIONS: dict[tuple[ArmState, Trigger], Step] = {
-    # Arming sends the failsafe first: that batch is what would be owed.
-    (_D, Trigger.ARM): Step(_A, owes=False),
-    (_A, Trigger.ARM): Step(_A, owes=False),
-    (_A, Trigger.DISARM): Step(_D, owes=False),
-    (_D, Trigger.DISARM): Step(_D, owes=False),
-    (_A, Trigger.STOP): Step(_D, owes=False),
-    (_D, Trigger.STOP): Step(_D, owes=False),
-    (_A, Trigger.LINK_LOST): Step(_D, owes=True),
-    (_D, Trigger.LINK_LOST): Step(_D, owes=False),
-    (_A, Trigger.NO_RESPONSE): Step(_D, owes=True),
-    (_D, Trigger.NO_RESPONSE): Step(_D, owes=False),
-}
-"""(arm state, trigger) -> the next arm state and whether the failsafe is owed. An
-unanswered failsafe owes it in every state (`failsafe_pending`)."""
 
 ARM_NEEDS = frozenset({LinkState.CONNECTED})
 """Link states that allow arming (NO RESPONSE does not: a silent board cannot be armed for)."""
 
 
-def step(arm: ArmState, trigger: Trigger) -> Step:
-    return TRANSITIONS[(arm, trigger)]
+# -- events and the table -------------------------------------------------------------
 
 
-@dataclass(eq=False)
-class FailsafeBatch:
-    """The four failsafe frames an arm, a STOP or a close sent, and how each was answered."""
+class Event(Enum):
+    """What can change the arm state or start a debt."""
 
-    subject: str
-    """How the outcome line starts: "STOP: failsafe", "failsafe sent to PORT before closing:"."""
-    outcomes: dict[int, str] = field(default_factory=dict)
-    """Servo index -> "ok", "refused" (0xFE) or why it was not confirmed."""
-    unanswered: set[int] = field(default_factory=set)
-    """Servos whose frame got no answer at all (timeout, link lost): it may not have arrived."""
-
-    def line(self) -> str:
-        """The outcome in one line, once every frame is answered (or given up)."""
-        return messages.failsafe_line(self.subject, self.outcomes)
+    ARM = auto()
+    DISARM = auto()
+    STOP = auto()
+    CLOSE = auto()
+    LINK_LOST = auto()
+    SILENT = auto()
+    """The board stopped answering (NO RESPONSE)."""
 
 
-class Safety(CoreBase):
-    """Arm, disarm, STOP and the failsafe (mixed into ClientCore)."""
+class Debt(Enum):
+    """What an event does to the failsafe debt."""
 
-    _failsafe_batch: FailsafeBatch | None = None
-    _owed = False
-    """The board may hold commands the console no longer stands behind: only failsafe
-    frames go out until a batch of them is answered (module docstring)."""
-    _owed_next = -math.inf
-    _owed_told = False
-    _owed_quiet = False
-    """A silent owed batch was reported: the next ones to a silent board are not."""
-    _owed_subject = messages.LINK_BACK
+    KEEP = auto()
+    """Unchanged: what is owed stays owed, nothing new."""
+    OWE = auto()
+    """A new epoch: every servo's failsafe frame owed, none sent yet."""
 
-    def arm_now(self, now: float, wall: float) -> bool:
-        """Arm from the failsafe values (sent first); False if the link is not up."""
-        self._wall = wall
-        if self.arm is ArmState.ARMED:
-            return True
-        if self.link not in ARM_NEEDS:
-            self._problem(wall, ErrorKind.REFUSED, messages.cannot_arm(self.link))
-            return False
-        self.arm = step(self.arm, Trigger.ARM).arm
-        self._owed = False  # arming sends the failsafe first: it is that batch
-        self._emit(ArmChanged(wall, ArmState.ARMED, messages.ARMED))
-        self._queue_failsafe(messages.ARMING_SUBJECT)
-        self._changed()
-        return True
 
-    def disarm(self, now: float, wall: float, reason: str = messages.DISARMED_BY_USER) -> None:
-        if self.arm is ArmState.DISARMED:
-            return
-        self.arm = step(self.arm, Trigger.DISARM).arm
-        self.sched.drop_writes()
-        self._adopt.clear()
-        self._probe_wanted = False
-        self._probe_read = None
-        self._emit(ArmChanged(wall, ArmState.DISARMED, reason))
-        self._changed()
+class Subject(Enum):
+    """Whose failsafe a round is, as its report line names it."""
 
-    def stop(
-        self,
-        now: float,
-        wall: float,
-        reason: str = messages.STOP_REASON,
-        subject: str = messages.STOP_SUBJECT,
-        action: str = "STOP",
-    ) -> None:
-        """Failsafe values ahead of everything queued, then disarm.
+    ARMING = auto()
+    STOP = auto()
+    DISARM = auto()
+    CLOSING = auto()
+    LINK_BACK = auto()
+    """Owed after a link lost while armed (or with a debt), sent on the new link."""
+    AGAIN = auto()
+    """Owed frames sent again: after NO RESPONSE while armed, or not echoed before."""
 
-        Queued explicit writes are cancelled too (they would move servos after
-        the failsafe); queued reads stay. Once all four are answered, an
-        ArmChanged says "`subject` confirmed by the board" or why not. `action`
-        names it when the link is down and nothing is sent.
-        """
-        self._wall = wall
-        if self.link in UP or self.boot.waiting:  # the port is open: never held back
-            self._queue_failsafe(subject)
-            for out in self.sched.take_explicit_writes():
-                self._resolve(out, None, FapError("cancelled by STOP"))
-        else:
-            reason = messages.no_failsafe_sent(action, self.link)
-        self.disarm(now, wall, reason)
-        self._changed()
 
-    def cancel_queued_writes(self, error: FapError) -> int:
-        """End the explicit writes not yet on the wire with `error` (never sent); how many."""
-        taken = self.sched.take_explicit_writes()
-        for out in taken:
-            self._resolve(out, None, error)
-        if taken:
-            self._changed()
-        return len(taken)
+@dataclass(frozen=True)
+class Step:
+    """One row of `TABLE`: the next arm state and what happens to the debt."""
 
-    def fail_all(
-        self, error: FapError, why: str = messages.LOST_BEFORE, wall: float | None = None
-    ) -> None:
-        """End every queued and in-flight request with `error` (closing, link lost).
+    arm: ArmState
+    debt: Debt
+    subject: Subject | None = None
+    """The next round's subject, when anything is owed (None: as it was)."""
+    urgent: bool = False
+    """The next round goes at once: a person asked for it."""
 
-        `why` is what a failsafe outcome says about frames this ends ("{}": their servos).
-        """
-        self._fail_why = why
-        if wall is not None:
-            self._wall = wall
-        for p in self.in_flight:
-            self._report_garbage(p)
-        pending = [p.out for p in self.in_flight]
-        self.in_flight.clear()
-        pending += self.sched.take_all()
-        self._unsent.clear()
-        for out in pending:
-            self._resolve(out, None, error)
+
+_A, _D = ArmState.ARMED, ArmState.DISARMED
+_E = Event
+
+TABLE: dict[tuple[ArmState, Event], Step] = {
+    # Arming sends the failsafe first: a known starting point, and writes wait for its echo.
+    (_D, _E.ARM): Step(_A, Debt.OWE, Subject.ARMING, urgent=True),
+    (_A, _E.ARM): Step(_A, Debt.KEEP),
+    # Disarming leaves no command standing: the board goes to the failsafe.
+    (_A, _E.DISARM): Step(_D, Debt.OWE, Subject.DISARM, urgent=True),
+    (_D, _E.DISARM): Step(_D, Debt.KEEP),
+    (_A, _E.STOP): Step(_D, Debt.OWE, Subject.STOP, urgent=True),
+    (_D, _E.STOP): Step(_D, Debt.OWE, Subject.STOP, urgent=True),
+    (_A, _E.CLOSE): Step(_D, Debt.OWE, Subject.CLOSING, urgent=True),
+    # Closing disarmed sends what is still owed, now.
+    (_D, _E.CLOSE): Step(_D, Debt.KEEP, Subject.CLOSING, urgent=True),
+    # The board may hold a command the console no longer stands behind.
+    (_A, _E.LINK_LOST): Step(_D, Debt.OWE, Subject.LINK_BACK),
+    (_D, _E.LINK_LOST): Step(_D, Debt.KEEP, Subject.LINK_BACK),
+    (_A, _E.SILENT): Step(_D, Debt.OWE, Subject.AGAIN),
+    (_D, _E.SILENT): Step(_D, Debt.KEEP),
+}
+"""(arm state, event) -> the next arm state and what happens to the debt. Every pair
+is named: `SafetyTable.handle` raises on one that is not."""
+
+
+@dataclass(frozen=True)
+class FailsafeFrame:
+    """One failsafe frame the table handed out: servo index, value, and its epoch."""
+
+    servo: int
+    value: int
+    epoch: int
+
+
+@dataclass(frozen=True)
+class Report:
+    """A round's outcome, once every frame of it has one."""
+
+    subject: Subject
+    outcomes: tuple[tuple[int, Outcome], ...]
+    """(servo index, outcome) for the round's frames, by servo."""
+    paid: bool
+    """Nothing is owed any more: every servo echoed, in this round or before."""
+    repeat: bool
+    """Not its epoch's first, and the same outcomes as the round before (a silent board,
+    a pilot holding on): the core does not say it again."""
+    first: bool
+    """The first round of its epoch."""
+
+
+@dataclass
+class _Round:
+    subject: Subject
+    urgent: bool
+    servos: tuple[int, ...]
+    outcomes: dict[int, Outcome] = field(default_factory=dict)
+
+
+class SafetyTable:
+    """The arm state and the failsafe debt; see the module docstring."""
+
+    def __init__(self, failsafe: tuple[int, ...], probe_hz: float) -> None:
+        self.failsafe = failsafe
+        self.probe_period = 1.0 / probe_hz if probe_hz > 0 else OWED_RETRY
+        self.arm = ArmState.DISARMED
+        self.epoch = 0
+        self._debt: list[Outcome | None] = [None] * len(failsafe)
+        """Per servo: None (nothing owed) or its latest outcome in this epoch."""
+        self._subject = Subject.AGAIN
+        self._urgent = False
+        self._first = False
+        """The next round is its epoch's first."""
+        self._round: _Round | None = None
+        """The round handed out and not yet answered in full."""
+        self._last: _Round | None = None
+        self._last_done = -math.inf
+        self._announced = False
+        self.announce = False
+        """The round `take_round` just handed out is its epoch's first one nobody asked
+        for (the owed failsafe): the core says why it goes first."""
+
+    # -- questions the core asks ------------------------------------------------------
+    @staticmethod
+    def can_arm(link: LinkState) -> bool:
+        return link in ARM_NEEDS
 
     @property
-    def failsafe_pending(self) -> bool:
-        """Failsafe frames still queued or unanswered."""
-        return self.sched.has_failsafe or any(
-            p.out.origin is Origin.FAILSAFE for p in self.in_flight
+    def armed(self) -> bool:
+        return self.arm is ArmState.ARMED
+
+    @property
+    def owed(self) -> bool:
+        """Anything owed: only failsafe frames may go out."""
+        return any(o is not None and not isinstance(o, Echoed) for o in self._debt)
+
+    @property
+    def unpaid(self) -> tuple[tuple[int, Outcome], ...]:
+        """(servo index, latest outcome) of each servo still owed."""
+        return tuple(
+            (i, o) for i, o in enumerate(self._debt) if o is not None and not isinstance(o, Echoed)
         )
 
-    def _owe(self, owe: bool, now: float = -math.inf, subject: str = messages.LINK_BACK) -> None:
-        if owe and not self._owed:
-            self._owed, self._owed_next, self._owed_told = True, now, False
-            self._owed_subject = subject
+    @property
+    def sending(self) -> bool:
+        """A round is out (handed out, not answered in full)."""
+        return self._round is not None
 
-    def _owed_due(self, now: float) -> bool:
-        return (
-            self._owed and not self.closing and not self.failsafe_pending and now >= self._owed_next
+    @property
+    def urgent(self) -> bool:
+        """The round out, or the next one, goes past the boot wait and the quiet guard."""
+        return self._round.urgent if self._round is not None else self._urgent
+
+    def due(self, now: float, silent: bool) -> bool:
+        """Is a round of the unpaid frames due at `now` (`silent`: the board does not answer)?"""
+        if not self.owed or self._round is not None:
+            return False
+        if self._first or self._urgent or self._last is None:
+            return True
+        return now >= self._last_done + self._retry_after(silent)
+
+    def settled(self, silent: bool) -> bool:
+        """Nothing more to wait for on closing: paid, or the last round is in and a new
+        one would not be soon (refused by the pilot, or a silent board)."""
+        if not self.owed:
+            return True
+        if self._round is not None or self._first or self._urgent:
+            return False
+        return self._retry_after(silent) > RETRY_SOON
+
+    # -- events -----------------------------------------------------------------------
+    def handle(self, event: Event, *, port_open: bool = True) -> Step:
+        """Apply `event`; the table's row for it. A pair the table does not name raises."""
+        try:
+            row = TABLE[(self.arm, event)]
+        except KeyError:  # pragma: no cover - every pair is in the table (a test checks)
+            raise RuntimeError(f"no rule for {event.name} while {self.arm}") from None
+        self.arm = row.arm
+        if row.debt is Debt.OWE:
+            self.epoch += 1
+            self._debt = [NotSent()] * len(self.failsafe)
+            self._round = None  # a newer round replaces an unfinished one: only it reports
+            self._first = True
+            self._subject = row.subject or Subject.AGAIN
+            self._urgent = row.urgent
+            self._announced = False
+        elif self.owed and row.subject is not None:
+            self._subject, self._urgent = row.subject, row.urgent
+        if not port_open and self.owed:
+            # Nothing can go now: it is the failsafe owed on the next link, which waits
+            # for the board to answer there.
+            self._subject, self._urgent = Subject.LINK_BACK, False
+        if event is Event.LINK_LOST:
+            self._last = None  # the next link starts its rounds afresh
+        return row
+
+    def take_round(self) -> list[FailsafeFrame]:
+        """The unpaid frames as one round (the caller checked `due`)."""
+        servos = tuple(i for i, _ in self.unpaid)
+        self._round = _Round(self._subject, self._urgent, servos)
+        self.announce = not self._urgent and not self._announced
+        self._announced = self._announced or self.announce
+        self._urgent = False
+        return [FailsafeFrame(i, self.failsafe[i], self.epoch) for i in servos]
+
+    def answered(self, frame: FailsafeFrame, outcome: Outcome, now: float) -> Report | None:
+        """`frame` got `outcome`; the round's report once every frame of it has one."""
+        if frame.epoch != self.epoch:
+            return None  # an older debt's frame: this epoch is paid by its own
+        # The latest outcome stands: a frame after an echo may have been damaged into
+        # another value on the way (the fixed checksum cannot tell), so only its own
+        # echo pays again.
+        self._debt[frame.servo] = outcome
+        rnd = self._round
+        if rnd is None or frame.servo not in rnd.servos or frame.servo in rnd.outcomes:
+            return None  # a late echo of an earlier round: it pays, the round reports
+        rnd.outcomes[frame.servo] = outcome
+        if len(rnd.outcomes) < len(rnd.servos):
+            return None
+        self._round = None
+        last, self._last, self._last_done = self._last, rnd, now
+        first, self._first = self._first, False
+        self._subject = Subject.AGAIN
+        outcomes = tuple(sorted(rnd.outcomes.items()))
+        repeat = (
+            not first
+            and last is not None
+            and sorted(last.outcomes.items()) == list(outcomes)
+            and self.owed
         )
+        return Report(rnd.subject, outcomes, not self.owed, repeat, first)
 
-    def _send_owed(self, now: float, wall: float) -> None:
-        """The owed failsafe batch: at once on a link that answers, else every OWED_RETRY."""
-        self._owed_next = now + (OWED_RETRY if self.link is LinkState.NO_RESPONSE else 0.0)
-        if not self._owed_told:
-            self._owed_told = True
-            self._emit(ArmChanged(wall, self.arm, messages.OWED))
-        self._queue_failsafe(self._owed_subject)
+    def paid_late(self, frame: FailsafeFrame) -> Report | None:
+        """A late echo of `frame` (it came after its timeout): it pays too. A report if
+        that paid the whole debt while no round is out (none would say it)."""
+        if frame.epoch != self.epoch or not self.owed:
+            return None
+        self._debt[frame.servo] = Echoed()
+        if self.owed or self._round is not None:
+            return None
+        subject = self._last.subject if self._last is not None else self._subject
+        return Report(subject, ((frame.servo, Echoed()),), True, False, False)
 
-    def _queue_failsafe(self, subject: str) -> None:
-        # A newer batch replaces an unfinished one: only the newest reports.
-        batch = self._failsafe_batch = FailsafeBatch(subject)
-        self.failsafe_outcome = None
-        frames: list[Outgoing] = []
-        for i, value in enumerate(self.config.failsafe):
-            self.commanded[i] = value
-            frame = SetServo(i + 1, value)
-
-            def done(reply: Reply | None, error: BaseException | None, i: int = i) -> None:
-                self._failsafe_answered(batch, i, reply, error)
-
-            frames.append(Outgoing(Origin.FAILSAFE, frame, frame.encode(), done))
-        self.sched.replace_failsafe(frames)
-
-    def _failsafe_answered(
-        self, batch: FailsafeBatch, i: int, reply: Reply | None, error: BaseException | None
-    ) -> None:
-        if batch is not self._failsafe_batch:
-            return
-        if error is None and isinstance(reply, ServoEcho):
-            outcome = "ok"
-        elif isinstance(reply, ErrorReply):
-            outcome = "refused" if reply.kind is ErrorCode.SAFETY_PILOT else reply.label
-        elif isinstance(error, EchoMismatch):
-            outcome = "a wrong echo"
-        elif isinstance(error, CorruptReply):
-            outcome = "a corrupted reply"
-        elif isinstance(error, LinkDown):
-            outcome = self._fail_why
-        else:
-            outcome = "no answer"
-        batch.outcomes[i] = outcome
-        if isinstance(error, LinkDown) or (
-            isinstance(error, RequestTimeout) and not isinstance(error, CorruptReply)
-        ):
-            batch.unanswered.add(i)
-        if len(batch.outcomes) == SERVO_COUNT:
-            self._failsafe_batch = None
-            self.failsafe_outcome = batch.line()
-            silent = len(batch.unanswered) == SERVO_COUNT
-            if not batch.unanswered:
-                self._owed = False  # every frame answered: the board holds no old command
-            elif self.arm is ArmState.DISARMED:
-                self._owe(True, self._owed_next, messages.AGAIN)
-            owed_batch = self._owed and batch.subject == self._owed_subject
-            if not (silent and owed_batch and self._owed_quiet):
-                self._emit(ArmChanged(self._wall, self.arm, self.failsafe_outcome))
-            self._owed_quiet = silent and owed_batch
-            self._changed()
+    # -- internals --------------------------------------------------------------------
+    def _retry_after(self, silent: bool) -> float:
+        if silent:
+            return OWED_RETRY
+        if all(isinstance(o, Refused) for _, o in self.unpaid):
+            return self.probe_period
+        return RETRY_SOON

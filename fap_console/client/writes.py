@@ -4,7 +4,8 @@ Rules kept here:
 - at most one queued write per servo (or one 0x05 for servos 1-3), its value
   read at send time; a value already on the wire is not queued again;
 - while armed and not SAFETY PILOT, an unconfirmed write that is still the
-  latest value is sent again (one per timeout); a refused one never is;
+  latest value is sent again (one per timeout); a refused one never is (the
+  failsafe's frames go again by the safety table's own rules);
 - polling never builds a backlog: a poll goes only once the last one is answered.
 The queues themselves are the Scheduler's, changed only through its methods.
 """
@@ -123,8 +124,8 @@ class Writes(CoreBase):
         scheduler builds it from the commanded value at send time (latest value
         wins), one per timeout, until an echo, a change, a disarm, STOP or link loss.
         """
-        if out.origin not in (Origin.WRITE, Origin.FAILSAFE) or self.arm is not ArmState.ARMED:
-            return
+        if out.origin is not Origin.WRITE or self.arm is not ArmState.ARMED:
+            return  # the failsafe's unpaid frames go again by the safety table's rules
         if self.control is Control.SAFETY_PILOT or self.link not in UP:
             return
         frame = out.frame

@@ -159,18 +159,15 @@ def test_stop_on_a_silent_board_says_the_failsafe_is_not_confirmed() -> None:
             "STOP: failsafe NOT confirmed by the board (no answer for servo 1, 2, 3, 4)",
         ),
         # The board may still hold the throttle: the failsafe is owed and sent again
-        # (once a second, reported once while the board stays silent).
+        # (once a second; the same outcome again is not said again).
         (
             ArmState.DISARMED,
             "the board may still hold the last commands: "
             "sending the failsafe values before anything else",
         ),
-        (
-            ArmState.DISARMED,
-            "failsafe sent again, NOT confirmed by the board (no answer for servo 1, 2, 3, 4)",
-        ),
     ]
-    assert len(arm_reasons(v.events)) == 6
+    assert len(arm_reasons(v.events)) == 5
+    assert v.core.failsafe_owed
     v.model.injector.clear()
     v.core.stop(v.t, v.t)
     v.run(0.5)
@@ -226,15 +223,17 @@ def test_close_while_disarmed_sends_no_failsafe_and_says_nothing(fapemu, make_cl
 
 
 def test_a_mixed_failsafe_outcome_names_each_servo() -> None:
-    from fap_console.client import FailsafeBatch as _FailsafeBatch
+    from fap_console.client.messages import failsafe_line
+    from fap_console.client.safety import Subject
+    from fap_console.state import Echoed, Refused, Silence, Unanswered
 
-    batch = _FailsafeBatch("STOP: failsafe", {0: "ok", 1: "refused", 2: "no answer", 3: "ok"})
-    assert batch.line() == (
+    mixed = ((0, Echoed()), (1, Refused()), (2, Unanswered(Silence.TIMEOUT)), (3, Echoed()))
+    assert failsafe_line(Subject.STOP, mixed) == (
         "STOP: failsafe NOT confirmed by the board "
         "(no answer for servo 3; refused by the safety pilot (0xFE) for servo 2)"
     )
-    batch = _FailsafeBatch("arming: failsafe", {0: "ok", 1: "ok", 2: "refused", 3: "refused"})
-    assert batch.line() == (
+    refused = ((0, Echoed()), (1, Echoed()), (2, Refused()), (3, Refused()))
+    assert failsafe_line(Subject.ARMING, refused) == (
         "arming: failsafe refused by the safety pilot (0xFE) for servo 3, 4: "
         "they are where the safety pilot put them"
     )

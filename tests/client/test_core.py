@@ -9,7 +9,7 @@ from virtual import STEP, VirtualBench
 from emulator import BoardConfig, Mode
 from fap_console.client import REPLY_MARGIN, ClientCore
 from fap_console.config import ConsoleConfig
-from fap_console.events import Problem, Traffic
+from fap_console.events import ControlChanged, Problem, Traffic
 from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
 from fap_console.scheduler import FAST, Origin, Outgoing, Scheduler
 from fap_console.state import Control, ErrorKind, LinkState
@@ -204,15 +204,16 @@ def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> No
     v.run(5.0)
     assert v.core.control is Control.SAFETY_PILOT
     refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
-    # Only the 0xFE that revealed the takeover is a problem; the ~2/s probes after it
-    # confirm the mode and are counted apart.
-    assert len(refusals) == 1 and "probe" in refusals[0].message
+    # The read-back that left the held values revealed the takeover (a control change,
+    # not a problem); the ~2/s probes after it confirm the mode and are counted apart.
+    assert refusals == []
+    assert [e.new for e in v.events if isinstance(e, ControlChanged)][-1] is Control.SAFETY_PILOT
     counters = v.core.snapshot(v.t, None).counters
-    assert counters.error_count(ErrorKind.SAFETY_PILOT) == 1
+    assert counters.error_count(ErrorKind.SAFETY_PILOT) == 0
     assert 8 <= counters.probe_refusals <= 11
     # The user's own refused command still stands out, in plain words.
     assert v.core.set_servo(1, 200, v.t, v.t)
     v.run(0.1)
     refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
     assert refusals[-1].message == "board refused servo 1 = 200: safety pilot has control (0xFE)"
-    assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 2
+    assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 1

@@ -203,7 +203,7 @@ def test_a_core_whose_snapshot_raises_shows_fault_and_the_link_sends_the_failsaf
     _close_within(c, PROMPT)
 
 
-def test_a_core_whose_stop_raises_on_close_still_gets_the_failsafe_out(
+def test_a_core_whose_close_failsafe_raises_still_gets_the_failsafe_out(
     monkeypatch: pytest.MonkeyPatch, fapemu, make_client
 ) -> None:
     bench, c = _armed_and_moved(fapemu, make_client)
@@ -211,7 +211,7 @@ def test_a_core_whose_stop_raises_on_close_still_gets_the_failsafe_out(
     def broken(self: ClientCore, *args: Any, **kwargs: Any) -> None:
         raise RuntimeError("stop exploded")
 
-    monkeypatch.setattr(ClientCore, "stop", broken)
+    monkeypatch.setattr(ClientCore, "close_failsafe", broken)
     line = _close_within(c, 2)  # never raises
     assert line is not None and line.startswith("internal error in the link thread: failsafe sent")
     assert bench.board.commanded == CONFIG.failsafe

@@ -194,23 +194,24 @@ def armed_in_manual(offset: float) -> tuple[VirtualBench, ProbeWatch]:
     return v, watch
 
 
-def test_after_arming_in_manual_a_hand_back_moves_nothing() -> None:
-    # Known limit: nothing is acknowledged here, so a probe re-sends a read-back
-    # read just before it. A hand-back landing inside that one round trip (about
-    # 6.5 ms of each 500 ms at 9600 baud) still moves the servo to where the safety
-    # pilot held it a moment before; these phases are outside that window.
+def test_after_arming_in_manual_the_hand_back_lands_on_the_failsafe() -> None:
+    # Arming sends the failsafe first; refused (0xFE), it stays owed and goes again at
+    # the probe rate, so the first servo command the board takes after the hand-back
+    # is the failsafe: the known starting point arming promised, never a value the
+    # board held from before (nor a guessed one: no probe goes while it is owed).
     for offset in [i * 0.037 for i in range(14)]:  # hand-backs at many phases of the timers
         v, watch = armed_in_manual(offset)
-        assert v.core.control is Control.SAFETY_PILOT
+        assert v.core.control is Control.SAFETY_PILOT and v.core.failsafe_owed
+        mark = v.model.firmware.log.total
         v.model.firmware.set_mode(Mode.AUTO)
         v.run(2.0)
         assert v.core.control is Control.AUTOPILOT, offset
         assert watch.moving() == [], offset
-        # The board never moved without a command from the user, and the console
-        # took over what the board holds.
-        assert v.model.firmware.commanded == BOARD_HOLDS, offset
-        assert tuple(v.core.commanded) == BOARD_HOLDS
-        assert len(watch.seen) >= 2  # it did probe, or it could not have seen the hand-back
+        taken = [bytes(f) for f in v.model.firmware.log.since(mark) if f[0] <= 0x03]
+        assert set(taken[:4]) == {SetServo(i + 1, x).encode() for i, x in enumerate(FAILSAFE)}
+        assert v.model.firmware.commanded == FAILSAFE, offset
+        assert tuple(v.core.commanded) == FAILSAFE
+        assert not v.core.failsafe_owed
 
 
 def test_no_probe_re_sends_a_value_a_timed_out_write_may_have_replaced() -> None:
@@ -232,10 +233,11 @@ def test_no_probe_re_sends_a_value_a_timed_out_write_may_have_replaced() -> None
 
 def test_a_probe_knows_nothing_to_re_send_so_it_sends_nothing() -> None:
     # Armed in MANUAL with polling off: no servo has an acknowledged value or a
-    # read-back, so there is no probe at all (no guessed value goes out).
+    # read-back, so no probe goes (no guessed value): only the refused failsafe, again
+    # at the probe rate (2 Hz: a round of four every half second).
     v = VirtualBench(ConsoleConfig(poll_hz=0), BoardConfig(mode=Mode.MANUAL))
     v.core.arm_now(0.0, 0.0)
     v.run(3.0)
-    assert [f for f in v.tx() if isinstance(f, SetServo)] == [
-        SetServo(i + 1, x) for i, x in enumerate(FAILSAFE)
-    ]
+    sent = [f for f in v.tx() if isinstance(f, SetServo)]
+    assert set(sent) == {SetServo(i + 1, x) for i, x in enumerate(FAILSAFE)}
+    assert 4 * 5 <= len(sent) <= 4 * 7

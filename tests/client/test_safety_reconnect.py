@@ -80,6 +80,9 @@ def test_a_link_back_to_the_safety_pilot_says_the_failsafe_was_refused() -> None
         "the servos are where the safety pilot put them"
     )
     assert v.core.arm is ArmState.DISARMED
+    # A refusal pays nothing: still owed, the failsafe keeps going at the probe rate.
+    assert v.core.failsafe_owed
+    assert v.tx(v.t - 0.6).count(SetServo(3, 0)) >= 1
 
 
 def test_no_response_while_armed_disarms_and_the_failsafe_comes_first_when_it_answers() -> None:
