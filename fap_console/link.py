@@ -46,6 +46,10 @@ Intents do not wait for it: they wake the thread with `cancel_read()`."""
 BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0)
 """Seconds between reopen attempts; the last value repeats."""
 
+MINIMAL_WRITE_TIMEOUT = 0.5
+"""Seconds the minimal path's failsafe write may take: a stalled socket or pty (nobody
+reading the other end) must not hold the fault report, or the process, for ever."""
+
 
 _OPEN_PREFIX = re.compile(r"^(could not open (port )?\S+: ?)+", re.IGNORECASE)
 
@@ -310,26 +314,35 @@ class Link:
                 self._stop.wait(BACKOFF[0])
 
     def _serve(self, port: serial.Serial) -> tuple[str, LossKind]:
-        """Pump bytes until the link is lost or stop is asked; return why it ended."""
+        """Pump bytes until the link is lost or stop is asked; return why it ended.
+
+        Only the port's own calls can be a link loss: an OSError the handler raises
+        (the core, the decoder, the capture) is an internal error, and goes up to the
+        guard in `_run` like any other.
+        """
         handler = self._handler
-        try:
-            while True:
-                self._check_failure()  # before stop: a failure found while closing is contained
-                if self._stop.is_set():
-                    break
-                with self._lock:
-                    self._wake_pending = False
-                out = handler.service()
-                if out:
+        while True:
+            self._check_failure()  # before stop: a failure found while closing is contained
+            if self._stop.is_set():
+                break
+            with self._lock:
+                self._wake_pending = False
+            out = handler.service()
+            if out:
+                try:
                     port.write(out)
-                    handler.sent(out)
+                except LINK_ERRORS as e:
+                    return loss_detail(self.url, e), LossKind.LOST
+                handler.sent(out)
+            try:
                 data = port.read(port.in_waiting or 1)
-                if data:
-                    handler.received(data)
-                elif not port.is_open:
-                    return f"board disconnected: {self.url} (the port was closed)", LossKind.LOST
-        except LINK_ERRORS as e:
-            return loss_detail(self.url, e), LossKind.LOST
+                is_open = port.is_open
+            except LINK_ERRORS as e:
+                return loss_detail(self.url, e), LossKind.LOST
+            if data:
+                handler.received(data)
+            elif not is_open:
+                return f"board disconnected: {self.url} (the port was closed)", LossKind.LOST
         return "closed", LossKind.CLOSED
 
     def _check_failure(self) -> None:
@@ -347,11 +360,7 @@ class Link:
         if port is None or not self._failsafe:
             wire = NOT_OPEN
         else:
-            try:
-                port.write(self._failsafe)
-                wire = SENT
-            except BaseException as e:  # reported, never raised
-                wire = write_failed(e)
+            wire = _write_bounded(port, self._failsafe, MINIMAL_WRITE_TIMEOUT)
         report = FaultReport(error, wire, write_crash_file("link thread", error))
         self.fault = report
         if self._on_fault is not None:
@@ -363,6 +372,34 @@ class Link:
         if port is not None:
             with contextlib.suppress(BaseException):
                 port.close()
+
+
+def _write_bounded(port: serial.Serial, data: bytes, timeout: float) -> str:
+    """Write `data`, giving up after `timeout` s; what went on the wire, in words.
+
+    The write runs on a thread of its own, which the link thread waits for: no other
+    code touches the port meanwhile, and a write that never returns (a socket whose
+    peer stopped reading has no write timeout in pyserial) is left behind, not waited
+    on. A port with a write timeout of its own gets it too, so the thread ends.
+    """
+    outcome: list[str] = []
+    stalled = write_failed(TimeoutError(f"it did not finish within {timeout:g} s"))
+
+    def write() -> None:
+        try:
+            with contextlib.suppress(Exception):
+                port.write_timeout = timeout
+            port.write(data)
+            outcome.append(SENT)
+        except serial.SerialTimeoutException:
+            outcome.append(stalled)
+        except BaseException as e:  # reported, never raised
+            outcome.append(write_failed(e))
+
+    writer = threading.Thread(target=write, name="fap-failsafe-write", daemon=True)
+    writer.start()
+    writer.join(timeout + 0.1)  # the port's own timeout first, if it has one
+    return outcome[0] if outcome else stalled
 
 
 _ERRNO = re.compile(r"\[Errno \d+\]\s*")
