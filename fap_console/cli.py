@@ -108,6 +108,11 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
         with contextlib.suppress(OSError, ValueError):
             print(f"{PROG}: {fault.line}", file=sys.stderr)
         return app.return_code or CRASH_EXIT
+    if app.failsafe_owed:
+        # The board may still hold a command nobody stands behind any more: say so.
+        with contextlib.suppress(OSError, ValueError):
+            print(f"{PROG}: {app.failsafe_owed} at exit", file=sys.stderr)
+        return app.return_code or EXIT_FAILURE
     return app.return_code or 0
 
 
@@ -144,7 +149,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             logging.basicConfig(
                 level=logging.DEBUG, format="%(relativeCreated)8.1f %(name)s %(message)s"
             )
-        return _run(args, out)
+        code = _run(args, out)
+        # A failsafe left owed at exit (said on stderr and in the final JSON) fails a
+        # run that would otherwise have passed.
+        return EXIT_FAILURE if code == 0 and out.failsafe_owed is not None else code
     except UsageExit as e:
         _fail(e.message, debug=False, prefix=False)
         _json_failure(out, command, e.message)

@@ -4,9 +4,10 @@ Pure: no textual, no threads, no clock of its own (time is an argument), so it
 is tested on virtual time. The console calls `operator(now)` for every key,
 click or paste of the person at the terminal (never for its own probes, polls
 or re-sends, which would keep a board fed with nobody there: an SSH client
-stopped by a stalled Wi-Fi link looks exactly like that), and `tick(now,
-armed)` from its refresh timer; the answer says whether to show the warning or
-to STOP now.
+stopped by a stalled Wi-Fi link looks exactly like that); the client's core
+calls `tick(now, armed)` on the link thread (`ClientCore.service`), never the
+UI's loop, which a terminal nobody reads can block; the answer says whether to
+show the warning or to STOP now.
 """
 
 from __future__ import annotations

@@ -210,6 +210,8 @@ class Snapshot:
     control_seen: float | None = None
     """Set when `control` is old news: the wall time of the last answer that showed it
     (no answer since tells AUTO from MANUAL). None: `control` is current."""
+    deadman_warning: str | None = None
+    """The dead-man's countdown, while armed and no key for long (`deadman.Warn.text`)."""
 
     @property
     def failsafe_owed(self) -> bool:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 from ..bootwait import BootWait
 from ..config import ConsoleConfig
+from ..deadman import Deadman
 from ..errors import LinkDown, LossKind
 from ..events import ClientEvent, LinkChanged, Problem
 from ..latency import LatencyAdvisor, usb_device
@@ -101,6 +102,10 @@ class CoreBase:
         """What a frame that `fail_all` ends got: the link lost, or the port closed."""
         self._loss = LossKind.CLOSED
         """Why the link went down last (the link words a LOST one itself)."""
+        self.deadman = Deadman(0)
+        """The operator-presence check (off until a person's view asks: `watch_operator`),
+        ticked by `service` on the link thread, so a UI that cannot run still STOPs."""
+        self.deadman_warning: str | None = None
         self.boot = BootWait(config.boot_wait)
         """The wait for a first answer after each open (boot.py)."""
         self.latency = LatencyAdvisor(config.baud, usb_device(port))

@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .. import errors
+from ..deadman import Deadman, Fire, Warn
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, LossKind, RequestTimeout
 from ..events import ArmChanged, Problem, Traffic
 from ..protocol import (
@@ -153,6 +154,16 @@ class ClientCore(ControlRules, Writes, BootRules):
         self._safety_event(Event.CLOSE, now, wall, reason)
         return self._port_open
 
+    def watch_operator(self, timeout: float) -> None:
+        """A person at a terminal stands behind this client: armed and no `operator` for
+        `timeout` s, it STOPs (0: off). Checked by `service`, on the link thread."""
+        self.deadman = Deadman(timeout)
+        self._changed()
+
+    def operator(self, now: float) -> None:
+        """The person at the terminal did something (a key, a click, a paste)."""
+        self.deadman.operator(now)
+
     @property
     def failsafe_owed(self) -> bool:
         """The board may hold a command the console no longer stands behind."""
@@ -233,6 +244,7 @@ class ClientCore(ControlRules, Writes, BootRules):
         self._at(now, wall)
         self._expire(now, wall)
         self._check_staleness(now)
+        self._check_deadman(now, wall)
         share = round(self.wire.share(now), 3)
         if share != self._share:
             self._share = share
@@ -350,8 +362,18 @@ class ClientCore(ControlRules, Writes, BootRules):
             control_timeline=tuple(self.timeline),
             readback_stale=self.readback_stale,
             owed=self.safety.unpaid,
+            deadman_warning=self.deadman_warning,
             control_seen=self._evidence_wall if self._control_stale else None,
         )
+
+    def _check_deadman(self, now: float, wall: float) -> None:
+        verdict = self.deadman.tick(now, self.safety.armed)
+        warning = verdict.text if isinstance(verdict, Warn) else None
+        if warning != self.deadman_warning:
+            self.deadman_warning = warning
+            self._changed()
+        if isinstance(verdict, Fire):
+            self.stop(now, wall, verdict.reason)
 
     # -- the failsafe, glued to the wire ----------------------------------------------
     @property

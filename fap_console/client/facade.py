@@ -256,6 +256,21 @@ class BoardClient(Requests, Faults):
             )
         )
 
+    def watch_operator(self, seconds: float) -> None:
+        """A person at a terminal stands behind this client (the TUI): armed and no
+        `operator()` call for `seconds`, it STOPs (0: off, the default). Checked on the
+        link thread, so a UI that cannot run (its terminal stalled) still STOPs."""
+        with self._lock:
+            if not self.faulted:
+                self._core.watch_operator(seconds)
+                self._changed()
+
+    def operator(self) -> None:
+        """The person did something (a key, a click, a paste): the dead-man starts again."""
+        with self._lock:
+            if not self.faulted:
+                self._core.operator(self._clock())
+
     def cancel_queued_writes(self, reason: str) -> None:
         """Explicit writes still queued (not yet on the wire) are never sent: their
         futures fail with NotSent(`reason`). Those on the wire keep their outcome."""

@@ -54,11 +54,18 @@ class Output:
         """The command's final object (see `result`) is out."""
         self.capture_error: str | None = None
         """Why the capture file could not be made or stopped (set when the client closes)."""
+        self.failsafe_owed: dict[str, Any] | None = None
+        """The failsafe left owed when the client closed (`messages.owed_fields`): the
+        final object says it under "failsafe", and the exit code is not 0."""
 
     def result(self, obj: dict[str, Any]) -> None:
         """The command's final JSON object (only with --json); at most one per run."""
         if self.capture_error is not None:
             obj = {**obj, "capture_error": self.capture_error}
+        if self.failsafe_owed is not None:
+            mine = obj.get("failsafe")
+            extra = mine if isinstance(mine, dict) else {} if mine is None else {"line": mine}
+            obj = {**obj, "failsafe": {**extra, **self.failsafe_owed}}
         self.emit(obj)
         self.finished = True
 
@@ -227,9 +234,16 @@ def open_client(
             out.note(snap.link_detail)
         yield client
     finally:
-        client.close()
+        # A second Ctrl-C while the closing failsafe goes out is held until it is
+        # answered (or the bounded wait ends), then acted on, unless something else
+        # already ends the command.
+        ending = sys.exc_info()[1]
+        with SIGNALS.shielded():
+            client.close()
+        held = SIGNALS.take_held()
         restore()
         _capture_outcome(client, out)
+        _debt_outcome(client, out)
         fault = client.fault
         if fault is not None:
             # An internal error outranks whatever the command made of it (a failed
@@ -237,6 +251,18 @@ def open_client(
             from ..errors import InternalFault
 
             raise InternalFault(fault.line)
+        if held is not None and ending is None:
+            raise held
+
+
+def _debt_outcome(client: BoardClient, out: Output) -> None:
+    """A failsafe left owed at exit: one line on stderr, the final object, the exit code."""
+    from ..client.messages import owed_fields, owed_words
+
+    owed = client.snapshot().owed
+    if owed:
+        out.failsafe_owed = owed_fields(owed)
+        out.note(f"fap-console: {owed_words(owed)} at exit")
 
 
 def _capture_outcome(client: BoardClient, out: Output) -> None:

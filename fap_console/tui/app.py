@@ -21,8 +21,7 @@ from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
 
 from ..config import ConsoleConfig
-from ..deadman import Deadman, Fire, Warn
-from ..state import ArmState, LinkState, Snapshot
+from ..state import ArmState, LinkState
 from .containment import contain
 from .palette import console_commands
 from .port_switch import PortSwitching
@@ -36,7 +35,7 @@ from .terminal_guard import EXIT_SIGNALS, TerminalGuard
 from .textual_compat import UnhandledExceptionHook
 from .widgets.errorlog import ErrorLog
 from .widgets.footer import ConsoleFooter
-from .widgets.mode import ModeBar
+from .widgets.mode import ModeBar, debt_text
 from .widgets.readback import ReadbackPane
 from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
@@ -113,8 +112,6 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._next_readback = float("-inf")
         self._session_closed = False
         self._close_lock = threading.Lock()
-        self._clock = opener.clock or time.monotonic
-        self._deadman = Deadman(opener.config.deadman)
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
@@ -170,11 +167,17 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
         self._note_capture()
-        self.client.start()
+        self._start_client()
         self.refresh_from_client()
         self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
         if self._spark_hz > 0:
             self.set_interval(1 / self._spark_hz, self.sample_sparklines)
+
+    def _start_client(self) -> None:
+        """Start the session's client with the dead-man standing behind it (ticked on its
+        link thread: a UI blocked on a terminal nobody reads still STOPs at the deadline)."""
+        self.client.watch_operator(self.config.deadman)
+        self.client.start()
 
     def sample_sparklines(self) -> None:
         """Advance every read-back sparkline by one sample (the timer calls this)."""
@@ -191,7 +194,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._servopane.show(snapshot)
             self._readbackpane.show(snapshot)
             self._errorlog.show(snapshot)
-        self._check_deadman(snapshot)
+        self._modebar.warn(snapshot.deadman_warning)
         now = time.monotonic()
         readbacks = tuple(s.readback for s in snapshot.servos)
         if readbacks != self._shown_readbacks and now >= self._next_readback:
@@ -202,13 +205,6 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._readbackpane.show_readback(snapshot)
         self._statusline.show(snapshot, now)
         self._drain_events()
-
-    def _check_deadman(self, snapshot: Snapshot) -> None:
-        verdict = self._deadman.tick(self._clock(), snapshot.arm is ArmState.ARMED)
-        self._modebar.warn(verdict.text if isinstance(verdict, Warn) else None)
-        if isinstance(verdict, Fire):
-            self.action_stop()
-            self.note(verdict.reason)
 
     def _drain_events(self) -> None:
         self._cursor, events = self.client.events_since(self._cursor)
@@ -228,7 +224,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         # value entry, the port URL, the command palette): textual hands printable
         # keys to a focused Input before any binding, priority or not.
         if isinstance(event, (*OPERATOR_INPUT, events.Paste)) and not event.is_forwarded:
-            self._deadman.operator(self._clock())
+            self.client.operator()
         if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
             self.action_stop()
             return
@@ -288,13 +284,15 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             return
         new = "manual" if str(board.mode) == "auto" else "auto"
         board.set_mode(new)
-        # Only the answers to servo commands tell who has control, and none go out disarmed.
-        if self.client.snapshot().arm is ArmState.ARMED:
+        # Armed, probes and writes show it; disarmed, a read-back that leaves the values
+        # the board is known to hold (the sticks), or the failsafe still owed going again.
+        snapshot = self.client.snapshot()
+        if snapshot.arm is ArmState.ARMED or snapshot.failsafe_owed:
             self.note(f"emulator: switch set to {new}; the board's answers will show it")
         else:
             self.note(
-                f"emulator: switch set to {new}; it shows once armed "
-                "(no servo command is sent while disarmed)"
+                f"emulator: switch set to {new}; the read-backs show it once the board "
+                "holds values the console knows (after arming or a STOP)"
             )
 
     def action_preflight(self) -> None:
@@ -341,13 +339,18 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         contain(self, error)
 
     def close_session(self) -> str | None:
-        """Close the client (failsafe first if armed), once, from any thread; the line on
-        where the failsafe went, if one was sent (also kept in `close_outcome`)."""
+        """Close the client (failsafe first if armed or still owed), once, from any thread;
+        the line on where the failsafe went, if one was sent (also kept in `close_outcome`)."""
         with self._close_lock:
             if not self._session_closed:
                 self._session_closed = True
                 self.close_outcome = self.session.close()
             return self.close_outcome
+
+    @property
+    def failsafe_owed(self) -> str:
+        """After closing: the failsafe still owed, in words (empty: nothing owed)."""
+        return debt_text(self.client.snapshot())
 
     # -- messages from the panes ---------------------------------------------------------
     def on_servo_slider_changed(self, event: ServoSlider.Changed) -> None:

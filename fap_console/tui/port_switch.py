@@ -6,6 +6,7 @@ import contextlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..client.messages import owed_words
 from ..state import LinkState
 from .screens.ports import BUILTIN, PortPicker
 from .session import Opener, Session
@@ -44,6 +45,7 @@ class PortSwitching(_Base):
         def note(self, message: str) -> None: ...
         def _drain_events(self) -> None: ...
         def refresh_from_client(self) -> None: ...
+        def _start_client(self) -> None: ...
 
     @property
     def capture_paths(self) -> list[Path]:
@@ -103,14 +105,16 @@ class PortSwitching(_Base):
         self._trafficpane.reset()
         self.note(f"switched to {session.label}")
         self._note_capture()
-        self.client.start()
+        self._start_client()
         self.refresh_from_client()  # the badges are the new port's at once, not the old's
 
         def close_old() -> None:
             # Closing may wait for a failsafe echo: never on the UI thread.
             outcome = old.close()
-            if outcome:
-                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
-                    self.call_from_thread(self.note, outcome)
+            owed = owed_words(old.client.snapshot().owed)
+            for line in (outcome, f"{owed} on {old.label}, left behind" if owed else None):
+                if line:
+                    with contextlib.suppress(RuntimeError):  # the console quit meanwhile
+                        self.call_from_thread(self.note, line)
 
         self.run_worker(close_old, thread=True, exit_on_error=False)

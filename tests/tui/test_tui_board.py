@@ -48,9 +48,10 @@ def test_switch_to_safety_pilot_and_back() -> None:
 
     async def scenario(pilot: Pilot[Any]) -> None:
         log = app.query_one(ErrorLog)
-        # Disarmed, no servo command goes out, so nothing can reveal the switch yet.
+        # Disarmed and nothing commanded yet: no value the board holds is known, so no
+        # read-back can reveal the switch yet (the note says what will).
         await pilot.press("m")
-        await until(pilot, lambda: "shows once armed" in log_text(log), "the disarmed note")
+        await until(pilot, lambda: "after arming or a STOP" in log_text(log), "the disarmed note")
         assert app.session.board().mode == "manual"
         await pilot.press("m")
         await armed(pilot)
@@ -140,7 +141,9 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
         board.unplug()
         await until(pilot, lambda: badge(app, "link") == "DISCONNECTED", "DISCONNECTED badge")
         detail = shown(app.query_one("#mode-detail"))
-        assert detail.startswith("DISCONNECTED (o: pick a port): ") and "retrying" in detail
+        # The throttle may still be up: the debt first, then the link's words.
+        assert detail.startswith("FAILSAFE OWED: servo 1, 2, 3, 4 not sent yet; ")
+        assert "DISCONNECTED (o: pick a port): " in detail and "retrying" in detail
         # Nothing on screen reads as live: read-backs marked old, no round trip.
         readback = app.query_one(ReadbackPane)
         await until(pilot, lambda: "OLD" in str(readback.border_title), "old read-backs")
@@ -152,6 +155,12 @@ def test_unplug_and_replug_are_shown_and_leave_it_disarmed() -> None:
         await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED again")
         assert badge(app, "arm") == "DISARMED"
         assert "link lost" in log_text(log)
+        await until(
+            pilot,
+            lambda: not shown(app.query_one("#mode-detail")).startswith("FAILSAFE OWED"),
+            "the debt paid by the board's echoes",
+        )
+        assert "link back: failsafe sent, confirmed by the board" in log_text(log)
 
     drive(app, scenario)
 

@@ -8,6 +8,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
 from ...bootwait import WAITING_BAR
+from ...client.messages import owed_words
 from ...state import ArmState, Control, ControlChange, LinkState, Snapshot
 from ..format import clock_time, shorten
 
@@ -28,6 +29,26 @@ def timeline_text(changes: tuple[ControlChange, ...], width: int) -> str:
         if not width or len(text) <= width or len(shown) == 1:
             return text
         shown = shown[1:]
+
+
+def debt_text(snapshot: Snapshot) -> str:
+    """The failsafe still owed, in words ("FAILSAFE OWED: servo 3 not confirmed (checksum
+    (0xFD))"); empty when nothing is owed. The words alone carry it (NO_COLOR)."""
+    return owed_words(snapshot.owed)
+
+
+def control_word(snapshot: Snapshot) -> Control:
+    """The control badge's word: UNKNOWN once no answer has shown it for a while (the
+    second line says when it was last seen), never a confident stale word."""
+    return Control.UNKNOWN if snapshot.control_seen is not None else snapshot.control
+
+
+def last_seen_text(snapshot: Snapshot) -> str:
+    """`control last seen 03:04:05: AUTOPILOT; no answer since says who has it`, or empty."""
+    if snapshot.control_seen is None:
+        return ""
+    when = clock_time(snapshot.control_seen, millis=False)
+    return f"control last seen {when}: {snapshot.control.value}; no answer since says who has it"
 
 
 _LINK_CLASS = {
@@ -142,13 +163,15 @@ class ModeBar(Vertical):
         """Mirror link, control and arming; repaints only the parts that changed."""
         self._snapshot = snapshot
         self._link.show(snapshot.link.value, _LINK_CLASS[snapshot.link])
-        self._control.show(snapshot.control.value, _CONTROL_CLASS[snapshot.control])
+        control = control_word(snapshot)
+        self._control.show(control.value, _CONTROL_CLASS[control])
         self._arm.show(snapshot.arm.value, _ARM_CLASS[snapshot.arm])
         port_text = f"{self._port_label} @ {snapshot.baud} baud"
         if port_text != self._port_text:
             self._port_text = port_text
             self._port.update(port_text)
         trouble = snapshot.link is not LinkState.CONNECTED and bool(snapshot.link_detail)
+        trouble = trouble or (snapshot.failsafe_owed and snapshot.link is not LinkState.FAULT)
         if self._warning is not None:
             detail = (self._warning, "-warning")
         else:
@@ -164,11 +187,19 @@ class ModeBar(Vertical):
         if snapshot.link is LinkState.FAULT:
             # What went on the wire and what to do: nothing more will be sent by this console.
             return f"FAULT: {snapshot.link_detail}; restart the console"
+        link = ""
         if snapshot.link is LinkState.WAITING:
-            return WAITING_BAR  # what it waits for, and why, on one line at 80 columns
-        if snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
+            link = WAITING_BAR  # what it waits for, and why, on one line at 80 columns
+        elif snapshot.link is not LinkState.CONNECTED and snapshot.link_detail:
             lost = snapshot.link in (LinkState.DISCONNECTED, LinkState.NO_RESPONSE)
             # The hint first: a long reason may be cut at the second line.
             hint = " (o: pick a port)" if lost else ""
-            return f"{snapshot.link.value}{hint}: {snapshot.link_detail}"
-        return timeline_text(snapshot.control_timeline, self.size.width)
+            link = f"{snapshot.link.value}{hint}: {snapshot.link_detail}"
+        debt = debt_text(snapshot)
+        if debt:
+            # Until the board echoes it: the board may still hold a command the console
+            # no longer stands behind (the throttle). Before the link's words.
+            return f"{debt}; {link}" if link else debt
+        if link:
+            return link
+        return last_seen_text(snapshot) or timeline_text(snapshot.control_timeline, self.size.width)
