@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, fields
+from enum import Enum
 
 FAULT_NAMES = ("drop", "corrupt", "garbage", "split", "latency", "noise")
 """Every fault, as named in URL options, CLI options and control lines."""
@@ -75,6 +77,18 @@ def check_fault(name: str, value: object) -> int | float:
     return float(value)
 
 
+class Once(Enum):
+    """What happens to one of the next replies (`FaultInjector.next_replies`)."""
+
+    DROP = "drop"
+    CORRUPT = "corrupt"
+    """Its checksum damaged on the way back (the board did what it was asked)."""
+    GENERAL = "general"
+    """Answered FF FF AA instead (what the board did is not said)."""
+    LATE = "late"
+    """Sent after an extra delay."""
+
+
 class FaultInjector:
     """Applies `Faults` to each reply frame in turn; counts what it did."""
 
@@ -82,7 +96,18 @@ class FaultInjector:
         self.faults = faults if faults is not None else Faults()
         self._replies = 0
         self._sent = 0
+        self._once: deque[tuple[Once, float]] = deque()
         self.counters = {"dropped": 0, "corrupted": 0, "damaged": 0}
+
+    def next_replies(self, what: Once, n: int, delay: float = 0.0) -> None:
+        """The next `n` replies get `what` (LATE: `delay` seconds later), before any
+        other fault; for tests that script a line's trouble reply by reply."""
+        self._once.extend([(what, delay)] * n)
+
+    @property
+    def pending(self) -> int:
+        """Replies still to get a `next_replies` fault."""
+        return len(self._once)
 
     def set(self, name: str, value: int | float) -> None:
         """Turn fault `name` to `value`; "every Nth" counts restart from here."""
@@ -96,6 +121,7 @@ class FaultInjector:
         """All faults off."""
         self.faults = Faults()
         self._replies = self._sent = 0
+        self._once.clear()
 
     def damaged(self) -> bool:
         """Does the servo command arriving now come damaged (`noise`)? Counts it down."""
@@ -105,8 +131,24 @@ class FaultInjector:
         self.counters["damaged"] += 1
         return True
 
-    def apply(self, frame: bytes) -> bytes | None:
-        """The bytes to put on the wire for `frame`, or None to send nothing."""
+    def apply(self, frame: bytes) -> tuple[bytes | None, float]:
+        """The bytes to put on the wire for `frame` (None: nothing) and the extra seconds
+        before they start."""
+        if self._once:
+            what, delay = self._once.popleft()
+            if what is Once.DROP:
+                self.counters["dropped"] += 1
+                return None, 0.0
+            if what is Once.CORRUPT:
+                # Flipping every bit of the checksum guarantees it no longer matches.
+                self.counters["corrupted"] += 1
+                return frame[:-1] + bytes([frame[-1] ^ 0xFF]), 0.0
+            if what is Once.GENERAL:
+                return bytes([0xFF, 0xFF, frame[-1]]), 0.0
+            return frame, delay
+        return self._apply(frame), 0.0
+
+    def _apply(self, frame: bytes) -> bytes | None:
         f = self.faults
         self._replies += 1
         if f.drop and self._replies % f.drop == 0:

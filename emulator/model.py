@@ -183,8 +183,8 @@ class BoardModel:
         f = self.injector.faults
         for frame in frames:
             self.counters["replies"] += 1
-            out = self.injector.apply(frame)
+            out, late = self.injector.apply(frame)
             if out is None:
                 continue
             self.counters["tx_bytes"] += len(out)
-            self.to_console.send(out, at + self.turnaround + f.latency, gap=f.split)
+            self.to_console.send(out, at + self.turnaround + f.latency + late, gap=f.split)

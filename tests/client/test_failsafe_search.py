@@ -1,0 +1,97 @@
+"""The stateful search for holes in the failsafe, the suite's share (bench/failsafe_search.py
+runs 10,000+), and the three reproductions of issue 15 played through the same rules."""
+
+from __future__ import annotations
+
+from failsafe_machine import FailsafeSearch
+from hypothesis import HealthCheck, settings
+
+from emulator.faults import Once
+
+SUITE = settings(
+    max_examples=60,
+    stateful_step_count=20,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+TestFailsafeSearch = FailsafeSearch.TestCase
+TestFailsafeSearch.settings = SUITE
+
+
+def play(steps: list[tuple[str, dict]]) -> FailsafeSearch:
+    """Run `steps` (rule name, arguments) through the machine, invariants after each."""
+    machine = FailsafeSearch()
+    for name, args in steps:
+        getattr(machine, name)(**args)
+        for check in (
+            machine.note_state,
+            machine.a_disarmed_console_leaves_the_board_on_the_failsafe,
+            machine.the_words_never_say_done_while_the_board_does_not_hold_it,
+            machine.a_board_that_answers_is_not_shown_silent,
+            machine.nothing_but_the_failsafe_while_it_is_owed,
+            machine.closing_says_what_is_owed,
+        ):
+            check()
+    machine.teardown()
+    return machine
+
+
+def test_report_1_refused_after_a_pulled_cable_then_the_hand_back() -> None:
+    m = play(
+        [
+            ("arm", {}),
+            ("set_servo", {"servo": 3, "value": 192}),
+            ("unplug", {}),
+            ("wait", {"seconds": 1.0}),
+            ("switch", {"manual": True}),
+            ("wait", {"seconds": 2.0}),
+            ("replug", {}),
+            ("wait", {"seconds": 3.0}),
+            ("switch", {"manual": False}),
+            ("wait", {"seconds": 3.0}),
+        ]
+    )
+    assert m.line.model.firmware.outputs(m.line.t) == (128, 128, 0, 128)
+
+
+def test_report_2_a_noisy_reconnect() -> None:
+    for what in (Once.CORRUPT, Once.GENERAL, Once.DROP, Once.LATE):
+        m = play(
+            [
+                ("arm", {}),
+                ("set_servo", {"servo": 3, "value": 192}),
+                ("unplug", {}),
+                ("wait", {"seconds": 3.0}),
+                ("next_replies", {"what": what, "n": 4, "delay": 0.5}),
+                ("replug", {}),
+                ("wait", {"seconds": 3.0}),
+            ]
+        )
+        assert m.line.model.firmware.commanded == (128, 128, 0, 128), what
+    m = play(
+        [
+            ("arm", {}),
+            ("set_servo", {"servo": 3, "value": 192}),
+            ("unplug", {}),
+            ("noise", {"n": 4}),
+            ("replug", {}),
+            ("wait", {"seconds": 3.0}),
+        ]
+    )
+    assert m.line.model.firmware.commanded == (128, 128, 0, 128)
+
+
+def test_report_3_a_quiet_line_and_a_takeover() -> None:
+    play(
+        [
+            ("arm", {}),
+            ("set_servo", {"servo": 3, "value": 192}),
+            ("silence", {"seconds": 0.5}),
+            ("switch", {"manual": True}),
+            ("silence", {"seconds": 2.5}),
+            ("wait", {"seconds": 4.0}),
+            ("switch", {"manual": False}),
+            ("wait", {"seconds": 3.0}),
+        ]
+    )
