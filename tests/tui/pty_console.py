@@ -11,6 +11,7 @@ from __future__ import annotations
 import fcntl
 import os
 import select
+import signal
 import struct
 import subprocess
 import sys
@@ -94,6 +95,10 @@ class Terminal(threading.Thread):
         """Read nothing more (the terminal still open): what the console writes piles up."""
         self._reading.clear()
 
+    def start_reading(self) -> None:
+        """Read again (the stalled SSH client came back)."""
+        self._reading.set()
+
     def unread(self) -> int:
         """Bytes the console wrote that nobody has read."""
         buf = fcntl.ioctl(self.master, termios.FIONREAD, b"\0\0\0\0")
@@ -115,6 +120,28 @@ def wait(condition: Callable[[], object], what: str, timeout: float = DEADLINE) 
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out waiting for {what}")
         time.sleep(0.01)
+
+
+def block_output(proc: subprocess.Popen[bytes], term: Terminal) -> None:
+    """Stop reading the terminal and make the console repaint until its writes block.
+
+    Each resize is a full repaint; once the pty's buffer is full the bytes unread
+    stop growing: the console's writer is stuck in write(), its queue fills, and
+    the event loop blocks behind it.
+    """
+    term.stop_reading()
+    seen, still = -1, 0
+    deadline = time.monotonic() + DEADLINE
+    size = 0
+    while still < 10:
+        assert time.monotonic() < deadline, f"output never blocked ({term.unread()} B unread)"
+        size += 1
+        term.resize(24 + size % 2, 80 + size % 7)
+        proc.send_signal(signal.SIGWINCH)  # no controlling terminal: no kernel SIGWINCH
+        time.sleep(0.05)  # a resize per 50 ms: the unread bytes are what is polled
+        unread = term.unread()
+        still = still + 1 if unread == seen and unread > 0 else 0
+        seen = unread
 
 
 def frames(capture: Path, direction: str) -> list[object]:

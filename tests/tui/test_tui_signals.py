@@ -16,7 +16,17 @@ import time
 from pathlib import Path
 
 import pytest
-from pty_console import DEADLINE, PtyBoard, Terminal, arm, frames, start_console, stop, wait
+from pty_console import (
+    DEADLINE,
+    PtyBoard,
+    Terminal,
+    arm,
+    block_output,
+    frames,
+    start_console,
+    stop,
+    wait,
+)
 
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ServoEcho, SetServo
@@ -92,28 +102,6 @@ def test_a_signal_while_armed_sends_failsafe_and_restores_the_terminal(
     assert b"\x1b[?25h" in restored, "cursor left hidden"
 
 
-def _block_output(proc: subprocess.Popen[bytes], term: Terminal) -> None:
-    """Stop reading the terminal and make the console repaint until its writes block.
-
-    Each resize is a full repaint; once the pty's buffer is full the bytes unread
-    stop growing: the console's writer is stuck in write(), its queue fills, and
-    the event loop blocks behind it.
-    """
-    term.stop_reading()
-    seen, still = -1, 0
-    deadline = time.monotonic() + DEADLINE
-    size = 0
-    while still < 10:
-        assert time.monotonic() < deadline, f"output never blocked ({term.unread()} B unread)"
-        size += 1
-        term.resize(24 + size % 2, 80 + size % 7)
-        proc.send_signal(signal.SIGWINCH)  # no controlling terminal: no kernel SIGWINCH
-        time.sleep(0.05)  # a resize per 50 ms: the unread bytes are what is polled
-        unread = term.unread()
-        still = still + 1 if unread == seen and unread > 0 else 0
-        seen = unread
-
-
 @pytest.mark.pty
 @pytest.mark.parametrize("number", SIGNALS, ids=[s.name for s in SIGNALS])
 def test_a_signal_ends_the_console_while_its_terminal_is_not_read(
@@ -122,7 +110,7 @@ def test_a_signal_ends_the_console_while_its_terminal_is_not_read(
     term = Terminal()
     proc, capture = armed_console(tmp_path, term)
     try:
-        _block_output(proc, term)
+        block_output(proc, term)
         sent_before = len(frames(capture, "tx"))
         proc.send_signal(number)
         signalled = time.monotonic()
@@ -153,7 +141,7 @@ def test_the_terminal_going_away_is_a_hang_up(tmp_path: Path, blocked: bool) -> 
         try:
             wait(lambda: board.commanded()[2] == 128, "the board holding the throttle at 128")
             if blocked:
-                _block_output(proc, term)
+                block_output(proc, term)
             term.hang_up()
             gone = time.monotonic()
             code = proc.wait(DEADLINE)
