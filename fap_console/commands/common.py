@@ -66,6 +66,8 @@ class Output:
             mine = obj.get("failsafe")
             extra = mine if isinstance(mine, dict) else {} if mine is None else {"line": mine}
             obj = {**obj, "failsafe": {**extra, **self.failsafe_owed}}
+            if obj.get("ok") is True:  # the exit code says it too (not 0)
+                obj = {**obj, "ok": False, "error": f"{self.failsafe_owed['why']} at exit"}
         self.emit(obj)
         self.finished = True
 

@@ -70,10 +70,16 @@ def test_arming_sends_failsafe_before_any_servo_command(fapemu, make_client) -> 
 
 
 def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
-    c = _armed_on(fapemu(), make_client)
+    bench = fapemu()
+    c = _armed_on(bench, make_client)
+    c.set_servo(3, 200)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 200, 2)
     c.disarm()
     assert c.snapshot().arm is ArmState.DISARMED
     assert c.set_servo(1, 1) is False
+    # No command is left standing: a disarm sends the failsafe, and it is echoed.
+    c.wait_for(lambda s: failsafe_acked(s) and not s.owed, 2)
+    assert bench.commanded() == FAILSAFE
 
 
 def test_stop_goes_ahead_of_everything_queued_then_disarms(fapemu, make_client) -> None:
