@@ -96,6 +96,13 @@ class Scheduler:
     def take_failsafe(self) -> Outgoing | None:
         return self.failsafe.popleft() if self.failsafe else None
 
+    def take_failsafe_or_poll(self) -> Outgoing | None:
+        """While a failsafe is owed: its frames first, else a read-back poll (it moves
+        nothing); never a write or an explicit request."""
+        if self.failsafe:
+            return self.failsafe.popleft()
+        return self.polls.popleft() if self.polls else None
+
     def add_explicit(self, out: Outgoing) -> None:
         self.explicit.append(out)
 

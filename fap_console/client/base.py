@@ -97,6 +97,8 @@ class CoreBase:
         self._now = 0.0
         """The monotonic time of the latest call, for outcomes reached in a callback."""
         self._timeouts_in_row = 0
+        self._rx_at = -math.inf
+        """When the board last sent any byte."""
         self._share = 0.0
         self._fail_why = Silence.LINK_LOST
         """What a frame that `fail_all` ends got: the link lost, or the port closed."""

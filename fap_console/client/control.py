@@ -10,7 +10,8 @@ Rules kept here:
   read-back read just before), so in AUTO it moves nothing and in MANUAL it is
   refused; a write that went unconfirmed makes its servo's value unknown;
 - control coming back from the safety pilot adopts what the board reports
-  instead of replaying anything, so board and screen agree and nothing moves;
+  instead of replaying anything, so board and screen agree and nothing moves
+  (a servo whose failsafe is still owed adopts nothing: the failsafe comes first);
 - a silent board (NO RESPONSE) or a lost link leaves control UNKNOWN.
 """
 
@@ -112,7 +113,10 @@ class ControlRules(CoreBase):
         self.readback[i] = value
         self._readback_at[i] = now
         self.readback_stale = False
+        owed = any(j == i for j, _ in self.safety.unpaid)
         if i in self._adopt and self.control is Control.AUTOPILOT:
+            if owed:
+                return  # its failsafe is still to come: that, not this, is what it will hold
             self._adopt.discard(i)
             self.commanded[i] = value
             self._expected[i] = value

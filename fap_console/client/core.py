@@ -46,7 +46,7 @@ from . import messages, safety
 from .base import UP
 from .boot import BootRules
 from .control import ControlRules
-from .matching import Late, Matched, Pending, is_write
+from .matching import Late, Matched, Pending, is_write, servos_of
 from .messages import Corruption
 from .safety import (
     Corrupted,
@@ -63,6 +63,10 @@ from .safety import (
     Unanswered,
 )
 from .writes import Writes
+
+_PERSON_ASKED = frozenset({Event.ARM, Event.DISARM, Event.STOP, Event.CLOSE})
+"""Events after which the board may still be known to hold the failsafe (a lost or
+silent link says nothing of what a board, perhaps reset, holds)."""
 
 _GARBLES: dict[ErrorCode | None, Garble] = {
     ErrorCode.CHECKSUM: Garble.CHECKSUM,
@@ -171,7 +175,7 @@ class ClientCore(ControlRules, Writes, BootRules):
 
     def failsafe_settled(self) -> bool:
         """On closing: nothing more worth waiting for (paid, refused, or a silent board)."""
-        return self.safety.settled(self.link is LinkState.NO_RESPONSE)
+        return self.safety.settled(self._silent(self._now))
 
     def cancel_queued_writes(self, error: FapError) -> int:
         """End the explicit writes not yet on the wire with `error` (never sent); how many."""
@@ -257,17 +261,21 @@ class ClientCore(ControlRules, Writes, BootRules):
             self._schedule_poll(now)
         # After a timeout nothing goes until the line is quiet (a late reply could be
         # taken for the next answer) but a failsafe a person asked for: its echo names
-        # servo and value. While the failsafe is owed, or the board has not answered
-        # since the port opened, nothing but failsafe frames goes.
+        # servo and value. While the board has not answered since the port opened, or
+        # the failsafe is owed to a silent board, nothing but failsafe frames goes; owed
+        # to a board that answers, its read-back polls go too (they move nothing, and
+        # keep the read-backs and the control word current), never a servo command.
         guard = self.matcher.guarding(now)
-        failsafe_only = guard or self.safety.owed or booting
+        owed = self.safety.owed
+        silent = self.link is LinkState.NO_RESPONSE
+        failsafe_only = guard or booting or (owed and silent)
         out = bytearray()
         while len(self.in_flight) < self.config.window:
             o: Outgoing | None
             if guard and not self.safety.urgent:
                 o = None
             else:
-                o = self._next_frame(now, failsafe_only=failsafe_only)
+                o = self._next_frame(now, failsafe_only=failsafe_only, owed=owed)
             if o is None and booting:
                 o = self._boot_probe(now)
             if o is None:
@@ -294,6 +302,7 @@ class ClientCore(ControlRules, Writes, BootRules):
     def received(self, data: bytes, now: float, wall: float) -> None:
         self._at(now, wall)
         self.rx_bytes += len(data)
+        self._rx_at = now
         self.matcher.received(now)
         stray = not self.in_flight
         for ev in self._decoder.feed(data):
@@ -394,7 +403,8 @@ class ClientCore(ControlRules, Writes, BootRules):
         """Put `event` through the table and act on its row."""
         was_armed = self.safety.armed
         open_ = self._port_open if port_open is None else port_open
-        row = self.safety.handle(event, port_open=open_)
+        held = self._held_at_failsafe() if event in _PERSON_ASKED else frozenset()
+        row = self.safety.handle(event, port_open=open_, held=held)
         if was_armed and not self.safety.armed:
             self.sched.drop_writes()
             self._adopt.clear()
@@ -410,10 +420,28 @@ class ClientCore(ControlRules, Writes, BootRules):
             self._failsafe_round(now, wall)
         self._changed()
 
+    def _silent(self, now: float) -> bool:
+        """The board answers nothing: NO RESPONSE, and no byte from it for OWED_RETRY (a
+        board whose answers were taken for late ones is answering: its debt goes again
+        soon, not once a second)."""
+        return self.link is LinkState.NO_RESPONSE and now - self._rx_at > safety.OWED_RETRY
+
+    def _held_at_failsafe(self) -> frozenset[int]:
+        """Servos the board is known to hold at their failsafe value: echoed (or adopted)
+        since the link came up, and no write to them on the wire or queued since."""
+        busy = {i for p in self.in_flight if is_write(p.out.frame) for i in servos_of(p.out.frame)}
+        busy |= {i for o in self.sched.explicit for i in servos_of(o.frame)}
+        busy |= {i for o in self.sched.explicit if o.frame is None for i in range(SERVO_COUNT)}
+        return frozenset(
+            i
+            for i, value in enumerate(self.config.failsafe)
+            if self._expected[i] == value and i not in busy
+        )
+
     def _failsafe_round(self, now: float, wall: float) -> None:
         """Queue the unpaid frames when the table says a round is due and it may go:
         urgent ones at once, the rest once the board answers and the line is quiet."""
-        if not self._port_open or not self.safety.due(now, self.link is LinkState.NO_RESPONSE):
+        if not self._port_open or not self.safety.due(now, self._silent(now)):
             return
         if not self.safety.urgent and (self.boot.waiting or self.matcher.guarding(now)):
             return

@@ -8,10 +8,13 @@ one (a board that answers would be shown as silent). By time:
 - a request that timed out stays a candidate for a late reply while its *late
   window* is open: the guard time after its timeout (two reply frames +
   turnaround, longer once late echoes have been seen), from the last stray bytes;
-- a reply that fits a candidate whose window is open is LATE; otherwise it is
-  the answer of the request in flight that it fits: an echo names its servo and
-  value (one that equals a later write in flight means the replies before it were
-  lost), anything else answers the oldest request;
+- a reply that fits a candidate whose window is open is LATE, unless it also fits
+  the oldest request in flight (a failsafe sent in the guard) and this board has
+  never answered late and the reply came no sooner than that request's own could:
+  then it is that request's answer; otherwise it is the answer of the request in
+  flight that it fits: an echo names its servo and value (one that equals a later
+  write in flight means the replies before it were lost), anything else answers
+  the oldest request;
 - an echo that equals an expired write and nothing in flight is that write's late
   reply however late (within LATE_HORIZON); only such exact echoes teach how late
   this board's replies come (an error frame cannot be pinned to its request);
@@ -235,6 +238,14 @@ class Matcher:
         self._guard_from = None
         return False
 
+    def _rather_late(self, p: Pending, now: float) -> bool:
+        """A reply that fits both `p` (in flight, sent in a guard: a failsafe a person
+        asked for) and a request that just timed out: is it that one's late reply? Only
+        if this board's replies have come late before, or it came too soon to be `p`'s
+        (before `p` and its reply could cross the wire)."""
+        wire = (len(p.out.data) + _reply_length(p.out.frame)) * 10 / self.baud if self.baud else 0
+        return bool(self._lateness) or now - p.sent_at < wire
+
     def _window_open(self, timed_out_at: float, now: float) -> bool:
         """Can a reply now still be the late reply of a request that timed out then?"""
         return now < max(timed_out_at, self.last_stray) + self.guard_time()
@@ -303,9 +314,10 @@ class Matcher:
             # A sync is answered by its own kind of reply only: an error frame could be late.
             return self._late(reply, now, self._find_expired(reply, now))
         candidate = self._find_expired(reply, now)
-        if candidate is not None:
+        oldest = flight[0] if flight and fits(flight[0].out.frame, reply) else None
+        if candidate is not None and (oldest is None or self._rather_late(oldest, now)):
             return self._late(reply, now, candidate)
-        if flight and fits(flight[0].out.frame, reply):
+        if oldest is not None:
             # For an echo: the oldest write's, wrong (a board or line fault; the fixed
             # checksum cannot catch a damaged value byte).
             return self._matched(flight.popleft())

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from ..protocol import Command, Reply, Request, frame_length
+from ..protocol import SERVO_COUNT, Command, Reply, Request, frame_length
 from ..protocol.words import frame_hex, reply_text, request_words
 from ..state import (
     Corrupted,
@@ -230,7 +230,7 @@ def failsafe_line(which: Subject, outcomes: tuple[tuple[int, Outcome], ...], por
     if len(ok) == len(outcomes):
         return f"{head} confirmed by the board"
     if not whys:
-        if not ok:
+        if not ok and len(outcomes) == SERVO_COUNT:
             return f"{head} {PILOT}: the servos are where the safety pilot put them"
         return (
             f"{head} {PILOT} for {servos(refused_)}: "

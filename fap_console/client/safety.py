@@ -238,25 +238,38 @@ class SafetyTable:
         return self._round.urgent if self._round is not None else self._urgent
 
     def due(self, now: float, silent: bool) -> bool:
-        """Is a round of the unpaid frames due at `now` (`silent`: the board does not answer)?"""
-        if not self.owed or self._round is not None:
+        """Is a round of the unpaid frames due at `now` (`silent`: the board does not answer)?
+        An epoch's first round always is (all four frames, paid or not)."""
+        if self._round is not None:
             return False
-        if self._first or self._urgent or self._last is None:
+        if self._first:
+            return True
+        if not self.owed:
+            return False
+        if self._urgent or self._last is None:
             return True
         return now >= self._last_done + self._retry_after(silent)
 
     def settled(self, silent: bool) -> bool:
-        """Nothing more to wait for on closing: paid, or the last round is in and a new
-        one would not be soon (refused by the pilot, or a silent board)."""
+        """Nothing more to wait for on closing: the round out is answered, and nothing is
+        owed or a new round would not be soon (refused by the pilot, a silent board)."""
+        if self._round is not None or self._first:
+            return False
         if not self.owed:
             return True
-        if self._round is not None or self._first or self._urgent:
+        if self._urgent:
             return False
         return self._retry_after(silent) > RETRY_SOON
 
     # -- events -----------------------------------------------------------------------
-    def handle(self, event: Event, *, port_open: bool = True) -> Step:
-        """Apply `event`; the table's row for it. A pair the table does not name raises."""
+    def handle(
+        self, event: Event, *, port_open: bool = True, held: frozenset[int] = frozenset()
+    ) -> Step:
+        """Apply `event`; the table's row for it. A pair the table does not name raises.
+
+        `held`: servos the board is known to hold at their failsafe value (echoed since
+        the link came up, nothing sent to them since): a new debt starts paid for them,
+        though its first round still sends all four (a person asked for the failsafe)."""
         try:
             row = TABLE[(self.arm, event)]
         except KeyError:  # pragma: no cover - every pair is in the table (a test checks)
@@ -264,7 +277,7 @@ class SafetyTable:
         self.arm = row.arm
         if row.debt is Debt.OWE:
             self.epoch += 1
-            self._debt = [NotSent()] * len(self.failsafe)
+            self._debt = [Echoed() if i in held else NotSent() for i in range(len(self.failsafe))]
             self._round = None  # a newer round replaces an unfinished one: only it reports
             self._first = True
             self._subject = row.subject or Subject.AGAIN
@@ -281,8 +294,12 @@ class SafetyTable:
         return row
 
     def take_round(self) -> list[FailsafeFrame]:
-        """The unpaid frames as one round (the caller checked `due`)."""
-        servos = tuple(i for i, _ in self.unpaid)
+        """The round's frames (the caller checked `due`): all four in an epoch's first
+        round, else the unpaid ones."""
+        if self._first:
+            servos = tuple(range(len(self.failsafe)))
+        else:
+            servos = tuple(i for i, _ in self.unpaid)
         self._round = _Round(self._subject, self._urgent, servos)
         self.announce = not self._urgent and not self._announced
         self._announced = self._announced or self.announce
@@ -295,8 +312,11 @@ class SafetyTable:
             return None  # an older debt's frame: this epoch is paid by its own
         # The latest outcome stands: a frame after an echo may have been damaged into
         # another value on the way (the fixed checksum cannot tell), so only its own
-        # echo pays again.
-        self._debt[frame.servo] = outcome
+        # echo pays again. But 0xFE and 0xFD say the board applied nothing: a servo
+        # paid stays paid.
+        kept = isinstance(outcome, Refused) or outcome == Corrupted(Garble.CHECKSUM)
+        if not (kept and isinstance(self._debt[frame.servo], Echoed)):
+            self._debt[frame.servo] = outcome
         rnd = self._round
         if rnd is None or frame.servo not in rnd.servos or frame.servo in rnd.outcomes:
             return None  # a late echo of an earlier round: it pays, the round reports

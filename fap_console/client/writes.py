@@ -96,12 +96,19 @@ class Writes(CoreBase):
                 return f
         return None
 
-    def _next_frame(self, now: float, failsafe_only: bool = False) -> Outgoing | None:
+    def _next_frame(
+        self, now: float, failsafe_only: bool = False, owed: bool = False
+    ) -> Outgoing | None:
+        """The next frame: only failsafe frames (`failsafe_only`), or while the failsafe
+        is owed failsafe frames and read-back polls, else by priority."""
         if failsafe_only:
             return self.sched.take_failsafe()
         armed = self.arm is ArmState.ARMED
-        out = self.sched.next(self._build_write if armed else None)
-        if out is None and armed:
+        if owed:
+            out = self.sched.take_failsafe_or_poll()
+        else:
+            out = self.sched.next(self._build_write if armed else None)
+        if out is None and armed and not owed:
             out = self._probe(now)
         if out is not None:
             sync = self.matcher.sync_for(out, now)

@@ -17,7 +17,7 @@ every step its invariants hold:
 (b) the console never says the failsafe is done (nothing owed, on the mode bar's
     words too) while the board does not hold it;
 (c) a board that has answered cleanly for 1 s is never shown as NO RESPONSE;
-and while anything is owed, only failsafe frames go out.
+and while anything is owed, no servo command but the failsafe goes out (reads may).
 
 `COVERAGE` counts the rules fired and the states reached, for bench/failsafe_search.py.
 """
@@ -35,7 +35,7 @@ from emulator.faults import Once
 from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
 from fap_console.errors import LossKind
-from fap_console.protocol import RequestDecoder, SetServo
+from fap_console.protocol import FastWrite, RequestDecoder, SetServo
 from fap_console.state import ArmState, LinkState
 from fap_console.tui.widgets.mode import debt_text
 
@@ -69,7 +69,7 @@ class Line:
         self.up = True
         self.requests = RequestDecoder()
         self.unsent_owed: list[object] = []
-        """Frames other than failsafe sent while the failsafe was owed (must stay empty)."""
+        """Servo commands other than the failsafe sent while it was owed (must stay empty)."""
         self.core.link_up(t, t)
 
     def run(self, seconds: float, each: object = None) -> None:
@@ -95,8 +95,13 @@ class Line:
             return
         out = core.service(t, t)
         if out:
+            frames = self.requests.feed(out)
             if core.failsafe_owed:
-                self.unsent_owed += [f for f in self.requests.feed(out) if f not in FAILSAFE_FRAMES]
+                self.unsent_owed += [
+                    f
+                    for f in frames
+                    if isinstance(f, SetServo | FastWrite) and f not in FAILSAFE_FRAMES
+                ]
             model.write(out, t)
             core.sent(out, t, t)
         data = model.read(t)

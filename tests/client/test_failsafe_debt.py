@@ -17,6 +17,7 @@ from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
 from fap_console.events import ArmChanged, LinkChanged, Problem
 from fap_console.protocol import (
+    FastRead,
     FastReadReply,
     ReadIn,
     ReadInReply,
@@ -29,6 +30,8 @@ from fap_console.state import Control, ErrorKind, LinkState, Refused
 POLLING = ConsoleConfig(poll_hz=10, boot_wait=0)
 FAILSAFE = POLLING.failsafe
 FAILSAFE_FRAMES = {SetServo(i + 1, v).encode() for i, v in enumerate(FAILSAFE)}
+READS = {FastRead().encode(), ReadIn(3).encode(), ReadIn(0).encode()}
+"""Polls and syncs: they move nothing, so they may go while the failsafe is owed."""
 
 
 def reasons(events: list, since: float = 0.0) -> list[str]:
@@ -145,8 +148,8 @@ BAD_ANSWERS = {
 def test_only_the_echo_pays_the_throttle_s_failsafe(bad: bytes) -> None:
     """Report 2: after a reconnect the throttle's failsafe frame is answered with
     anything but its echo: it stays owed, goes again within 250 ms of that outcome
-    (a corrupted or unmatched reply ends at the frame's deadline), and only polls
-    after it is echoed."""
+    (a corrupted or unmatched reply ends at the frame's deadline), and no servo
+    command but the failsafe goes before it is echoed (read-back polls may)."""
     h = HandBoard()
     h.core.link_up(h.t, h.t)
     h.core.arm_now(h.t, h.t)
@@ -169,7 +172,7 @@ def test_only_the_echo_pays_the_throttle_s_failsafe(bad: bytes) -> None:
         h.tick(answer)
     said = len(reasons(h.events))
     while len(reasons(h.events)) == said:  # the round's line: servo 3 is not confirmed
-        assert not any(not isinstance(f, SetServo) for f in h.tick(answer))
+        assert not [f for f in h.tick(answer) if f.encode() not in FAILSAFE_FRAMES | READS]
     not_confirmed = h.t
     assert reasons(h.events)[-1].startswith("link back: failsafe sent, NOT confirmed")
     assert h.core.failsafe_owed
@@ -177,7 +180,7 @@ def test_only_the_echo_pays_the_throttle_s_failsafe(bad: bytes) -> None:
     again: list = []
     while SetServo(3, 0) not in again:
         again += h.tick(answer)
-        assert not any(not isinstance(f, SetServo) for f in again), "a poll before the echo"
+        assert not [f for f in again if f.encode() not in FAILSAFE_FRAMES | READS]
     assert h.t - not_confirmed <= 0.25
     h.run(0.5, answer)
     assert not h.core.failsafe_owed
@@ -241,3 +244,29 @@ def test_nothing_owed_and_disarmed_the_control_word_follows_the_sticks() -> None
     v.run(3.0)
     snap = v.core.snapshot(v.t, None)
     assert snap.control_seen is not None and snap.control_seen <= v.t - 2.0
+
+
+def test_a_stop_the_pilot_refuses_owes_only_what_the_board_may_not_hold() -> None:
+    """The board echoed the failsafe and nothing was sent since: a STOP refused in MANUAL
+    still sends all four frames, but owes nothing (0xFE: nothing applied). After a
+    write of 192 to the throttle, the same STOP owes the throttle."""
+    v = VirtualBench(POLLING)
+    v.core.arm_now(v.t, v.t)
+    v.run(0.5)
+    v.core.stop(v.t, v.t)
+    v.run(0.5)
+    v.model.firmware.set_mode(Mode.MANUAL)
+    mark = v.model.firmware.log.total
+    v.core.stop(v.t, v.t)
+    v.run(1.0)
+    assert set(servo_commands(v, mark)) == FAILSAFE_FRAMES  # sent all the same
+    assert reasons(v.events)[-1].startswith("STOP: failsafe refused by the safety pilot")
+    assert v.core.snapshot(v.t, None).owed == ()
+    v.model.firmware.set_mode(Mode.AUTO)
+    armed_throttle_at(v, 192)
+    v.model.firmware.set_mode(Mode.MANUAL)
+    v.run(0.5)  # a probe is refused: control SAFETY PILOT, the board holds 192
+    v.core.stop(v.t, v.t)
+    v.run(1.0)
+    assert v.core.snapshot(v.t, None).owed == ((2, Refused()),)
+    assert v.model.firmware.commanded[2] == 192

@@ -26,6 +26,7 @@ FAILSAFE = ConsoleConfig().failsafe
 STICKS = "40,200,150,90"
 """The safety pilot's sticks, away from every failsafe value."""
 OWED_REFUSED = "FAILSAFE OWED: servo 1, 2, 3, 4 refused by the safety pilot (0xFE)"
+THROTTLE_OWED = "FAILSAFE OWED: servo 3 refused by the safety pilot (0xFE)"
 
 
 def throttle_at_192(term_screen: Screen, board: Board) -> None:
@@ -137,7 +138,9 @@ def test_quitting_with_the_failsafe_owed_says_so_and_exits_1(tmp_path: Path) -> 
         throttle_at_192(screen, board)
         assert board.control("mode manual") == "mode manual"
         os.write(term.master, b" ")  # STOP: refused by the board in MANUAL
-        screen.wait_for(" SAFETY PILOT ", " DISARMED ", OWED_REFUSED)
+        # Servos 1, 2 and 4 hold their failsafe since the arming (echoed, nothing sent
+        # since): only the throttle's is owed.
+        screen.wait_for(" SAFETY PILOT ", " DISARMED ", THROTTLE_OWED)
         mark = term.mark()
         os.write(term.master, b"q")
         assert proc.wait(20) == 1
@@ -149,4 +152,4 @@ def test_quitting_with_the_failsafe_owed_says_so_and_exits_1(tmp_path: Path) -> 
     assert (
         f"failsafe sent to {board.path} before closing: refused by the safety pilot (0xFE)"
     ) in after
-    assert f"fap-console: {OWED_REFUSED} at exit" in after
+    assert f"fap-console: {THROTTLE_OWED} at exit" in after
