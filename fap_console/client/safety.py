@@ -131,10 +131,8 @@ _E = Event
 TABLE: dict[tuple[ArmState, Event], Step] = {
     # Arming sends the failsafe first: a known starting point, and writes wait for its echo.
     (_D, _E.ARM): Step(_A, Debt.OWE, Subject.ARMING, urgent=True),
-    (_A, _E.ARM): Step(_A, Debt.KEEP),
     # Disarming leaves no command standing: the board goes to the failsafe.
     (_A, _E.DISARM): Step(_D, Debt.OWE, Subject.DISARM, urgent=True),
-    (_D, _E.DISARM): Step(_D, Debt.KEEP),
     (_A, _E.STOP): Step(_D, Debt.OWE, Subject.STOP, urgent=True),
     (_D, _E.STOP): Step(_D, Debt.OWE, Subject.STOP, urgent=True),
     (_A, _E.CLOSE): Step(_D, Debt.OWE, Subject.CLOSING, urgent=True),
@@ -146,8 +144,10 @@ TABLE: dict[tuple[ArmState, Event], Step] = {
     (_A, _E.SILENT): Step(_D, Debt.OWE, Subject.AGAIN),
     (_D, _E.SILENT): Step(_D, Debt.KEEP),
 }
-"""(arm state, event) -> the next arm state and what happens to the debt. Every pair
-is named: `SafetyTable.handle` raises on one that is not."""
+"""(arm state, event) -> the next arm state and what happens to the debt. A pair not
+named is no transition (arming while armed, disarming while disarmed: the core asks
+`armed` first); `SafetyTable.handle` raises on one, as h11 raises on an event its
+table does not allow."""
 
 
 @dataclass(frozen=True)
@@ -272,8 +272,8 @@ class SafetyTable:
         though its first round still sends all four (a person asked for the failsafe)."""
         try:
             row = TABLE[(self.arm, event)]
-        except KeyError:  # pragma: no cover - every pair is in the table (a test checks)
-            raise RuntimeError(f"no rule for {event.name} while {self.arm}") from None
+        except KeyError:
+            raise ValueError(f"{event.name} is no transition while {self.arm}") from None
         self.arm = row.arm
         if row.debt is Debt.OWE:
             self.epoch += 1

@@ -8,6 +8,7 @@ link goes down and the board keeps driving what it was told (its own power).
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import pytest
 from virtual import VirtualBench
@@ -270,3 +271,27 @@ def test_a_stop_the_pilot_refuses_owes_only_what_the_board_may_not_hold() -> Non
     v.run(1.0)
     assert v.core.snapshot(v.t, None).owed == ((2, Refused()),)
     assert v.model.firmware.commanded[2] == 192
+
+
+def test_closing_during_the_boot_wait_after_a_reconnect_sends_what_is_owed_at_once() -> None:
+    """Owed after a loss while armed; the board not answering yet on the new link (the
+    boot wait: nothing else goes). A close sends the failsafe now, past the wait."""
+    v = VirtualBench(replace(POLLING, boot_wait=3.0), boot_wait=True)
+    v.run(0.5)  # the boot wait's first read answered
+    armed_throttle_at(v, 192)
+    v.core.link_down("board disconnected: virtual (unplugged)", v.t, v.t)
+    v.model.reset_link(v.t)
+    v.model.injector.set("drop", 1)  # still booting, as far as the console can tell
+    v.core.link_up(v.t, v.t)
+    v.run(0.5)
+    assert v.core.link is LinkState.WAITING and v.core.failsafe_owed
+    assert not [f for f in v.tx(v.t - 0.5) if isinstance(f, SetServo)]  # held by the wait
+    v.model.injector.set("drop", 0)
+    closing = v.t
+    assert v.core.close_failsafe(v.t, v.t)
+    v.run(0.1)
+    assert {f.encode() for f in v.tx(closing) if isinstance(f, SetServo)} == FAILSAFE_FRAMES
+    assert v.model.firmware.commanded == FAILSAFE
+    assert (
+        reasons(v.events)[-1] == "failsafe sent to virtual before closing: confirmed by the board"
+    )
