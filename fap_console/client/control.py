@@ -57,6 +57,9 @@ class ControlRules(CoreBase):
             if self._control_stale:
                 self._control_stale = False
                 self._changed()
+        elif self._control_stale:
+            self._control_stale = False  # UNKNOWN says it all: nothing is "last seen"
+            self._changed()
         old = self.control
         if new is old:
             return

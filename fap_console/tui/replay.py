@@ -141,6 +141,7 @@ class ReplayClient:
         return False
 
     arm = disarm = stop = set_servo = set_fast_write = read_once = set_polling = _refused
+    watch_operator = operator = _refused  # a replay drives no board: no dead-man
 
 
 class ReplayHelp(HelpScreen):

@@ -11,7 +11,7 @@ from emulator import forget_board, get_board
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.events import ClientEvent, Traffic
-from fap_console.state import Snapshot
+from fap_console.state import ErrorKind, Snapshot
 
 _names = itertools.count(1)
 WAIT = 5.0
@@ -30,7 +30,8 @@ class Live:
 
 def record_session(path: Path, *, options: str = "baud=0") -> Live:
     """Connect, refuse a write while disarmed, arm, sweep servo 1, fast-write servo 2, let
-    the safety pilot take over and hand back, STOP and close: what a bench session does."""
+    the safety pilot take over (a write refused meanwhile) and hand back, STOP and close:
+    what a bench session does."""
     name = f"replay-{next(_names)}"
     client = BoardClient(f"fapemu://{name}?{options}", ConsoleConfig(), record=path)
     moments: list[tuple[float, Snapshot]] = []
@@ -54,6 +55,8 @@ def record_session(path: Path, *, options: str = "baud=0") -> Live:
         get_board(name).set_mode("manual")
         wait(lambda s: s.control == "SAFETY PILOT")
         wait(lambda s: s.counters.probe_refusals >= 1)
+        client.set_servo(1, 10)  # the board refuses it: a board error for the replay to mark
+        wait(lambda s: s.counters.error_count(ErrorKind.SAFETY_PILOT) >= 1)
         get_board(name).set_mode("auto")
         wait(lambda s: s.control == "AUTOPILOT")
         client.stop()

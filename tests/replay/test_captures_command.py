@@ -13,6 +13,7 @@ from replay_sessions import Live
 
 from fap_console.capture import captures_dir
 from fap_console.cli import main
+from fap_console.replay.engine import is_trouble
 
 BENCH = Path(__file__).parent / "data" / "bench.jsonl"
 
@@ -55,8 +56,10 @@ def test_captures_newest_first_with_their_counts(
     assert live["frames"] == counters.tx_frames + counters.rx_frames
     assert live["armed"] == 1 and live["closed"] and live["problem"] is None
     assert live["port"] == "fapemu://" + bench_session.snapshot.port.split("://")[1].split("?")[0]
-    # The board's errors: the 0xFE that revealed the takeover; not the refusal nor the close.
-    assert live["errors"] == 1
+    # The board's errors as the live session counted them (the write refused in MANUAL,
+    # and the 0xFE that revealed the takeover if a probe did, not a read-back); not the
+    # console's own refusal nor the close.
+    assert live["errors"] == sum(is_trouble(e) for e in bench_session.events) >= 1
     assert 0.5 < live["seconds"] < 10
     assert by_name["cut.jsonl"]["closed"] is False and by_name["cut.jsonl"]["frames"] > 0
     assert by_name["broken.jsonl"]["problem"] == "not a capture file"

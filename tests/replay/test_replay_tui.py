@@ -144,17 +144,31 @@ def test_replay_keys_move_the_clock() -> None:
         await pilot.press("n")
         first = next(m for m in p.marks if m.kind == "control")
         assert p.position == first.t
-        await pilot.press("e")
-        assert p.position == next(m.t for m in p.marks if m.kind == "error" and m.t > first.t)
-        await pilot.press("end", "E")
-        assert p.position == [m.t for m in p.marks if m.kind == "error"][-1]
+        await pilot.press("end")
         here = p.position
         await pilot.press("N")
         assert p.position == [m.t for m in p.marks if m.kind == "control" and m.t < here][-1]
-        await pilot.press("enter")
+        await pilot.press("home", "enter")
         assert p.playing
         await pilot.press("enter")
         assert not p.playing
+
+    run(app, scenario)
+
+
+def test_e_and_shift_e_jump_between_the_board_s_errors(bench_capture: Path) -> None:
+    # The committed capture's only 0xFE confirms a takeover a read-back had shown (no
+    # error); the live bench session has a write the board refused in MANUAL.
+    app = replay_app(path=bench_capture)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        p = app.player
+        errors = [m.t for m in p.marks if m.kind == "error"]
+        assert errors
+        await pilot.press("home", "e")
+        assert p.position == errors[0]
+        await pilot.press("end", "E")
+        assert p.position == errors[-1]
 
     run(app, scenario)
 

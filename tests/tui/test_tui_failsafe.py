@@ -64,7 +64,7 @@ def test_report_1_a_refused_failsafe_stays_owed_until_the_hand_back(tmp_path: Pa
         on_failsafe = until(lambda: board.outputs() == FAILSAFE, "the failsafe on the board")
         assert on_failsafe - handed_back < 3.0
         screen.wait_for(" CONNECTED ", " AUTOPILOT ", " DISARMED ", "confirmed by the board")
-        assert not screen.shows("FAILSAFE OWED")
+        until(lambda: not screen.shows("FAILSAFE OWED"), "the debt gone from the mode bar")
         quit_with_q(term, proc)
     finally:
         stop(proc, term)
@@ -91,7 +91,7 @@ def test_report_2_a_noisy_reconnect_pays_nothing_until_the_echo(tmp_path: Path) 
             "failsafe sent again, confirmed by the board",
         )
         screen.wait_for(" CONNECTED ", " AUTOPILOT ", " DISARMED ")
-        assert not screen.shows("FAILSAFE OWED")
+        until(lambda: not screen.shows("FAILSAFE OWED"), "the debt gone from the mode bar")
         quit_with_q(term, proc)
     finally:
         stop(proc, term)
@@ -122,8 +122,8 @@ def test_report_3_a_board_that_answers_after_a_silence_is_shown_answering(
         handed_back = time.monotonic()
         on_failsafe = until(lambda: board.outputs() == FAILSAFE, "the failsafe on the board")
         assert on_failsafe - handed_back < 3.0
-        screen.wait_for(" CONNECTED ", " AUTOPILOT ", " DISARMED ")
-        assert not screen.shows("FAILSAFE OWED")
+        screen.wait_for(" CONNECTED ", " AUTOPILOT ", " DISARMED ", "confirmed by the board")
+        until(lambda: not screen.shows("FAILSAFE OWED"), "the debt gone from the mode bar")
         quit_with_q(term, proc)
     finally:
         stop(proc, term)
