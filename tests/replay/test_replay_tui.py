@@ -148,7 +148,7 @@ def test_replay_keys_move_the_clock() -> None:
         here = p.position
         await pilot.press("N")
         assert p.position == [m.t for m in p.marks if m.kind == "control" and m.t < here][-1]
-        await pilot.press("home", "enter")
+        await pilot.press("home", "minus", "minus", "enter")  # slow: still playing when asked
         assert p.playing
         await pilot.press("enter")
         assert not p.playing
