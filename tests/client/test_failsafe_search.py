@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, settings
 from emulator.faults import Once
 
 SUITE = settings(
-    max_examples=60,
+    max_examples=200,
     stateful_step_count=20,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow],
