@@ -110,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
         "split": "silence between reply bytes (2ms or 0.002s: a unit is required)",
         "latency": "extra time before every reply (16ms: a USB adapter's latency timer; "
         "a unit is required)",
+        "noise": "the next N servo commands arrive damaged: answered 0xFD, nothing applied",
     }
     for name in FAULT_NAMES:
         p.add_argument(

@@ -6,7 +6,9 @@
     defect swap 1:2 | defect NAME off (a faulty board: see defects.py)
     fault drop 3 | fault drop all    fault corrupt 5 | fault garbage 2
     fault split 2ms                  fault latency 16ms | fault latency 0.05s | fault NAME off
-    fault clear                      status | requests | help | quit
+    fault clear                      fault noise 3 (the next 3 servo commands damaged)
+    unplug 3s (pull the cable for 3 s; the board keeps its state) | replug
+    status | requests | help | quit
 
 Times carry their unit (16ms, 0.05s; a bare number other than 0 is refused).
 Each accepted line returns one short confirmation; a bad line raises
@@ -20,12 +22,13 @@ from collections.abc import Callable
 from .board import Board, describe
 from .defects import DEFECT_NAMES
 from .faults import FAULT_NAMES, format_fault
-from .options import OptionError, parse_fault, parse_mode, parse_rc
+from .options import OptionError, parse_fault, parse_mode, parse_rc, parse_seconds
 
 HELP = (
     "commands: mode auto|manual; rc V1,V2,V3,V4|drift; stick N VALUE|sweep [END]; "
     f"defect {'|'.join(DEFECT_NAMES)} VALUE|off; "
-    f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; status; requests; help; quit"
+    f"fault {'|'.join(FAULT_NAMES)} VALUE|off; fault clear; unplug TIME; replug; "
+    "status; requests; help; quit"
 )
 
 
@@ -37,14 +40,23 @@ class Quit(Exception):
     """The `quit` line: the server should stop."""
 
 
+MAX_UNPLUG = 600.0
+"""Seconds an `unplug` may last at most (longer is surely a typo)."""
+
+
 def handle(
-    board: Board, line: str, *, client_present: Callable[[], bool | None] | None = None
+    board: Board,
+    line: str,
+    *,
+    client_present: Callable[[], bool | None] | None = None,
+    unplug: Callable[[float | None], str] | None = None,
 ) -> str | None:
     """Apply one control line to `board`; the confirmation, or None for a blank line.
 
     `client_present` tells `status` whether a console is on the other end, when
     the board's own port session cannot (a pty's session lasts as long as the
-    server); None from it drops the `client=` field rather than guess.
+    server); None from it drops the `client=` field rather than guess. `unplug`
+    pulls the server's cable for some seconds (None: plugs it back now).
     """
     words = line.split()
     if not words:
@@ -82,6 +94,8 @@ def handle(
             return "rc drift" if rc is None else "rc " + ",".join(map(str, rc))
         if cmd == "fault":
             return _fault(board, args, line)
+        if cmd in ("unplug", "replug"):
+            return _unplug(cmd, args, line, unplug)
         if cmd == "stick":
             return _stick(board, args, line)
         if cmd == "defect":
@@ -92,6 +106,26 @@ def handle(
     except OptionError as e:
         raise ControlError(str(e)) from None
     raise ControlError(f"unknown command {words[0]!r} ({HELP})")
+
+
+def _unplug(
+    cmd: str, args: list[str], line: str, unplug: Callable[[float | None], str] | None
+) -> str:
+    if unplug is None:
+        raise ControlError(f"{cmd}: this board has no cable to pull")
+    if cmd == "replug":
+        _nothing_after(cmd, args, line)
+        return unplug(None)
+    usage = f"unplug: expected 'unplug TIME' (3s, 500ms; at most {MAX_UNPLUG:g}s), got {line!r}"
+    if len(args) != 1:
+        raise ControlError(usage)
+    try:
+        seconds = parse_seconds("unplug", args[0])
+    except OptionError as e:
+        raise ControlError(str(e)) from None
+    if not 0 < seconds <= MAX_UNPLUG:
+        raise ControlError(usage)
+    return unplug(seconds)
 
 
 def _nothing_after(cmd: str, args: list[str], line: str) -> None:

@@ -42,6 +42,7 @@ class BoardModel:
             self.firmware.defects = config.defects
             self.firmware.set_mode(self.firmware.mode)
         self.injector = FaultInjector()
+        self.firmware.damaged = self.injector.damaged
         for name, value in config.faults.items():
             self.injector.set(name, value)
         self.boot = config.boot or 0.0
@@ -182,8 +183,8 @@ class BoardModel:
         f = self.injector.faults
         for frame in frames:
             self.counters["replies"] += 1
-            out = self.injector.apply(frame)
+            out, late = self.injector.apply(frame)
             if out is None:
                 continue
             self.counters["tx_bytes"] += len(out)
-            self.to_console.send(out, at + self.turnaround + f.latency, gap=f.split)
+            self.to_console.send(out, at + self.turnaround + f.latency + late, gap=f.split)

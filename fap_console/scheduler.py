@@ -86,13 +86,22 @@ class Scheduler:
     def has_polls(self) -> bool:
         return bool(self.polls)
 
-    def replace_failsafe(self, frames: list[Outgoing]) -> None:
-        """A new failsafe batch: it replaces any unsent one, and no queued write goes after it."""
-        self._writes.clear()
+    def replace_failsafe(self, frames: list[Outgoing], keep_writes: bool = False) -> None:
+        """A new failsafe round: it replaces any unsent one; no queued write goes after it
+        unless `keep_writes` (the unpaid frames again: the latest values still wait)."""
+        if not keep_writes:
+            self._writes.clear()
         self.failsafe = deque(frames)
 
     def take_failsafe(self) -> Outgoing | None:
         return self.failsafe.popleft() if self.failsafe else None
+
+    def take_failsafe_or_poll(self) -> Outgoing | None:
+        """While a failsafe is owed: its frames first, else a read-back poll (it moves
+        nothing); never a write or an explicit request."""
+        if self.failsafe:
+            return self.failsafe.popleft()
+        return self.polls.popleft() if self.polls else None
 
     def add_explicit(self, out: Outgoing) -> None:
         self.explicit.append(out)

@@ -102,8 +102,8 @@ def test_a_capture_without_notes_still_replays_its_bytes(
 
 
 KEPT = (5, 10)
-"""A view's history cut down (log, traffic events) so a capture of a second has many
-checkpoints a seek restores from, each with less history than the capture before it."""
+"""A view's history cut down (log, traffic events) so that each of a short capture's many
+checkpoints a seek restores from has less history than the capture before it."""
 
 
 @settings(
@@ -112,9 +112,11 @@ checkpoints a seek restores from, each with less history than the capture before
 @given(st.lists(st.floats(min_value=-0.1, max_value=1.1), min_size=1, max_size=6))
 def test_seek_lands_where_playing_gets(bench_session: Live, fractions: list[float]) -> None:
     source = CaptureSource.open(bench_session.path)
-    player = Player(source, ConsoleConfig(), every=0.05, kept=KEPT)
-    assert len(player.index.checkpoints) > 10
     records = list(read_capture(bench_session.path))
+    # A checkpoint at every pause in the traffic: the live session's length is the machine's,
+    # its bursts (arming, the takeover, the sweep, the close...) are the script's.
+    player = Player(source, ConsoleConfig(), every=0.005, kept=KEPT)
+    assert len(player.index.checkpoints) >= 5
     span = player.end - player.start
     for f in fractions:
         target = player.start + f * span
