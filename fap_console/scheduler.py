@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
-from .protocol import FastWrite, Reply, Request, SetServo
+from .protocol import FastRead, FastWrite, ReadIn, Reply, Request, SetServo
 
 FAST = 0
 """Write-slot key for a 0x05 frame carrying servos 1-3."""
@@ -96,12 +96,17 @@ class Scheduler:
     def take_failsafe(self) -> Outgoing | None:
         return self.failsafe.popleft() if self.failsafe else None
 
-    def take_failsafe_or_poll(self) -> Outgoing | None:
-        """While a failsafe is owed: its frames first, else a read-back poll (it moves
-        nothing); never a write or an explicit request."""
+    def take_failsafe_or_read(self) -> Outgoing | None:
+        """While a failsafe is owed: its frames first, else a read-back poll, else the next
+        explicit request if it is a read (reads move nothing); never a write. A read is
+        taken only at the head of its queue: explicit requests keep their order."""
         if self.failsafe:
             return self.failsafe.popleft()
-        return self.polls.popleft() if self.polls else None
+        if self.polls:
+            return self.polls.popleft()
+        if self.explicit and isinstance(self.explicit[0].frame, FastRead | ReadIn):
+            return self.explicit.popleft()
+        return None
 
     def add_explicit(self, out: Outgoing) -> None:
         self.explicit.append(out)

@@ -100,12 +100,12 @@ class Writes(CoreBase):
         self, now: float, failsafe_only: bool = False, owed: bool = False
     ) -> Outgoing | None:
         """The next frame: only failsafe frames (`failsafe_only`), or while the failsafe
-        is owed failsafe frames and read-back polls, else by priority."""
+        is owed failsafe frames and reads, else by priority."""
         if failsafe_only:
             return self.sched.take_failsafe()
         armed = self.arm is ArmState.ARMED
         if owed:
-            out = self.sched.take_failsafe_or_poll()
+            out = self.sched.take_failsafe_or_read()
         else:
             out = self.sched.next(self._build_write if armed else None)
         if out is None and armed and not owed:

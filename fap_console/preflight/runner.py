@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from typing import Any, Protocol
 
+from ..client.messages import owed_words
 from ..config import ConsoleConfig
 from ..errors import FapError
 from ..events import ArmChanged
@@ -125,6 +126,18 @@ class Preflight:
             return self.person.ask(f"{step.name}: FAIL. Repeat this step? [y/n]", "yn") == "y"
         line = self.stop()
         step.evidence["stopped"] = line
+        owed = self.client.snapshot().owed
+        if owed:
+            # Repeating arms again, and while the failsafe is owed nothing else moves a
+            # servo: the step's moves would wait behind a debt the board never pays.
+            words = owed_words(owed)
+            step.evidence["not_repeated"] = words
+            self.person.ask(
+                f"{step.name}: FAIL, so {line}. {words}: an armed step cannot run again until "
+                "the board confirms the failsafe; press Enter",
+                "",
+            )
+            return False
         question = (
             f"{step.name}: FAIL, so {line}. y arms again (the failsafe values first) and "
             "repeats it. Repeat this step? [y/n]"

@@ -400,6 +400,12 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         written (see terminal_guard.py). Headless (tests) runs unguarded."""
         if headless:
             return super().run(headless=True, **kwargs)
+        # COLUMNS and LINES exported by a shell (or a test runner: xdist's workers have
+        # 80 and 24) are a size the terminal once had; textual asks shutil, which prefers
+        # them to the terminal's own, so the console drew at that size on any terminal
+        # and never followed a resize.
+        for name in ("COLUMNS", "LINES"):
+            os.environ.pop(name, None)
         if self.console.color_system == "standard":
             # 16 colours (TERM=xterm, many SSH setups): the terminal's own ANSI colours.
             # Converted to the theme's truecolour first and back to 16, red came out

@@ -14,6 +14,7 @@ import pytest
 from virtual import VirtualBench
 
 from emulator import Mode
+from emulator.defects import Defects
 from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
 from fap_console.events import ArmChanged, LinkChanged, Problem
@@ -26,6 +27,7 @@ from fap_console.protocol import (
     RequestDecoder,
     SetServo,
 )
+from fap_console.scheduler import Origin, Outgoing
 from fap_console.state import Control, ErrorKind, LinkState, Refused
 
 POLLING = ConsoleConfig(poll_hz=10, boot_wait=0)
@@ -295,3 +297,28 @@ def test_closing_during_the_boot_wait_after_a_reconnect_sends_what_is_owed_at_on
     assert (
         reasons(v.events)[-1] == "failsafe sent to virtual before closing: confirmed by the board"
     )
+
+
+def test_while_owed_an_explicit_read_is_answered_and_an_explicit_write_waits() -> None:
+    """A board that never echoes servo 1 right (a wrong echo: the debt is never paid).
+    A read moves nothing, so it goes between the unpaid frames (the pre-flight's reads
+    after its STOP, a script's `read`); a write waits behind the debt, and so does a read
+    queued after it (explicit requests keep their order)."""
+    v = VirtualBench(POLLING)
+    v.model.firmware.defects = Defects(bad_echo=1)
+    v.core.arm_now(v.t, v.t)
+    v.run(0.5)
+    v.core.stop(v.t, v.t)
+    v.run(0.5)
+    assert [i for i, _ in v.core.snapshot(v.t, None).owed] == [0]
+    (read,) = v.ask([FastRead()], timeout=0.5, limit=2.0)
+    assert isinstance(read, FastReadReply)
+    mark = v.model.firmware.log.total
+    answered: list[object] = []
+    for frame in (SetServo(2, 200), ReadIn(1)):
+        done = lambda reply, error: answered.append(reply or error)  # noqa: E731
+        v.core.submit(Outgoing(Origin.EXPLICIT, frame, frame.encode(), done, 0.5))
+    v.run(3.0)
+    assert answered == []
+    assert SetServo(2, 200).encode() not in servo_commands(v, mark)
+    assert v.model.firmware.commanded[1] == FAILSAFE[1]

@@ -51,9 +51,9 @@ def log_lines(app: ReplayApp) -> list[str]:
     return app.query_one(ErrorLog).entry_texts
 
 
-def run(app: ReplayApp, scenario: Any) -> None:
+def run(app: ReplayApp, scenario: Any, size: tuple[int, int] = SIZE) -> None:
     async def main() -> None:
-        async with app.run_test(size=SIZE) as pilot:
+        async with app.run_test(size=size) as pilot:
             await shown(pilot)
             await scenario(pilot)
 
@@ -226,4 +226,4 @@ def test_the_log_shows_its_newest_entry_when_entries_came_before_it_had_a_size()
         assert log.scroll_y == log.max_scroll_y
         assert log.vertical_scrollbar.position == log.scroll_y
 
-    run(app, scenario)
+    run(app, scenario, size=(80, 20))  # the log's rows fewer than its lines at 1.0 s

@@ -130,10 +130,14 @@ def test_the_verdict_and_the_report_path_show_on_the_panel_while_the_plot_is_dra
         screen = await open_check(pilot)
         await skip_all_but_the_link(pilot, screen)
         await until(pilot, drawing.is_set, "the plot being drawn")
-        await until(pilot, lambda: screen.report_path is not None, "the path on the panel")
-        shown = drawn(screen.query_one("#preflight-prompt"))
+        prompt = screen.query_one("#preflight-prompt")
+
+        def path_shown() -> bool:  # wrapped anywhere; the panel grows at the next layout
+            return f"report:{screen.report_path}" in "".join(drawn(prompt).split())
+
+        await until(pilot, lambda: screen.report_path is not None and path_shown(), "the path")
+        shown = drawn(prompt)
         assert shown.startswith("Pre-flight INCOMPLETE. STOP: failsafe confirmed by the board.")
-        assert f"report:{screen.report_path}" in "".join(shown.split())  # wrapped anywhere
         assert "(drawing its plot...)" in shown
         assert screen.report_path is not None and screen.report_path.is_file()
         go_on.set()
@@ -146,34 +150,63 @@ def test_the_verdict_and_the_report_path_show_on_the_panel_while_the_plot_is_dra
 
 
 def test_a_failed_armed_step_stops_before_it_asks_and_keeps_its_marker() -> None:
-    """servo 1's echo carries another value: the servos step FAILs while armed. The console
+    """The person says servo 1 did not move: the servos step FAILs while armed. The console
     STOPs (DISARMED) before it asks to repeat, the marker stays on servos, and y arms again
     without a second arming question."""
-    app = fast_app(emulator=RESTING + "&bad_echo=1")
+    app = fast_app(emulator=RESTING)
 
     async def scenario(pilot: Pilot[Any]) -> None:
-        screen = await open_check(pilot)
-        for name in ("switch", "sticks"):
-            await skip(pilot, screen, name)
-        await until(pilot, lambda: "Next, servos" in screen.text and screen.keys, "servos next")
-        await pilot.press("enter")
-        await until(pilot, lambda: "Arm?" in screen.text and screen.keys, "the arming question")
-        await pilot.press("y")
+        screen = await servos_armed(pilot)
+        await answer_until(pilot, screen, "Did servo 1")
+        await pilot.press("n")
         await answer_until(pilot, screen, "Repeat this step?")
         assert screen.current == "servos" and screen.results["servos"].result == "FAIL"
         assert app.client.snapshot().arm.value == "DISARMED"
-        assert screen.text.startswith("servos: FAIL, so STOP: failsafe ")  # (servo 1: wrong echo)
+        assert screen.text.startswith("servos: FAIL, so STOP: failsafe confirmed by the board")
         assert drawn(screen.query_one("#step-servos")).startswith("> servos")
         await pilot.press("y")
         await until(pilot, lambda: app.client.snapshot().arm.value == "ARMED", "armed again")
         assert "Arm?" not in screen.text  # the y to repeating it was the consent
         await until(pilot, lambda: "servos" not in screen.results, "the step running again")
         assert screen.current == "servos"
+        await answer_until(pilot, screen, "Did servo 1")
+        await pilot.press("n")
         await answer_until(pilot, screen, "Repeat this step?")
         await pilot.press("n")
         await until(pilot, lambda: screen.current == "failsafe", "the next step")
 
     drive(app, scenario)
+
+
+def test_a_failed_armed_step_is_not_repeated_while_its_failsafe_is_owed() -> None:
+    """servo 1's echo carries another value, so its failsafe is never confirmed: after the
+    STOP it stays owed, and repeating (arming again) would wait behind it. The console says
+    so and goes on to the next step, whose reads are still answered."""
+    app = fast_app(emulator=RESTING + "&bad_echo=1")
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await servos_armed(pilot)
+        await answer_until(pilot, screen, "cannot run again")
+        assert screen.results["servos"].result == "FAIL"
+        assert app.client.snapshot().arm.value == "DISARMED"
+        assert "FAILSAFE OWED: servo 1 not confirmed" in screen.text, screen.text
+        assert "Repeat" not in screen.text
+        await pilot.press("enter")
+        await until(pilot, lambda: screen.current == "failsafe", "the next step")
+
+    drive(app, scenario)
+
+
+async def servos_armed(pilot: Pilot[Any]) -> PreflightScreen:
+    """The check with its switch and sticks steps skipped, armed for the servos step."""
+    screen = await open_check(pilot)
+    for name in ("switch", "sticks"):
+        await skip(pilot, screen, name)
+    await until(pilot, lambda: "Next, servos" in screen.text and screen.keys, "servos next")
+    await pilot.press("enter")
+    await until(pilot, lambda: "Arm?" in screen.text and screen.keys, "the arming question")
+    await pilot.press("y")
+    return screen
 
 
 async def skip(pilot: Pilot[Any], screen: PreflightScreen, name: str) -> None:
