@@ -15,7 +15,7 @@ PRIVATE_ATTRIBUTE = re.compile(
     r"\.(_compositor|_line_cache|_start_line|_widest_line_width|_driver|_styles_cache"
     r"|_dirty_widgets|_dirty_regions|_repaint_regions|_layout_required|_repaint_required"
     r"|_render_cache|_deferred_renders|_size_known|_exchange_repaint_regions"
-    r"|_exception|_exception_event)\b"
+    r"|_exception|_exception_event|_timers)\b"
 )
 """Private attributes of textual's App, Screen, Widget and RichLog that a view might reach."""
 TEXTUAL_HOOKS = re.compile(

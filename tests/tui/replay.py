@@ -23,7 +23,7 @@ from tui_support import DEADLINE, until
 from fap_console.client import BoardClient
 from fap_console.events import ClientEvent
 from fap_console.state import Snapshot
-from fap_console.tui.textual_compat import repaint_pending
+from fap_console.tui.textual_compat import one_shot_timer_pending, repaint_pending
 
 _TERMINALS: weakref.WeakKeyDictionary[App[Any], Terminal] = weakref.WeakKeyDictionary()
 
@@ -102,8 +102,9 @@ async def settle(pilot: Pilot[Any]) -> None:
 
     def quiet() -> bool:
         pending = repaint_pending(app.screen)
-        assert pending is not None, "textual version changed: see textual_compat"
-        return not pending
+        timer = one_shot_timer_pending(app.screen)
+        assert pending is not None and timer is not None, "textual changed: see textual_compat"
+        return not pending and not timer
 
     seen = -1
     while seen != len(term.written):

@@ -200,6 +200,13 @@ def test_status_line_fields_changing_length() -> None:
     )
 
 
+def test_a_palette_search_with_no_match_then_a_change() -> None:
+    """textual's palette changes its list 0.5 s after a search that matched nothing: the
+    comparison waits for that (it compared a terminal from before with a render from after,
+    a failure hypothesis found under load, not a repaint the console missed)."""
+    _replay((80, 24), [("key", "ctrl+p"), ("key", "question_mark"), ("fast", True)])
+
+
 @pytest.mark.parametrize("keys", [("ctrl+p",), ("equals_sign",)], ids=["palette", "value"])
 def test_no_text_field_blinks_in_a_steady_console(keys: tuple[str, ...]) -> None:
     """With blink_cursors off, a focused text field, textual's command palette's too, shows a
