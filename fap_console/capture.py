@@ -338,6 +338,18 @@ class BadRecord(CaptureError):
         self.why = why
 
 
+_new_record = tuple.__new__
+"""Makes a CaptureRecord from its five fields in half the time of its constructor (which
+is a Python function, for the defaults): two million records an hour are made."""
+
+_HEX: dict[str, bytes] = {}
+"""The bytes of hex strings a frame long or less, as read so far: most lines of a capture
+carry one received byte, and looking one up is a quarter of checking and converting it."""
+
+_HEX_KEPT = 4096
+_HEX_LONGEST = 10
+
+
 def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
     """One capture line as a record; BadRecord (why, without file or line) otherwise."""
     try:
@@ -352,22 +364,46 @@ def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
     if type(obj) is not dict:
         raise BadRecord("not a JSON object")
     t, direction, hexdata = obj.pop("t", None), obj.pop("dir", None), obj.pop("hex", None)
-    kind = type(t)  # exact types, and no union built per line: this runs for every line
+    # The record as the writer makes it, checked in one go (exact types: this runs for
+    # every line); anything else is checked field by field below, for the reason.
+    if (
+        type(t) is float
+        and 0 <= t <= MAX_T
+        and (direction == "rx" or direction == "tx")
+        and type(hexdata) is str
+    ):
+        data = _HEX.get(hexdata)
+        if data is not None:
+            return _new_record(CaptureRecord, (t, direction, data, line, obj))
+    return _checked_record(t, direction, hexdata, line, obj)
+
+
+def _checked_record(
+    t: object, direction: object, hexdata: object, line: int, extra: dict[str, Any]
+) -> CaptureRecord:
+    """The record of a line's fields, each checked in turn; BadRecord for the first wrong."""
+    kind = type(t)
     if kind is not float and kind is not int:
         raise BadRecord('"t" must be a number (unix seconds)')
+    assert isinstance(t, float | int)
     if not 0 <= t <= MAX_T:  # NaN fails this too
         raise BadRecord(f'"t" is out of range (unix seconds from 0 to {MAX_T:.0e}): {t!r:.40}')
     if direction != "tx" and direction != "rx":
         raise BadRecord(f'"dir" must be "tx" or "rx", got {shown(repr(direction), 40)}')
     if type(hexdata) is not str:
         raise BadRecord('"hex" must be a string of hex digits')
+    assert isinstance(hexdata, str)
     try:
         data = bytes.fromhex(hexdata)
     except ValueError:
         data = None
     if data is None or 2 * len(data) != len(hexdata):  # fromhex takes spaces too
         raise BadRecord(f'"hex" is not hex digits: {shown(repr(hexdata), 40)}')
-    return CaptureRecord(t if kind is float else float(t), direction, data, line, obj)
+    if len(hexdata) <= _HEX_LONGEST and len(_HEX) < _HEX_KEPT:
+        _HEX[hexdata] = data
+    return _new_record(
+        CaptureRecord, (t if kind is float else float(t), direction, data, line, extra)
+    )
 
 
 def parse_record(text: str, line: int = 0, where: str = "capture") -> CaptureRecord:
@@ -460,13 +496,13 @@ class CaptureLines:
 
     def read(self, f: IO[bytes]) -> Iterator[Line]:
         """The lines of `f` (opened by `open`) from `offset` on."""
-        readline = f.readline
+        readline, ordered = f.readline, self.ordered
         while True:
             raw = readline(MAX_LINE)
             if not raw:
                 return
             size = len(raw)
-            if not raw.endswith(b"\n"):
+            if raw[-1] != 10:  # no newline at its end
                 if size >= MAX_LINE:
                     size += _skip_line(f)
                     self.line += 1
@@ -480,22 +516,22 @@ class CaptureLines:
                 self.offset += size
                 yield self._bad(raw, cut_off=True)
                 return
-            self.line += 1
+            self.line = number = self.line + 1
             self.offset += size
-            if raw.isspace():
-                continue
             try:
-                record = record_of(raw, self.line)
+                record = record_of(raw, number)
             except BadRecord as e:
-                yield BadLine(self.line, e.why, False, raw.lstrip().startswith(b"{"))
+                if not raw.isspace():  # a blank line is no record and no bad line either
+                    yield BadLine(number, e.why, False, raw.lstrip().startswith(b"{"))
                 continue
-            if record.t < self.last_t and self.ordered:
-                back = self.last_t - record.t
+            t = record[0]
+            if t < self.last_t and ordered:
+                back = self.last_t - t
                 if back > TIME_SLACK:
-                    yield TimeBack(self.line, back)
+                    yield TimeBack(number, back)
                 record = record._replace(t=self.last_t)
             else:
-                self.last_t = record.t
+                self.last_t = t
             yield record
 
     def _bad(self, raw: bytes, cut_off: bool) -> BadLine:

@@ -7,9 +7,8 @@ import functools
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..capture import BadLine, CaptureLines, CaptureRecord, TimeBack, is_closing
 from ..client.matching import REPLY_MARGIN
@@ -21,6 +20,7 @@ from ..protocol import (
     FastReadReply,
     FastWrite,
     FastWriteEcho,
+    InvalidRequest,
     ReadIn,
     ReadInReply,
     ReplyDecoder,
@@ -62,42 +62,94 @@ def read_lines(path: Path) -> Iterator[CaptureRecord | BadLine | TimeBack]:
         yield from lines.read(f)
 
 
-@dataclass
-class Sent:
+class Frame:
+    """What a frame shows wherever it comes: it depends on its direction and bytes alone
+    (a decoder makes the same event of the same bytes), so a capture's few hundred
+    distinct frames are each worked out once, not once for each of a million lines."""
+
+    __slots__ = ("answers", "asks", "data", "echo", "event", "head", "kind", "label", "wire",
+                 "words")  # fmt: skip
+
+    def __init__(self, direction: str, data: bytes, event: FrameEvent, config: ConsoleConfig):
+        kind = type(event)
+        self.event = event
+        self.kind = kind
+        self.data = data
+        """The bytes as they crossed the wire (a fast read's don't-care bytes too)."""
+        self.head = f"  {direction}  {hexs(data):<15} "
+        """The line's direction and bytes, between the time and the words."""
+        self.words = describe(event, config)
+        self.asks = _ANSWER.get(kind)
+        """A request: the kind of reply a healthy board sends it (a board error answers any)."""
+        self.echo = echo_of(event).encode() if isinstance(event, SetServo | FastWrite) else None
+        """A write: the bytes of its echo."""
+        self.wire = event.encode() if isinstance(event, ServoEcho | FastWriteEcho) else None
+        """An echo: its bytes, to find the write it repeats."""
+        self.label = event.label if isinstance(event, ErrorReply) else None
+        self.answers: dict[Frame, str] = {}
+        """The reply's words as the answer to each request (`answering`)."""
+
+    def answering(self, request: Frame, config: ConsoleConfig) -> str:
+        """The reply in words as the answer to `request` (which names a read reply's servo)."""
+        text = self.answers.get(request)
+        if text is None:
+            if len(self.answers) >= ANSWERS_KEPT:
+                self.answers.clear()
+            text = self.answers[request] = describe(self.event, config, request.event)
+        return text
+
+
+_ANSWER: dict[type, type] = {
+    SetServo: ServoEcho,
+    FastWrite: FastWriteEcho,
+    ReadIn: ReadInReply,
+    FastRead: FastReadReply,
+}
+
+_SIZE: dict[type, int] = {
+    type(frame): len(frame.encode())
+    for frame in (
+        SetServo(1, 0), ReadIn(0), FastWrite((0, 0, 0)), FastRead(), InvalidRequest(b"\x07\0\0"),
+        ServoEcho(1, 0), ReadInReply(0), FastWriteEcho((0, 0, 0)), FastReadReply((0, 0, 0)),
+        ErrorReply(0),
+    )
+}  # fmt: skip
+"""Bytes in each kind of frame (what a Skipped run holds varies: its own length)."""
+
+FRAMES_KEPT = 4096
+"""Distinct frames remembered each way: real traffic has a few hundred; a capture of
+noise makes more, and memory stays flat."""
+
+ANSWERS_KEPT = 16
+"""Requests a reply's words are remembered for (a read reply names the servo read)."""
+
+
+_new_tuple = tuple.__new__
+"""Makes a named tuple from a tuple of its fields: its constructor (a Python function) costs
+twice as much, and a request is made for every frame sent."""
+
+
+class Sent(NamedTuple):
     """A request on the wire, waiting for the reply that answers it."""
 
     t: float
     line: int
-    frame: FrameEvent
-    """The request, or Skipped for bytes that make none (a deliberately bad checksum)."""
-    data: bytes
+    request: Frame
+    """The request, or a Skipped run for bytes that make none (a deliberately bad checksum)."""
 
 
-def _fits(request: FrameEvent, reply: FrameEvent) -> bool:
-    """Could `reply` answer `request`? (A board error answers anything, even bad bytes.)"""
-    if isinstance(reply, ErrorReply):
-        return True
-    pairs = (
-        (SetServo, ServoEcho),
-        (FastWrite, FastWriteEcho),
-        (ReadIn, ReadInReply),
-        (FastRead, FastReadReply),
-    )
-    return any(isinstance(request, q) and isinstance(reply, r) for q, r in pairs)
-
-
-def answered_by(pending: Iterable[Sent], reply: FrameEvent) -> Sent | None:
+def answered_by(pending: Iterable[Sent], reply: Frame) -> Sent | None:
     """The request `reply` answers: the board answers in order, so the oldest that fits;
     an echo goes to the write it repeats if one is waiting (its value names it)."""
-    if isinstance(reply, ServoEcho | FastWriteEcho):
+    if reply.wire is not None:
         for sent in pending:
-            if isinstance(sent.frame, SetServo | FastWrite) and _echo(sent.frame) == reply:
+            if sent.request.echo == reply.wire:
                 return sent
-    return next((sent for sent in pending if _fits(sent.frame, reply)), None)
-
-
-_echo = functools.lru_cache(maxsize=1024)(echo_of)
-"""The echo a write gets (frames are values: one made per distinct write, not per frame)."""
+    kind = reply.kind
+    for sent in pending:
+        if kind is ErrorReply or sent.request.asks is kind:
+            return sent
+    return None
 
 
 def clock_text(t: float) -> str:
@@ -119,9 +171,16 @@ BATCH = 512
 class Decoding:
     """Turns capture lines into printed (or emitted) frames, errors, garbage and gaps."""
 
-    def __init__(self, config: ConsoleConfig, out: Output, gap: float, where: str) -> None:
+    def __init__(
+        self, config: ConsoleConfig, out: Output, gap: float, where: str, *, fast: bool = True
+    ) -> None:
         self.config = config
+        self.fast = fast
+        """Remember each distinct frame's words, and take the common record in line
+        (`feed_all`); without, every frame is worked out afresh and every item goes
+        through `feed`. Both print the same (a property test holds them to it)."""
         self.out = out
+        self.json = out.json
         self.gap = gap
         self.where = where
         self.decoders = {"tx": RequestDecoder(), "rx": ReplyDecoder()}
@@ -132,9 +191,10 @@ class Decoding:
         self.pending: deque[Sent] = deque()
         self.start: float | None = None
         self.last_t: float | None = None
-        self.frames: Counter[str] = Counter()
+        self.frames = {"tx": 0, "rx": 0}
         self.errors: Counter[str] = Counter()
-        self.garbage: Counter[str] = Counter()
+        self.garbage = {"tx": 0, "rx": 0}
+        """Skipped bytes each way."""
         self.gaps = 0
         self.bad = 0
         self.unanswered = 0
@@ -153,8 +213,11 @@ class Decoding:
         """Records stamped before the record above them."""
         self.first_back: int | None = None
         self._said: list[str] = []
-        self._described: dict[tuple[object, object], str] = {}
-        self._sizes: dict[type, int] = {}
+        self._second = -1
+        self._day = ""
+        """The time of day of `_second` (clock_text's, made once a second)."""
+        self._frames: dict[str, dict[bytes, Frame]] = {"tx": {}, "rx": {}}
+        """Each distinct frame each way, by its bytes (with `fast`)."""
 
     def _say(self, text: str) -> None:
         said = self._said
@@ -168,14 +231,83 @@ class Decoding:
             self.out.line("\n".join(self._said))
             self._said.clear()
 
-    def _describe(self, event: FrameEvent, request: FrameEvent | None) -> str:
-        key = (event, request)
-        text = self._described.get(key)
-        if text is None:
-            if len(self._described) > 4096:
-                self._described.clear()
-            text = self._described[key] = describe(event, self.config, request)
-        return text
+    def feed_all(self, items: Iterable[CaptureRecord | BadLine | TimeBack]) -> None:
+        """Every item of a capture in turn, as `feed` takes each."""
+        feed = self.feed
+        if not self.fast:
+            for item in items:
+                feed(item)
+            return
+        # The common record (bytes between two others, no silence before them, no request
+        # to give up) is taken here as `feed` takes it, its counters kept in locals until
+        # `feed` takes its turn (_show reads none of them). Received bytes are held back
+        # while they are fewer than the decoder wants: fed, they would make no event.
+        pending, gap, show = self.pending, self.gap, self._show
+        unshown_rx, unshown_tx = self.unshown["rx"], self.unshown["tx"]
+        rx, tx = self.decoders["rx"], self.decoders["tx"]
+        held = bytearray()
+        want = rx.wanted
+        started = self.start is not None
+        last_t = self.last_t if self.last_t is not None else 0.0
+        last_line = self.last_line
+        taken = 0
+        """Records taken here since `feed` last took one."""
+        try:
+            for item in items:
+                if started and type(item) is CaptureRecord:
+                    t, direction, data, number, _ = item
+                    if (
+                        data
+                        and t - last_t <= gap
+                        and (
+                            not pending
+                            or t - pending[0].t <= (REPLY_WINDOW if direction == "rx" else GIVEN_UP)
+                        )
+                    ):
+                        taken += 1
+                        last_line = number
+                        if t > last_t:
+                            last_t = t
+                        if direction == "rx":
+                            unshown_rx += data
+                            held += data
+                            if len(held) >= want:
+                                events = rx.feed(bytes(held))
+                                held.clear()
+                                want = rx.wanted
+                                for event in events:
+                                    show(t, "rx", number, event)
+                        else:
+                            unshown_tx += data
+                            events = tx.feed(data)
+                            events += tx.flush()  # a tx line never ends mid-frame: see feed
+                            for event in events:
+                                show(t, "tx", number, event)
+                        continue
+                if held:
+                    rx.feed(bytes(held))  # fewer bytes than it wants: no event
+                    held.clear()
+                if taken:
+                    self._took(taken, last_line, last_t)
+                    taken = 0
+                feed(item)
+                want = rx.wanted
+                started = self.start is not None
+                last_t = self.last_t if self.last_t is not None else 0.0
+                last_line = self.last_line
+        finally:
+            if held:
+                rx.feed(bytes(held))
+            if taken:
+                self._took(taken, last_line, last_t)
+
+    def _took(self, records: int, last_line: int, last_t: float) -> None:
+        """`records` records were taken as `feed` takes them, the last on `last_line`."""
+        self.records += records
+        self.run_records += records
+        self.last_line = last_line
+        self.last_t = last_t
+        self.closed = False
 
     def feed(self, item: CaptureRecord | BadLine | TimeBack) -> None:
         if type(item) is not CaptureRecord:  # the rare cases first, by exact type: fast
@@ -274,11 +406,11 @@ class Decoding:
 
     def _no_reply(self, sent: Sent, before_close: bool = False) -> None:
         self.unanswered += 1
-        text = f"no reply to {self._words(sent.frame)} (line {sent.line})"
+        text = f"no reply to {self._words(sent.request.event)} (line {sent.line})"
         if before_close:
             text += " before the capture closed"
         self.out.emit(
-            {"kind": "no_reply", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
+            {"kind": "no_reply", "t": sent.t, "line": sent.line, "request": sent.request.data.hex(),
              "text": text}
         )  # fmt: skip
         self._say(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
@@ -292,76 +424,97 @@ class Decoding:
         return f"+{t - (self.start if self.start is not None else t):9.3f}"
 
     def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
-        if isinstance(event, Skipped):
-            size = len(event.data)
-        else:
-            size = self._sizes.get(type(event), 0) or self._sizes.setdefault(
-                type(event),
-                len(event.encode()),  # 3 or 5: one size for each kind of frame
-            )
+        kind = type(event)
+        size = len(event.data) if kind is Skipped else _SIZE[kind]  # type: ignore[union-attr]
         unshown = self.unshown[direction]
-        data = bytes(unshown[:size])
-        del unshown[:size]
+        if len(unshown) == size:
+            data = bytes(unshown)
+            unshown.clear()
+        else:
+            data = bytes(unshown[:size])
+            del unshown[:size]
+        if self.fast:
+            known = self._frames[direction]
+            frame = known.get(data)
+            if frame is None or frame.kind is not kind:
+                if len(known) >= FRAMES_KEPT:
+                    known.clear()
+                frame = known[data] = Frame(direction, data, event, self.config)
+        else:
+            frame = Frame(direction, data, event, self.config)
+        pending = self.pending
         answered: Sent | None = None
+        text = frame.words
         if direction == "tx":
-            self.pending.append(Sent(t, number, event, data))
-        elif not isinstance(event, Skipped):
-            answered = answered_by(self.pending, event)
+            pending.append(_new_tuple(Sent, (t, number, frame)))
+        elif kind is not Skipped:
+            answered = answered_by(pending, frame)
             if answered is not None:
                 # The board answers in order: whatever was sent before it got no reply.
-                self._give_up(lambda sent: sent is not answered)
-                self.pending.popleft()
-        request = answered.frame if answered is not None else None
-        text = self._describe(event, request)
-        json_mode = self.out.json
+                while pending[0] is not answered:
+                    self._no_reply(pending.popleft())
+                pending.popleft()
+                text = frame.answers.get(answered.request) or frame.answering(
+                    answered.request, self.config
+                )
+        json_mode = self.json
         record: dict[str, Any] = {}
         if json_mode:
             record = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
-        if isinstance(event, Skipped):
-            self.garbage[direction] += len(data)
+        if kind is Skipped:
+            self.garbage[direction] += size
             if json_mode:
-                record.update(kind="skipped", bytes=len(data))
-        elif isinstance(event, ErrorReply):
+                record.update(kind="skipped", bytes=size)
+        elif frame.label is not None:
             self.frames[direction] += 1
-            self.errors[event.label] += 1
+            self.errors[frame.label] += 1
             if json_mode:
-                record.update(kind="error", code=event.code, error=event.label)
+                record.update(kind="error", code=event.code, error=frame.label)  # type: ignore[union-attr]
         else:
             self.frames[direction] += 1
             if json_mode:
-                record.update(kind="frame", frame=type(event).__name__)
+                record.update(kind="frame", frame=kind.__name__)
         suffix = ""
         if answered is not None:
             rtt = t - answered.t
             suffix = f"  (+{rtt * 1000:.1f} ms)"
             if json_mode:
                 record.update(rtt_ms=round(rtt * 1000, 3), answers_line=answered.line)
-            wrong = isinstance(request, SetServo | FastWrite) and _echo(request) != event
-            if wrong and isinstance(event, ServoEcho | FastWriteEcho):
+            echo = answered.request.echo
+            if echo is not None and frame.wire is not None and echo != frame.wire:
                 record["mismatch"] = True
                 suffix += f" NOT the echo of line {answered.line}"
-        elif direction == "rx" and not isinstance(event, Skipped):
+        elif direction == "rx" and kind is not Skipped:
             self.unmatched += 1
             record["unmatched"] = True
             suffix = "  (answers no request)"
         if json_mode:
             record["text"] = text
             self.out.emit(record)
-        else:
-            self._say(
-                f"{clock_text(t)}  {self._rel(t)}  {direction}  {hexs(data):<15} {text}{suffix}"
-            )
+            return
+        # clock_text's, with the time of day made once a second.
+        whole, ms = divmod(round(t * 1000), 1000)
+        if whole != self._second:
+            self._second, self._day = whole, _time_of_day(whole)
+        start = self.start
+        rel = t - (start if start is not None else t)
+        said = self._said
+        # A width in an f-string costs a third more than in %-formatting (two million lines).
+        line = "%s.%03d  +%9.3f%s%s%s" % (self._day, ms, rel, frame.head, text, suffix)  # noqa: UP031
+        said.append(line)
+        if len(said) >= BATCH:
+            self.flush_lines()
 
     def _not_recorded(self, sent: Sent) -> None:
         """A request near the end of a capture that ended early: its reply may have come."""
         self.not_recorded += 1
         text = (
-            f"reply not recorded: the capture ends here ({self._words(sent.frame)}, "
+            f"reply not recorded: the capture ends here ({self._words(sent.request.event)}, "
             f"line {sent.line})"
         )
         self.out.emit(
-            {"kind": "not_recorded", "t": sent.t, "line": sent.line, "request": sent.data.hex(),
-             "text": text}
+            {"kind": "not_recorded", "t": sent.t, "line": sent.line,
+             "request": sent.request.data.hex(), "text": text}
         )  # fmt: skip
         self._say(f"{clock_text(sent.t)}  {self._rel(sent.t)}  --  {'':<15} {text}")
 
@@ -436,8 +589,7 @@ class Decoding:
 def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     decoding = Decoding(config, out, args.gap, args.file)
     try:
-        for item in read_lines(Path(args.file)):
-            decoding.feed(item)
+        decoding.feed_all(read_lines(Path(args.file)))
         decoding.finish()
     finally:
         decoding.flush_lines()  # what was decoded before a failure is shown too

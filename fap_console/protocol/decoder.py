@@ -82,9 +82,27 @@ class _StreamDecoder:
         """Bytes held back: a partial frame plus a skipped run not yet reported."""
         return len(self._buf) + len(self._run)
 
+    @property
+    def wanted(self) -> int:
+        """Bytes still to come before `feed` can return an event: fed fewer, in any chunks,
+        it returns none. (A caller may hold bytes back until it has this many.)"""
+        buf = self._buf
+        if not buf:
+            return _SHORTEST
+        # What is held starts a frame, which waits for its last byte; or (under the
+        # shortest frame's length, where nothing is looked at yet) a byte that starts
+        # none, which waits for as many bytes as the shortest frame has.
+        return (self._LENGTHS[buf[0]] or _SHORTEST) - len(buf)
+
     def feed(self, data: bytes) -> list[Event]:
         """Add bytes from the wire; return every event they complete, in order."""
         buf, run = self._buf, self._run
+        if not buf and not run and len(data) == _SHORTEST:
+            # A whole short frame seen before, and nothing held: what a console writes,
+            # and what a caller holding bytes back until `wanted` feeds. One lookup.
+            frame = self._cache.get(bytes(data))
+            if frame is not None:
+                return [frame]
         out: list[Event] = []
         buf += data
         if len(buf) < _SHORTEST:
@@ -128,6 +146,8 @@ class _StreamDecoder:
         The partial frame is given up whole, even if a shorter frame could be
         read inside it: at an idle gap the run is what callers answer or count.
         """
+        if not self._run and not self._buf:
+            return []
         data = bytes(self._run) + bytes(self._buf)
         self._run.clear()
         self._buf.clear()
