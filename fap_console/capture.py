@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import getpass
 import json
 import math
@@ -30,9 +31,11 @@ import re
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from datetime import datetime
+from itertools import islice
+from operator import le as _LE
 from pathlib import Path
 from typing import IO, Any, Literal, NamedTuple, cast
 
@@ -378,6 +381,19 @@ def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
     return _checked_record(t, direction, hexdata, line, obj)
 
 
+def _hex_bytes(hexdata: str) -> bytes | None:
+    """The bytes `hexdata` spells, remembered if short; None if it is not hex digits."""
+    try:
+        data = bytes.fromhex(hexdata)
+    except ValueError:
+        return None
+    if 2 * len(data) != len(hexdata):  # fromhex takes spaces too
+        return None
+    if len(hexdata) <= _HEX_LONGEST and len(_HEX) < _HEX_KEPT:
+        _HEX[hexdata] = data
+    return data
+
+
 def _checked_record(
     t: object, direction: object, hexdata: object, line: int, extra: dict[str, Any]
 ) -> CaptureRecord:
@@ -393,14 +409,9 @@ def _checked_record(
     if type(hexdata) is not str:
         raise BadRecord('"hex" must be a string of hex digits')
     assert isinstance(hexdata, str)
-    try:
-        data = bytes.fromhex(hexdata)
-    except ValueError:
-        data = None
-    if data is None or 2 * len(data) != len(hexdata):  # fromhex takes spaces too
+    data = _hex_bytes(hexdata)
+    if data is None:
         raise BadRecord(f'"hex" is not hex digits: {shown(repr(hexdata), 40)}')
-    if len(hexdata) <= _HEX_LONGEST and len(_HEX) < _HEX_KEPT:
-        _HEX[hexdata] = data
     return _new_record(
         CaptureRecord, (t if kind is float else float(t), direction, data, line, extra)
     )
@@ -445,6 +456,67 @@ class TimeBack:
 
 
 Line = CaptureRecord | BadLine | TimeBack
+
+
+Said = tuple[Direction, bytes, dict[str, Any]]
+"""What a record says besides its time: its direction, bytes and other keys."""
+
+
+class RecordBlock(NamedTuple):
+    """Records on consecutive lines, the first on line `line`, as columns: a run of
+    lines that are each a record in order, read at once (`CaptureLines.read_blocks`)."""
+
+    line: int
+    t: list[float]
+    said: list[Said]
+    """Shared by the records whose lines are the same after their times: never changed."""
+
+    def record(self, number: int) -> CaptureRecord:
+        """The record on line `number` (in the block)."""
+        i = number - self.line
+        direction, data, extra = self.said[i]
+        return CaptureRecord(self.t[i], direction, data, number, dict(extra))
+
+    def records(self) -> Iterator[CaptureRecord]:
+        for i in range(len(self.t)):
+            yield self.record(self.line + i)
+
+
+BLOCK = MAX_LINE
+"""Bytes `read_blocks` reads at once; a whole line in them is never too long a line."""
+
+_PREFIX = b'{"t": '
+_SEP = b', "dir": '
+"""How the writer starts a line, and what follows the time (encode_record's order)."""
+_EDGE = b"\n" + _PREFIX
+_AFTER_EDGE = _SEP + b"\n"
+_FLOATS = {float}
+
+_SAID: dict[bytes, Said] = {}
+"""What a line says after its time, by its bytes: a capture has a few hundred of them
+(the bytes of each frame each way, the origins of the requests), each parsed once."""
+_SAID_KEPT = 4096
+
+
+def _said(rest: bytes) -> Said | None:
+    """What a line `{"t": <time>, "dir": <rest>` says after its time, remembered; None
+    unless that is a record's (with no second time in it)."""
+    try:
+        obj = _loads(b'{"dir": ' + rest)  # the line's members after the time's
+    except (ValueError, RecursionError):
+        return None
+    if type(obj) is not dict or "t" in obj:
+        return None
+    direction, hexdata = obj.pop("dir", None), obj.pop("hex", None)
+    if (direction != "tx" and direction != "rx") or type(hexdata) is not str:
+        return None
+    data = _hex_bytes(hexdata)
+    if data is None:
+        return None
+    if len(_SAID) >= _SAID_KEPT:
+        _SAID.clear()
+    said = _SAID[rest] = (cast(Direction, direction), data, obj)
+    return said
 
 
 class CaptureLines:
@@ -496,26 +568,20 @@ class CaptureLines:
 
     def read(self, f: IO[bytes]) -> Iterator[Line]:
         """The lines of `f` (opened by `open`) from `offset` on."""
-        readline, ordered = f.readline, self.ordered
-        while True:
-            raw = readline(MAX_LINE)
-            if not raw:
-                return
+        return self._lines(iter(functools.partial(f.readline, MAX_LINE), b""), f)
+
+    def _lines(self, raws: Iterable[bytes], f: IO[bytes]) -> Iterator[Line]:
+        """What each of `raws` (read from `f`, a line or up to MAX_LINE of one) says."""
+        ordered = self.ordered
+        for raw in raws:
             size = len(raw)
             if raw[-1] != 10:  # no newline at its end
-                if size >= MAX_LINE:
-                    size += _skip_line(f)
-                    self.line += 1
-                    self.offset += size
-                    yield BadLine(self.line, f"longer than {MAX_LINE // 1024} KB: not a record")
-                    continue
-                if not self.final:
-                    f.seek(self.offset)  # a line still being written: read again next time
+                item = self._unended(raw, f)
+                if item is not None:
+                    yield item
+                if item is None or item.cut_off:
                     return
-                self.line += 1
-                self.offset += size
-                yield self._bad(raw, cut_off=True)
-                return
+                continue
             self.line = number = self.line + 1
             self.offset += size
             try:
@@ -533,6 +599,102 @@ class CaptureLines:
             else:
                 self.last_t = t
             yield record
+
+    def _unended(self, raw: bytes, f: IO[bytes]) -> BadLine | None:
+        """A read with no newline at its end: a line too long to be a record (read past),
+        or the last line, cut off (`final`) or still being written (left for later: None)."""
+        size = len(raw)
+        if size >= MAX_LINE:
+            size += _skip_line(f)
+            self.line += 1
+            self.offset += size
+            return BadLine(self.line, f"longer than {MAX_LINE // 1024} KB: not a record")
+        if not self.final:
+            f.seek(self.offset)  # a line still being written: read again next time
+            return None
+        self.line += 1
+        self.offset += size
+        return self._bad(raw, cut_off=True)
+
+    def read_blocks(self, f: IO[bytes]) -> Iterator[RecordBlock | Line]:
+        """What `read` gives, but each run of lines that are records as the writer writes
+        them (flat objects, in order) as a RecordBlock: parsed as one JSON array, a
+        third of the cost of line by line. `offset`, `line` and `last_t` are as `read`
+        leaves them after the same lines."""
+        while True:
+            chunk = f.read(BLOCK)
+            if not chunk:
+                return
+            end = chunk.rfind(b"\n") + 1
+            if not end:
+                # Not one whole line in a block: this one is too long to be a record,
+                # or the last, with no newline. Line by line, as `read` takes it.
+                f.seek(self.offset)
+                raw = f.readline(MAX_LINE)
+                if not raw:
+                    return
+                if raw[-1] == 10:  # the file grew since: a whole line after all
+                    yield from self._lines((raw,), f)
+                    continue
+                item = self._unended(raw, f)
+                if item is None:
+                    return  # still being written
+                yield item
+                if item.cut_off:
+                    return
+                continue
+            if end < len(chunk):
+                chunk = chunk[:end]
+                f.seek(self.offset + end)
+            block = self._block(chunk)
+            if block is not None:
+                yield block
+            else:
+                yield from self._lines((x + b"\n" for x in chunk.split(b"\n")[:-1]), f)
+
+    def _block(self, chunk: bytes) -> RecordBlock | None:
+        """The whole lines in `chunk` as a RecordBlock if each is a record as the writer
+        writes it, in order; else None (they are taken line by line).
+
+        Such a line is `{"t": <time>, "dir": <rest>`, and its rest is one of a few
+        hundred (`_said`). Each line's start becomes `, "dir": ` and a newline, so one
+        split cuts every line into its time and its rest. A piece holds a newline only
+        at its start, after a line's start: if the times hold all n - 1 of them, the
+        pieces alternate and each line had the one separator. The times are then parsed
+        as one JSON array, by the parser that parses a line, so they are what it makes
+        of them; a time that is not one number spoils the array or its count."""
+        n = chunk.count(b"\n")
+        if not chunk.startswith(_PREFIX) or chunk.count(_EDGE) != n - 1:
+            return None
+        pieces = chunk[len(_PREFIX) : -1].replace(_EDGE, _AFTER_EDGE).split(_SEP)
+        if len(pieces) != 2 * n:
+            return None
+        times, rests = pieces[::2], pieces[1::2]
+        joined = b",".join(times)
+        if joined.count(b"\n") != n - 1:  # a newline starts each time but the first
+            return None
+        try:
+            ts = _loads(b"[" + joined + b"]")  # (a newline is JSON's white space)
+        except (ValueError, RecursionError):
+            return None
+        if type(ts) is not list or len(ts) != n or set(map(type, ts)) != _FLOATS:
+            return None
+        if min(ts) < 0 or max(ts) > MAX_T:
+            return None
+        if self.ordered and (ts[0] < self.last_t or not all(map(_LE, ts, islice(ts, 1, None)))):
+            return None  # time goes back here: line by line, for the TimeBack
+        said: list[Said | None] = list(map(_SAID.get, rests))
+        if None in said:  # a rest not seen before (or not a record's)
+            for i, known in enumerate(said):
+                if known is None:
+                    known = said[i] = _said(rests[i])
+                    if known is None:
+                        return None
+        block = RecordBlock(self.line + 1, ts, cast(list[Said], said))
+        self.line += n
+        self.offset += len(chunk)
+        self.last_t = ts[-1]
+        return block
 
     def _bad(self, raw: bytes, cut_off: bool) -> BadLine:
         looks = raw.lstrip().startswith(b"{")

@@ -4,13 +4,23 @@ from __future__ import annotations
 
 import argparse
 import functools
+import math
 import time
 from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator
+from itertools import count
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ..capture import BadLine, CaptureLines, CaptureRecord, TimeBack, is_closing
+from ..capture import (
+    BadLine,
+    CaptureLines,
+    CaptureRecord,
+    RecordBlock,
+    Said,
+    TimeBack,
+    is_closing,
+)
 from ..client.matching import REPLY_MARGIN
 from ..config import ConsoleConfig
 from ..errors import CaptureError
@@ -45,21 +55,24 @@ REPLY_WINDOW = 1.0
 """Seconds after which a request is taken to have got no reply: the client never
 waits that long (its timeouts are well under a second at 9600 baud)."""
 
+_NEVER = math.inf
+
 GIVEN_UP = REPLY_MARGIN
 """A request still unanswered this long when the next one goes out was given up
 (the client's shortest reply timeout); a reply after that is a late one."""
 
 
-def read_lines(path: Path) -> Iterator[CaptureRecord | BadLine | TimeBack]:
-    """Every record of a capture file, or why a line is not one, or where time went back;
-    a bad line does not stop it. Streamed: nothing is held but the line being read."""
+def read_lines(path: Path) -> Iterator[RecordBlock | CaptureRecord | BadLine | TimeBack]:
+    """Every record of a capture file (runs of them in blocks), or why a line is not one,
+    or where time went back; a bad line does not stop it. Streamed: nothing is held but
+    the block being read."""
     lines = CaptureLines(path, final=True)
     try:
         f = lines.open()
     except CaptureError as e:
         raise CommandFailed(str(e)) from None
     with f:
-        yield from lines.read(f)
+        yield from lines.read_blocks(f)
 
 
 class Frame:
@@ -116,6 +129,8 @@ _SIZE: dict[type, int] = {
 }  # fmt: skip
 """Bytes in each kind of frame (what a Skipped run holds varies: its own length)."""
 
+_LONGEST_FRAME = max(_SIZE.values())
+
 FRAMES_KEPT = 4096
 """Distinct frames remembered each way: real traffic has a few hundred; a capture of
 noise makes more, and memory stays flat."""
@@ -156,6 +171,10 @@ def clock_text(t: float) -> str:
     """Local time of day with milliseconds: "14:03:07.125"."""
     whole, ms = divmod(round(t * 1000), 1000)
     return f"{_time_of_day(whole)}.{ms:03d}"
+
+
+_MILLIS = tuple(f".{ms:03d}" for ms in range(1000))
+"""clock_text's milliseconds, made once."""
 
 
 @functools.lru_cache(maxsize=8)
@@ -218,6 +237,8 @@ class Decoding:
         """The time of day of `_second` (clock_text's, made once a second)."""
         self._frames: dict[str, dict[bytes, Frame]] = {"tx": {}, "rx": {}}
         """Each distinct frame each way, by its bytes (with `fast`)."""
+        self._sent: dict[bytes, list[FrameEvent]] = {}
+        """What the request decoder makes of each distinct tx line (with `fast`)."""
 
     def _say(self, text: str) -> None:
         said = self._said
@@ -231,38 +252,74 @@ class Decoding:
             self.out.line("\n".join(self._said))
             self._said.clear()
 
-    def feed_all(self, items: Iterable[CaptureRecord | BadLine | TimeBack]) -> None:
-        """Every item of a capture in turn, as `feed` takes each."""
+    def feed_all(self, items: Iterable[RecordBlock | CaptureRecord | BadLine | TimeBack]) -> None:
+        """Every item of a capture in turn (a block's records one by one), as `feed` takes
+        each."""
         feed = self.feed
         if not self.fast:
             for item in items:
-                feed(item)
+                if isinstance(item, RecordBlock):
+                    for record in item.records():
+                        feed(record)
+                else:
+                    feed(item)
             return
         # The common record (bytes between two others, no silence before them, no request
         # to give up) is taken here as `feed` takes it, its counters kept in locals until
-        # `feed` takes its turn (_show reads none of them). Received bytes are held back
-        # while they are fewer than the decoder wants: fed, they would make no event.
+        # `feed` takes its turn (_show reads none of them).
         pending, gap, show = self.pending, self.gap, self._show
         unshown_rx, unshown_tx = self.unshown["rx"], self.unshown["tx"]
         rx, tx = self.decoders["rx"], self.decoders["tx"]
-        held = bytearray()
+        sent = self._sent
+        held = 0
+        """The last bytes of unshown_rx not yet fed to rx: fewer than it wants, so fed they
+        would make no event."""
         want = rx.wanted
         started = self.start is not None
         last_t = self.last_t if self.last_t is not None else 0.0
         last_line = self.last_line
         taken = 0
         """Records taken here since `feed` last took one."""
+        oldest = pending[0].t if pending else _NEVER
+        """When the oldest request still waiting went out."""
+
+        def hand_over(item: CaptureRecord | BadLine | TimeBack) -> None:
+            """`feed` takes `item`, after the held bytes and with the counters as they are."""
+            nonlocal held, taken, want, started, last_t, last_line, oldest
+            if held:
+                rx.feed(bytes(unshown_rx[-held:]))  # fewer bytes than it wants: no event
+                held = 0
+            if taken:
+                self._took(taken, last_line, last_t)
+                taken = 0
+            feed(item)
+            want = rx.wanted
+            started = self.start is not None
+            last_t = self.last_t if self.last_t is not None else 0.0
+            last_line = self.last_line
+            oldest = pending[0].t if pending else _NEVER
+
         try:
             for item in items:
-                if started and type(item) is CaptureRecord:
-                    t, direction, data, number, _ = item
+                block: RecordBlock | None = None
+                single: CaptureRecord | None = None
+                rows: Iterable[tuple[float, Said, int]]
+                if type(item) is RecordBlock:
+                    block = item
+                    rows = zip(item.t, item.said, count(item.line))
+                elif type(item) is CaptureRecord:
+                    single = item
+                    rows = ((item.t, (item.dir, item.data, item.extra), item.line),)
+                else:
+                    assert isinstance(item, BadLine | TimeBack)
+                    hand_over(item)
+                    continue
+                for t, (direction, data, _), number in rows:
                     if (
-                        data
+                        started
+                        and data
                         and t - last_t <= gap
-                        and (
-                            not pending
-                            or t - pending[0].t <= (REPLY_WINDOW if direction == "rx" else GIVEN_UP)
-                        )
+                        and t - oldest <= (REPLY_WINDOW if direction == "rx" else GIVEN_UP)
                     ):
                         taken += 1
                         last_line = number
@@ -270,34 +327,37 @@ class Decoding:
                             last_t = t
                         if direction == "rx":
                             unshown_rx += data
-                            held += data
-                            if len(held) >= want:
-                                events = rx.feed(bytes(held))
-                                held.clear()
-                                want = rx.wanted
-                                for event in events:
-                                    show(t, "rx", number, event)
+                            held += len(data)
+                            if held < want:
+                                continue
+                            events = rx.feed(bytes(unshown_rx[-held:]))
+                            held = 0
+                            want = rx.wanted
                         else:
                             unshown_tx += data
-                            events = tx.feed(data)
-                            events += tx.flush()  # a tx line never ends mid-frame: see feed
-                            for event in events:
-                                show(t, "tx", number, event)
-                        continue
-                if held:
-                    rx.feed(bytes(held))  # fewer bytes than it wants: no event
-                    held.clear()
-                if taken:
-                    self._took(taken, last_line, last_t)
-                    taken = 0
-                feed(item)
-                want = rx.wanted
-                started = self.start is not None
-                last_t = self.last_t if self.last_t is not None else 0.0
-                last_line = self.last_line
+                            known = sent.get(data)
+                            if known is not None:
+                                events = known
+                            else:
+                                # The request decoder holds nothing from one tx line to
+                                # the next (each ends in a flush: see feed), so what a
+                                # line makes of it depends on its bytes alone.
+                                events = tx.feed(data)
+                                events += tx.flush()
+                                if len(data) <= _LONGEST_FRAME:
+                                    if len(sent) >= FRAMES_KEPT:
+                                        sent.clear()
+                                    sent[data] = events
+                        for event in events:
+                            show(t, direction, number, event)
+                        oldest = pending[0].t if pending else _NEVER
+                    else:
+                        other = block.record(number) if block is not None else single
+                        assert other is not None  # one or the other
+                        hand_over(other)
         finally:
             if held:
-                rx.feed(bytes(held))
+                rx.feed(bytes(unshown_rx[-held:]))
             if taken:
                 self._took(taken, last_line, last_t)
 
@@ -425,7 +485,7 @@ class Decoding:
 
     def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
         kind = type(event)
-        size = len(event.data) if kind is Skipped else _SIZE[kind]  # type: ignore[union-attr]
+        size = len(event.data) if isinstance(event, Skipped) else _SIZE[kind]
         unshown = self.unshown[direction]
         if len(unshown) == size:
             data = bytes(unshown)
@@ -447,8 +507,15 @@ class Decoding:
         text = frame.words
         if direction == "tx":
             pending.append(_new_tuple(Sent, (t, number, frame)))
-        elif kind is not Skipped:
-            answered = answered_by(pending, frame)
+        elif kind is not Skipped and pending:
+            # Mostly the oldest request is the one: answered_by's rule, its first step.
+            oldest = pending[0].request
+            if frame.wire is not None:
+                answered = pending[0] if oldest.echo == frame.wire else answered_by(pending, frame)
+            elif kind is ErrorReply or oldest.asks is kind:
+                answered = pending[0]
+            else:
+                answered = answered_by(pending, frame)
             if answered is not None:
                 # The board answers in order: whatever was sent before it got no reply.
                 while pending[0] is not answered:
@@ -457,38 +524,39 @@ class Decoding:
                 text = frame.answers.get(answered.request) or frame.answering(
                     answered.request, self.config
                 )
-        json_mode = self.json
-        record: dict[str, Any] = {}
-        if json_mode:
-            record = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
         if kind is Skipped:
             self.garbage[direction] += size
-            if json_mode:
-                record.update(kind="skipped", bytes=size)
-        elif frame.label is not None:
-            self.frames[direction] += 1
-            self.errors[frame.label] += 1
-            if json_mode:
-                record.update(kind="error", code=event.code, error=frame.label)  # type: ignore[union-attr]
         else:
             self.frames[direction] += 1
-            if json_mode:
-                record.update(kind="frame", frame=kind.__name__)
+            if frame.label is not None:
+                self.errors[frame.label] += 1
         suffix = ""
+        mismatch = False
         if answered is not None:
             rtt = t - answered.t
             suffix = f"  (+{rtt * 1000:.1f} ms)"
-            if json_mode:
-                record.update(rtt_ms=round(rtt * 1000, 3), answers_line=answered.line)
             echo = answered.request.echo
             if echo is not None and frame.wire is not None and echo != frame.wire:
-                record["mismatch"] = True
+                mismatch = True
                 suffix += f" NOT the echo of line {answered.line}"
         elif direction == "rx" and kind is not Skipped:
             self.unmatched += 1
-            record["unmatched"] = True
             suffix = "  (answers no request)"
-        if json_mode:
+        if self.json:
+            record: dict[str, Any] = {"t": t, "line": number, "dir": direction, "hex": data.hex()}
+            if kind is Skipped:
+                record.update(kind="skipped", bytes=size)
+            elif isinstance(event, ErrorReply):
+                record.update(kind="error", code=event.code, error=frame.label)
+            else:
+                record.update(kind="frame", frame=kind.__name__)
+            if answered is not None:
+                rtt = t - answered.t
+                record.update(rtt_ms=round(rtt * 1000, 3), answers_line=answered.line)
+                if mismatch:
+                    record["mismatch"] = True
+            elif direction == "rx" and kind is not Skipped:
+                record["unmatched"] = True
             record["text"] = text
             self.out.emit(record)
             return
@@ -497,11 +565,10 @@ class Decoding:
         if whole != self._second:
             self._second, self._day = whole, _time_of_day(whole)
         start = self.start
-        rel = t - (start if start is not None else t)
+        # A width in an f-string costs a third more than in %-formatting (a million lines).
+        rel = "%9.3f" % (t - (start if start is not None else t))  # noqa: UP031
         said = self._said
-        # A width in an f-string costs a third more than in %-formatting (two million lines).
-        line = "%s.%03d  +%9.3f%s%s%s" % (self._day, ms, rel, frame.head, text, suffix)  # noqa: UP031
-        said.append(line)
+        said.append(f"{self._day}{_MILLIS[ms]}  +{rel}{frame.head}{text}{suffix}")
         if len(said) >= BATCH:
             self.flush_lines()
 
