@@ -188,3 +188,35 @@ def test_chunking_does_not_change_the_events(data, cuts, cls) -> None:
     whole = decode(cls(), [data])
     assert decode(cls(), split(data, cuts)) == whole
     assert decode(cls(), [bytes([b]) for b in data]) == whole
+
+
+frames_in_noise = st.lists(
+    replies.map(lambda f: f.encode()) | requests.map(lambda f: f.encode()) | st.binary(max_size=3)
+).map(b"".join)
+
+
+@relaxed
+@given(
+    noise | frames_in_noise,
+    st.lists(st.integers()),
+    st.sampled_from([ReplyDecoder, RequestDecoder]),
+)
+def test_bytes_held_back_until_the_decoder_wants_them_make_the_same_events_then(
+    data, cuts, cls
+) -> None:
+    # `decode` holds received bytes back while there are fewer than `wanted`: each event
+    # must still come with the chunk that completed it, as when every chunk is fed.
+    for chunks in (split(data, cuts), [bytes([b]) for b in data]):
+        fed, holding = cls(), cls()
+        held = b""
+        for chunk in chunks:
+            now = fed.feed(chunk)
+            held += chunk
+            assert holding.wanted >= 1
+            if len(held) >= holding.wanted:
+                later, held = holding.feed(held), b""
+            else:
+                later = []
+            assert later == now
+        assert holding.feed(held) == []  # fewer than it wants: nothing
+        assert holding.flush() == fed.flush()
