@@ -239,6 +239,8 @@ class Decoding:
         """Each distinct frame each way, by its bytes (with `fast`)."""
         self._sent: dict[bytes, list[FrameEvent]] = {}
         """What the request decoder makes of each distinct tx line (with `fast`)."""
+        self._rtts: dict[float, str] = {}
+        """Each round trip's words, by its seconds (exact: the same float, the same words)."""
 
     def _say(self, text: str) -> None:
         said = self._said
@@ -267,7 +269,7 @@ class Decoding:
         # The common record (bytes between two others, no silence before them, no request
         # to give up) is taken here as `feed` takes it, its counters kept in locals until
         # `feed` takes its turn (_show reads none of them).
-        pending, gap, show = self.pending, self.gap, self._show
+        pending, gap, show, show_as = self.pending, self.gap, self._show, self._show_as
         unshown_rx, unshown_tx = self.unshown["rx"], self.unshown["tx"]
         rx, tx = self.decoders["rx"], self.decoders["tx"]
         sent = self._sent
@@ -334,8 +336,13 @@ class Decoding:
                             held = 0
                             want = rx.wanted
                         else:
-                            unshown_tx += data
                             known = sent.get(data)
+                            if known is not None and len(known) == 1 and not unshown_tx:
+                                # The line is that one frame (or run): its bytes are the line's.
+                                show_as(t, "tx", number, known[0], data)
+                                oldest = pending[0].t if pending else _NEVER
+                                continue
+                            unshown_tx += data
                             if known is not None:
                                 events = known
                             else:
@@ -484,8 +491,8 @@ class Decoding:
         return f"+{t - (self.start if self.start is not None else t):9.3f}"
 
     def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
-        kind = type(event)
-        size = len(event.data) if isinstance(event, Skipped) else _SIZE[kind]
+        """Say `event`, the next frame (or skipped run) of the bytes not yet shown."""
+        size = len(event.data) if isinstance(event, Skipped) else _SIZE[type(event)]
         unshown = self.unshown[direction]
         if len(unshown) == size:
             data = bytes(unshown)
@@ -493,6 +500,14 @@ class Decoding:
         else:
             data = bytes(unshown[:size])
             del unshown[:size]
+        self._show_as(t, direction, number, event, data)
+
+    def _show_as(
+        self, t: float, direction: str, number: int, event: FrameEvent, data: bytes
+    ) -> None:
+        """Say `event`, which crossed the wire as `data`."""
+        kind = type(event)
+        size = len(data)
         if self.fast:
             known = self._frames[direction]
             frame = known.get(data)
@@ -534,7 +549,13 @@ class Decoding:
         mismatch = False
         if answered is not None:
             rtt = t - answered.t
-            suffix = f"  (+{rtt * 1000:.1f} ms)"
+            suffix = self._rtts.get(rtt, "")
+            if not suffix:  # the few thousand round trips of a capture, each said once
+                suffix = f"  (+{rtt * 1000:.1f} ms)"
+                if self.fast:
+                    if len(self._rtts) >= FRAMES_KEPT:
+                        self._rtts.clear()
+                    self._rtts[rtt] = suffix
             echo = answered.request.echo
             if echo is not None and frame.wire is not None and echo != frame.wire:
                 mismatch = True

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from fap_console import capture
@@ -34,9 +34,10 @@ T0 = 1_700_000_000.0
 REQUESTS = [
     bytes.fromhex(h)
     for h in ("0080aa", "0100aa", "03ffaa", "0401aa", "0403aa", "0409aa", "040055", "07aaaa",
-              "05010203aa", "06000000aa", "065aa53caa")
+              "05010203aa", "06000000aa", "065aa53caa", "120080aa", "0080aa0100aa", "0080")
 ]  # fmt: skip
-"""Writes, reads, fast frames, a bad checksum, an unknown command, a read past servo 4."""
+"""Writes, reads, fast frames, a bad checksum, an unknown command, a read past servo 4,
+and lines a console never writes (noise before a frame, two frames, half of one)."""
 
 ODD_LINES = [
     b'{"t": 1700000000.5, "dir": "rx", "hex": "00", "t": 1700000009.5}',
@@ -94,11 +95,13 @@ def sessions(draw: st.DrawFn) -> bytes:
         lines.append(
             line(t, "rx", b"", note="link", state="CONNECTED", port="fapemu://", detail="")
         )
+    # A few distinct requests, as a real session sends: each comes back again and again.
+    vocabulary = draw(st.lists(st.sampled_from(REQUESTS), min_size=1, max_size=4))
     for _ in range(draw(st.integers(0, 30))):
         t += draw(st.sampled_from([0.0, 0.001, 0.004, 0.0069, 0.2, 0.26, 0.9, 1.01, 1.7]))
         step = draw(st.sampled_from(["exchange"] * 6 + ["noise", "note", "close", "odd", "back"]))
         if step == "exchange":
-            request = draw(st.sampled_from(REQUESTS))
+            request = draw(st.sampled_from(vocabulary))
             origin = draw(st.sampled_from([{}, {"origin": ["explicit"]}, {"origin": ["poll"]}]))
             lines.append(line(t, "tx", request, **origin))
             reply = draw(
@@ -247,8 +250,18 @@ def decoded(path: Path, json_mode: bool, gap: float, fast: bool) -> str:
     return out.getvalue()
 
 
+AGAIN = b"".join(
+    line(T0 + i / 100 + dt, direction, bytes.fromhex(h)) + b"\n"
+    for i in range(3)
+    for dt, direction, h in [(0, "tx", "120080aa"), (0.004, "rx", "0080aa"),
+                             (0.005, "tx", "0080aa0100aa"), (0.009, "rx", "0080aa0100aa")]
+)  # fmt: skip
+"""Lines a console never writes, again and again: noise and a frame, two frames in one."""
+
+
 @relaxed
 @given(sessions(), blocks, st.sampled_from([1.0, 0.5, 0.25]))
+@example(AGAIN, capture.BLOCK, 1.0)
 def test_decode_prints_what_its_plain_path_prints(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data: bytes, block: int, gap: float
 ) -> None:
