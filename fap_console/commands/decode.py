@@ -130,6 +130,8 @@ _SIZE: dict[type, int] = {
 """Bytes in each kind of frame (what a Skipped run holds varies: its own length)."""
 
 _LONGEST_FRAME = max(_SIZE.values())
+_WANTED_FIRST = ReplyDecoder().wanted
+"""What a reply decoder holding nothing wants before it can make an event."""
 
 FRAMES_KEPT = 4096
 """Distinct frames remembered each way: real traffic has a few hundred; a capture of
@@ -332,7 +334,19 @@ class Decoding:
                             held += len(data)
                             if held < want:
                                 continue
-                            events = rx.feed(bytes(unshown_rx[-held:]))
+                            if held == len(unshown_rx):  # the decoder holds nothing else
+                                chunk = bytes(unshown_rx)
+                                events = rx.feed(chunk)
+                                if len(events) == 1 and _SIZE.get(type(events[0])) == held:
+                                    # One frame of just these bytes: shown from them, and
+                                    # the decoder is as new.
+                                    unshown_rx.clear()
+                                    held, want = 0, _WANTED_FIRST
+                                    show_as(t, "rx", number, events[0], chunk)
+                                    oldest = pending[0].t if pending else _NEVER
+                                    continue
+                            else:
+                                events = rx.feed(bytes(unshown_rx[-held:]))
                             held = 0
                             want = rx.wanted
                         else:
