@@ -305,6 +305,7 @@ def main() -> int:
     where.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "XDG_STATE_HOME": str(work / "state"), "PYTHONPATH": str(ROOT)}
     results: dict[str, dict[str, float]] = {}
+    load = [os.getloadavg()[0]]  # the machine is shared: say how busy it was
     try:
         for label in opts.sizes.split(","):
             seconds = SIZES[label]
@@ -348,7 +349,8 @@ def main() -> int:
                 r["tiny_paint_s"] = min(x["first_paint_s"] for x in floor)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    report(results)
+    load.append(os.getloadavg()[0])
+    report(results, load)
     return 0 if passed(results) else 1
 
 
@@ -395,7 +397,7 @@ def _ratio(results: dict[str, dict[str, float]], key: str | None) -> str:
     return f"{b[key] / a[key]:.1f}x"
 
 
-def report(results: dict[str, dict[str, float]]) -> None:
+def report(results: dict[str, dict[str, float]], load: list[float]) -> None:
     rows = []
     for name, s, m, goal in ROWS:
         if not any((f"{s}_s" in r) or (m in r) for r in results.values()):
@@ -407,13 +409,14 @@ def report(results: dict[str, dict[str, float]]) -> None:
             + [_ratio(results, time_key), _ratio(results, m), goal]
         )
     table(
-        "capture readers, 1 min vs 1 h (best of N on a shared 2-core machine)",
+        f"capture readers, 1 min vs 1 h (best of N on a shared {os.cpu_count()}-core machine, "
+        f"load average {load[0]:.1f} at the start, {load[-1]:.1f} at the end)",
         ["", "1 min", "1 h", "time 1h/1min", "memory 1h/1min", "goal for 1 h"],
         rows,
     )
     hour = results.get("1 h", {})
     ratios = {k: GOALS[k] / hour[k] for k in GOALS if hour.get(k)}
-    emit("capture_scale", ratios, results=results, **{"pass": passed(results)})
+    emit("capture_scale", ratios, results=results, load=load, **{"pass": passed(results)})
 
 
 def passed(results: dict[str, dict[str, float]]) -> bool:

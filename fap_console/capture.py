@@ -347,7 +347,7 @@ is a Python function, for the defaults): two million records an hour are made.""
 
 _HEX: dict[str, bytes] = {}
 """The bytes of hex strings a frame long or less, as read so far: most lines of a capture
-carry one received byte, and looking one up is a quarter of checking and converting it."""
+carry one received byte, and looking it up is cheaper than checking and converting it."""
 
 _HEX_KEPT = 4096
 _HEX_LONGEST = 10
@@ -618,9 +618,10 @@ class CaptureLines:
 
     def read_blocks(self, f: IO[bytes]) -> Iterator[RecordBlock | Line]:
         """What `read` gives, but each run of lines that are records as the writer writes
-        them (flat objects, in order) as a RecordBlock: parsed as one JSON array, a
-        third of the cost of line by line. `offset`, `line` and `last_t` are as `read`
-        leaves them after the same lines."""
+        them, in order, as a RecordBlock, BLOCK bytes at a time: their times parsed as
+        one JSON array, the rest of each line looked up (`_block`), at under half the
+        cost of line by line. After each item `offset`, `line` and `last_t` are as
+        `read` leaves them after the same lines."""
         while True:
             chunk = f.read(BLOCK)
             if not chunk:

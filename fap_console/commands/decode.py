@@ -55,11 +55,12 @@ REPLY_WINDOW = 1.0
 """Seconds after which a request is taken to have got no reply: the client never
 waits that long (its timeouts are well under a second at 9600 baud)."""
 
-_NEVER = math.inf
-
 GIVEN_UP = REPLY_MARGIN
 """A request still unanswered this long when the next one goes out was given up
 (the client's shortest reply timeout); a reply after that is a late one."""
+
+_NEVER = math.inf
+"""When the oldest request waiting went out, when none is."""
 
 
 def read_lines(path: Path) -> Iterator[RecordBlock | CaptureRecord | BadLine | TimeBack]:
