@@ -7,8 +7,10 @@ them in batches (`BoardClient.events_since`), never one call per byte.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum, auto
 from typing import Literal
 
+from .errors import LossKind
 from .protocol import Event as FrameEvent
 from .state import ArmState, Control, ErrorKind, LinkState
 
@@ -30,6 +32,8 @@ class Problem:
     t: float
     kind: ErrorKind
     message: str
+    loss: LossKind | None = None
+    """Why the link went down, for a DISCONNECT (CLOSED: the client closed it)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,39 @@ class ArmChanged:
     t: float
     state: ArmState
     reason: str
+    failsafe: FailsafeNews | None = None
+    """What `reason` says of the failsafe, as a value a caller can ask (None: nothing)."""
+    round: Subject | None = None
+    """Whose failsafe round an OUTCOME line reports (arming, STOP, closing ...)."""
+
+
+class Subject(Enum):
+    """Whose failsafe a round is, as its report line names it."""
+
+    ARMING = auto()
+    STOP = auto()
+    DISARM = auto()
+    CLOSING = auto()
+    LINK_BACK = auto()
+    """Owed after a link lost while armed (or with a debt), sent on the new link."""
+    AGAIN = auto()
+    """Owed frames sent again: after NO RESPONSE while armed, or not echoed before."""
+
+
+class FailsafeNews(Enum):
+    """What an `ArmChanged` line says of the failsafe."""
+
+    SENDING = "sending"
+    """A round starts (arming, STOP, a disarm, a close, the debt again)."""
+    OUTCOME = "outcome"
+    """A round's outcome line: every frame of it answered (confirmed, refused, NOT confirmed)."""
+    NOT_SENT = "not sent"
+    """None went out: the port was not open (STOP, closing)."""
+
+    @property
+    def final(self) -> bool:
+        """The last word on the round a STOP started: how it went, or that none went."""
+        return self is not FailsafeNews.SENDING
 
 
 ClientEvent = Traffic | Problem | ControlChanged | LinkChanged | ArmChanged

@@ -45,10 +45,8 @@ class FaultReport:
     """What went on the wire, in words: SENT, NOT_OPEN or `write_failed(...)`."""
     crash_path: Path | None
     where: str = "link thread"
-
-    @property
-    def sent(self) -> bool:
-        return self.wire == SENT
+    sent: bool = False
+    """The failsafe's bytes were written (not confirmed: nothing is read back)."""
 
     @property
     def detail(self) -> str:

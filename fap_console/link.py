@@ -343,7 +343,7 @@ class Link:
                 handler.received(data)
             elif not is_open:
                 return f"board disconnected: {self.url} (the port was closed)", LossKind.LOST
-        return "closed", LossKind.CLOSED
+        return LossKind.CLOSED.value, LossKind.CLOSED  # the detail a capture's note keeps
 
     def _check_failure(self) -> None:
         if self._failure is not None:
@@ -357,11 +357,12 @@ class Link:
         """
         with self._lock:
             port = self._port
+        sent = False
         if port is None or not self._failsafe:
             wire = NOT_OPEN
         else:
-            wire = _write_bounded(port, self._failsafe, MINIMAL_WRITE_TIMEOUT)
-        report = FaultReport(error, wire, write_crash_file("link thread", error))
+            sent, wire = _write_bounded(port, self._failsafe, MINIMAL_WRITE_TIMEOUT)
+        report = FaultReport(error, wire, write_crash_file("link thread", error), sent=sent)
         self.fault = report
         if self._on_fault is not None:
             with contextlib.suppress(BaseException):
@@ -374,27 +375,27 @@ class Link:
                 port.close()
 
 
-def _write_bounded(port: serial.Serial, data: bytes, timeout: float) -> str:
-    """Write `data`, giving up after `timeout` s; what went on the wire, in words.
+def _write_bounded(port: serial.Serial, data: bytes, timeout: float) -> tuple[bool, str]:
+    """Write `data`, giving up after `timeout` s; whether it was written, and in words.
 
     The write runs on a thread of its own, which the link thread waits for: no other
     code touches the port meanwhile, and a write that never returns (a socket whose
     peer stopped reading has no write timeout in pyserial) is left behind, not waited
     on. A port with a write timeout of its own gets it too, so the thread ends.
     """
-    outcome: list[str] = []
-    stalled = write_failed(TimeoutError(f"it did not finish within {timeout:g} s"))
+    outcome: list[tuple[bool, str]] = []
+    stalled = False, write_failed(TimeoutError(f"it did not finish within {timeout:g} s"))
 
     def write() -> None:
         try:
             with contextlib.suppress(Exception):
                 port.write_timeout = timeout
             port.write(data)
-            outcome.append(SENT)
+            outcome.append((True, SENT))
         except serial.SerialTimeoutException:
             outcome.append(stalled)
         except BaseException as e:  # reported, never raised
-            outcome.append(write_failed(e))
+            outcome.append((False, write_failed(e)))
 
     writer = threading.Thread(target=write, name="fap-failsafe-write", daemon=True)
     writer.start()

@@ -67,9 +67,6 @@ class Scheduler:
     def unqueue_write(self, key: int) -> None:
         self._writes.pop(key, None)
 
-    def write_queued(self, key: int) -> bool:
-        return key in self._writes
-
     def drop_writes(self) -> None:
         self._writes.clear()
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from .. import errors
 from ..deadman import Deadman, Fire, Warn
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, LossKind, RequestTimeout
-from ..events import ArmChanged, Problem, Traffic
+from ..events import ArmChanged, FailsafeNews, Problem, Traffic
 from ..protocol import (
     SERVO_COUNT,
     ErrorCode,
@@ -115,14 +115,14 @@ class ClientCore(ControlRules, Writes, BootRules):
         if not self.safety.can_arm(self.link):
             self._problem(wall, ErrorKind.REFUSED, messages.cannot_arm(self.link))
             return False
-        self._safety_event(Event.ARM, now, wall, messages.ARMED)
+        self._safety_event(Event.ARM, now, wall, messages.ARMED, FailsafeNews.SENDING)
         return True
 
     def disarm(self, now: float, wall: float, reason: str = messages.DISARMED_BY_USER) -> None:
         """Disarm: no command of ours is left standing, so the failsafe goes out too."""
         self._at(now, wall)
         if self.safety.armed:
-            self._safety_event(Event.DISARM, now, wall, reason)
+            self._safety_event(Event.DISARM, now, wall, reason, FailsafeNews.SENDING)
 
     def stop(
         self, now: float, wall: float, reason: str = messages.STOP_REASON, action: str = "STOP"
@@ -134,11 +134,12 @@ class ClientCore(ControlRules, Writes, BootRules):
         and goes first on the next link (`action` names it in the reason).
         """
         self._at(now, wall)
+        news = FailsafeNews.SENDING
         if not self._port_open:
-            reason = messages.no_failsafe_sent(action, self.link)
+            reason, news = messages.no_failsafe_sent(action, self.link), FailsafeNews.NOT_SENT
         for out in self.sched.take_explicit_writes():
             self._resolve(out, None, FapError("cancelled by STOP"))
-        self._safety_event(Event.STOP, now, wall, reason)
+        self._safety_event(Event.STOP, now, wall, reason, news)
 
     def close_failsafe(self, now: float, wall: float) -> bool:
         """The client is closing: the failsafe if armed, else what is still owed, at once
@@ -149,13 +150,13 @@ class ClientCore(ControlRules, Writes, BootRules):
         if not armed and not self.safety.owed:
             return False
         if not self._port_open:
-            reason = messages.no_failsafe_sent("closing", self.link)
+            reason, news = messages.no_failsafe_sent("closing", self.link), FailsafeNews.NOT_SENT
         else:
-            reason = messages.closing(self.port, armed)
+            reason, news = messages.closing(self.port, armed), FailsafeNews.SENDING
         if armed:
             for out in self.sched.take_explicit_writes():
                 self._resolve(out, None, FapError("cancelled: the console is closing"))
-        self._safety_event(Event.CLOSE, now, wall, reason)
+        self._safety_event(Event.CLOSE, now, wall, reason, news)
         return self._port_open
 
     def watch_operator(self, timeout: float) -> None:
@@ -240,7 +241,7 @@ class ClientCore(ControlRules, Writes, BootRules):
         self._known_control = Control.UNKNOWN  # a new link starts with no knowledge
         if self.link is not LinkState.DISCONNECTED:
             self._count(ErrorKind.DISCONNECT)
-            self._emit(Problem(wall, ErrorKind.DISCONNECT, detail))
+            self._emit(Problem(wall, ErrorKind.DISCONNECT, detail, kind))
         self._set_link(wall, LinkState.DISCONNECTED, detail)
 
     def service(self, now: float, wall: float) -> bytes:
@@ -293,6 +294,11 @@ class ClientCore(ControlRules, Writes, BootRules):
             self._emit(Traffic(wall, "tx", o.data, o.frame))
         self._unsent.clear()
         self._changed()
+
+    @property
+    def closed_by_client(self) -> bool:
+        """The link is down because the client closed it (not a link loss)."""
+        return self.link is LinkState.DISCONNECTED and self._loss is LossKind.CLOSED
 
     @property
     def unsent(self) -> tuple[Outgoing, ...]:
@@ -398,9 +404,11 @@ class ClientCore(ControlRules, Writes, BootRules):
         now: float,
         wall: float,
         reason: str | None,
+        news: FailsafeNews | None = None,
         port_open: bool | None = None,
     ) -> None:
-        """Put `event` through the table and act on its row."""
+        """Put `event` through the table and act on its row; `reason` goes out as an
+        ArmChanged line, `news` saying what it tells of the failsafe."""
         was_armed = self.safety.armed
         open_ = self._port_open if port_open is None else port_open
         held = self._held_at_failsafe() if event in _PERSON_ASKED else frozenset()
@@ -415,7 +423,7 @@ class ClientCore(ControlRules, Writes, BootRules):
             for i, value in enumerate(self.config.failsafe):
                 self.commanded[i] = value
         if reason is not None:
-            self._emit(ArmChanged(wall, self.safety.arm, reason))
+            self._emit(ArmChanged(wall, self.safety.arm, reason, news))
         if open_:
             self._failsafe_round(now, wall)
         self._changed()
@@ -447,7 +455,7 @@ class ClientCore(ControlRules, Writes, BootRules):
             return
         frames = self.safety.take_round()
         if self.safety.announce:
-            self._emit(ArmChanged(wall, self.safety.arm, messages.OWED))
+            self._emit(ArmChanged(wall, self.safety.arm, messages.OWED, FailsafeNews.SENDING))
         outs: list[Outgoing] = []
         for frame in frames:
             req = SetServo(frame.servo + 1, frame.value)
@@ -471,7 +479,9 @@ class ClientCore(ControlRules, Writes, BootRules):
         line = messages.failsafe_line(report.subject, report.outcomes, self.port)
         self.failsafe_outcome = line
         if not report.repeat:
-            self._emit(ArmChanged(self._wall, self.safety.arm, line))
+            self._emit(
+                ArmChanged(self._wall, self.safety.arm, line, FailsafeNews.OUTCOME, report.subject)
+            )
         self._changed()
 
     # -- acting on what matching decided --------------------------------------------

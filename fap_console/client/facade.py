@@ -193,9 +193,7 @@ class BoardClient(Requests, Faults):
                 )
             if self._capture is not None:
                 c = self._core
-                counts = closing_counts(
-                    c.tx_frames, c.rx_frames, c.errors, c.link.value, c.link_detail
-                )
+                counts = closing_counts(c.tx_frames, c.rx_frames, c.errors, c.closed_by_client)
                 self._capture.close(self._wall(), counts)
                 self._check_capture(self._wall())
             self._changed()

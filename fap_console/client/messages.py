@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
+from ..events import Subject
 from ..protocol import SERVO_COUNT, Command, Reply, Request, frame_length
 from ..protocol.words import frame_hex, reply_text, request_words
 from ..state import (
@@ -23,7 +24,6 @@ from ..state import (
     Silence,
     Unanswered,
 )
-from .safety import Subject
 
 _SUBJECTS = {
     Subject.ARMING: "arming: failsafe",

@@ -13,6 +13,7 @@ import pickle
 import zlib
 from collections.abc import Callable
 
+from ..errors import LossKind
 from ..events import ClientEvent
 from ..scheduler import Outgoing
 from ..state import ErrorKind
@@ -45,7 +46,7 @@ class MirrorCore(ClientCore):
     def closed_down(self, t: float) -> None:
         """The link went down because the console closed it: not a link loss."""
         had = self.errors.get(ErrorKind.DISCONNECT, 0)
-        self.link_down("closed", t, t)
+        self.link_down(LossKind.CLOSED.value, t, t, LossKind.CLOSED)
         if self.errors.get(ErrorKind.DISCONNECT, 0) > had:
             self.errors[ErrorKind.DISCONNECT] = had
             if not had:

@@ -23,20 +23,29 @@ def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object
             "baud": baud,
         }
     if isinstance(event, ArmChanged):
-        return {"note": "arm", "state": event.state.value, "reason": event.reason}
+        note: dict[str, object] = {
+            "note": "arm",
+            "state": event.state.value,
+            "reason": event.reason,
+        }
+        if event.failsafe is not None:
+            note["failsafe"] = event.failsafe.value
+        if event.round is not None:
+            note["round"] = event.round.name
+        return note
     if isinstance(event, Problem) and event.kind in NOTED:
         return {"note": "problem", "kind": event.kind.name, "message": event.message}
     return None
 
 
 def closing_counts(
-    tx_frames: int, rx_frames: int, errors: dict[ErrorKind, int], link: str, detail: str
+    tx_frames: int, rx_frames: int, errors: dict[ErrorKind, int], closed_by_client: bool
 ) -> dict[str, object]:
     """The client's own counts for the capture's closing summary: frames each way, and
     errors by kind (the board's and the link's, not the console's refusals or its own
     trouble, and not the link closing because the client closed it)."""
     counted = {k.name: n for k, n in errors.items() if k not in NOT_TROUBLE}
-    if link == "DISCONNECTED" and detail == "closed" and counted.get("DISCONNECT"):
+    if closed_by_client and counted.get("DISCONNECT"):
         counted["DISCONNECT"] -= 1  # the clean close itself
         if not counted["DISCONNECT"]:
             del counted["DISCONNECT"]

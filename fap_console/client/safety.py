@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass, field
 from enum import Enum, auto
 
+from ..events import Subject
 from ..state import (
     ArmState,
     Corrupted,
@@ -98,19 +99,6 @@ class Debt(Enum):
     """Unchanged: what is owed stays owed, nothing new."""
     OWE = auto()
     """A new epoch: every servo's failsafe frame owed, none sent yet."""
-
-
-class Subject(Enum):
-    """Whose failsafe a round is, as its report line names it."""
-
-    ARMING = auto()
-    STOP = auto()
-    DISARM = auto()
-    CLOSING = auto()
-    LINK_BACK = auto()
-    """Owed after a link lost while armed (or with a debt), sent on the new link."""
-    AGAIN = auto()
-    """Owed frames sent again: after NO RESPONSE while armed, or not echoed before."""
 
 
 @dataclass(frozen=True)

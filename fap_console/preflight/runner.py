@@ -198,11 +198,7 @@ class Preflight:
         while self.clock() < deadline:
             cursor, events = self.client.events_since(cursor)
             for e in events:
-                if (
-                    isinstance(e, ArmChanged)
-                    and "failsafe" in e.reason
-                    and "sending" not in e.reason
-                ):
+                if isinstance(e, ArmChanged) and e.failsafe is not None and e.failsafe.final:
                     return e.reason
             snap = self.client.snapshot()
             if snap.link is LinkState.DISCONNECTED:

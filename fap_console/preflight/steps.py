@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 from ..commands.honesty import is_loopback, wire_baud
 from ..errors import EchoMismatch, LinkDown, RequestTimeout
-from ..events import ArmChanged, Problem
+from ..events import ArmChanged, FailsafeNews, Problem, Subject
 from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, FastReadReply, ReadIn, ReadInReply
 from ..state import ErrorKind, LinkState
 from .model import FAIL, PASS, SKIPPED, StepReport
@@ -283,7 +283,11 @@ def _arming_outcome(run: Preflight, cursor: int) -> str:
     while run.clock() < deadline:
         cursor, events = run.client.events_since(cursor)
         for e in events:
-            if isinstance(e, ArmChanged) and e.reason.startswith("arming: failsafe"):
+            if (
+                isinstance(e, ArmChanged)
+                and e.failsafe is FailsafeNews.OUTCOME
+                and e.round is Subject.ARMING
+            ):
                 return e.reason
         run.person.check()
         run.sleep(0.01)

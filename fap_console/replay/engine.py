@@ -28,12 +28,24 @@ from ..capture import CaptureRecord, shown
 from ..client.matching import parse_raw
 from ..client.mirror import MirrorCore
 from ..config import ConsoleConfig
-from ..events import ArmChanged, ClientEvent, LinkChanged, Problem, Traffic
+from ..errors import LossKind
+from ..events import (
+    ArmChanged,
+    ClientEvent,
+    FailsafeNews,
+    LinkChanged,
+    Problem,
+    Subject,
+    Traffic,
+)
 from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
 from ..scheduler import Origin, Outgoing
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
 _ORIGINS = {o.value: o for o in Origin}
+CLOSED_NOTE = LossKind.CLOSED.value
+"""A link note's detail when the console closed the port: the link's own detail then
+(link.py), a token of the capture format as its `state` is, not a sentence."""
 _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 
 LOG_KEPT = 500
@@ -48,7 +60,7 @@ def is_trouble(event: object) -> TypeGuard[Problem]:
     and not the link closing when the console closed it."""
     if not isinstance(event, Problem) or event.kind in (ErrorKind.REFUSED, ErrorKind.CONSOLE):
         return False
-    return not (event.kind is ErrorKind.DISCONNECT and event.message == "closed")
+    return event.loss is not LossKind.CLOSED
 
 
 def split_frames(data: bytes, count: int) -> list[bytes] | None:
@@ -97,6 +109,16 @@ def _guess_origin(frame: object) -> Origin:
     if isinstance(frame, SetServo | FastWrite):
         return Origin.WRITE
     return Origin.EXPLICIT
+
+
+def _failsafe_news(note: dict[str, object]) -> tuple[FailsafeNews | None, Subject | None]:
+    """What an arm note says of the failsafe (none in a capture from before it did)."""
+    news = _NEWS.get(str(note.get("failsafe")))
+    subject = Subject.__members__.get(str(note.get("round")))
+    return news, subject
+
+
+_NEWS = {n.value: n for n in FailsafeNews}
 
 
 class History:
@@ -288,7 +310,7 @@ class ReplayEngine:
                 core.port = shown(r.extra["port"])
             if state == LinkState.CONNECTED and core.link not in _UP:
                 core.link_up(t, t)
-            elif state == LinkState.DISCONNECTED and detail == "closed":
+            elif state == LinkState.DISCONNECTED and detail == CLOSED_NOTE:
                 self._closing = True
                 try:
                     core.closed_down(t)
@@ -301,7 +323,8 @@ class ReplayEngine:
                 self._emit(LinkChanged(t, LinkState.FAULT, detail))
         elif note == "arm":
             self.arm = ArmState.ARMED if r.extra.get("state") == "ARMED" else ArmState.DISARMED
-            self._emit(ArmChanged(t, self.arm, shown(str(r.extra.get("reason", "")))))
+            reason = shown(str(r.extra.get("reason", "")))
+            self._emit(ArmChanged(t, self.arm, reason, *_failsafe_news(r.extra)))
             core.seq += 1
         elif note == "problem":
             kind = ErrorKind.__members__.get(str(r.extra.get("kind")), ErrorKind.CONSOLE)

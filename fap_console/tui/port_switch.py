@@ -25,7 +25,7 @@ def stop_outcome(client: BoardClient, cursor: int, timeout: float) -> str | None
     while time.monotonic() < deadline:
         cursor, events = client.events_since(cursor)
         for e in events:
-            if isinstance(e, ArmChanged) and "failsafe" in e.reason and "sending" not in e.reason:
+            if isinstance(e, ArmChanged) and e.failsafe is not None and e.failsafe.final:
                 return e.reason
         time.sleep(0.02)
     return None

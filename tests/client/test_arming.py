@@ -230,7 +230,7 @@ def test_close_while_disarmed_sends_no_failsafe_and_says_nothing(fapemu, make_cl
 
 def test_a_mixed_failsafe_outcome_names_each_servo() -> None:
     from fap_console.client.messages import failsafe_line
-    from fap_console.client.safety import Subject
+    from fap_console.events import Subject
     from fap_console.state import Echoed, Refused, Silence, Unanswered
 
     mixed = ((0, Echoed()), (1, Refused()), (2, Unanswered(Silence.TIMEOUT)), (3, Echoed()))

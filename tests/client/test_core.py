@@ -145,7 +145,7 @@ def test_scheduler_priorities() -> None:
     assert order == ["failsafe", "explicit", "write", "write", "poll"]
     assert made == [2, FAST] and s.next(write) is None
     s.queue_write(1)
-    assert s.next(None) is None and s.write_queued(1)  # writes held while disarmed
+    assert s.next(None) is None and 1 in s.writes  # writes held while disarmed
 
 
 def test_rtt_stats_are_bounded_with_nearest_rank_p99() -> None:
