@@ -16,6 +16,7 @@ from .matching import GUARD_TURNAROUND, REPLY_MARGIN, parse_raw
 from .process import install_signal_handlers
 from .requests import REQUEST_GRACE
 from .safety import NO_RESPONSE_AFTER, SafetyTable
+from .view import ClientView
 
 __all__ = [
     "CLOSE_FAILSAFE_WAIT",
@@ -27,6 +28,7 @@ __all__ = [
     "SafetyTable",
     "BoardClient",
     "ClientCore",
+    "ClientView",
     "Record",
     "install_signal_handlers",
     "parse_raw",

@@ -14,7 +14,7 @@ from ..protocol import ErrorReply, FastRead, Reply
 from ..scheduler import Origin, Outgoing
 from ..state import ErrorKind, LinkState
 from .base import CoreBase
-from .matching import Pending, _reply_length
+from .matching import Pending, reply_length
 
 
 class BootRules(CoreBase):
@@ -56,7 +56,7 @@ class BootRules(CoreBase):
         """A reply matched `p`: the boot wait is over; the round trip goes to the advisor.
         True if the link state was set here."""
         if p.alone and not isinstance(reply, ErrorReply):
-            note = self.latency.add(now - p.sent_at, len(p.out.data), _reply_length(p.out.frame))
+            note = self.latency.add(now - p.sent_at, len(p.out.data), reply_length(p.out.frame))
             if note is not None:
                 self._problem(wall, ErrorKind.SLOW, note)
         if self.boot.waiting or self.boot.missed:

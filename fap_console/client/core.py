@@ -281,10 +281,45 @@ class ClientCore(ControlRules, Writes, BootRules):
                 o = self._boot_probe(now)
             if o is None:
                 break
-            self.matcher.send(o, now)
-            self._unsent.append(o)
+            self.put_on_wire(o, now)
             out += o.data
         return bytes(out)
+
+    def put_on_wire(self, out: Outgoing, now: float) -> None:
+        """`out` goes on the wire at `now`: into the matcher's window with its deadline; its
+        traffic event comes with the next `sent` (`service` calls it; a mirror too)."""
+        self.matcher.send(out, now)
+        self._unsent.append(out)
+
+    def commanded_by(self, frame: SetServo | FastWrite, fast_write: bool | None) -> None:
+        """A write that went out (a recorded one) commands its values; `fast_write` what it
+        shows of fast write (None: nothing)."""
+        if isinstance(frame, SetServo):
+            self.commanded[frame.servo - 1] = frame.value
+        else:
+            self.commanded[:3] = list(frame.values)
+        if fast_write is not None:
+            self.fast_write = fast_write
+
+    def forget_close(self) -> None:
+        """The DISCONNECT just counted was the client closing the link: not an error."""
+        if self.errors.get(ErrorKind.DISCONNECT):
+            self.errors[ErrorKind.DISCONNECT] -= 1
+            if not self.errors[ErrorKind.DISCONNECT]:
+                del self.errors[ErrorKind.DISCONNECT]
+
+    def noted_problem(self, wall: float, kind: ErrorKind, message: str) -> None:
+        """A problem another part saw (a capture's note of the console's refusals)."""
+        self._problem(wall, kind, message)
+
+    @property
+    def readback_at(self) -> tuple[float, ...]:
+        """When each servo's read-back was last read (monotonic seconds)."""
+        return tuple(self._readback_at)
+
+    def bump(self) -> None:
+        """Something a view shows changed outside the core (a replay's arm note): `seq` grows."""
+        self._changed()
 
     def sent(self, data: bytes, now: float, wall: float) -> None:
         self.tx_bytes += len(data)

@@ -27,11 +27,11 @@ from ..fault import REFUSAL, FaultReport, FaultState, failsafe_frames
 from ..link import Link, PortOpener, opener_for
 from ..protocol import Reply
 from ..state import ErrorKind, Silence, Snapshot
+from . import process
 from .core import ClientCore
 from .faults import CLOSE_FAILSAFE_WAIT, Faults
 from .linkside import LinkSide
 from .notes import closing_counts, note_of
-from .process import _live_clients
 from .requests import Requests, Settle
 
 EVENT_HISTORY = 4096
@@ -92,7 +92,16 @@ class BoardClient(Requests, Faults):
         """Futures the core answered under the lock, settled once it is released."""
         self._link = Link(
             port,
-            LinkSide(self),
+            LinkSide(
+                self._lock,
+                self._core,
+                clock,
+                wall_clock,
+                self._record,
+                self._changed,
+                self.settle,
+                retrying=lambda: reconnect and not self._closed,
+            ),
             opener=opener if opener is not None else opener_for(share, config.no_reset),
             baud=config.baud,
             reconnect=reconnect,
@@ -118,7 +127,7 @@ class BoardClient(Requests, Faults):
                 return
             self.open_capture()
             self._started = True
-        _live_clients.add(self)
+        process.started(self)
         self._link.start()
 
     def open_capture(self) -> None:
@@ -198,7 +207,7 @@ class BoardClient(Requests, Faults):
                 self._check_capture(self._wall())
             self._changed()
         self.settle()
-        _live_clients.discard(self)
+        process.closed(self)
         report = self._fault.report
         return outcome if report is None else report.line
 

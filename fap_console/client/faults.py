@@ -18,8 +18,8 @@ from ..fault import NOT_OPEN, FaultReport, FaultState
 from ..link import Link
 from ..protocol import Reply
 from ..state import ArmState, ErrorKind, LinkState
+from . import process
 from .core import ClientCore
-from .process import _live_clients
 
 CLOSE_FAILSAFE_WAIT = 1.5
 """Seconds `close()` waits for the failsafe frames to be answered before closing anyway
@@ -60,7 +60,7 @@ class Faults:
             if self._capture is not None:
                 self._capture.close()
         self._fail_futures()
-        _live_clients.discard(self)
+        process.closed(self)
         return self._fault.text()
 
     def _now_wall(self) -> float:

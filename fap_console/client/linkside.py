@@ -1,62 +1,72 @@
 """The link thread's side of a BoardClient: each call runs the core under the client's lock.
 
-Futures the core answered are settled after the lock is released (`settle`).
+Built from the parts it needs (the lock, the core, the clocks, the capture's
+recorder, the client's change signal and its settling of futures), so it reads
+nothing of the facade's own. Futures the core answered are settled after the
+lock is released (`settle`).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
 
 from ..errors import LossKind
-
-if TYPE_CHECKING:
-    from .facade import BoardClient
+from .core import ClientCore
 
 
+@dataclass(frozen=True)
 class LinkSide:
-    """The link thread's side: every call runs the core under the client's lock."""
+    """The link thread's side (a `link.LinkHandler`): every call runs the core under `lock`."""
 
-    def __init__(self, client: BoardClient) -> None:
-        self._client = client
+    lock: threading.RLock
+    core: ClientCore
+    clock: Callable[[], float]
+    wall: Callable[[], float]
+    record: Callable[[Literal["tx", "rx"], bytes, float], None]
+    """Writes bytes to the capture (under the lock, before the core hears of them)."""
+    changed: Callable[[], None]
+    """Wakes whoever waits on the client's state (under the lock)."""
+    settle: Callable[[], None]
+    """Settles the futures the core answered (outside the lock)."""
+    retrying: Callable[[], bool]
+    """The link will reopen the port (reconnect on, the client not closed)."""
 
     def link_up(self) -> None:
-        c = self._client
-        with c._lock:
-            c._core.link_up(c._clock(), c._wall())
-            c._changed()
+        with self.lock:
+            self.core.link_up(self.clock(), self.wall())
+            self.changed()
 
     def link_down(self, detail: str, kind: LossKind) -> None:
-        c = self._client
-        if c._reconnect and not c._closed:
+        if self.retrying():
             detail += "; retrying"
-        with c._lock:
-            c._core.link_down(detail, c._clock(), c._wall(), kind)
-            c._changed()
-        c.settle()
+        with self.lock:
+            self.core.link_down(detail, self.clock(), self.wall(), kind)
+            self.changed()
+        self.settle()
 
     def service(self) -> bytes:
-        c = self._client
-        with c._lock:
-            seq = c._core.seq
-            out = c._core.service(c._clock(), c._wall())
-            if c._core.seq != seq:
-                c._changed()
-        c.settle()
+        with self.lock:
+            seq = self.core.seq
+            out = self.core.service(self.clock(), self.wall())
+            if self.core.seq != seq:
+                self.changed()
+        self.settle()
         return out
 
     def sent(self, data: bytes) -> None:
-        c = self._client
-        with c._lock:
-            wall = c._wall()
-            c._record("tx", data, wall)
-            c._core.sent(data, c._clock(), wall)
-            c._changed()
+        with self.lock:
+            wall = self.wall()
+            self.record("tx", data, wall)
+            self.core.sent(data, self.clock(), wall)
+            self.changed()
 
     def received(self, data: bytes) -> None:
-        c = self._client
-        with c._lock:
-            wall = c._wall()
-            c._record("rx", data, wall)
-            c._core.received(data, c._clock(), wall)
-            c._changed()
-        c.settle()
+        with self.lock:
+            wall = self.wall()
+            self.record("rx", data, wall)
+            self.core.received(data, self.clock(), wall)
+            self.changed()
+        self.settle()

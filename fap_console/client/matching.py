@@ -124,7 +124,7 @@ def servos_of(frame: Request | None) -> list[int]:
     return []
 
 
-def _reply_length(frame: Request | None) -> int:
+def reply_length(frame: Request | None) -> int:
     return 5 if isinstance(frame, FastWrite | FastRead) else 3
 
 
@@ -226,7 +226,7 @@ class Matcher:
         baud = self.baud
         if baud <= 0:
             return REPLY_MARGIN
-        wire = (len(out.data) + _reply_length(out.frame)) * 10 / baud
+        wire = (len(out.data) + reply_length(out.frame)) * 10 / baud
         return REPLY_MARGIN + WIRE_FACTOR * wire * (ahead + 1)
 
     def guarding(self, now: float) -> bool:
@@ -243,7 +243,7 @@ class Matcher:
         asked for) and a request that just timed out: is it that one's late reply? Only
         if this board's replies have come late before, or it came too soon to be `p`'s
         (before `p` and its reply could cross the wire)."""
-        wire = (len(p.out.data) + _reply_length(p.out.frame)) * 10 / self.baud if self.baud else 0
+        wire = (len(p.out.data) + reply_length(p.out.frame)) * 10 / self.baud if self.baud else 0
         return bool(self._lateness) or now - p.sent_at < wire
 
     def _window_open(self, timed_out_at: float, now: float) -> bool:

@@ -19,6 +19,16 @@ _live_clients: set[BoardClient] = set()
 """Started, not yet closed clients (held until close, so the link thread's client stays alive)."""
 
 
+def started(client: BoardClient) -> None:
+    """`client` is live: it is closed at exit if nobody closes it before."""
+    _live_clients.add(client)
+
+
+def closed(client: object) -> None:
+    """`client` is closed: nothing left to do for it at exit."""
+    _live_clients.discard(client)
+
+
 @atexit.register
 def _close_live_clients() -> None:
     """A script that forgets close() still sends failsafe before the process ends."""

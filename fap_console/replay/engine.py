@@ -201,8 +201,7 @@ class ReplayEngine:
         """Told of every frame sent (the plots' commanded values)."""
         # A mirror waits for nothing: a boot read in the capture is one more recorded frame.
         mirror = dataclasses.replace(self.config, boot_wait=0.0)
-        self._core = MirrorCore(mirror, self._emit, port, polling=False)
-        self._core.polling = config.poll_hz > 0
+        self._core = MirrorCore(mirror, self._emit, port, recorded_polling=config.poll_hz > 0)
         self.arm = ArmState.DISARMED
         self.fault: str | None = None
         self.now = -math.inf
@@ -260,13 +259,13 @@ class ReplayEngine:
         core = self._core
         if r.data:
             if core.link is LinkState.CONNECTING:
-                core.link_up(t, t)  # a capture with no link notes (an older console's)
+                core.link_up(t)  # a capture with no link notes (an older console's)
             if r.dir == "tx":
                 core.expire_until(t, strict=False)  # service() runs before every write
                 self._sent(r, t)
             else:
                 core.expire_until(t)
-                core.received(r.data, t, t)
+                core.received(r.data, t)
         else:
             core.expire_until(t)
             self._noted(r, t)
@@ -289,17 +288,10 @@ class ReplayEngine:
             if (plain or names is None) and len(_SENT) < 4096:  # a few hundred distinct sends
                 _SENT[key] = frames
         for data, frame, origin in frames:
-            if origin in (Origin.WRITE, Origin.FAILSAFE) and isinstance(frame, SetServo):
-                core.commanded[frame.servo - 1] = frame.value
-                if origin is Origin.WRITE and frame.servo <= 3:
-                    core.fast_write = False
-            elif origin is Origin.WRITE and isinstance(frame, FastWrite):
-                core.commanded[:3] = list(frame.values)
-                core.fast_write = True
             core.put_on_wire(Outgoing(origin, frame, data), t)
             if self._on_sent is not None:
                 self._on_sent(t, origin, frame)
-        core.sent(r.data, t, t)
+        core.sent(r.data, t)
 
     def _noted(self, r: CaptureRecord, t: float) -> None:
         # What a note says reaches the screen: its control characters as escapes.
@@ -307,9 +299,9 @@ class ReplayEngine:
         if note == "link":
             state, detail = r.extra.get("state"), shown(str(r.extra.get("detail", "")))
             if isinstance(r.extra.get("port"), str) and not core.port:
-                core.port = shown(r.extra["port"])
+                core.name_port(shown(r.extra["port"]))
             if state == LinkState.CONNECTED and core.link not in _UP:
-                core.link_up(t, t)
+                core.link_up(t)
             elif state == LinkState.DISCONNECTED and detail == CLOSED_NOTE:
                 self._closing = True
                 try:
@@ -317,7 +309,7 @@ class ReplayEngine:
                 finally:
                     self._closing = False
             elif state == LinkState.DISCONNECTED:
-                core.link_down(detail, t, t)
+                core.link_down(detail, t)
             elif state == LinkState.FAULT:
                 self.fault = detail
                 self._emit(LinkChanged(t, LinkState.FAULT, detail))
@@ -325,7 +317,7 @@ class ReplayEngine:
             self.arm = ArmState.ARMED if r.extra.get("state") == "ARMED" else ArmState.DISARMED
             reason = shown(str(r.extra.get("reason", "")))
             self._emit(ArmChanged(t, self.arm, reason, *_failsafe_news(r.extra)))
-            core.seq += 1
+            core.changed()
         elif note == "problem":
             kind = ErrorKind.__members__.get(str(r.extra.get("kind")), ErrorKind.CONSOLE)
             core.noted_problem(t, kind, shown(str(r.extra.get("message", "")), 400))
@@ -333,8 +325,8 @@ class ReplayEngine:
     def close(self) -> None:
         """The capture's closing record: the client stopped polling as it closed."""
         self.ended = True
-        self._core.polling = False
-        self._core.seq += 1
+        self._core.recorded_polling(False, self.now)
+        self._core.changed()
 
     # -- observation ------------------------------------------------------------------
     def readbacks(self) -> list[tuple[float, int | None]]:
@@ -351,7 +343,7 @@ class ReplayEngine:
         return self._core.rx_frames
 
     def error_counts(self) -> dict[ErrorKind, int]:
-        return dict(self._core.errors)
+        return self._core.errors
 
     def snapshot(self) -> Snapshot:
         """The state the live console showed at `now`."""

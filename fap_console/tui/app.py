@@ -47,7 +47,7 @@ from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
-    from ..client import BoardClient
+    from ..client import ClientView
 
 STOP_KEY = "space"
 REFRESH_HZ = 20.0
@@ -145,7 +145,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self.animation_level = "none"
 
     @property
-    def client(self) -> BoardClient:
+    def client(self) -> ClientView:
         return self.session.client
 
     @property

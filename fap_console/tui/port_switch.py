@@ -18,7 +18,7 @@ FAILSAFE_WAIT = 3.0
 """Seconds to wait for the old port's answer to its STOP before switching all the same."""
 
 
-def stop_outcome(client: BoardClient, cursor: int, timeout: float) -> str | None:
+def stop_outcome(client: ClientView, cursor: int, timeout: float) -> str | None:
     """The client's line on how the STOP after `cursor` went (its failsafe confirmed or
     not), once it has one, or None after `timeout` seconds."""
     deadline = time.monotonic() + timeout
@@ -32,7 +32,7 @@ def stop_outcome(client: BoardClient, cursor: int, timeout: float) -> str | None
 
 
 if TYPE_CHECKING:
-    from ..client import BoardClient
+    from ..client import ClientView
     from ..config import ConsoleConfig
     from .widgets.errorlog import ErrorLog
     from .widgets.mode import ModeBar
@@ -67,7 +67,7 @@ class PortSwitching(_Base):
         @property
         def config(self) -> ConsoleConfig: ...
         @property
-        def client(self) -> BoardClient: ...
+        def client(self) -> ClientView: ...
         def action_stop(self) -> None: ...
         def note(self, message: str) -> None: ...
         def _drain_events(self) -> None: ...

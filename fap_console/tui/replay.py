@@ -144,15 +144,16 @@ class ReplayLine(Widget):
 class ReplayClient:
     """What the console's screens read from a client, answered by the player; refuses intents."""
 
+    capture_path = None
+    """The console names no capture of its own."""
+    capture_failure = None
+    capture_records = 0
+    fault = None
+
     def __init__(self, player: Player) -> None:
         self.player = player
         self._seq = 0
         self._key: tuple[int, int] | None = None
-        self.capture_path = None  # the console names no capture of its own
-        self.capture_failure = None
-        self.capture_records = 0
-        self.fault = None
-        self.faulted = False
 
     def snapshot(self) -> Snapshot:
         snap = self.player.snapshot()
@@ -174,11 +175,33 @@ class ReplayClient:
     def close(self) -> None:
         return None
 
-    def _refused(self, *_: object) -> bool:
+    # A replay drives no board: every intent is refused (the app's keys say so first).
+    def arm(self) -> None:
+        pass
+
+    def disarm(self) -> None:
+        pass
+
+    def stop(self) -> None:
+        pass
+
+    def set_servo(self, servo: int, value: int) -> bool:
         return False
 
-    arm = disarm = stop = set_servo = set_fast_write = read_once = set_polling = _refused
-    watch_operator = operator = _refused  # a replay drives no board: no dead-man
+    def set_fast_write(self, on: bool) -> None:
+        pass
+
+    def read_once(self) -> None:
+        pass
+
+    def set_polling(self, on: bool) -> None:
+        pass
+
+    def watch_operator(self, seconds: float) -> None:
+        pass  # no board: no dead-man
+
+    def operator(self) -> None:
+        pass
 
 
 class ReplayHelp(HelpScreen):
@@ -249,7 +272,7 @@ class ReplayApp(ConsoleApp):
         self._play_at_start = play
         """Start playing once the first seek is done (`--at`, `--speed`)."""
         client = ReplayClient(player)
-        session = Session(client, label, label, emulator=False)  # type: ignore[arg-type]  # duck-typed client
+        session = Session(client, label, label, emulator=False)
         opener = Opener(player.config, record=False)
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)

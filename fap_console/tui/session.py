@@ -14,7 +14,7 @@ from .format import shorten
 if TYPE_CHECKING:
     from emulator import Board
 
-    from ..client import BoardClient, Record
+    from ..client import BoardClient, ClientView, Record
 
 BUILTIN_LABEL = "built-in emulator"
 _names = itertools.count(1)
@@ -36,7 +36,7 @@ def is_emulator(port: str) -> bool:
 class Session:
     """One client on one port. The app swaps sessions when the user picks another port."""
 
-    client: BoardClient
+    client: ClientView
     port: str
     label: str
     """What the mode bar shows for the port (the built-in emulator's name is not shown)."""
