@@ -13,17 +13,16 @@ from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from ..bootwait import BootWait
 from ..config import ConsoleConfig
 from ..deadman import Deadman
 from ..errors import LinkDown, LossKind
 from ..events import ClientEvent, LinkChanged, Problem
-from ..latency import LatencyAdvisor, usb_device
 from ..protocol import SERVO_COUNT, Reply, ReplyDecoder
 from ..scheduler import Outgoing, Scheduler
 from ..state import ArmState, Control, ControlChange, ErrorKind, LinkState
 from ..stats import RttStats, WireMeter
 from . import messages
+from .boot import Boot
 from .matching import Matcher, Pending
 from .safety import SafetyTable, Silence
 
@@ -108,10 +107,8 @@ class CoreBase:
         """The operator-presence check (off until a person's view asks: `watch_operator`),
         ticked by `service` on the link thread, so a UI that cannot run still STOPs."""
         self.deadman_warning: str | None = None
-        self.boot = BootWait(config.boot_wait)
-        """The wait for a first answer after each open (boot.py)."""
-        self.latency = LatencyAdvisor(config.baud, usb_device(port))
-        """Round trips against the wire's time, said once when far over (boot.py)."""
+        self.boot = Boot(config.boot_wait, config.baud, port)
+        """The wait for a first answer after each open, and the latency advice (boot.py)."""
 
     @property
     def arm(self) -> ArmState:

@@ -1,66 +1,79 @@
-"""The boot wait and the latency advisor, as the client core uses them.
+"""The boot wait and the latency advisor, as one part the client core owns (`Boot`).
 
 After every open, nothing but failsafe frames goes out until the board has
 answered a harmless read (`bootwait.py`: when to read, how long to wait); a
 board that never answers within the window gets the NO RESPONSE path with a
 hint. Every matched round trip of a request alone on the wire feeds the
 latency advisor (`latency.py`), whose one line goes to the log as SLOW.
+
+The part decides and returns values (the link state to show, a note, a frame);
+the core acts on them, so only the core sets the link state.
 """
 
 from __future__ import annotations
 
 from .. import bootwait
+from ..bootwait import BootWait
+from ..latency import LatencyAdvisor, usb_device
 from ..protocol import ErrorReply, FastRead, Reply
 from ..scheduler import Origin, Outgoing
-from ..state import ErrorKind, LinkState
-from .base import CoreBase
+from ..state import LinkState
 from .matching import Pending, reply_length
 
 
-class BootRules(CoreBase):
-    def _boot_start(self, now: float, wall: float) -> None:
-        """The port just opened: wait for the board (CONNECTING), or not (CONNECTED)."""
-        if self.boot.start(now):
-            self._set_link(wall, LinkState.CONNECTING, "")
-        else:
-            self._set_link(wall, LinkState.CONNECTED, "")
+class Boot:
+    """The wait for a first answer after each open, and the round trips' advisor."""
 
-    def _boot_waiting(self, now: float, wall: float) -> bool:
-        """Still waiting for the board's first answer? At the window's end: NO RESPONSE."""
-        if not self.boot.waiting:
-            return False
-        if not self.boot.expired(now):
-            return True
-        # The normal silent-board path from here: requests go out and time out.
-        self._set_link(wall, LinkState.NO_RESPONSE, bootwait.missed(self.boot.window))
-        return False
+    def __init__(self, window: float, baud: int, port: str) -> None:
+        self._wait = BootWait(window)
+        self._latency = LatencyAdvisor(baud, usb_device(port))
 
-    def _boot_probe(self, now: float) -> Outgoing | None:
+    @property
+    def waiting(self) -> bool:
+        """The port is open and the board has not answered yet, within the window."""
+        return self._wait.waiting
+
+    def opened(self, now: float) -> LinkState:
+        """The port just opened: CONNECTING while it waits for the board, else CONNECTED."""
+        return LinkState.CONNECTING if self._wait.start(now) else LinkState.CONNECTED
+
+    def ended(self) -> None:
+        """The link went down: no wait until the next open."""
+        self._wait.ended()
+
+    def still_waiting(self, now: float) -> tuple[bool, str | None]:
+        """Still waiting for the board's first answer? And, once, when the window ends
+        with none: the NO RESPONSE detail (from there the normal silent-board path)."""
+        if not self._wait.waiting:
+            return False, None
+        if not self._wait.expired(now):
+            return True, None
+        return False, bootwait.missed(self._wait.window)
+
+    def probe(self, now: float, line_free: bool) -> Outgoing | None:
         """The next boot read, when one is due and the line is free."""
-        if self.in_flight or self.matcher.guarding(now) or not self.boot.probe_due(now):
+        if not line_free or not self._wait.probe_due(now):
             return None
-        self.boot.probed(now)
+        self._wait.probed(now)
         frame = FastRead()  # harmless: it moves nothing, in any mode
         return Outgoing(Origin.BOOT, frame, frame.encode(), timeout=bootwait.PROBE_TIMEOUT)
 
-    def _boot_unanswered(self, wall: float) -> None:
+    @staticmethod
+    def unanswered(link: LinkState) -> tuple[LinkState, str] | None:
         """A boot read got no answer: from the first one on, the user is told why we wait."""
-        if self.link is LinkState.CONNECTING:
-            self._set_link(wall, LinkState.WAITING, bootwait.WAITING)
+        return (LinkState.WAITING, bootwait.WAITING) if link is LinkState.CONNECTING else None
 
-    def _boot_hint(self) -> str:
+    def hint(self) -> str:
         """What a timeout adds while the board has not answered since the port opened."""
-        return "; " + bootwait.missed(self.boot.window) if self.boot.missed else ""
+        return "; " + bootwait.missed(self._wait.window) if self._wait.missed else ""
 
-    def _heard(self, p: Pending, reply: Reply, now: float, wall: float) -> bool:
-        """A reply matched `p`: the boot wait is over; the round trip goes to the advisor.
-        True if the link state was set here."""
+    def heard(self, p: Pending, reply: Reply, now: float) -> tuple[str | None, bool]:
+        """A reply matched `p`: the latency advisor's line if it has one now, and True if
+        this answer ended the boot wait (the link is CONNECTED)."""
+        note = None
         if p.alone and not isinstance(reply, ErrorReply):
-            note = self.latency.add(now - p.sent_at, len(p.out.data), reply_length(p.out.frame))
-            if note is not None:
-                self._problem(wall, ErrorKind.SLOW, note)
-        if self.boot.waiting or self.boot.missed:
-            self.boot.answered()
-            self._set_link(wall, LinkState.CONNECTED, "")
-            return True
-        return False
+            note = self._latency.add(now - p.sent_at, len(p.out.data), reply_length(p.out.frame))
+        if self._wait.waiting or self._wait.missed:
+            self._wait.answered()
+            return note, True
+        return note, False

@@ -44,7 +44,6 @@ from ..scheduler import Origin, Outgoing
 from ..state import Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
 from . import messages, safety
 from .base import UP
-from .boot import BootRules
 from .control import ControlRules
 from .matching import Late, Matched, Pending, is_write, servos_of
 from .messages import Corruption
@@ -103,7 +102,7 @@ def outcome_of(
     return Unanswered(Silence.TIMEOUT)
 
 
-class ClientCore(ControlRules, Writes, BootRules):
+class ClientCore(ControlRules, Writes):
     """State and decisions of one board client; see the module docstring."""
 
     # -- intents: arming and the failsafe (the table decides) ----------------------
@@ -216,7 +215,7 @@ class ClientCore(ControlRules, Writes, BootRules):
         self._timeouts_in_row = 0
         self.matcher.reset()
         self._next_poll = now
-        self._boot_start(now, wall)  # CONNECTED, or CONNECTING until the board answers
+        self._set_link(wall, self.boot.opened(now), "")  # CONNECTING until the board answers
 
     def link_down(
         self, detail: str, now: float, wall: float, kind: LossKind = LossKind.LOST
@@ -254,7 +253,9 @@ class ClientCore(ControlRules, Writes, BootRules):
         if share != self._share:
             self._share = share
             self._changed()
-        booting = self._boot_waiting(now, wall)
+        booting, missed = self.boot.still_waiting(now)
+        if missed is not None:
+            self._set_link(wall, LinkState.NO_RESPONSE, missed)
         if self.link not in UP and not booting:
             return b""
         self._failsafe_round(now, wall)
@@ -278,7 +279,7 @@ class ClientCore(ControlRules, Writes, BootRules):
             else:
                 o = self._next_frame(now, failsafe_only=failsafe_only, owed=owed)
             if o is None and booting:
-                o = self._boot_probe(now)
+                o = self.boot.probe(now, not self.in_flight and not self.matcher.guarding(now))
             if o is None:
                 break
             self.put_on_wire(o, now)
@@ -564,7 +565,9 @@ class ClientCore(ControlRules, Writes, BootRules):
             if not silent:
                 continue
             if p.out.origin is Origin.BOOT:
-                self._boot_unanswered(wall)  # expected while it boots: not a timeout in a row
+                waiting = self.boot.unanswered(self.link)  # expected: not a timeout in a row
+                if waiting is not None:
+                    self._set_link(wall, *waiting)
                 continue
             self._timeouts_in_row += 1
             if (
@@ -592,7 +595,7 @@ class ClientCore(ControlRules, Writes, BootRules):
         if p.out.origin is Origin.BOOT and not p.skipped:
             self._resolve(p.out, None, RequestTimeout(f"no answer to {asked}"))
             return  # the boot wait's own read: expected to go unanswered for a while
-        effect += self._boot_hint()
+        effect += self.boot.hint()
         if p.skipped:
             # Its skipped runs are this one corrupted reply: reported once, here.
             p.garbage.clear()
@@ -640,7 +643,10 @@ class ClientCore(ControlRules, Writes, BootRules):
         self.rtt.add(now - p.sent_at)
         self._timeouts_in_row = 0
         # The board's first answer since the port opened ends the boot wait (CONNECTED).
-        if not self._heard(p, reply, now, wall) and self.link is LinkState.NO_RESPONSE:
+        slow, ended_wait = self.boot.heard(p, reply, now)
+        if slow is not None:
+            self._problem(wall, ErrorKind.SLOW, slow)
+        if ended_wait or self.link is LinkState.NO_RESPONSE:
             self._set_link(wall, LinkState.CONNECTED, "")
         error: FapError | None = None
         if isinstance(reply, ErrorReply):
