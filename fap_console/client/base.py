@@ -25,6 +25,7 @@ from . import messages
 from .boot import Boot
 from .matching import Matcher, Pending
 from .safety import SafetyTable, Silence
+from .writes import Writes
 
 TIMELINE = 8
 """Control changes kept in `Snapshot.control_timeline`."""
@@ -54,7 +55,6 @@ class CoreBase:
         """The last control other than UNKNOWN (a hand-back can go through UNKNOWN)."""
         self.safety = SafetyTable(config.failsafe, config.probe_hz)
         """The arm state and the failsafe debt: the table every rule asks (safety.py)."""
-        self.commanded: list[int | None] = [None] * SERVO_COUNT
         self.acknowledged: list[int | None] = [None] * SERVO_COUNT
         self.readback: list[int | None] = [None] * SERVO_COUNT
         self.readback_stale = False
@@ -67,10 +67,15 @@ class CoreBase:
         self._readback_at: list[float] = [-math.inf] * SERVO_COUNT
         self._probe_read: tuple[int, float] | None = None
         """(servo index, when sent) of a probe's read, whose answer the probe re-sends."""
-        self.polling = config.poll_hz > 0 if polling is None else polling
-        self.fast_write = False
         self.sched = Scheduler()
         self.matcher = Matcher(config.baud)
+        self.writes = Writes(
+            self.sched,
+            self.matcher,
+            config.poll_hz,
+            config.poll_hz > 0 if polling is None else polling,
+        )
+        """The commanded values and the frames that carry them (writes.py)."""
         self._decoder = ReplyDecoder()
         self._unsent: list[Outgoing] = []
         self.rtt = RttStats()
@@ -80,7 +85,6 @@ class CoreBase:
         self.garbage_bytes = 0
         self.probe_refusals = 0
         self.timeline: deque[ControlChange] = deque(maxlen=TIMELINE)
-        self._next_poll = -math.inf
         self._last_probe = -math.inf
         self._last_evidence = -math.inf
         self._evidence_wall = 0.0
@@ -114,6 +118,19 @@ class CoreBase:
     def arm(self) -> ArmState:
         """Armed or not: the safety table's (nothing else changes it)."""
         return self.safety.arm
+
+    @property
+    def commanded(self) -> list[int | None]:
+        """The latest value asked of each servo (the writes' own; a copy)."""
+        return self.writes.commanded
+
+    @property
+    def polling(self) -> bool:
+        return self.writes.polling
+
+    @property
+    def fast_write(self) -> bool:
+        return self.writes.fast_write
 
     @property
     def in_flight(self) -> deque[Pending]:
@@ -151,11 +168,10 @@ class CoreBase:
     if TYPE_CHECKING:  # the rules' modules call each other through self (see core.py)
 
         def read_once(self) -> None: ...
+        def set_polling(self, on: bool, now: float) -> None: ...
         def _set_control(self, now: float, wall: float, new: Control) -> None: ...
         def _unconfirmed(self, out: Outgoing) -> None: ...
-        def _resend(self, out: Outgoing) -> None: ...
         def _probe(self, now: float) -> Outgoing | None: ...
         def _read_back(self, i: int, value: int, now: float, wall: float) -> None: ...
         def _board_error(self, out: Outgoing, reply: Reply, now: float, wall: float) -> None: ...
         def _report_garbage(self, p: Pending) -> None: ...
-        def _in_flight_write(self, key: int) -> object: ...

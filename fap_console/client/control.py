@@ -121,7 +121,7 @@ class ControlRules(CoreBase):
             if owed:
                 return  # its failsafe is still to come: that, not this, is what it will hold
             self._adopt.discard(i)
-            self.commanded[i] = value
+            self.writes.adopt(i, value)
             self._expected[i] = value
         elif self._expected[i] is not None and value != self._expected[i]:
             # In AUTO a read-back is what the board holds: one that left it is the

@@ -61,7 +61,6 @@ from .safety import (
     Silence,
     Unanswered,
 )
-from .writes import Writes
 
 _PERSON_ASKED = frozenset({Event.ARM, Event.DISARM, Event.STOP, Event.CLOSE})
 """Events after which the board may still be known to hold the failsafe (a lost or
@@ -102,7 +101,7 @@ def outcome_of(
     return Unanswered(Silence.TIMEOUT)
 
 
-class ClientCore(ControlRules, Writes):
+class ClientCore(ControlRules):
     """State and decisions of one board client; see the module docstring."""
 
     # -- intents: arming and the failsafe (the table decides) ----------------------
@@ -157,6 +156,36 @@ class ClientCore(ControlRules, Writes):
                 self._resolve(out, None, FapError("cancelled: the console is closing"))
         self._safety_event(Event.CLOSE, now, wall, reason, news)
         return self._port_open
+
+    # -- intents: servo values, polls, explicit requests (writes.py keeps the rules) ----
+    def set_servo(self, servo: int, value: int, now: float, wall: float) -> bool:
+        """Ask for servo 1-4 at `value`; False (and nothing sent) while disarmed."""
+        SetServo(servo, value)  # raises ValueError on a bad servo or value
+        if not self.safety.armed:
+            self._problem(wall, ErrorKind.REFUSED, messages.not_sent_disarmed(servo, value))
+            return False
+        self.writes.command(servo, value)
+        self._changed()
+        return True
+
+    def set_fast_write(self, on: bool) -> None:
+        if self.writes.set_fast_write(on):
+            self._changed()
+
+    def set_polling(self, on: bool, now: float) -> None:
+        if self.writes.set_polling(on, now):
+            self._changed()
+
+    def read_once(self) -> None:
+        """One read-back now: 0x06 for servos 1-3 and 0x04 for servo 4."""
+        self.writes.read_once()
+
+    def submit(self, out: Outgoing) -> None:
+        """An explicit request (bypasses arming); fails at once if the link is down."""
+        if self.link is LinkState.DISCONNECTED:
+            self._resolve(out, None, self._link_down_error(self.link_detail))
+            return
+        self.sched.add_explicit(out)
 
     def watch_operator(self, timeout: float) -> None:
         """A person at a terminal stands behind this client: armed and no `operator` for
@@ -214,7 +243,7 @@ class ClientCore(ControlRules, Writes):
         self._decoder = ReplyDecoder()
         self._timeouts_in_row = 0
         self.matcher.reset()
-        self._next_poll = now
+        self.writes.poll_from(now)
         self._set_link(wall, self.boot.opened(now), "")  # CONNECTING until the board answers
 
     def link_down(
@@ -260,7 +289,7 @@ class ClientCore(ControlRules, Writes):
             return b""
         self._failsafe_round(now, wall)
         if not booting:
-            self._schedule_poll(now)
+            self.writes.schedule_poll(now)
         # After a timeout nothing goes until the line is quiet (a late reply could be
         # taken for the next answer) but a failsafe a person asked for: its echo names
         # servo and value. While the board has not answered since the port opened, or
@@ -277,7 +306,9 @@ class ClientCore(ControlRules, Writes):
             if guard and not self.safety.urgent:
                 o = None
             else:
-                o = self._next_frame(now, failsafe_only=failsafe_only, owed=owed)
+                o = self.writes.next_frame(
+                    now, self.safety.armed, self._probe, failsafe_only=failsafe_only, owed=owed
+                )
             if o is None and booting:
                 o = self.boot.probe(now, not self.in_flight and not self.matcher.guarding(now))
             if o is None:
@@ -295,12 +326,7 @@ class ClientCore(ControlRules, Writes):
     def commanded_by(self, frame: SetServo | FastWrite, fast_write: bool | None) -> None:
         """A write that went out (a recorded one) commands its values; `fast_write` what it
         shows of fast write (None: nothing)."""
-        if isinstance(frame, SetServo):
-            self.commanded[frame.servo - 1] = frame.value
-        else:
-            self.commanded[:3] = list(frame.values)
-        if fast_write is not None:
-            self.fast_write = fast_write
+        self.writes.commanded_by(frame, fast_write)
 
     def forget_close(self) -> None:
         """The DISCONNECT just counted was the client closing the link: not an error."""
@@ -456,8 +482,7 @@ class ClientCore(ControlRules, Writes):
             self._probe_read = None
         if row.debt is Debt.OWE:
             self.sched.replace_failsafe([])  # an older debt's frames not yet sent: withdrawn
-            for i, value in enumerate(self.config.failsafe):
-                self.commanded[i] = value
+            self.writes.failsafe(self.config.failsafe)
         if reason is not None:
             self._emit(ArmChanged(wall, self.safety.arm, reason, news))
         if open_:
@@ -612,7 +637,8 @@ class ClientCore(ControlRules, Writes):
             self._problem(wall, ErrorKind.TIMEOUT, f"no answer to {asked}: {why}")
             error = RequestTimeout(f"no answer to {asked} from {self.port}: {why}{effect}")
         self._resolve(p.out, None, error)
-        self._resend(p.out)
+        if self.safety.armed and self.control is not Control.SAFETY_PILOT and self.link in UP:
+            self.writes.resend(p.out)  # never while disarmed, refused, or with the link down
 
     def _answer(self, reply: Reply, now: float, wall: float) -> bool:
         """Act on what matching says `reply` is; True if it answered a request in flight."""

@@ -7,78 +7,122 @@ Rules kept here:
   latest value is sent again (one per timeout); a refused one never is (the
   failsafe's frames go again by the safety table's own rules);
 - polling never builds a backlog: a poll goes only once the last one is answered.
-The queues themselves are the Scheduler's, changed only through its methods.
+
+`Writes` is a part the core owns: it holds the commanded values, the fast-write
+and polling settings, and changes the scheduler's write and poll queues through
+the Scheduler's methods; what it needs of the rest (armed, control, the link) the
+core passes in.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable, Sequence
+
 from ..protocol import SERVO_COUNT, FastRead, FastWrite, ReadIn, Request, SetServo
-from ..scheduler import FAST, Origin, Outgoing, write_frame
-from ..state import ArmState, Control, ErrorKind, LinkState
-from . import messages
-from .base import UP, CoreBase
-from .matching import is_write, servos_of
+from ..scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
+from .matching import Matcher, is_write, servos_of
 
 
-class Writes(CoreBase):
-    """Write scheduling (mixed into ClientCore)."""
+class Writes:
+    """The latest value per servo, and the frames that carry it (see the module docstring)."""
 
-    def set_servo(self, servo: int, value: int, now: float, wall: float) -> bool:
-        """Ask for servo 1-4 at `value`; False (and nothing sent) while disarmed."""
-        SetServo(servo, value)  # raises ValueError on a bad servo or value
-        if self.arm is not ArmState.ARMED:
-            self._problem(wall, ErrorKind.REFUSED, messages.not_sent_disarmed(servo, value))
-            return False
-        self.commanded[servo - 1] = value
+    def __init__(self, sched: Scheduler, matcher: Matcher, poll_hz: float, polling: bool) -> None:
+        self._sched = sched
+        self._matcher = matcher
+        self._poll_hz = poll_hz
+        self._commanded: list[int | None] = [None] * SERVO_COUNT
+        self.fast_write = False
+        """Servo 1-3 changes go out as one 0x05 frame (set with `set_fast_write`)."""
+        self.polling = polling
+        """Read-back polling on (set with `set_polling`)."""
+        self._next_poll = -math.inf
+
+    @property
+    def commanded(self) -> list[int | None]:
+        """The latest value asked of each servo (a copy)."""
+        return list(self._commanded)
+
+    # -- what is commanded ------------------------------------------------------------
+    def command(self, servo: int, value: int) -> None:
+        """Servo 1-4 is to go to `value` (the caller checked it may): queued, latest wins."""
+        self._commanded[servo - 1] = value
         key = FAST if self.fast_write and servo <= 3 else servo
-        wanted = write_frame(key, self.commanded)
+        wanted = write_frame(key, self._commanded)
         if wanted is not None and wanted == self._in_flight_write(key):
             # The frame already on the wire carries exactly this: nothing newer to send.
-            self.sched.unqueue_write(key)
+            self._sched.unqueue_write(key)
         else:
-            self.sched.queue_write(key)
-        self._changed()
-        return True
+            self._sched.queue_write(key)
 
-    def set_fast_write(self, on: bool) -> None:
+    def failsafe(self, values: Sequence[int]) -> None:
+        """A new failsafe debt: the failsafe values are what the console stands behind."""
+        self._commanded[:] = list(values)
+
+    def adopt(self, i: int, value: int) -> None:
+        """Servo index `i` holds `value` by the board's word (a hand-back): commanded now."""
+        self._commanded[i] = value
+
+    def commanded_by(self, frame: SetServo | FastWrite, fast_write: bool | None) -> None:
+        """A write that went out (a recorded one) commands its values; `fast_write` what it
+        shows of fast write (None: nothing)."""
+        if isinstance(frame, SetServo):
+            self._commanded[frame.servo - 1] = frame.value
+        else:
+            self._commanded[:3] = list(frame.values)
+        if fast_write is not None:
+            self.fast_write = fast_write
+
+    def set_fast_write(self, on: bool) -> bool:
+        """Fast write on or off (the queued writes follow); True if it changed."""
         if on == self.fast_write:
-            return
+            return False
         self.fast_write = on
-        queued = self.sched.writes
+        queued = self._sched.writes
         if on and any(k in queued for k in (1, 2, 3)):
             for k in (1, 2, 3):
-                self.sched.unqueue_write(k)
-            self.sched.queue_write(FAST)
+                self._sched.unqueue_write(k)
+            self._sched.queue_write(FAST)
         elif not on and FAST in queued:
-            self.sched.unqueue_write(FAST)
+            self._sched.unqueue_write(FAST)
             for k in (1, 2, 3):
-                self.sched.queue_write(k)
-        self._changed()
+                self._sched.queue_write(k)
+        return True
 
-    def set_polling(self, on: bool, now: float) -> None:
+    # -- polls --------------------------------------------------------------------------
+    def set_polling(self, on: bool, now: float) -> bool:
+        """Polling on or off; True if it changed."""
         if not on:
             # A poll queued but not yet sent is stale once polling is off; after a
             # failsafe on close it would be the last frame on the wire.
-            self.sched.clear_polls()
-        if on != self.polling:
-            self.polling = on
-            self._next_poll = now
-            self._changed()
+            self._sched.clear_polls()
+        if on == self.polling:
+            return False
+        self.polling = on
+        self._next_poll = now
+        return True
+
+    def poll_from(self, now: float) -> None:
+        """The link came up: the next poll is due now."""
+        self._next_poll = now
 
     def read_once(self) -> None:
         """One read-back now: 0x06 for servos 1-3 and 0x04 for servo 4."""
-        if not self.sched.has_polls:
+        if not self._sched.has_polls:
             self._queue_poll()
 
     def _queue_poll(self) -> None:
         frames: list[Request] = [FastRead(), ReadIn(SERVO_COUNT - 1)]
-        self.sched.add_polls([Outgoing(Origin.POLL, f, f.encode()) for f in frames])
+        self._sched.add_polls([Outgoing(Origin.POLL, f, f.encode()) for f in frames])
 
-    def _schedule_poll(self, now: float) -> None:
-        hz = self.config.poll_hz
+    def schedule_poll(self, now: float) -> None:
+        """Queue a poll when one is due and the last one is answered."""
+        hz = self._poll_hz
         if not self.polling or hz <= 0 or now < self._next_poll:
             return
-        if self.sched.has_polls or any(p.out.origin is Origin.POLL for p in self.in_flight):
+        if self._sched.has_polls or any(
+            p.out.origin is Origin.POLL for p in self._matcher.in_flight
+        ):
             return  # the last poll is still out: polling never builds a backlog
         self._queue_poll()
         period = 1.0 / hz
@@ -86,9 +130,43 @@ class Writes(CoreBase):
             self._next_poll + period if self._next_poll + period > now else now + period
         )
 
+    # -- the next frame -------------------------------------------------------------------
+    def next_frame(
+        self,
+        now: float,
+        armed: bool,
+        probe: Callable[[float], Outgoing | None],
+        failsafe_only: bool = False,
+        owed: bool = False,
+    ) -> Outgoing | None:
+        """The next frame: only failsafe frames (`failsafe_only`), or while the failsafe
+        is owed failsafe frames and reads, else by priority; armed, a `probe` when
+        nothing else waits."""
+        if failsafe_only:
+            return self._sched.take_failsafe()
+        if owed:
+            out = self._sched.take_failsafe_or_read()
+        else:
+            out = self._sched.next(self._build_write if armed else None)
+        if out is None and armed and not owed:
+            out = probe(now)
+        if out is not None:
+            sync = self._matcher.sync_for(out, now)
+            if sync is not None:
+                # Its reply could not be told from a late one: sync first (matching.py).
+                self._sched.put_back(out)
+                return sync
+        return out
+
+    def _build_write(self, key: int) -> Outgoing | None:
+        frame = write_frame(key, self._commanded)
+        if frame is None:
+            return None
+        return Outgoing(Origin.WRITE, frame, frame.encode())
+
     def _in_flight_write(self, key: int) -> Request | None:
         """The newest write for slot `key` on the wire, if any."""
-        for p in reversed(self.in_flight):
+        for p in reversed(self._matcher.in_flight):
             f = p.out.frame
             if key == FAST and isinstance(f, FastWrite):
                 return f
@@ -96,60 +174,21 @@ class Writes(CoreBase):
                 return f
         return None
 
-    def _next_frame(
-        self, now: float, failsafe_only: bool = False, owed: bool = False
-    ) -> Outgoing | None:
-        """The next frame: only failsafe frames (`failsafe_only`), or while the failsafe
-        is owed failsafe frames and reads, else by priority."""
-        if failsafe_only:
-            return self.sched.take_failsafe()
-        armed = self.arm is ArmState.ARMED
-        if owed:
-            out = self.sched.take_failsafe_or_read()
-        else:
-            out = self.sched.next(self._build_write if armed else None)
-        if out is None and armed and not owed:
-            out = self._probe(now)
-        if out is not None:
-            sync = self.matcher.sync_for(out, now)
-            if sync is not None:
-                # Its reply could not be told from a late one: sync first (matching.py).
-                self.sched.put_back(out)
-                return sync
-        return out
+    def resend(self, out: Outgoing) -> None:
+        """Queue `out` again (the caller checked it may: armed, not SAFETY PILOT, the link
+        up) if it is a write of ours still carrying the latest value.
 
-    def _build_write(self, key: int) -> Outgoing | None:
-        frame = write_frame(key, self.commanded)
-        if frame is None:
-            return None
-        return Outgoing(Origin.WRITE, frame, frame.encode())
-
-    def _resend(self, out: Outgoing) -> None:
-        """Queue `out` again if it went unconfirmed (never if refused) and is still the latest.
-
-        Only while ARMED and control is not SAFETY PILOT (AUTO or UNKNOWN): the
-        scheduler builds it from the commanded value at send time (latest value
+        The scheduler builds it from the commanded value at send time (latest value
         wins), one per timeout, until an echo, a change, a disarm, STOP or link loss.
         """
-        if out.origin is not Origin.WRITE or self.arm is not ArmState.ARMED:
-            return  # the failsafe's unpaid frames go again by the safety table's rules
-        if self.control is Control.SAFETY_PILOT or self.link not in UP:
-            return
         frame = out.frame
-        if not is_write(frame):
-            return
+        if out.origin is not Origin.WRITE or not is_write(frame):
+            return  # the failsafe's unpaid frames go again by the safety table's rules
         values = [frame.value] if isinstance(frame, SetServo) else list(frame.values)
         for i, value in zip(servos_of(frame), values, strict=True):
-            if self.commanded[i] != value:
+            if self._commanded[i] != value:
                 continue  # changed since: the newer value is queued or on the wire already
             key = FAST if self.fast_write and i < 3 else i + 1
-            wanted = write_frame(key, self.commanded)
+            wanted = write_frame(key, self._commanded)
             if wanted is not None and wanted != self._in_flight_write(key):
-                self.sched.queue_write(key)
-
-    def submit(self, out: Outgoing) -> None:
-        """An explicit request (bypasses arming); fails at once if the link is down."""
-        if self.link is LinkState.DISCONNECTED:
-            self._resolve(out, None, self._link_down_error(self.link_detail))
-            return
-        self.sched.add_explicit(out)
+                self._sched.queue_write(key)
