@@ -13,11 +13,22 @@ Rules kept here:
   instead of replaying anything, so board and screen agree and nothing moves
   (a servo whose failsafe is still owed adopts nothing: the failsafe comes first);
 - a silent board (NO RESPONSE) or a lost link leaves control UNKNOWN.
+
+`ControlRules` is a part the core owns: it holds the control word, its timeline,
+the values the board holds (acknowledged, read back, expected) and the probes'
+state. The core tells it what the board answered (`echoed`, `board_error`,
+`read_back`, `unconfirmed`) and what happened to the link and the arming
+(`silent`, `link_lost`, `disarmed`); the scheduler's writes and the commanded
+values it changes through their own methods.
 """
 
 from __future__ import annotations
 
-from ..events import ControlChanged
+import math
+from collections import deque
+from collections.abc import Callable
+
+from ..events import ClientEvent, ControlChanged
 from ..protocol import (
     SERVO_COUNT,
     ErrorCode,
@@ -28,11 +39,12 @@ from ..protocol import (
     Reply,
     SetServo,
 )
-from ..scheduler import Origin, Outgoing
-from ..state import ArmState, Control, ControlChange, ErrorKind
+from ..scheduler import Origin, Outgoing, Scheduler
+from ..state import Control, ControlChange, ErrorKind
 from . import messages
-from .base import CoreBase
-from .matching import is_write, servos_of
+from .matching import Matcher, is_write, servos_of
+from .safety import SafetyTable
+from .writes import Writes
 
 PROBE_READ_FRESH = 0.05
 """Seconds a probe's own read-back stays good enough to re-send as the probe."""
@@ -41,17 +53,102 @@ CONTROL_FRESH = 2.0
 """Seconds without evidence after which the control word is shown as last seen, not
 as now (at least 2.5 probe periods: armed, probes bring evidence in time)."""
 
+TIMELINE = 8
+"""Control changes kept in `Snapshot.control_timeline`."""
+
 _ERROR_KINDS: dict[ErrorCode | None, ErrorKind] = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,
     ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
     ErrorCode.CHECKSUM: ErrorKind.CHECKSUM,
 }
 
+Problem = Callable[[float, ErrorKind, str], None]
+"""Counts and logs a problem (wall time, kind, message): the core's."""
 
-class ControlRules(CoreBase):
-    """Control inference (mixed into ClientCore)."""
 
-    def _set_control(self, now: float, wall: float, new: Control) -> None:
+class ControlRules:
+    """Who has control, and what the board holds (see the module docstring)."""
+
+    def __init__(
+        self,
+        probe_hz: float,
+        safety: SafetyTable,
+        sched: Scheduler,
+        matcher: Matcher,
+        writes: Writes,
+        emit: Callable[[ClientEvent], None],
+        problem: Problem,
+        changed: Callable[[], None],
+    ) -> None:
+        self._probe_hz = probe_hz
+        self._safety = safety
+        self._sched = sched
+        self._matcher = matcher
+        self._writes = writes
+        self._emit = emit
+        self._problem = problem
+        self._changed = changed
+        self.control = Control.UNKNOWN
+        self._known_control = Control.UNKNOWN
+        """The last control other than UNKNOWN (a hand-back can go through UNKNOWN)."""
+        self.timeline: deque[ControlChange] = deque(maxlen=TIMELINE)
+        self.acknowledged: list[int | None] = [None] * SERVO_COUNT
+        self.readback: list[int | None] = [None] * SERVO_COUNT
+        self.readback_stale = False
+        """The read-backs are from before the board stopped answering or the link went down."""
+        # What the board holds as the autopilot's command: the last echo, or the
+        # value adopted on return to AUTO; None once a write to it went unconfirmed
+        # (it may or may not have taken effect). Probes re-send it, so they never
+        # move a servo.
+        self._expected: list[int | None] = [None] * SERVO_COUNT
+        self._readback_at: list[float] = [-math.inf] * SERVO_COUNT
+        self._probe_read: tuple[int, float] | None = None
+        """(servo index, when sent) of a probe's read, whose answer the probe re-sends."""
+        self.probe_refusals = 0
+        self._last_probe = -math.inf
+        self._last_evidence = -math.inf
+        self._evidence_wall = 0.0
+        """The wall time of the last evidence of who has control."""
+        self._control_stale = False
+        """No evidence for CONTROL_FRESH: `control` is old news."""
+        self._probe_wanted = False
+        self._adopt: set[int] = set()
+
+    # -- what the core reads ---------------------------------------------------------------
+    @property
+    def readback_at(self) -> tuple[float, ...]:
+        """When each servo's read-back was last read (monotonic seconds)."""
+        return tuple(self._readback_at)
+
+    @property
+    def control_seen(self) -> float | None:
+        """The wall time control was last shown, once that is old news (else None)."""
+        return self._evidence_wall if self._control_stale else None
+
+    def held(self, i: int) -> int | None:
+        """The value the board is known to hold for servo index `i` (None: not known)."""
+        return self._expected[i]
+
+    # -- what happened to the link and the arming ------------------------------------------
+    def stale_readbacks(self) -> None:
+        """The board stopped answering or the link went down: the read-backs are old."""
+        self.readback_stale = True
+
+    def disarmed(self) -> None:
+        """No longer armed: no adopting, no probe wanted or under way."""
+        self._adopt.clear()
+        self._probe_wanted = False
+        self._probe_read = None
+
+    def link_lost(self, now: float, wall: float) -> None:
+        """The board may have been reset behind the lost link: nothing is known of it."""
+        self._adopt.clear()
+        self._probe_wanted = False
+        self._expected = [None] * SERVO_COUNT
+        self.set_control(now, wall, Control.UNKNOWN)
+        self._known_control = Control.UNKNOWN  # a new link starts with no knowledge
+
+    def set_control(self, now: float, wall: float, new: Control) -> None:
         if new is not Control.UNKNOWN:
             self._last_evidence, self._evidence_wall = now, wall
             if self._control_stale:
@@ -70,15 +167,16 @@ class ControlRules(CoreBase):
         self.timeline.append(ControlChange(wall, new))
         self._emit(ControlChanged(wall, old, new))
         if new is Control.SAFETY_PILOT:
-            self.sched.drop_writes()  # refused now, and never replayed later
+            self._sched.drop_writes()  # refused now, and never replayed later
         elif known is Control.SAFETY_PILOT and new is Control.AUTOPILOT:
             # Control came back: adopt what the board reports.
-            self.sched.drop_writes()
+            self._sched.drop_writes()
             self._adopt = set(range(SERVO_COUNT))
-            self.read_once()
+            self._writes.read_once()
         self._changed()
 
-    def _echoed(self, req: SetServo | FastWrite, now: float, wall: float) -> None:
+    # -- what the board answered ---------------------------------------------------------
+    def echoed(self, req: SetServo | FastWrite, now: float, wall: float) -> None:
         """The board echoed `req`: it holds those values, and the autopilot has control."""
         servos = [req.servo - 1] if isinstance(req, SetServo) else [0, 1, 2]
         values = [req.value] if isinstance(req, SetServo) else list(req.values)
@@ -86,16 +184,15 @@ class ControlRules(CoreBase):
             self.acknowledged[i] = v
             self._expected[i] = v
             self._adopt.discard(i)
-        self._set_control(now, wall, Control.AUTOPILOT)
+        self.set_control(now, wall, Control.AUTOPILOT)
 
-    def _unconfirmed(self, out: Outgoing) -> None:
+    def unconfirmed(self, out: Outgoing) -> None:
         """A write of `out` may or may not have taken effect: its servos' values are unknown."""
         if is_write(out.frame) and out.origin is not Origin.PROBE:
             for i in servos_of(out.frame):
                 self._expected[i] = None
 
-    def _board_error(self, out: Outgoing, reply: Reply, now: float, wall: float) -> None:
-        assert isinstance(reply, ErrorReply)
+    def board_error(self, out: Outgoing, reply: ErrorReply, now: float, wall: float) -> None:
         kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)
         asked = messages.what(out.frame, out.data)
         if reply.kind is not ErrorCode.SAFETY_PILOT:
@@ -110,34 +207,35 @@ class ControlRules(CoreBase):
         else:
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
             self._problem(wall, kind, messages.refused(whose, asked))
-        self._set_control(now, wall, Control.SAFETY_PILOT)
+        self.set_control(now, wall, Control.SAFETY_PILOT)
 
-    def _read_back(self, i: int, value: int, now: float, wall: float) -> None:
+    def read_back(self, i: int, value: int, now: float, wall: float) -> None:
         self.readback[i] = value
         self._readback_at[i] = now
         self.readback_stale = False
-        owed = any(j == i for j, _ in self.safety.unpaid)
+        owed = any(j == i for j, _ in self._safety.unpaid)
         if i in self._adopt and self.control is Control.AUTOPILOT:
             if owed:
                 return  # its failsafe is still to come: that, not this, is what it will hold
             self._adopt.discard(i)
-            self.writes.adopt(i, value)
+            self._writes.adopt(i, value)
             self._expected[i] = value
         elif self._expected[i] is not None and value != self._expected[i]:
             # In AUTO a read-back is what the board holds: one that left it is the
             # safety pilot's stick. (Armed, a probe confirms it soon.)
-            self._probe_wanted = self.arm is ArmState.ARMED
-            self._set_control(now, wall, Control.SAFETY_PILOT)
+            self._probe_wanted = self._safety.armed
+            self.set_control(now, wall, Control.SAFETY_PILOT)
 
-    def _check_staleness(self, now: float) -> None:
+    def check_staleness(self, now: float) -> None:
         """Mark the control word old news once no answer has shown it for CONTROL_FRESH."""
-        fresh = max(CONTROL_FRESH, 2.5 * self.safety.probe_period)
+        fresh = max(CONTROL_FRESH, 2.5 * self._safety.probe_period)
         stale = self.control is not Control.UNKNOWN and now - self._last_evidence > fresh
         if stale != self._control_stale:
             self._control_stale = stale
             self._changed()
 
-    def _probe(self, now: float) -> Outgoing | None:
+    # -- probes -------------------------------------------------------------------------------
+    def probe(self, now: float) -> Outgoing | None:
         """A write of a value the board already holds, at most probe_hz, to learn who has control.
 
         An echo means AUTO, 0xFE SAFETY PILOT; either way nothing moves. The value
@@ -146,10 +244,15 @@ class ControlRules(CoreBase):
         MANUAL the write is refused). A servo with neither, or with a write of its
         own on the wire, is never probed.
         """
-        hz = self.config.probe_hz
+        hz = self._probe_hz
         if hz <= 0:
             return None
-        busy = {i for p in self.in_flight if is_write(p.out.frame) for i in servos_of(p.out.frame)}
+        busy = {
+            i
+            for p in self._matcher.in_flight
+            if is_write(p.out.frame)
+            for i in servos_of(p.out.frame)
+        }
         if self._probe_read is not None:
             i, sent = self._probe_read
             if self._readback_at[i] < sent:

@@ -4,27 +4,38 @@ No port, thread or clock here: every call gets `now` (monotonic seconds, for
 deadlines, round trips and rates) and `wall` (unix seconds, for event stamps),
 so the same core runs on the link thread or on virtual time in a test.
 
-One object, one import (`from fap_console.client import ClientCore`); each rule
-has one home:
-- safety.py: the arm state and the failsafe debt, as one table (`SafetyTable`, a
-  part this core owns and asks; the failsafe's frames, outcomes and reports are
-  glued to the wire here);
-- matching.py: replies matched to requests, timeouts, the quiet guard, late
-  replies (a `Matcher` that returns outcomes; this module acts on them);
-- control.py: who has control (AUTO / SAFETY PILOT), probes, adopted read-backs
-  (mixed in);
-- writes.py: latest-value-wins writes, re-sends, polls, the next frame (mixed in);
+One import (`from fap_console.client import ClientCore`); the core owns its
+parts, each with its own state and a few public methods, and passes each what it
+needs of the others (no part reads or writes another's fields):
+- `safety` (safety.py, `SafetyTable`): the arm state and the failsafe debt, as one
+  table the core asks; the failsafe's frames, outcomes and reports are glued to
+  the wire here;
+- `matcher` (matching.py, `Matcher`): replies matched to requests, timeouts, the
+  quiet guard, late replies, returned as outcomes this module acts on;
+- `control_rules` (control.py, `ControlRules`): who has control, probes, the
+  values the board holds, adopted read-backs;
+- `writes` (writes.py, `Writes`): the commanded values, latest-value-wins writes,
+  re-sends, polls, the next frame;
+- `sched` (scheduler.py, `Scheduler`): the priority queues, changed only through
+  its methods;
+- `boot` (boot.py, `Boot`): the wait for a first answer after each open, and the
+  latency advice;
 - messages.py: every sentence.
+What is left here: the link state, the counters, the decoder and the glue.
 """
 
 from __future__ import annotations
 
+import math
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from .. import errors
+from ..config import ConsoleConfig
 from ..deadman import Deadman, Fire, Warn
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, LossKind, RequestTimeout
-from ..events import ArmChanged, FailsafeNews, Problem, Traffic
+from ..events import ArmChanged, ClientEvent, FailsafeNews, LinkChanged, Problem, Traffic
 from ..protocol import (
     SERVO_COUNT,
     ErrorCode,
@@ -40,12 +51,13 @@ from ..protocol import (
     echo_of,
 )
 from ..protocol.words import mismatch_words
-from ..scheduler import Origin, Outgoing
-from ..state import Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
+from ..scheduler import Origin, Outgoing, Scheduler
+from ..state import ArmState, Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
+from ..stats import RttStats, WireMeter
 from . import messages, safety
-from .base import UP
+from .boot import Boot
 from .control import ControlRules
-from .matching import Late, Matched, Pending, is_write, servos_of
+from .matching import Late, Matched, Matcher, Pending, is_write, servos_of
 from .messages import Corruption
 from .safety import (
     Corrupted,
@@ -58,9 +70,14 @@ from .safety import (
     Outcome,
     Refused,
     Report,
+    SafetyTable,
     Silence,
     Unanswered,
 )
+from .writes import Writes
+
+UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+"""Link states in which frames go out."""
 
 _PERSON_ASKED = frozenset({Event.ARM, Event.DISARM, Event.STOP, Event.CLOSE})
 """Events after which the board may still be known to hold the failsafe (a lost or
@@ -101,8 +118,135 @@ def outcome_of(
     return Unanswered(Silence.TIMEOUT)
 
 
-class ClientCore(ControlRules):
+class ClientCore:
     """State and decisions of one board client; see the module docstring."""
+
+    def __init__(
+        self,
+        config: ConsoleConfig,
+        emit: Callable[[ClientEvent], None],
+        port: str = "",
+        polling: bool | None = None,
+    ) -> None:
+        self.config = config
+        self.port = port
+        self._emit = emit
+        self.seq = 0
+        self.link = LinkState.CONNECTING
+        self.link_detail = ""
+        self.safety = SafetyTable(config.failsafe, config.probe_hz)
+        """The arm state and the failsafe debt: the table every rule asks (safety.py)."""
+        self.sched = Scheduler()
+        self.matcher = Matcher(config.baud)
+        self.writes = Writes(
+            self.sched,
+            self.matcher,
+            config.poll_hz,
+            config.poll_hz > 0 if polling is None else polling,
+        )
+        """The commanded values and the frames that carry them (writes.py)."""
+        self.control_rules = ControlRules(
+            config.probe_hz,
+            self.safety,
+            self.sched,
+            self.matcher,
+            self.writes,
+            emit,
+            self._problem,
+            self._changed,
+        )
+        """Who has control, and what the board holds (control.py)."""
+        self._decoder = ReplyDecoder()
+        self._unsent: list[Outgoing] = []
+        self.rtt = RttStats()
+        self.wire = WireMeter(config.baud)
+        self.tx_bytes = self.rx_bytes = self.tx_frames = self.rx_frames = 0
+        self.errors: dict[ErrorKind, int] = {}
+        self.garbage_bytes = 0
+        self.failsafe_outcome: str | None = None
+        """The outcome line of the latest failsafe round, once every frame of it is answered."""
+        self._wall = 0.0
+        """The wall time of the latest call, for events raised where none is passed."""
+        self._now = 0.0
+        """The monotonic time of the latest call, for outcomes reached in a callback."""
+        self._timeouts_in_row = 0
+        self._rx_at = -math.inf
+        """When the board last sent any byte."""
+        self._share = 0.0
+        self._fail_why = Silence.LINK_LOST
+        """What a frame that `fail_all` ends got: the link lost, or the port closed."""
+        self._loss = LossKind.CLOSED
+        """Why the link went down last (the link words a LOST one itself)."""
+        self.deadman = Deadman(0)
+        """The operator-presence check (off until a person's view asks: `watch_operator`),
+        ticked by `service` on the link thread, so a UI that cannot run still STOPs."""
+        self.deadman_warning: str | None = None
+        self.boot = Boot(config.boot_wait, config.baud, port)
+        """The wait for a first answer after each open, and the latency advice (boot.py)."""
+
+    @property
+    def arm(self) -> ArmState:
+        """Armed or not: the safety table's (nothing else changes it)."""
+        return self.safety.arm
+
+    @property
+    def commanded(self) -> list[int | None]:
+        """The latest value asked of each servo (the writes' own; a copy)."""
+        return self.writes.commanded
+
+    @property
+    def polling(self) -> bool:
+        return self.writes.polling
+
+    @property
+    def fast_write(self) -> bool:
+        return self.writes.fast_write
+
+    @property
+    def control(self) -> Control:
+        """Who has control, as the evidence shows (control.py's)."""
+        return self.control_rules.control
+
+    @property
+    def acknowledged(self) -> list[int | None]:
+        return list(self.control_rules.acknowledged)
+
+    @property
+    def readback(self) -> list[int | None]:
+        return list(self.control_rules.readback)
+
+    @property
+    def in_flight(self) -> deque[Pending]:
+        """Requests on the wire, oldest first (the matcher's window)."""
+        return self.matcher.in_flight
+
+    # -- helpers every rule uses ----------------------------------------------------
+    def _changed(self) -> None:
+        self.seq += 1
+
+    def _count(self, kind: ErrorKind, n: int = 1) -> None:
+        self.errors[kind] = self.errors.get(kind, 0) + n
+
+    def _problem(self, wall: float, kind: ErrorKind, message: str) -> None:
+        self._count(kind)
+        self._emit(Problem(wall, kind, message))
+        self._changed()
+
+    def _set_link(self, wall: float, state: LinkState, detail: str) -> None:
+        if state is self.link and detail == self.link_detail:
+            return
+        self.link, self.link_detail = state, detail
+        if state in (LinkState.NO_RESPONSE, LinkState.DISCONNECTED):
+            self.control_rules.stale_readbacks()
+        self._emit(LinkChanged(wall, state, detail))
+        self._changed()
+
+    def _link_down_error(self, detail: str) -> LinkDown:
+        return LinkDown(messages.link_down_error(detail, self._loss is LossKind.LOST), self._loss)
+
+    def _resolve(self, out: Outgoing, reply: Reply | None, error: BaseException | None) -> None:
+        if out.done is not None:
+            out.done(reply, error)
 
     # -- intents: arming and the failsafe (the table decides) ----------------------
     def arm_now(self, now: float, wall: float) -> bool:
@@ -259,14 +403,9 @@ class ClientCore(ControlRules):
             self._link_down_error(detail), Silence.CLOSED if closed else Silence.LINK_LOST
         )
         self._decoder = ReplyDecoder()
-        self._adopt.clear()
-        self._probe_wanted = False
         reason = messages.LINK_LOST_ARMED if armed else None
         self._safety_event(Event.LINK_LOST, now, wall, reason, port_open=False)
-        # The board may have been reset behind the lost link: nothing is known of it.
-        self._expected = [None] * SERVO_COUNT
-        self._set_control(now, wall, Control.UNKNOWN)
-        self._known_control = Control.UNKNOWN  # a new link starts with no knowledge
+        self.control_rules.link_lost(now, wall)
         if self.link is not LinkState.DISCONNECTED:
             self._count(ErrorKind.DISCONNECT)
             self._emit(Problem(wall, ErrorKind.DISCONNECT, detail, kind))
@@ -276,7 +415,7 @@ class ClientCore(ControlRules):
         """Expire deadlines, then hand out as many frames as the window allows."""
         self._at(now, wall)
         self._expire(now, wall)
-        self._check_staleness(now)
+        self.control_rules.check_staleness(now)
         self._check_deadman(now, wall)
         share = round(self.wire.share(now), 3)
         if share != self._share:
@@ -307,7 +446,11 @@ class ClientCore(ControlRules):
                 o = None
             else:
                 o = self.writes.next_frame(
-                    now, self.safety.armed, self._probe, failsafe_only=failsafe_only, owed=owed
+                    now,
+                    self.safety.armed,
+                    self.control_rules.probe,
+                    failsafe_only=failsafe_only,
+                    owed=owed,
                 )
             if o is None and booting:
                 o = self.boot.probe(now, not self.in_flight and not self.matcher.guarding(now))
@@ -342,7 +485,7 @@ class ClientCore(ControlRules):
     @property
     def readback_at(self) -> tuple[float, ...]:
         """When each servo's read-back was last read (monotonic seconds)."""
-        return tuple(self._readback_at)
+        return self.control_rules.readback_at
 
     def bump(self) -> None:
         """Something a view shows changed outside the core (a replay's arm note): `seq` grows."""
@@ -401,14 +544,15 @@ class ClientCore(ControlRules):
 
     # -- observation --------------------------------------------------------------
     def snapshot(self, now: float, capture_path: str | None) -> Snapshot:
+        ctl = self.control_rules
         servos = tuple(
             ServoView(
                 name=cfg.name,
                 range=cfg.range,
                 failsafe=cfg.failsafe,
                 commanded=self.commanded[i],
-                acknowledged=self.acknowledged[i],
-                readback=self.readback[i],
+                acknowledged=ctl.acknowledged[i],
+                readback=ctl.readback[i],
             )
             for i, cfg in enumerate(self.config.servos)
         )
@@ -418,7 +562,7 @@ class ClientCore(ControlRules):
             baud=self.config.baud,
             link=self.link,
             link_detail=self.link_detail,
-            control=self.control,
+            control=ctl.control,
             arm=self.arm,
             servos=servos,
             rtt=self.rtt.view(),
@@ -429,18 +573,18 @@ class ClientCore(ControlRules):
                 self.rx_frames,
                 dict(self.errors),
                 self.garbage_bytes,
-                self.probe_refusals,
+                ctl.probe_refusals,
             ),
             wire_share=self.wire.share(now),
             polling=self.polling,
             poll_hz=self.config.poll_hz,
             fast_write=self.fast_write,
             capture_path=capture_path,
-            control_timeline=tuple(self.timeline),
-            readback_stale=self.readback_stale,
+            control_timeline=tuple(ctl.timeline),
+            readback_stale=ctl.readback_stale,
             owed=self.safety.unpaid,
             deadman_warning=self.deadman_warning,
-            control_seen=self._evidence_wall if self._control_stale else None,
+            control_seen=ctl.control_seen,
         )
 
     def _check_deadman(self, now: float, wall: float) -> None:
@@ -477,9 +621,7 @@ class ClientCore(ControlRules):
         row = self.safety.handle(event, port_open=open_, held=held)
         if was_armed and not self.safety.armed:
             self.sched.drop_writes()
-            self._adopt.clear()
-            self._probe_wanted = False
-            self._probe_read = None
+            self.control_rules.disarmed()
         if row.debt is Debt.OWE:
             self.sched.replace_failsafe([])  # an older debt's frames not yet sent: withdrawn
             self.writes.failsafe(self.config.failsafe)
@@ -504,7 +646,7 @@ class ClientCore(ControlRules):
         return frozenset(
             i
             for i, value in enumerate(self.config.failsafe)
-            if self._expected[i] == value and i not in busy
+            if self.control_rules.held(i) == value and i not in busy
         )
 
     def _failsafe_round(self, now: float, wall: float) -> None:
@@ -603,7 +745,7 @@ class ClientCore(ControlRules):
                     wall, LinkState.NO_RESPONSE, messages.no_response(self._timeouts_in_row)
                 )
                 # A silent board says nothing about who drives the servos.
-                self._set_control(now, wall, Control.UNKNOWN)
+                self.control_rules.set_control(now, wall, Control.UNKNOWN)
                 reason = messages.NO_RESPONSE_ARMED if self.safety.armed else None
                 self._safety_event(Event.SILENT, now, wall, reason)
 
@@ -616,7 +758,7 @@ class ClientCore(ControlRules):
         """
         asked = messages.what(p.out.frame, p.out.data)
         effect = "; the command may still take effect" if is_write(p.out.frame) else ""
-        self._unconfirmed(p.out)
+        self.control_rules.unconfirmed(p.out)
         if p.out.origin is Origin.BOOT and not p.skipped:
             self._resolve(p.out, None, RequestTimeout(f"no answer to {asked}"))
             return  # the boot wait's own read: expected to go unanswered for a while
@@ -676,18 +818,18 @@ class ClientCore(ControlRules):
             self._set_link(wall, LinkState.CONNECTED, "")
         error: FapError | None = None
         if isinstance(reply, ErrorReply):
-            self._board_error(p.out, reply, now, wall)
+            self.control_rules.board_error(p.out, reply, now, wall)
         elif isinstance(req, SetServo | FastWrite):
             if reply == echo_of(req):
-                self._echoed(req, now, wall)
+                self.control_rules.echoed(req, now, wall)
             else:
                 message = f"echo mismatch: {mismatch_words(req, reply)}"
                 self._problem(wall, ErrorKind.ECHO_MISMATCH, message)
-                self._unconfirmed(p.out)
+                self.control_rules.unconfirmed(p.out)
                 error = EchoMismatch(message, sent=req, received=reply)
         elif isinstance(reply, ReadInReply) and isinstance(req, ReadIn):
-            self._read_back(req.index, reply.value, now, wall)
+            self.control_rules.read_back(req.index, reply.value, now, wall)
         elif isinstance(reply, FastReadReply):
             for i, v in enumerate(reply.values):
-                self._read_back(i, v, now, wall)
+                self.control_rules.read_back(i, v, now, wall)
         self._resolve(p.out, reply, error)
