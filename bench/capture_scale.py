@@ -78,7 +78,7 @@ GOALS = {
 # -- making the captures ----------------------------------------------------------------
 def make_capture(source: Path, seconds: float, out: Path) -> int:
     """`source`'s traffic repeated to last `seconds`; the number of records written."""
-    from fap_console.capture import encode_record
+    from fap_console.capture.records import encode_record
 
     objs = [json.loads(x) for x in source.read_text().splitlines() if x.strip()]
     body = [o for o in objs if not ("end" in o and not o["hex"])]
@@ -112,7 +112,7 @@ def make_capture(source: Path, seconds: float, out: Path) -> int:
 def close_capture(path: Path, records: int) -> None:
     """Append the closing record a clean close writes, with the summary if the writer
     makes one (scanned once here, as `captures` would for a file without one)."""
-    from fap_console import capture
+    from fap_console.capture import records as capture
 
     last = json.loads(path.read_bytes().rsplit(b"\n", 2)[-2])
     extra: dict[str, object] = {capture.END_KEY: "closed", "records": records}

@@ -22,7 +22,7 @@ import time
 from report import emit, table
 
 import emulator
-from fap_console.ports import register_emulator
+from fap_console.link.ports import register_emulator
 from fap_console.testing import open_console
 from fap_console.tui.app import REFRESH_HZ
 from fap_console.tui.textual_compat import short_idle_waits

@@ -30,7 +30,7 @@ from emulator import forget_board, get_board
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.errors import FapError
-from fap_console.ports import register_emulator
+from fap_console.link.ports import register_emulator
 from fap_console.protocol import (
     FastRead,
     FastReadReply,

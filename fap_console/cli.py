@@ -110,7 +110,7 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
     fault = app.client.fault
     if fault is not None:
         # The link thread had an internal error (FAULT): the line names the crash file.
-        from .crash import CRASH_EXIT
+        from .link.crash import CRASH_EXIT
 
         with contextlib.suppress(OSError, ValueError):
             print(f"{PROG}: {fault.line}", file=sys.stderr)
@@ -125,7 +125,7 @@ def _tui(args: argparse.Namespace, config: ConsoleConfig) -> int:
 
 def _check_port(args: argparse.Namespace, config: ConsoleConfig) -> None:
     """A port URL that can never open is a usage error, said before anything starts."""
-    from .ports import BadPortURL, url_problem
+    from .link.ports import BadPortURL, url_problem
 
     if config.port is None or args.command in NO_BOARD:
         return
@@ -147,7 +147,7 @@ def _run(args: argparse.Namespace, out: Output) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
     from .commands.common import Output
-    from .ports import register_emulator
+    from .link.ports import register_emulator
 
     register_emulator()  # fapemu:// is a pyserial URL like any other from here on
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -197,9 +197,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILURE
     except Exception as e:
         from .commands.common import UsageError
-        from .crash import CRASH_EXIT
         from .errors import FapError, InternalFault
-        from .ports import BadPortURL
+        from .link.crash import CRASH_EXIT
+        from .link.ports import BadPortURL
 
         if isinstance(e, InternalFault):
             code, message = CRASH_EXIT, str(e)

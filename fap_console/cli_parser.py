@@ -140,7 +140,7 @@ def _common(parser: argparse.ArgumentParser, *, board: bool, top: bool) -> None:
 
 
 def _captures_dir() -> str:
-    from .capture import captures_dir
+    from .capture.records import captures_dir
 
     where = str(captures_dir())
     try:

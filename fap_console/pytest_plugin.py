@@ -55,7 +55,7 @@ def fap_board() -> Iterator[Board]:
     """
     import emulator
 
-    from .ports import register_emulator
+    from .link.ports import register_emulator
 
     register_emulator()
     name = f"pilot-{uuid.uuid4().hex[:12]}"

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 import emulator
-from fap_console.ports import register_emulator
+from fap_console.link.ports import register_emulator
 
 register_emulator()  # as the CLI and create_app do: fapemu:// opens like any port
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fap_console.deadman import Deadman, Fire, Warn
+from fap_console.client.deadman import Deadman, Fire, Warn
 
 timeouts = st.floats(min_value=1.0, max_value=300.0)
 ticks = st.floats(min_value=0.05, max_value=1.0)

@@ -39,11 +39,11 @@ from ..protocol import (
     Reply,
     SetServo,
 )
-from ..scheduler import Origin, Outgoing, Scheduler
 from ..state import Control, ControlChange, ErrorKind
 from . import messages
 from .matching import Matcher, is_write, servos_of
 from .safety import SafetyTable
+from .scheduler import Origin, Outgoing, Scheduler
 from .writes import Writes
 
 PROBE_READ_FRESH = 0.05

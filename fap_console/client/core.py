@@ -33,7 +33,6 @@ from dataclasses import dataclass
 
 from .. import errors
 from ..config import ConsoleConfig
-from ..deadman import Deadman, Fire, Warn
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, LossKind, RequestTimeout
 from ..events import ArmChanged, ClientEvent, FailsafeNews, LinkChanged, Problem, Traffic
 from ..protocol import (
@@ -51,12 +50,11 @@ from ..protocol import (
     echo_of,
 )
 from ..protocol.words import mismatch_words
-from ..scheduler import Origin, Outgoing, Scheduler
 from ..state import ArmState, Control, Counters, ErrorKind, LinkState, ServoView, Snapshot
-from ..stats import RttStats, WireMeter
 from . import messages, safety
 from .boot import Boot
 from .control import ControlRules
+from .deadman import Deadman, Fire, Warn
 from .matching import Late, Matched, Matcher, Pending, is_write, servos_of
 from .messages import Corruption
 from .safety import (
@@ -74,6 +72,8 @@ from .safety import (
     Silence,
     Unanswered,
 )
+from .scheduler import Origin, Outgoing, Scheduler
+from .stats import RttStats, WireMeter
 from .writes import Writes
 
 UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)

@@ -18,18 +18,18 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
-from ..capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
+from ..capture.records import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
 from ..config import ConsoleConfig
-from ..crash import write_crash_file
 from ..errors import LinkDown, NotSent, RequestTimeout
 from ..events import ClientEvent, Problem
-from ..fault import REFUSAL, FaultReport, FaultState, failsafe_frames
-from ..link import Link, PortOpener, opener_for
+from ..link.crash import write_crash_file
+from ..link.failsafe import FaultReport, failsafe_frames
+from ..link.thread import Link, PortOpener, opener_for
 from ..protocol import Reply
 from ..state import ErrorKind, Silence, Snapshot
 from . import process
 from .core import ClientCore
-from .faults import CLOSE_FAILSAFE_WAIT, Faults
+from .faults import CLOSE_FAILSAFE_WAIT, REFUSAL, Faults, FaultState
 from .linkside import LinkSide
 from .notes import closing_counts, note_of
 from .requests import Requests, Settle

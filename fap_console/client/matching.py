@@ -53,7 +53,7 @@ from ..protocol import (
     SetServo,
     echo_of,
 )
-from ..scheduler import Origin, Outgoing
+from .scheduler import Origin, Outgoing
 
 REPLY_MARGIN = 0.25
 """Seconds added to every reply deadline: USB-serial latency timers, OS

@@ -18,9 +18,9 @@ from ..config import ConsoleConfig
 from ..errors import LossKind
 from ..events import ClientEvent
 from ..protocol import FastWrite, SetServo
-from ..scheduler import Origin, Outgoing
 from ..state import ErrorKind, LinkState, Snapshot
 from .core import ClientCore
+from .scheduler import Origin, Outgoing
 
 
 class MirrorCore:

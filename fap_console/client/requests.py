@@ -12,12 +12,12 @@ import threading
 from typing import TYPE_CHECKING
 
 from ..errors import LinkDown, LossKind, RequestTimeout
-from ..fault import FaultState
-from ..link import Link
+from ..link.thread import Link
 from ..protocol import Reply, Request
-from ..scheduler import Origin, Outgoing
 from .core import ClientCore
+from .faults import FaultState
 from .matching import parse_raw
+from .scheduler import Origin, Outgoing
 
 REQUEST_GRACE = 30.0
 """Extra seconds a blocking request waits for its future beyond its own deadline

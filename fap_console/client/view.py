@@ -10,9 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Protocol
 
-from ..capture import CaptureFailure
+from ..capture.records import CaptureFailure
 from ..events import ClientEvent
-from ..fault import FaultReport
+from ..link.failsafe import FaultReport
 from ..state import Snapshot
 
 

@@ -20,8 +20,8 @@ import math
 from collections.abc import Callable, Sequence
 
 from ..protocol import SERVO_COUNT, FastRead, FastWrite, ReadIn, Request, SetServo
-from ..scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
 from .matching import Matcher, is_write, servos_of
+from .scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
 
 
 class Writes:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..capture import captures_dir, shown
+from ..capture.records import captures_dir, shown
 from ..config import ConsoleConfig
 from ..replay.summary import Summary, summarize
 from .common import CommandFailed, Output

@@ -16,7 +16,6 @@ from typing import Any
 
 from ..config import ConsoleConfig
 from ..errors import CorruptReply, EchoMismatch, LinkDown, RequestTimeout
-from ..outputs import prepare
 from ..protocol import (
     SERVO_COUNT,
     ErrorCode,
@@ -37,6 +36,7 @@ from ..state import ErrorKind
 from .common import CommandFailed, Output, latency_note, open_client, resolve_port
 from .describe import hexs, mismatch_text, servo_name
 from .honesty import loopback_message, returned_request
+from .outputs import prepare
 
 AUTO, MANUAL, UNKNOWN = "AUTO", "MANUAL", "UNKNOWN"
 

@@ -12,7 +12,7 @@ from itertools import count
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from ..capture import (
+from ..capture.records import (
     BadLine,
     CaptureLines,
     CaptureRecord,

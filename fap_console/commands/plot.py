@@ -7,13 +7,13 @@ import argparse
 import time
 from pathlib import Path
 
-from ..capture import shown
+from ..capture.records import shown
 from ..config import ConsoleConfig
-from ..outputs import prepare
 from ..replay.series import PlotData, plot_data
 from ..replay.source import CaptureSource, NotACapture
 from ..replay.textplot import text_plot
 from .common import CommandFailed, Output, UsageError
+from .outputs import prepare
 
 INSTALL = "plot needs matplotlib: pip install 'fap-console[plot]' (or --terminal for a text plot)"
 FORMATS = (".png", ".svg")

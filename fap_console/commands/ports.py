@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..config import ConsoleConfig
-from ..ports import EMULATOR_URL, USB_SERIAL_SYSFS, PortInfo, list_ports
+from ..link.ports import EMULATOR_URL, USB_SERIAL_SYSFS, PortInfo, list_ports
 from .common import Output
 
 EMULATOR = PortInfo(EMULATOR_URL, "built-in board emulator (no hardware needed)")

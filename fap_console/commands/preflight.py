@@ -15,14 +15,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..capture import state_dir
+from ..capture.records import state_dir
 from ..config import ConsoleConfig
 from ..errors import FapError
-from ..outputs import prepare
 from ..preflight import report as reports
 from ..preflight.model import STEPS, Limits, Report, StepReport
 from ..preflight.runner import Preflight, Stopped
 from .common import SIGNALS, Output, UsageError, open_client, resolve_port
+from .outputs import prepare
 
 EXIT_INTERRUPTED = 130
 

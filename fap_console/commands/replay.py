@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..capture import shown
+from ..capture.records import shown
 from ..config import ConsoleConfig
 from ..replay.player import Player, span_text
 from ..replay.source import CaptureSource, NotACapture

@@ -160,7 +160,7 @@ def slice_capture(source: Path, dest: Path, start: float, end: float) -> int:
     to `end` (unix seconds) into `dest`, closed; how many. The console's capture covers
     its whole session, and the check's report is about the check. The state notes from
     before `start` (the link's port and baud, arming) open the slice, stamped `start`."""
-    from ..capture import CaptureError, encode_record, is_closing, parse_record
+    from ..capture.records import CaptureError, encode_record, is_closing, parse_record
 
     kept = 0
     notes: dict[str, str] = {}

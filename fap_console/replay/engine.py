@@ -24,9 +24,10 @@ from collections.abc import Callable, Iterable
 from functools import lru_cache
 from typing import TypeGuard
 
-from ..capture import CaptureRecord, shown
+from ..capture.records import CaptureRecord, shown
 from ..client.matching import parse_raw
 from ..client.mirror import MirrorCore
+from ..client.scheduler import Origin, Outgoing
 from ..config import ConsoleConfig
 from ..errors import LossKind
 from ..events import (
@@ -39,7 +40,6 @@ from ..events import (
     Traffic,
 )
 from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
-from ..scheduler import Origin, Outgoing
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
 _ORIGINS = {o.value: o for o in Origin}

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from ..capture import BadLine, CaptureRecord, TimeBack, is_closing, state_dir
+from ..capture.records import BadLine, CaptureRecord, TimeBack, is_closing, state_dir
 from ..config import ConsoleConfig
 from ..events import ArmChanged, ClientEvent, ControlChanged, Traffic
 from ..state import ArmState

@@ -15,7 +15,7 @@ import os
 import threading
 from collections.abc import Callable, Iterator
 
-from ..capture import SUMMARY_KEY, CaptureLines, CaptureRecord, is_closing
+from ..capture.records import SUMMARY_KEY, CaptureLines, CaptureRecord, is_closing
 from ..config import ConsoleConfig
 from ..events import ClientEvent
 from ..state import Snapshot

@@ -16,7 +16,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..capture import BadLine, CaptureRecord, TimeBack, is_closing
+from ..capture.records import BadLine, CaptureRecord, TimeBack, is_closing
+from ..client.scheduler import Origin
 from ..config import ConsoleConfig
 from ..events import ClientEvent, ControlChanged, LinkChanged, Problem, Traffic
 from ..protocol import (
@@ -29,7 +30,6 @@ from ..protocol import (
     ServoEcho,
     SetServo,
 )
-from ..scheduler import Origin
 from ..state import Control, LinkState
 from .engine import ReplayEngine, is_trouble
 from .source import CaptureSource

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..capture import (
+from ..capture.records import (
     SUMMARY_KEY,
     BadLine,
     CaptureLines,

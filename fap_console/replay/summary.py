@@ -21,7 +21,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from ..capture import MAX_T, state_dir
+from ..capture.records import MAX_T, state_dir
 from ..config import ConsoleConfig
 from .index import Index, Indexer
 from .source import CaptureSource, NotACapture, closing_record, closing_summary

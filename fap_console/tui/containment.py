@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from ..crash import CRASH_EXIT, crash_line, write_crash_file
+from ..link.crash import CRASH_EXIT, crash_line, write_crash_file
 from ..state import ArmState
 from .textual_compat import keep_for_run_test
 

@@ -7,7 +7,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from ..config import ConsoleConfig
-from ..ports import register_emulator
+from ..link.ports import register_emulator
 from .app import READBACK_HZ, REFRESH_HZ, SPARK_HZ, ConsoleApp
 from .session import Opener
 from .widgets.status import VOLATILE_PERIOD

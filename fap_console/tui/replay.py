@@ -22,7 +22,7 @@ from textual.message import Message
 from textual.widget import Widget
 from textual.widgets import Static
 
-from ..capture import shown
+from ..capture.records import shown
 from ..events import ClientEvent
 from ..replay.player import Player, span_text
 from ..state import Snapshot

@@ -25,7 +25,7 @@ def test_ports_lists_serial_ports_and_the_emulator(cli) -> None:
 
 def test_ports_shows_usb_ids_by_id_names_and_a_slow_latency_timer() -> None:
     from fap_console.commands.ports import EMULATOR, by_id_lines, latency_note, table_rows
-    from fap_console.ports import PortInfo
+    from fap_console.link.ports import PortInfo
 
     by_id = "/dev/serial/by-id/usb-FTDI_FT232R_USB_UART_A9XYZ-if00-port0"
     ftdi = PortInfo(

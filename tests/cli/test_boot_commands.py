@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import pytest
 
-from fap_console.bootwait import WAITING
+from fap_console.client.boot import WAITING
 
 BOOTING = "fapemu://?baud=0&boot=1500"
 """A board deaf for 1.5 s after every open (an Arduino resetting on DTR)."""

@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from emulator import forget_board, get_board
-from fap_console.capture import CaptureWriter
+from fap_console.capture.records import CaptureWriter
 from fap_console.cli import main
 
 T0 = 1_700_000_000.0

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 
 from emulator import get_board
-from fap_console.capture import CaptureWriter
+from fap_console.capture.records import CaptureWriter
 from fap_console.client import ClientCore
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ReplyDecoder, SetServo

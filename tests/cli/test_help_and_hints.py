@@ -83,7 +83,7 @@ def test_permission_denied_on_a_plain_file_says_who_may_open_it(tmp_path) -> Non
     # Not a serial device: no group to join, so the line says where to look instead.
     import grp
 
-    from fap_console.ports import permission_message
+    from fap_console.link.ports import permission_message
 
     board = tmp_path / "board"
     board.write_text("")

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.commands import sweep as sweep_command
 from fap_console.commands.honesty import wire_baud, wire_limit
 from fap_console.config import ConsoleConfig

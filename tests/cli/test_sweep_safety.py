@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from processes import answer_on_a_terminal, console, signal_after_lines
 
 from emulator import get_board
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
 from fap_console.protocol import RequestDecoder, SetServo

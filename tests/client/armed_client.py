@@ -12,7 +12,7 @@ import sys
 
 from fap_console.client import BoardClient, install_signal_handlers
 from fap_console.config import ConsoleConfig
-from fap_console.ports import register_emulator
+from fap_console.link.ports import register_emulator
 from fap_console.protocol import SetServo
 from fap_console.state import LinkState
 

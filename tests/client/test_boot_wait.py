@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from virtual import VirtualBench
 
 from emulator import BoardConfig
-from fap_console.bootwait import RETRY, WAITING, BootWait
+from fap_console.client.boot import RETRY, WAITING, BootWait
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import FastRead, ReadIn, ServoEcho, SetServo
 from fap_console.state import LinkState

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fap_console.capture import (
+from fap_console.capture.records import (
     CaptureWriter,
     captures_dir,
     default_capture_path,
@@ -113,7 +113,7 @@ def test_relative_xdg_state_home_is_ignored(monkeypatch: pytest.MonkeyPatch) -> 
 
 def _state_dir_in_a_fresh_process(env: dict[str, str]) -> Path:
     """`state_dir()` as a new console process with `env` sees it (nothing cached)."""
-    code = "from fap_console.capture import state_dir; print(state_dir())"
+    code = "from fap_console.capture.records import state_dir; print(state_dir())"
     done = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60
     )
@@ -211,7 +211,7 @@ def test_a_write_to_a_full_disk_stops_the_capture_without_raising() -> None:
 
 
 def test_a_path_under_a_regular_file_is_not_a_directory(tmp_path: Path) -> None:
-    from fap_console.capture import CaptureUnwritable
+    from fap_console.capture.records import CaptureUnwritable
 
     blocker = tmp_path / "file"
     blocker.write_text("")

@@ -8,12 +8,12 @@ from virtual import STEP, VirtualBench
 
 from emulator import BoardConfig, Mode
 from fap_console.client import REPLY_MARGIN, ClientCore
+from fap_console.client.scheduler import FAST, Origin, Outgoing, Scheduler
+from fap_console.client.stats import RttStats, WireMeter
 from fap_console.config import ConsoleConfig
 from fap_console.events import ControlChanged, Problem, Traffic
 from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
-from fap_console.scheduler import FAST, Origin, Outgoing, Scheduler
 from fap_console.state import Control, ErrorKind, LinkState
-from fap_console.stats import RttStats, WireMeter
 
 
 def test_a_healthy_9600_board_never_times_out_and_polls_at_10_hz() -> None:

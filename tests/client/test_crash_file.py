@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from fap_console.crash import crash_line, crashes_dir, write_crash_file
+from fap_console.link.crash import crash_line, crashes_dir, write_crash_file
 
 
 def _raised() -> BaseException:

@@ -16,6 +16,7 @@ from virtual import VirtualBench
 from emulator import Mode
 from emulator.defects import Defects
 from fap_console.client import ClientCore
+from fap_console.client.scheduler import Origin, Outgoing
 from fap_console.config import ConsoleConfig
 from fap_console.events import ArmChanged, LinkChanged, Problem
 from fap_console.protocol import (
@@ -27,7 +28,6 @@ from fap_console.protocol import (
     RequestDecoder,
     SetServo,
 )
-from fap_console.scheduler import Origin, Outgoing
 from fap_console.state import Control, ErrorKind, LinkState, Refused
 
 POLLING = ConsoleConfig(poll_hz=10, boot_wait=0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fap_console.latency import SAMPLES, LatencyAdvisor, usb_device, wire_time
+from fap_console.client.latency import SAMPLES, LatencyAdvisor, usb_device, wire_time
 
 WIRE_3 = wire_time(3, 3, 9600)  # a 0x04 read or a 0x01-0x03 write and its reply
 

@@ -19,7 +19,7 @@ from benches import connected
 
 from fap_console.errors import PortError
 from fap_console.events import LinkChanged
-from fap_console.link import loss_detail, open_port
+from fap_console.link.thread import loss_detail, open_port
 from fap_console.protocol import ServoEcho, SetServo
 from fap_console.state import ArmState, ErrorKind, LinkState
 
@@ -90,7 +90,7 @@ def test_permission_denied_names_the_devices_group_and_the_fix(tmp_path) -> None
     script = textwrap.dedent(
         f"""
         from fap_console.errors import PortError
-        from fap_console.link import loss_detail, open_port
+        from fap_console.link.thread import loss_detail, open_port
         try:
             open_port({str(link)!r})
         except PortError as e:

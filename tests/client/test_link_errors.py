@@ -20,7 +20,7 @@ from benches import connected, wait_until
 from fap_console.client import BoardClient, ClientCore
 from fap_console.config import ConsoleConfig
 from fap_console.events import LinkChanged
-from fap_console.link import MINIMAL_WRITE_TIMEOUT
+from fap_console.link.thread import MINIMAL_WRITE_TIMEOUT
 from fap_console.protocol import ReplyDecoder, SetServo
 from fap_console.state import ErrorKind, LinkState
 

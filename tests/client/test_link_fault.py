@@ -18,7 +18,7 @@ from typing import Any
 import pytest
 from benches import FapemuBench, connected, wait_until
 
-from fap_console.capture import CaptureWriter
+from fap_console.capture.records import CaptureWriter
 from fap_console.client import BoardClient, ClientCore
 from fap_console.config import ConsoleConfig
 from fap_console.errors import LinkDown

@@ -10,10 +10,10 @@ from virtual import VirtualBench
 from waiting import DEADLINE
 
 from emulator import BoardConfig, Mode
+from fap_console.client.scheduler import Origin
 from fap_console.config import ConsoleConfig
 from fap_console.events import ControlChanged
 from fap_console.protocol import SetServo
-from fap_console.scheduler import Origin
 from fap_console.state import Control, ErrorKind, LinkState
 
 FAILSAFE = (128, 128, 0, 128)

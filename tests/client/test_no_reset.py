@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from fap_console.link import open_port
+from fap_console.link.thread import open_port
 
 
 @pytest.fixture

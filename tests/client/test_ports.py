@@ -17,9 +17,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fap_console import ports
 from fap_console.errors import PortError
-from fap_console.link import open_port
+from fap_console.link import ports
+from fap_console.link.thread import open_port
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX ttys")
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from fap_console.capture import parse_record, read_capture
+from fap_console.capture.records import parse_record, read_capture
 from fap_console.errors import CaptureError
 
 SCRIPT = Path(__file__).with_name("armed_client.py")

@@ -8,6 +8,7 @@ from virtual import VirtualBench
 
 from emulator import BoardConfig
 from fap_console.client import GUARD_TURNAROUND, ClientCore
+from fap_console.client.scheduler import Origin, Outgoing
 from fap_console.config import ConsoleConfig
 from fap_console.errors import EchoMismatch, RequestTimeout
 from fap_console.events import Problem, Traffic
@@ -21,7 +22,6 @@ from fap_console.protocol import (
     SetServo,
     echo_of,
 )
-from fap_console.scheduler import Origin, Outgoing
 from fap_console.state import ErrorKind
 
 QUIET = ConsoleConfig(poll_hz=0, boot_wait=0)  # a board already up: no boot read

@@ -8,9 +8,9 @@ from virtual import VirtualBench
 import fap_console.client.safety
 from emulator import BoardConfig, Mode
 from fap_console.client import REPLY_MARGIN
+from fap_console.client.scheduler import Origin
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import SetServo
-from fap_console.scheduler import Origin
 from fap_console.state import Control
 
 POLLING = ConsoleConfig(poll_hz=10)

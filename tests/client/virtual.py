@@ -7,10 +7,10 @@ from dataclasses import replace
 
 from emulator import BoardConfig, BoardModel
 from fap_console.client import ClientCore
+from fap_console.client.scheduler import Origin, Outgoing
 from fap_console.config import ConsoleConfig
 from fap_console.events import Traffic
 from fap_console.protocol import Reply, Request
-from fap_console.scheduler import Origin, Outgoing
 
 STEP = 0.0002
 """Virtual seconds per tick: finer than a byte time at 9600 baud (1.04 ms)."""

@@ -15,7 +15,7 @@ import pytest
 from scripted_person import BIN, Emulator, run_preflight
 
 from emulator.sticks import SWEEP_DWELL
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.cli import main
 from fap_console.config import load_config
 from fap_console.protocol import RequestDecoder, SetServo

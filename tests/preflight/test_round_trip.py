@@ -7,8 +7,8 @@ import os
 from pathlib import Path
 
 from fap_console.client import BoardClient
+from fap_console.client.latency import SAMPLES, LatencyAdvisor, usb_device, wire_time
 from fap_console.config import ConsoleConfig
-from fap_console.latency import SAMPLES, LatencyAdvisor, usb_device, wire_time
 from fap_console.preflight.model import StepReport
 from fap_console.preflight.runner import Preflight
 

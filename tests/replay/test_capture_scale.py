@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from replay_sessions import Live
 
-from fap_console.capture import SUMMARY_KEY, encode_record
+from fap_console.capture.records import SUMMARY_KEY, encode_record
 from fap_console.config import ConsoleConfig
 from fap_console.replay import index as index_module
 from fap_console.replay import summary as summary_module

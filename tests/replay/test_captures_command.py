@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from replay_sessions import Live
 
-from fap_console.capture import captures_dir
+from fap_console.capture.records import captures_dir
 from fap_console.cli import main
 from fap_console.replay.engine import is_trouble
 

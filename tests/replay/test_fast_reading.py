@@ -14,8 +14,8 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from fap_console import capture
-from fap_console.capture import (
+from fap_console.capture import records as capture
+from fap_console.capture.records import (
     MAX_LINE,
     MAX_T,
     BadRecord,

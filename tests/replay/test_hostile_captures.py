@@ -13,8 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from fap_console import capture
-from fap_console.capture import MAX_T, CaptureLines, TimeBack, shown
+from fap_console.capture import records as capture
+from fap_console.capture.records import MAX_T, CaptureLines, TimeBack, shown
 from fap_console.cli import main
 from fap_console.config import ConsoleConfig
 from fap_console.replay.player import Player, parse_at, span_text
@@ -236,7 +236,7 @@ def test_replay_at_99_99_is_a_usage_error(capsys: pytest.CaptureFixture[str]) ->
 
 
 def test_a_time_past_max_t_is_out_of_range() -> None:
-    from fap_console.capture import BadRecord, record_of
+    from fap_console.capture.records import BadRecord, record_of
 
     with pytest.raises(BadRecord, match="out of range"):
         record_of(json.dumps({"t": MAX_T * 2, "dir": "tx", "hex": ""}))

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from replay_sessions import Live, record_short
 
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.events import ClientEvent, Problem, Traffic

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from waiting import wait_for
 
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.protocol import ReplyDecoder, RequestDecoder
 
 DEADLINE = 20.0

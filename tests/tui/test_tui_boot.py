@@ -9,7 +9,7 @@ from textual.widgets import Static
 from tui_support import ManualClock, badge, drive, fast_app, shown, until
 
 from emulator import get_board
-from fap_console.bootwait import PROBE_TIMEOUT, RETRY, WAITING_BAR
+from fap_console.client.boot import PROBE_TIMEOUT, RETRY, WAITING_BAR
 
 
 def test_the_mode_bar_says_it_waits_for_a_board_that_resets_on_open(board_name: str) -> None:

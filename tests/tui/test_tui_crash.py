@@ -20,7 +20,7 @@ from textual.pilot import Pilot
 from tui_support import DEADLINE, FAST, armed, board_of, drive, fast_app, until
 
 from fap_console.config import ConsoleConfig
-from fap_console.crash import CRASH_EXIT
+from fap_console.link.crash import CRASH_EXIT
 from fap_console.protocol import ServoEcho
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.widgets.status import StatusLine

@@ -29,7 +29,7 @@ from tui_support import (
     until,
 )
 
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import RequestDecoder, ServoEcho, SetServo
 from fap_console.testing import STEADY

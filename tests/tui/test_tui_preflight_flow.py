@@ -15,7 +15,7 @@ from textual.pilot import Pilot
 from textual.widget import Widget
 from tui_support import badge, drive, fast_app, log_text, until
 
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.preflight import probes
 from fap_console.preflight import report as reports
 from fap_console.preflight.model import STEPS, Limits

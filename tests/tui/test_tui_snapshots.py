@@ -21,7 +21,7 @@ from textual.pilot import Pilot
 from tui_support import DEADLINE, ManualClock, WallClock, badge, until
 
 import emulator
-import fap_console.link
+import fap_console.link.thread
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ReplyDecoder
 from fap_console.state import ArmState, Control
@@ -231,7 +231,7 @@ def internal_error(monkeypatch: pytest.MonkeyPatch) -> Scenario:
         await connected(pilot)
         await arm(pilot)
         await press_settled(pilot, "u", "y", "3", *["shift+right"] * 2)
-        real = fap_console.link.write_crash_file
+        real = fap_console.link.thread.write_crash_file
 
         def stable(where: str, error: BaseException) -> Path | None:
             path = real(where, error)
@@ -244,7 +244,7 @@ def internal_error(monkeypatch: pytest.MonkeyPatch) -> Scenario:
         def feed(self: ReplyDecoder, data: bytes) -> Any:
             raise RuntimeError("injected fault in the reply decoder")
 
-        monkeypatch.setattr(fap_console.link, "write_crash_file", stable)
+        monkeypatch.setattr(fap_console.link.thread, "write_crash_file", stable)
         monkeypatch.setattr(ReplyDecoder, "feed", feed)
         app.test_clock.advance(STEP)  # type: ignore[attr-defined]  # a poll, whose reply raises
         await until(pilot, lambda: badge(app, "link") == "FAULT", "FAULT")

@@ -10,7 +10,7 @@ from textual.widgets import Input, OptionList, Static
 from textual.widgets.option_list import Option
 
 from ... import display_text
-from ...ports import SCHEMES_HELP, list_ports, unknown_scheme, url_problem
+from ...link.ports import SCHEMES_HELP, list_ports, unknown_scheme, url_problem
 from .dialog import DialogInput, InputDialog
 
 BUILTIN = ""

@@ -30,7 +30,7 @@ from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Static
 
-from ...capture import state_dir
+from ...capture.records import state_dir
 from ...preflight import report as reports
 from ...preflight.model import FAIL, PASS, STEPS, TITLES, Limits, Report, StepReport
 from ...preflight.runner import Preflight, Stopped

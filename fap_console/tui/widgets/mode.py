@@ -7,7 +7,7 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Static
 
-from ...bootwait import WAITING_BAR
+from ...client.boot import WAITING_BAR
 from ...client.messages import owed_words
 from ...state import ArmState, Control, ControlChange, LinkState, Snapshot
 from ..format import clock_time, shorten

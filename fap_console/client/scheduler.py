@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
-from .protocol import FastRead, FastWrite, ReadIn, Reply, Request, SetServo
+from ..protocol import FastRead, FastWrite, ReadIn, Reply, Request, SetServo
 
 FAST = 0
 """Write-slot key for a 0x05 frame carrying servos 1-3."""
@@ -30,7 +30,7 @@ class Origin(StrEnum):
     SYNC = "sync"
     """A read sent after a timeout, before the next read, to prove no late reply is left."""
     BOOT = "boot"
-    """The boot wait's read after the port opened (bootwait.py)."""
+    """The boot wait's read after the port opened (boot.py)."""
 
 
 Done = Callable[[Reply | None, BaseException | None], None]

@@ -16,7 +16,7 @@ import traceback
 from datetime import datetime
 from pathlib import Path
 
-from .capture import state_dir
+from ..capture.records import state_dir
 
 CRASH_EXIT = 70
 """Exit status after an internal error (EX_SOFTWARE in sysexits.h)."""

@@ -6,7 +6,7 @@ import importlib
 from types import ModuleType
 from urllib.parse import urlsplit
 
-from ..errors import PortError
+from ...errors import PortError
 
 EMULATOR_URL = "fapemu://"
 SCHEMES_HELP = "use a device path, fapemu://, socket://HOST:PORT, rfc2217://HOST:PORT or loop://"

@@ -41,8 +41,8 @@ from typing import IO, Any, Literal, NamedTuple, cast
 
 import platformdirs
 
-from . import display_text
-from .errors import CaptureError
+from .. import display_text
+from ..errors import CaptureError
 
 Direction = Literal["tx", "rx"]
 

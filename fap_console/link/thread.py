@@ -21,10 +21,10 @@ from urllib.parse import urlsplit
 
 import serial
 
+from ..errors import LossKind, PortError
 from . import ports
 from .crash import write_crash_file
-from .errors import LossKind, PortError
-from .fault import NOT_OPEN, SENT, FaultReport, write_failed
+from .failsafe import NOT_OPEN, SENT, FaultReport, write_failed
 from .ports import is_url
 
 try:  # POSIX only; on Windows link loss arrives as SerialException/OSError

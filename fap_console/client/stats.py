@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .state import RoundTrip
+from ..state import RoundTrip
 
 RTT_WINDOW = 1000
 """Round trips kept for the mean and p99."""

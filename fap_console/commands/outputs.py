@@ -16,7 +16,7 @@ import errno
 import os
 from pathlib import Path
 
-from .errors import FapError
+from ..errors import FapError
 
 
 class OutputUnwritable(FapError):

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from collections import deque
 
-from .ports.listing import latency_timer_path, usb_serial_name
+from ..link.ports.listing import latency_timer_path, usb_serial_name
 
 TURNAROUND = 0.0004
 """Seconds the board takes between a request's last byte and its reply's first."""
