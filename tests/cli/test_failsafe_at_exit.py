@@ -14,6 +14,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+from waiting import DEADLINE
 
 OWED = "FAILSAFE OWED: servo 1, 2, 3, 4 refused by the safety pilot (0xFE)"
 
@@ -70,9 +71,9 @@ def test_a_second_ctrl_c_is_held_until_the_closing_failsafe_is_out(board_name: s
         open_client(args, config, Output(json_mode=False)) as client,
     ):
         client.arm()
-        client.wait_for(lambda s: s.servos[2].acknowledged == 0, 5)
+        client.wait_for(lambda s: s.servos[2].acknowledged == 0, DEADLINE)
         client.set_servo(3, 200)
-        client.wait_for(lambda s: s.servos[2].acknowledged == 200, 5)
+        client.wait_for(lambda s: s.servos[2].acknowledged == 200, DEADLINE)
         board.set_fault("latency", 0.6)
         mark = board.request_mark()
         second.start()

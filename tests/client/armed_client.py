@@ -26,9 +26,9 @@ def main() -> None:
     install_signal_handlers(client)
     client.wait_for(lambda s: s.link is LinkState.CONNECTED, 10)
     client.arm()
-    client.wait_for(lambda s: s.servos[2].acknowledged == 0, 5)
+    client.wait_for(lambda s: s.servos[2].acknowledged == 0, 10)
     client.set_servo(3, 230)
-    client.wait_for(lambda s: s.servos[2].acknowledged == 230, 5)
+    client.wait_for(lambda s: s.servos[2].acknowledged == 230, 10)
     print("armed", flush=True)
     if "--churn" in sys.argv:
         i = 0

@@ -7,6 +7,7 @@ from collections.abc import Callable
 import pytest
 from benches import QUIET, FapemuBench, connected
 from virtual import VirtualBench
+from waiting import DEADLINE
 
 from emulator import BoardConfig, Mode
 from fap_console.client import BoardClient
@@ -29,16 +30,16 @@ def failsafe_acked(s) -> bool:
 def _armed_on(bench: FapemuBench, make_client: Callable[..., BoardClient]) -> BoardClient:
     """A client on `bench`, connected and armed, the failsafe values echoed."""
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
-    c.wait_for(failsafe_acked, 2)
+    c.wait_for(failsafe_acked, DEADLINE)
     return c
 
 
 def test_disarmed_at_start_and_servo_intents_send_nothing(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url)
-    s = c.wait_for(connected, 5)
+    s = c.wait_for(connected, DEADLINE)
     assert s.arm is ArmState.DISARMED
     assert c.set_servo(3, 200) is False
     s = c.snapshot()
@@ -54,11 +55,11 @@ def test_disarmed_at_start_and_servo_intents_send_nothing(fapemu, make_client) -
 def test_arming_sends_failsafe_before_any_servo_command(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     assert c.request(SetServo(3, 200)) == ServoEcho(3, 200)  # throttle left high
     c.arm()
     assert c.set_servo(3, 255) is True  # asked at once: still goes after the failsafe
-    c.wait_for(lambda s: s.servos[2].acknowledged == 255, 2)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 255, DEADLINE)
     assert tx_frames(c)[1:] == [SetServo(i + 1, v) for i, v in enumerate(FAILSAFE)] + [
         SetServo(3, 255)
     ]
@@ -73,12 +74,12 @@ def test_disarm_stops_servo_commands(fapemu, make_client) -> None:
     bench = fapemu()
     c = _armed_on(bench, make_client)
     c.set_servo(3, 200)
-    c.wait_for(lambda s: s.servos[2].acknowledged == 200, 2)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 200, DEADLINE)
     c.disarm()
     assert c.snapshot().arm is ArmState.DISARMED
     assert c.set_servo(1, 1) is False
     # No command is left standing: a disarm sends the failsafe, and it is echoed.
-    c.wait_for(lambda s: failsafe_acked(s) and not s.owed, 2)
+    c.wait_for(lambda s: failsafe_acked(s) and not s.owed, DEADLINE)
     assert bench.commanded() == FAILSAFE
 
 
@@ -90,7 +91,7 @@ def test_stop_goes_ahead_of_everything_queued_then_disarms(fapemu, make_client) 
     c.stop()
     for f in reads:
         f.result(3)
-    s = c.wait_for(failsafe_acked, 2)
+    s = c.wait_for(failsafe_acked, DEADLINE)
     assert s.arm is ArmState.DISARMED
     after = tx_frames(c)[4:]  # past the arming failsafe
     first_failsafe = after.index(SetServo(1, 128))
@@ -106,20 +107,20 @@ def test_stop_goes_ahead_of_everything_queued_then_disarms(fapemu, make_client) 
 def test_stop_sends_failsafe_even_when_disarmed(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.request(SetServo(3, 250))
     c.stop()
-    c.wait_for(failsafe_acked, 2)
+    c.wait_for(failsafe_acked, DEADLINE)
     assert bench.commanded() == FAILSAFE
 
 
 def test_close_while_armed_sends_failsafe_first(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
     c.set_servo(3, 240)
-    c.wait_for(lambda s: s.servos[2].acknowledged == 240, 2)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 240, DEADLINE)
     c.close()
     assert bench.commanded() == FAILSAFE
     assert c.set_servo(3, 250) is False  # nothing reaches the wire after close
@@ -127,7 +128,7 @@ def test_close_while_armed_sends_failsafe_first(fapemu, make_client) -> None:
 
 def test_bad_servo_intents_are_caller_errors(fapemu, make_client) -> None:
     c = make_client(fapemu().url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
     with pytest.raises(ValueError, match="servo must be"):
         c.set_servo(5, 1)
@@ -137,7 +138,7 @@ def test_bad_servo_intents_are_caller_errors(fapemu, make_client) -> None:
 
 def test_arming_needs_a_link(make_client, tmp_path) -> None:
     c = make_client(str(tmp_path / "no-such-port"), reconnect=False)
-    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     c.arm()
     s = c.snapshot()
     assert s.arm is ArmState.DISARMED and s.counters.error_count(ErrorKind.REFUSED) == 1
@@ -223,7 +224,7 @@ def test_close_on_a_silent_board_says_the_failsafe_is_not_confirmed(fapemu, make
 
 def test_close_while_disarmed_sends_no_failsafe_and_says_nothing(fapemu, make_client) -> None:
     c = make_client(fapemu().url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     assert c.close() is None
     assert c.snapshot().counters.tx_bytes == 0
 

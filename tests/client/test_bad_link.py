@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import threading
-import time
 import tty
 from collections.abc import Callable, Iterator
 
 import pytest
 from benches import connected, results_or_errors
+from waiting import DEADLINE
 
 from fap_console.config import ConsoleConfig
 from fap_console.errors import CorruptReply, EchoMismatch, RequestTimeout
@@ -21,23 +22,23 @@ from fap_console.state import ErrorKind, LinkState
 
 def test_a_silent_board_times_out_in_bounded_time(fapemu, make_client) -> None:
     c = make_client(fapemu("drop=all").url)
-    c.wait_for(connected, 5)
-    t0 = time.monotonic()
-    with pytest.raises(RequestTimeout, match="no answer to servo 1 = 5 within"):
+    c.wait_for(connected, DEADLINE)
+    with pytest.raises(RequestTimeout, match="no answer to servo 1 = 5 within") as raised:
         c.request(SetServo(1, 5))
-    elapsed = time.monotonic() - t0
-    # Longer than any healthy round trip at 9600 baud (6.25 ms), reported within a second.
-    assert 0.1 < elapsed < 1.0
+    # Longer than any healthy round trip at 9600 baud (6.25 ms), and under a second: the
+    # timeout the request waited, as the error says it.
+    found = re.search(r"within (\d+) ms", str(raised.value))
+    assert found and 100 < int(found[1]) < 1000, raised.value
     assert c.snapshot().counters.error_count(ErrorKind.TIMEOUT) == 1
 
 
 def test_silence_makes_the_link_no_response_and_an_answer_clears_it(fapemu, make_client) -> None:
     bench = fapemu("drop=all")
     c = make_client(bench.url, ConsoleConfig(poll_hz=10))
-    s = c.wait_for(lambda s: s.link is LinkState.NO_RESPONSE, 3)
+    s = c.wait_for(lambda s: s.link is LinkState.NO_RESPONSE, DEADLINE)
     assert "does not answer" in s.link_detail
     bench.board.clear_faults()
-    s = c.wait_for(lambda s: s.link is LinkState.CONNECTED, 3)
+    s = c.wait_for(lambda s: s.link is LinkState.CONNECTED, DEADLINE)
     # The first reply that answers clears it (a read-back of some servo).
     assert s.link_detail == "" and any(v.readback is not None for v in s.servos)
 
@@ -83,7 +84,7 @@ def test_an_echo_that_differs_is_an_error(scripted_board, make_client) -> None:
         return ServoEcho(req.servo, (req.value + 1) % 256).encode()
 
     c = make_client(scripted_board(wrong_echo))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     with pytest.raises(EchoMismatch) as e:
         c.request(SetServo(2, 40))
     assert e.value.sent == SetServo(2, 40) and e.value.received == ServoEcho(2, 41)
@@ -101,15 +102,15 @@ def test_a_reply_that_matches_no_request_is_counted_not_fatal(scripted_board, ma
         return ServoEcho(1, 1).encode() + ReadInReply(9).encode()
 
     c = make_client(scripted_board(two_replies))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     assert c.request(SetServo(1, 1)) == ServoEcho(1, 1)
-    c.wait_for(lambda s: s.counters.error_count(ErrorKind.UNMATCHED) == 1, 2)
+    c.wait_for(lambda s: s.counters.error_count(ErrorKind.UNMATCHED) == 1, DEADLINE)
     assert c.request(SetServo(1, 1)) == ServoEcho(1, 1)
 
 
 def test_garbage_before_replies_is_skipped_and_counted(fapemu, make_client) -> None:
     c = make_client(fapemu("garbage=3").url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     for i in range(5):
         assert c.request(SetServo(1, i)) == ServoEcho(1, i)
     counters = c.snapshot().counters
@@ -121,7 +122,7 @@ def test_after_a_corrupted_reply_the_next_exchange_starts_clean(fapemu, make_cli
     # Every 2nd reply has a bad checksum. Its leftover bytes (05 55: the start of
     # a 5-byte frame) must not be glued to the next echo.
     c = make_client(fapemu("corrupt=2").url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     results = []
     for i in range(4):
         try:
@@ -139,7 +140,7 @@ def test_each_corrupted_reply_is_reported_once_as_a_corrupted_reply(fapemu, make
     # fault corrupt 3: every 3rd reply has a bad checksum. Its 3 bytes are one
     # corrupted reply: one CORRUPT_REPLY, not also a "skipped 3 bytes" garbage run.
     c = make_client(fapemu("corrupt=3").url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     for i in range(6):
         with contextlib.suppress(RequestTimeout):
             c.request(ReadIn(i % 4))
@@ -156,7 +157,7 @@ def test_each_corrupted_reply_is_reported_once_as_a_corrupted_reply(fapemu, make
 
 def test_garbage_before_a_good_reply_is_still_garbage(fapemu, make_client) -> None:
     c = make_client(fapemu("garbage=2").url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     assert c.request(ReadIn(0)) == ReadInReply(0)
     _, events = c.events_since(0)
     problems = [(e.kind, e.message) for e in events if isinstance(e, Problem)]
@@ -165,7 +166,7 @@ def test_garbage_before_a_good_reply_is_still_garbage(fapemu, make_client) -> No
 
 def test_a_reply_with_a_bad_checksum_is_reported_as_such(fapemu, make_client) -> None:
     c = make_client(fapemu("corrupt=2").url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     assert c.request(ReadIn(0)) == ReadInReply(0)
     with pytest.raises(CorruptReply) as e:
         c.request(SetServo(1, 7))
@@ -187,7 +188,7 @@ def test_a_reply_with_a_bad_checksum_is_reported_as_such(fapemu, make_client) ->
 
 def test_a_timeout_says_no_reply_and_a_write_may_still_take_effect(fapemu, make_client) -> None:
     c = make_client(fapemu("drop=all").url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     with pytest.raises(RequestTimeout) as e:
         c.request(SetServo(2, 9))
     assert "no reply" in str(e.value) and "may still take effect" in str(e.value)
@@ -202,7 +203,7 @@ def test_corrupted_replies_in_a_stream_fail_only_their_frames(
     fapemu, make_client, window: int
 ) -> None:
     c = make_client(fapemu("baud=0&corrupt=10").url, ConsoleConfig(poll_hz=0, window=window))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     frames = [SetServo(1, i) for i in range(40)]
     futures = [c.submit(f) for f in frames]
     outcomes = results_or_errors(futures, RequestTimeout)
@@ -231,9 +232,9 @@ def bench_split_url(request: pytest.FixtureRequest, fapemu, pty_emulator) -> str
 def test_a_late_reply_is_unmatched_and_the_link_goes_on(fapemu, make_client) -> None:
     bench = fapemu("latency=600ms")
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     with pytest.raises(RequestTimeout):
         c.request(SetServo(3, 7))
-    c.wait_for(lambda s: s.counters.error_count(ErrorKind.UNMATCHED) == 1, 2)
+    c.wait_for(lambda s: s.counters.error_count(ErrorKind.UNMATCHED) == 1, DEADLINE)
     bench.board.clear_faults()
     assert c.request(SetServo(3, 8)) == ServoEcho(3, 8)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from hypothesis import given
 from hypothesis import strategies as st
 from virtual import VirtualBench
+from waiting import DEADLINE
 
 from emulator import BoardConfig
 from fap_console.bootwait import RETRY, WAITING, BootWait
@@ -89,12 +90,12 @@ def test_the_owed_failsafe_after_a_reconnect_waits_for_the_board() -> None:
 def test_a_reconnect_to_a_rebooting_board_waits_again(fapemu, make_client) -> None:
     bench = fapemu("baud=0&boot=800")
     c = make_client(bench.url, boot_wait=3.0)
-    c.wait_for(lambda s: s.link is LinkState.WAITING, 5)
-    c.wait_for(lambda s: s.link is LinkState.CONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.WAITING, DEADLINE)
+    c.wait_for(lambda s: s.link is LinkState.CONNECTED, DEADLINE)
     bench.board.unplug()
-    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     bench.board.replug()
-    s = c.wait_for(lambda s: s.link is LinkState.WAITING, 5)
+    s = c.wait_for(lambda s: s.link is LinkState.WAITING, DEADLINE)
     assert s.link_detail == WAITING
-    c.wait_for(lambda s: s.link is LinkState.CONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.CONNECTED, DEADLINE)
     assert c.request(ReadIn(0)) is not None

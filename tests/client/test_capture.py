@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from waiting import DEADLINE
 
 from fap_console.capture import (
     CaptureWriter,
@@ -190,7 +191,7 @@ def test_a_run_that_never_opens_its_port_leaves_no_capture(
     client = BoardClient(port, ConsoleConfig(poll_hz=0), reconnect=False)
     client.start()
     try:
-        client.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+        client.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     finally:
         client.close()
     assert client.capture_path is not None
@@ -259,7 +260,7 @@ def test_a_client_whose_capture_fails_counts_a_console_problem_not_a_board_error
     client.start()
     try:
         assert client.request(ReadIn(0)).encode() == b"\x04\x00\xaa"  # the board still answers
-        snap = client.wait_for(lambda s: s.capture_failed is not None, 5)
+        snap = client.wait_for(lambda s: s.capture_failed is not None, DEADLINE)
     finally:
         client.close()
     assert snap.capture_failed == "no space left" and snap.capture_path == "/dev/full"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 from benches import Bench, connected
+from waiting import DEADLINE
 
 from fap_console.protocol import (
     ErrorCode,
@@ -73,7 +74,7 @@ def test_pipelined_requests_are_answered_in_order(fapemu, make_client, window: i
     from fap_console.config import ConsoleConfig
 
     c = make_client(fapemu("baud=0").url, ConsoleConfig(poll_hz=0, window=window))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     futures = [c.submit(SetServo(1 + i % 4, i)) for i in range(200)]
     assert [f.result(5) for f in futures] == [ServoEcho(1 + i % 4, i) for i in range(200)]
 
@@ -83,11 +84,11 @@ def test_a_client_can_start_with_polling_off(fapemu, make_client) -> None:
     from fap_console.events import Traffic
 
     c = make_client(fapemu().url, ConsoleConfig(poll_hz=50), polling=False)
-    s = c.wait_for(connected, 5)
+    s = c.wait_for(connected, DEADLINE)
     assert s.polling is False and s.poll_hz == 50
     assert c.request(SetServo(1, 3)) == ServoEcho(1, 3)
     _, events = c.events_since(0)
     sent = [e.frame for e in events if isinstance(e, Traffic) and e.dir == "tx"]
     assert sent == [SetServo(1, 3)]  # not one read-back poll before it
     c.set_polling(True)
-    c.wait_for(lambda s: s.servos[0].readback == 3, 2)
+    c.wait_for(lambda s: s.servos[0].readback == 3, DEADLINE)

@@ -6,6 +6,8 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import Future
 
+from waiting import DEADLINE
+
 from fap_console.client import BoardClient
 from fap_console.errors import LinkDown, LossKind
 from fap_console.protocol import Reply, SetServo
@@ -19,7 +21,7 @@ def test_a_done_callback_can_use_the_client_from_another_thread(
     (as a UI's thread does) must not wait on the link thread's lock: it would stall the link."""
     board = fapemu("baud=0")
     c = make_client(board.url)  # type: ignore[attr-defined]
-    c.wait_for(lambda s: s.link is LinkState.CONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.CONNECTED, DEADLINE)
     answered = threading.Event()
     blocked: list[bool] = []
 
@@ -32,7 +34,7 @@ def test_a_done_callback_can_use_the_client_from_another_thread(
     fut = c.submit(SetServo(1, 100))
     fut.add_done_callback(callback)
     fut.result(timeout=5)
-    c.wait_for(lambda s: bool(blocked), 5)
+    c.wait_for(lambda s: bool(blocked), DEADLINE)
     assert blocked == [False], "the client's lock was held while the future's callback ran"
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import serial
 from benches import connected
+from waiting import DEADLINE
 
 from fap_console.errors import PortError
 from fap_console.events import LinkChanged
@@ -151,16 +152,16 @@ def _run_unprivileged(script: str, cwd) -> subprocess.CompletedProcess[str]:
 def test_fapemu_unplug_and_replug(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
-    c.wait_for(lambda s: s.servos[2].acknowledged == 0, 2)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 0, DEADLINE)
     bench.board.unplug()
-    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 3)
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     assert s.arm is ArmState.DISARMED and "retrying" in s.link_detail
     assert s.counters.error_count(ErrorKind.DISCONNECT) == 1
     assert c.set_servo(1, 9) is False  # disarmed by the loss
     bench.board.replug()
-    s = c.wait_for(connected, 5)
+    s = c.wait_for(connected, DEADLINE)
     assert s.arm is ArmState.DISARMED  # a reconnect never re-arms
     assert c.request(SetServo(1, 3)) == ServoEcho(1, 3)
     _, events = c.events_since(0)
@@ -175,12 +176,12 @@ def test_pty_killed_and_recreated_at_the_same_path(pty_emulator, make_client) ->
     c = make_client(emu.url)
     c.wait_for(connected, 10)
     c.arm()
-    c.wait_for(lambda s: s.servos[2].acknowledged == 0, 3)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 0, DEADLINE)
     emu.kill()  # kill -9: the pty vanishes under the open port
     # kill -9 leaves the symlink pointing at a dead /dev/pts/N, and N may be handed
     # to any other process's new pty; a real device node vanishes with its device.
     os.unlink(emu.path)
-    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     assert s.arm is ArmState.DISARMED
     emu.start()  # a new pty, symlinked at the same path
     s = c.wait_for(connected, 10)
@@ -192,9 +193,9 @@ def test_pty_killed_and_recreated_at_the_same_path(pty_emulator, make_client) ->
 def test_without_reconnect_a_lost_link_stays_down(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url, reconnect=False)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     bench.board.unplug()
-    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 3)
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     assert "retrying" not in s.link_detail
     bench.board.replug()
     from fap_console.errors import LinkDown
@@ -253,13 +254,13 @@ def test_a_request_in_flight_when_the_board_goes_says_board_disconnected(
 
     bench = fapemu("latency=2s")
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     future = c.submit(SetServo(1, 5))
-    c.wait_for(lambda s: s.counters.tx_frames == 1, 2)
+    c.wait_for(lambda s: s.counters.tx_frames == 1, DEADLINE)
     bench.board.unplug()
     with pytest.raises(LinkDown) as e:
         future.result(5)
     assert one_line(e).startswith(f"board disconnected: {bench.url} (")
-    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 2)
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     assert s.link_detail.startswith(f"board disconnected: {bench.url} (the port went away)")
     assert bench.url not in s.link_detail.split("(", 1)[1]  # the port is named once

@@ -16,6 +16,7 @@ from typing import Any
 
 import pytest
 from benches import connected, wait_until
+from waiting import DEADLINE
 
 from fap_console.client import BoardClient, ClientCore
 from fap_console.config import ConsoleConfig
@@ -42,15 +43,17 @@ def test_an_oserror_from_the_console_s_own_code_is_an_internal_error_not_a_link_
 ) -> None:
     bench = fapemu("baud=0")
     c = make_client(bench.url, CONFIG)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
-    c.wait_for(lambda s: s.servos[2].acknowledged == 0, 5)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 0, DEADLINE)
     c.set_servo(3, 200)
-    c.wait_for(lambda s: s.servos[2].acknowledged == 200, 5)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 200, DEADLINE)
     monkeypatch.setattr(owner, name, eio)
     c.read_once()  # a reply to decode
-    c.wait_for(lambda s: s.link is LinkState.FAULT, 5)
-    wait_until(lambda: bench.board.commanded == CONFIG.failsafe, 3, "the minimal path's failsafe")
+    c.wait_for(lambda s: s.link is LinkState.FAULT, DEADLINE)
+    wait_until(
+        lambda: bench.board.commanded == CONFIG.failsafe, DEADLINE, "the minimal path's failsafe"
+    )
     assert bench.board.requests()[-4:] == FAILSAFE
     _, events = c.events_since(0)
     links = [e.state for e in events if isinstance(e, LinkChanged)]

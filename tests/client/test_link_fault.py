@@ -10,16 +10,16 @@ from __future__ import annotations
 
 import concurrent.futures
 import threading
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 from benches import FapemuBench, connected, wait_until
+from waiting import DEADLINE
 
 from fap_console.capture import CaptureWriter
-from fap_console.client import BoardClient, ClientCore
+from fap_console.client import BoardClient, ClientCore, facade, faults
 from fap_console.config import ConsoleConfig
 from fap_console.errors import LinkDown
 from fap_console.events import LinkChanged, Problem
@@ -28,8 +28,6 @@ from fap_console.state import ArmState, ErrorKind, LinkState
 
 CONFIG = ConsoleConfig(poll_hz=20)
 FAILSAFE = [SetServo(i + 1, v).encode() for i, v in enumerate(CONFIG.failsafe)]
-PROMPT = 0.5
-"""Seconds close() may take after a fault: nothing is left to wait for."""
 
 
 class Trigger:
@@ -81,10 +79,12 @@ def point(
 
 def _moved_and_armed(c: BoardClient) -> None:
     c.arm()
-    c.wait_for(lambda s: s.arm is ArmState.ARMED and s.servos[2].acknowledged == 0, 5)
+    c.wait_for(lambda s: s.arm is ArmState.ARMED and s.servos[2].acknowledged == 0, DEADLINE)
     c.set_servo(3, 200)  # the throttle up
     c.set_servo(1, 40)
-    c.wait_for(lambda s: s.servos[2].acknowledged == 200 and s.servos[0].acknowledged == 40, 5)
+    c.wait_for(
+        lambda s: s.servos[2].acknowledged == 200 and s.servos[0].acknowledged == 40, DEADLINE
+    )
 
 
 def _armed_and_moved(
@@ -93,17 +93,27 @@ def _armed_and_moved(
     """A client on a fast board, connected, armed, the throttle up and servo 1 moved."""
     bench = fapemu("baud=0")
     c = make_client(bench.url, CONFIG)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     _moved_and_armed(c)
     return bench, c
 
 
-def _close_within(c: BoardClient, seconds: float) -> str | None:
-    """`c.close()`, which must return within `seconds`; the line it closed with."""
-    t0 = time.monotonic()
-    line = c.close()
-    assert time.monotonic() - t0 < seconds
-    return line
+@pytest.fixture(autouse=True)
+def _endless_close_wait(monkeypatch: pytest.MonkeyPatch) -> None:
+    """close()'s bounded wait for the failsafe's echoes made longer than any test: a close
+    that waits for it instead of returning once the failsafe is out fails, on any machine."""
+    monkeypatch.setattr(facade, "CLOSE_FAILSAFE_WAIT", 100 * DEADLINE)
+    monkeypatch.setattr(faults, "CLOSE_FAILSAFE_WAIT", 100 * DEADLINE)
+
+
+def _closed_at_once(c: BoardClient) -> str | None:
+    """`c.close()`, which must not wait out its bounded wait; the line it closed with."""
+    result: list[str | None] = []
+    closer = threading.Thread(target=lambda: result.append(c.close()), daemon=True)
+    closer.start()
+    closer.join(DEADLINE)
+    assert result, "close() waited for the failsafe's echoes after the fault"
+    return result[0]
 
 
 def _crash_file(c: BoardClient) -> Path:
@@ -118,7 +128,7 @@ def test_an_internal_error_sends_the_failsafe_and_shows_fault(
 ) -> None:
     bench = fapemu("baud=0")
     c = make_client(bench.url, CONFIG, record=tmp_path / "capture.jsonl")
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     if phase == "armed":
         _moved_and_armed(c)
         assert bench.board.commanded == (40, 128, 200, 128)
@@ -126,12 +136,12 @@ def test_an_internal_error_sends_the_failsafe_and_shows_fault(
     trigger.fire()
     pending = c.submit(ReadIn(0))  # traffic for every point, and a request that must not hang
 
-    snap = c.wait_for(lambda s: s.link is LinkState.FAULT, 3)
+    snap = c.wait_for(lambda s: s.link is LinkState.FAULT, DEADLINE)
     assert snap.link_detail == "internal error, failsafe sent (not confirmed)"
     assert snap.arm is ArmState.DISARMED
     assert snap.counters.error_count(ErrorKind.INTERNAL) == 1
     # The board's side: the four failsafe frames came after the fault, and are the last.
-    wait_until(lambda: bench.board.requests(mark)[-4:] == FAILSAFE, 3, "the failsafe frames")
+    wait_until(lambda: bench.board.requests(mark)[-4:] == FAILSAFE, DEADLINE, "the failsafe frames")
     assert bench.board.commanded == CONFIG.failsafe
     with pytest.raises(LinkDown, match="internal error in the link thread"):
         pending.result(timeout=2)
@@ -157,7 +167,7 @@ def test_an_internal_error_sends_the_failsafe_and_shows_fault(
         "servo 3 = 255 not sent: the console had an internal error (FAULT): restart it",
     ]
 
-    line = _close_within(c, PROMPT)
+    line = _closed_at_once(c)
     assert line == (
         f"internal error in the link thread: failsafe sent (not confirmed); details in {crash}"
     )
@@ -170,7 +180,7 @@ def test_a_fault_mid_sweep_of_explicit_requests_fails_them_at_once(
     monkeypatch.setattr(ReplyDecoder, "feed", _wrap(ReplyDecoder, "feed", trigger, "decoder"))
     bench = fapemu("baud=0")
     c = make_client(bench.url, ConsoleConfig(poll_hz=0, window=4))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     futures = [c.submit(SetServo(3, v)) for v in range(0, 256)]
     futures[10].result(timeout=5)
     trigger.fire()
@@ -179,9 +189,9 @@ def test_a_fault_mid_sweep_of_explicit_requests_fails_them_at_once(
     assert isinstance(futures[-1].exception(), LinkDown)
     assert c.snapshot().link is LinkState.FAULT
     assert "injected fault in decoder" in _crash_file(c).read_text()
-    wait_until(lambda: bench.board.requests()[-4:] == FAILSAFE, 3, "the failsafe frames")
+    wait_until(lambda: bench.board.requests()[-4:] == FAILSAFE, DEADLINE, "the failsafe frames")
     assert bench.board.commanded == CONFIG.failsafe
-    _close_within(c, PROMPT)
+    _closed_at_once(c)
 
 
 def test_a_core_whose_snapshot_raises_shows_fault_and_the_link_sends_the_failsafe(
@@ -194,13 +204,13 @@ def test_a_core_whose_snapshot_raises_shows_fault_and_the_link_sends_the_failsaf
 
     monkeypatch.setattr(ClientCore, "snapshot", broken)
     # The next change (a poll) makes the client ask the core; it never raises to the view.
-    wait_until(lambda: c.snapshot().link is LinkState.FAULT, 3, "FAULT")
+    wait_until(lambda: c.snapshot().link is LinkState.FAULT, DEADLINE, "FAULT")
     assert c.snapshot().arm is ArmState.DISARMED
     c.wait_for(lambda s: s.link_detail.endswith("failsafe sent (not confirmed)"), 3)
-    wait_until(lambda: bench.board.commanded == CONFIG.failsafe, 3, "the failsafe values")
+    wait_until(lambda: bench.board.commanded == CONFIG.failsafe, DEADLINE, "the failsafe values")
     assert bench.board.requests()[-4:] == FAILSAFE
     assert "RuntimeError: snapshot exploded" in _crash_file(c).read_text()
-    _close_within(c, PROMPT)
+    _closed_at_once(c)
 
 
 def test_a_core_whose_close_failsafe_raises_still_gets_the_failsafe_out(
@@ -212,7 +222,7 @@ def test_a_core_whose_close_failsafe_raises_still_gets_the_failsafe_out(
         raise RuntimeError("stop exploded")
 
     monkeypatch.setattr(ClientCore, "close_failsafe", broken)
-    line = _close_within(c, 2)  # never raises
+    line = _closed_at_once(c)  # never raises
     assert line is not None and line.startswith("internal error in the link thread: failsafe sent")
     assert bench.board.commanded == CONFIG.failsafe
     assert bench.board.requests()[-4:] == FAILSAFE
@@ -226,7 +236,7 @@ def test_a_fault_with_the_port_closed_sends_nothing_and_says_so(
     mark = bench.board.request_mark()
     trigger.fire()
     bench.board.unplug()  # the link thread closes the port, then link_down raises
-    snap = c.wait_for(lambda s: s.link is LinkState.FAULT, 3)
+    snap = c.wait_for(lambda s: s.link is LinkState.FAULT, DEADLINE)
     assert snap.link_detail == "internal error, nothing sent: the port was not open"
     bench.board.replug()
     line = c.close()
@@ -241,7 +251,7 @@ def test_a_fault_while_the_close_failsafe_goes_out_still_closes_at_once(
     monkeypatch.setattr(ReplyDecoder, "feed", _wrap(ReplyDecoder, "feed", trigger, "decoder"))
     bench, c = _armed_and_moved(fapemu, make_client)
     trigger.fire()  # the first echo of close()'s failsafe makes the decoder raise
-    line = _close_within(c, 1.0)
+    line = _closed_at_once(c)
     assert line is not None and line.startswith("internal error in the link thread: failsafe sent")
     assert bench.board.requests()[-4:] == FAILSAFE
     assert bench.board.commanded == CONFIG.failsafe

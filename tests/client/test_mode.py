@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-import time
 
 from benches import connected
 from virtual import VirtualBench
@@ -22,7 +21,7 @@ POLLING = ConsoleConfig(poll_hz=10)
 
 def test_unknown_until_the_board_says(fapemu, make_client) -> None:
     c = make_client(fapemu().url)
-    assert c.wait_for(connected, 5).control is Control.UNKNOWN
+    assert c.wait_for(connected, DEADLINE).control is Control.UNKNOWN
     c.request(SetServo(1, 1))
     assert c.snapshot().control is Control.AUTOPILOT
 
@@ -31,7 +30,7 @@ def test_every_change_is_a_timestamped_event(fapemu, make_client) -> None:
     bench = fapemu()
     stamps = itertools.count(1_000_000)
     c = make_client(bench.url, wall_clock=lambda: float(next(stamps)))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.request(SetServo(1, 1))
     bench.set_mode("manual")
     c.request(SetServo(1, 1))
@@ -49,21 +48,19 @@ def test_every_change_is_a_timestamped_event(fapemu, make_client) -> None:
 def test_a_takeover_while_armed_and_idle_is_seen_within_half_a_second(fapemu, make_client) -> None:
     bench = fapemu("rc=11,22,33,44")
     c = make_client(bench.url, POLLING)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
-    c.wait_for(lambda s: s.control is Control.AUTOPILOT, 2)
-    t0 = time.monotonic()
+    c.wait_for(lambda s: s.control is Control.AUTOPILOT, DEADLINE)
     bench.set_mode("manual")
-    c.wait_for(lambda s: s.control is Control.SAFETY_PILOT, 2)
-    # Probes at 2 Hz, started at once by a read-back that contradicts the
-    # command; a little slack for a loaded machine.
-    assert time.monotonic() - t0 < 0.75
+    # Seen by the probes (2 Hz, started at once by a read-back that contradicts the
+    # command); how soon, on any machine, is tests/client/test_core.py's (virtual time).
+    c.wait_for(lambda s: s.control is Control.SAFETY_PILOT, DEADLINE)
 
 
 def test_hand_back_adopts_read_backs_and_never_replays_refusals(fapemu, make_client) -> None:
     bench = fapemu("rc=11,22,33,44")
     c = make_client(bench.url, POLLING)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     c.arm()
     c.wait_for(lambda s: tuple(v.acknowledged for v in s.servos) == FAILSAFE, DEADLINE)
     bench.set_mode("manual")
@@ -137,13 +134,13 @@ def test_safety_pilot_then_silence_then_autopilot_adopts_the_read_backs() -> Non
 def test_unplugged_read_backs_are_stale_until_read_again(fapemu, make_client) -> None:
     bench = fapemu("rc=11,22,33,44")
     c = make_client(bench.url, POLLING)
-    c.wait_for(lambda s: s.servos[3].readback is not None and not s.readback_stale, 5)
+    c.wait_for(lambda s: s.servos[3].readback is not None and not s.readback_stale, DEADLINE)
     bench.board.unplug()
-    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 3)
+    s = c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     assert s.readback_stale and s.control is Control.UNKNOWN
     bench.board.replug()
-    c.wait_for(connected, 5)
-    c.wait_for(lambda s: not s.readback_stale, 2)
+    c.wait_for(connected, DEADLINE)
+    c.wait_for(lambda s: not s.readback_stale, DEADLINE)
 
 
 class ProbeWatch:

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from waiting import DEADLINE
 
 from fap_console import ports
 from fap_console.errors import PortError
@@ -241,9 +242,9 @@ def test_share_reaches_the_port_through_the_client(pty_pair) -> None:
         for c in clients:
             c.start()
         refused, shared = clients
-        snap = refused.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+        snap = refused.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
         assert "is busy" in snap.link_detail
-        shared.wait_for(lambda s: s.link is not LinkState.CONNECTING, 5)
+        shared.wait_for(lambda s: s.link is not LinkState.CONNECTING, DEADLINE)
         opened = (LinkState.CONNECTED, LinkState.NO_RESPONSE, LinkState.WAITING)
         assert shared.snapshot().link in opened  # nothing answers on the pty: it may wait
     finally:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from benches import connected, results_or_errors
 from virtual import VirtualBench
+from waiting import DEADLINE
 
 from emulator import BoardConfig
 from fap_console.client import GUARD_TURNAROUND, ClientCore
@@ -160,7 +161,7 @@ def test_a_lost_reply_in_a_window_fails_only_its_own_frame(window: int) -> None:
 def test_fapemu_late_replies_give_no_false_answers(fapemu, make_client) -> None:
     bench = fapemu()
     c = make_client(bench.url)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     for i, x in enumerate(VALUES):
         assert c.request(SetServo(i + 1, x)) == ServoEcho(i + 1, x)
     bench.board.set_fault("latency", "300ms")
@@ -181,7 +182,7 @@ def test_fapemu_drop_in_a_window_fails_only_the_dropped_frames(
     fapemu, make_client, window: int
 ) -> None:
     c = make_client(fapemu("baud=0&drop=10").url, ConsoleConfig(poll_hz=0, window=window))
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     frames = [SetServo(1 + i % 4, i) for i in range(100)]
     futures = [c.submit(f) for f in frames]
     outcomes = results_or_errors(futures, (RequestTimeout, EchoMismatch))

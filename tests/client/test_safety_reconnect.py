@@ -12,6 +12,7 @@ from collections.abc import Callable
 import pytest
 from benches import PtyEmulator, connected, wait_until
 from virtual import VirtualBench
+from waiting import DEADLINE
 
 from emulator import Mode
 from fap_console.client import BoardClient
@@ -112,11 +113,11 @@ def test_no_response_while_armed_disarms_and_the_failsafe_comes_first_when_it_an
 def test_unplugged_and_plugged_back_while_armed(fapemu, make_client) -> None:
     bench = fapemu("baud=0")
     c = make_client(bench.url, POLLING)
-    c.wait_for(connected, 5)
+    c.wait_for(connected, DEADLINE)
     arm_throttle_up(c)
     assert bench.board.commanded[2] == 32
     bench.board.unplug()
-    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     assert c.snapshot().arm is ArmState.DISARMED
     bench.board.replug()
     wait_for_reason(c, CONFIRMED)
@@ -134,7 +135,7 @@ def test_the_pty_emulator_killed_and_restarted_at_the_same_path(
     c.wait_for(connected, 10)
     arm_throttle_up(c)
     emu.kill()
-    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, 5)
+    c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     emu.start()  # a new board process behind the same path
     wait_for_reason(c, CONFIRMED, 10)
     reply = emu.control("requests")
@@ -145,9 +146,9 @@ def test_the_pty_emulator_killed_and_restarted_at_the_same_path(
 
 def arm_throttle_up(c: BoardClient) -> None:
     c.arm()
-    c.wait_for(lambda s: s.arm is ArmState.ARMED and s.servos[2].acknowledged == 0, 5)
+    c.wait_for(lambda s: s.arm is ArmState.ARMED and s.servos[2].acknowledged == 0, DEADLINE)
     c.set_servo(3, 32)
-    c.wait_for(lambda s: s.servos[2].acknowledged == 32, 5)
+    c.wait_for(lambda s: s.servos[2].acknowledged == 32, DEADLINE)
 
 
 def wait_for_reason(c: BoardClient, reason: str, timeout: float = 5.0) -> None:

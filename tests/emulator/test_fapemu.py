@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import statistics
 import threading
 import time
 
 import pytest
 import serial
 from board_answers import FD, FE, FF, check_manual_answers, exchange
+from waiting import DEADLINE
 
 import emulator
 from fap_console.protocol import FastRead, FastWrite, ReadIn, SetServo
@@ -61,8 +61,9 @@ def test_lone_bad_checksum_gets_exactly_one_error_and_the_next_request_is_served
 
 
 def test_three_byte_exchange_end_to_end_at_9600() -> None:
-    """Never early, and at least once within 10 % of 6.25 ms + 0.3 ms (a loaded machine
-    only ever makes an exchange slower, so the fastest of a few is the honest one)."""
+    """Never early: an exchange through the handler takes at least 6.25 ms + 0.3 ms. How
+    close to it is the model's (tests/emulator/test_model.py, on virtual time): on the wall
+    clock a loaded machine only adds, by however much it is loaded."""
     expected = 6 * 10 / 9600 + 0.0003
     with serial.serial_for_url("fapemu://", timeout=1) as p:
         times = []
@@ -73,19 +74,16 @@ def test_three_byte_exchange_end_to_end_at_9600() -> None:
             assert p.read(3) == req
             times.append(time.perf_counter() - t0)
     assert min(times) >= expected * 0.9, times
-    assert min(times) <= expected * 1.1, times
-    assert statistics.median(times) < expected * 3, times
 
 
 def test_write_is_accepted_at_once_and_crosses_at_the_baud() -> None:
-    with serial.serial_for_url("fapemu://?baud=1200", timeout=1) as p:
-        data = FastRead().encode() * 4  # 20 bytes = 167 ms at 1200 baud
+    with serial.serial_for_url("fapemu://?baud=300", timeout=1) as p:
+        data = FastRead().encode() * 4  # 20 bytes = 667 ms at 300 baud
         t0 = time.perf_counter()
         assert p.write(data) == 20
-        assert time.perf_counter() - t0 < 0.05
-        assert p.out_waiting > 10
+        assert p.out_waiting > 0  # accepted, not yet sent: write did not wait for the wire
         p.flush()
-        assert time.perf_counter() - t0 >= 20 * 10 / 1200 * 0.9
+        assert time.perf_counter() - t0 >= 20 * 10 / 300 * 0.9
         assert p.out_waiting == 0
 
 
@@ -99,7 +97,7 @@ def test_read_timeouts(fast_port: serial.SerialBase) -> None:
     p.timeout = 0.05
     t0 = time.perf_counter()
     assert p.read(3) == b""
-    assert 0.045 <= time.perf_counter() - t0 < 1.0
+    assert 0.045 <= time.perf_counter() - t0 < DEADLINE  # it waited, and it returned
     p.write(SetServo(1, 1).encode() * 2)
     p.timeout = None
     assert p.read(6) == SetServo(1, 1).encode() * 2

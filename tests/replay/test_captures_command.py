@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from replay_sessions import Live
 
-from fap_console.capture import captures_dir
+from fap_console.capture import captures_dir, read_capture
 from fap_console.cli import main
 from fap_console.replay.engine import is_trouble
 
@@ -60,7 +60,8 @@ def test_captures_newest_first_with_their_counts(
     # and the 0xFE that revealed the takeover if a probe did, not a read-back); not the
     # console's own refusal nor the close.
     assert live["errors"] == sum(is_trouble(e) for e in bench_session.events) >= 1
-    assert 0.5 < live["seconds"] < 10
+    records = list(read_capture(Path(live["path"])))
+    assert live["seconds"] == round(records[-1].t - records[0].t, 3) > 0  # first to closing
     assert by_name["cut.jsonl"]["closed"] is False and by_name["cut.jsonl"]["frames"] > 0
     assert by_name["broken.jsonl"]["problem"] == "not a capture file"
     assert by_name["empty.jsonl"]["problem"] == "empty"

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from replay_sessions import Live, record_short
+from waiting import DEADLINE
 
 from fap_console.capture import read_capture
 from fap_console.client import BoardClient
@@ -172,7 +173,7 @@ def test_a_growing_capture_is_read_as_it_grows(tmp_path: Path) -> None:
     path = tmp_path / "growing.jsonl"
     client = BoardClient("fapemu://?baud=0", ConsoleConfig(), record=path)
     with client:
-        client.wait_for(lambda s: s.counters.rx_frames >= 4, 5.0)
+        client.wait_for(lambda s: s.counters.rx_frames >= 4, DEADLINE)
         player = Player(CaptureSource.open(path), ConsoleConfig())
         first_end, first = player.end, player.index.records
         deadline = time.monotonic() + 5.0

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import threading
-import time
 from typing import Any
 
 import pytest
@@ -31,13 +30,15 @@ def test_after_a_fault_the_screen_says_fault_refuses_and_q_quits_at_once(
 ) -> None:
     app = fast_app(f"fapemu://{BOARD}?baud=0")
     failsafe = [bytes([i, v, 0xAA]) for i, v in enumerate(app.config.failsafe)]
-    quit_took: list[float] = []
+    sent_before_q: list[int] = []
+    mark_at: list[int] = []
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
         await pilot.press("u", "y", "3", "end")  # the throttle unlocked, to 255
         await until(pilot, lambda: board.commanded[2] == 255, "the throttle at 255")
-        mark = board.request_mark()
+        mark_at.append(board.request_mark())
+        mark = mark_at[0]
         original = ReplyDecoder.feed
 
         def feed(self: ReplyDecoder, data: bytes) -> Any:
@@ -67,10 +68,11 @@ def test_after_a_fault_the_screen_says_fault_refuses_and_q_quits_at_once(
         assert not isinstance(app.screen, PortPicker)
         assert "cannot switch ports after an internal error" in log_text(log)
         assert app.client.snapshot().arm is ArmState.DISARMED
-        t0 = time.monotonic()
+        sent_before_q.append(len(board.requests(mark)))
         await pilot.press("q")
-        quit_took.append(time.monotonic() - t0)
 
     drive(app, scenario)
-    assert quit_took and quit_took[0] < 1.0
+    # q after a FAULT sends nothing more (the minimal path sent the failsafe), so it has no
+    # echo to wait for: it quits at once.
+    assert sent_before_q and len(board.requests(mark_at[0])) == sent_before_q[0]
     assert board.commanded == app.config.failsafe
