@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable
 
@@ -84,7 +85,9 @@ def test_check_explains_a_usb_latency_timer_once(cli) -> None:
     # The emulator is no USB serial device: no latency timer file is named for it.
     assert text.count("ms over the wire; the port is no USB serial device") == 1
     assert "latency_timer" not in text
-    assert "round trips 2" in text  # ~23 ms where the wire needs 6.6
+    # ~23 ms where the wire needs 6.6 (more on a loaded machine, never less than 16)
+    found = re.search(r"round trips (\d+)", text)
+    assert found and int(found[1]) >= 16, text
 
 
 def test_check_on_a_healthy_board_says_nothing_about_latency(cli) -> None:

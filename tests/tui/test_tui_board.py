@@ -109,15 +109,16 @@ def test_errors_reach_the_log_with_counts() -> None:
         board = board_of(app)
         log = app.query_one(ErrorLog)
         board.set_fault("garbage", 2)
+        # Waited for in words: under load the first garbled reply can be cut by its reply
+        # window ("1 byte made no frame"); the next polls' garbage is skipped whole.
+        await until(pilot, lambda: "skipped 2 bytes" in log_text(log), "the garbage skipped")
         await until(pilot, lambda: title_count(log, ErrorKind.GARBAGE), "garbage count")
         board.clear_faults()
         # A frame with a bad checksum: the board answers 0xFD (as `fap-console check` does).
         reply = await asyncio.to_thread(app.client.request_raw, bytes([0x00, 0x80, 0x55]))
         assert reply == ErrorReply(0xFD)
         await until(pilot, lambda: title_count(log, ErrorKind.CHECKSUM) == 1, "0xFD count")
-        text = log_text(log)
-        assert "skipped 2 bytes" in text
-        assert "checksum (0xFD)" in text
+        assert "checksum (0xFD)" in log_text(log)
         await until(
             pilot,
             lambda: (
