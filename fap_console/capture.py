@@ -43,6 +43,7 @@ import platformdirs
 
 from . import display_text
 from .errors import CaptureError
+from .protocol import ErrorCode
 
 Direction = Literal["tx", "rx"]
 
@@ -179,6 +180,23 @@ class Tally:
             "bytes": self.written,
         }
         return {**out, **(counts or {})}
+
+
+def expect_text(codes: Iterable[int]) -> str:
+    """A sent frame's expected error answers (`Outgoing.expect`) as a record's `expect`
+    member holds them, one string a frame: "fd", "fe", "" (none)."""
+    return "".join(f"{c:02x}" for c in sorted(codes, reverse=True))
+
+
+def expect_codes(text: object) -> frozenset[ErrorCode]:
+    """`expect_text`'s codes back; nothing for what is not such a string (a hand-made or
+    older line expects nothing: its error answers count as errors)."""
+    if type(text) is not str or len(text) % 2 or len(text) > 6:
+        return frozenset()
+    try:
+        return frozenset(ErrorCode(int(text[i : i + 2], 16)) for i in range(0, len(text), 2))
+    except ValueError:
+        return frozenset()
 
 
 def encode_record(t: float, direction: Direction, data: bytes, **extra: Any) -> str:

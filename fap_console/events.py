@@ -30,6 +30,9 @@ class Problem:
     t: float
     kind: ErrorKind
     message: str
+    expected: bool = False
+    """The board gave the error answer the request was sent to get (the check's deliberate
+    bad frames, the pre-flight's probes in MANUAL): counted apart, not the board's fault."""
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
-from .protocol import FastRead, FastWrite, ReadIn, Reply, Request, SetServo
+from .protocol import ErrorCode, FastRead, FastWrite, ReadIn, Reply, Request, SetServo
 
 FAST = 0
 """Write-slot key for a 0x05 frame carrying servos 1-3."""
@@ -48,6 +48,9 @@ class Outgoing:
     done: Done | None = None
     timeout: float | None = None
     """Seconds to wait for the reply, from when it is sent; None = derived from the baud."""
+    expect: frozenset[ErrorCode] = frozenset()
+    """Error answers this request is sent to get (a deliberate bad frame's 0xFD, a mode
+    probe's 0xFE in MANUAL): counted apart from the board's errors."""
 
 
 class Scheduler:

@@ -164,6 +164,9 @@ class Counters:
     """0xFE answers to the client's own mode probes while control was already SAFETY
     PILOT: the expected confirmation of the mode, not an error, so no Problem and not
     in `errors` (a 0xFE to the user's command, or the one that reveals a takeover, is)."""
+    expected: dict[ErrorKind, int] = field(default_factory=dict)
+    """Error answers a request was sent to get (`Problem.expected`), by kind: not in
+    `errors`, so a check's own bad frames do not read as a faulty board."""
 
     def error_count(self, kind: ErrorKind) -> int:
         return self.errors.get(kind, 0)

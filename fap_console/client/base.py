@@ -78,6 +78,8 @@ class CoreBase:
         self.wire = WireMeter(config.baud)
         self.tx_bytes = self.rx_bytes = self.tx_frames = self.rx_frames = 0
         self.errors: dict[ErrorKind, int] = {}
+        self.expected_errors: dict[ErrorKind, int] = {}
+        """Error answers requests were sent to get (Outgoing.expect): not in `errors`."""
         self.garbage_bytes = 0
         self.probe_refusals = 0
         self.timeline: deque[ControlChange] = deque(maxlen=TIMELINE)
@@ -130,9 +132,12 @@ class CoreBase:
     def _count(self, kind: ErrorKind, n: int = 1) -> None:
         self.errors[kind] = self.errors.get(kind, 0) + n
 
-    def _problem(self, wall: float, kind: ErrorKind, message: str) -> None:
-        self._count(kind)
-        self._emit(Problem(wall, kind, message))
+    def _problem(self, wall: float, kind: ErrorKind, message: str, expected: bool = False) -> None:
+        if expected:
+            self.expected_errors[kind] = self.expected_errors.get(kind, 0) + 1
+        else:
+            self._count(kind)
+        self._emit(Problem(wall, kind, message, expected))
         self._changed()
 
     def _set_link(self, wall: float, state: LinkState, detail: str) -> None:

@@ -98,8 +98,9 @@ class ControlRules(CoreBase):
         assert isinstance(reply, ErrorReply)
         kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)
         asked = messages.what(out.frame, out.data)
+        expected = reply.kind in out.expect
         if reply.kind is not ErrorCode.SAFETY_PILOT:
-            self._problem(wall, kind, messages.board_error(reply.label, asked))
+            self._problem(wall, kind, messages.board_error(reply.label, asked), expected)
             return
         if out.origin in (Origin.PROBE, Origin.FAILSAFE) and self.control is Control.SAFETY_PILOT:
             # The expected answer: it confirms the mode (an owed failsafe goes again at
@@ -109,7 +110,7 @@ class ControlRules(CoreBase):
             self.probe_refusals += 1
         else:
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
-            self._problem(wall, kind, messages.refused(whose, asked))
+            self._problem(wall, kind, messages.refused(whose, asked), expected)
         self._set_control(now, wall, Control.SAFETY_PILOT)
 
     def _read_back(self, i: int, value: int, now: float, wall: float) -> None:

@@ -362,6 +362,7 @@ class ClientCore(ControlRules, Writes, BootRules):
                 dict(self.errors),
                 self.garbage_bytes,
                 self.probe_refusals,
+                dict(self.expected_errors),
             ),
             wire_share=self.wire.share(now),
             polling=self.polling,

@@ -18,7 +18,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
-from ..capture import CaptureFailure, CaptureUnwritable, CaptureWriter, default_capture_path
+from ..capture import (
+    CaptureFailure,
+    CaptureUnwritable,
+    CaptureWriter,
+    default_capture_path,
+    expect_text,
+)
 from ..config import ConsoleConfig
 from ..crash import write_crash_file
 from ..errors import LinkDown, NotSent, RequestTimeout
@@ -398,9 +404,16 @@ class BoardClient(Requests, Faults):
         if cap is None:
             return
         self._note(None)  # the notes made before the first bytes, first
-        # Why each frame went out (poll, write, failsafe...), which the bytes do not say.
-        origin = [o.origin.value for o in self._core.unsent] if direction == "tx" else []
-        cap.write(wall, direction, data, **({"origin": origin} if origin else {}))
+        # Why each frame went out (poll, write, failsafe...) and the error answers it was
+        # sent to get (a replay counts those apart too), which the bytes do not say.
+        unsent = self._core.unsent if direction == "tx" else []
+        extra: dict[str, list[str]] = {}
+        if unsent:
+            extra["origin"] = [o.origin.value for o in unsent]
+            expect = [expect_text(o.expect) for o in unsent]
+            if any(expect):
+                extra["expect"] = expect
+        cap.write(wall, direction, data, **extra)
         self._check_capture(wall)
 
     def _check_capture(self, wall: float) -> None:

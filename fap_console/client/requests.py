@@ -9,12 +9,13 @@ from __future__ import annotations
 import concurrent.futures
 import contextlib
 import threading
+from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
 from ..errors import LinkDown, LossKind, RequestTimeout
 from ..fault import FaultState
 from ..link import Link
-from ..protocol import Reply, Request
+from ..protocol import ErrorCode, Reply, Request
 from ..scheduler import Origin, Outgoing
 from .core import ClientCore
 from .matching import parse_raw
@@ -59,32 +60,43 @@ class Requests:
 
     # -- one-shot requests (explicit commands: they bypass arming) ---------------
     def submit(
-        self, frame: Request, timeout: float | None = None
+        self, frame: Request, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
     ) -> concurrent.futures.Future[Reply]:
         """Queue `frame` in order with other explicit requests; the future gets its reply.
 
         The future's result is the reply (an ErrorReply is a value); its
-        exception is RequestTimeout, LinkDown or EchoMismatch.
+        exception is RequestTimeout, LinkDown or EchoMismatch. `expect`: error answers
+        the request is sent to get, counted apart from the board's errors.
         """
-        return self._submit(frame, frame.encode(), timeout)
+        return self._submit(frame, frame.encode(), timeout, expect)
 
-    def request(self, frame: Request, timeout: float | None = None) -> Reply:
+    def request(
+        self, frame: Request, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
+    ) -> Reply:
         """Send `frame`, wait for its reply and return it (ErrorReply included).
 
         Raises RequestTimeout, LinkDown, or EchoMismatch (an echo that differs).
+        `expect`: as `submit`'s (a mode probe expects 0xFE in MANUAL).
         """
-        return self._wait(self._submit(frame, frame.encode(), timeout), timeout)
+        return self._wait(self._submit(frame, frame.encode(), timeout, expect), timeout)
 
-    def request_raw(self, data: bytes, timeout: float | None = None) -> Reply:
+    def request_raw(
+        self, data: bytes, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
+    ) -> Reply:
         """Send bytes as they are (deliberately bad frames for `check`); the next reply answers.
 
         Bytes that make exactly one valid request are treated as that request
-        (its echo is verified).
+        (its echo is verified). `expect`: as `submit`'s (a bad checksum expects 0xFD).
         """
-        return self._wait(self._submit(parse_raw(bytes(data)), bytes(data), timeout), timeout)
+        frame = parse_raw(bytes(data))
+        return self._wait(self._submit(frame, bytes(data), timeout, expect), timeout)
 
     def _submit(
-        self, frame: Request | None, data: bytes, timeout: float | None
+        self,
+        frame: Request | None,
+        data: bytes,
+        timeout: float | None,
+        expect: Iterable[ErrorCode] = (),
     ) -> concurrent.futures.Future[Reply]:
         fut: concurrent.futures.Future[Reply] = concurrent.futures.Future()
 
@@ -102,7 +114,8 @@ class Requests:
             else:
                 self._futures.add(fut)
                 fut.add_done_callback(self._futures.discard)
-                self._core.submit(Outgoing(Origin.EXPLICIT, frame, data, done, timeout))
+                out = Outgoing(Origin.EXPLICIT, frame, data, done, timeout, frozenset(expect))
+                self._core.submit(out)
                 self._changed()
                 queued = True
         self.settle()

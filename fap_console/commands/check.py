@@ -139,6 +139,11 @@ class SelfTest:
     def not_run(self) -> int:
         return sum(not r.ran for r in self.results)
 
+    def refusal_expected(self) -> frozenset[ErrorCode]:
+        """Outside AUTO a servo command's 0xFE is an answer the check expects (counted apart
+        from the board's errors); in AUTO it would be a takeover mid-check, an error."""
+        return frozenset() if self.mode == AUTO else frozenset({ErrorCode.SAFETY_PILOT})
+
     def write_expectation(self, frame: SetServo | FastWrite) -> tuple[str, Expect]:
         echo = echo_of(frame)
         refused = ErrorReply(ErrorCode.SAFETY_PILOT)
@@ -158,7 +163,8 @@ class SelfTest:
             frame = SetServo(servo, failsafe[servo - 1])
             expected, ok = self.write_expectation(frame)
             name = f"set {servo_name(self.config, servo)}"
-            reply = self.ask(name, frame.encode(), functools.partial(request, frame), expected, ok)
+            send = functools.partial(request, frame, expect=self.refusal_expected())
+            reply = self.ask(name, frame.encode(), send, expected, ok)
             if servo == 1 and self.mode == UNKNOWN:
                 if reply == echo_of(frame):
                     self.mode = AUTO
@@ -166,7 +172,8 @@ class SelfTest:
                     self.mode = MANUAL
         fast = FastWrite((failsafe[0], failsafe[1], failsafe[2]))
         expected, ok = self.write_expectation(fast)
-        self.ask("fast write servos 1-3", fast.encode(), lambda: request(fast), expected, ok)
+        send = functools.partial(request, fast, expect=self.refusal_expected())
+        self.ask("fast write servos 1-3", fast.encode(), send, expected, ok)
         # In AUTO a read returns what the autopilot commanded (just now); in MANUAL
         # the safety pilot's sticks, which can be anything.
         for index in range(SERVO_COUNT):
@@ -193,7 +200,7 @@ class SelfTest:
             self.ask(
                 name,
                 data,
-                functools.partial(raw, data),
+                functools.partial(raw, data, expect={code}),  # counted apart: it asks for it
                 reply_words(error),
                 functools.partial(operator.eq, error),
             )

@@ -46,10 +46,10 @@ class Hands:
         """Raises when the run is stopped (the TUI's STOP); called in every wait."""
         self.held: list[int | None] = [None] * SERVO_COUNT
 
-    def _ask(self, frame: Any) -> Any:
+    def _ask(self, frame: Any, expect: frozenset[ErrorCode] = frozenset()) -> Any:
         self.check()
         try:
-            return self.client.request(frame, timeout=REQUEST_TIMEOUT)
+            return self.client.request(frame, timeout=REQUEST_TIMEOUT, expect=expect)
         except RequestTimeout:
             raise NoAnswer(f"no answer to {type(frame).__name__} (timeout)") from None
         except LinkDown as e:
@@ -69,7 +69,8 @@ class Hands:
         if value is None:
             return None
         try:
-            reply = self._ask(SetServo(servo, value))
+            # 0xFE is how a probe finds MANUAL: an answer it asks for, not a board error.
+            reply = self._ask(SetServo(servo, value), frozenset({ErrorCode.SAFETY_PILOT}))
         except EchoMismatch:
             return AUTO  # accepted, if wrongly echoed: the servos step says so
         if reply == ErrorReply(ErrorCode.SAFETY_PILOT):

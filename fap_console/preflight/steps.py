@@ -94,7 +94,7 @@ def link(run: Preflight, step: StepReport) -> None:
     checks["fast read"] = isinstance(fast, FastReadReply)
     for name, data, code in PROTOCOL_CHECKS:
         try:
-            reply = run.client.request_raw(data, timeout=0.5)
+            reply = run.client.request_raw(data, timeout=0.5, expect={code})
         except (RequestTimeout, EchoMismatch):
             reply = None
         checks[name] = reply == ErrorReply(code)

@@ -24,12 +24,12 @@ from collections.abc import Callable, Iterable
 from functools import lru_cache
 from typing import TypeGuard
 
-from ..capture import CaptureRecord, shown
+from ..capture import CaptureRecord, expect_codes, shown
 from ..client.matching import parse_raw
 from ..client.mirror import MirrorCore
 from ..config import ConsoleConfig
 from ..events import ArmChanged, ClientEvent, LinkChanged, Problem, Traffic
-from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
+from ..protocol import ErrorCode, FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
 from ..scheduler import Origin, Outgoing
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
@@ -47,6 +47,8 @@ def is_trouble(event: object) -> TypeGuard[Problem]:
     """A Problem worth an error mark: not the console's own refusals or capture trouble,
     and not the link closing when the console closed it."""
     if not isinstance(event, Problem) or event.kind in (ErrorKind.REFUSED, ErrorKind.CONSOLE):
+        return False
+    if event.expected:  # the answer the request was sent to get (check's bad frames)
         return False
     return not (event.kind is ErrorKind.DISCONNECT and event.message == "closed")
 
@@ -67,13 +69,15 @@ def _frame(data: bytes) -> Request | None:
     return parse_raw(data)
 
 
-_Sent = tuple[tuple[bytes, Request | None, Origin], ...]
-_SENT: dict[tuple[bytes, tuple[object, ...] | None], _Sent] = {}
-"""What each distinct sent record put on the wire (frames and origins are values)."""
+_Sent = tuple[tuple[bytes, Request | None, Origin, frozenset[ErrorCode]], ...]
+_SENT: dict[tuple[bytes, tuple[object, ...] | None, tuple[object, ...] | None], _Sent] = {}
+"""What each distinct sent record put on the wire (frames, origins and what each was sent
+to get are values)."""
 
 
-def _sent_frames(data: bytes, names: object) -> _Sent:
-    """The frames a sent record's bytes hold, with why each went out."""
+def _sent_frames(data: bytes, names: object, expect: object = None) -> _Sent:
+    """The frames a sent record's bytes hold, with why each went out and the error answers
+    each was sent to get (its `expect` member, aligned with `origin`)."""
     parts = None
     if isinstance(names, list) and names and all(type(n) is str and n in _ORIGINS for n in names):
         parts = split_frames(data, len(names))
@@ -82,11 +86,13 @@ def _sent_frames(data: bytes, names: object) -> _Sent:
         names = None
         if parts is None or any(_frame(p) is None for p in parts):
             parts = [data]
+    if not (isinstance(names, list) and isinstance(expect, list) and len(expect) == len(parts)):
+        expect = [None] * len(parts)
     out = []
     for i, part in enumerate(parts):
         frame = _frame(part)
         origin = _ORIGINS[names[i]] if isinstance(names, list) else _guess_origin(frame)
-        out.append((part, frame, origin))
+        out.append((part, frame, origin, expect_codes(expect[i])))
     return tuple(out)
 
 
@@ -258,15 +264,22 @@ class ReplayEngine:
 
     def _sent(self, r: CaptureRecord, t: float) -> None:
         core = self._core
-        names = r.extra.get("origin")
+        names, expect = r.extra.get("origin"), r.extra.get("expect")
         plain = isinstance(names, list) and all(type(n) is str for n in names)
-        key = (r.data, tuple(names) if plain else None)  # type: ignore[arg-type]  # a list
+        plain = plain and (
+            expect is None or (isinstance(expect, list) and all(type(e) is str for e in expect))
+        )
+        key = (
+            r.data,
+            tuple(names) if plain else None,  # type: ignore[arg-type]  # a list
+            tuple(expect) if plain and expect is not None else None,
+        )
         frames = _SENT.get(key) if plain or names is None else None
         if frames is None:
-            frames = _sent_frames(r.data, names)
+            frames = _sent_frames(r.data, names, expect)
             if (plain or names is None) and len(_SENT) < 4096:  # a few hundred distinct sends
                 _SENT[key] = frames
-        for data, frame, origin in frames:
+        for data, frame, origin, expected in frames:
             if origin in (Origin.WRITE, Origin.FAILSAFE) and isinstance(frame, SetServo):
                 core.commanded[frame.servo - 1] = frame.value
                 if origin is Origin.WRITE and frame.servo <= 3:
@@ -274,7 +287,7 @@ class ReplayEngine:
             elif origin is Origin.WRITE and isinstance(frame, FastWrite):
                 core.commanded[:3] = list(frame.values)
                 core.fast_write = True
-            core.put_on_wire(Outgoing(origin, frame, data), t)
+            core.put_on_wire(Outgoing(origin, frame, data, expect=expected), t)
             if self._on_sent is not None:
                 self._on_sent(t, origin, frame)
         core.sent(r.data, t, t)

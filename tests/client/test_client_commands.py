@@ -6,6 +6,7 @@ import pytest
 from benches import Bench, connected
 from waiting import DEADLINE
 
+from fap_console.preflight.probes import MANUAL, Hands
 from fap_console.protocol import (
     ErrorCode,
     ErrorReply,
@@ -92,3 +93,18 @@ def test_a_client_can_start_with_polling_off(fapemu, make_client) -> None:
     assert sent == [SetServo(1, 3)]  # not one read-back poll before it
     c.set_polling(True)
     c.wait_for(lambda s: s.servos[0].readback == 3, DEADLINE)
+
+
+def test_a_probe_refused_in_manual_is_an_answer_it_asked_for(fapemu, make_client) -> None:
+    """The pre-flight finds MANUAL by a probe's 0xFE (issue 20 item 6): counted apart from
+    the board's errors; the same refusal to a plain command is one."""
+    c = make_client(fapemu("mode=manual&rc=11,22,33,44").url)
+    c.wait_for(connected, DEADLINE)
+    hands = Hands(c)
+    hands.held[0] = 11
+    assert hands.probe(1) == MANUAL
+    counters = c.snapshot().counters
+    assert counters.expected == {ErrorKind.SAFETY_PILOT: 1}
+    assert counters.error_count(ErrorKind.SAFETY_PILOT) == 0
+    assert c.request(SetServo(1, 11)) == ErrorReply(ErrorCode.SAFETY_PILOT)
+    assert c.snapshot().counters.error_count(ErrorKind.SAFETY_PILOT) == 1

@@ -371,6 +371,15 @@ def test_log_title_keeps_every_count_in_80_columns_and_probes_apart() -> None:
         assert ("probes 0xFE 36" in title) is probes
 
 
+def test_log_title_counts_the_answers_the_check_asked_for_apart() -> None:
+    expected = {ErrorKind.SAFETY_PILOT: 74, ErrorKind.GENERAL: 2}
+    state = snapshot(counters=Counters(errors={ErrorKind.TIMEOUT: 1}, expected=expected))
+    assert count_title(state) == "Log: timeout 1 │ expected in the check: 76"
+    assert count_title(state, 40) == "Log: timeout 1 │ expected: 76"
+    entry = event_entry(Problem(0.0, ErrorKind.CHECKSUM, "board answered checksum (0xFD)", True))
+    assert entry == (0.0, "board answered checksum (0xFD) (expected)", "log-note")
+
+
 def test_log_entries_name_the_error_once() -> None:
     message = "board answered safety pilot (0xFE) to servo 1 = 129"
     assert event_entry(Problem(0.0, ErrorKind.SAFETY_PILOT, message)) == (0.0, message, "log-error")

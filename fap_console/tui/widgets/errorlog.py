@@ -44,21 +44,29 @@ SHORT_NAMES = {
 def count_title(snapshot: Snapshot, width: int = 0) -> str:
     """`Log: timeout 2 · checksum (0xFD) 1`, the counts the client keeps, in a fixed order,
     then how many of the console's own mode probes the board refused (0xFE: the expected
-    answer in SAFETY PILOT, so not an error). Short names if the full ones would not fit
-    in `width` cells (0: no limit), and no probes if even those do not: every error count
-    stays visible."""
+    answer in SAFETY PILOT, so not an error) and how many error answers the check asked
+    for (`expected in the check: 76`: its bad frames, its probes in MANUAL). Short names
+    if the full ones would not fit in `width` cells (0: no limit), and neither of those
+    if even the short ones do not: every error count stays visible."""
     counts = sorted(
         ((kind, n) for kind, n in snapshot.counters.errors.items() if n),
         key=lambda item: _ORDER.get(item[0], len(_ORDER)),
     )
     probes = snapshot.counters.probe_refusals
+    expected = sum(snapshot.counters.expected.values())
     text = ""
-    tries = ((None, "probes refused (0xFE)"), (SHORT_NAMES, "probes 0xFE"), (SHORT_NAMES, ""))
-    for names, probe in tries:
+    tries = (
+        (None, "probes refused (0xFE)", "expected in the check"),
+        (SHORT_NAMES, "probes 0xFE", "expected"),
+        (SHORT_NAMES, "", ""),
+    )
+    for names, probe, asked in tries:
         parts = [f"{names.get(k, k.value) if names else k.value} {n}" for k, n in counts]
         text = "Log: " + (" · ".join(parts) if parts else "no errors")
         if probes and probe:  # the last resort leaves out what is not an error
             text += f" │ {probe} {probes}"
+        if expected and asked:
+            text += f" │ {asked}: {expected}"
         if not width or len(text) + 2 <= width:
             break
     return text
@@ -77,12 +85,14 @@ _CODES = {
 def event_entry(event: ClientEvent) -> tuple[float, str, str] | None:
     """(time, text, kind) of the log entry for a client event; None if the log skips it."""
     match event:
-        case Problem(t=t, kind=kind, message=message):
+        case Problem(t=t, kind=kind, message=message, expected=expected):
             code = _CODES.get(kind)
             if kind.value in message or kind in _SELF_EXPLAINED or (code and code in message):
                 body = message
             else:
                 body = f"{kind.value}: {message}"
+            if expected:  # the answer the check asked for: said, not an error
+                return t, f"{body} (expected)", "log-note"
             return t, body, "log-error"
         case ControlChanged(t=t, old=old, new=new):
             return t, f"control {old.value} → {new.value}", "log-control"
