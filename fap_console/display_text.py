@@ -80,6 +80,24 @@ def escape(text: str) -> str:
     return "".join(_escaped(c) if is_unsafe(c) else c for c in text)
 
 
+def json_escape(json_text: str) -> str:
+    """JSON text (as `json.dumps(..., ensure_ascii=False)` writes it) with every unsafe
+    character as a JSON escape (\\u202e; a pair beyond the BMP): the same JSON value, and
+    safe to print where a person may be reading (`--json` piped to a terminal)."""
+    if is_safe(json_text):
+        return json_text
+    out = []
+    for c in json_text:
+        if not is_unsafe(c):
+            out.append(c)
+        elif ord(c) < 0x10000:
+            out.append(f"\\u{ord(c):04x}")
+        else:
+            high, low = divmod(ord(c) - 0x10000, 0x400)
+            out.append(f"\\u{0xD800 + high:04x}\\u{0xDC00 + low:04x}")
+    return "".join(out)
+
+
 def problem(text: str) -> str | None:
     """Why `text` cannot be shown as it is, in words, or None if it can:
     "holds U+001B (escape), character 1"."""

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import unicodedata
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from fap_console import display_text
 from fap_console.display_text import describe, escape, first_unsafe, is_safe, is_unsafe, problem
 
 C0 = [chr(c) for c in range(0x20)]
@@ -61,3 +63,11 @@ def test_first_unsafe_is_the_first_character_outside_the_safe_categories(text: s
     index = first_unsafe(text)
     safe = [unicodedata.category(c) not in {"Cc", "Cf", "Cs", "Zl", "Zp"} for c in text]
     assert index == (safe.index(False) if False in safe else None)
+
+
+@given(st.recursive(st.text(), lambda inner: st.lists(inner) | st.dictionaries(st.text(), inner)))
+def test_json_escape_keeps_the_value_and_shows_nothing_unsafe(value: object) -> None:
+    """`--json` lines: the same JSON value, with no character that changes the terminal."""
+    text = display_text.json_escape(json.dumps(value, ensure_ascii=False))
+    assert json.loads(text) == value
+    assert display_text.is_safe(text)

@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any, TextIO
 
+from .. import display_text
 from ..config import ConsoleConfig
 from ..errors import FapError
 
@@ -74,7 +75,8 @@ class Output:
     def emit(self, obj: dict[str, Any]) -> None:
         """One JSON object on one line (only with --json)."""
         if self.json:
-            self.out.write(json.dumps(obj, ensure_ascii=False) + "\n")
+            # Strings from a capture or config may hold a bidi override or a C1 control.
+            self.out.write(display_text.json_escape(json.dumps(obj, ensure_ascii=False)) + "\n")
             self.out.flush()
 
     def line(self, text: str = "") -> None:
