@@ -16,6 +16,10 @@ T = TypeVar("T")
 DEADLINE = 10.0
 """Seconds a wait may take before the test fails."""
 
+PROCESS_DEADLINE = 3 * DEADLINE
+"""Seconds for what a new Python process must do first: start and import textual or
+matplotlib (the pre-flight's plot is drawn in one), which a loaded machine makes slow."""
+
 POLL = 0.005
 """Seconds between looks at a condition that has no event to wait on (another thread's
 counter, another process's file or socket)."""

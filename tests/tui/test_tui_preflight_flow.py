@@ -14,6 +14,7 @@ import pytest
 from textual.pilot import Pilot
 from textual.widget import Widget
 from tui_support import badge, drive, fast_app, log_text, until
+from waiting import PROCESS_DEADLINE
 
 from fap_console.capture import read_capture
 from fap_console.preflight import probes
@@ -141,7 +142,7 @@ def test_the_verdict_and_the_report_path_show_on_the_panel_while_the_plot_is_dra
         assert "(drawing its plot...)" in shown
         assert screen.report_path is not None and screen.report_path.is_file()
         go_on.set()
-        await until(pilot, lambda: "drawing" not in screen.text, "the plot drawn")
+        await until(pilot, lambda: "drawing" not in screen.text, "the plot drawn", PROCESS_DEADLINE)
 
     try:
         drive(app, scenario)
@@ -242,7 +243,10 @@ def test_the_report_is_about_the_check_not_the_session_before_it(tmp_path: Path)
         await until(pilot, lambda: sum(1 for _ in read_capture(capture)) > 50, "a session")
         screen = await open_check(pilot)
         await skip_all_but_the_link(pilot, screen)
-        await until(pilot, lambda: screen.report_path and "drawing" not in screen.text, "report")
+        await until(pilot, lambda: screen.report_path is not None, "the report")
+        # The plot is drawn by a process of its own (matplotlib): its own deadline.
+        done = lambda: "drawing" not in screen.text  # noqa: E731
+        await until(pilot, done, "the report's plot", PROCESS_DEADLINE)
         assert screen.report_path is not None
         folder = screen.report_path.parent
         report = json.loads((folder / "report.json").read_text())
