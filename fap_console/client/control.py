@@ -62,8 +62,8 @@ _ERROR_KINDS: dict[ErrorCode | None, ErrorKind] = {
     ErrorCode.CHECKSUM: ErrorKind.CHECKSUM,
 }
 
-Problem = Callable[[float, ErrorKind, str], None]
-"""Counts and logs a problem (wall time, kind, message): the core's."""
+Problem = Callable[[float, ErrorKind, str, bool], None]
+"""Counts and logs a problem (wall time, kind, message, expected): the core's."""
 
 
 class ControlRules:
@@ -195,8 +195,9 @@ class ControlRules:
     def board_error(self, out: Outgoing, reply: ErrorReply, now: float, wall: float) -> None:
         kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)
         asked = messages.what(out.frame, out.data)
+        expected = reply.kind in out.expect
         if reply.kind is not ErrorCode.SAFETY_PILOT:
-            self._problem(wall, kind, messages.board_error(reply.label, asked))
+            self._problem(wall, kind, messages.board_error(reply.label, asked), expected)
             return
         if out.origin in (Origin.PROBE, Origin.FAILSAFE) and self.control is Control.SAFETY_PILOT:
             # The expected answer: it confirms the mode (an owed failsafe goes again at
@@ -206,7 +207,7 @@ class ControlRules:
             self.probe_refusals += 1
         else:
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
-            self._problem(wall, kind, messages.refused(whose, asked))
+            self._problem(wall, kind, messages.refused(whose, asked), expected)
         self.set_control(now, wall, Control.SAFETY_PILOT)
 
     def read_back(self, i: int, value: int, now: float, wall: float) -> None:

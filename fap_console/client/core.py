@@ -162,6 +162,8 @@ class ClientCore:
         self.wire = WireMeter(config.baud)
         self.tx_bytes = self.rx_bytes = self.tx_frames = self.rx_frames = 0
         self.errors: dict[ErrorKind, int] = {}
+        self.expected_errors: dict[ErrorKind, int] = {}
+        """Error answers requests were sent to get (Outgoing.expect): not in `errors`."""
         self.garbage_bytes = 0
         self.failsafe_outcome: str | None = None
         """The outcome line of the latest failsafe round, once every frame of it is answered."""
@@ -227,9 +229,12 @@ class ClientCore:
     def _count(self, kind: ErrorKind, n: int = 1) -> None:
         self.errors[kind] = self.errors.get(kind, 0) + n
 
-    def _problem(self, wall: float, kind: ErrorKind, message: str) -> None:
-        self._count(kind)
-        self._emit(Problem(wall, kind, message))
+    def _problem(self, wall: float, kind: ErrorKind, message: str, expected: bool = False) -> None:
+        if expected:
+            self.expected_errors[kind] = self.expected_errors.get(kind, 0) + 1
+        else:
+            self._count(kind)
+        self._emit(Problem(wall, kind, message, expected))
         self._changed()
 
     def _set_link(self, wall: float, state: LinkState, detail: str) -> None:
@@ -408,7 +413,7 @@ class ClientCore:
         self.control_rules.link_lost(now, wall)
         if self.link is not LinkState.DISCONNECTED:
             self._count(ErrorKind.DISCONNECT)
-            self._emit(Problem(wall, ErrorKind.DISCONNECT, detail, kind))
+            self._emit(Problem(wall, ErrorKind.DISCONNECT, detail, loss=kind))
         self._set_link(wall, LinkState.DISCONNECTED, detail)
 
     def service(self, now: float, wall: float) -> bytes:
@@ -574,6 +579,7 @@ class ClientCore:
                 dict(self.errors),
                 self.garbage_bytes,
                 ctl.probe_refusals,
+                dict(self.expected_errors),
             ),
             wire_share=self.wire.share(now),
             polling=self.polling,

@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterable
 from functools import lru_cache
 from typing import TypeGuard
 
-from ..capture.records import CaptureRecord, shown
+from ..capture.records import CaptureRecord, expect_codes, shown
 from ..client.matching import parse_raw
 from ..client.mirror import MirrorCore
 from ..client.scheduler import Origin, Outgoing
@@ -39,7 +39,7 @@ from ..events import (
     Subject,
     Traffic,
 )
-from ..protocol import FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
+from ..protocol import ErrorCode, FastRead, FastWrite, ReadIn, Request, SetServo, frame_length
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
 _ORIGINS = {o.value: o for o in Origin}
@@ -60,6 +60,8 @@ def is_trouble(event: object) -> TypeGuard[Problem]:
     and not the link closing when the console closed it."""
     if not isinstance(event, Problem) or event.kind in (ErrorKind.REFUSED, ErrorKind.CONSOLE):
         return False
+    if event.expected:  # the answer the request was sent to get (check's bad frames)
+        return False
     return event.loss is not LossKind.CLOSED
 
 
@@ -79,13 +81,15 @@ def _frame(data: bytes) -> Request | None:
     return parse_raw(data)
 
 
-_Sent = tuple[tuple[bytes, Request | None, Origin], ...]
-_SENT: dict[tuple[bytes, tuple[object, ...] | None], _Sent] = {}
-"""What each distinct sent record put on the wire (frames and origins are values)."""
+_Sent = tuple[tuple[bytes, Request | None, Origin, frozenset[ErrorCode]], ...]
+_SENT: dict[tuple[bytes, tuple[object, ...] | None, tuple[object, ...] | None], _Sent] = {}
+"""What each distinct sent record put on the wire (frames, origins and what each was sent
+to get are values)."""
 
 
-def _sent_frames(data: bytes, names: object) -> _Sent:
-    """The frames a sent record's bytes hold, with why each went out."""
+def _sent_frames(data: bytes, names: object, expect: object = None) -> _Sent:
+    """The frames a sent record's bytes hold, with why each went out and the error answers
+    each was sent to get (its `expect` member, aligned with `origin`)."""
     parts = None
     if isinstance(names, list) and names and all(type(n) is str and n in _ORIGINS for n in names):
         parts = split_frames(data, len(names))
@@ -94,11 +98,13 @@ def _sent_frames(data: bytes, names: object) -> _Sent:
         names = None
         if parts is None or any(_frame(p) is None for p in parts):
             parts = [data]
+    if not (isinstance(names, list) and isinstance(expect, list) and len(expect) == len(parts)):
+        expect = [None] * len(parts)
     out = []
     for i, part in enumerate(parts):
         frame = _frame(part)
         origin = _ORIGINS[names[i]] if isinstance(names, list) else _guess_origin(frame)
-        out.append((part, frame, origin))
+        out.append((part, frame, origin, expect_codes(expect[i])))
     return tuple(out)
 
 
@@ -279,16 +285,23 @@ class ReplayEngine:
 
     def _sent(self, r: CaptureRecord, t: float) -> None:
         core = self._core
-        names = r.extra.get("origin")
+        names, expect = r.extra.get("origin"), r.extra.get("expect")
         plain = isinstance(names, list) and all(type(n) is str for n in names)
-        key = (r.data, tuple(names) if plain else None)  # type: ignore[arg-type]  # a list
+        plain = plain and (
+            expect is None or (isinstance(expect, list) and all(type(e) is str for e in expect))
+        )
+        key = (
+            r.data,
+            tuple(names) if plain else None,  # type: ignore[arg-type]  # a list
+            tuple(expect) if plain and expect is not None else None,
+        )
         frames = _SENT.get(key) if plain or names is None else None
         if frames is None:
-            frames = _sent_frames(r.data, names)
+            frames = _sent_frames(r.data, names, expect)
             if (plain or names is None) and len(_SENT) < 4096:  # a few hundred distinct sends
                 _SENT[key] = frames
-        for data, frame, origin in frames:
-            core.put_on_wire(Outgoing(origin, frame, data), t)
+        for data, frame, origin, expected in frames:
+            core.put_on_wire(Outgoing(origin, frame, data, expect=expected), t)
             if self._on_sent is not None:
                 self._on_sent(t, origin, frame)
         core.sent(r.data, t)
