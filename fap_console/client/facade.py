@@ -9,12 +9,13 @@ offers blocking one-shot requests for the command line.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import dataclasses
 import os
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Literal
 
@@ -26,29 +27,36 @@ from ..capture.records import (
     expect_text,
 )
 from ..config import ConsoleConfig
-from ..errors import LinkDown, NotSent, RequestTimeout
-from ..events import ClientEvent, Problem
+from ..errors import LinkDown, LossKind, NotSent, RequestTimeout
+from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
 from ..link.crash import write_crash_file
-from ..link.failsafe import FaultReport, failsafe_frames
+from ..link.failsafe import NOT_OPEN, FaultReport, failsafe_frames
 from ..link.thread import Link, PortOpener, opener_for
-from ..protocol import Reply
-from ..state import ErrorKind, Silence, Snapshot
+from ..protocol import ErrorCode, Reply, Request
+from ..state import ArmState, ErrorKind, LinkState, Silence, Snapshot
 from . import process
 from .core import ClientCore
-from .faults import CLOSE_FAILSAFE_WAIT, REFUSAL, Faults, FaultState
+from .faults import CLOSE_FAILSAFE_WAIT, FAULT_LOCK_WAIT, REFUSAL, FaultState
 from .linkside import LinkSide
+from .matching import parse_raw
 from .notes import closing_counts, note_of
-from .requests import Requests, Settle
+from .scheduler import Origin, Outgoing
 
 EVENT_HISTORY = 4096
 """Events kept for `events_since`; a view that falls further behind skips ahead."""
+
+REQUEST_GRACE = 30.0
+"""Extra seconds a blocking request waits for its future beyond its own deadline
+(it may queue behind others); only a stalled link thread ever reaches it."""
+
+Settle = tuple["concurrent.futures.Future[Reply]", Reply | None, BaseException | None]
 
 Record = str | os.PathLike[str] | None | Literal[False]
 
 """Problems the capture's bytes cannot show, so the client notes them in it (`_note`)."""
 
 
-class BoardClient(Requests, Faults):
+class BoardClient:
     """A client of one board on one port; see the module docstring."""
 
     def __init__(
@@ -356,6 +364,163 @@ class BoardClient(Requests, Faults):
                         f"(link {snap.link}, {snap.control}, {snap.arm})"
                     )
                 self._cond.wait(left)
+
+    # -- settling futures, and one-shot requests (explicit: they bypass arming) ---------
+    def settle(self) -> None:
+        """Settle the futures the core answered, outside the lock (call with it released)."""
+        with self._lock:
+            items, self._unsettled = self._unsettled, []
+        for fut, reply, error in items:
+            if fut.done():
+                continue
+            with contextlib.suppress(concurrent.futures.InvalidStateError):  # a fault failed it
+                if error is not None:
+                    fut.set_exception(error)
+                elif reply is not None:
+                    fut.set_result(reply)
+
+    def submit(
+        self, frame: Request, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
+    ) -> concurrent.futures.Future[Reply]:
+        """Queue `frame` in order with other explicit requests; the future gets its reply.
+
+        The future's result is the reply (an ErrorReply is a value); its
+        exception is RequestTimeout, LinkDown or EchoMismatch. `expect`: error answers
+        the request is sent to get, counted apart from the board's errors.
+        """
+        return self._submit(frame, frame.encode(), timeout, expect)
+
+    def request(
+        self, frame: Request, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
+    ) -> Reply:
+        """Send `frame`, wait for its reply and return it (ErrorReply included).
+
+        Raises RequestTimeout, LinkDown, or EchoMismatch (an echo that differs).
+        `expect`: as `submit`'s (a mode probe expects 0xFE in MANUAL).
+        """
+        return self._wait(self._submit(frame, frame.encode(), timeout, expect), timeout)
+
+    def request_raw(
+        self, data: bytes, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
+    ) -> Reply:
+        """Send bytes as they are (deliberately bad frames for `check`); the next reply answers.
+
+        Bytes that make exactly one valid request are treated as that request
+        (its echo is verified). `expect`: as `submit`'s (a bad checksum expects 0xFD).
+        """
+        frame = parse_raw(bytes(data))
+        return self._wait(self._submit(frame, bytes(data), timeout, expect), timeout)
+
+    def _submit(
+        self,
+        frame: Request | None,
+        data: bytes,
+        timeout: float | None,
+        expect: Iterable[ErrorCode] = (),
+    ) -> concurrent.futures.Future[Reply]:
+        fut: concurrent.futures.Future[Reply] = concurrent.futures.Future()
+
+        def done(reply: Reply | None, error: BaseException | None) -> None:
+            # Called by the core under the lock: the future is settled after it is released.
+            self._unsettled.append((fut, reply, error))
+
+        queued = False
+        with self._lock:
+            if self.faulted:
+                done(None, LinkDown(self._fault.text(), LossKind.FAULT))
+            elif self._closed or not self._started:
+                state = "closed" if self._closed else "not started (call start() first)"
+                done(None, LinkDown(f"client for {self.port} is {state}"))
+            else:
+                self._futures.add(fut)
+                fut.add_done_callback(self._futures.discard)
+                out = Outgoing(Origin.EXPLICIT, frame, data, done, timeout, frozenset(expect))
+                self._core.submit(out)
+                self._changed()
+                queued = True
+        self.settle()
+        if queued:
+            self._link.wake()
+        return fut
+
+    def _wait(self, fut: concurrent.futures.Future[Reply], timeout: float | None) -> Reply:
+        limit = (timeout if timeout is not None else 1.0) + REQUEST_GRACE
+        try:
+            return fut.result(timeout=limit)
+        except concurrent.futures.TimeoutError:
+            raise RequestTimeout(f"no answer from {self.port}: the link is stalled") from None
+
+    # -- an internal error, contained (faults.py keeps the record and the snapshot) -----
+    def _close_after_fault(self, started: bool) -> str:
+        """Close without the core: the link already sent the failsafe (or says why not)."""
+        if started:
+            deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
+            while self._fault.report is None and self._link.running and time.monotonic() < deadline:
+                with self._cond:
+                    self._cond.wait(0.01)  # the link thread is writing the failsafe
+        self._link.stop()
+        with contextlib.suppress(Exception):
+            if self._capture is not None:
+                self._capture.close()
+        self._fail_futures()
+        process.closed(self)
+        return self._fault.text()
+
+    def _now_wall(self) -> float:
+        try:
+            return self._wall()
+        except Exception:  # the injectable clock is one more thing that may be broken
+            return time.time()
+
+    def _internal_error(self, error: BaseException) -> None:
+        """An internal error outside the link thread (a core call from a view or close()):
+        the link thread contains it (failsafe straight to the port); if it is not
+        running, nothing can go on the wire and the report says so."""
+        if self.faulted:
+            return
+        self._fault.error = error
+        self._fault.changed()
+        if self._link.running:
+            self._link.fail(error)
+        else:
+            self._faulted(FaultReport(error, NOT_OPEN, write_crash_file("client", error), "client"))
+
+    def _faulted(self, report: FaultReport) -> None:
+        """The link contained an internal error (called on the link thread, or above)."""
+        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
+        try:
+            wall = self._now_wall()
+            good = self._fault.good
+            was_armed = good is not None and good.arm is ArmState.ARMED
+            with contextlib.suppress(Exception):
+                was_armed = was_armed or self._core.arm is ArmState.ARMED
+            self._fault.report = report
+            self._fault.changed()
+            self._emit(LinkChanged(wall, LinkState.FAULT, report.detail))
+            self._emit(Problem(wall, ErrorKind.INTERNAL, report.line))
+            if was_armed:
+                self._emit(
+                    ArmChanged(
+                        wall, ArmState.DISARMED, "internal error: nothing more is sent; restart"
+                    )
+                )
+            if got:
+                self._changed()
+        finally:
+            if got:
+                self._lock.release()
+        self._fail_futures()
+
+    def _fail_futures(self) -> None:
+        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
+        try:
+            futures, self._futures = list(self._futures), set()
+        finally:
+            if got:
+                self._lock.release()
+        for fut in futures:  # outside the lock: their callbacks are the callers'
+            with contextlib.suppress(concurrent.futures.InvalidStateError):
+                fut.set_exception(LinkDown(self._fault.text(), LossKind.FAULT))
 
     # -- internals ----------------------------------------------------------------
     def _intent(self, action: Callable[[float, float], object], refused: str) -> object:

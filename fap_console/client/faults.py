@@ -1,30 +1,18 @@
-"""How a BoardClient contains an internal error: FAULT, futures failed, a close that does not
-call the core, and the FAULT snapshot.
+"""The client's record of an internal error (FAULT) and the snapshot it shows then.
 
 The link thread writes the failsafe by the minimal path (link/failsafe.py) and hands
-over a `FaultReport`; the client keeps it in a `FaultState` and answers with a
-snapshot built here, outside the core, so the screen says FAULT even when the core
-itself cannot make a snapshot any more.
+over a `FaultReport`; the client (facade.py) keeps it in a `FaultState` and answers
+with a snapshot built here, outside the core, so the screen says FAULT even when the
+core itself cannot make a snapshot any more.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
-import contextlib
-import threading
-import time
-from collections.abc import Callable
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from ..capture.records import CaptureWriter
 from ..config import ConsoleConfig
-from ..errors import LinkDown, LossKind
-from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
-from ..link.crash import write_crash_file
-from ..link.failsafe import NOT_OPEN, FaultReport
-from ..link.thread import Link
-from ..protocol import Reply
+from ..link.failsafe import FaultReport
 from ..state import (
     ArmState,
     Control,
@@ -35,8 +23,6 @@ from ..state import (
     ServoView,
     Snapshot,
 )
-from . import process
-from .core import ClientCore
 
 PENDING = "sending the failsafe"
 REFUSAL = "the console had an internal error (FAULT): restart it"
@@ -152,93 +138,3 @@ class FaultState:
             sent=report is not None and report.sent,
         )
         return self._snap
-
-
-class Faults:
-    """BoardClient's fault containment (a part of the facade)."""
-
-    if TYPE_CHECKING:
-        _lock: threading.RLock
-        _cond: threading.Condition
-        _core: ClientCore
-        _link: Link
-        _fault: FaultState
-        _capture: CaptureWriter | None
-        _futures: set[concurrent.futures.Future[Reply]]
-        _wall: Callable[[], float]
-
-        @property
-        def faulted(self) -> bool: ...
-        def _changed(self) -> None: ...
-        def _emit(self, event: ClientEvent) -> None: ...
-
-    def _close_after_fault(self, started: bool) -> str:
-        """Close without the core: the link already sent the failsafe (or says why not)."""
-        if started:
-            deadline = time.monotonic() + CLOSE_FAILSAFE_WAIT
-            while self._fault.report is None and self._link.running and time.monotonic() < deadline:
-                with self._cond:
-                    self._cond.wait(0.01)  # the link thread is writing the failsafe
-        self._link.stop()
-        with contextlib.suppress(Exception):
-            if self._capture is not None:
-                self._capture.close()
-        self._fail_futures()
-        process.closed(self)
-        return self._fault.text()
-
-    def _now_wall(self) -> float:
-        try:
-            return self._wall()
-        except Exception:  # the injectable clock is one more thing that may be broken
-            return time.time()
-
-    def _internal_error(self, error: BaseException) -> None:
-        """An internal error outside the link thread (a core call from a view or close()):
-        the link thread contains it (failsafe straight to the port); if it is not
-        running, nothing can go on the wire and the report says so."""
-        if self.faulted:
-            return
-        self._fault.error = error
-        self._fault.changed()
-        if self._link.running:
-            self._link.fail(error)
-        else:
-            self._faulted(FaultReport(error, NOT_OPEN, write_crash_file("client", error), "client"))
-
-    def _faulted(self, report: FaultReport) -> None:
-        """The link contained an internal error (called on the link thread, or above)."""
-        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
-        try:
-            wall = self._now_wall()
-            good = self._fault.good
-            was_armed = good is not None and good.arm is ArmState.ARMED
-            with contextlib.suppress(Exception):
-                was_armed = was_armed or self._core.arm is ArmState.ARMED
-            self._fault.report = report
-            self._fault.changed()
-            self._emit(LinkChanged(wall, LinkState.FAULT, report.detail))
-            self._emit(Problem(wall, ErrorKind.INTERNAL, report.line))
-            if was_armed:
-                self._emit(
-                    ArmChanged(
-                        wall, ArmState.DISARMED, "internal error: nothing more is sent; restart"
-                    )
-                )
-            if got:
-                self._changed()
-        finally:
-            if got:
-                self._lock.release()
-        self._fail_futures()
-
-    def _fail_futures(self) -> None:
-        got = self._lock.acquire(timeout=FAULT_LOCK_WAIT)
-        try:
-            futures, self._futures = list(self._futures), set()
-        finally:
-            if got:
-                self._lock.release()
-        for fut in futures:  # outside the lock: their callbacks are the callers'
-            with contextlib.suppress(concurrent.futures.InvalidStateError):
-                fut.set_exception(LinkDown(self._fault.text(), LossKind.FAULT))
