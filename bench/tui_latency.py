@@ -45,7 +45,11 @@ from pathlib import Path
 from report import emit, table
 
 # The console's terminal harness is the TUI tests' own (one pty harness, not two).
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tui"))
+_TESTS = Path(__file__).resolve().parents[1] / "tests"
+sys.path.insert(0, str(_TESTS / "tui"))
+# The waiting module pty_console imports; the root first, or tests/emulator (a folder of
+# tests) would be taken for the emulator package.
+sys.path += [str(_TESTS.parent), str(_TESTS)]
 from pty_console import Terminal, wait  # noqa: E402
 
 from emulator import BoardConfig, BoardModel, Mode
@@ -142,10 +146,71 @@ def pct(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
 
+BENCH = Path(__file__).resolve().parent
+STAGES = ("read", "queued", "app", "action", "intent", "woken", "service", "written")
+BREAKDOWN = ["from", "to", "p50 ms", "p90 ms", "p99 ms", "repaint ms (mean)", "mirror ms (mean)"]
+
+
+def key_breakdown(text: str, pressed_at: list[float]) -> list[list[str]]:
+    """Per stage of key_trace.py, the time from the stage before it (p50, p90, p99 over
+    the presses), and the part of it the event loop spent repainting (textual's
+    screen update) or mirroring the client (`refresh_from_client`) meanwhile."""
+    stamps: list[tuple[float, str]] = []
+    busy: list[tuple[str, float, float]] = []
+    for line in text.splitlines():
+        parts = line.split()
+        if parts[1] == "busy":
+            busy.append((parts[2], float(parts[3]), float(parts[4])))
+        elif parts[1] == "service":
+            stamps.append((float(parts[4]), "service"))
+        else:
+            stamps.append((float(parts[0]), parts[1]))
+    stamps.sort()
+    gaps: dict[tuple[str, str], list[float]] = {}
+    inside: dict[tuple[str, str], dict[str, list[float]]] = {}
+    ends = [*pressed_at[1:], float("inf")]
+    for t0, t1 in zip(pressed_at, ends, strict=True):
+        seen: dict[str, float] = {}
+        for t, stage in stamps:
+            if t0 <= t < t1 and stage not in seen:
+                seen[stage] = t
+        prev_name, prev_t = "key written", t0
+        for stage in STAGES:
+            if stage not in seen:
+                continue
+            key, t = (prev_name, stage), seen[stage]
+            gaps.setdefault(key, []).append(t - prev_t)
+            parts = inside.setdefault(key, {"display": [], "refresh": []})
+            for label in parts:
+                overlap = sum(
+                    max(0.0, min(end, t) - max(start, prev_t))
+                    for name, start, end in busy
+                    if name == label
+                )
+                parts[label].append(overlap)
+            prev_name, prev_t = stage, t
+    ms = 1000.0
+    return [
+        [
+            a,
+            b,
+            *(f"{pct(v, q) * ms:.2f}" for q in (0.5, 0.9, 0.99)),
+            f"{statistics.mean(inside[a, b]['display']) * ms:.2f}",
+            f"{statistics.mean(inside[a, b]['refresh']) * ms:.2f}",
+        ]
+        for (a, b), v in gaps.items()
+    ]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presses", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=8.0, help="length of each steady phase")
+    parser.add_argument(
+        "--trace",
+        action="store_true",
+        help="stamp each key's path inside the console (key_trace.py) and print where it went",
+    )
     args = parser.parse_args()
 
     board, term = Board(), Terminal()
@@ -155,8 +220,16 @@ def main() -> int:
     capture = Path(tmp.name) / "capture.jsonl"
     env = {**os.environ, "TERM": "xterm-256color", "COLORTERM": "", "XDG_STATE_HOME": tmp.name}
     env.pop("NO_COLOR", None)
+    console = ["--port", board.path, "--record", str(capture)]
+    command = [sys.executable, "-m", "fap_console.cli", *console]
+    trace = Path(tmp.name) / "trace.txt"
+    if args.trace:
+        env["FAP_KEY_TRACE"] = str(trace)
+        env["PYTHONPATH"] = os.pathsep.join([str(BENCH), env.get("PYTHONPATH", "")])
+        run = "import sys, key_trace; key_trace.install(); from fap_console.cli import main; "
+        command = [sys.executable, "-c", run + f"sys.exit(main({console!r}))"]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", "--port", board.path, "--record", str(capture)],
+        command,
         stdin=term.slave,
         stdout=term.slave,
         stderr=term.slave,
@@ -232,6 +305,7 @@ def main() -> int:
         stamp = next((t for t, h in tx if t >= t0 and wanted in h), None)
         if stamp is not None:
             console.append(stamp - t0)
+    breakdown = key_breakdown(trace.read_text(), pressed_at) if args.trace else []
     tmp.cleanup()
 
     p50, p99 = pct(totals, 0.5), pct(totals, 0.99)
@@ -263,6 +337,8 @@ def main() -> int:
         ["measure", "value", "target"],
         rows,
     )
+    if breakdown:
+        table("where a key's time went (--trace)", BREAKDOWN, breakdown)
     worst_bytes = max(manual_armed_bytes, manual_bytes)
     worst_cpu = max(manual_armed_cpu, manual_cpu)
     ratios = {
