@@ -16,6 +16,7 @@ from .commands.args import (
     seconds,
     servo_number,
     servo_value,
+    window,
 )
 
 PROG = "fap-console"
@@ -343,9 +344,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--window",
-        type=at_least(1, "window", MAX_WINDOW),
+        type=window(MAX_WINDOW),
         default=None,
-        help="frames in flight (default: the config's, 1 = stop-and-wait)",
+        help=(
+            "frames in flight: auto (the default) starts at 1 and grows while every echo "
+            "comes back in order and on time, never over the config's max_in_flight_bytes "
+            "(32), back to 1 on any error; N fixes it; 1 = stop-and-wait"
+        ),
     )
     p.add_argument(
         "--yes",

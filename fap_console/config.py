@@ -49,6 +49,9 @@ class ConsoleConfig:
     """Read-back polling rate (0x06 for servos 1-3 plus 0x04 for servo 4)."""
     window: int = 1
     """Requests in flight at once; 1 = stop-and-wait."""
+    max_in_flight_bytes: int = 32
+    """Bytes an auto window (sweep's default) may have in flight: half of an ATmega's
+    64-byte receive buffer; less for a board with a smaller one."""
     probe_hz: float = 2.0
     """Upper bound on mode probes while armed."""
     deadman: float = 120.0
@@ -73,6 +76,11 @@ class ConsoleConfig:
             raise ValueError(f"baud must be >= 0, got {self.baud}")
         if self.window < 1:
             raise ValueError(f"window must be >= 1, got {self.window}")
+        if not MIN_IN_FLIGHT_BYTES <= self.max_in_flight_bytes <= MAX_IN_FLIGHT_BYTES:
+            raise ValueError(
+                f"max_in_flight_bytes must be {MIN_IN_FLIGHT_BYTES}-{MAX_IN_FLIGHT_BYTES}, "
+                f"got {self.max_in_flight_bytes}"
+            )
         if not math.isfinite(self.deadman) or not 0 <= self.deadman <= MAX_DEADMAN:
             raise ValueError(f"deadman must be 0-{MAX_DEADMAN:g} s, got {self.deadman}")
         if not math.isfinite(self.boot_wait) or not 0 <= self.boot_wait <= MAX_BOOT_WAIT:
@@ -87,7 +95,7 @@ class ConsoleConfig:
 #
 # Schema (docs/example-config.toml):
 #   port = "/dev/ttyUSB0"   baud = 9600   poll_hz = 10.0   window = 1   probe_hz = 2.0
-#   deadman = 120   boot_wait = 3.0
+#   deadman = 120   boot_wait = 3.0   max_in_flight_bytes = 32
 #   [servo.1] name = "rudder"  low = 20.0  high = 80.0  failsafe = 128      (servos 1-4)
 #   (low is the angle at value 0, high at 255: low = 80, high = 20 is a reversed servo)
 # Every key is optional; what a file leaves out keeps its default.
@@ -110,10 +118,23 @@ class ConfigError(FapError):
         super().__init__(f"bad config {where}: {problem}")
 
 
-_TOP_KEYS = {"port", "baud", "poll_hz", "window", "probe_hz", "deadman", "boot_wait", "servo"}
+_TOP_KEYS = {
+    "port",
+    "baud",
+    "poll_hz",
+    "window",
+    "max_in_flight_bytes",
+    "probe_hz",
+    "deadman",
+    "boot_wait",
+    "servo",
+}
 _SERVO_KEYS = {"name", "low", "high", "failsafe"}
 MAX_WINDOW = 8
 """More frames in flight than this buys nothing at 9600 baud and hides a silent board."""
+MIN_IN_FLIGHT_BYTES = 3
+"""One 3-byte frame: the least an auto window can send."""
+MAX_IN_FLIGHT_BYTES = 1024
 MAX_POLL_HZ = 50.0
 MAX_PROBE_HZ = 2.0
 MAX_NAME = 16
@@ -343,6 +364,13 @@ class _Checker:
             changes["boot_wait"] = self.number(("boot_wait",), doc["boot_wait"], 0.0, MAX_BOOT_WAIT)
         if "window" in doc:
             changes["window"] = self.integer(("window",), doc["window"], 1, MAX_WINDOW)
+        if "max_in_flight_bytes" in doc:
+            changes["max_in_flight_bytes"] = self.integer(
+                ("max_in_flight_bytes",),
+                doc["max_in_flight_bytes"],
+                MIN_IN_FLIGHT_BYTES,
+                MAX_IN_FLIGHT_BYTES,
+            )
         if "servo" in doc:
             changes["servos"] = self.servos(doc["servo"], base.servos)
         return replace(base, **changes)

@@ -51,6 +51,24 @@ def at_least(low: int, what: str, high: int | None = None) -> Callable[[str], in
     return parse
 
 
+def window(high: int) -> Callable[[str], int | None]:
+    """`auto` (None: the window follows the echoes) or a fixed 1-`high` frames in flight."""
+    fixed = at_least(1, "window", high)
+
+    def parse(text: str) -> int | None:
+        if text.strip().lower() == "auto":
+            return None
+        try:
+            return fixed(text)
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"window must be auto or 1-{high}, got {text}"
+            ) from None
+
+    parse.__name__ = "window"
+    return parse
+
+
 def seconds(text: str) -> float:
     """A positive, finite duration in seconds."""
     try:

@@ -9,13 +9,15 @@ import time
 from collections import Counter, deque
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
+from .. import latency
 from ..config import ConsoleConfig
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from ..state import ErrorKind
+from ..window import AutoWindow
 from .common import (
     SIGNALS,
     CommandFailed,
@@ -29,7 +31,10 @@ from .describe import mismatch_text, reply_word, servo_name, value_text
 from .honesty import is_loopback, loopback_message, too_fast, wire_baud, wire_limit
 
 LOOKAHEAD = 2
-"""Frames queued in the client beyond its window: enough that it never waits for us."""
+"""Frames queued in the client beyond a fixed window: enough that it never waits for us."""
+
+FRAME_BYTES = 3
+"""Every frame of a sweep is a 0x00-0x03 servo command: 3 bytes."""
 
 MAX_TIMEOUTS_IN_A_ROW = 5
 """Frames in a row with no valid answer (timeouts, replies with bad checksums) that end
@@ -170,12 +175,20 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     if failsafe_value == 0 and not args.yes:
         _confirm_full_travel(label)  # before the port is even opened
     values = sweep_values(failsafe_value, args.step, args.repeat)
-    window = config.window
+    auto: AutoWindow | None = None
+    if getattr(args, "window", None) is None:  # --window auto, the default
+        auto = AutoWindow(FRAME_BYTES, config.baud, config.max_in_flight_bytes)
+        # The client may keep as many in flight as the cap allows; the sweep hands it
+        # only as many frames as the window says, so the window is what is on the wire.
+        config = replace(config, window=auto.limit)
+        window_text = f"window auto (1-{auto.limit})"
+    else:
+        window_text = f"window {config.window}"
     frames = [SetServo(servo, v) for v in values]
     tally = Tally(out)
     out.line(
         f"sweep {label}: {path_text(failsafe_value, args.repeat)}, step {args.step}, "
-        f"window {window}: {len(frames)} frames"
+        f"{window_text}: {len(frames)} frames"
     )
     ended: BaseException | None = None
     port = resolve_port(args, config)
@@ -189,7 +202,10 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 raise CommandFailed(loopback_message(port))
             start = time.perf_counter()
             with out.progress(len(frames), "sweep") as advance:
-                _sweep(client, frames, window, tally, advance)
+                if auto is None:
+                    _sweep(client, frames, config.window, tally, advance)
+                else:
+                    _sweep_auto(client, frames, auto, tally, advance)
         except LinkDown as e:
             ended = CommandFailed(disconnected(e, tally.verified, len(frames)))
         except BaseException as e:  # a failure, Ctrl-C or a signal: failsafe first, then report
@@ -200,7 +216,9 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
         ended = ended if ended is not None else late
         snap = client.snapshot()
         tally.latency = latency_note(client)
-    return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended)
+        if tally.latency is None and auto is not None:
+            tally.latency = _hidden_latency(auto, port, config, tally.judged)
+    return _report(args, config, out, len(frames), tally, elapsed, snap, failsafe, ended, auto)
 
 
 def disconnected(error: LinkDown, verified: int, total: int) -> str:
@@ -251,6 +269,69 @@ def _sweep(
         client.cancel_queued_writes("sweep stopped")
         tally.after_stop([(f, _outcome(fut)) for f, fut in queued])
         raise
+
+
+def _sweep_auto(
+    client: Any,
+    frames: list[SetServo],
+    auto: AutoWindow,
+    tally: Tally,
+    advance: Callable[[int], None],
+) -> None:
+    # The window is the sweep's: a frame is handed to the client only while fewer than
+    # `auto.size` are unanswered, and the client (its own window at the cap) sends it at
+    # once. Each echo's round trip runs from that hand-off to the moment its future is
+    # settled on the link thread (a done-callback's stamp, not when this thread wakes).
+    queued: deque[tuple[SetServo, Future[Reply], float, int, list[float]]] = deque()
+    clock = time.perf_counter
+    last_done = -float("inf")
+    try:
+        for frame in frames:
+            while len(queued) >= auto.size:
+                last_done = _judge_auto(queued.popleft(), auto, tally, last_done)
+                advance(1)
+            done_at: list[float] = []
+            sent_at = clock()
+            future = client.submit(frame)
+            future.add_done_callback(lambda _f, stamps=done_at: stamps.append(clock()))
+            queued.append((frame, future, sent_at, len(queued), done_at))
+        while queued:
+            last_done = _judge_auto(queued.popleft(), auto, tally, last_done)
+            advance(1)
+    except BaseException:
+        client.cancel_queued_writes("sweep stopped")
+        tally.after_stop([(f, _outcome(fut)) for f, fut, *_ in queued])
+        raise
+
+
+def _hidden_latency(auto: AutoWindow, port: str, config: ConsoleConfig, echoes: int) -> str | None:
+    """The client's latency advice, for a window that grew before the client had seen
+    enough round trips alone on the wire to say it: the shortest round trip of the
+    sweep (every one was at least that) far over the wire's own time."""
+    baud, _ = wire_baud(port, config)
+    if auto.base is None or not baud or echoes < latency.SAMPLES:
+        return None
+    over = auto.base - latency.wire_time(FRAME_BYTES, FRAME_BYTES, baud)
+    if over <= latency.EXCESS:
+        return None
+    return latency.advice(auto.base, over, latency.usb_device(port))
+
+
+def _judge_auto(
+    item: tuple[SetServo, Future[Reply], float, int, list[float]],
+    auto: AutoWindow,
+    tally: Tally,
+    last_done: float,
+) -> float:
+    """Judge the oldest frame and tell the window how its echo came back; its stamp."""
+    frame, future, sent_at, ahead, done_at = item
+    outcome = _outcome(future)
+    done = done_at[0] if done_at else time.perf_counter()
+    rtt = done - sent_at
+    clean = not isinstance(outcome, BaseException) and outcome == echo_of(frame)
+    auto.observe(rtt, done >= last_done, auto.on_time(rtt, ahead), not clean)
+    tally.judge(frame, outcome)
+    return done
 
 
 @dataclass(frozen=True)
@@ -310,11 +391,15 @@ def _report(
     snap: Any,
     failsafe: Failsafe,
     ended: BaseException | None,
+    auto: AutoWindow | None = None,
 ) -> int:
     rate = tally.verified / elapsed if elapsed > 0 else 0.0
     port = resolve_port(args, config)
     baud, how = wire_baud(port, config)
-    limit = wire_limit(baud, config.window)
+    # An auto window that grew is held to the sending wire; one that never left 1, to
+    # stop-and-wait.
+    pipelined = auto.peak if auto is not None else config.window
+    limit = wire_limit(baud, pipelined)
     suspicious = too_fast(rate, limit)
     # The link's errors; a capture failure is the console's, said as capture_error.
     errors = {
@@ -328,7 +413,8 @@ def _report(
         "name": config.servos[args.servo - 1].name,
         "step": args.step,
         "repeat": args.repeat,
-        "window": config.window,
+        "window": "auto" if auto is not None else config.window,
+        "window_max": pipelined,
         "frames": total,
         "verified": tally.verified,
         "failed": dict(tally.failures),
@@ -346,7 +432,7 @@ def _report(
         out.result({**summary, "ok": True})
     else:
         out.partial = summary  # printed with "ok": false and the error by the entry point
-    kind = "stop-and-wait" if config.window == 1 else "sending-wire"
+    kind = "stop-and-wait" if pipelined == 1 else "sending-wire"
     if limit is None:
         versus = f"no wire limit to compare with: {how}"
     elif suspicious:
@@ -366,8 +452,16 @@ def _report(
             f"p99 {rtt.p99 * 1000:.2f} ms over {rtt.count} replies"
         )
     out.line("errors: " + (", ".join(f"{k} x{n}" for k, n in sorted(errors.items())) or "none"))
+    if auto is not None:
+        out.line(f"window: auto, up to {auto.peak} frames in flight (cap {auto.limit})")
     if tally.latency is not None:
-        out.line(textwrap.fill(tally.latency, max(40, out.console.width)))
+        note = tally.latency
+        if auto is not None and auto.peak > 1 and limit:
+            note += (
+                f". The auto window hid it here: up to {auto.peak} frames in flight, "
+                f"{rate / limit:.0%} of the sending wire"
+            )
+        out.line(textwrap.fill(note, max(40, out.console.width)))
     out.line(failsafe.line)
     if ended is not None:
         raise ended
