@@ -15,8 +15,8 @@ flushed, so a console killed at the end still leaves its stamps):
   written   the frame's write() returned (LinkSide.sent)
 
 Also the time the event loop spent in each screen update (`Screen._on_timer_update`:
-textual's layout, render and write of a frame) and in `refresh_from_client`, as `busy <stage> <start> <end>` lines,
-so a key that waited behind a repaint shows as one.
+textual's layout, render and write of a frame) and in `refresh_from_client`, as
+`busy <stage> <start> <end>` lines, so a key that waited behind a repaint shows as one.
 """
 
 from __future__ import annotations

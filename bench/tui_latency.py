@@ -52,8 +52,8 @@ sys.path.insert(0, str(_TESTS / "tui"))
 sys.path += [str(_TESTS.parent), str(_TESTS)]
 from pty_console import Terminal, wait  # noqa: E402
 
-from emulator import BoardConfig, BoardModel, Mode
-from fap_console.protocol import RequestDecoder, SetServo
+from emulator import BoardConfig, BoardModel, Mode  # noqa: E402
+from fap_console.protocol import RequestDecoder, SetServo  # noqa: E402
 
 RIGHT = b"\x1b[C"
 LEFT = b"\x1b[D"

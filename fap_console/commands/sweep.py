@@ -33,6 +33,9 @@ from .honesty import is_loopback, loopback_message, too_fast, wire_baud, wire_li
 LOOKAHEAD = 2
 """Frames queued in the client beyond a fixed window: enough that it never waits for us."""
 
+_round_trip_clock = time.perf_counter
+"""The window's own clock, apart from the run's stopwatch (`time.perf_counter`)."""
+
 FRAME_BYTES = 3
 """Every frame of a sweep is a 0x00-0x03 servo command: 3 bytes."""
 
@@ -177,7 +180,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
     values = sweep_values(failsafe_value, args.step, args.repeat)
     auto: AutoWindow | None = None
     if getattr(args, "window", None) is None:  # --window auto, the default
-        auto = AutoWindow(FRAME_BYTES, config.baud, config.max_in_flight_bytes)
+        wire = wire_baud(resolve_port(args, config), config)[0] or 0  # 0: unpaced
+        auto = AutoWindow(FRAME_BYTES, wire, config.max_in_flight_bytes)
         # The client may keep as many in flight as the cap allows; the sweep hands it
         # only as many frames as the window says, so the window is what is on the wire.
         config = replace(config, window=auto.limit)
@@ -283,7 +287,7 @@ def _sweep_auto(
     # once. Each echo's round trip runs from that hand-off to the moment its future is
     # settled on the link thread (a done-callback's stamp, not when this thread wakes).
     queued: deque[tuple[SetServo, Future[Reply], float, int, list[float]]] = deque()
-    clock = time.perf_counter
+    clock = _round_trip_clock
     last_done = -float("inf")
     try:
         for frame in frames:
@@ -326,7 +330,7 @@ def _judge_auto(
     """Judge the oldest frame and tell the window how its echo came back; its stamp."""
     frame, future, sent_at, ahead, done_at = item
     outcome = _outcome(future)
-    done = done_at[0] if done_at else time.perf_counter()
+    done = done_at[0] if done_at else _round_trip_clock()
     rtt = done - sent_at
     clean = not isinstance(outcome, BaseException) and outcome == echo_of(frame)
     auto.observe(rtt, done >= last_done, auto.on_time(rtt, ahead), not clean)

@@ -118,7 +118,7 @@ def test_sweep_verifies_every_frame(cli) -> None:
     record = json.loads(run.out)
     # 0, 16, ..., 240, 255 and back down: 17 up, 16 down.
     assert (record["frames"], record["verified"], record["failed"]) == (33, 33, {})
-    assert record["ok"] is True and record["window"] == 1
+    assert record["ok"] is True and record["window"] == "auto"
     # baud=0 is an unpaced emulator: no wire limit to hold the rate against.
     assert record["frames_per_s"] > 0
     assert (record["wire_baud"], record["theoretical_per_s"], record["ratio"]) == (None,) * 3

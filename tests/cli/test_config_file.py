@@ -61,6 +61,8 @@ BAD = [
     ("[servo]\n1 = { name = 'a', failsafe = 'x' }\n", 2, "servo.1.failsafe", "integer"),
     ("window = true\n", 1, "window", "integer"),
     ("window = 9\n", 1, "window", "1-8"),
+    ("max_in_flight_bytes = 2\n", 1, "max_in_flight_bytes", "3-1024"),
+    ("max_in_flight_bytes = 'half'\n", 1, "max_in_flight_bytes", "integer"),
     ("baud = 0\n", 1, "baud", "1-4000000"),
     ("baud = 9600.0\n", 1, "baud", "integer"),
     ("poll_hz = -1\n", 1, "poll_hz", "0-50"),

@@ -71,7 +71,9 @@ def test_a_paced_board_is_measured_against_its_own_wire(cli) -> None:
               "--servo", "1", "--step", "64")  # fmt: skip
     record = json.loads(run.out)
     assert run.code == 0, run.err
-    assert (record["wire_baud"], record["theoretical_per_s"]) == (19200, 320.0)
+    # The auto window grew past 1: the sending wire at 19200 baud, 3-byte frames.
+    assert record["window_max"] > 1
+    assert (record["wire_baud"], record["theoretical_per_s"]) == (19200, 640.0)
     assert 0 < record["ratio"] <= 1.05 and record["faster_than_wire"] is False
 
 
@@ -84,7 +86,9 @@ def test_a_rate_faster_than_the_wire_fails_the_sweep(cli, pty_board_with, monkey
     readings = iter([0.0, 0.01])
     monkeypatch.setattr(sweep_command, "time", SimpleNamespace(perf_counter=lambda: next(readings)))
     port = pty_board_with("--baud", "0")
-    run = cli("sweep", "--port", port, "--no-record", "--servo", "1", "--step", "8")
+    run = cli(
+        "sweep", "--port", port, "--no-record", "--servo", "1", "--step", "8", "--window", "1"
+    )  # fmt: skip
     assert run.code == 1
     line = run.error_line()
     assert "frames/s is faster than the wire at 9600 baud allows (160/s)" in line

@@ -18,6 +18,7 @@ from emulator import get_board
 from fap_console.capture import read_capture
 from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
+from fap_console.config import ConsoleConfig
 from fap_console.protocol import RequestDecoder, SetServo
 
 ELEVATOR_FAILSAFE = 77
@@ -177,9 +178,11 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
     assert line.endswith(": sweep stopped")
     frame = int(line.split("at frame ")[1].split(":")[0])
     assert 20 <= frame <= 80  # the watcher thread may lag on a loaded machine
-    # The probe, the frames up to the refused one, those already queued behind it
-    # (window 1 + 2 ahead) and the failsafe: nothing more went out.
-    assert board.status()["counters"]["requests"] <= frame + 4 + 1
+    # The probe, the frames up to the refused one, those already on the wire behind it
+    # (the auto window: at most max_in_flight_bytes of 3-byte frames in flight, the
+    # refused one among them) and the failsafe: nothing more went out.
+    behind = ConsoleConfig().max_in_flight_bytes // 3 - 1
+    assert board.status()["counters"]["requests"] <= 1 + frame + behind + 1
     assert board.commanded[0] == 128
 
 
