@@ -186,6 +186,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._statusline = self.query_one(StatusLine)
         self._trafficpane.set_open(False)
         self._servopane.guard(self.throttle.guarded, self.throttle.hint)
+        for slider in self._servopane.sliders:
+            slider.mover = self.on_servo_slider_changed  # at once: see ServoSlider.mover
         self._errorlog.aliases = self.session.aliases
         self._servopane.sliders[0].focus()
         self._note_capture()
@@ -333,6 +335,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def _throttle_changed(self) -> None:
         self._servopane.guard(self.throttle.guarded, self.throttle.hint)
+        for slider in self._servopane.sliders:
+            slider.mover = self.on_servo_slider_changed  # at once: see ServoSlider.mover
         self.refresh_bindings()
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:

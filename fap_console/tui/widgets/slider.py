@@ -7,6 +7,7 @@ a nested `Changed` message, `-state` CSS classes and DEFAULT_CSS for its look.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import ClassVar
 
 from rich.style import Style
@@ -203,6 +204,11 @@ class ServoSlider(Widget, can_focus=True):
         self.servo_range = servo_range or ServoRange()
         self._dragging = False
         self._in_flight = 0
+        self.mover: Callable[[ServoSlider.Changed], None] | None = None
+        """Set by a host that acts on a move at once (the console): `request` hands it
+        the Changed message in the key's own handler instead of posting it. A posted
+        Changed climbs four message pumps to the app, and the screen update its own
+        value change asked for ran first: 4-6 ms of a key's way to the wire (issue 19)."""
 
     # -- user intents -------------------------------------------------------------
     def request(self, value: int) -> bool:
@@ -213,7 +219,11 @@ class ServoSlider(Widget, can_focus=True):
             return False
         self.value = value
         self._in_flight += 1
-        self.post_message(self.Changed(self, value))
+        moved = self.Changed(self, value)
+        if self.mover is not None:
+            self.mover(moved)
+        else:
+            self.post_message(moved)
         return True
 
     @property
