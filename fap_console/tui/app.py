@@ -125,6 +125,9 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._readback_period = 1 / readback_hz if readback_hz > 0 else 0.0
         self._cursor = 0
         self._seq: int | None = None
+        self._mirrored: Snapshot | None = None
+        """The snapshot `refresh_from_client` mirrored last (the client hands out the same
+        object until something changes)."""
         self._shown_readbacks: tuple[int | None, ...] | None = None
         self._next_readback = float("-inf")
         self._session_closed = False
@@ -216,6 +219,20 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._throttle_changed()
         elif self.throttle.can_unlock(snapshot.arm) != self._unlock_offered:
             self.refresh_bindings()  # u comes and goes with arming
+        now = time.monotonic()
+        readbacks = tuple(s.readback for s in snapshot.servos)
+        if (
+            snapshot is self._mirrored
+            and snapshot.seq == self._seq
+            and not self._statusline.deferred
+            and readbacks == self._shown_readbacks
+        ):
+            # The client's snapshot is the one mirrored last and nothing was held back
+            # for later: no pane has anything to do (issue 19: no work per refresh when
+            # nothing changed).
+            self._drain_events()
+            return
+        self._mirrored = snapshot
         if snapshot.seq != self._seq:
             self._seq = snapshot.seq
             self._modebar.show(snapshot)
@@ -223,8 +240,6 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._readbackpane.show(snapshot)
             self._errorlog.show(snapshot)
         self._modebar.warn(snapshot.deadman_warning)
-        now = time.monotonic()
-        readbacks = tuple(s.readback for s in snapshot.servos)
         if readbacks != self._shown_readbacks and now >= self._next_readback:
             # readback_hz 0: no throttle, each read-back shows at the next refresh.
             self._next_readback = now + self._readback_period

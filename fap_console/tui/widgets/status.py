@@ -87,11 +87,14 @@ class StatusLine(Widget):
         super().__init__(id=id)
         self._period = period
         self._painted_at = float("-inf")
+        self.deferred = False
+        """The last `show` held a jitter-only change back: a later call must show it."""
 
     def show(self, snapshot: Snapshot, now: float) -> None:
         """Take the latest snapshot; `now` is the UI's monotonic time, for the throttle."""
         fields = status_fields(snapshot)
         old = self.fields
+        self.deferred = False
         if fields == old:
             return
         jitter_only = old is not None and (fields.steady, fields.capture) == (
@@ -99,6 +102,7 @@ class StatusLine(Widget):
             old.capture,
         )
         if jitter_only and now - self._painted_at < self._period:
+            self.deferred = True
             return
         self._painted_at = now
         self.fields = fields

@@ -41,16 +41,18 @@ class TrafficPane(RichLog):
         super().__init__(max_lines=MAX_LINES, min_width=20, wrap=False, markup=False, id=id)
         self.can_focus = False
         self.border_title = "Traffic (t hides)"
-        self._history: deque[Text] = deque(maxlen=MAX_LINES)
+        self._history: deque[Traffic] = deque(maxlen=MAX_LINES)
+        """The frames, made into lines only when shown: closed (the default), the pane
+        costs no formatting per frame (issue 19)."""
 
     def add_events(self, events: Iterable[ClientEvent]) -> None:
-        lines = [traffic_line(e) for e in events if isinstance(e, Traffic)]
-        if not lines:
+        frames = [e for e in events if isinstance(e, Traffic)]
+        if not frames:
             return
-        self._history.extend(lines)
+        self._history.extend(frames)
         if self.display:
-            for line in lines:
-                self.write(line)
+            for frame in frames:
+                self.write(traffic_line(frame))
 
     @property
     def is_open(self) -> bool:
@@ -64,8 +66,8 @@ class TrafficPane(RichLog):
         # A hidden RichLog would queue every write until it has a size: replay instead.
         if open:
             self.clear()
-            for line in self._history:
-                self.write(line)
+            for frame in self._history:
+                self.write(traffic_line(frame))
 
     def reset(self) -> None:
         self._history.clear()
