@@ -261,6 +261,22 @@ def test_a_refresh_between_two_keys_loses_neither() -> None:
     drive(app, scenario)
 
 
+def test_a_key_reaches_the_client_in_its_own_handler() -> None:
+    """Issue 19: the move is the client's intent before the key's handler returns, not
+    after a Changed message has climbed to the app behind a screen update."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        slider = app.query_one("#servo-1", ServoSlider)
+        slider.action_nudge(+5)  # no await: nothing else has run since
+        assert app.client.snapshot().servos[0].commanded == 133
+        assert not slider.moving
+        await until(pilot, lambda: board_of(app).commanded[0] == 133, "133 on the board")
+
+    drive(app, scenario)
+
+
 def test_keys_typed_ahead_reach_the_servo_they_were_aimed_at() -> None:
     app = fast_app()
 

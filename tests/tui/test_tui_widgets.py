@@ -137,6 +137,27 @@ class Host(App[None]):
         self.refusals.append(event.value)
 
 
+def test_a_slider_with_a_mover_hands_it_the_move_and_posts_nothing() -> None:
+    slider = ServoSlider(1, "rudder", RANGE)
+    host = Host(slider)
+    moved: list[int] = []
+
+    async def main() -> None:
+        async with host.run_test(size=(80, 3)) as pilot:
+            slider.locked = False
+            slider.mover = lambda change: moved.append(change.value)
+            slider.action_jump(200)
+            assert moved == [200]  # before request() returned
+            await pilot.pause()
+            assert host.changes == []
+            slider.mover = None
+            slider.action_jump(10)
+            await pilot.pause()
+            assert (moved, host.changes) == ([200], [10])
+
+    asyncio.run(main())
+
+
 def rendered_text(**state: Any) -> Text:
     slider = ServoSlider(1, "rudder", RANGE)
     host = Host(slider)
@@ -408,15 +429,20 @@ def test_status_line_says_every_field_and_throttles_only_jitter(monkeypatch: Any
     line = StatusLine()
     line.show(state, now=0.0)
     jitter = replace(state, rtt=RoundTrip(0.0070, 0.0064, 0.0071, 11))
+    assert not line.deferred
     line.show(jitter, now=0.1)
     assert line.fields == fields  # jitter alone waits
+    assert line.deferred  # and is owed: the app must call again though nothing changes
     line.show(replace(jitter, polling=False), now=0.2)
     assert line.fields is not None and line.fields.steady.startswith("poll off")
+    assert not line.deferred
     busy = replace(jitter, polling=False, wire_share=0.5)
     line.show(busy, now=0.2 + VOLATILE_PERIOD / 2)
     assert line.fields.volatile.endswith("wire 12%")  # jitter again, too soon
+    assert line.deferred
     line.show(busy, now=0.2 + VOLATILE_PERIOD)
     assert line.fields.volatile.endswith("wire 50%")
+    assert not line.deferred
 
 
 # -- keys -----------------------------------------------------------------------------
