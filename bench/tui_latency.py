@@ -21,9 +21,12 @@ each byte the console writes is stamped as it comes out of the pty.
 - terminal bytes/s: everything the console writes to its terminal, per phase;
   the target (<= 2 KB/s, issue 4) is for the safety pilot's sticks moving.
 
-Targets: key -> wire p50 <= 30 ms and p99 <= 100 ms (a human notices about
-100 ms); CPU <= 25 % of a core while the sticks move; terminal <= 2048 B/s.
-Ratios are target / measured, so >= 1 meets the target.
+Targets (issue 19: at the wire's own speed): key -> wire p50 <= 3 ms and p99 <=
+10 ms; CPU <= 3 % of a core disarmed and polling, <= 6 % while the sticks move;
+terminal <= 1500 B/s while the sticks move. (Before issue 19: 30 / 100 ms, 25 %,
+2048 B/s.) Ratios are target / measured, so >= 1 meets the target.
+
+--trace: where each key's time goes inside the console (key_trace.py).
 """
 
 from __future__ import annotations
@@ -57,10 +60,11 @@ from fap_console.protocol import RequestDecoder, SetServo  # noqa: E402
 
 RIGHT = b"\x1b[C"
 LEFT = b"\x1b[D"
-TARGET_P50 = 0.030
-TARGET_P99 = 0.100
-TARGET_CPU = 0.25
-TARGET_BYTES = 2048.0
+TARGET_P50 = 0.003
+TARGET_P99 = 0.010
+TARGET_CPU_IDLE = 0.03
+TARGET_CPU = 0.06
+TARGET_BYTES = 1500.0
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
@@ -312,6 +316,7 @@ def main() -> int:
     c50, c99 = pct(console, 0.5), pct(console, 0.99)
     share = statistics.mean(c / t for c, t in zip(console, totals, strict=False) if t > 0)
     ms = 1000.0
+    bytes_target = f"<= {TARGET_BYTES:.0f} B/s"
     rows = [
         [
             "key -> first byte on the wire, p50",
@@ -325,12 +330,12 @@ def main() -> int:
         ],
         ["  console's part, p50 / p99", f"{c50 * ms:.1f} / {c99 * ms:.1f} ms", ""],
         ["  console's share of the total (mean)", f"{share * 100:.0f} %", ""],
-        ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", ""],
+        ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", f"<= {TARGET_CPU_IDLE:.0%}"],
         ["CPU, sticks moving (armed, SAFETY PILOT)", f"{manual_armed_cpu * 100:.1f} %", ""],
         ["CPU, sticks moving (disarmed)", f"{manual_cpu * 100:.1f} %", f"<= {TARGET_CPU:.0%}"],
         ["terminal, idle", f"{idle_bytes:.0f} B/s", ""],
-        ["terminal, sticks moving (armed)", f"{manual_armed_bytes:.0f} B/s", "<= 2048 B/s"],
-        ["terminal, sticks moving (disarmed)", f"{manual_bytes:.0f} B/s", "<= 2048 B/s"],
+        ["terminal, sticks moving (armed)", f"{manual_armed_bytes:.0f} B/s", bytes_target],
+        ["terminal, sticks moving (disarmed)", f"{manual_bytes:.0f} B/s", bytes_target],
     ]
     table(
         f"tui_latency: {len(totals)} presses, 80x24, board at 9600 baud on a pty",
@@ -344,6 +349,7 @@ def main() -> int:
     ratios = {
         "key_to_wire_p50": TARGET_P50 / p50,
         "key_to_wire_p99": TARGET_P99 / p99,
+        "cpu_idle": TARGET_CPU_IDLE / idle_cpu,
         "cpu_sticks_moving": TARGET_CPU / worst_cpu,
         "terminal_bytes_sticks_moving": TARGET_BYTES / worst_bytes,
     }
