@@ -132,16 +132,25 @@ class Board(threading.Thread):
         os.close(self._slave)
 
 
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+def cpu_seconds(pid: int, thread: int | None = None) -> float:
+    """User + system seconds of process `pid`, or of one of its threads."""
+    stat = Path(f"/proc/{pid}/stat" if thread is None else f"/proc/{pid}/task/{thread}/stat")
+    fields = stat.read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+UI_SHARES: list[float] = []
+"""Per phase, the part of the console's CPU share spent on its main thread (textual's
+event loop: refreshes, repaints); the rest is the link thread and textual's input and
+output threads."""
 
 
 def phase(term: Terminal, pid: int, seconds: float) -> tuple[float, float]:
     """(terminal bytes per second, CPU share of one core) over the next `seconds`."""
-    start, cpu0 = time.monotonic(), cpu_seconds(pid)
+    start, cpu0, ui0 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
     time.sleep(seconds)  # measuring a steady state: the interval is the point
-    end, cpu1 = time.monotonic(), cpu_seconds(pid)
+    end, cpu1, ui1 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
+    UI_SHARES.append((ui1 - ui0) / (end - start))
     return term.bytes_between(start, end) / (end - start), (cpu1 - cpu0) / (end - start)
 
 
@@ -331,7 +340,9 @@ def main() -> int:
         ["  console's part, p50 / p99", f"{c50 * ms:.1f} / {c99 * ms:.1f} ms", ""],
         ["  console's share of the total (mean)", f"{share * 100:.0f} %", ""],
         ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", f"<= {TARGET_CPU_IDLE:.0%}"],
+        ["  of it the UI thread (event loop)", f"{UI_SHARES[0] * 100:.1f} %", ""],
         ["CPU, sticks moving (armed, SAFETY PILOT)", f"{manual_armed_cpu * 100:.1f} %", ""],
+        ["  of it the UI thread (event loop)", f"{UI_SHARES[1] * 100:.1f} %", ""],
         ["CPU, sticks moving (disarmed)", f"{manual_cpu * 100:.1f} %", f"<= {TARGET_CPU:.0%}"],
         ["terminal, idle", f"{idle_bytes:.0f} B/s", ""],
         ["terminal, sticks moving (armed)", f"{manual_armed_bytes:.0f} B/s", bytes_target],
@@ -361,6 +372,7 @@ def main() -> int:
         key_to_wire_ms={"p50": round(p50 * ms, 2), "p99": round(p99 * ms, 2)},
         console_ms={"p50": round(c50 * ms, 2), "p99": round(c99 * ms, 2)},
         console_share=round(share, 3),
+        cpu_ui_thread=[round(share, 4) for share in UI_SHARES],
         cpu={
             "idle": round(idle_cpu, 4),
             "sticks_armed": round(manual_armed_cpu, 4),
