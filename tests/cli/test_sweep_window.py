@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections import deque
 from pathlib import Path
 
@@ -57,7 +58,10 @@ def test_the_latency_advice_says_the_window_hid_it(cli) -> None:
     assert run.code == 0, run.err
     text = " ".join(run.out.split())
     assert "window auto (1-10)" in text
-    assert "16 ms over the wire" in text
+    # Whichever said it (the client, from replies alone on the wire, or the sweep, from
+    # its shortest round trip), the figure is what the machine gave: at least the timer.
+    over = re.search(r"round trips \d+ ms, (\d+) ms over the wire", text)
+    assert over is not None and int(over.group(1)) >= 16, text
     assert "The auto window hid it here: up to" in text
     assert "verified 97/97 frames" in text
 
