@@ -5,6 +5,7 @@ repaint (a resize by a column and back), cell for cell (issue 8)."""
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import time
 from collections.abc import Callable
@@ -92,16 +93,23 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
         wait(shows("DISARMED"), "STOP")
         term.press(b"p")
         wait(shows("poll off"), "polling off")
+        # With no polls the control word goes stale 2 s after the last answer: the last
+        # change the screen makes by itself, waited for before the screen is still.
+        wait(shows("control last seen"), "the control word stale")
         wait(lambda: term.quiet_for() > QUIET, "a still screen", timeout=30.0)
 
         before = grid(emulate(term.output()))
-        # Forced full repaint: a column narrower, and back.
+        # Forced full repaint: a column narrower, and back. A repaint covers every cell, so
+        # what it draws on a blank screen is complete once it is all written: waited for
+        # until it shows what the terminal did (a loaded machine writes it in pieces, with
+        # pauses between), and compared cell by cell below if it never does.
         for width in (WIDTH - 1, WIDTH):
             mark = term.mark()
             term.resize(HEIGHT, width)
             proc.send_signal(signal.SIGWINCH)
             wait(lambda m=mark: term.output(m), f"a repaint at {width} columns")
-            wait(lambda: term.quiet_for() > 0.3, "the repaint written")
+        with contextlib.suppress(AssertionError):
+            wait(lambda: grid(emulate(term.output(mark))) == before, "the full repaint")
         after = emulate(term.output(mark))
         assert proc.poll() is None, "the console died"
         term.press(b"q")
