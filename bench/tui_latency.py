@@ -21,9 +21,12 @@ each byte the console writes is stamped as it comes out of the pty.
 - terminal bytes/s: everything the console writes to its terminal, per phase;
   the target (<= 2 KB/s, issue 4) is for the safety pilot's sticks moving.
 
-Targets: key -> wire p50 <= 30 ms and p99 <= 100 ms (a human notices about
-100 ms); CPU <= 25 % of a core while the sticks move; terminal <= 2048 B/s.
-Ratios are target / measured, so >= 1 meets the target.
+Targets (issue 19: at the wire's own speed): key -> wire p50 <= 3 ms and p99 <=
+10 ms; CPU <= 3 % of a core disarmed and polling, <= 6 % while the sticks move;
+terminal <= 1500 B/s while the sticks move. (Before issue 19: 30 / 100 ms, 25 %,
+2048 B/s.) Ratios are target / measured, so >= 1 meets the target.
+
+--trace: where each key's time goes inside the console (key_trace.py).
 """
 
 from __future__ import annotations
@@ -45,18 +48,23 @@ from pathlib import Path
 from report import emit, table
 
 # The console's terminal harness is the TUI tests' own (one pty harness, not two).
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "tui"))
+_TESTS = Path(__file__).resolve().parents[1] / "tests"
+sys.path.insert(0, str(_TESTS / "tui"))
+# The waiting module pty_console imports; the root first, or tests/emulator (a folder of
+# tests) would be taken for the emulator package.
+sys.path += [str(_TESTS.parent), str(_TESTS)]
 from pty_console import Terminal, wait  # noqa: E402
 
-from emulator import BoardConfig, BoardModel, Mode
-from fap_console.protocol import RequestDecoder, SetServo
+from emulator import BoardConfig, BoardModel, Mode  # noqa: E402
+from fap_console.protocol import RequestDecoder, SetServo  # noqa: E402
 
 RIGHT = b"\x1b[C"
 LEFT = b"\x1b[D"
-TARGET_P50 = 0.030
-TARGET_P99 = 0.100
-TARGET_CPU = 0.25
-TARGET_BYTES = 2048.0
+TARGET_P50 = 0.003
+TARGET_P99 = 0.010
+TARGET_CPU_IDLE = 0.03
+TARGET_CPU = 0.06
+TARGET_BYTES = 1500.0
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
@@ -124,16 +132,25 @@ class Board(threading.Thread):
         os.close(self._slave)
 
 
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+def cpu_seconds(pid: int, thread: int | None = None) -> float:
+    """User + system seconds of process `pid`, or of one of its threads."""
+    stat = Path(f"/proc/{pid}/stat" if thread is None else f"/proc/{pid}/task/{thread}/stat")
+    fields = stat.read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLK_TCK
+
+
+UI_SHARES: list[float] = []
+"""Per phase, the part of the console's CPU share spent on its main thread (textual's
+event loop: refreshes, repaints); the rest is the link thread and textual's input and
+output threads."""
 
 
 def phase(term: Terminal, pid: int, seconds: float) -> tuple[float, float]:
     """(terminal bytes per second, CPU share of one core) over the next `seconds`."""
-    start, cpu0 = time.monotonic(), cpu_seconds(pid)
+    start, cpu0, ui0 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
     time.sleep(seconds)  # measuring a steady state: the interval is the point
-    end, cpu1 = time.monotonic(), cpu_seconds(pid)
+    end, cpu1, ui1 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
+    UI_SHARES.append((ui1 - ui0) / (end - start))
     return term.bytes_between(start, end) / (end - start), (cpu1 - cpu0) / (end - start)
 
 
@@ -142,10 +159,71 @@ def pct(values: list[float], q: float) -> float:
     return ordered[min(len(ordered) - 1, round(q * (len(ordered) - 1)))]
 
 
+BENCH = Path(__file__).resolve().parent
+STAGES = ("read", "queued", "app", "action", "intent", "woken", "service", "written")
+BREAKDOWN = ["from", "to", "p50 ms", "p90 ms", "p99 ms", "repaint ms (mean)", "mirror ms (mean)"]
+
+
+def key_breakdown(text: str, pressed_at: list[float]) -> list[list[str]]:
+    """Per stage of key_trace.py, the time from the stage before it (p50, p90, p99 over
+    the presses), and the part of it the event loop spent repainting (textual's
+    screen update) or mirroring the client (`refresh_from_client`) meanwhile."""
+    stamps: list[tuple[float, str]] = []
+    busy: list[tuple[str, float, float]] = []
+    for line in text.splitlines():
+        parts = line.split()
+        if parts[1] == "busy":
+            busy.append((parts[2], float(parts[3]), float(parts[4])))
+        elif parts[1] == "service":
+            stamps.append((float(parts[4]), "service"))
+        else:
+            stamps.append((float(parts[0]), parts[1]))
+    stamps.sort()
+    gaps: dict[tuple[str, str], list[float]] = {}
+    inside: dict[tuple[str, str], dict[str, list[float]]] = {}
+    ends = [*pressed_at[1:], float("inf")]
+    for t0, t1 in zip(pressed_at, ends, strict=True):
+        seen: dict[str, float] = {}
+        for t, stage in stamps:
+            if t0 <= t < t1 and stage not in seen:
+                seen[stage] = t
+        prev_name, prev_t = "key written", t0
+        for stage in STAGES:
+            if stage not in seen:
+                continue
+            key, t = (prev_name, stage), seen[stage]
+            gaps.setdefault(key, []).append(t - prev_t)
+            parts = inside.setdefault(key, {"display": [], "refresh": []})
+            for label in parts:
+                overlap = sum(
+                    max(0.0, min(end, t) - max(start, prev_t))
+                    for name, start, end in busy
+                    if name == label
+                )
+                parts[label].append(overlap)
+            prev_name, prev_t = stage, t
+    ms = 1000.0
+    return [
+        [
+            a,
+            b,
+            *(f"{pct(v, q) * ms:.2f}" for q in (0.5, 0.9, 0.99)),
+            f"{statistics.mean(inside[a, b]['display']) * ms:.2f}",
+            f"{statistics.mean(inside[a, b]['refresh']) * ms:.2f}",
+        ]
+        for (a, b), v in gaps.items()
+    ]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presses", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=8.0, help="length of each steady phase")
+    parser.add_argument(
+        "--trace",
+        action="store_true",
+        help="stamp each key's path inside the console (key_trace.py) and print where it went",
+    )
     args = parser.parse_args()
 
     board, term = Board(), Terminal()
@@ -155,8 +233,16 @@ def main() -> int:
     capture = Path(tmp.name) / "capture.jsonl"
     env = {**os.environ, "TERM": "xterm-256color", "COLORTERM": "", "XDG_STATE_HOME": tmp.name}
     env.pop("NO_COLOR", None)
+    console = ["--port", board.path, "--record", str(capture)]
+    command = [sys.executable, "-m", "fap_console.cli", *console]
+    trace = Path(tmp.name) / "trace.txt"
+    if args.trace:
+        env["FAP_KEY_TRACE"] = str(trace)
+        env["PYTHONPATH"] = os.pathsep.join([str(BENCH), env.get("PYTHONPATH", "")])
+        run = "import sys, key_trace; key_trace.install(); from fap_console.cli import main; "
+        command = [sys.executable, "-c", run + f"sys.exit(main({console!r}))"]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "fap_console.cli", "--port", board.path, "--record", str(capture)],
+        command,
         stdin=term.slave,
         stdout=term.slave,
         stderr=term.slave,
@@ -232,12 +318,14 @@ def main() -> int:
         stamp = next((t for t, h in tx if t >= t0 and wanted in h), None)
         if stamp is not None:
             console.append(stamp - t0)
+    breakdown = key_breakdown(trace.read_text(), pressed_at) if args.trace else []
     tmp.cleanup()
 
     p50, p99 = pct(totals, 0.5), pct(totals, 0.99)
     c50, c99 = pct(console, 0.5), pct(console, 0.99)
     share = statistics.mean(c / t for c, t in zip(console, totals, strict=False) if t > 0)
     ms = 1000.0
+    bytes_target = f"<= {TARGET_BYTES:.0f} B/s"
     rows = [
         [
             "key -> first byte on the wire, p50",
@@ -251,23 +339,28 @@ def main() -> int:
         ],
         ["  console's part, p50 / p99", f"{c50 * ms:.1f} / {c99 * ms:.1f} ms", ""],
         ["  console's share of the total (mean)", f"{share * 100:.0f} %", ""],
-        ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", ""],
+        ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", f"<= {TARGET_CPU_IDLE:.0%}"],
+        ["  of it the UI thread (event loop)", f"{UI_SHARES[0] * 100:.1f} %", ""],
         ["CPU, sticks moving (armed, SAFETY PILOT)", f"{manual_armed_cpu * 100:.1f} %", ""],
+        ["  of it the UI thread (event loop)", f"{UI_SHARES[1] * 100:.1f} %", ""],
         ["CPU, sticks moving (disarmed)", f"{manual_cpu * 100:.1f} %", f"<= {TARGET_CPU:.0%}"],
         ["terminal, idle", f"{idle_bytes:.0f} B/s", ""],
-        ["terminal, sticks moving (armed)", f"{manual_armed_bytes:.0f} B/s", "<= 2048 B/s"],
-        ["terminal, sticks moving (disarmed)", f"{manual_bytes:.0f} B/s", "<= 2048 B/s"],
+        ["terminal, sticks moving (armed)", f"{manual_armed_bytes:.0f} B/s", bytes_target],
+        ["terminal, sticks moving (disarmed)", f"{manual_bytes:.0f} B/s", bytes_target],
     ]
     table(
         f"tui_latency: {len(totals)} presses, 80x24, board at 9600 baud on a pty",
         ["measure", "value", "target"],
         rows,
     )
+    if breakdown:
+        table("where a key's time went (--trace)", BREAKDOWN, breakdown)
     worst_bytes = max(manual_armed_bytes, manual_bytes)
     worst_cpu = max(manual_armed_cpu, manual_cpu)
     ratios = {
         "key_to_wire_p50": TARGET_P50 / p50,
         "key_to_wire_p99": TARGET_P99 / p99,
+        "cpu_idle": TARGET_CPU_IDLE / idle_cpu,
         "cpu_sticks_moving": TARGET_CPU / worst_cpu,
         "terminal_bytes_sticks_moving": TARGET_BYTES / worst_bytes,
     }
@@ -279,6 +372,7 @@ def main() -> int:
         key_to_wire_ms={"p50": round(p50 * ms, 2), "p99": round(p99 * ms, 2)},
         console_ms={"p50": round(c50 * ms, 2), "p99": round(c99 * ms, 2)},
         console_share=round(share, 3),
+        cpu_ui_thread=[round(share, 4) for share in UI_SHARES],
         cpu={
             "idle": round(idle_cpu, 4),
             "sticks_armed": round(manual_armed_cpu, 4),
