@@ -12,7 +12,7 @@ from concurrent.futures import Future
 from dataclasses import dataclass, replace
 from typing import Any
 
-from .. import latency
+from ..client import latency
 from ..config import ConsoleConfig
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from fap_console.capture import read_capture
+from fap_console.capture.records import read_capture
 from fap_console.protocol import ReplyDecoder, RequestDecoder, ServoEcho, SetServo, echo_of
 
 SLOW = "fapemu://?latency=16ms"
