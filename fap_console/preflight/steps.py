@@ -12,7 +12,15 @@ from ..state import ErrorKind, LinkState
 from .model import FAIL, PASS, SKIPPED, StepReport
 from .probes import AUTO, MANUAL
 from .runner import countdown
-from .sticks import Channel, Kind, analyse, at_rest_after_travel, kind_of, noisy_note
+from .sticks import (
+    Channel,
+    Kind,
+    Sample,
+    analyse,
+    at_rest_after_travel,
+    kind_of,
+    noisy_note,
+)
 
 if TYPE_CHECKING:
     from .runner import Preflight
@@ -157,6 +165,28 @@ def stick_prompt(n: int, name: str, kind: Kind) -> str:
     return f"Move stick {n} ({name}) through its full travel and back, then let it go"
 
 
+STALLED_RETRIES = 2
+"""How often a stick whose movement a stall in the reads hid is asked for again."""
+
+
+def _read_stick(run: Preflight, n: int, name: str) -> tuple[list[Sample], bool]:
+    """Read the sticks until stick `n` rests after travelling (True) or the wait ends."""
+    samples: list[Sample] = []
+    deadline = run.clock() + run.limits.timeout
+    while run.clock() < deadline:
+        sent = run.clock()
+        values = run.hands.read_all()
+        samples.append(Sample(sent, run.clock(), values))
+        seen = [s.values[n - 1] for s in samples]
+        run.person.show(
+            f"stick {n} ({name}): now {seen[-1]}, min {min(seen)}, max {max(seen)}"
+            f" · {countdown(deadline - run.clock())}"
+        )
+        if at_rest_after_travel(samples):
+            return samples, True
+    return samples, False
+
+
 def sticks(run: Preflight, step: StepReport) -> None:
     auto = run.hands.learn_held() == AUTO
     if auto and not run.wait_for_mode(
@@ -169,34 +199,34 @@ def sticks(run: Preflight, step: StepReport) -> None:
     for n in range(1, SERVO_COUNT + 1):
         servo = run.config.servos[n - 1]
         name, kind = servo.name, kind_of(servo.name, servo.failsafe)
-        run.person.tell(stick_prompt(n, name, kind), f"stick {n} sweep {HAND_RESTS[kind]}")
-        samples: list[tuple[float, tuple[int, ...]]] = []
-        deadline = run.clock() + run.limits.timeout
-        rested = False
-        while run.clock() < deadline:
-            samples.append((run.clock(), run.hands.read_all()))
-            values = [v[n - 1] for _, v in samples]
-            run.person.show(
-                f"stick {n} ({name}): now {values[-1]}, min {min(values)}, max {max(values)}"
-                f" · {countdown(deadline - run.clock())}"
+        prompt = stick_prompt(n, name, kind)
+        for attempt in range(1 + STALLED_RETRIES):
+            run.person.tell(prompt, f"stick {n} sweep {HAND_RESTS[kind]}")
+            samples, rested = _read_stick(run, n, name)
+            seen = analyse(n, name, samples, run.limits, kind=kind, rested=rested)
+            if seen.missed and attempt < STALLED_RETRIES:
+                # A stall in the reads (a loaded machine) hid part of the movement: judged
+                # on what was seen, a good stick would fail, so the person moves it again.
+                prompt = (
+                    f"{stick_prompt(n, name, kind)}, once more: the reads stalled "
+                    f"{seen.unseen:.1f} s while it moved (its ends went unseen)"
+                )
+                continue
+            said = run.person.ask(
+                f"Did stick {n} ({name}) go to its high end first (right / up / open)? "
+                "Enter if unsure [y/n]",
+                "yn",
             )
-            if at_rest_after_travel(samples):
-                rested = True
-                break
-        said = run.person.ask(
-            f"Did stick {n} ({name}) go to its high end first (right / up / open)? "
-            "Enter if unsure [y/n]",
-            "yn",
-        )
-        channel = analyse(
-            n,
-            name,
-            samples,
-            run.limits,
-            kind=kind,
-            said_high_first={"y": True, "n": False}.get(said),
-            rested=rested,
-        )
+            channel = analyse(
+                n,
+                name,
+                samples,
+                run.limits,
+                kind=kind,
+                said_high_first={"y": True, "n": False}.get(said),
+                rested=rested,
+            )
+            break
         channels.append(channel)
         found = "; ".join(channel.problems) or "ok"
         if (note := noisy_note(channel)) is not None:

@@ -14,12 +14,28 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from statistics import fmean, median
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from .model import Limits
 
-Sample = tuple[float, tuple[int, ...]]
-"""(seconds on any monotonic clock, the four channels' read-back values)."""
+
+class Sample(NamedTuple):
+    """One read of the four channels: its values are from some instant between `sent` (its
+    first request written) and `answered` (its last reply read), seconds on any monotonic
+    clock. On a loaded machine a read can take a second (the request waits for its thread,
+    and channel 4 is a second request): its values are then from anywhere in that second,
+    and no one instant stamps them."""
+
+    sent: float
+    answered: float
+    values: tuple[int, ...]
+
+
+def at(t: float, values: tuple[int, ...]) -> Sample:
+    """A read whose values are known to be from the instant `t`."""
+    return Sample(t, t, values)
+
+
 Kind = Literal["centring", "motor"]
 
 MOVED = 32
@@ -27,6 +43,9 @@ MOVED = 32
 REST_SECONDS = 1.0
 """A stick rests once every channel has stayed within REST_BAND for this long."""
 REST_BAND = 24
+UNSEEN = 0.25
+"""Seconds between two reads over which a moving stick may reach an end unseen: a hand
+holds an end for less than half a second, and reads at 9600 baud come every 20 ms."""
 REST_SHARE = 0.10
 """How far from where it should rest (its centre, or a motor's low end) a stick may
 rest, as a share of its measured travel."""
@@ -51,26 +70,35 @@ def spread(values: Sequence[int]) -> int:
 
 
 def rest_window(samples: Sequence[Sample], seconds: float = REST_SECONDS) -> list[Sample]:
-    """The samples of the last `seconds`, from the last one read at or before their start
-    (empty until the samples cover that long).
+    """The reads that surely span the last `seconds`: from the last one answered at or
+    before `seconds` ahead of the last read's sending (empty until there is one).
 
     Reads can stall (a loaded machine, a slow link): after a gap longer than `seconds`
     the last second alone may hold one read, which would look still while the stick was
-    mid-travel. The read before the window starts makes the window span `seconds` of
-    what was seen.
+    mid-travel; and a read that took a second may hold values from its end, not its
+    start. Counting from the first read's answer to the last read's sending, the window's
+    values were read at least `seconds` apart, however long each read took.
     """
-    if not samples or samples[-1][0] - samples[0][0] < seconds:
+    if not samples:
         return []
-    start = samples[-1][0] - seconds
-    first = max(i for i, s in enumerate(samples) if s[0] <= start)
-    return list(samples[first:])
+    start = samples[-1].sent - seconds
+    before = [i for i, s in enumerate(samples) if s.answered <= start]
+    return list(samples[before[-1] :]) if before else []
+
+
+def unseen(samples: Sequence[Sample]) -> float:
+    """The longest time between two successive reads' values (at most, each read's values
+    being from anywhere in it): a stick moving then was not seen."""
+    return max(
+        (b.answered - a.sent for a, b in zip(samples, samples[1:], strict=False)), default=0.0
+    )
 
 
 def moved_channel(samples: Sequence[Sample]) -> int | None:
     """The channel (1-4) whose values spread furthest, if that is a movement at all."""
     if not samples:
         return None
-    spreads = [spread([v[i] for _, v in samples]) for i in range(len(samples[0][1]))]
+    spreads = [spread([s.values[i] for s in samples]) for i in range(len(samples[0].values))]
     best = max(range(len(spreads)), key=lambda i: spreads[i])
     return best + 1 if spreads[best] >= MOVED else None
 
@@ -85,11 +113,11 @@ def at_rest_after_travel(samples: Sequence[Sample]) -> bool:
     channel = moved_channel(samples)
     if not window or channel is None:
         return False
-    if any(spread([v[i] for _, v in window]) > REST_BAND for i in range(len(window[0][1]))):
+    if any(spread([s.values[i] for s in window]) > REST_BAND for i in range(len(window[0].values))):
         return False
     i = channel - 1
-    rest = median(v[i] for _, v in window)
-    return max(abs(v[i] - rest) for _, v in samples) >= MOVED
+    rest = median(s.values[i] for s in window)
+    return max(abs(s.values[i] - rest) for s in samples) >= MOVED
 
 
 def settled(samples: Sequence[Sample]) -> list[Sample]:
@@ -97,8 +125,8 @@ def settled(samples: Sequence[Sample]) -> list[Sample]:
     it (only these: the read before it may be from that movement)."""
     if not rest_window(samples):
         return []
-    start = samples[-1][0] - REST_SECONDS / 2
-    return [s for s in samples if s[0] >= start]
+    start = samples[-1].sent - REST_SECONDS / 2
+    return [s for s in samples if s.sent >= start]
 
 
 def sweep_span(values: Sequence[int]) -> slice:
@@ -145,6 +173,10 @@ class Channel:
     reversed: bool | None = None
     """None when the person did not say which way they moved it."""
     problems: list[str] = field(default_factory=list)
+    unseen: float = 0.0
+    """The longest time between two reads' values (see `unseen`)."""
+    missed: bool = False
+    """Its travel fell short while a stall in the reads hid it: seen too little to judge."""
 
     @property
     def passed(self) -> bool:
@@ -171,24 +203,31 @@ class Channel:
             "noisy": self.noisy,
             "first": self.first,
             "reversed": self.reversed,
+            "unseen_s": round(self.unseen, 3),
             "suggested_failsafe": self.failsafe,
             "result": "PASS" if self.passed else "FAIL",
             "problems": self.problems,
         }
 
 
-def first_direction(values: Sequence[int]) -> str | None:
-    """ "high" or "low": which way the values first left where they started.
+def first_direction(samples: Sequence[Sample], channel: int) -> str | None:
+    """ "high" or "low": which way channel `channel` (1-4) first left where it started;
+    None when it never did, or when the reads stalled as it left (it may have gone the
+    other way and come back unseen).
 
     Half of MOVED from the start counts as leaving it, or less for a stick that
     rests near an end (a throttle at 0 can only go up, and not far from 250 up).
     """
-    if not values:
+    if not samples:
         return None
-    start = values[0]
+    i = channel - 1
+    start = samples[0].values[i]
     threshold = max(2.0, min(MOVED / 2, min(start, 255 - start) / 2))
-    for v in values:
+    for before, s in zip([None, *samples], samples, strict=False):
+        v = s.values[i]
         if abs(v - start) >= threshold:
+            if before is not None and s.answered - before.sent > UNSEEN:
+                return None
             return "high" if v > start else "low"
     return None
 
@@ -217,14 +256,14 @@ def rest_problem(ch: Channel) -> str | None:
 def others_moving(servo: int, samples: Sequence[Sample], limit: int) -> tuple[list[int], list[int]]:
     """(coupled, noisy): the other channels that spread more than `limit`, split by whether
     they moved in step with channel `servo` while it crossed its travel."""
-    xs = [v[servo - 1] for _, v in samples]
+    xs = [s.values[servo - 1] for s in samples]
     span = sweep_span(xs)
     coupled: list[int] = []
     noisy: list[int] = []
-    for n in range(1, len(samples[0][1]) + 1):
+    for n in range(1, len(samples[0].values) + 1):
         if n == servo:
             continue
-        ys = [v[n - 1] for _, v in samples]
+        ys = [s.values[n - 1] for s in samples]
         if spread(ys) <= limit:
             continue
         if spread(ys[span]) > limit and abs(pearson(xs[span], ys[span])) >= IN_STEP:
@@ -248,9 +287,9 @@ def analyse(
     if not samples:
         return Channel(servo, name, 0, 0, 0, 0, 0.0, None, kind, problems=["no read-back at all"])
     i = servo - 1
-    values = [v[i] for _, v in samples]
+    values = [s.values[i] for s in samples]
     window = settled(samples) or list(samples[-1:])
-    resting = [v[i] for _, v in window]
+    resting = [s.values[i] for s in window]
     moved = moved_channel(samples)
     ch = Channel(
         servo,
@@ -262,7 +301,8 @@ def analyse(
         spread(values) / 255,
         moved,
         kind,
-        first=first_direction(values),
+        first=first_direction(samples, servo),
+        unseen=unseen(samples),
     )
     ch.coupled, ch.noisy = others_moving(servo, samples, limits.coupling)
     if moved is None:
@@ -274,6 +314,12 @@ def analyse(
             ch.problems.append(
                 f"travel {ch.min}-{ch.max} is {ch.travel:.0%} of 0-255 (needs {limits.travel:.0%})"
             )
+            if ch.unseen > UNSEEN:
+                ch.missed = True
+                ch.problems[-1] += (
+                    f", but the reads stalled {ch.unseen:.1f} s while it was read: "
+                    "its ends may have gone unseen"
+                )
         if ch.coupled:
             names = ", ".join(map(str, ch.coupled))
             ch.problems.append(f"channel {names} moved with it, in step: cross-coupled or mixed")

@@ -14,7 +14,16 @@ from emulator.sticks import SWEEP_DWELL, SWEEP_SECONDS, Sticks, sweep_value
 from fap_console.config import load_config
 from fap_console.preflight.model import Limits
 from fap_console.preflight.steps import suggested_config
-from fap_console.preflight.sticks import Kind, analyse, at_rest_after_travel, noisy_note
+from fap_console.preflight.sticks import (
+    UNSEEN,
+    Kind,
+    Sample,
+    analyse,
+    at,
+    at_rest_after_travel,
+    noisy_note,
+    rest_window,
+)
 
 RATE = 50.0  # samples a second, about what a 9600-baud board gives
 
@@ -27,7 +36,7 @@ def steady(values: list[int], rest_for: float, channel: int | None = None) -> li
     for v in [*values[:-1], *[values[-1]] * int(rest_for * RATE)]:
         reading = [128, 128, 128, 128]
         reading[(channel or 1) - 1] = v
-        samples.append((t, tuple(reading)))
+        samples.append(at(t, tuple(reading)))
         t += 0.1 if len(samples) < len(values) else 1 / RATE
     return samples
 
@@ -43,7 +52,7 @@ def load_config_text(text: str) -> Any:
 def sampled(sticks: Sticks, defects: Defects, start: float, seconds: float) -> list:
     n = int(seconds * RATE)
     return [
-        (start + i / RATE, defects.inputs(sticks.at(start + i / RATE), start + i / RATE))
+        at(start + i / RATE, defects.inputs(sticks.at(start + i / RATE), start + i / RATE))
         for i in range(n)
     ]
 
@@ -154,9 +163,9 @@ def test_drifting_sticks_are_noisy_not_coupled(channel: int, start: float, delay
     samples = []
     for i in range(int((delay + SWEEP_SECONDS + 1.2) * RATE)):
         t = start + i / RATE
-        if t >= pressed and not samples or (samples and samples[-1][0] < pressed <= t):
+        if t >= pressed and not samples or (samples and samples[-1].sent < pressed <= t):
             sticks.sweep(channel, t, end=128)
-        samples.append((t, sticks.at(t)))
+        samples.append(at(t, sticks.at(t)))
     result = analyse(channel, "x", samples)
     assert result.coupled == [] and result.passed, result.problems
     for n in result.noisy:
@@ -196,14 +205,14 @@ def test_a_gap_in_the_reads_is_no_rest() -> None:
     sticks = Sticks((128, 128, 0, 128))
     sticks.sweep(3, 0.0)
     before = sampled(sticks, Defects(), 0.0, 0.5)  # on the way up
-    stalled = (1.7, sticks.at(1.7))  # on the way down again, at 96
+    stalled = at(1.7, sticks.at(1.7))  # on the way down again, at 96
     assert not at_rest_after_travel([*before, stalled])
     after = sampled(sticks, Defects(), SWEEP_SECONDS, 1.2)
     assert at_rest_after_travel([*before, stalled, *after])
 
 
 def test_no_movement_and_no_rest_are_failures_not_passes() -> None:
-    still = [(i / RATE, (128, 128, 0, 128)) for i in range(200)]
+    still = [at(i / RATE, (128, 128, 0, 128)) for i in range(200)]
     assert not at_rest_after_travel(still)
     assert analyse(1, "r", still).problems == ["no channel moved (largest spread under 32)"]
     assert analyse(1, "r", []).problems == ["no read-back at all"]
@@ -232,3 +241,86 @@ def test_faulty_boards_are_fapemu_url_options_too() -> None:
     assert config.defects == Defects(stuck_switch=True, swap=(1, 2), bad_echo=3)
     with pytest.raises(OptionError, match=r"^jitter_stick: expected a channel 1-4"):
         parse_query("jitter_stick=9")
+
+
+def reads(
+    sticks: Sticks, start: float, end: float, stall: tuple[float, float] | None = None
+) -> list:
+    """The check's reads of `sticks` from `start` to `end`, 20 ms each (9600 baud), as a
+    loaded machine makes them when `stall` is (sent, answered): the read sent then waits
+    for its thread until then. Channels 1-3 come in its first reply (0x06), just after it
+    was sent, channel 4 in its second (0x04), just before it was answered."""
+    samples: list[Sample] = []
+    t = start
+    while t < end:
+        done = stall[1] if stall is not None and stall[0] <= t < stall[1] else t + 0.02
+        first, last = sticks.at(t + 0.001), sticks.at(done - 0.001)
+        samples.append(Sample(t, done, (*first[:3], last[3])))
+        t = done
+    return samples
+
+
+def test_a_read_that_took_a_second_is_no_second_of_rest() -> None:
+    """Seen under load (the flow test's "stick 4: rests at 0, it does not centre"): a read
+    sent while stick 4 was held at 255 was answered a second later, its value from the way
+    down (22); the next read caught the hold at 0. Stamped when it was sent, that read
+    made 0.14 s of the stick near 0 look like a second of rest."""
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(4, 0.0)
+    seen = reads(sticks, 0.0, 1.61, stall=(0.575, 1.586))
+    stalled = next(s for s in seen if s.answered - s.sent > 0.5)
+    assert sticks.at(stalled.sent)[3] == 255 and 0 < stalled.values[3] < 32
+    assert seen[-1].values[3] == 0  # the hold at the bottom, 0.4 s
+    # The cause: the same reads stamped at their sending look like a second at 0.
+    assert at_rest_after_travel([at(s.sent, s.values) for s in seen])
+    assert not at_rest_after_travel(seen)
+    # The window reaches back to a read answered a second before the last was sent: the hold at 255.
+    assert rest_window(seen)[0].values[3] == 255
+    # Read on to the end of the sweep: it rests where the hand let it go, the ends seen.
+    seen += reads(sticks, seen[-1].answered, SWEEP_SECONDS + 1.2)
+    assert at_rest_after_travel(seen)
+    result = analyse(4, "aux", seen)
+    assert result.problems == [] and (result.min, result.centre, result.max) == (0, 128, 255)
+
+
+def test_a_stall_over_an_end_hides_the_travel_and_says_so() -> None:
+    """Seen under load ("stick 2: travel 65-255 is 75%"): the reads stalled 0.9 s while
+    the hand held the stick at 0; judged on what was seen, a good stick fails. The
+    analysis says the travel went unseen (the step asks the person to move it again)."""
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(2, 0.0)
+    seen = reads(sticks, 0.0, SWEEP_SECONDS + 1.2, stall=(1.414, 2.298))
+    assert at_rest_after_travel(seen)
+    result = analyse(2, "elevator", seen, said_high_first=True)
+    assert 0 < result.min < 90 and result.max == 255
+    assert result.missed and result.unseen > UNSEEN
+    assert result.problems[0].startswith(f"travel {result.min}-255 is ")
+    assert result.problems[0].endswith(
+        f"but the reads stalled {result.unseen:.1f} s while it was read: its ends may have "
+        "gone unseen"
+    )
+    # Read without the stall, the same stick passes; a stick truly short is not "missed".
+    assert analyse(2, "elevator", reads(sticks, 0.0, SWEEP_SECONDS + 1.2)).problems == []
+    short = Sticks((128, 128, 0, 128))
+    short.sweep(2, 0.0)
+    samples = [
+        Sample(s.sent, s.answered, Defects(short_stick=2).inputs(s.values, s.sent))
+        for s in reads(short, 0.0, SWEEP_SECONDS + 1.2)
+    ]
+    result = analyse(2, "elevator", samples)
+    assert not result.missed and result.problems[0].endswith("(needs 90%)")
+
+
+def test_which_way_it_went_first_is_unknown_across_a_stall() -> None:
+    # The reads stalled from the rest until the stick was on its way down from 255: the
+    # first value seen below the rest does not say it went low first (stamped at their
+    # sending, the reads said it did: a person who said "high" was told it was reversed).
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(4, 0.1)
+    seen = [at(0.0, sticks.at(0.0)), *reads(sticks, 0.05, SWEEP_SECONDS + 1.3, stall=(0.05, 1.4))]
+    assert seen[1].values[3] < 128 - 16
+    assert analyse(4, "aux", [at(s.sent, s.values) for s in seen]).first == "low"  # was
+    result = analyse(4, "aux", seen, said_high_first=True)
+    assert result.first is None and result.reversed is None
+    assert result.missed and not any("reversed" in p for p in result.problems)  # top unseen too
+    assert analyse(4, "aux", reads(sticks, 0.0, SWEEP_SECONDS + 1.3)).first == "high"
