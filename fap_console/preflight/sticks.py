@@ -44,8 +44,9 @@ REST_SECONDS = 1.0
 """A stick rests once every channel has stayed within REST_BAND for this long."""
 REST_BAND = 24
 UNSEEN = 0.25
-"""Seconds between two reads over which a moving stick may reach an end unseen: a hand
-holds an end for less than half a second, and reads at 9600 baud come every 20 ms."""
+"""Seconds between two reads' values over which a moving stick may reach an end and leave
+it unseen: a hand holds an end a few tenths of a second (the emulator's 0.4 s), and reads
+at 9600 baud come every 20 ms."""
 REST_SHARE = 0.10
 """How far from where it should rest (its centre, or a motor's low end) a stick may
 rest, as a share of its measured travel."""
