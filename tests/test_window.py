@@ -1,4 +1,4 @@
-"""The auto window (fap_console/window.py): its rules as properties, and as a state machine."""
+"""The auto window (fap_console/commands/window.py): its rules as properties, and as a state machine."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
 
-from fap_console.window import AutoWindow, frame_seconds
+from fap_console.commands.window import AutoWindow, frame_seconds
 
 FRAME = 3
 BAUD = 9600

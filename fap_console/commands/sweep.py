@@ -17,7 +17,6 @@ from ..config import ConsoleConfig
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from ..state import ErrorKind
-from ..window import AutoWindow
 from .common import (
     SIGNALS,
     CommandFailed,
@@ -29,6 +28,7 @@ from .common import (
 )
 from .describe import mismatch_text, reply_word, servo_name, value_text
 from .honesty import is_loopback, loopback_message, too_fast, wire_baud, wire_limit
+from .window import AutoWindow
 
 LOOKAHEAD = 2
 """Frames queued in the client beyond a fixed window: enough that it never waits for us."""
