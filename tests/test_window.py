@@ -1,4 +1,4 @@
-"""The auto window (fap_console/commands/window.py): its rules as properties, and as a state machine."""
+"""The auto window (commands/window.py): its rules as properties, and as a state machine."""
 
 from __future__ import annotations
 
