@@ -9,6 +9,7 @@ from ..errors import EchoMismatch, LinkDown, RequestTimeout
 from ..events import ArmChanged, FailsafeNews, Problem, Subject
 from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, FastReadReply, ReadIn, ReadInReply
 from ..state import ErrorKind, LinkState
+from . import probes
 from .model import FAIL, PASS, SKIPPED, StepReport
 from .probes import AUTO, MANUAL
 from .runner import countdown
@@ -65,7 +66,7 @@ def link(run: Preflight, step: StepReport) -> None:
     times = []
     for _ in range(ROUND_TRIPS):
         run.person.check()
-        reply = run.client.request(ReadIn(0), timeout=0.5)
+        reply = run.client.request(ReadIn(0), timeout=probes.REQUEST_TIMEOUT)
         if not isinstance(reply, ReadInReply):
             step.result, step.summary = FAIL, f"a read was answered {reply!r}"
             return
@@ -98,11 +99,11 @@ def link(run: Preflight, step: StepReport) -> None:
         )
         step.table.append(("wire time at the baud", f"{_ms(wire)} ms{rest}"))
     checks = {}
-    fast = run.client.request_raw(bytes([0x06, 0, 0, 0, 0xAA]), timeout=0.5)
+    fast = run.client.request_raw(bytes([0x06, 0, 0, 0, 0xAA]), timeout=probes.REQUEST_TIMEOUT)
     checks["fast read"] = isinstance(fast, FastReadReply)
     for name, data, code in PROTOCOL_CHECKS:
         try:
-            reply = run.client.request_raw(data, timeout=0.5, expect={code})
+            reply = run.client.request_raw(data, timeout=probes.REQUEST_TIMEOUT, expect={code})
         except (RequestTimeout, EchoMismatch):
             reply = None
         checks[name] = reply == ErrorReply(code)
