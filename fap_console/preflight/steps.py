@@ -14,6 +14,7 @@ from .model import FAIL, PASS, SKIPPED, StepReport
 from .probes import AUTO, MANUAL
 from .runner import countdown
 from .sticks import (
+    UNSEEN,
     Channel,
     Kind,
     Sample,
@@ -206,12 +207,16 @@ def sticks(run: Preflight, step: StepReport) -> None:
             samples, rested = _read_stick(run, n, name)
             seen = analyse(n, name, samples, run.limits, kind=kind, rested=rested)
             if seen.missed and attempt < STALLED_RETRIES:
-                # A stall in the reads (a loaded machine) hid part of the movement: judged
-                # on what was seen, a good stick would fail, so the person moves it again.
-                prompt = (
-                    f"{stick_prompt(n, name, kind)}, once more: the reads stalled "
-                    f"{seen.unseen:.1f} s while it moved (its ends went unseen)"
+                # A stall in the reads (a loaded machine), or a movement begun before the
+                # first read, hid part of it: judged on what was seen, a good stick would
+                # fail, so the person moves it again.
+                late = seen.unseen <= UNSEEN
+                why = (
+                    "it was moving before the first read"
+                    if late
+                    else f"the reads stalled {seen.unseen:.1f} s while it moved"
                 )
+                prompt = f"{stick_prompt(n, name, kind)}, once more: {why} (its ends went unseen)"
                 continue
             said = run.person.ask(
                 f"Did stick {n} ({name}) go to its high end first (right / up / open)? "

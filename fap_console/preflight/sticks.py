@@ -95,6 +95,14 @@ def unseen(samples: Sequence[Sample]) -> float:
     )
 
 
+def read_late(samples: Sequence[Sample], channel: int) -> bool:
+    """True when the first read of channel `channel` (1-4) is not where the stick came to
+    rest: it had left before the reads began (a person quick to the prompt, a loaded
+    machine slow to read), so where it went first and an end may be unseen."""
+    i = channel - 1
+    return bool(samples) and abs(samples[0].values[i] - samples[-1].values[i]) > REST_BAND
+
+
 def moved_channel(samples: Sequence[Sample]) -> int | None:
     """The channel (1-4) whose values spread furthest, if that is a movement at all."""
     if not samples:
@@ -213,8 +221,10 @@ class Channel:
 
 def first_direction(samples: Sequence[Sample], channel: int) -> str | None:
     """ "high" or "low": which way channel `channel` (1-4) first left where it started;
-    None when it never did, or when the reads stalled as it left (it may have gone the
-    other way and come back unseen).
+    None when it never did, when the reads stalled as it left (it may have gone the
+    other way and come back unseen), or when the first read is not where the stick came
+    to rest (the reads began after it had left: a person quick to the prompt, a loaded
+    machine slow to read).
 
     Half of MOVED from the start counts as leaving it, or less for a stick that
     rests near an end (a throttle at 0 can only go up, and not far from 250 up).
@@ -223,6 +233,8 @@ def first_direction(samples: Sequence[Sample], channel: int) -> str | None:
         return None
     i = channel - 1
     start = samples[0].values[i]
+    if read_late(samples, channel):
+        return None
     threshold = max(2.0, min(MOVED / 2, min(start, 255 - start) / 2))
     for before, s in zip([None, *samples], samples, strict=False):
         v = s.values[i]
@@ -315,12 +327,14 @@ def analyse(
             ch.problems.append(
                 f"travel {ch.min}-{ch.max} is {ch.travel:.0%} of 0-255 (needs {limits.travel:.0%})"
             )
-            if ch.unseen > UNSEEN:
+            if ch.unseen > UNSEEN or read_late(samples, servo):
                 ch.missed = True
-                ch.problems[-1] += (
-                    f", but the reads stalled {ch.unseen:.1f} s while it was read: "
-                    "its ends may have gone unseen"
+                unseen_why = (
+                    f"the reads stalled {ch.unseen:.1f} s while it was read"
+                    if ch.unseen > UNSEEN
+                    else "it was moving before the first read"
                 )
+                ch.problems[-1] += f", but {unseen_why}: its ends may have gone unseen"
         if ch.coupled:
             names = ", ".join(map(str, ch.coupled))
             ch.problems.append(f"channel {names} moved with it, in step: cross-coupled or mixed")

@@ -311,6 +311,21 @@ def test_a_stall_over_an_end_hides_the_travel_and_says_so() -> None:
     assert not result.missed and result.problems[0].endswith("(needs 90%)")
 
 
+def test_which_way_it_went_first_is_unknown_when_the_reads_began_after_it_left() -> None:
+    # The person was quicker than the check's first read (a loaded machine): the stick was
+    # on its way down from 255 when the reads began, so the first movement seen is down.
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(1, 0.0)
+    seen = reads(sticks, 0.9, SWEEP_SECONDS + 1.3)
+    assert seen[0].values[0] > 128 + 16  # mid-sweep at the first read
+    result = analyse(1, "rudder", seen, said_high_first=True)
+    assert result.first is None and result.reversed is None
+    assert not any("reversed" in p for p in result.problems), result.problems
+    assert result.missed  # its top went unseen: the step asks for it once more
+    assert "it was moving before the first read" in result.problems[0]
+    assert analyse(1, "rudder", reads(sticks, 0.0, SWEEP_SECONDS + 1.3)).first == "high"
+
+
 def test_which_way_it_went_first_is_unknown_across_a_stall() -> None:
     # The reads stalled from the rest until the stick was on its way down from 255: the
     # first value seen below the rest does not say it went low first (stamped at their
