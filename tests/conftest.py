@@ -31,6 +31,13 @@ def pytest_configure(config: pytest.Config) -> None:
     as a terminal's foreground job has it."""
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    # The same for a hang-up: tests send SIGHUP (a dropped SSH client) to consoles they
+    # start, and a suite run under `nohup` hands its children SIGHUP ignored, so they
+    # rightly keep running (seen: a loaded CI run started with nohup failed both SIGHUP
+    # tests). The suite then takes a hang-up as a run at a terminal does.
+    sighup = getattr(signal, "SIGHUP", None)
+    if sighup is not None and signal.getsignal(sighup) is signal.SIG_IGN:
+        signal.signal(sighup, signal.SIG_DFL)
 
 
 @pytest.fixture(autouse=True)
