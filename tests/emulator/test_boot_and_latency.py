@@ -161,8 +161,10 @@ def test_pty_latency_fault_from_stdin_in_milliseconds(
         return time.monotonic() - start
 
     with serial.Serial(str(link), timeout=2) as p:
-        plain = min(round_trip(p) for _ in range(5))
+        round_trip(p)  # the board answers before the fault
         assert emu.control("fault latency 16ms") == "fault latency 16ms"
+        # Milliseconds, not seconds: every reply within the 2 s read timeout, none before
+        # 16 ms. (No difference from the plain trip: a loaded machine's plain trip took
+        # 7.5 ms and its slow one 16.7, and a latency timer holds a reply *until* 16 ms.)
         slow = min(round_trip(p) for _ in range(5))
     assert slow >= 0.016
-    assert slow - plain >= 0.012  # the 16 ms, give or take the plain trip's own time

@@ -34,7 +34,9 @@ def test_the_newest_entry_stays_in_view_when_the_log_shrinks() -> None:
         await pilot.resize_terminal(80, 18)
         await until(pilot, lambda: newest_in_view(log), "the newest entry in view after a resize")
 
-    drive(app, scenario)
+    # 30 rows: the log holds its nine notes with room for the latency advice's three lines
+    # (a loaded machine's round trips are slow, and the console says so); at 24 it did not.
+    drive(app, scenario, size=(80, 30))
 
 
 def test_lines_wrapped_in_a_narrow_log_unwrap_when_it_widens() -> None:

@@ -69,9 +69,10 @@ def the_key_for(screen: PreflightScreen) -> str | None:
     return None
 
 
-async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list[str]:
-    """Answer each prompt once, with keys only, until the verdict shows; the keys pressed."""
-    pressed: list[str] = []
+async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list[tuple[str, str]]:
+    """Answer each prompt once, with keys only, until the verdict shows; each key pressed,
+    with the prompt it answered."""
+    pressed: list[tuple[str, str]] = []
     answered = ""
     while screen.verdict is None:
         prompt = screen.text
@@ -82,7 +83,7 @@ async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list
         key = the_key_for(screen)
         if key is not None and prompt != answered and (screen.keys or key in "mw"):
             answered = prompt
-            pressed.append(key)
+            pressed.append((key, prompt))
             await pilot.press(key)
         await pilot.pause(0.02)
     return pressed
@@ -95,12 +96,16 @@ def test_a_new_user_passes_the_check_on_the_quick_start_emulator_with_keys_alone
 
     async def scenario(pilot: Pilot[Any]) -> None:
         screen = await open_check(pilot)
-        keys = await person_at_the_keys(pilot, screen)
+        answers = await person_at_the_keys(pilot, screen)
+        keys = [key for key, _ in answers]
         found = "\n".join(f"{s.name} {s.result}: {s.summary}" for s in screen.results.values())
         assert screen.verdict == "PASS", f"keys {keys}\n{found}"
         assert [screen.results[n].result for n in STEPS] == ["PASS"] * 5
         assert set(keys) == {"enter", "m", "w", "y"}
-        assert keys.count("w") == 4  # each stick moved by its key, none by the test
+        # Each stick moved by its key, none by the test: four, and one more for each stick
+        # the check asked for once more (a loaded machine's first read can miss an end).
+        again = [p for key, p in answers if key == "w" and "once more" in p]
+        assert keys.count("w") == 4 + len(again), answers
         await until(pilot, lambda: screen.report_path is not None, "the report's path")
         report = json.loads(screen.report_path.with_name("report.json").read_text())  # type: ignore[union-attr]
         channels = report["steps"][2]["channels"]
