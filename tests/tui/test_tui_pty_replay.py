@@ -70,7 +70,10 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
             term.press(b"=")
             wait(shows(": exact value"), "the value entry")
             term.press(f"{value}\r".encode())
-            wait(lambda: ": exact value" not in screen_text(), "the value entry closed")
+            try:
+                wait(lambda: ": exact value" not in screen_text(), "the value entry closed")
+            except AssertionError as error:
+                raise AssertionError(f"{error}; the screen:\n{screen_text()}") from None
 
         # Plain keys (an arrow's escape sequence can arrive split on a slow machine).
         enter(1, 40)
