@@ -29,6 +29,7 @@ from .containment import contain
 from .palette import console_commands
 from .port_switch import PortSwitching
 from .screens.confirm import ArmConfirm, UnlockConfirm
+from .screens.dialog import held_for_a_dialog
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.preflight import PreflightScreen
@@ -290,6 +291,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self.client.operator()
         if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
             self.action_stop()
+            return
+        if held_for_a_dialog(self, event):
             return
         await super().on_event(event)
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar, TypeVar
 
-from textual.app import ComposeResult
+from textual import events
+from textual.app import App, ComposeResult
 from textual.binding import Binding, BindingType
 from textual.screen import ModalScreen
 from textual.widgets import Input
@@ -42,9 +43,68 @@ class InputDialog(Dialog[ResultT]):
         self.dismiss(None)
 
 
+class FieldDialog(InputDialog[ResultT]):
+    """An input dialog with one text field, which takes the keys from the start.
+
+    Keys typed before the field has focus go into that field, in order. The dialog
+    is on the screen stack (and may be drawn) before the field is mounted and focused; a
+    key the app dispatched in between reached no field and was lost, and focus arriving
+    between two keys of one burst split them over two queues, out of order. Over a slow
+    SSH link, or on a loaded machine, `99` and Enter come in one burst: the value entry
+    stayed open and empty. So the app hands such keys to `type_ahead` in its own loop, in
+    the order typed, and the field takes them and the focus in one step (`on_mount`)."""
+
+    AUTO_FOCUS = None  # the field takes focus in on_mount, with the keys typed ahead
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._ahead: list[events.Key] | None = []
+        """Keys held for the field; None once it has focus and takes them itself."""
+
+    def type_ahead(self, event: events.Key) -> bool:
+        """Hold `event` for the field if the field has no focus yet; True if held.
+
+        Text, backspace and Enter; nothing after an Enter (it submits); anything else
+        (escape, STOP's space) goes on as usual."""
+        held = self._ahead
+        if held is None or any(key.key == "enter" for key in held):
+            return False
+        if event.key in ("enter", "backspace") or (event.is_printable and event.key != "space"):
+            held.append(event)
+            return True
+        return False
+
+    async def on_mount(self) -> None:
+        held, self._ahead = self._ahead or [], None
+        field = self.query(DialogInput).first()
+        text = field.value
+        for key in held:
+            if key.key == "backspace":
+                text = text[:-1]
+            elif key.character is not None and key.key != "enter":
+                text += key.character
+        field.value = text
+        field.cursor_position = len(text)
+        # No await before this: the keys held and the focus change hands in one step, so
+        # every later key reaches the field after the ones held.
+        self.set_focus(field)
+        if held and held[-1].key == "enter":
+            await field.action_submit()
+
+
 class DialogInput(Input):
     """A text field in a dialog. Space never types into it: it is STOP (the app takes it
     first), and saying so keeps `space STOP` in the dialog's footer."""
 
     def check_consume_key(self, key: str, character: str | None) -> bool:
         return key != "space" and super().check_consume_key(key, character)
+
+
+def held_for_a_dialog(app: App[Any], event: events.Event) -> bool:
+    """True if `event`, a key not yet dispatched, was typed ahead of the field of the
+    dialog on top of `app`'s screens and is held for it (an app's `on_event` asks before
+    it dispatches a key)."""
+    if not isinstance(event, events.Key) or event.is_forwarded or not app.screen_stack:
+        return False
+    top = app.screen_stack[-1]
+    return isinstance(top, FieldDialog) and top.type_ahead(event)

@@ -8,7 +8,7 @@ from textual.widgets import Input, Static
 
 from ... import typed_numbers
 from ...protocol import ServoRange
-from .dialog import DialogInput, InputDialog
+from .dialog import DialogInput, FieldDialog
 
 ANGLE_FORM = "an angle like 45°"
 
@@ -31,7 +31,7 @@ def parse_value(text: str, servo_range: ServoRange) -> int:
     return servo_range.value(degrees)
 
 
-class ValueEntry(InputDialog[int | None]):
+class ValueEntry(FieldDialog[int | None]):
     """Dismisses with the value typed (enter) or None (escape)."""
 
     def __init__(self, number: int, servo_name: str, servo_range: ServoRange, current: int | None):

@@ -1,0 +1,79 @@
+"""Keys that reach the value entry before its field has focus, as a loaded machine or a
+slow SSH link delivers them: the dialog on the stack (perhaps drawn), its field not yet
+focused, the keys already on their way. They were lost (seen: the exact-value entry left
+open and empty at load 11), or, split by the focus arriving mid-burst, taken out of order."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Any
+
+import pytest
+from textual import events
+from textual.app import App
+from tui_support import fast_app, until
+
+from fap_console.protocol import ServoRange
+from fap_console.tui.screens.dialog import held_for_a_dialog
+from fap_console.tui.screens.value_entry import ValueEntry
+
+RANGE = ServoRange(20.0, 80.0)
+
+
+class Host(App[None]):
+    """A bare app that asks the dialogs first, as the console's own `on_event` does."""
+
+    async def on_event(self, event: events.Event) -> None:
+        if not held_for_a_dialog(self, event):
+            await super().on_event(event)
+
+
+def keys_of(text: str) -> list[tuple[str, str | None]]:
+    """`text` as keys; `<` is backspace, `\\r` Enter."""
+    named = {"<": ("backspace", None), "\r": ("enter", None)}
+    return [named.get(c, (c, c)) for c in text]
+
+
+async def typed_before_focus(app: App[Any], text: str) -> list[int | None]:
+    """Open the value entry and post `text`'s keys in the same turn of the app's loop,
+    before the entry's screen has had a turn to mount; what the entry dismissed with."""
+    results: list[int | None] = []
+    async with app.run_test() as pilot:
+        app.push_screen(ValueEntry(1, "rudder", RANGE, 128), results.append)
+        for key, character in keys_of(text):
+            app.post_message(events.Key(key, character))
+        await until(pilot, lambda: results, "the entry's result")
+    return results
+
+
+@pytest.mark.parametrize(
+    ("typed", "value"), [("99\r", 99), ("0x3a\r", 0x3A), ("45°\r", RANGE.value(45))]
+)
+def test_a_value_typed_before_the_field_has_focus_is_the_value_entered(
+    typed: str, value: int
+) -> None:
+    assert asyncio.run(typed_before_focus(Host(), typed)) == [value]
+
+
+def test_the_console_hands_keys_typed_ahead_to_the_entry() -> None:
+    assert asyncio.run(typed_before_focus(fast_app(), "99\r")) == [99]
+
+
+def test_keys_held_before_the_entry_mounts_are_applied_in_order() -> None:
+    """All of a burst held (the entry not yet mounted): a correction in it counts, and what
+    is not text (escape, STOP's space) is not held but goes on as usual."""
+    entry = ValueEntry(1, "rudder", RANGE, 128)
+    assert not entry.type_ahead(events.Key("space", " "))
+    assert not entry.type_ahead(events.Key("escape", None))
+    assert all(entry.type_ahead(events.Key(k, c)) for k, c in keys_of("45<0\r"))
+    assert not entry.type_ahead(events.Key("7", "7")), "nothing after the Enter"
+    results: list[int | None] = []
+
+    async def main() -> None:
+        app = Host()
+        async with app.run_test() as pilot:
+            app.push_screen(entry, results.append)
+            await until(pilot, lambda: results, "the entry's result")
+
+    asyncio.run(main())
+    assert results == [40]
