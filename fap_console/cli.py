@@ -183,7 +183,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         # once the command's cleanup (a sweep's failsafe, closing the port) ran.
         code = e.code if isinstance(e.code, int) else EXIT_USAGE
         if code > 128:
-            message = f"stopped by {_signal_name(code - 128)}"
+            from . import signals
+
+            message = f"stopped by {signals.name(code - 128)}"
             _fail(message, debug=False)
             _json_failure(out, command, message)
         return code
@@ -228,15 +230,6 @@ def _fail(message: str, debug: bool, prefix: bool = True) -> None:
         traceback.print_exc()
     sys.stderr.write(f"{PROG}: {message}\n" if prefix else f"{message}\n")
     sys.stderr.flush()
-
-
-def _signal_name(number: int) -> str:
-    import signal
-
-    try:
-        return signal.Signals(number).name
-    except ValueError:
-        return f"signal {number}"
 
 
 def _silence_stdout() -> None:

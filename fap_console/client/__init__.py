@@ -15,7 +15,6 @@ from .core import ClientCore
 from .facade import REQUEST_GRACE, BoardClient, Record
 from .faults import CLOSE_FAILSAFE_WAIT, FAULT_LOCK_WAIT
 from .matching import GUARD_TURNAROUND, REPLY_MARGIN, parse_raw
-from .process import install_signal_handlers
 from .safety import NO_RESPONSE_AFTER, SafetyTable
 from .view import ClientView
 
@@ -31,6 +30,5 @@ __all__ = [
     "ClientCore",
     "ClientView",
     "Record",
-    "install_signal_handlers",
     "parse_raw",
 ]

@@ -1,16 +1,13 @@
-"""Process-level safety nets: close every live client at exit, and on SIGTERM / SIGHUP."""
+"""The process-level safety net: every live client is closed at exit (failsafe first if armed).
+
+Signals are not handled here: fap_console/signals.py is the console's one mechanism,
+and a signal that ends a script through it (`signals.raising()`: SystemExit) still
+runs this at exit."""
 
 from __future__ import annotations
 
 import atexit
-import contextlib
-import signal
-import weakref
-from collections.abc import Iterable
-from types import FrameType
 from typing import TYPE_CHECKING
-
-from ..errors import FapError
 
 if TYPE_CHECKING:
     from .facade import BoardClient
@@ -34,37 +31,3 @@ def _close_live_clients() -> None:
     """A script that forgets close() still sends failsafe before the process ends."""
     for client in list(_live_clients):
         client.close()
-
-
-def install_signal_handlers(
-    client: BoardClient,
-    signals: Iterable[signal.Signals] | None = None,
-) -> None:
-    """On SIGTERM / SIGHUP (an SSH drop): failsafe if armed, close, then exit.
-
-    Call from the main thread (Python runs signal handlers there). A handler
-    that was installed before is called after the client closed; otherwise the
-    process exits with status 128 + signal number (SystemExit, so `finally`
-    blocks and terminal restoration still run).
-    """
-    if signals is None:
-        signals = [s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None]
-    ref = weakref.ref(client)
-    for sig in signals:
-        previous = signal.getsignal(sig)
-
-        def handler(
-            signum: int,
-            frame: FrameType | None,
-            previous: object = previous,
-        ) -> None:
-            c = ref()
-            if c is not None:
-                with contextlib.suppress(FapError):
-                    c.close()
-            if callable(previous):
-                previous(signum, frame)
-            elif previous != signal.SIG_IGN:
-                raise SystemExit(128 + signum)
-
-        signal.signal(sig, handler)

@@ -11,7 +11,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any, TextIO
 
-from .. import display_text
+from .. import display_text, signals
 from ..config import ConsoleConfig
 from ..errors import FapError
 
@@ -225,7 +225,9 @@ def open_client(
     client = BoardClient(
         port, quiet, record=record_arg(args), reconnect=False, share=bool(args.share)
     )
-    restore = _install_signal_handlers()
+    # A signal ends the command as an exception in the main thread (see signals.py);
+    # the handlers must not outlive it (main() is called in-process by tests, scripts).
+    handlers = signals.raising()
     try:
         client.start()
         # The link opens the port on its own thread; a port that will not open
@@ -242,10 +244,10 @@ def open_client(
         # answered (or the bounded wait ends), then acted on, unless something else
         # already ends the command.
         ending = sys.exc_info()[1]
-        with SIGNALS.shielded():
+        with signals.SHIELD.shielded():
             client.close()
-        held = SIGNALS.take_held()
-        restore()
+        held = signals.SHIELD.take_held()
+        handlers.restore()
         _capture_outcome(client, out)
         _debt_outcome(client, out)
         fault = client.fault
@@ -277,76 +279,3 @@ def _capture_outcome(client: BoardClient, out: Output) -> None:
         out.note(f"fap-console: {failure.message}")
     elif client.capture_path is not None and client.capture_records:
         out.note(f"capture: {client.capture_path}")
-
-
-class Signals:
-    """SIGTERM/SIGHUP end a command like Ctrl-C does: an exception in the main thread.
-
-    The command's `finally` blocks then run (a sweep sends its failsafe frame,
-    the client closes the port) before the process exits 128 + N. While
-    `shielded()` is active (the failsafe going out) a signal is held back
-    instead, so a second Ctrl-C cannot cut the failsafe off; the command takes
-    it with `take_held()` once the failsafe is done, and ends as it asks.
-    """
-
-    def __init__(self) -> None:
-        self._shield = 0
-        self._held: BaseException | None = None
-
-    def raise_or_hold(self, exc: BaseException) -> None:
-        if self._shield:
-            if self._held is None:
-                self._held = exc
-            return
-        raise exc
-
-    @contextlib.contextmanager
-    def shielded(self) -> Iterator[None]:
-        self._shield += 1
-        try:
-            yield
-        finally:
-            self._shield -= 1
-
-    def take_held(self) -> BaseException | None:
-        """The signal that arrived while shielded (as its exception), if any; clears it."""
-        held, self._held = self._held, None
-        return held
-
-
-SIGNALS = Signals()
-"""The process's guard; commands use `SIGNALS.shielded()` around what must not be cut short."""
-
-
-def _install_signal_handlers() -> Callable[[], None]:
-    """SIGINT, SIGTERM and SIGHUP raise in the main thread (see Signals); returns an undo.
-
-    The undo matters when `main()` is called in-process (tests, scripts): the
-    handlers must not outlive the command.
-    """
-    import signal
-    import threading
-    from types import FrameType
-
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-    names = ("SIGINT", "SIGTERM", "SIGHUP")
-    sigs = [getattr(signal, n) for n in names if hasattr(signal, n)]
-    previous = {s: signal.getsignal(s) for s in sigs}
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        if signum == signal.SIGINT:
-            SIGNALS.raise_or_hold(KeyboardInterrupt())
-        else:
-            # main() turns an exit status above 128 into "stopped by SIGTERM".
-            SIGNALS.raise_or_hold(SystemExit(128 + signum))
-
-    for sig in sigs:
-        if previous[sig] is not signal.SIG_IGN:  # `nohup` asked us to ignore SIGHUP
-            signal.signal(sig, handler)
-
-    def restore() -> None:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
-
-    return restore

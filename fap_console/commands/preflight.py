@@ -15,13 +15,14 @@ import time
 from pathlib import Path
 from typing import Any
 
+from .. import signals
 from ..capture.records import state_dir
 from ..config import ConsoleConfig
 from ..errors import FapError
 from ..preflight import report as reports
 from ..preflight.model import STEPS, Limits, Report, StepReport
 from ..preflight.runner import Preflight, Stopped
-from .common import SIGNALS, Output, UsageError, open_client, resolve_port
+from .common import Output, UsageError, open_client, resolve_port
 from .outputs import prepare
 
 EXIT_INTERRUPTED = 130
@@ -148,14 +149,14 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                 Prompter(out),
                 steps=steps,
                 limits=limits_from(args),
-                shield=SIGNALS.shielded,
+                shield=signals.SHIELD.shielded,
             )
             try:
                 report = check.run()
             except (KeyboardInterrupt, SystemExit, Exception) as e:  # the runner STOPped already
                 ended = e
                 report = check.report
-            late = SIGNALS.take_held()
+            late = signals.SHIELD.take_held()
             ended = ended or late
     finally:
         if report is not None:
@@ -170,7 +171,7 @@ def _outcome(report: Report, ended: BaseException | None) -> tuple[int, str | No
         return EXIT_INTERRUPTED, "interrupted"
     if isinstance(ended, SystemExit):
         code = ended.code if isinstance(ended.code, int) else 1
-        return code, f"stopped by {check_report_signal(code)}"
+        return code, f"stopped by {signals.name(code - 128)}"
     if isinstance(ended, Stopped | FapError):
         return 1, f"pre-flight stopped: {ended}"
     if ended is not None:
@@ -182,15 +183,6 @@ def _outcome(report: Report, ended: BaseException | None) -> tuple[int, str | No
         return 1, f"pre-flight FAILED: {', '.join(failed)}"
     skipped = [s.name for s in report.steps if s.result != "PASS"]
     return 1, f"pre-flight INCOMPLETE: skipped {', '.join(skipped)}"
-
-
-def check_report_signal(code: int) -> str:
-    import signal
-
-    try:
-        return signal.Signals(code - 128).name
-    except ValueError:
-        return f"signal {code - 128}"
 
 
 def _write(

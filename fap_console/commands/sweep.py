@@ -12,13 +12,13 @@ from concurrent.futures import Future
 from dataclasses import dataclass, replace
 from typing import Any
 
+from .. import signals
 from ..client import latency
 from ..config import ConsoleConfig
 from ..errors import CorruptReply, EchoMismatch, FapError, LinkDown, NotSent, RequestTimeout
 from ..protocol import ErrorCode, ErrorReply, Reply, SetServo, echo_of
 from ..state import ErrorKind
 from .common import (
-    SIGNALS,
     CommandFailed,
     Output,
     confirm_full_travel,
@@ -216,7 +216,7 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
             ended = e
         elapsed = time.perf_counter() - start if start is not None else 0.0
         failsafe = return_to_failsafe(client, config, servo, loopback=loopback)
-        late = SIGNALS.take_held()  # Ctrl-C or a signal while the failsafe was out
+        late = signals.SHIELD.take_held()  # Ctrl-C or a signal while the failsafe was out
         ended = ended if ended is not None else late
         snap = client.snapshot()
         tally.latency = latency_note(client)
@@ -356,13 +356,13 @@ def return_to_failsafe(
 
     It goes out behind the few sweep frames already queued in the client (at
     most window + LOOKAHEAD), so it is the last thing the servo is told. A
-    signal arriving meanwhile is held (see `Signals.take_held`) until the
+    signal arriving meanwhile is held (see `signals.Shield`) until the
     answer is in.
     """
     value = config.failsafe[servo - 1]
     frame = SetServo(servo, value)
     what = f"{servo_name(config, servo)} to {value_text(config, servo, value)}"
-    with SIGNALS.shielded():
+    with signals.SHIELD.shielded():
         try:
             reply = client.request(frame)
         except EchoMismatch as e:

@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from typing import Any, Protocol
 
+from .. import signals
 from ..client.messages import owed_words
 from ..config import ConsoleConfig
 from ..errors import FapError
@@ -169,7 +170,7 @@ class Preflight:
         if isinstance(error, KeyboardInterrupt):
             why = "Ctrl-C"
         if isinstance(error, SystemExit) and isinstance(error.code, int) and error.code > 128:
-            why = _signal_name(error.code - 128)
+            why = signals.name(error.code - 128)
         self.report.interrupted = why
         if self.current is not None and self.report.step(self.current) is None:
             step = StepReport(self.current, SKIPPED, f"interrupted ({why}) before it ended")
@@ -269,15 +270,6 @@ class Preflight:
 def countdown(seconds: float) -> str:
     """`12 s left`: a wait's time to go, in whole seconds rounded up (0 only at the end)."""
     return f"{max(0, math.ceil(seconds))} s left"
-
-
-def _signal_name(number: int) -> str:
-    import signal
-
-    try:
-        return signal.Signals(number).name
-    except ValueError:
-        return f"signal {number}"
 
 
 def _ms(seconds: float) -> float:

@@ -34,7 +34,7 @@ from .screens.main import MainScreen, TooSmall
 from .screens.preflight import PreflightScreen
 from .screens.value_entry import ValueEntry
 from .session import Opener, Session
-from .terminal_guard import EXIT_SIGNALS, TerminalGuard
+from .terminal_guard import TerminalGuard
 from .textual_compat import UnhandledExceptionHook
 from .throttle_lock import UNLOCK_KEY, ThrottleLock
 from .widgets.errorlog import ErrorLog
@@ -65,7 +65,7 @@ still show each read-back as ▲): at 60x16 the log and the traffic had none at 
 PALETTE_PROMPT = "Search for a command… (space is STOP here too)"
 OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.MouseScrollUp)
 """What the person at the terminal does; the dead-man counts only these (and pastes)."""
-__all__ = ["EXIT_SIGNALS", "ConsoleApp", "create_app"]
+__all__ = ["ConsoleApp", "create_app"]
 
 
 class ConsoleApp(PortSwitching, UnhandledExceptionHook):

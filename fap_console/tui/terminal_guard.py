@@ -14,7 +14,8 @@ link dropped). Textual cannot be relied on for either:
 So the guard is a thread of its own, blocked in poll() on a pipe and on the
 terminal's descriptors. A signal's C-level handler writes its number to the
 pipe (`signal.set_wakeup_fd`, in whichever thread takes the signal), and the
-Python-level handler does too; a hang-up shows as POLLHUP/POLLERR/POLLNVAL on
+Python-level handler does too (both installed by fap_console/signals.py, the
+console's one signal mechanism); a hang-up shows as POLLHUP/POLLERR/POLLNVAL on
 the terminal, which poll() reports without reading a byte of input. Either way
 the guard sends the failsafe through the BoardClient (whose link thread does
 not depend on the UI), asks the app to exit, and if the process is still
@@ -28,11 +29,12 @@ from __future__ import annotations
 import contextlib
 import os
 import select
-import signal
 import sys
 import threading
 from collections.abc import Callable, Iterable
 from typing import IO, Any
+
+from .. import signals
 
 HANGUP_EXIT = 129
 """Exit status when the terminal went away: 128 + SIGHUP (1 on every POSIX system),
@@ -45,16 +47,6 @@ the process (the main thread blocked writing to a terminal nobody reads)."""
 NO_TERMINAL = (
     "fap-console needs a terminal; over SSH use ssh -t; headless commands: fap-console --help"
 )
-
-
-def exit_signals() -> tuple[int, ...]:
-    """SIGTERM, SIGHUP and SIGINT, those this platform has (Windows has no SIGHUP)."""
-    names = ("SIGTERM", "SIGHUP", "SIGINT")
-    return tuple(int(getattr(signal, name)) for name in names if hasattr(signal, name))
-
-
-EXIT_SIGNALS = exit_signals()
-"""Signals that end the console like `q` does: failsafe first if armed; exit 128 + N."""
 
 
 def refusal(streams: Iterable[IO[Any] | None] | None = None, term: str | None = None) -> str | None:
@@ -120,8 +112,7 @@ class TerminalGuard:
         self._request_exit = request_exit
         self._fds = list(fds) if fds is not None else _terminal_fds()
         self._force_after = force_after
-        self._saved: dict[int, Any] = {}
-        self._saved_wakeup: int | None = None
+        self._handlers: signals.Handlers | None = None
         self._read, self._write = os.pipe()
         os.set_blocking(self._write, False)
         self._stopping = False
@@ -141,31 +132,23 @@ class TerminalGuard:
             return None
 
     def start(self) -> TerminalGuard:
-        for number in EXIT_SIGNALS:
-            self._saved[number] = signal.getsignal(number)
-            signal.signal(number, self._on_signal)
-        with contextlib.suppress(ValueError, OSError):
-            # Also written by the C-level handler, in the thread the signal hit.
-            self._saved_wakeup = signal.set_wakeup_fd(self._write, warn_on_full_buffer=False)
+        # Every exit signal, even one ignored at start: the console must end. The
+        # C-level handler also writes to the pipe, in the thread the signal hit.
+        self._handlers = signals.install(self._on_signal, keep_ignored=False, wakeup_fd=self._write)
         self._thread.start()
         return self
 
     def stop(self) -> None:
         """Put the previous handlers back; the watch ends (unless it is already ending
         the console, which then finishes)."""
-        if self._saved_wakeup is not None:
-            with contextlib.suppress(ValueError, OSError):
-                signal.set_wakeup_fd(self._saved_wakeup)
-            self._saved_wakeup = None
-        for number, previous in self._saved.items():
-            with contextlib.suppress(ValueError, OSError, TypeError):
-                signal.signal(number, previous if previous is not None else signal.SIG_DFL)
-        self._saved.clear()
+        if self._handlers is not None:
+            self._handlers.restore()
+            self._handlers = None
         self._stopping = True
         with contextlib.suppress(OSError):
             os.write(self._write, b"\0")
 
-    def _on_signal(self, number: int, frame: object) -> None:
+    def _on_signal(self, number: int) -> None:
         # Main thread, between bytecodes: only a byte to the guard, never a lock
         # the interrupted code may hold.
         with contextlib.suppress(OSError):
@@ -193,9 +176,9 @@ class TerminalGuard:
 
     def _handle(self, data: bytes) -> bool:
         """True when the watch is over."""
-        numbers = [n for n in data if n in EXIT_SIGNALS]
+        numbers = [n for n in data if n in signals.EXIT_SIGNALS]
         if numbers and not self._stopping:
-            self._end(128 + numbers[0], signal.Signals(numbers[0]).name, gone=self._gone())
+            self._end(signals.exit_code(numbers[0]), signals.name(numbers[0]), gone=self._gone())
             return True
         return self._stopping
 

@@ -16,10 +16,10 @@ from processes import answer_on_a_terminal, console, signal_after_lines
 
 from emulator import get_board
 from fap_console.capture.records import read_capture
-from fap_console.commands.common import Signals
 from fap_console.commands.sweep import sweep_values
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import RequestDecoder, SetServo
+from fap_console.signals import Shield
 
 ELEVATOR_FAILSAFE = 77
 CONFIG = f"[servo.2]\nfailsafe = {ELEVATOR_FAILSAFE}\n"
@@ -187,7 +187,7 @@ def test_a_safety_pilot_takeover_stops_the_sweep_for_good(cli, board_name: str) 
 
 
 def test_a_signal_during_the_failsafe_is_held_until_it_is_out() -> None:
-    guard = Signals()
+    guard = Shield()
     with guard.shielded():
         guard.raise_or_hold(KeyboardInterrupt())  # returns: held, not raised
         guard.raise_or_hold(SystemExit(143))  # the first one is what counts

@@ -10,7 +10,8 @@ from __future__ import annotations
 import signal
 import sys
 
-from fap_console.client import BoardClient, install_signal_handlers
+from fap_console import signals
+from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.link.ports import register_emulator
 from fap_console.protocol import SetServo
@@ -22,22 +23,27 @@ register_emulator()  # fapemu:// for this script, as the CLI does
 def main() -> None:
     port, capture = sys.argv[1], sys.argv[2]
     client = BoardClient(port, ConsoleConfig(poll_hz=0, boot_wait=0), record=capture)
-    client.start()
-    install_signal_handlers(client)
-    client.wait_for(lambda s: s.link is LinkState.CONNECTED, 10)
-    client.arm()
-    client.wait_for(lambda s: s.servos[2].acknowledged == 0, 10)
-    client.set_servo(3, 230)
-    client.wait_for(lambda s: s.servos[2].acknowledged == 230, 10)
-    print("armed", flush=True)
-    if "--churn" in sys.argv:
-        i = 0
-        while True:
-            client.request(SetServo(1, i % 256))
-            i += 1
-            if i % 100 == 0:
-                print(i, flush=True)
-    signal.pause()  # the signal handler sends the failsafe and exits
+    # SIGTERM and SIGHUP raise SystemExit(128 + N) in the main thread, as in a headless
+    # command (fap_console.signals): the `finally` sends the failsafe as the client closes.
+    with signals.raising():
+        client.start()
+        try:
+            client.wait_for(lambda s: s.link is LinkState.CONNECTED, 10)
+            client.arm()
+            client.wait_for(lambda s: s.servos[2].acknowledged == 0, 10)
+            client.set_servo(3, 230)
+            client.wait_for(lambda s: s.servos[2].acknowledged == 230, 10)
+            print("armed", flush=True)
+            if "--churn" in sys.argv:
+                i = 0
+                while True:
+                    client.request(SetServo(1, i % 256))
+                    i += 1
+                    if i % 100 == 0:
+                        print(i, flush=True)
+            signal.pause()  # the signal raises here
+        finally:
+            client.close()
 
 
 if __name__ == "__main__":
