@@ -51,6 +51,9 @@ class LinkChanged:
     t: float
     state: LinkState
     detail: str = ""
+    loss: LossKind | None = None
+    """Why the link went down, for DISCONNECTED (CLOSED: the client closed it): the value
+    to decide on; `detail` is the words to show."""
 
 
 @dataclass(frozen=True)

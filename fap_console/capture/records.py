@@ -42,7 +42,7 @@ from typing import IO, Any, Literal, NamedTuple, cast
 import platformdirs
 
 from .. import display_text
-from ..errors import CaptureError
+from ..errors import CaptureError, LossKind
 from ..protocol import ErrorCode
 
 Direction = Literal["tx", "rx"]
@@ -155,7 +155,7 @@ class Tally:
         if note == "link":
             if isinstance(extra.get("port"), str) and not self.port:
                 self.port = extra["port"]
-            if extra.get("state") == "DISCONNECTED" and extra.get("detail") != "closed":
+            if link_loss(extra) not in (None, LossKind.CLOSED):
                 self.link_losses += 1
         elif note == "arm":
             armed = extra.get("state") == "ARMED"
@@ -180,6 +180,27 @@ class Tally:
             "bytes": self.written,
         }
         return {**out, **(counts or {})}
+
+
+def link_loss(note: dict[str, Any]) -> LossKind | None:
+    """Why a link note's link went down, as a value: its `loss` member (written since the
+    link's events carry it); None for a note that does not say the link went down.
+
+    The one compatibility parse: a capture written before notes had `loss` tells the
+    console's own close from a loss only by its detail, then the token "closed" (the
+    link's detail for LossKind.CLOSED, as a format token, not a sentence); any other
+    detail there was the link lost. An unknown `loss` is a loss too.
+    """
+    if note.get("state") != "DISCONNECTED":
+        return None
+    loss = note.get("loss")
+    if loss is None:
+        old_closed = note.get("detail") == LossKind.CLOSED.value
+        return LossKind.CLOSED if old_closed else LossKind.LOST
+    try:
+        return LossKind(loss) if isinstance(loss, str) else LossKind.LOST
+    except ValueError:
+        return LossKind.LOST
 
 
 def expect_text(codes: Iterable[int]) -> str:

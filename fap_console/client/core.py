@@ -237,13 +237,15 @@ class ClientCore:
         self._emit(Problem(wall, kind, message, expected))
         self._changed()
 
-    def _set_link(self, wall: float, state: LinkState, detail: str) -> None:
+    def _set_link(
+        self, wall: float, state: LinkState, detail: str, loss: LossKind | None = None
+    ) -> None:
         if state is self.link and detail == self.link_detail:
             return
         self.link, self.link_detail = state, detail
         if state in (LinkState.NO_RESPONSE, LinkState.DISCONNECTED):
             self.control_rules.stale_readbacks()
-        self._emit(LinkChanged(wall, state, detail))
+        self._emit(LinkChanged(wall, state, detail, loss))
         self._changed()
 
     def _link_down_error(self, detail: str) -> LinkDown:
@@ -414,7 +416,7 @@ class ClientCore:
         if self.link is not LinkState.DISCONNECTED:
             self._count(ErrorKind.DISCONNECT)
             self._emit(Problem(wall, ErrorKind.DISCONNECT, detail, loss=kind))
-        self._set_link(wall, LinkState.DISCONNECTED, detail)
+        self._set_link(wall, LinkState.DISCONNECTED, detail, kind)
 
     def service(self, now: float, wall: float) -> bytes:
         """Expire deadlines, then hand out as many frames as the window allows."""

@@ -43,8 +43,9 @@ class MirrorCore:
     def link_up(self, t: float) -> None:
         self._core.link_up(t, t)
 
-    def link_down(self, detail: str, t: float) -> None:
-        self._core.link_down(detail, t, t)
+    def link_down(self, detail: str, t: float, kind: LossKind = LossKind.LOST) -> None:
+        """The link went down at `t`; `kind` says why, as the capture's note does."""
+        self._core.link_down(detail, t, t, kind)
 
     def closed_down(self, t: float) -> None:
         """The link went down because the console closed it: not a link loss."""

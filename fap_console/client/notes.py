@@ -15,13 +15,10 @@ NOT_TROUBLE = (ErrorKind.REFUSED, ErrorKind.CONSOLE)
 def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object] | None:
     """The extra keys of the note `event` makes (a record with no bytes), or None."""
     if isinstance(event, LinkChanged):
-        return {
-            "note": "link",
-            "state": event.state.value,
-            "detail": event.detail,
-            "port": port,
-            "baud": baud,
-        }
+        link: dict[str, object] = {"note": "link", "state": event.state.value}
+        if event.loss is not None:
+            link["loss"] = event.loss.value  # what a reader decides on (records.link_loss)
+        return {**link, "detail": event.detail, "port": port, "baud": baud}
     if isinstance(event, ArmChanged):
         note: dict[str, object] = {
             "note": "arm",

@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterable
 from functools import lru_cache
 from typing import TypeGuard
 
-from ..capture.records import CaptureRecord, expect_codes, shown
+from ..capture.records import CaptureRecord, expect_codes, link_loss, shown
 from ..client.matching import parse_raw
 from ..client.mirror import MirrorCore
 from ..client.scheduler import Origin, Outgoing
@@ -43,9 +43,6 @@ from ..protocol import ErrorCode, FastRead, FastWrite, ReadIn, Request, SetServo
 from ..state import ArmState, ErrorKind, LinkState, Snapshot
 
 _ORIGINS = {o.value: o for o in Origin}
-CLOSED_NOTE = LossKind.CLOSED.value
-"""A link note's detail when the console closed the port: the link's own detail then
-(link.py), a token of the capture format as its `state` is, not a sentence."""
 _UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 
 LOG_KEPT = 500
@@ -315,14 +312,14 @@ class ReplayEngine:
                 core.name_port(shown(r.extra["port"]))
             if state == LinkState.CONNECTED and core.link not in _UP:
                 core.link_up(t)
-            elif state == LinkState.DISCONNECTED and detail == CLOSED_NOTE:
+            elif (loss := link_loss(r.extra)) is LossKind.CLOSED:
                 self._closing = True
                 try:
                     core.closed_down(t)
                 finally:
                     self._closing = False
-            elif state == LinkState.DISCONNECTED:
-                core.link_down(detail, t)
+            elif loss is not None:
+                core.link_down(detail, t, loss)
             elif state == LinkState.FAULT:
                 self.fault = detail
                 self._emit(LinkChanged(t, LinkState.FAULT, detail))
