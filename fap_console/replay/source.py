@@ -31,7 +31,15 @@ TAIL_BYTES = 1 << 16
 
 
 class NotACapture(FapError):
-    """The file cannot be read, or holds nothing that is a capture record."""
+    """The file cannot be read, or holds nothing that is a capture record.
+
+    `unreadable`: the file could not be read at all (the message says why); False when
+    it holds no record (the message names its first bad line) or is a directory.
+    """
+
+    def __init__(self, message: str, *, unreadable: bool) -> None:
+        super().__init__(message)
+        self.unreadable = unreadable
 
 
 @dataclass
@@ -56,7 +64,8 @@ class CaptureSource:
         try:
             f = lines.open()
         except CaptureError as e:
-            raise NotACapture(str(e)) from None
+            # A directory was read as far as it goes: it is no capture file.
+            raise NotACapture(str(e), unreadable=not p.is_dir()) from None
         with f:
             stat = os.fstat(f.fileno())
             first: CaptureRecord | None = None
@@ -77,7 +86,8 @@ class CaptureSource:
                         bad.append(item)
         if first is None and bad:
             head = bad[0]
-            raise NotACapture(f"{where} is not a capture file (line {head.number}: {head.why})")
+            why = f"{where} is not a capture file (line {head.number}: {head.why})"
+            raise NotACapture(why, unreadable=False)
         return cls(p, first, stat.st_size, stat.st_mtime, bad)
 
     @property

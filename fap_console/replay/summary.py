@@ -149,7 +149,7 @@ def summarize(path: Path, config: ConsoleConfig | None = None) -> Summary:
     try:
         source = CaptureSource.open(path)
     except NotACapture as e:
-        why = "not a capture file" if "not a capture" in str(e) else str(e)
+        why = str(e) if e.unreadable else "not a capture file"
         return Summary(path, None, port_from_name(path), 0.0, 0, 0, 0, False, why)
     if source.first is None:
         problem = "empty" if source.size == 0 or not source.head_bad else "no records"
