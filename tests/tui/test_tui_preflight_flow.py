@@ -140,6 +140,8 @@ def test_the_verdict_and_the_report_path_show_on_the_panel_while_the_plot_is_dra
         shown = drawn(prompt)
         assert shown.startswith("Pre-flight INCOMPLETE. STOP: failsafe confirmed by the board.")
         assert "(drawing its plot...)" in shown
+        word = [s for s in prompt.render_line(0) if s.text == "INCOMPLETE"]
+        assert word and word[0].style is not None and word[0].style.bold, "verdict not coloured"
         assert screen.report_path is not None and screen.report_path.is_file()
         go_on.set()
         await until(pilot, lambda: "drawing" not in screen.text, "the plot drawn", PROCESS_DEADLINE)

@@ -43,6 +43,9 @@ if TYPE_CHECKING:
 
 SHOW_EVERY = 0.1
 """Seconds between live-value repaints (a stick read-back changes at every sample)."""
+VERDICT_BEFORE = "Pre-flight "
+"""The verdict line's words before its verdict (PASS, FAIL, INCOMPLETE)."""
+
 STYLES = {
     PASS: "bold green",
     FAIL: "bold red",
@@ -183,6 +186,8 @@ class PreflightScreen(Screen[None]):
         self.results: dict[str, StepReport] = {}
         self.current: str | None = STEPS[0]
         self.text = ""
+        self._verdict_shown = False
+        """`text` is the verdict line (`_verdict_text`), whose verdict word is coloured."""
         self.report_path: Path | None = None
         self.verdict: str | None = None
         """PASS / FAIL / INCOMPLETE once the run has ended (the report may still be written)."""
@@ -224,6 +229,7 @@ class PreflightScreen(Screen[None]):
     def prompt(self, text: str, keys: str, cue: str = "") -> None:
         if text or not keys:
             self.text = text
+            self._verdict_shown = False
             self.cue = cue
         self.keys = keys
         self._paint()
@@ -248,7 +254,7 @@ class PreflightScreen(Screen[None]):
         """The run ended: its verdict at once, while the report is written."""
         self.current = None
         self.verdict = report.result
-        self.text = f"Pre-flight {report.result}. {report.failsafe}.\nWriting the report..."
+        self._verdict_text(report, "Writing the report...")
         self.keys = self.cue = ""
         self.live("")
         self._paint()
@@ -263,18 +269,23 @@ class PreflightScreen(Screen[None]):
         where = f"report: {path}" if path is not None else f"no report: {error}"
         if drawing:
             where += " (drawing its plot...)"
-        self.text = f"Pre-flight {report.result}. {report.failsafe}.\n{where}"
+        self._verdict_text(report, where)
         self.keys = self.cue = ""
         self._paint()
         self.refresh_bindings()
+
+    def _verdict_text(self, report: Report, then: str) -> None:
+        self.text = f"{VERDICT_BEFORE}{report.result}. {report.failsafe}.\n{then}"
+        self._verdict_shown = True
 
     def _board(self) -> Any:
         return self.console.session.board()
 
     def _prompt_text(self) -> Text:
         text = Text(self.text)
-        if self.verdict is not None and self.text.startswith("Pre-flight "):
-            text.stylize(STYLES.get(self.verdict, ""), 11, 11 + len(self.verdict))
+        if self.verdict is not None and self._verdict_shown:
+            at = len(VERDICT_BEFORE)
+            text.stylize(STYLES.get(self.verdict, ""), at, at + len(self.verdict))
         hint = emulator_hint(self.cue) if self._board() is not None else ""
         if hint:
             text.append(f"\n({hint})", style="not bold")
