@@ -74,6 +74,11 @@ class ArmChanged:
     """What `reason` says of the failsafe, as a value a caller can ask (None: nothing)."""
     round: Subject | None = None
     """Whose failsafe round an OUTCOME line reports (arming, STOP, closing ...)."""
+    confirmed: bool | None = None
+    """For an OUTCOME: the board echoed every frame of the round (None: no OUTCOME, or a
+    capture from before it was noted)."""
+    refused: tuple[int, ...] = ()
+    """For an OUTCOME: the servo indexes whose frame the safety pilot refused (0xFE)."""
 
 
 class Subject(Enum):

@@ -690,8 +690,17 @@ class ClientCore:
         line = messages.failsafe_line(report.subject, report.outcomes, self.port)
         self.failsafe_outcome = line
         if not report.repeat:
+            news = FailsafeNews.OUTCOME
             self._emit(
-                ArmChanged(self._wall, self.safety.arm, line, FailsafeNews.OUTCOME, report.subject)
+                ArmChanged(
+                    self._wall,
+                    self.safety.arm,
+                    line,
+                    news,
+                    report.subject,
+                    report.confirmed,
+                    report.refused,
+                )  # fmt: skip
             )
         self._changed()
 

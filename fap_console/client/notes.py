@@ -29,6 +29,9 @@ def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object
             note["failsafe"] = event.failsafe.value
         if event.round is not None:
             note["round"] = event.round.name
+        if event.confirmed is not None:
+            note["confirmed"] = event.confirmed
+            note["refused"] = [i + 1 for i in event.refused]  # servo numbers, as people say
         return note
     if isinstance(event, Problem) and event.kind in NOTED:
         return {"note": "problem", "kind": event.kind.name, "message": event.message}

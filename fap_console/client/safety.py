@@ -162,6 +162,16 @@ class Report:
     first: bool
     """The first round of its epoch."""
 
+    @property
+    def confirmed(self) -> bool:
+        """The board echoed every frame of the round."""
+        return all(isinstance(o, Echoed) for _, o in self.outcomes)
+
+    @property
+    def refused(self) -> tuple[int, ...]:
+        """The servo indexes whose frame the safety pilot refused (0xFE)."""
+        return tuple(i for i, o in self.outcomes if isinstance(o, Refused))
+
 
 @dataclass
 class _Round:

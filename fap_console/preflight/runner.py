@@ -13,6 +13,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 from .. import signals
@@ -57,6 +58,17 @@ class Person(Protocol):
 
     def check(self) -> None:
         """Raise Stopped if the run was stopped."""
+
+
+@dataclass(frozen=True)
+class StopOutcome:
+    """How the failsafe a STOP sent went: the client's line, and what it says as values."""
+
+    line: str
+    confirmed: bool = False
+    """The board echoed every failsafe frame."""
+    refused: bool = False
+    """The safety pilot refused a failsafe frame (0xFE): it has control."""
 
 
 class Preflight:
@@ -193,6 +205,10 @@ class Preflight:
 
     def stop(self) -> str:
         """STOP and the client's line on how the failsafe went (waits up to FAILSAFE_WAIT)."""
+        return self.stop_outcome().line
+
+    def stop_outcome(self) -> StopOutcome:
+        """STOP and how the failsafe went, in the client's line and as values."""
         cursor, _ = self.client.events_since(0)
         self.client.stop()
         deadline = self.clock() + FAILSAFE_WAIT
@@ -200,12 +216,13 @@ class Preflight:
             cursor, events = self.client.events_since(cursor)
             for e in events:
                 if isinstance(e, ArmChanged) and e.failsafe is not None and e.failsafe.final:
-                    return e.reason
+                    return StopOutcome(e.reason, e.confirmed is True, bool(e.refused))
             snap = self.client.snapshot()
             if snap.link is LinkState.DISCONNECTED:
-                return f"STOP: link is DISCONNECTED, no failsafe sent ({snap.link_detail})"
+                line = f"STOP: link is DISCONNECTED, no failsafe sent ({snap.link_detail})"
+                return StopOutcome(line)
             self.sleep(POLL)
-        return f"STOP: no answer about the failsafe within {FAILSAFE_WAIT:g} s"
+        return StopOutcome(f"STOP: no answer about the failsafe within {FAILSAFE_WAIT:g} s")
 
     # -- helpers the steps share -------------------------------------------------------
     def wait_for_mode(self, target: str, prompt: str, step: StepReport, key: str) -> bool:

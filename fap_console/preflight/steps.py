@@ -396,7 +396,8 @@ def _hold(run: Preflight) -> None:
 
 
 def failsafe(run: Preflight, step: StepReport) -> None:
-    line = run.stop()
+    stopped = run.stop_outcome()
+    line = stopped.line
     run.report.failsafe = line
     values = run.hands.read_all()
     want = list(run.config.failsafe)
@@ -409,10 +410,9 @@ def failsafe(run: Preflight, step: StepReport) -> None:
         step.table.append(
             (f"servo {n} ({name})", f"read back {got}, failsafe {expected}: {verdict}")
         )
-    confirmed = "confirmed by the board" in line and "NOT" not in line
-    if list(values) == want and confirmed:
+    if list(values) == want and stopped.confirmed:
         step.result, step.summary = PASS, f"{line}; read back {','.join(map(str, values))}"
     else:
         step.result, step.summary = FAIL, f"{line}; read back {list(values)}, failsafe {want}"
-    if MANUAL in line or "refused" in line:
+    if stopped.refused:
         step.summary += " (the safety pilot has control: switch to AUTO)"

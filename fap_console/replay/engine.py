@@ -114,11 +114,18 @@ def _guess_origin(frame: object) -> Origin:
     return Origin.EXPLICIT
 
 
-def _failsafe_news(note: dict[str, object]) -> tuple[FailsafeNews | None, Subject | None]:
-    """What an arm note says of the failsafe (none in a capture from before it did)."""
+def _failsafe_news(
+    note: dict[str, object],
+) -> tuple[FailsafeNews | None, Subject | None, bool | None, tuple[int, ...]]:
+    """What an arm note says of the failsafe (none in a capture from before it did): the
+    news, whose round, and for an outcome whether it was confirmed and who refused."""
     news = _NEWS.get(str(note.get("failsafe")))
     subject = Subject.__members__.get(str(note.get("round")))
-    return news, subject
+    confirmed, said = note.get("confirmed"), note.get("refused")
+    refused = (
+        tuple(n - 1 for n in said if type(n) is int and n > 0) if isinstance(said, list) else ()
+    )
+    return news, subject, confirmed if type(confirmed) is bool else None, refused
 
 
 _NEWS = {n.value: n for n in FailsafeNews}
