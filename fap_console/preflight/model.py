@@ -7,6 +7,8 @@ from typing import Any
 
 STEPS = ("link", "switch", "sticks", "servos", "failsafe")
 PASS, FAIL, SKIPPED = "PASS", "FAIL", "SKIPPED"
+ENTER = "\n"
+"""Among a question's keys: Enter answers it too (the person's `ask` returns "" for it)."""
 
 TITLES = {
     "link": "the board answers: round trip, protocol self-check",

@@ -22,7 +22,7 @@ from ..config import ConsoleConfig
 from ..errors import FapError
 from ..events import ArmChanged
 from ..state import ArmState, LinkState
-from .model import FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
+from .model import ENTER, FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
 from .probes import AUTO, MANUAL, Hands, NoAnswer
 
 POLL = 0.02
@@ -45,7 +45,9 @@ class Person(Protocol):
         a key for it; "" when nothing is asked of the hands."""
 
     def ask(self, text: str, keys: str) -> str:
-        """A question; returns one of `keys` ("" is Enter). Text ends [y/n] or press Enter."""
+        """A question; returns one of `keys`, "" for Enter (ENTER among `keys` when Enter
+        answers it: the text then says "press Enter" or "Enter if unsure"). Text ends
+        [y/n] or press Enter."""
 
     def show(self, text: str) -> None:
         """What is being measured now (the TUI shows it live; headless may drop it)."""
@@ -148,7 +150,7 @@ class Preflight:
             self.person.ask(
                 f"{step.name}: FAIL, so {line}. {words}: an armed step cannot run again until "
                 "the board confirms the failsafe; press Enter",
-                "",
+                ENTER,
             )
             return False
         question = (
@@ -160,7 +162,7 @@ class Preflight:
 
     def _start(self, index: int, name: str) -> bool:
         text = f"Next, {name} ({index + 1} of {len(self.steps)}): {TITLES[name]}."
-        return self.person.ask(f"{text} s skips it; press Enter", "s") != "s"
+        return self.person.ask(f"{text} s skips it; press Enter", "s" + ENTER) != "s"
 
     def _timed(self, name: str, code: Callable[[Preflight, StepReport], None]) -> StepReport:
         step = StepReport(name, summary="")

@@ -10,7 +10,7 @@ from ..events import ArmChanged, FailsafeNews, Problem, Subject
 from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, FastReadReply, ReadIn, ReadInReply
 from ..state import ErrorKind, LinkState
 from . import probes
-from .model import FAIL, PASS, SKIPPED, StepReport
+from .model import ENTER, FAIL, PASS, SKIPPED, StepReport
 from .probes import AUTO, MANUAL
 from .runner import countdown
 from .sticks import (
@@ -221,7 +221,7 @@ def sticks(run: Preflight, step: StepReport) -> None:
             said = run.person.ask(
                 f"Did stick {n} ({name}) go to its high end first (right / up / open)? "
                 "Enter if unsure [y/n]",
-                "yn",
+                "yn" + ENTER,
             )
             channel = analyse(
                 n,

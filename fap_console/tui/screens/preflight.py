@@ -75,16 +75,15 @@ class ScreenPerson:
     def ask(self, text: str, keys: str) -> str:
         while not self.answers.empty():  # keys typed before the question answer nothing
             self.answers.get_nowait()
-        # Enter answers what says "press Enter" or "Enter if unsure"; a plain [y/n] needs y or n.
-        allowed = keys + ("\n" if "Enter" in text else "")
-        self._ui(self.screen.prompt, text, allowed)
+        # Enter answers what has ENTER ("\n") among its keys; a plain [y/n] needs y or n.
+        self._ui(self.screen.prompt, text, keys)
         while True:
             try:
                 answer = self.answers.get(timeout=0.05)
             except queue.Empty:
                 self.check()
                 continue
-            if (answer or "\n") in allowed:
+            if (answer or "\n") in keys:
                 self._ui(self.screen.prompt, "", "")
                 return answer
 
