@@ -373,11 +373,13 @@ except ImportError:  # a platform with no wheel: the stdlib's, slower
 
 
 class BadRecord(CaptureError):
-    """A line that is not a capture record; `why` says what is wrong with it."""
+    """A line that is not a capture record; `why` says what is wrong with it, `not_text`
+    whether the line is not even UTF-8 text (no capture file at all, not a damaged one)."""
 
-    def __init__(self, why: str) -> None:
+    def __init__(self, why: str, *, not_text: bool = False) -> None:
         super().__init__(why)
         self.why = why
+        self.not_text = not_text
 
 
 _new_record = tuple.__new__
@@ -398,7 +400,7 @@ def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
         obj = _loads(raw)
     except ValueError as e:  # orjson's JSONDecodeError and UnicodeDecodeError are ValueErrors
         if isinstance(e, UnicodeDecodeError) or "UTF-8" in str(e):
-            raise BadRecord("not UTF-8 text") from None
+            raise BadRecord("not UTF-8 text", not_text=True) from None
         why = e.msg if isinstance(e, json.JSONDecodeError) else str(e)
         raise BadRecord(f"not a JSON object ({why})") from None
     except RecursionError:
@@ -483,6 +485,8 @@ class BadLine:
     """The line has no newline: the last line of the file, as a killed run leaves it."""
     looks_like_record: bool = False
     """It starts like a capture record (`{`): a record cut short, not some other file."""
+    not_text: bool = False
+    """The line is not UTF-8 text (`BadRecord.not_text`)."""
 
 
 @dataclass(frozen=True)
@@ -627,7 +631,8 @@ class CaptureLines:
                 record = record_of(raw, number)
             except BadRecord as e:
                 if not raw.isspace():  # a blank line is no record and no bad line either
-                    yield BadLine(number, e.why, False, raw.lstrip().startswith(b"{"))
+                    looks = raw.lstrip().startswith(b"{")
+                    yield BadLine(number, e.why, False, looks, e.not_text)
                 continue
             t = record[0]
             if t < self.last_t and ordered:
@@ -741,7 +746,7 @@ class CaptureLines:
         try:
             record_of(raw, self.line)
         except BadRecord as e:
-            return BadLine(self.line, e.why, cut_off, looks)
+            return BadLine(self.line, e.why, cut_off, looks, e.not_text)
         return BadLine(self.line, "no newline at its end: cut off", cut_off, looks)
 
 
@@ -772,7 +777,7 @@ def read_capture(path: str | os.PathLike[str]) -> Iterator[CaptureRecord]:
     with f:
         for item in lines.read(f):
             if isinstance(item, BadLine):
-                if item.why == "not UTF-8 text":
+                if item.not_text:
                     raise CaptureError(f"{where}: not a capture file (not UTF-8 text)")
                 raise CaptureError(f"{where}:{item.number}: {item.why}")
             if isinstance(item, CaptureRecord) and not is_closing(item):

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from fap_console.capture.records import read_capture
+from fap_console.errors import CaptureError
 from fap_console.replay.source import CaptureSource, NotACapture
 from fap_console.replay.summary import summarize
 
@@ -36,3 +38,25 @@ def test_a_directory_is_not_a_capture(tmp_path: Path) -> None:
         CaptureSource.open(tmp_path)
     assert caught.value.unreadable is False
     assert summarize(tmp_path).problem == "not a capture file"
+
+
+@pytest.mark.parametrize(
+    ("data", "said"),
+    [
+        (b"\xff\xfe{}\n", "{path}: not a capture file (not UTF-8 text)"),
+        (
+            b'{"t": 1, "dir": "tx", "hex": "00"}\n{"t": \xff}\n',
+            "{path}: not a capture file (not UTF-8 text)",
+        ),
+        (b'{"t": 1, "dir": "tx", "hex": "00"}\n{"t": 1\n', "{path}:2: not a JSON object"),
+    ],
+    ids=["binary", "binary-line", "bad-json"],
+)
+def test_reading_a_capture_tells_a_file_of_no_text_from_a_damaged_line(
+    tmp_path: Path, data: bytes, said: str
+) -> None:
+    path = tmp_path / "c.jsonl"
+    path.write_bytes(data)
+    with pytest.raises(CaptureError) as caught:
+        list(read_capture(path))
+    assert str(caught.value).startswith(said.format(path=path))
