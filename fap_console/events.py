@@ -51,6 +51,9 @@ class LinkChanged:
     t: float
     state: LinkState
     detail: str = ""
+    loss: LossKind | None = None
+    """Why the link went down, for DISCONNECTED (CLOSED: the client closed it): the value
+    to decide on; `detail` is the words to show."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +74,11 @@ class ArmChanged:
     """What `reason` says of the failsafe, as a value a caller can ask (None: nothing)."""
     round: Subject | None = None
     """Whose failsafe round an OUTCOME line reports (arming, STOP, closing ...)."""
+    confirmed: bool | None = None
+    """For an OUTCOME: the board echoed every frame of the round (None: no OUTCOME, or a
+    capture from before it was noted)."""
+    refused: tuple[int, ...] = ()
+    """For an OUTCOME: the servo indexes whose frame the safety pilot refused (0xFE)."""
 
 
 class Subject(Enum):

@@ -42,7 +42,7 @@ from typing import IO, Any, Literal, NamedTuple, cast
 import platformdirs
 
 from .. import display_text
-from ..errors import CaptureError
+from ..errors import CaptureError, LossKind
 from ..protocol import ErrorCode
 
 Direction = Literal["tx", "rx"]
@@ -155,7 +155,7 @@ class Tally:
         if note == "link":
             if isinstance(extra.get("port"), str) and not self.port:
                 self.port = extra["port"]
-            if extra.get("state") == "DISCONNECTED" and extra.get("detail") != "closed":
+            if link_loss(extra) not in (None, LossKind.CLOSED):
                 self.link_losses += 1
         elif note == "arm":
             armed = extra.get("state") == "ARMED"
@@ -180,6 +180,27 @@ class Tally:
             "bytes": self.written,
         }
         return {**out, **(counts or {})}
+
+
+def link_loss(note: dict[str, Any]) -> LossKind | None:
+    """Why a link note's link went down, as a value: its `loss` member (written since the
+    link's events carry it); None for a note that does not say the link went down.
+
+    The one compatibility parse: a capture written before notes had `loss` tells the
+    console's own close from a loss only by its detail, then the token "closed" (the
+    link's detail for LossKind.CLOSED, as a format token, not a sentence); any other
+    detail there was the link lost. An unknown `loss` is a loss too.
+    """
+    if note.get("state") != "DISCONNECTED":
+        return None
+    loss = note.get("loss")
+    if loss is None:
+        old_closed = note.get("detail") == LossKind.CLOSED.value
+        return LossKind.CLOSED if old_closed else LossKind.LOST
+    try:
+        return LossKind(loss) if isinstance(loss, str) else LossKind.LOST
+    except ValueError:
+        return LossKind.LOST
 
 
 def expect_text(codes: Iterable[int]) -> str:
@@ -352,11 +373,13 @@ except ImportError:  # a platform with no wheel: the stdlib's, slower
 
 
 class BadRecord(CaptureError):
-    """A line that is not a capture record; `why` says what is wrong with it."""
+    """A line that is not a capture record; `why` says what is wrong with it, `not_text`
+    whether the line is not even UTF-8 text (no capture file at all, not a damaged one)."""
 
-    def __init__(self, why: str) -> None:
+    def __init__(self, why: str, *, not_text: bool = False) -> None:
         super().__init__(why)
         self.why = why
+        self.not_text = not_text
 
 
 _new_record = tuple.__new__
@@ -377,7 +400,7 @@ def record_of(raw: bytes | str, line: int = 0) -> CaptureRecord:
         obj = _loads(raw)
     except ValueError as e:  # orjson's JSONDecodeError and UnicodeDecodeError are ValueErrors
         if isinstance(e, UnicodeDecodeError) or "UTF-8" in str(e):
-            raise BadRecord("not UTF-8 text") from None
+            raise BadRecord("not UTF-8 text", not_text=True) from None
         why = e.msg if isinstance(e, json.JSONDecodeError) else str(e)
         raise BadRecord(f"not a JSON object ({why})") from None
     except RecursionError:
@@ -462,6 +485,8 @@ class BadLine:
     """The line has no newline: the last line of the file, as a killed run leaves it."""
     looks_like_record: bool = False
     """It starts like a capture record (`{`): a record cut short, not some other file."""
+    not_text: bool = False
+    """The line is not UTF-8 text (`BadRecord.not_text`)."""
 
 
 @dataclass(frozen=True)
@@ -606,7 +631,8 @@ class CaptureLines:
                 record = record_of(raw, number)
             except BadRecord as e:
                 if not raw.isspace():  # a blank line is no record and no bad line either
-                    yield BadLine(number, e.why, False, raw.lstrip().startswith(b"{"))
+                    looks = raw.lstrip().startswith(b"{")
+                    yield BadLine(number, e.why, False, looks, e.not_text)
                 continue
             t = record[0]
             if t < self.last_t and ordered:
@@ -720,7 +746,7 @@ class CaptureLines:
         try:
             record_of(raw, self.line)
         except BadRecord as e:
-            return BadLine(self.line, e.why, cut_off, looks)
+            return BadLine(self.line, e.why, cut_off, looks, e.not_text)
         return BadLine(self.line, "no newline at its end: cut off", cut_off, looks)
 
 
@@ -751,7 +777,7 @@ def read_capture(path: str | os.PathLike[str]) -> Iterator[CaptureRecord]:
     with f:
         for item in lines.read(f):
             if isinstance(item, BadLine):
-                if item.why == "not UTF-8 text":
+                if item.not_text:
                     raise CaptureError(f"{where}: not a capture file (not UTF-8 text)")
                 raise CaptureError(f"{where}:{item.number}: {item.why}")
             if isinstance(item, CaptureRecord) and not is_closing(item):

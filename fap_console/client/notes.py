@@ -15,13 +15,10 @@ NOT_TROUBLE = (ErrorKind.REFUSED, ErrorKind.CONSOLE)
 def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object] | None:
     """The extra keys of the note `event` makes (a record with no bytes), or None."""
     if isinstance(event, LinkChanged):
-        return {
-            "note": "link",
-            "state": event.state.value,
-            "detail": event.detail,
-            "port": port,
-            "baud": baud,
-        }
+        link: dict[str, object] = {"note": "link", "state": event.state.value}
+        if event.loss is not None:
+            link["loss"] = event.loss.value  # what a reader decides on (records.link_loss)
+        return {**link, "detail": event.detail, "port": port, "baud": baud}
     if isinstance(event, ArmChanged):
         note: dict[str, object] = {
             "note": "arm",
@@ -32,6 +29,9 @@ def note_of(event: ClientEvent | None, port: str, baud: int) -> dict[str, object
             note["failsafe"] = event.failsafe.value
         if event.round is not None:
             note["round"] = event.round.name
+        if event.confirmed is not None:
+            note["confirmed"] = event.confirmed
+            note["refused"] = [i + 1 for i in event.refused]  # servo numbers, as people say
         return note
     if isinstance(event, Problem) and event.kind in NOTED:
         return {"note": "problem", "kind": event.kind.name, "message": event.message}

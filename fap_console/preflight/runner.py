@@ -13,14 +13,16 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
+from dataclasses import dataclass
 from typing import Any, Protocol
 
+from .. import signals
 from ..client.messages import owed_words
 from ..config import ConsoleConfig
 from ..errors import FapError
 from ..events import ArmChanged
 from ..state import ArmState, LinkState
-from .model import FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
+from .model import ENTER, FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
 from .probes import AUTO, MANUAL, Hands, NoAnswer
 
 POLL = 0.02
@@ -43,7 +45,9 @@ class Person(Protocol):
         a key for it; "" when nothing is asked of the hands."""
 
     def ask(self, text: str, keys: str) -> str:
-        """A question; returns one of `keys` ("" is Enter). Text ends [y/n] or press Enter."""
+        """A question; returns one of `keys`, "" for Enter (ENTER among `keys` when Enter
+        answers it: the text then says "press Enter" or "Enter if unsure"). Text ends
+        [y/n] or press Enter."""
 
     def show(self, text: str) -> None:
         """What is being measured now (the TUI shows it live; headless may drop it)."""
@@ -56,6 +60,17 @@ class Person(Protocol):
 
     def check(self) -> None:
         """Raise Stopped if the run was stopped."""
+
+
+@dataclass(frozen=True)
+class StopOutcome:
+    """How the failsafe a STOP sent went: the client's line, and what it says as values."""
+
+    line: str
+    confirmed: bool = False
+    """The board echoed every failsafe frame."""
+    refused: bool = False
+    """The safety pilot refused a failsafe frame (0xFE): it has control."""
 
 
 class Preflight:
@@ -135,7 +150,7 @@ class Preflight:
             self.person.ask(
                 f"{step.name}: FAIL, so {line}. {words}: an armed step cannot run again until "
                 "the board confirms the failsafe; press Enter",
-                "",
+                ENTER,
             )
             return False
         question = (
@@ -147,7 +162,7 @@ class Preflight:
 
     def _start(self, index: int, name: str) -> bool:
         text = f"Next, {name} ({index + 1} of {len(self.steps)}): {TITLES[name]}."
-        return self.person.ask(f"{text} s skips it; press Enter", "s") != "s"
+        return self.person.ask(f"{text} s skips it; press Enter", "s" + ENTER) != "s"
 
     def _timed(self, name: str, code: Callable[[Preflight, StepReport], None]) -> StepReport:
         step = StepReport(name, summary="")
@@ -169,7 +184,7 @@ class Preflight:
         if isinstance(error, KeyboardInterrupt):
             why = "Ctrl-C"
         if isinstance(error, SystemExit) and isinstance(error.code, int) and error.code > 128:
-            why = _signal_name(error.code - 128)
+            why = signals.name(error.code - 128)
         self.report.interrupted = why
         if self.current is not None and self.report.step(self.current) is None:
             step = StepReport(self.current, SKIPPED, f"interrupted ({why}) before it ended")
@@ -192,6 +207,10 @@ class Preflight:
 
     def stop(self) -> str:
         """STOP and the client's line on how the failsafe went (waits up to FAILSAFE_WAIT)."""
+        return self.stop_outcome().line
+
+    def stop_outcome(self) -> StopOutcome:
+        """STOP and how the failsafe went, in the client's line and as values."""
         cursor, _ = self.client.events_since(0)
         self.client.stop()
         deadline = self.clock() + FAILSAFE_WAIT
@@ -199,12 +218,13 @@ class Preflight:
             cursor, events = self.client.events_since(cursor)
             for e in events:
                 if isinstance(e, ArmChanged) and e.failsafe is not None and e.failsafe.final:
-                    return e.reason
+                    return StopOutcome(e.reason, e.confirmed is True, bool(e.refused))
             snap = self.client.snapshot()
             if snap.link is LinkState.DISCONNECTED:
-                return f"STOP: link is DISCONNECTED, no failsafe sent ({snap.link_detail})"
+                line = f"STOP: link is DISCONNECTED, no failsafe sent ({snap.link_detail})"
+                return StopOutcome(line)
             self.sleep(POLL)
-        return f"STOP: no answer about the failsafe within {FAILSAFE_WAIT:g} s"
+        return StopOutcome(f"STOP: no answer about the failsafe within {FAILSAFE_WAIT:g} s")
 
     # -- helpers the steps share -------------------------------------------------------
     def wait_for_mode(self, target: str, prompt: str, step: StepReport, key: str) -> bool:
@@ -269,15 +289,6 @@ class Preflight:
 def countdown(seconds: float) -> str:
     """`12 s left`: a wait's time to go, in whole seconds rounded up (0 only at the end)."""
     return f"{max(0, math.ceil(seconds))} s left"
-
-
-def _signal_name(number: int) -> str:
-    import signal
-
-    try:
-        return signal.Signals(number).name
-    except ValueError:
-        return f"signal {number}"
 
 
 def _ms(seconds: float) -> float:
