@@ -488,8 +488,10 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             "(a motor: its failsafe is 0); nothing sent"
         )
 
-    def on_servo_pane_value_wanted(self, event: ServoPane.ValueWanted) -> None:
-        slider = event.slider
+    def action_exact_value(self) -> None:
+        """`=`: the exact-value entry for the selected servo, opened at once (the pane's
+        priority binding runs this in the app's loop), so keys typed behind `=` reach it."""
+        slider = self._servopane.selected
 
         def entered(value: int | None) -> None:
             if value is not None:

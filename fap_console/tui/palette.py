@@ -48,5 +48,5 @@ def console_commands(app: ConsoleApp, pane: ServoPane) -> Iterable[SystemCommand
             lambda n=slider.number: pane.action_pick(n),
         )
     yield SystemCommand(
-        "Exact value for the selected servo", "0-255, 0x3A or 45° (=)", pane.action_enter_value
+        "Exact value for the selected servo", "0-255, 0x3A or 45° (=)", app.action_exact_value
     )

@@ -32,7 +32,6 @@ from .keys import KeyHelp
 from .screens.help import HelpScreen
 from .session import Opener, Session
 from .widgets.mode import ModeBar
-from .widgets.servos import ServoPane
 from .widgets.slider import ServoSlider
 
 TICK_HZ = 20.0
@@ -438,5 +437,5 @@ class ReplayApp(ConsoleApp):
     def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
         self.action_refuse(f"servo {event.slider.number} = {event.value}")
 
-    def on_servo_pane_value_wanted(self, event: ServoPane.ValueWanted) -> None:
+    def action_exact_value(self) -> None:
         self.action_refuse("typing a servo value")

@@ -6,9 +6,13 @@ open and empty at load 11), or, split by the focus arriving mid-burst, taken out
 from __future__ import annotations
 
 import asyncio
+import os
+from pathlib import Path
 from typing import Any
 
+import pyte
 import pytest
+from pty_console import Terminal, arm, start_console, stop, wait
 from textual import events
 from textual.app import App
 from tui_support import fast_app, until
@@ -77,3 +81,45 @@ def test_keys_held_before_the_entry_mounts_are_applied_in_order() -> None:
 
     asyncio.run(main())
     assert results == [40]
+
+
+CONSOLE = """
+from fap_console.tui.app import create_app
+app = create_app(None, record=False, spark_hz=0)
+app.run()
+"""
+
+
+@pytest.mark.pty
+def test_select_and_value_in_one_packet_reach_that_servo(tmp_path: Path) -> None:
+    """`2=99` and Enter in one write, as an SSH link sends a quick typist's keys: servo 2
+    gets 99 (the selection, the entry and the value each in the order typed)."""
+    term = Terminal(24, 80)
+    term.start()
+    proc = start_console(term, ["-c", CONSOLE], tmp_path)
+    screen = pyte.Screen(80, 24)
+    stream = pyte.ByteStream(screen)
+    fed = 0
+
+    def rows() -> list[str]:
+        nonlocal fed
+        data = term.output(fed)
+        fed += len(data)
+        stream.feed(data)
+        return list(screen.display)
+
+    def row_of(name: str) -> str:
+        return next((row for row in rows() if name in row[:12]), "")
+
+    try:
+        arm(term)
+        wait(lambda: "Servos: ARMED" in "\n".join(rows()), "ARMED")
+        os.write(term.master, b"2=99\r")
+        try:
+            wait(lambda: " 99  " in row_of("elevator"), "servo 2 at 99")
+            wait(lambda: "exact value" not in "\n".join(rows()), "the entry closed")
+        except AssertionError as error:
+            raise AssertionError(f"{error}; the screen:\n" + "\n".join(rows())) from None
+        assert " 128  " in row_of("rudder"), "servo 1 untouched"
+    finally:
+        stop(proc, term)

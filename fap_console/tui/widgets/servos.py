@@ -7,7 +7,6 @@ from typing import ClassVar
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
-from textual.message import Message
 
 from ...state import ArmState, Control, Snapshot
 from .slider import LEGEND, ServoSlider
@@ -16,14 +15,18 @@ from .slider import LEGEND, ServoSlider
 class ServoPane(Vertical):
     """Four ServoSliders; `1`-`4` or up/down select one, `=` asks for an exact value."""
 
+    # Priority: resolved in the app's loop in the order typed, before the next key is
+    # dispatched. A plain binding runs only once its key has bubbled back from the
+    # slider, after keys typed behind it were dispatched: `1` then `right` moved the old
+    # servo, and `=99` Enter in one burst lost `99` and the Enter to the main screen.
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("up", "select(-1)", "Previous servo", show=False),
-        Binding("down", "select(1)", "Next servo", show=False),
-        Binding("1", "pick(1)", "Servo 1", show=False),
-        Binding("2", "pick(2)", "Servo 2", show=False),
-        Binding("3", "pick(3)", "Servo 3", show=False),
-        Binding("4", "pick(4)", "Servo 4", show=False),
-        Binding("equals_sign", "enter_value", "Exact value", show=False),
+        Binding("up", "select(-1)", "Previous servo", show=False, priority=True),
+        Binding("down", "select(1)", "Next servo", show=False, priority=True),
+        Binding("1", "pick(1)", "Servo 1", show=False, priority=True),
+        Binding("2", "pick(2)", "Servo 2", show=False, priority=True),
+        Binding("3", "pick(3)", "Servo 3", show=False, priority=True),
+        Binding("4", "pick(4)", "Servo 4", show=False, priority=True),
+        Binding("equals_sign", "app.exact_value", "Exact value", show=False, priority=True),
     ]
     """
     | Key(s) | Description |
@@ -36,13 +39,6 @@ class ServoPane(Vertical):
     DEFAULT_CSS = """
     ServoPane { height: auto; }
     """
-
-    class ValueWanted(Message):
-        """The user asked to type an exact value for `slider` (key `=`)."""
-
-        def __init__(self, slider: ServoSlider) -> None:
-            super().__init__()
-            self.slider = slider
 
     def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
         super().__init__(id=id)
@@ -84,9 +80,6 @@ class ServoPane(Vertical):
 
     def action_pick(self, number: int) -> None:
         self._select(self.sliders[number - 1])
-
-    def action_enter_value(self) -> None:
-        self.post_message(self.ValueWanted(self.selected))
 
     def guard(self, servos: frozenset[int], hint: str) -> None:
         """Hold `servos` LOCKED while armed, their tracks saying `hint` (the throttle's lock)."""

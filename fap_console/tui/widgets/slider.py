@@ -56,14 +56,16 @@ class ServoSlider(Widget, can_focus=True):
     client's state) posts nothing.
     """
 
+    # Priority, as the servo pane's selection keys are: every servo key is resolved in the
+    # app's loop in the order typed (`down pageup 4 end`: pageup moves servo 2, not 4).
     BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("left", "nudge(-1)", "-1", show=False),
-        Binding("right", "nudge(1)", "+1", show=False),
-        Binding("shift+left,pagedown", "nudge(-16)", "-16", show=False),
-        Binding("shift+right,pageup", "nudge(16)", "+16", show=False),
-        Binding("home", "jump(0)", "Min", show=False),
-        Binding("end", "jump(255)", "Max", show=False),
-        Binding("c", "jump(128)", "Centre", show=False),
+        Binding("left", "nudge(-1)", "-1", show=False, priority=True),
+        Binding("right", "nudge(1)", "+1", show=False, priority=True),
+        Binding("shift+left,pagedown", "nudge(-16)", "-16", show=False, priority=True),
+        Binding("shift+right,pageup", "nudge(16)", "+16", show=False, priority=True),
+        Binding("home", "jump(0)", "Min", show=False, priority=True),
+        Binding("end", "jump(255)", "Max", show=False, priority=True),
+        Binding("c", "jump(128)", "Centre", show=False, priority=True),
     ]
     """
     | Key(s) | Description |
