@@ -236,6 +236,18 @@ class ControlRules:
             self._changed()
 
     # -- probes -------------------------------------------------------------------------------
+    def probe_due(self) -> float:
+        """The earliest time `probe` may send one (it may find nothing to send then);
+        inf with probes off. A bound for the link thread's sleep, never a promise."""
+        hz = self._probe_hz
+        if hz <= 0:
+            return math.inf
+        spacing = 1.0 / hz
+        due = self._last_probe + spacing
+        if not self._probe_wanted:
+            due = max(due, self._last_evidence + spacing)
+        return due
+
     def probe(self, now: float) -> Outgoing | None:
         """A write of a value the board already holds, at most probe_hz, to learn who has control.
 

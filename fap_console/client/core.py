@@ -79,6 +79,16 @@ from .writes import Writes
 UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 """Link states in which frames go out."""
 
+TICK = 0.02
+"""Seconds between the link thread's services when no due time is known exactly."""
+DUE_SLACK = 0.0005
+"""Seconds the link thread wakes after a due time, so that `service` finds it due
+(`now - then < period` in floating point can miss it by a hair)."""
+IDLE_WAIT = 0.1
+"""The longest the link thread waits without a service in the calm state (see
+`ClientCore.next_service`): the dead-man's count, the control word's freshness (2 s),
+the wire share shown: none needs a finer clock."""
+
 _PERSON_ASKED = frozenset({Event.ARM, Event.DISARM, Event.STOP, Event.CLOSE})
 """Events after which the board may still be known to hold the failsafe (a lost or
 silent link says nothing of what a board, perhaps reset, holds)."""
@@ -464,6 +474,38 @@ class ClientCore:
             self.put_on_wire(o, now)
             out += o.data
         return bytes(out)
+
+    @property
+    def rx_wanted(self) -> int:
+        """Bytes to come before the reply decoder can complete a frame (fewer, in any
+        chunks, complete none: `ReplyDecoder.wanted`)."""
+        return self._decoder.wanted
+
+    def next_service(self, now: float) -> float:
+        """Seconds from `now` the link thread may wait for a byte before `service` has
+        anything to do by time alone (an intent, a STOP, a close wake it sooner).
+
+        Exact only in the calm state (the link up, the board answering, no boot wait,
+        no guard, nothing owed, nothing queued that the window has room for): then the
+        next poll, the replies' deadlines, the next probe while armed, and at most
+        IDLE_WAIT (the dead-man, the control word's freshness, the wire share: none of
+        them finer than that). In any other state, or with a due time already past,
+        the old tick, TICK."""
+        if (
+            self.link is not LinkState.CONNECTED
+            or self.boot.waiting
+            or self.safety.owed
+            or (self.sched.pending() and len(self.in_flight) < self.config.window)
+            or self.matcher.guarding(now)
+        ):
+            return TICK
+        due = min(now + IDLE_WAIT, self.writes.poll_due())
+        for p in self.in_flight:  # an explicit request's own timeout may be the shorter
+            due = min(due, p.deadline)
+        if self.safety.armed:
+            due = min(due, self.control_rules.probe_due())
+        wait = due - now
+        return wait + DUE_SLACK if wait > 0 else TICK
 
     def put_on_wire(self, out: Outgoing, now: float) -> None:
         """`out` goes on the wire at `now`: into the matcher's window with its deadline; its

@@ -56,6 +56,13 @@ class LinkSide:
         self.settle()
         return out
 
+    def next_read(self) -> tuple[float, int]:
+        """Seconds the link thread may wait before the next `service`, and the bytes to
+        read at once (`ClientCore.next_service`, `ClientCore.rx_wanted`)."""
+        with self.lock:
+            core = self.core
+            return core.next_service(self.clock()), core.rx_wanted
+
     def sent(self, data: bytes) -> None:
         with self.lock:
             wall = self.wall()

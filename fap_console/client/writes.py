@@ -102,6 +102,12 @@ class Writes:
         self._next_poll = now
         return True
 
+    def poll_due(self) -> float:
+        """When the next poll is due (inf with polling off)."""
+        if not self.polling or self._poll_hz <= 0:
+            return math.inf
+        return self._next_poll
+
     def poll_from(self, now: float) -> None:
         """The link came up: the next poll is due now."""
         self._next_poll = now

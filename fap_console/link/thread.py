@@ -13,13 +13,24 @@ from __future__ import annotations
 import contextlib
 import errno
 import functools
+import os
 import re
+import select
 import threading
 from collections.abc import Callable
 from typing import Any, Protocol
 from urllib.parse import urlsplit
 
 import serial
+
+try:
+    from serial.serialposix import Serial as _PosixSerial
+
+    _SELECTABLE: tuple[type, ...] = (_PosixSerial,)
+    """Port classes select() can wait on: pyserial's POSIX ports (a device, a pty)."""
+except ImportError:  # pragma: no cover - Windows
+    _SELECTABLE = ()
+
 
 from ..errors import LossKind, PortError
 from . import ports
@@ -40,8 +51,11 @@ LINK_ERRORS: tuple[type[BaseException], ...] = (serial.SerialException, OSError,
 a closed pseudo-terminal, a closed socket."""
 
 READ_TIMEOUT = 0.02
-"""Seconds a read waits for a byte: the link thread's tick when nothing arrives.
-Intents do not wait for it: they wake the thread with `cancel_read()`."""
+"""Seconds a read waits for a byte on a port with no file descriptor to wait on
+(`loop://`, `socket://`, `fapemu://`): the link thread's tick when nothing arrives.
+Intents do not wait for it: they wake the thread with `cancel_read()`. A port with
+one (a device, a pty) is waited on with select() for as long as the handler's
+`next_service()` says, and woken through a pipe of the link's own."""
 
 BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0)
 """Seconds between reopen attempts; the last value repeats."""
@@ -191,7 +205,12 @@ class LinkHandler(Protocol):
         """Bytes read from the port."""
 
     def service(self) -> bytes:
-        """Called every tick and after every wake: bytes to write now (may be empty)."""
+        """Called after every read and every wake: bytes to write now (may be empty)."""
+
+    def next_read(self) -> tuple[float, int]:
+        """Seconds the thread may wait for a byte before `service()` is due again, and
+        how many bytes to read at once once one came (the rest of a reply: fewer wake-ups
+        for the same bytes, since `received` can do nothing with part of a frame)."""
 
     def sent(self, data: bytes) -> None:
         """`data` was written to the port."""
@@ -235,6 +254,8 @@ class Link:
         self._lock = threading.Lock()
         self._port: serial.Serial | None = None
         self._wake_pending = False
+        self._wake_fd = -1
+        """The write end of the wake pipe while a port is served by select(), else -1."""
         self._stop = threading.Event()
         self._failsafe = failsafe
         self._on_fault = on_fault
@@ -257,6 +278,9 @@ class Link:
             if self._wake_pending:
                 return  # one cancel_read is enough until the thread has looked
             self._wake_pending = True
+            if self._wake_fd >= 0:
+                with contextlib.suppress(OSError):
+                    os.write(self._wake_fd, b"w")
             port = self._port
             if port is not None:
                 # A cancel on a port being lost is harmless: the thread sees the loss.
@@ -320,6 +344,27 @@ class Link:
         (the core, the decoder, the capture) is an internal error, and goes up to the
         guard in `_run` like any other.
         """
+        fd = _selectable(port)
+        if fd is None:
+            return self._pump(port, None)
+        wake_r, wake_w = os.pipe()
+        os.set_blocking(wake_r, False)
+        os.set_blocking(wake_w, False)
+        with self._lock:
+            self._wake_fd = wake_w
+        try:
+            return self._pump(port, (fd, wake_r))
+        finally:
+            with self._lock:
+                self._wake_fd = -1
+            os.close(wake_r)
+            os.close(wake_w)
+
+    def _pump(self, port: serial.Serial, fds: tuple[int, int] | None) -> tuple[str, LossKind]:
+        """`_serve`'s loop: with `fds` (the port's, the wake pipe's read end) it waits in
+        select() until a byte, a wake or the handler's next due time, then reads as many
+        bytes as the handler wants (at most the port's timeout for the rest); without,
+        in the port's read timeout (READ_TIMEOUT)."""
         handler = self._handler
         while True:
             self._check_failure()  # before stop: a failure found while closing is contained
@@ -335,7 +380,16 @@ class Link:
                     return loss_detail(self.url, e), LossKind.LOST
                 handler.sent(out)
             try:
-                data = port.read(port.in_waiting or 1)
+                if fds is None:
+                    data = port.read(port.in_waiting or 1)
+                else:
+                    wait, wanted = handler.next_read()
+                    if self._readable(port, fds, wait):
+                        # The rest of a frame comes within its wire time; a wake
+                        # (cancel_read) or the port's timeout ends the read sooner.
+                        data = port.read(max(port.in_waiting, wanted, 1))
+                    else:
+                        data = b""
                 is_open = port.is_open
             except LINK_ERRORS as e:
                 return loss_detail(self.url, e), LossKind.LOST
@@ -344,6 +398,24 @@ class Link:
             elif not is_open:
                 return f"board disconnected: {self.url} (the port was closed)", LossKind.LOST
         return LossKind.CLOSED.value, LossKind.CLOSED  # the detail a capture's note keeps
+
+    def _readable(self, port: serial.Serial, fds: tuple[int, int], wait: float) -> bool:
+        """Wait up to `wait` s for the port (True: read it) or a wake (False).
+
+        A port already holding bytes is read at once. A port that says it is readable
+        is read even with nothing waiting: that read reports a lost device (pyserial's
+        "device reports readiness to read but returned no data"), as before."""
+        if port.in_waiting:
+            return True
+        if self._wake_pending:
+            return False  # woken between the service and here: serve again at once
+        fd, wake_r = fds
+        ready, _, _ = select.select([fd, wake_r], [], [], max(0.0, wait))
+        if wake_r in ready:
+            with contextlib.suppress(OSError):
+                while os.read(wake_r, 64):
+                    pass
+        return fd in ready
 
     def _check_failure(self) -> None:
         if self._failure is not None:
@@ -373,6 +445,18 @@ class Link:
         if port is not None:
             with contextlib.suppress(BaseException):
                 port.close()
+
+
+def _selectable(port: serial.Serial) -> int | None:
+    """The port's file descriptor when select() can wait on it (pyserial's POSIX
+    ports: a device, a pty), else None (URL handlers, Windows)."""
+    if not isinstance(port, _SELECTABLE):
+        return None
+    try:
+        fd = port.fileno()
+    except LINK_ERRORS:
+        return None
+    return fd if isinstance(fd, int) and fd >= 0 else None
 
 
 def _write_bounded(port: serial.Serial, data: bytes, timeout: float) -> tuple[bool, str]:
