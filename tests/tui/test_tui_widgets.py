@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import random
 from dataclasses import replace
 from typing import Any
 
@@ -14,6 +15,7 @@ from rich.segment import Segment
 from rich.style import Style
 from rich.text import Text
 from textual.app import App, ComposeResult
+from textual.geometry import Region
 from textual.widgets import Static
 from tui_support import until
 
@@ -494,3 +496,57 @@ def test_every_binding_is_in_the_help_and_every_app_action_in_the_palette() -> N
         assert binding.action in palette_actions, binding.action  # type: ignore[union-attr]
     table = markdown_table()
     assert table.count("\n") == len(KEYS) + 1
+
+
+def cells(text: Text) -> list[tuple[str, Style | None]]:
+    """A rendered line, cell by cell: each character with its style."""
+    out: list[tuple[str, Style | None]] = []
+    for seg in Console(width=200).render(text):
+        out.extend((ch, seg.style) for ch in seg.text)
+    return out
+
+
+def test_a_moving_read_back_under_the_lock_hint_repaints_only_what_changed() -> None:
+    """Issue 19: the hint stays where it is while the read-back moves clear of it, so a
+    move repaints the mark's two cells, not the line. Every change of the line outside
+    the cells repainted comes with a whole-line repaint: the screen stays true."""
+    slider = ServoSlider(3, "throttle", RANGE)
+    host = Host(slider)
+    rng = random.Random(19)
+    sweep = [*range(0, 256, 3), *range(255, -1, -4)]
+    moves = sweep + [rng.randrange(256) for _ in range(150)] + sweep
+    partial: list[int] = []
+
+    async def main() -> None:
+        async with host.run_test(size=(80, 3)) as pilot:
+            slider.locked, slider.lock_hint, slider.value = True, "u unlocks the throttle", 0
+            slider.acknowledged = 0
+            await pilot.pause()
+            seen: list[tuple[Region | None, ...]] = []
+            original = slider.refresh
+
+            def refresh(*regions: Region, **kwargs: Any) -> Any:
+                seen.append(regions or (None,))
+                return original(*regions, **kwargs)
+
+            slider.refresh = refresh  # type: ignore[method-assign]  # recording, then the real one
+            before = cells(slider.render())
+            for value in moves:
+                seen.clear()
+                slider.readback = value
+                line = slider.render()
+                after = cells(line)
+                track = line.plain[PREFIX : PREFIX + TRACK_CELLS]
+                assert READBACK_GLYPH in track or value < 3  # never covered by the words
+                assert "unlocks" in track or "LOCKED" in track  # the hint is always there
+                if any(None in r for r in seen):
+                    before = after
+                    continue
+                painted = {r.x for rs in seen for r in rs if r is not None}
+                changed = {x for x, (a, b) in enumerate(zip(before, after, strict=True)) if a != b}
+                assert changed <= painted, (value, sorted(changed - painted))
+                partial.append(value)
+                before = after
+
+    asyncio.run(main())
+    assert len(partial) > len(moves) // 2  # most moves repainted two cells, not the line

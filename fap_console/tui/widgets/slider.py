@@ -204,6 +204,8 @@ class ServoSlider(Widget, can_focus=True):
         self.servo_range = servo_range or ServoRange()
         self._dragging = False
         self._in_flight = 0
+        self._hint: tuple[int, int, str] | None = None
+        """Where the lock's hint was last drawn: (track cells, first cell, text)."""
         self.mover: Callable[[ServoSlider.Changed], None] | None = None
         """Set by a host that acts on a move at once (the console): `request` hands it
         the Changed message in the key's own handler instead of posting it. A posted
@@ -275,12 +277,19 @@ class ServoSlider(Widget, can_focus=True):
         self._refresh_marks(self.readback)
 
     def _refresh_marks(self, *values: int | None) -> None:
-        """Repaint just the track cells a mark left and entered (the whole line while the
-        lock's hint shows: it moves out of the marks' way)."""
-        if not self.size.width or (self.locked and self.lock_hint):
+        """Repaint just the track cells a mark left and entered (the whole line when the
+        lock's hint must move out of the marks' way: see `_hint_place`)."""
+        if not self.size.width:
             self.refresh()
             return
         cells = self._track_width()
+        if self.locked and self.lock_hint:
+            _, kinds = self._marks(cells)
+            place = self._hint_place(kinds)
+            drawn = self._hint
+            if drawn is None or place is None or (cells, *place) != drawn:
+                self.refresh()
+                return
         regions = [Region(_PREFIX + self._cell(v, cells), 0, 1, 1) for v in values if v is not None]
         if regions:
             self.refresh(*regions)
@@ -310,24 +319,11 @@ class ServoSlider(Widget, can_focus=True):
         text.append(f"{self.number} {self.servo_name[:_NAME_WIDTH]:<{_NAME_WIDTH}}")
         text.stylize(style("slider--name"), 1, 3 + _NAME_WIDTH)
         text.append(" ")
-        track = ["┄" if self.locked else "─"] * cells
-        kinds: list[str | None] = [None] * cells
-        # Later marks win a shared cell: the command sits on top of its echo.
-        for value, glyph, kind in (
-            (
-                self.readback,
-                STALE_READBACK_GLYPH if self.readback_stale else READBACK_GLYPH,
-                "slider--readback",
-            ),
-            (self.acknowledged, ACK_GLYPH, "slider--ack"),
-            (self.value, COMMAND_GLYPH, "slider--command"),
-        ):
-            if value is not None:
-                cell = self._cell(value, cells)
-                track[cell] = glyph
-                kinds[cell] = kind
+        track, kinds = self._marks(cells)
         if self.locked and self.lock_hint:
             self._write_hint(track, kinds)
+        else:
+            self._hint = None
         track_style = style("slider--track")
         start = 0
         while start < cells:
@@ -348,20 +344,61 @@ class ServoSlider(Widget, can_focus=True):
         text.append("LOCKED" if self.locked else "      ", style("slider--locked"))
         return text
 
-    def _write_hint(self, track: list[str], kinds: list[str | None]) -> None:
-        """The lock's hint on the track, in the widest stretch free of marks (a moving
-        read-back never covers it; see `_refresh_marks`); shorter, or none, if none fits."""
+    def _marks(self, cells: int) -> tuple[list[str], list[str | None]]:
+        """The bare track with its marks: each cell's glyph, and its mark's kind (None:
+        track)."""
+        track = ["┄" if self.locked else "─"] * cells
+        kinds: list[str | None] = [None] * cells
+        # Later marks win a shared cell: the command sits on top of its echo.
+        for value, glyph, kind in (
+            (
+                self.readback,
+                STALE_READBACK_GLYPH if self.readback_stale else READBACK_GLYPH,
+                "slider--readback",
+            ),
+            (self.acknowledged, ACK_GLYPH, "slider--ack"),
+            (self.value, COMMAND_GLYPH, "slider--command"),
+        ):
+            if value is not None:
+                cell = self._cell(value, cells)
+                track[cell] = glyph
+                kinds[cell] = kind
+        return track, kinds
+
+    def _hint_place(self, kinds: list[str | None]) -> tuple[int, str] | None:
+        """Where the lock's hint goes (its padded run's first cell) and which words: the
+        longest that fits the widest stretch free of marks (a moving read-back never
+        covers it); shorter, or none, if none fits. Where it was drawn last, if those
+        words still fit there with a free cell each side: a moving stick then repaints
+        its mark's two cells, not the line (issue 19: terminal bytes)."""
+        cells = len(kinds)
         marks = [i for i, kind in enumerate(kinds) if kind is not None]
-        edges = [-2, *marks, len(track) + 1]
+        edges = [-2, *marks, cells + 1]
         gaps = [(b - a - 3, a + 2) for a, b in zip(edges, edges[1:], strict=False)]
         room, start = max(gaps)
         for text in (f"LOCKED: {self.lock_hint}", self.lock_hint, "LOCKED"):
             if len(text) + 2 <= room:
-                at = start + 1
-                for i, ch in enumerate(f" {text} "):
-                    track[at - 1 + i] = ch
-                    kinds[at - 1 + i] = "slider--locked" if ch != " " else None
-                return
+                break
+        else:
+            return None
+        drawn = self._hint
+        if drawn is not None and drawn[0] == cells and drawn[2] == text:
+            at, end = drawn[1], drawn[1] + len(text) + 2
+            if at >= 0 and end <= cells and not any(kinds[max(0, at - 1) : end + 1]):
+                return at, text
+        return start, text
+
+    def _write_hint(self, track: list[str], kinds: list[str | None]) -> None:
+        """The lock's hint on the track (`_hint_place`), remembered for `_refresh_marks`."""
+        place = self._hint_place(kinds)
+        if place is None:
+            self._hint = None
+            return
+        at, text = place
+        for i, ch in enumerate(f" {text} "):
+            track[at + i] = ch
+            kinds[at + i] = "slider--locked" if ch != " " else None
+        self._hint = (len(track), at, text)
 
     # -- mouse ----------------------------------------------------------------------
     def _value_at(self, x: int) -> int | None:
