@@ -508,8 +508,9 @@ def cells(text: Text) -> list[tuple[str, Style | None]]:
 
 def test_a_moving_read_back_under_the_lock_hint_repaints_only_what_changed() -> None:
     """Issue 19: the hint stays where it is while the read-back moves clear of it, so a
-    move repaints the mark's two cells, not the line. Every change of the line outside
-    the cells repainted comes with a whole-line repaint: the screen stays true."""
+    move repaints the mark's two cells (and the hint's old and new cells when it must
+    move), not the line. Every change of the line outside the cells repainted comes
+    with a whole-line repaint: the screen stays true."""
     slider = ServoSlider(3, "throttle", RANGE)
     host = Host(slider)
     rng = random.Random(19)
@@ -542,11 +543,13 @@ def test_a_moving_read_back_under_the_lock_hint_repaints_only_what_changed() -> 
                 if any(None in r for r in seen):
                     before = after
                     continue
-                painted = {r.x for rs in seen for r in rs if r is not None}
+                painted = {
+                    x for rs in seen for r in rs if r is not None for x in range(r.x, r.right)
+                }
                 changed = {x for x, (a, b) in enumerate(zip(before, after, strict=True)) if a != b}
                 assert changed <= painted, (value, sorted(changed - painted))
                 partial.append(value)
                 before = after
 
     asyncio.run(main())
-    assert len(partial) > len(moves) // 2  # most moves repainted two cells, not the line
+    assert len(partial) == len(moves)  # no move repainted the whole line

@@ -277,20 +277,24 @@ class ServoSlider(Widget, can_focus=True):
         self._refresh_marks(self.readback)
 
     def _refresh_marks(self, *values: int | None) -> None:
-        """Repaint just the track cells a mark left and entered (the whole line when the
-        lock's hint must move out of the marks' way: see `_hint_place`)."""
+        """Repaint just the track cells a mark left and entered, and the cells the lock's
+        hint left and took when it must move out of the marks' way (`_hint_place`)."""
         if not self.size.width:
             self.refresh()
             return
         cells = self._track_width()
+        regions = [Region(_PREFIX + self._cell(v, cells), 0, 1, 1) for v in values if v is not None]
         if self.locked and self.lock_hint:
             _, kinds = self._marks(cells)
             place = self._hint_place(kinds)
             drawn = self._hint
-            if drawn is None or place is None or (cells, *place) != drawn:
-                self.refresh()
+            if drawn is None or drawn[0] != cells:
+                self.refresh()  # not drawn yet at this width (or no words fitted)
                 return
-        regions = [Region(_PREFIX + self._cell(v, cells), 0, 1, 1) for v in values if v is not None]
+            if place != drawn[1:]:
+                regions.append(Region(_PREFIX + drawn[1], 0, len(drawn[2]) + 2, 1))
+                if place is not None:
+                    regions.append(Region(_PREFIX + place[0], 0, len(place[1]) + 2, 1))
         if regions:
             self.refresh(*regions)
 
@@ -366,27 +370,29 @@ class ServoSlider(Widget, can_focus=True):
         return track, kinds
 
     def _hint_place(self, kinds: list[str | None]) -> tuple[int, str] | None:
-        """Where the lock's hint goes (its padded run's first cell) and which words: the
-        longest that fits the widest stretch free of marks (a moving read-back never
-        covers it); shorter, or none, if none fits. Where it was drawn last, if those
-        words still fit there with a free cell each side: a moving stick then repaints
-        its mark's two cells, not the line (issue 19: terminal bytes)."""
+        """Where the lock's hint goes (its padded run's first cell) and which words.
+
+        The longest words that fit the widest stretch free of marks (a moving read-back
+        never covers them); shorter, or none, if none fits. But where and as it was drawn
+        last while it still fits there with a free cell each side, and says what unlocks
+        it or nothing longer fits: a moving stick then repaints its mark's two cells, not
+        the line (issue 19: terminal bytes)."""
         cells = len(kinds)
+        words = (f"LOCKED: {self.lock_hint}", self.lock_hint, "LOCKED")
         marks = [i for i, kind in enumerate(kinds) if kind is not None]
         edges = [-2, *marks, cells + 1]
         gaps = [(b - a - 3, a + 2) for a, b in zip(edges, edges[1:], strict=False)]
         room, start = max(gaps)
-        for text in (f"LOCKED: {self.lock_hint}", self.lock_hint, "LOCKED"):
-            if len(text) + 2 <= room:
-                break
-        else:
-            return None
+        best = next(((start, text) for text in words if len(text) + 2 <= room), None)
         drawn = self._hint
-        if drawn is not None and drawn[0] == cells and drawn[2] == text:
-            at, end = drawn[1], drawn[1] + len(text) + 2
-            if at >= 0 and end <= cells and not any(kinds[max(0, at - 1) : end + 1]):
-                return at, text
-        return start, text
+        if best is None or drawn is None or drawn[0] != cells or drawn[2] not in words:
+            return best
+        at, text = drawn[1], drawn[2]
+        end = at + len(text) + 2
+        fits = at >= 0 and end <= cells and not any(kinds[max(0, at - 1) : end + 1])
+        if fits and (text != words[-1] or best[1] == text):
+            return at, text
+        return best
 
     def _write_hint(self, track: list[str], kinds: list[str | None]) -> None:
         """The lock's hint on the track (`_hint_place`), remembered for `_refresh_marks`."""
