@@ -205,6 +205,8 @@ class ServoSlider(Widget, can_focus=True):
         self._dragging = False
         self._in_flight = 0
         self._hint: tuple[int, int, str] | None = None
+        self._styles: dict[str, Style] = {}
+        """Component styles, kept until the styles change (`notify_style_update`)."""
         """Where the lock's hint was last drawn: (track cells, first cell, text)."""
         self.mover: Callable[[ServoSlider.Changed], None] | None = None
         """Set by a host that acts on a move at once (the console): `request` hands it
@@ -314,8 +316,23 @@ class ServoSlider(Widget, can_focus=True):
     def _cell(value: int, cells: int) -> int:
         return round(value * (cells - 1) / VALUE_MAX)
 
+    def notify_style_update(self) -> None:
+        self._styles.clear()
+        super().notify_style_update()
+
+    def _style(self, name: str) -> Style:
+        """A component's style. Textual's own cache is cleared by every `refresh()`, so a
+        moving stick (a refresh each poll) computed every style again for each render:
+        its ancestors' backgrounds, a third of a repaint's time. The styles change only
+        with the CSS, the classes or focus here (this app sets no inline styles on the
+        slider's ancestors), and each of those calls `notify_style_update`."""
+        style = self._styles.get(name)
+        if style is None:
+            style = self._styles[name] = self.get_component_rich_style(name)
+        return style
+
     def render(self) -> Text:
-        style = self.get_component_rich_style
+        style = self._style
         cells = self._track_width()
         marker = "▶" if self.has_focus else " "
         text = Text(no_wrap=True, overflow="crop", end="")
