@@ -15,7 +15,7 @@ import errno
 import functools
 import os
 import re
-import select
+import selectors
 import threading
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -27,7 +27,7 @@ try:
     from serial.serialposix import Serial as _PosixSerial
 
     _SELECTABLE: tuple[type, ...] = (_PosixSerial,)
-    """Port classes select() can wait on: pyserial's POSIX ports (a device, a pty)."""
+    """Port classes a selector can wait on: pyserial's POSIX ports (a device, a pty)."""
 except ImportError:  # pragma: no cover - Windows
     _SELECTABLE = ()
 
@@ -54,7 +54,7 @@ READ_TIMEOUT = 0.02
 """Seconds a read waits for a byte on a port with no file descriptor to wait on
 (`loop://`, `socket://`, `fapemu://`): the link thread's tick when nothing arrives.
 Intents do not wait for it: they wake the thread with `cancel_read()`. A port with
-one (a device, a pty) is waited on with select() for as long as the handler's
+one (a device, a pty) is waited on with a selector for as long as the handler's
 `next_service()` says, and woken through a pipe of the link's own."""
 
 BACKOFF = (0.05, 0.1, 0.2, 0.5, 1.0)
@@ -255,7 +255,7 @@ class Link:
         self._port: serial.Serial | None = None
         self._wake_pending = False
         self._wake_fd = -1
-        """The write end of the wake pipe while a port is served by select(), else -1."""
+        """The write end of the wake pipe while a port is served by a selector, else -1."""
         self._stop = threading.Event()
         self._failsafe = failsafe
         self._on_fault = on_fault
@@ -350,21 +350,30 @@ class Link:
         wake_r, wake_w = os.pipe()
         os.set_blocking(wake_r, False)
         os.set_blocking(wake_w, False)
-        with self._lock:
-            self._wake_fd = wake_w
+        waiter = selectors.DefaultSelector()  # epoll here: no FD_SETSIZE limit as select() has
         try:
-            return self._pump(port, (fd, wake_r))
+            try:
+                waiter.register(fd, selectors.EVENT_READ, "port")
+                waiter.register(wake_r, selectors.EVENT_READ, "wake")
+            except (OSError, ValueError):  # a descriptor this selector cannot wait on
+                return self._pump(port, None)
+            with self._lock:
+                self._wake_fd = wake_w
+            return self._pump(port, (waiter, wake_r))
         finally:
             with self._lock:
                 self._wake_fd = -1
+            waiter.close()
             os.close(wake_r)
             os.close(wake_w)
 
-    def _pump(self, port: serial.Serial, fds: tuple[int, int] | None) -> tuple[str, LossKind]:
-        """`_serve`'s loop: with `fds` (the port's, the wake pipe's read end) it waits in
-        select() until a byte, a wake or the handler's next due time, then reads as many
-        bytes as the handler wants (at most the port's timeout for the rest); without,
-        in the port's read timeout (READ_TIMEOUT)."""
+    def _pump(
+        self, port: serial.Serial, fds: tuple[selectors.BaseSelector, int] | None
+    ) -> tuple[str, LossKind]:
+        """`_serve`'s loop: with `fds` (a selector on the port and the wake pipe, and the
+        pipe's read end) it waits until a byte, a wake or the handler's next due time,
+        then reads as many bytes as the handler wants (at most the port's timeout for the
+        rest); without, in the port's read timeout (READ_TIMEOUT)."""
         handler = self._handler
         while True:
             self._check_failure()  # before stop: a failure found while closing is contained
@@ -399,7 +408,9 @@ class Link:
                 return f"board disconnected: {self.url} (the port was closed)", LossKind.LOST
         return LossKind.CLOSED.value, LossKind.CLOSED  # the detail a capture's note keeps
 
-    def _readable(self, port: serial.Serial, fds: tuple[int, int], wait: float) -> bool:
+    def _readable(
+        self, port: serial.Serial, fds: tuple[selectors.BaseSelector, int], wait: float
+    ) -> bool:
         """Wait up to `wait` s for the port (True: read it) or a wake (False).
 
         A port already holding bytes is read at once. A port that says it is readable
@@ -409,13 +420,13 @@ class Link:
             return True
         if self._wake_pending:
             return False  # woken between the service and here: serve again at once
-        fd, wake_r = fds
-        ready, _, _ = select.select([fd, wake_r], [], [], max(0.0, wait))
-        if wake_r in ready:
+        waiter, wake_r = fds
+        ready = {key.data for key, _ in waiter.select(max(0.0, wait))}
+        if "wake" in ready:
             with contextlib.suppress(OSError):
                 while os.read(wake_r, 64):
                     pass
-        return fd in ready
+        return "port" in ready
 
     def _check_failure(self) -> None:
         if self._failure is not None:
@@ -448,7 +459,7 @@ class Link:
 
 
 def _selectable(port: serial.Serial) -> int | None:
-    """The port's file descriptor when select() can wait on it (pyserial's POSIX
+    """The port's file descriptor when a selector can wait on it (pyserial's POSIX
     ports: a device, a pty), else None (URL handlers, Windows)."""
     if not isinstance(port, _SELECTABLE):
         return None
