@@ -75,18 +75,22 @@ def draw(data: PlotData, servos: list[int], output: Path) -> None:
         raise CommandFailed(INSTALL) from None
     height = SIZE[1] * len(servos) + 1.0
     fig, axes = plt.subplots(len(servos), 1, sharex=True, squeeze=False, figsize=(SIZE[0], height))
-    shaded: set[str] = set()
+    # Each control's bands as one collection (an hour holds thousands of changes: one
+    # patch each took a minute to draw), in the order each control first comes.
+    spans: dict[str, list[tuple[float, float]]] = {}
+    for band in data.bands:
+        spans.setdefault(band.control.value, []).append((band.start, band.end - band.start))
+    errors = [t for t, _ in data.errors]
     for ax, number in zip(axes[:, 0], servos, strict=True):
         s = data.servos[number - 1]
-        for band in data.bands:
-            name = band.control.value
-            label = name if name not in shaded else None
-            shaded.add(name)
-            ax.axvspan(
-                band.start, band.end, color=BAND_COLOURS[name], alpha=0.15, lw=0, label=label
-            )
-        for t, _ in data.errors:
-            ax.axvline(t, color="#d62728", lw=0.8, alpha=0.7)
+        across = ax.get_xaxis_transform()  # x in data, y the axes' height (as axvspan)
+        for name, xranges in spans.items():
+            ax.broken_barh(
+                xranges, (0, 1), transform=across, color=BAND_COLOURS[name], alpha=0.15,
+                lw=0, label=name,
+            )  # fmt: skip
+        if errors:
+            ax.vlines(errors, 0, 1, transform=across, color="#d62728", lw=0.8, alpha=0.7)
         if s.commanded.count:
             commanded = s.commanded.points()
             ax.step(

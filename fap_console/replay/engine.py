@@ -108,6 +108,27 @@ def _sent_frames(data: bytes, names: object, expect: object = None) -> _Sent:
     return tuple(out)
 
 
+def sent_frames(data: bytes, extra: dict[str, object]) -> _Sent:
+    """What a sent record (its bytes, its other keys) put on the wire: each frame's bytes,
+    the frame, why it went and the error answers it was sent to get; remembered."""
+    names, expect = extra.get("origin"), extra.get("expect")
+    plain = isinstance(names, list) and all(type(n) is str for n in names)
+    plain = plain and (
+        expect is None or (isinstance(expect, list) and all(type(e) is str for e in expect))
+    )
+    key: tuple[bytes, tuple[object, ...] | None, tuple[object, ...] | None] = (
+        data,
+        tuple(names) if plain else None,  # type: ignore[arg-type]  # a list
+        tuple(expect) if plain and expect is not None else None,  # type: ignore[arg-type]
+    )
+    frames = _SENT.get(key) if plain or names is None else None
+    if frames is None:
+        frames = _sent_frames(data, names, expect)
+        if (plain or names is None) and len(_SENT) < 4096:  # a few hundred distinct sends
+            _SENT[key] = frames
+    return frames
+
+
 def _guess_origin(frame: object) -> Origin:
     """For a capture made before sent records named their origin."""
     if isinstance(frame, FastRead | ReadIn):
@@ -285,22 +306,7 @@ class ReplayEngine:
 
     def _sent(self, r: CaptureRecord, t: float) -> None:
         core = self._core
-        names, expect = r.extra.get("origin"), r.extra.get("expect")
-        plain = isinstance(names, list) and all(type(n) is str for n in names)
-        plain = plain and (
-            expect is None or (isinstance(expect, list) and all(type(e) is str for e in expect))
-        )
-        key = (
-            r.data,
-            tuple(names) if plain else None,  # type: ignore[arg-type]  # a list
-            tuple(expect) if plain and expect is not None else None,
-        )
-        frames = _SENT.get(key) if plain or names is None else None
-        if frames is None:
-            frames = _sent_frames(r.data, names, expect)
-            if (plain or names is None) and len(_SENT) < 4096:  # a few hundred distinct sends
-                _SENT[key] = frames
-        for data, frame, origin, expected in frames:
+        for data, frame, origin, expected in sent_frames(r.data, r.extra):
             core.put_on_wire(Outgoing(origin, frame, data, expect=expected), t)
             if self._on_sent is not None:
                 self._on_sent(t, origin, frame)

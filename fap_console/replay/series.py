@@ -11,27 +11,48 @@ control change is kept; errors are kept one per column.
 
 from __future__ import annotations
 
+import math
 import os
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
-from ..capture.records import BadLine, CaptureRecord, TimeBack, is_closing
-from ..client.scheduler import Origin
+from ..capture.records import (
+    END_KEY,
+    BadLine,
+    CaptureRecord,
+    RecordBlock,
+    Said,
+    TimeBack,
+    is_closing,
+    shown,
+)
+from ..client import messages
+from ..client.latency import EXCESS, SAMPLES, LatencyAdvisor, usb_device, wire_time
+from ..client.matching import Matcher, reply_length
+from ..client.scheduler import Origin, Outgoing
 from ..config import ConsoleConfig
+from ..errors import LossKind
 from ..events import ClientEvent, ControlChanged, LinkChanged, Problem, Traffic
 from ..protocol import (
     SERVO_COUNT,
+    ErrorCode,
+    ErrorReply,
+    FastRead,
     FastReadReply,
     FastWrite,
     FastWriteEcho,
+    ReadIn,
     ReadInReply,
+    ReplyDecoder,
     Request,
     ServoEcho,
     SetServo,
+    echo_of,
 )
-from ..state import Control, LinkState
-from .engine import ReplayEngine, is_trouble
+from ..state import Control, ErrorKind, LinkState
+from .engine import CLOSED_NOTE, ReplayEngine, is_trouble, sent_frames
 from .source import CaptureSource
 
 COMMANDING = (Origin.WRITE, Origin.FAILSAFE, Origin.EXPLICIT)
@@ -69,6 +90,31 @@ class Series:
             cell[1] = (t, v)
         if v > cell[2][1]:
             cell[2] = (t, v)
+
+    def extend(self, points: list[_POINT]) -> None:
+        """`add` each of `points` in turn (the same cells, in a tighter loop)."""
+        self.count += len(points)
+        cells, width, most = self._cells, self.width, 2 * self.columns
+        at, cell = None, None
+        for p in points:
+            key = int(p[0] // width)
+            if key != at:
+                cell = cells.get(key)
+                if cell is None:
+                    cells[key] = [p, p, p, p]
+                    at = None  # (the next point looks its cell up)
+                    if len(cells) > most:
+                        self._widen()
+                        cells, width = self._cells, self.width
+                    continue
+                at = key
+            assert cell is not None
+            v = p[1]
+            cell[3] = p
+            if v < cell[1][1]:  # (the lowest is never above the highest: one or neither)
+                cell[1] = p
+            elif v > cell[2][1]:
+                cell[2] = p
 
     def _widen(self) -> None:
         while len(self._cells) > 2 * self.columns:
@@ -201,6 +247,15 @@ class _Collect:
 
 
 def plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
+    """The plot of `source`: from the lean pass (`lean_plot_data`), or, where it meets what
+    only the mirror core can say, from a replay through the core (`core_plot_data`)."""
+    try:
+        return lean_plot_data(source, config)
+    except NotPlain:
+        return core_plot_data(source, config)
+
+
+def core_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
     """Replay `source` once, streamed, sampling every servo value as the console learnt it."""
     servos = [ServoSeries(i + 1, config.servos[i].name) for i in range(SERVO_COUNT)]
     start = source.start
@@ -242,3 +297,479 @@ def plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
         str(Path(source.path)), port, start, end, servos, bands, errors, collect.gaps, bad,
         backs, first_back,
     )  # fmt: skip
+
+
+# -- the lean pass ------------------------------------------------------------------------
+class NotPlain(Exception):
+    """The lean pass met what only the mirror core can say: a deadline passed (a timeout),
+    bytes that made no frame, a reply that is not the oldest request's own answer (late,
+    unmatched, lost ones, a wrong echo, a sync's error frame), raw bytes sent."""
+
+
+_NEVER = math.inf
+_WRITE, _READ_IN, _FAST_READ = 0, 1, 2
+"""What a request on the wire wants: its echo, a 0x04 reply, a 0x06 reply."""
+_ECHO, _READ, _ERROR, _OTHER = 0, 1, 2, 3
+"""What a reply is: an echo, a read's reply, an error frame, skipped bytes."""
+
+_Request = tuple[Outgoing, int, object, tuple[tuple[int, int], ...], int, int, float, float]
+"""One frame of a sent record: (the frame as the core puts it on the wire, what it wants,
+the echo's bytes it wants or the servo index it reads, the values it commands as
+(servo index, value), its bytes, its reply's bytes, its timeout alone on the wire, the
+wire time of it and its reply as the latency advisor counts it)."""
+_Reply = tuple[int, tuple[tuple[int, int], ...], object, object]
+"""One reply: (what it is, the (servo index, value) it says, its bytes (an echo) or
+value (a 0x04 reply), the decoder's event)."""
+
+
+def _request(
+    part: bytes, frame: Request | None, origin: Origin, expect: Any, timeouts: Matcher
+) -> _Request | None:
+    commands: tuple[tuple[int, int], ...] = ()
+    want: object = None
+    if isinstance(frame, SetServo | FastWrite):
+        kind, want = _WRITE, echo_of(frame).encode()
+        commands = (
+            ((frame.servo - 1, frame.value),)
+            if isinstance(frame, SetServo)
+            else tuple(enumerate(frame.values))
+        )
+    elif isinstance(frame, ReadIn):
+        kind, want = _READ_IN, frame.index
+    elif isinstance(frame, FastRead):
+        kind = _FAST_READ
+    else:
+        return None  # raw bytes: any reply answers them
+    out = Outgoing(origin, frame, part, expect=expect)
+    alone = timeouts.auto_timeout(out)  # the deadline the core gives it, alone on the wire
+    if origin not in COMMANDING:
+        commands = ()
+    size, reply = len(part), reply_length(frame)
+    wire = wire_time(size, reply, timeouts.baud) if timeouts.baud > 0 else 0.0
+    return (out, kind, want, commands, size, reply, alone, wire)
+
+
+def _requests(data: bytes, extra: dict[str, Any], timeouts: Matcher) -> tuple[_Request, ...] | None:
+    """The frames of a sent record as the lean pass takes them; None for raw bytes."""
+    out = []
+    for part, frame, origin, expect in sent_frames(data, extra):
+        request = _request(part, frame, origin, expect, timeouts)
+        if request is None:
+            return None
+        out.append(request)
+    return tuple(out)
+
+
+def _reply(ev: object) -> _Reply:
+    if isinstance(ev, ServoEcho):
+        return (_ECHO, ((ev.servo - 1, ev.value),), ev.encode(), ev)
+    if isinstance(ev, FastWriteEcho):
+        return (_ECHO, tuple(enumerate(ev.values)), ev.encode(), ev)
+    if isinstance(ev, ReadInReply):
+        return (_READ, (), ev.value, ev)
+    if isinstance(ev, FastReadReply):
+        return (_READ, tuple(enumerate(ev.values)), None, ev)
+    if isinstance(ev, ErrorReply):
+        return (_ERROR, (), None, ev)
+    return (_OTHER, (), None, ev)
+
+
+def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
+    """What `core_plot_data` makes of `source`, in one pass that takes each record as the
+    mirror core takes it on its plain path: each request answered in order by its own
+    reply before its deadline (the one the core gives it), the control word from the
+    echoes, the refusals and the read-backs (a hand-back adopts them), the latency
+    advisor's line, the link's notes and the noted problems. Anything off that path
+    raises NotPlain (the caller plays the capture through the core instead); a property
+    test holds the two to the same data. The common record (bytes received, fewer than
+    a frame) costs a few steps; what an empty decoder makes of a run of bytes is
+    remembered."""
+    servos = [ServoSeries(i + 1, config.servos[i].name) for i in range(SERVO_COUNT)]
+    start = source.start
+    collect = _Collect(servos, start)
+    event = collect.event
+    baud = config.baud
+    timeouts = Matcher(baud)
+    advisor = LatencyAdvisor(baud, usb_device(""))  # the mirror's core has no port
+    streak = 0
+    advising = baud > 0
+    """Round trips in a row the advisor holds as over the wire (its SAMPLES at most)."""
+    # Points are handed to the series a block at a time (`Series.extend`).
+    commanded: list[list[tuple[float, int]]] = [[] for _ in servos]
+    echoed: list[list[tuple[float, int]]] = [[] for _ in servos]
+    readback: list[list[tuple[float, int]]] = [[] for _ in servos]
+    pending = [
+        (points, series)
+        for lists, kind in ((commanded, "commanded"), (echoed, "echoed"), (readback, "readback"))
+        for points, series in zip(lists, (getattr(s, kind) for s in servos), strict=True)
+    ]
+
+    def hand_over() -> None:
+        for points, series in pending:
+            if points:
+                series.extend(points)
+                points.clear()
+
+    seen = [-math.inf] * SERVO_COUNT
+    rb_t = [-math.inf] * SERVO_COUNT
+    rb_v: list[int | None] = [None] * SERVO_COUNT
+    expected: list[int | None] = [None] * SERVO_COUNT
+    """The value the board holds as the last echo said (None: not known)."""
+    adopt: set[int] = set()
+    """Servos whose next read-back is adopted (control came back from the safety pilot)."""
+    link_state, link_detail, port = LinkState.CONNECTING, "", ""
+    ctl = known = Control.UNKNOWN
+    """Who has control; the last of it but UNKNOWN (a hand-back can go through UNKNOWN)."""
+    flight: list[tuple[float, float, bool, _Request]] = []
+    """(deadline, sent at, alone on the wire, the request) of each request on the wire,
+    oldest first."""
+    oldest = _NEVER
+    """The deadline of the oldest request on the wire."""
+    decoder = ReplyDecoder()
+    held = bytearray()
+    """Bytes received and not yet fed: fewer than the decoder wants (fed, no event)."""
+    want = decoder.wanted
+    empty = True
+    """The decoder holds nothing."""
+    memo: dict[bytes, list[_Reply]] = {}
+    """What an empty decoder makes of each distinct run of bytes that leaves it empty."""
+    ahead: dict[tuple[int, int, int], float] = {}
+    kinds: dict[int, object] = {}
+    """What each distinct `said` of the reader's blocks is (`what_of`), by its id."""
+    kept: list[Said] = []
+    """Those `said`s, kept: an id stays its own."""
+    bad: Counter[str] = Counter()
+    backs, first_back = 0, None
+    last = start
+    up = False
+    """The core's link is no longer CONNECTING (never again once it is up)."""
+
+    def control(t: float, new: Control) -> None:
+        """ControlRules.set_control, as far as the plot can tell."""
+        nonlocal ctl, known
+        old = ctl
+        if new is old:
+            return
+        before = known
+        if new is not Control.UNKNOWN:
+            known = new
+        ctl = new
+        event(ControlChanged(t, old, new))
+        if before is Control.SAFETY_PILOT and new is Control.AUTOPILOT:
+            adopt.update(range(SERVO_COUNT))  # control came back: adopt what the board reports
+
+    def link(t: float, new: LinkState, detail: str) -> None:
+        nonlocal link_state, link_detail
+        if new is not link_state or detail != link_detail:
+            link_state, link_detail = new, detail
+            event(LinkChanged(t, new, detail))
+
+    def link_up(t: float) -> None:
+        nonlocal decoder, want, empty
+        decoder, want, empty = ReplyDecoder(), 3, True
+        held.clear()
+        link(t, LinkState.CONNECTED, "")
+
+    def link_down(t: float, detail: str, closed: bool) -> None:
+        nonlocal oldest, known, decoder, want, empty
+        flight.clear()
+        oldest = _NEVER
+        decoder, want, empty = ReplyDecoder(), 3, True
+        held.clear()
+        adopt.clear()
+        for i in range(SERVO_COUNT):
+            expected[i] = None
+        control(t, Control.UNKNOWN)
+        known = Control.UNKNOWN
+        if link_state is not LinkState.DISCONNECTED and not closed:
+            event(Problem(t, ErrorKind.DISCONNECT, detail, loss=LossKind.LOST))
+        link(t, LinkState.DISCONNECTED, detail)
+
+    def noted(t: float, extra: dict[str, Any]) -> None:
+        nonlocal port
+        note = extra.get("note")
+        if note == "link":
+            new, detail = extra.get("state"), shown(str(extra.get("detail", "")))
+            if isinstance(extra.get("port"), str) and not port:
+                port = shown(extra["port"])
+            if new == LinkState.CONNECTED and link_state not in _LINK_UP:
+                link_up(t)
+            elif new == LinkState.DISCONNECTED and detail == CLOSED_NOTE:
+                link_down(t, LossKind.CLOSED.value, True)
+            elif new == LinkState.DISCONNECTED:
+                link_down(t, detail, False)
+        elif note == "problem":
+            kind = ErrorKind.__members__.get(str(extra.get("kind")), ErrorKind.CONSOLE)
+            event(Problem(t, kind, shown(str(extra.get("message", "")), 400)))
+
+    def sent(t: float, requests: tuple[_Request, ...]) -> None:
+        nonlocal oldest
+        tt = t - start
+        for request in requests:
+            out, _, _, commands, size, reply, timeout, _ = request
+            if flight:
+                key = (size, reply, len(flight))  # all the core's deadline depends on
+                known_timeout = ahead.get(key)
+                if known_timeout is None:
+                    known_timeout = ahead[key] = timeouts.auto_timeout(out, len(flight))
+                timeout = known_timeout
+            flight.append((t + timeout, t, not flight, request))
+            for i, v in commands:
+                commanded[i].append((tt, v))
+        oldest = flight[0][0]
+
+    def answered(t: float, replies: list[_Reply]) -> None:
+        """Act on `replies` (fed at `t`) as the core's matching and rules do."""
+        nonlocal oldest, streak
+        tt = t - start
+        read = False
+        for what, pairs, said, ev in replies:
+            if what == _OTHER or not flight:
+                raise NotPlain  # skipped bytes; a reply with nothing on the wire
+            p = flight[0]
+            request = p[3]
+            if what == _ECHO:
+                if request[1] != _WRITE or request[2] != said:
+                    raise NotPlain  # not the oldest request's echo
+                for i, v in pairs:
+                    echoed[i].append((tt, v))
+            elif what == _READ:
+                if said is not None:  # a 0x04 reply
+                    if request[1] != _READ_IN:
+                        raise NotPlain
+                    pairs = ((request[2], said),)  # type: ignore[assignment]
+                elif request[1] != _FAST_READ:
+                    raise NotPlain
+                read = True
+            else:
+                out = request[0]
+                # It answers the oldest request, but a sync's (it could be a late one's),
+                # and a 0xFE only a servo command's (nothing else is refused).
+                refused = ev.kind is ErrorCode.SAFETY_PILOT  # type: ignore[attr-defined]
+                if out.origin is Origin.SYNC or (refused and request[1] != _WRITE):
+                    raise NotPlain
+                del flight[0]
+                oldest = flight[0][0] if flight else _NEVER
+                board_error(t, out, ev)  # type: ignore[arg-type]
+                continue
+            del flight[0]
+            oldest = flight[0][0] if flight else _NEVER
+            if p[2] and advisor.note is None and baud > 0:  # alone: the advisor's sample
+                rtt = t - p[1]
+                over = rtt - request[7] > EXCESS
+                if over or streak:  # else it would clear what it holds: nothing
+                    streak = min(streak + 1, SAMPLES) if over else 0
+                    advice = advisor.add(rtt, request[4], request[5])
+                    if advice is not None:
+                        event(Problem(t, ErrorKind.SLOW, advice))
+            if what == _ECHO:
+                for i, v in pairs:
+                    expected[i] = v
+                if adopt:
+                    adopt.difference_update(i for i, _ in pairs)
+                if ctl is not Control.AUTOPILOT:
+                    control(t, Control.AUTOPILOT)
+            else:
+                for i, v in pairs:
+                    rb_t[i], rb_v[i] = t, v
+                    if i in adopt and ctl is Control.AUTOPILOT:
+                        adopt.discard(i)
+                        expected[i] = v
+                    elif expected[i] is not None and v != expected[i]:
+                        # In AUTO a read-back is what the board holds: the stick moved it.
+                        control(t, Control.SAFETY_PILOT)
+        if read:
+            for i in range(SERVO_COUNT):
+                value = rb_v[i]
+                if rb_t[i] != seen[i] and value is not None:
+                    seen[i] = rb_t[i]
+                    readback[i].append((rb_t[i] - start, value))
+
+    def board_error(t: float, out: Outgoing, reply: ErrorReply) -> None:
+        """ControlRules.board_error: the board's error answer to `out`."""
+        kind = _ERROR_KINDS.get(reply.kind, ErrorKind.UNKNOWN_CODE)
+        asked = messages.what(out.frame, out.data)
+        expected = reply.kind in out.expect
+        if reply.kind is not ErrorCode.SAFETY_PILOT:
+            event(Problem(t, kind, messages.board_error(reply.label, asked), expected))
+            return
+        probe = out.origin in (Origin.PROBE, Origin.FAILSAFE)
+        if not (probe and ctl is Control.SAFETY_PILOT):  # else a refusal, counted apart
+            whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
+            event(Problem(t, kind, messages.refused(whose, asked), expected))
+        control(t, Control.SAFETY_PILOT)
+
+    def feed(chunk: bytes) -> list[_Reply]:
+        """What the decoder makes of `chunk` (as many bytes as it wants, or more)."""
+        nonlocal want, empty
+        was_empty = empty
+        replies = [_reply(ev) for ev in decoder.feed(chunk)]
+        empty = decoder.pending == 0
+        want = decoder.wanted
+        if was_empty and empty and len(memo) < 4096:
+            memo[chunk] = replies
+        return replies
+
+    def one(t: float, said: Said, requests: tuple[_Request, ...] | None) -> None:
+        """A record the slow way (a note, a sent record before the link is up, a record
+        read on its own line)."""
+        direction, data, extra = said
+        if data:
+            if link_state is LinkState.CONNECTING:
+                link_up(t)
+            if direction == "tx":
+                if t >= oldest:
+                    raise NotPlain
+                if requests is None:
+                    requests = _requests(data, extra, timeouts)
+                    if requests is None:
+                        raise NotPlain  # raw bytes sent
+                sent(t, requests)
+                return
+            if t > oldest:
+                raise NotPlain
+            held.extend(data)
+            if len(held) >= want:
+                chunk = bytes(held)
+                held.clear()
+                replies = memo.get(chunk) if empty else None
+                if replies is None:
+                    replies = feed(chunk)
+                if replies:
+                    answered(t, replies)
+            return
+        if t > oldest:
+            raise NotPlain
+        noted(t, extra)
+
+    def what_of(said: Said) -> object:
+        """What the lean pass takes a block's `said` for: bytes received, the requests of a
+        sent record, or a note."""
+        kept.append(said)
+        direction, data, extra = said
+        if not data:
+            return _NOTE
+        what = data if direction == "rx" else _requests(data, extra, timeouts)
+        if what is None:
+            raise NotPlain  # raw bytes sent
+        return what
+
+    lines = source.lines(final=True)
+    with lines.open() as f:
+        for item in lines.read_blocks(f):
+            if type(item) is RecordBlock:
+                # A block's records are in time order, from the time of the last record
+                # read on: none is read at an earlier record's time.
+                whats = list(map(kinds.get, map(id, item.said)))
+                if None in whats:
+                    for i, known_said in enumerate(whats):
+                        if known_said is None:
+                            whats[i] = kinds[id(item.said[i])] = what_of(item.said[i])
+                for t, what, said in zip(item.t, whats, item.said, strict=True):
+                    if not up:  # the core's link comes up with the first bytes or note
+                        if not said[1] and END_KEY in said[2]:
+                            break  # the closing record
+                        one(t, said, what if type(what) is tuple else None)
+                        up = link_state is not LinkState.CONNECTING
+                    elif type(what) is bytes:
+                        # The common record: bytes received. Fewer than the decoder wants
+                        # are only held; whether a deadline passed before them is asked
+                        # at the next record that is more (times only grow here).
+                        held += what
+                        if len(held) >= want:
+                            if t > oldest:
+                                raise NotPlain  # the oldest request timed out before them
+                            chunk = bytes(held)
+                            held.clear()
+                            replies = memo.get(chunk) if empty else None
+                            if replies is None:
+                                replies = feed(chunk)  # (an empty decoder's, remembered)
+                            if len(replies) == 1 and flight:
+                                # The common answer: the one request's echo, its round
+                                # trip nothing the advisor keeps. As `answered` takes it.
+                                answer, pairs, echo, _ = replies[0]
+                                p = flight[0]
+                                request = p[3]
+                                if (
+                                    answer == _ECHO
+                                    and request[2] == echo
+                                    and request[1] == _WRITE
+                                    and not (p[2] and advising and advisor.note is None and (
+                                        streak or t - p[1] - request[7] > EXCESS
+                                    ))
+                                ):  # fmt: skip
+                                    del flight[0]
+                                    oldest = flight[0][0] if flight else _NEVER
+                                    tt = t - start
+                                    for i, v in pairs:
+                                        echoed[i].append((tt, v))
+                                        expected[i] = v
+                                        if adopt:
+                                            adopt.discard(i)
+                                    if ctl is not Control.AUTOPILOT:
+                                        control(t, Control.AUTOPILOT)
+                                    last = t
+                                    continue
+                            if replies:
+                                answered(t, replies)
+                    elif type(what) is tuple:
+                        if t >= oldest:  # (also asks it for the bytes held before)
+                            raise NotPlain
+                        if flight or len(what) != 1:
+                            sent(t, what)
+                        else:  # the common sent record: one frame, nothing on the wire
+                            request = what[0]
+                            oldest = t + request[6]
+                            flight.append((oldest, t, True, request))
+                            tt = t - start
+                            for i, v in request[3]:
+                                commanded[i].append((tt, v))
+                    else:
+                        if not said[1] and END_KEY in said[2]:
+                            break  # the closing record
+                        if t > oldest:
+                            raise NotPlain  # (for the bytes held before too)
+                        noted(t, said[2])
+                    last = t
+                else:
+                    hand_over()
+                    continue
+                break
+            if isinstance(item, CaptureRecord):
+                if is_closing(item):
+                    break
+                t = max(item.t, last)
+                one(t, (item.dir, item.data, item.extra), None)
+                up = link_state is not LinkState.CONNECTING
+                last = t
+            elif isinstance(item, BadLine):
+                if not (item.cut_off and item.looks_like_record):
+                    bad[item.why] += 1
+            elif isinstance(item, TimeBack):
+                backs += 1
+                first_back = first_back or item.number
+    if last > oldest:
+        raise NotPlain  # bytes held came after a deadline: the core timed it out
+    hand_over()
+    # Bytes still held are what the core's decoder would hold: they make no event.
+    end = last - start
+    if collect.down_since is not None and end > collect.down_since:
+        collect.gaps.append((collect.down_since, end))  # down to the capture's end
+    bands = collect.bands
+    if end > collect.since or not bands:
+        bands.append(Band(collect.since, max(end, collect.since), collect.control))
+    errors = [collect.errors[k] for k in sorted(collect.errors)]
+    return PlotData(
+        str(Path(source.path)), port.split("?", 1)[0], start, end, servos, bands, errors,
+        collect.gaps, bad, backs, first_back,
+    )  # fmt: skip
+
+
+_NOTE = 2
+_LINK_UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
+_ERROR_KINDS: dict[ErrorCode | None, ErrorKind] = {
+    ErrorCode.GENERAL: ErrorKind.GENERAL,
+    ErrorCode.SAFETY_PILOT: ErrorKind.SAFETY_PILOT,
+    ErrorCode.CHECKSUM: ErrorKind.CHECKSUM,
+}
+"""The kind each error answer counts as (control.py's)."""
