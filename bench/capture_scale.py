@@ -9,7 +9,8 @@ repeated, shifted in time, to fill 1 minute and 1 hour (2.1 million records, 122
 end as a clean close does (the link note, then the closing record with the session's
 summary, as the writer makes it).
 
-Each command runs as a user runs it, in a process of its own (`python -m fap_console.cli`),
+Each command runs as a user runs it, in a process of its own (`python -m fap_console.cli`,
+its bytecode compiled first, as an installed package has it),
 timed from its start to its exit, with the CPU time it used and its peak resident memory
 (`wait4`; on a machine shared with other work the CPU time is the steadier figure):
 - decode FILE > /dev/null;
@@ -170,13 +171,15 @@ class Screen:
         self.screen = pyte.Screen(80, 24)
         self.stream = pyte.ByteStream(self.screen)
         self.fed = 0
+        self.shown: str | None = None
 
     def text(self) -> str:
         out = self.term.output(self.fed)
-        if out:
+        if out or self.shown is None:
             self.fed += len(out)
             self.stream.feed(out)
-        return "\n".join(self.screen.display)
+            self.shown = "\n".join(self.screen.display)
+        return self.shown  # (made again only when the console wrote: polled every ms)
 
     def until(self, what: str, ok: Callable[[str], bool], timeout: float = 600.0) -> float:
         """Seconds until the screen satisfies `ok` (polled every millisecond)."""
@@ -304,6 +307,13 @@ def main() -> int:
     where = opts.keep or work
     where.mkdir(parents=True, exist_ok=True)
     env = {**os.environ, "XDG_STATE_HOME": str(work / "state"), "PYTHONPATH": str(ROOT)}
+    # The console's bytecode, as an installed package has it: with PYTHONDONTWRITEBYTECODE
+    # set (as on this machine) each start would compile its hundred modules again (0.3 s).
+    subprocess.run(
+        [sys.executable, "-m", "compileall", "-q", str(ROOT / "fap_console")],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
     results: dict[str, dict[str, float]] = {}
     load = [os.getloadavg()[0]]  # the machine is shared: say how busy it was
     try:

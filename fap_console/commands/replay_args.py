@@ -5,7 +5,19 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from ..replay.player import parse_at, parse_speed
+
+def _parse_at(text: str) -> float:
+    # The player brings the engine and the client's core: imported only when --at is given,
+    # not for every command line (plot, decode, captures start without it).
+    from ..replay.player import parse_at
+
+    return parse_at(text)
+
+
+def _parse_speed(text: str) -> float:
+    from ..replay.player import parse_speed
+
+    return parse_speed(text)
 
 
 def _typed(parse: Callable[[str], float]) -> Callable[[str], float]:
@@ -15,7 +27,7 @@ def _typed(parse: Callable[[str], float]) -> Callable[[str], float]:
         except ValueError as e:
             raise argparse.ArgumentTypeError(str(e)) from None
 
-    convert.__name__ = parse.__name__.removeprefix("parse_")
+    convert.__name__ = parse.__name__.removeprefix("_parse_")
     return convert
 
 
@@ -30,13 +42,13 @@ def add_commands(command: Callable[..., argparse.ArgumentParser]) -> None:
     p.add_argument("file", metavar="FILE", help="capture file (JSON lines), even one being written")
     p.add_argument(
         "--at",
-        type=_typed(parse_at),
+        type=_typed(_parse_at),
         metavar="TIME",
         help="start at TIME from the capture's start: seconds, M:SS or H:MM:SS",
     )
     p.add_argument(
         "--speed",
-        type=_typed(parse_speed),
+        type=_typed(_parse_speed),
         metavar="X",
         help="playback speed, 0.25 to 64 (1); with --at or --speed the replay plays at once",
     )
