@@ -119,7 +119,7 @@ def sent_frames(data: bytes, extra: dict[str, object]) -> _Sent:
     key: tuple[bytes, tuple[object, ...] | None, tuple[object, ...] | None] = (
         data,
         tuple(names) if plain else None,  # type: ignore[arg-type]  # a list
-        tuple(expect) if plain and expect is not None else None,  # type: ignore[arg-type]
+        tuple(expect) if plain and expect is not None else None,  # type: ignore[arg-type]  # a list
     )
     frames = _SENT.get(key) if plain or names is None else None
     if frames is None:

@@ -16,7 +16,7 @@ import os
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from ..capture.records import (
     END_KEY,
@@ -537,7 +537,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                 if said is not None:  # a 0x04 reply
                     if request[1] != _READ_IN:
                         raise NotPlain
-                    pairs = ((request[2], said),)  # type: ignore[assignment]
+                    pairs = ((cast(int, request[2]), cast(int, said)),)  # (servo index, value)
                 elif request[1] != _FAST_READ:
                     raise NotPlain
                 read = True
@@ -545,12 +545,13 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                 out = request[0]
                 # It answers the oldest request, but a sync's (it could be a late one's),
                 # and a 0xFE only a servo command's (nothing else is refused).
-                refused = ev.kind is ErrorCode.SAFETY_PILOT  # type: ignore[attr-defined]
+                assert isinstance(ev, ErrorReply)
+                refused = ev.kind is ErrorCode.SAFETY_PILOT
                 if out.origin is Origin.SYNC or (refused and request[1] != _WRITE):
                     raise NotPlain
                 del flight[0]
                 oldest = flight[0][0] if flight else _NEVER
-                board_error(t, out, ev)  # type: ignore[arg-type]
+                board_error(t, out, ev)
                 continue
             del flight[0]
             oldest = flight[0][0] if flight else _NEVER
