@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 from pathlib import Path
+from typing import Any
 
 from ..capture.records import shown
 from ..config import ConsoleConfig
@@ -64,6 +65,19 @@ def default_output(path: Path) -> Path:
     return Path(path.stem + ".png")  # here, not beside the capture in the state directory
 
 
+def rectangles(spans: list[tuple[float, float]]) -> Any:
+    """Each (start, end) as the corners of a rectangle the axes' height (numpy, as
+    broken_barh makes them)."""
+    import numpy as np
+
+    x = np.array(spans, dtype=float).reshape(-1, 2)
+    corners = np.zeros((len(x), 4, 2))
+    corners[:, :2, 0] = x[:, :1]
+    corners[:, 2:, 0] = x[:, 1:]
+    corners[:, 1:3, 1] = 1.0
+    return corners
+
+
 def draw(data: PlotData, servos: list[int], output: Path) -> None:
     """Write the figure to `output` (.png or .svg); CommandFailed if matplotlib is missing."""
     try:
@@ -71,23 +85,27 @@ def draw(data: PlotData, servos: list[int], output: Path) -> None:
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+        from matplotlib.collections import PolyCollection
     except ImportError:
         raise CommandFailed(INSTALL) from None
     height = SIZE[1] * len(servos) + 1.0
     fig, axes = plt.subplots(len(servos), 1, sharex=True, squeeze=False, figsize=(SIZE[0], height))
-    # Each control's bands as one collection (an hour holds thousands of changes: one
-    # patch each took a minute to draw), in the order each control first comes.
+    # Each control's bands as one collection of rectangles (an hour holds thousands of
+    # changes: a patch each took a minute to draw), in the order each control first comes.
     spans: dict[str, list[tuple[float, float]]] = {}
     for band in data.bands:
-        spans.setdefault(band.control.value, []).append((band.start, band.end - band.start))
+        spans.setdefault(band.control.value, []).append((band.start, band.end))
+    shapes = {name: rectangles(xs) for name, xs in spans.items()}
     errors = [t for t, _ in data.errors]
     for ax, number in zip(axes[:, 0], servos, strict=True):
         s = data.servos[number - 1]
         across = ax.get_xaxis_transform()  # x in data, y the axes' height (as axvspan)
-        for name, xranges in spans.items():
-            ax.broken_barh(
-                xranges, (0, 1), transform=across, color=BAND_COLOURS[name], alpha=0.15,
-                lw=0, label=name,
+        for name, shape in shapes.items():
+            ax.add_collection(
+                PolyCollection(
+                    shape, transform=across, color=BAND_COLOURS[name], alpha=0.15, lw=0,
+                    label=name,
+                )
             )  # fmt: skip
         if errors:
             ax.vlines(errors, 0, 1, transform=across, color="#d62728", lw=0.8, alpha=0.7)
