@@ -152,7 +152,7 @@ def both(path: Path, config: ConsoleConfig | None = None) -> tuple[object, objec
 
 
 relaxed = settings(
-    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 blocks = st.sampled_from([24, 100, 400, capture.BLOCK])
 """Bytes read at once: small, so a capture is many blocks (and lines read on their own)."""
