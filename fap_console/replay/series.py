@@ -26,6 +26,7 @@ from ..capture.records import (
     Said,
     TimeBack,
     is_closing,
+    link_loss,
     shown,
 )
 from ..client import messages
@@ -52,7 +53,7 @@ from ..protocol import (
     echo_of,
 )
 from ..state import Control, ErrorKind, LinkState
-from .engine import CLOSED_NOTE, ReplayEngine, is_trouble, sent_frames
+from .engine import ReplayEngine, is_trouble, sent_frames
 from .source import CaptureSource
 
 COMMANDING = (Origin.WRITE, Origin.FAILSAFE, Origin.EXPLICIT)
@@ -458,11 +459,11 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
         if before is Control.SAFETY_PILOT and new is Control.AUTOPILOT:
             adopt.update(range(SERVO_COUNT))  # control came back: adopt what the board reports
 
-    def link(t: float, new: LinkState, detail: str) -> None:
+    def link(t: float, new: LinkState, detail: str, loss: LossKind | None = None) -> None:
         nonlocal link_state, link_detail
         if new is not link_state or detail != link_detail:
             link_state, link_detail = new, detail
-            event(LinkChanged(t, new, detail))
+            event(LinkChanged(t, new, detail, loss))
 
     def link_up(t: float) -> None:
         nonlocal decoder, want, empty
@@ -470,7 +471,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
         held.clear()
         link(t, LinkState.CONNECTED, "")
 
-    def link_down(t: float, detail: str, closed: bool) -> None:
+    def link_down(t: float, detail: str, loss: LossKind) -> None:
         nonlocal oldest, known, decoder, want, empty
         flight.clear()
         oldest = _NEVER
@@ -481,9 +482,9 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
             expected[i] = None
         control(t, Control.UNKNOWN)
         known = Control.UNKNOWN
-        if link_state is not LinkState.DISCONNECTED and not closed:
-            event(Problem(t, ErrorKind.DISCONNECT, detail, loss=LossKind.LOST))
-        link(t, LinkState.DISCONNECTED, detail)
+        if link_state is not LinkState.DISCONNECTED and loss is not LossKind.CLOSED:
+            event(Problem(t, ErrorKind.DISCONNECT, detail, loss=loss))
+        link(t, LinkState.DISCONNECTED, detail, loss)
 
     def noted(t: float, extra: dict[str, Any]) -> None:
         nonlocal port
@@ -494,10 +495,10 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                 port = shown(extra["port"])
             if new == LinkState.CONNECTED and link_state not in _LINK_UP:
                 link_up(t)
-            elif new == LinkState.DISCONNECTED and detail == CLOSED_NOTE:
-                link_down(t, LossKind.CLOSED.value, True)
-            elif new == LinkState.DISCONNECTED:
-                link_down(t, detail, False)
+            elif (loss := link_loss(extra)) is LossKind.CLOSED:
+                link_down(t, LossKind.CLOSED.value, loss)
+            elif loss is not None:
+                link_down(t, detail, loss)
         elif note == "problem":
             kind = ErrorKind.__members__.get(str(extra.get("kind")), ErrorKind.CONSOLE)
             event(Problem(t, kind, shown(str(extra.get("message", "")), 400)))
