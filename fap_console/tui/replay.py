@@ -9,6 +9,7 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 from __future__ import annotations
 
 import time
+import weakref
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any, ClassVar
@@ -63,6 +64,12 @@ def markdown_table() -> str:
     return "\n".join(rows)
 
 
+_MARK_BARS: weakref.WeakKeyDictionary[
+    Player, tuple[tuple[int, int, int, float, float], tuple[str, ...], tuple[str, ...]]
+] = weakref.WeakKeyDictionary()
+"""Each player's timeline marks as laid out last, and the marks and size they were for."""
+
+
 def timeline(player: Player, width: int) -> Text:
     """`playing x4 ──!──◆──●──── 0:12.3/1:05.0`: state, speed, marks, where the replay is;
     `seeking...` while a seek is under way, `indexing 43 %` while the file is read."""
@@ -84,14 +91,23 @@ def timeline(player: Player, width: int) -> Text:
     def cell(t: float) -> int:
         return 0 if span <= 0 else min(cells - 1, max(0, int((t - player.start) / span * cells)))
 
-    for kind, mark, style in (
-        ("arm", "▲", "bold"),
-        ("control", "◆", "yellow"),
-        ("error", "!", "red"),
-    ):
-        for m in player.marks:
-            if m.kind == kind:
-                bar[cell(m.t)], styles[cell(m.t)] = mark, style
+    marks = player.marks
+    key = (id(marks), len(marks), cells, player.start, span)
+    cached = _MARK_BARS.get(player)
+    if cached is not None and cached[0] == key:
+        bar, styles = list(cached[1]), list(cached[2])
+    else:
+        # The marks only grow (while indexing): laid out once per size, not at each of the
+        # twenty repaints a second (an hour's 10,000 control changes: 0.2 s a repaint).
+        for kind, mark, style in (
+            ("arm", "▲", "bold"),
+            ("control", "◆", "yellow"),
+            ("error", "!", "red"),
+        ):
+            for m in marks:
+                if m.kind == kind:
+                    bar[cell(m.t)], styles[cell(m.t)] = mark, style
+        _MARK_BARS[player] = (key, tuple(bar), tuple(styles))
     here = cell(player.position)
     bar[here], styles[here] = "●", "bold reverse"
     text = Text(head)

@@ -222,7 +222,13 @@ class ErrorLog(RichLog):
         self.title_line.show(snapshot)
 
     def add_events(self, events: Iterable[ClientEvent]) -> None:
-        for event in events:
+        batch = list(events)
+        # Into an empty log (a replay's seek refills it: a thousand entries at once), the
+        # entries first and their lines once, only those kept, with one scroll to the end:
+        # written one by one, each was rendered and scrolled to, dropped ones too (2.6 s of
+        # an hour-long capture's seek to its end).
+        at_once = not self._entries and len(batch) > 1
+        for event in batch:
             if isinstance(event, LinkChanged) and event.detail == self._last_problem:
                 # The disconnect itself was just logged with this reason: say it once.
                 event = LinkChanged(event.t, event.state)
@@ -230,19 +236,26 @@ class ErrorLog(RichLog):
                 self._last_problem = event.message
             entry = event_entry(event)
             if entry is not None:
-                self.add(*entry)
+                self.add(*entry, write=not at_once)
+        if at_once and self._entries and self._wrapped_at:
+            self._rewrap()
+            if self._following:
+                self._follow()
 
     def note(self, t: float, message: str) -> None:
         """A line from the console itself (e.g. a refused key), not from the client."""
         self.add(t, message, "log-note")
 
-    def add(self, t: float, body: str, kind: str) -> None:
-        """Append an entry, or count it on the last line if it is the same again."""
+    def add(self, t: float, body: str, kind: str, *, write: bool = True) -> None:
+        """Append an entry, or count it on the last line if it is the same again (`write`
+        False: the entry only, its lines written later)."""
         body = shorten(body, self.aliases)
         last = self._entries[-1] if self._entries else None
         if last is not None and (last.body, last.kind) == (body, kind):
             last.t, last.repeats = t, last.repeats + 1
-            if not self._wrapped_at or self._rewrite_last(last.text(self.app.no_color)):
+            if not write or not self._wrapped_at:
+                return
+            if self._rewrite_last(last.text(self.app.no_color)):
                 return
             if not can_edit_lines(self):
                 self._rewrap()
@@ -254,7 +267,7 @@ class ErrorLog(RichLog):
             return
         entry = _Entry(t, body, kind)
         self._entries.append(entry)
-        if self._wrapped_at:
+        if write and self._wrapped_at:
             self._write(entry)
 
     def _write(self, entry: _Entry, scroll: bool | None = None) -> None:
