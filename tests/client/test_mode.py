@@ -66,18 +66,27 @@ def test_hand_back_adopts_read_backs_and_never_replays_refusals(fapemu, make_cli
     bench.set_mode("manual")
     c.wait_for(lambda s: s.control is Control.SAFETY_PILOT, DEADLINE)
     assert c.set_servo(1, 200) is True  # sent: the board refuses it
-    s = c.wait_for(lambda s: s.servos[0].readback == 11, DEADLINE)  # the safety pilot's stick
-    assert s.counters.error_count(ErrorKind.SAFETY_PILOT) >= 1
+    # The refusal and the safety pilot's stick (11) in the read-back, in either order: a
+    # poll's read-back can come before the refused frame's answer (seen on a loaded machine).
+    c.wait_for(
+        lambda s: (
+            s.servos[0].readback == 11 and s.counters.error_count(ErrorKind.SAFETY_PILOT) >= 1
+        ),
+        DEADLINE,
+    )
     bench.set_mode("auto")
+    # Board and screen come to agree: the commanded values are what the board reports
+    # (a read-back polled just before the hand-back may still show a stick: seen on a
+    # loaded machine, servo 4 at 44 with everything else on the failsafe), and the
+    # refused 200 never went out again.
     s = c.wait_for(
         lambda s: (
-            s.control is Control.AUTOPILOT and tuple(v.commanded for v in s.servos) == FAILSAFE
+            s.control is Control.AUTOPILOT
+            and tuple(v.commanded for v in s.servos) == FAILSAFE
+            and tuple(v.readback for v in s.servos) == FAILSAFE
         ),
         DEADLINE,  # a bound for a broken run: 2 s ran out on a loaded machine
     )
-    # Board and screen agree: the commanded values are what the board reports,
-    # and the refused 200 never went out again.
-    assert tuple(v.readback for v in s.servos) == FAILSAFE
     assert bench.commanded() == FAILSAFE
     assert [t.control for t in s.control_timeline][-3:] == [
         Control.AUTOPILOT,
