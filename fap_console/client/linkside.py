@@ -65,15 +65,18 @@ class LinkSide:
 
     def sent(self, data: bytes) -> None:
         with self.lock:
-            wall = self.wall()
+            # Both clocks read together, before the capture's write: the record's time is
+            # the one the core acts on, or a replay orders a reply and a deadline otherwise
+            # (a slow write on a loaded machine put a reply 'before' the deadline it missed).
+            now, wall = self.clock(), self.wall()
             self.record("tx", data, wall)
-            self.core.sent(data, self.clock(), wall)
+            self.core.sent(data, now, wall)
             self.changed()
 
     def received(self, data: bytes) -> None:
         with self.lock:
-            wall = self.wall()
+            now, wall = self.clock(), self.wall()
             self.record("rx", data, wall)
-            self.core.received(data, self.clock(), wall)
+            self.core.received(data, now, wall)
             self.changed()
         self.settle()
