@@ -48,7 +48,8 @@ from pathlib import Path
 from report import emit, table
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests" / "tui"))
+# The tests' terminal harness, and the waiting helper it imports from tests/.
+sys.path[:0] = [str(ROOT / "tests" / "tui"), str(ROOT / "tests")]
 from pty_console import Terminal, start_console  # noqa: E402
 
 SOURCE = ROOT / "docs" / "sweep-capture.jsonl"
