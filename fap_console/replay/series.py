@@ -226,6 +226,15 @@ class _Collect:
                 self.gaps.append((self.down_since, t))
                 self.down_since = None
 
+    def finish(self, end: float) -> tuple[list[Band], list[tuple[float, str]]]:
+        """Close what is open at the capture's `end` (a link down, the last control band);
+        the bands and the errors, in time order."""
+        if self.down_since is not None and end > self.down_since:
+            self.gaps.append((self.down_since, end))  # down to the capture's end
+        if end > self.since or not self.bands:
+            self.bands.append(Band(self.since, max(end, self.since), self.control))
+        return self.bands, [self.errors[k] for k in sorted(self.errors)]
+
     def _error(self, t: float, message: str) -> None:
         key = int(t // self.error_width)
         self.errors.setdefault(key, (t, message))
@@ -287,12 +296,7 @@ def core_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
             backs += 1
             first_back = first_back or item.number
     end = last - start
-    if collect.down_since is not None and end > collect.down_since:
-        collect.gaps.append((collect.down_since, end))  # down to the capture's end
-    bands = collect.bands
-    if end > collect.since or not bands:
-        bands.append(Band(collect.since, max(end, collect.since), collect.control))
-    errors = [collect.errors[k] for k in sorted(collect.errors)]
+    bands, errors = collect.finish(end)
     port = engine.port.split("?", 1)[0]
     return PlotData(
         str(Path(source.path)), port, start, end, servos, bands, errors, collect.gaps, bad,
@@ -755,12 +759,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
     hand_over()
     # Bytes still held are what the core's decoder would hold: they make no event.
     end = last - start
-    if collect.down_since is not None and end > collect.down_since:
-        collect.gaps.append((collect.down_since, end))  # down to the capture's end
-    bands = collect.bands
-    if end > collect.since or not bands:
-        bands.append(Band(collect.since, max(end, collect.since), collect.control))
-    errors = [collect.errors[k] for k in sorted(collect.errors)]
+    bands, errors = collect.finish(end)
     return PlotData(
         str(Path(source.path)), port.split("?", 1)[0], start, end, servos, bands, errors,
         collect.gaps, bad, backs, first_back,
