@@ -199,6 +199,9 @@ class _Collect:
         self.gaps: list[tuple[float, float]] = []
         self.down_since: float | None = None
         self.read_reply = False
+        self.bad: Counter[str] = Counter()
+        self.backs = 0
+        self.first_back: int | None = None
 
     def event(self, ev: ClientEvent) -> None:
         t = ev.t - self.start
@@ -234,6 +237,15 @@ class _Collect:
         if end > self.since or not self.bands:
             self.bands.append(Band(self.since, max(end, self.since), self.control))
         return self.bands, [self.errors[k] for k in sorted(self.errors)]
+
+    def flaw(self, item: BadLine | TimeBack) -> None:
+        """A bad line (one cut off mid-write at the file's end is no flaw) or time going back."""
+        if isinstance(item, BadLine):
+            if not (item.cut_off and item.looks_like_record):
+                self.bad[item.why] += 1
+        else:
+            self.backs += 1
+            self.first_back = self.first_back or item.number
 
     def _error(self, t: float, message: str) -> None:
         key = int(t // self.error_width)
@@ -274,8 +286,6 @@ def core_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
         config, capture_path=os.fspath(source.path), sink=collect.event, on_sent=collect.sent
     )
     seen = [t for t, _ in engine.readbacks()]
-    bad: Counter[str] = Counter()
-    backs, first_back = 0, None
     last = start
     for item in source.lines(final=True):
         if isinstance(item, CaptureRecord):
@@ -289,18 +299,14 @@ def core_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                     if t != seen[i] and value is not None:
                         seen[i] = t
                         servos[i].readback.add(t - start, value)
-        elif isinstance(item, BadLine):
-            if not (item.cut_off and item.looks_like_record):
-                bad[item.why] += 1
-        elif isinstance(item, TimeBack):
-            backs += 1
-            first_back = first_back or item.number
+        elif isinstance(item, BadLine | TimeBack):
+            collect.flaw(item)
     end = last - start
     bands, errors = collect.finish(end)
     port = engine.port.split("?", 1)[0]
     return PlotData(
-        str(Path(source.path)), port, start, end, servos, bands, errors, collect.gaps, bad,
-        backs, first_back,
+        str(Path(source.path)), port, start, end, servos, bands, errors, collect.gaps,
+        collect.bad, collect.backs, collect.first_back,
     )  # fmt: skip
 
 
@@ -443,8 +449,6 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
     """What each distinct `said` of the reader's blocks is (`what_of`), by its id."""
     kept: list[Said] = []
     """Those `said`s, kept: an id stays its own."""
-    bad: Counter[str] = Counter()
-    backs, first_back = 0, None
     last = start
     up = False
     """The core's link is no longer CONNECTING (never again once it is up)."""
@@ -748,12 +752,8 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                 one(t, (item.dir, item.data, item.extra), None)
                 up = link_state is not LinkState.CONNECTING
                 last = t
-            elif isinstance(item, BadLine):
-                if not (item.cut_off and item.looks_like_record):
-                    bad[item.why] += 1
-            elif isinstance(item, TimeBack):
-                backs += 1
-                first_back = first_back or item.number
+            elif isinstance(item, BadLine | TimeBack):
+                collect.flaw(item)
     if last > oldest:
         raise NotPlain  # bytes held came after a deadline: the core timed it out
     hand_over()
@@ -762,7 +762,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
     bands, errors = collect.finish(end)
     return PlotData(
         str(Path(source.path)), port.split("?", 1)[0], start, end, servos, bands, errors,
-        collect.gaps, bad, backs, first_back,
+        collect.gaps, collect.bad, collect.backs, collect.first_back,
     )  # fmt: skip
 
 
