@@ -40,7 +40,9 @@ def _per_press(presses: int, fast: bool) -> float:
         with waits:
             async with console.app.run_test(size=(80, 24)) as pilot:
                 await console.wait_until(lambda s: s.link == "CONNECTED")
-                await pilot.press("a", "y")
+                await pilot.press("a")
+                await console.asked()
+                await pilot.press("y")
                 await console.wait_until(lambda s: s.arm == "ARMED")
                 start = time.perf_counter()
                 for _ in range(presses):

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from fap_console.state import ArmState
-from fap_console.testing import STEADY, is_current
+from fap_console.testing import STEADY, asked, is_current
 from fap_console.tui.app import ConsoleApp, create_app
 
 OUT = Path(__file__).with_name("screenshot.svg")
@@ -86,7 +86,9 @@ async def render() -> str:
         await until(app, lambda: snap().link == "CONNECTED", "CONNECTED")
         await until(app, lambda: snap().servos[3].readback is not None, "the first read-back")
         await settled(app)
-        await pilot.press("a", "y")  # arm: the failsafe values first
+        await pilot.press("a")
+        await asked(app)  # only a key typed after the question answers it
+        await pilot.press("y")  # arm: the failsafe values first
         await until(app, lambda: snap().arm == "ARMED", "ARMED")
         await settled(app)
         for key in ("shift+right", "shift+right", "down", "shift+left", "3", "end", "t"):

@@ -14,7 +14,9 @@ fresh emulated board, and `fap_board`, that board. Without the plugin:
 cursor's blink, the status line's and the read-backs' repaint throttles), so
 every change shows at the next refresh. `wait_until` lets the app run until the
 client's state holds a condition; `settle` until the screen shows the client's
-latest state; `is_current` says whether it does now.
+latest state; `is_current` says whether it does now. A question (arm, unlock the
+throttle, another port) is answered only by a key typed after it is asked, as a person
+reads it first: `asked` waits for that moment (`press("a")`, `asked`, `press("y")`).
 
 What a test may read of a `Snapshot` (fap_console.state), and rely on across
 releases, is `SNAPSHOT_FIELDS` (the README lists them with their meaning).
@@ -30,6 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 from .state import Snapshot
 from .tui.app import ConsoleApp
+from .tui.screens.dialog import Dialog
 from .tui.textual_compat import repaint_pending, screen_text, short_idle_waits
 
 if TYPE_CHECKING:
@@ -92,6 +95,19 @@ async def wait_until(
         await asyncio.sleep(POLL)
 
 
+async def asked(app: ConsoleApp, timeout: float = 5.0) -> None:
+    """Let `app` run until the screen on top is a dialog that is asked, and so takes the
+    next key as its answer (a key typed before an arm or unlock question answers nothing).
+
+    Raises TimeoutError naming the screen on top if none is asked within `timeout` s.
+    """
+    deadline = time.monotonic() + timeout
+    while not (isinstance(app.screen, Dialog) and app.screen.is_mounted):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no question asked within {timeout:g} s ({app.screen!r} on top)")
+        await asyncio.sleep(POLL)
+
+
 def is_current(app: ConsoleApp) -> bool:
     """True when every pane shows the client's latest snapshot and events, painted."""
     return app.shows(app.client.snapshot()) and not repaint_pending(app.screen)
@@ -143,6 +159,10 @@ class PilotConsole:
     async def settle(self, timeout: float = 5.0) -> Snapshot:
         """`settle(app)`: the app runs until the screen shows the client's latest state."""
         return await settle(self.app, timeout)
+
+    async def asked(self, timeout: float = 5.0) -> None:
+        """`asked(app)`: the app runs until a question is asked, ready for its answer."""
+        await asked(self.app, timeout)
 
     def screen_text(self) -> str:
         """The screen as plain text, a line per row: what a person reads (`settle` first)."""

@@ -8,6 +8,7 @@ import json
 import time
 
 from fap_console.state import ArmState, LinkState
+from fap_console.testing import asked
 from fap_console.tui.app import create_app
 
 
@@ -25,7 +26,9 @@ async def main() -> dict[str, object]:
     async with app.run_test(size=(80, 24)) as pilot:
         snap = app.client.snapshot
         await until(pilot, lambda: snap().link is LinkState.CONNECTED, "CONNECTED")
-        await pilot.press("a", "y")
+        await pilot.press("a")
+        await asked(app)
+        await pilot.press("y")
         await until(pilot, lambda: snap().arm is ArmState.ARMED, "ARMED")
         failsafe = snap().servos[0].failsafe
         await until(pilot, lambda: snap().servos[0].acknowledged == failsafe, "failsafe echoed")

@@ -40,7 +40,9 @@ def test_the_console_runs_on_its_own_fresh_board(fap_console: PilotConsole, fap_
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await fap_console.wait_until(lambda s: s.link == "CONNECTED")
-        await pilot.press("a", "y")
+        await pilot.press("a")
+        await fap_console.asked()
+        await pilot.press("y")
         await fap_console.wait_until(lambda s: s.arm == "ARMED")
         mark = fap_board.request_mark()
         await pilot.press("end")

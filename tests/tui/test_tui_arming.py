@@ -19,6 +19,7 @@ from tui_support import (
     fast_app,
     log_text,
     open_dialog,
+    say_yes,
     sent_writes,
     title_count,
     until,
@@ -26,7 +27,7 @@ from tui_support import (
 
 from fap_console.protocol import SetServo
 from fap_console.state import ArmState, ErrorKind
-from fap_console.tui.screens.confirm import ArmConfirm, SwitchConfirm
+from fap_console.tui.screens.confirm import ArmConfirm, SwitchConfirm, UnlockConfirm
 from fap_console.tui.screens.help import HelpScreen
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
@@ -42,8 +43,7 @@ def test_starts_disarmed_and_only_y_arms() -> None:
         assert badge(app, "arm") == "DISARMED"
         board = board_of(app)
         for cancel in ("n", "escape", "q", "enter"):
-            await pilot.press("a")
-            assert isinstance(app.screen, ArmConfirm)
+            await open_dialog(pilot, ArmConfirm, "a")
             await pilot.press(cancel)
             assert not isinstance(app.screen, ArmConfirm), cancel
             assert app.client.snapshot().arm is ArmState.DISARMED, cancel
@@ -54,7 +54,7 @@ def test_starts_disarmed_and_only_y_arms() -> None:
         # `a` again disarms at once: no question when making things safer.
         await pilot.press("a")
         await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED after a")
-        await pilot.press("a", "Y")  # caps lock on: still yes
+        await say_yes(pilot, ArmConfirm, "a", "Y")  # caps lock on: still yes
         await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED after Y")
 
     drive(app, scenario)
@@ -91,7 +91,7 @@ def test_slider_keys_send_the_right_frames() -> None:
         (("end",), 1, 255),
         (("c",), 1, 128),
         (("down", "right"), 2, 129),
-        (("3", "u", "y", "shift+right"), 3, 16),  # the throttle: its own yes first
+        (("3", "u", "y", "shift+right"), 3, 16),  # the throttle: its own yes first, once asked
         (("up", "shift+left"), 2, 113),
         (("4", "equals_sign", *"42", "enter"), 4, 42),
     ]
@@ -101,10 +101,11 @@ def test_slider_keys_send_the_right_frames() -> None:
         board = board_of(app)
         for keys, servo, value in steps:
             start = cursor_now(app)
-            if "equals_sign" in keys:
-                at = keys.index("equals_sign") + 1
-                await open_dialog(pilot, ValueEntry, *keys[:at])
-                keys = keys[at:]
+            for opener, dialog in (("equals_sign", ValueEntry), ("u", UnlockConfirm)):
+                if opener in keys:
+                    at = keys.index(opener) + 1
+                    await open_dialog(pilot, dialog, *keys[:at])
+                    keys = keys[at:]
             await pilot.press(*keys)
             await until(
                 pilot,

@@ -25,6 +25,7 @@ from tui_support import (
     drive,
     fast_app,
     log_text,
+    say_yes,
     title_count,
     until,
 )
@@ -33,6 +34,7 @@ from fap_console.config import ConsoleConfig
 from fap_console.state import ErrorKind
 from fap_console.testing import STEADY, is_current
 from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.status import StatusLine
 
@@ -108,7 +110,7 @@ def test_an_unwritable_capture_directory_does_not_stop_the_console(tmp_path: Pat
             log_text(log)
         )
         assert "capture: " not in log_text(log)  # never named as if it were being written
-        await pilot.press("a", "y")  # arming and moving still work
+        await say_yes(pilot, ArmConfirm, "a")  # arming and moving still work
         await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
         await pilot.press("space")
         await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED")

@@ -17,12 +17,13 @@ from typing import Any
 import pytest
 from pty_console import Terminal, arm, frames, start_console, stop, unlock_throttle, wait
 from textual.pilot import Pilot
-from tui_support import DEADLINE, FAST, armed, board_of, drive, fast_app, until
+from tui_support import DEADLINE, FAST, armed, board_of, drive, fast_app, say_yes, until
 
 from fap_console.config import ConsoleConfig
 from fap_console.link.crash import CRASH_EXIT
 from fap_console.protocol import ServoEcho
 from fap_console.tui.app import ConsoleApp
+from fap_console.tui.screens.confirm import UnlockConfirm
 from fap_console.tui.widgets.status import StatusLine
 
 FAILSAFE = ConsoleConfig().failsafe
@@ -44,7 +45,8 @@ async def _throttle_up(pilot: Pilot[Any]) -> None:
     app = pilot.app
     assert isinstance(app, ConsoleApp)
     await armed(pilot)
-    await pilot.press("u", "y", "3", "c")  # the throttle unlocked, from its failsafe 0 up
+    await say_yes(pilot, UnlockConfirm, "u")
+    await pilot.press("3", "c")  # the throttle unlocked, from its failsafe 0 up
     board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the board holding the throttle up")
 
@@ -92,6 +94,7 @@ import sys
 from fap_console import cli
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.widgets.status import StatusLine
+from fap_console.tui.screens.confirm import UnlockConfirm
 
 def raiser(*_):
     raise RuntimeError("injected UI bug")

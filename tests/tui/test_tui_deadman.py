@@ -24,6 +24,7 @@ from tui_support import (
     board_of,
     cursor_now,
     log_text,
+    say_yes,
     sent_writes,
     shown,
     until,
@@ -34,6 +35,7 @@ from fap_console.config import ConsoleConfig
 from fap_console.protocol import RequestDecoder, ServoEcho, SetServo
 from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.screens.confirm import ArmConfirm, UnlockConfirm
 from fap_console.tui.widgets.errorlog import ErrorLog
 
 FAILSAFE = ConsoleConfig().failsafe
@@ -60,9 +62,10 @@ async def arm_and_move(pilot: Pilot[Any]) -> None:
     app = pilot.app
     assert isinstance(app, ConsoleApp)
     await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
-    await pilot.press("a", "y")
+    await say_yes(pilot, ArmConfirm, "a")
     await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
-    await pilot.press("u", "y", "3", "c")  # the throttle unlocked and up: the board holds it
+    await say_yes(pilot, UnlockConfirm, "u")
+    await pilot.press("3", "c")  # the throttle unlocked and up: the board holds it
     board = board_of(app)
     await until(pilot, lambda: board.commanded[2] == 128, "the throttle held at 128")
 

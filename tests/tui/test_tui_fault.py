@@ -7,11 +7,12 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from tui_support import armed, badge, drive, fast_app, log_text, shown, until
+from tui_support import armed, badge, drive, fast_app, log_text, say_yes, shown, until
 
 import emulator
 from fap_console.protocol import ReplyDecoder
 from fap_console.state import ArmState
+from fap_console.tui.screens.confirm import UnlockConfirm
 from fap_console.tui.screens.ports import PortPicker
 from fap_console.tui.widgets.errorlog import ErrorLog
 
@@ -35,7 +36,8 @@ def test_after_a_fault_the_screen_says_fault_refuses_and_q_quits_at_once(
 
     async def scenario(pilot: Pilot[Any]) -> None:
         await armed(pilot)
-        await pilot.press("u", "y", "3", "end")  # the throttle unlocked, to 255
+        await say_yes(pilot, UnlockConfirm, "u")
+        await pilot.press("3", "end")  # the throttle unlocked, to 255
         await until(pilot, lambda: board.commanded[2] == 255, "the throttle at 255")
         mark_at.append(board.request_mark())
         mark = mark_at[0]

@@ -18,7 +18,7 @@ from typing import Any
 
 import pytest
 from textual.pilot import Pilot
-from tui_support import DEADLINE, ManualClock, WallClock, badge, until
+from tui_support import DEADLINE, ManualClock, WallClock, badge, say_yes, until
 
 import emulator
 import fap_console.link.thread
@@ -27,6 +27,7 @@ from fap_console.protocol import ReplyDecoder
 from fap_console.state import ArmState, Control
 from fap_console.testing import STEADY, is_current
 from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.screens.confirm import ArmConfirm, UnlockConfirm
 
 STICKS = "40,200,90,160"
 SMALL = (80, 24)
@@ -104,7 +105,7 @@ async def connected(pilot: Pilot[Any]) -> None:
 
 async def arm(pilot: Pilot[Any]) -> None:
     app = pilot.app
-    await pilot.press("a", "y")
+    await say_yes(pilot, ArmConfirm, "a")
     await until(pilot, lambda: badge(app, "arm") == "ARMED", "ARMED")
     await until(
         pilot,
@@ -230,7 +231,8 @@ def internal_error(monkeypatch: pytest.MonkeyPatch) -> Scenario:
         app = pilot.app
         await connected(pilot)
         await arm(pilot)
-        await press_settled(pilot, "u", "y", "3", *["shift+right"] * 2)
+        await say_yes(pilot, UnlockConfirm, "u")
+        await press_settled(pilot, "3", *["shift+right"] * 2)
         real = fap_console.link.thread.write_crash_file
 
         def stable(where: str, error: BaseException) -> Path | None:

@@ -20,6 +20,7 @@ from fap_console.protocol import FastWrite, SetServo
 from fap_console.state import ErrorKind
 from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
+from fap_console.tui.screens.confirm import ArmConfirm
 from fap_console.tui.widgets.errorlog import SHORT_NAMES, ErrorLog
 
 FAST = "baud=0"
@@ -75,7 +76,12 @@ async def open_dialog(pilot: Pilot[Any], kind: type[Screen[Any]], *keys: str) ->
 
     def ready() -> bool:
         screen = app.screen
-        return isinstance(screen, kind) and (screen.focused is not None or not screen.focus_chain)
+        # Mounted: a question takes as its answer only a key typed after it is asked.
+        return (
+            isinstance(screen, kind)
+            and screen.is_mounted
+            and (screen.focused is not None or not screen.focus_chain)
+        )
 
     await until(pilot, ready, f"{kind.__name__} open, with focus")
 
@@ -123,12 +129,21 @@ def cursor_now(app: ConsoleApp) -> int:
     return app.client.events_since(0)[0]
 
 
+async def say_yes(
+    pilot: Pilot[Any], kind: type[Screen[Any]], opener: str, answer: str = "y"
+) -> None:
+    """Open a question with `opener` and, once it is asked, answer `answer`: a key typed
+    before the question is asked answers nothing (as a person reads it first)."""
+    await open_dialog(pilot, kind, opener)
+    await pilot.press(answer)
+
+
 async def armed(pilot: Pilot[Any]) -> None:
     """Arm through the confirmation and wait until the failsafe values are echoed."""
     app = pilot.app
     assert isinstance(app, ConsoleApp)
     await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
-    await pilot.press("a", "y")
+    await say_yes(pilot, ArmConfirm, "a")
     failsafe = app.config.failsafe
     await until(
         pilot,

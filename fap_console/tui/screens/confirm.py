@@ -3,6 +3,7 @@ motor, so each waits for a deliberate `y`."""
 
 from __future__ import annotations
 
+import time
 from typing import ClassVar
 
 from textual import events
@@ -24,8 +25,17 @@ def arm_question(config: ConsoleConfig) -> str:
     )
 
 
+TYPED_AHEAD = "A key typed before this question answered nothing."
+
+
 class ArmConfirm(Dialog[bool]):
-    """Dismisses with True on `y` or `Y`, False on any other key (space still STOPs)."""
+    """Dismisses with True on `y` or `Y`, False on any other key (space still STOPs).
+
+    Only a key typed after the question is asked answers it: `ay` in one burst (a quick
+    typist over SSH, keys held by a loaded machine) reached the dialog as a `y` nobody had
+    read the question for, and armed. A key typed ahead (its event made before the dialog
+    mounted) answers nothing, and the dialog says so; the headless pre-flight flushes the
+    terminal's input before each question for the same reason."""
 
     BINDINGS: ClassVar[list[BindingType]] = [
         # What the footer shows; `on_key` answers every key the same way.
@@ -37,17 +47,44 @@ class ArmConfirm(Dialog[bool]):
         super().__init__()
         self._config = config
         self._answered = False
+        # Until mounted, every key was typed before the question could be read.
+        self._asked_at = float("inf")
+        self._typed_ahead = False
+
+    def on_mount(self) -> None:
+        # The clock textual stamps its events with (monotonic, outside Windows).
+        self._asked_at = time.monotonic()
+        if self._typed_ahead:
+            self._say_typed_ahead()
 
     def compose_dialog(self) -> ComposeResult:
         with Vertical(id="arm-box") as box:
             box.border_title = "Arm"
             yield Static(arm_question(self._config), markup=False)
 
+    def type_ahead(self, event: events.Key) -> bool:
+        """True if `event` was typed before the question was asked: it answers nothing,
+        and the question says so once it is on the screen. Such a key may reach the app
+        twice: as it arrives, and as it comes back up from the widget it was sent to
+        (where a binding of this dialog's would answer it)."""
+        if event.time >= self._asked_at:
+            return False
+        self._typed_ahead = True
+        if self.is_mounted:
+            self._say_typed_ahead()
+        return True
+
     def on_key(self, event: events.Key) -> None:
         event.stop()
         event.prevent_default()
-        # Capital Y too (caps lock, a shifted key): still a deliberate yes.
-        self.action_answer(event.key in ("y", "Y") or event.character in ("y", "Y"))
+        if not self.type_ahead(event):
+            # Capital Y too (caps lock, a shifted key): still a deliberate yes.
+            self.action_answer(event.key in ("y", "Y") or event.character in ("y", "Y"))
+
+    def _say_typed_ahead(self) -> None:
+        box = self.query_one("#arm-box", Vertical)
+        if not box.query("#typed-ahead"):
+            box.mount(Static(TYPED_AHEAD, id="typed-ahead", markup=False))
 
     def action_answer(self, yes: bool) -> None:
         if not self._answered:  # keys typed ahead while the dialog closes answer nothing

@@ -33,6 +33,11 @@ class Dialog(ModalScreen[ResultT]):
         """The dialog's own widgets."""
         yield from ()
 
+    def type_ahead(self, event: events.Key) -> bool:
+        """True if the dialog takes `event`, a key typed before it was ready for keys, in
+        its own way (the app asks before it dispatches a key); here: it takes none."""
+        return False
+
 
 class InputDialog(Dialog[ResultT]):
     """A dialog with text fields: escape cancels (dismisses with None)."""
@@ -67,7 +72,8 @@ class FieldDialog(InputDialog[ResultT]):
         Text, backspace and Enter; nothing after an Enter (it submits); anything else
         (escape, STOP's space) goes on as usual."""
         held = self._ahead
-        if held is None or any(key.key == "enter" for key in held):
+        # A key forwarded already is on its way to a widget: not the app's to hand on.
+        if event.is_forwarded or held is None or any(key.key == "enter" for key in held):
             return False
         if event.key in ("enter", "backspace") or (event.is_printable and event.key != "space"):
             held.append(event)
@@ -101,10 +107,11 @@ class DialogInput(Input):
 
 
 def held_for_a_dialog(app: App[Any], event: events.Event) -> bool:
-    """True if `event`, a key not yet dispatched, was typed ahead of the field of the
-    dialog on top of `app`'s screens and is held for it (an app's `on_event` asks before
-    it dispatches a key)."""
-    if not isinstance(event, events.Key) or event.is_forwarded or not app.screen_stack:
+    """True if `event`, a key not yet dispatched, was typed ahead of the dialog on top of
+    `app`'s screens and taken by it: held for its field, or set aside by a question that
+    only a key typed after it answers (an app's `on_event` asks before it dispatches a
+    key)."""
+    if not isinstance(event, events.Key) or not app.screen_stack:
         return False
     top = app.screen_stack[-1]
-    return isinstance(top, FieldDialog) and top.type_ahead(event)
+    return isinstance(top, Dialog) and top.type_ahead(event)
