@@ -210,7 +210,8 @@ def test_dialog_footers_list_only_their_keys_and_q_on_help_quits_with_failsafe()
         await armed(pilot)
         main = app.screen
         main_footer = main.query_one(Footer)
-        await until(pilot, lambda: "q" in footer_keys(main), "the main footer's keys")
+        # The armed footer (u to unlock the throttle): its keys after arming's recompose.
+        await until(pilot, lambda: "u" in footer_keys(main), "the main footer's armed keys")
         assert main_footer.styles.visibility != "hidden"
         # Selecting servos shows the same keys: the footer is not rebuilt (textual's was,
         # on every focus change, the biggest CPU cost of a key).
