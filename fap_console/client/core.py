@@ -145,6 +145,9 @@ class ClientCore:
         self.link = LinkState.CONNECTING
         self.link_detail = ""
         self.safety = SafetyTable(config.failsafe, config.probe_hz)
+        self.failsafes = 0
+        """How many failsafes were owed (STOP, arming, disarming, the dead-man, a lost
+        link, closing): values read from the board before the last may be out of date."""
         """The arm state and the failsafe debt: the table every rule asks (safety.py)."""
         self.sched = Scheduler()
         self.matcher = Matcher(config.baud)
@@ -341,10 +344,17 @@ class ClientCore:
         """One read-back now: 0x06 for servos 1-3 and 0x04 for servo 4."""
         self.writes.read_once()
 
-    def submit(self, out: Outgoing) -> None:
-        """An explicit request (bypasses arming); fails at once if the link is down."""
+    def submit(self, out: Outgoing, read_at: int | None = None) -> None:
+        """An explicit request (bypasses arming); fails at once if the link is down.
+
+        `read_at`: the `failsafes` count when the values `out` re-sends were read from the
+        board (a probe). A failsafe since then changed what the board holds, so re-sending
+        them would move a servo away from it (a STOP while the pre-flight probed): not sent."""
         if self.link is LinkState.DISCONNECTED:
             self._resolve(out, None, self._link_down_error(self.link_detail))
+            return
+        if read_at is not None and read_at != self.failsafes:
+            self._resolve(out, None, errors.NotSent(messages.stale_probe(out.frame)))
             return
         self.sched.add_explicit(out)
 
@@ -673,6 +683,7 @@ class ClientCore:
             self.sched.drop_writes()
             self.control_rules.disarmed()
         if row.debt is Debt.OWE:
+            self.failsafes += 1
             self.sched.replace_failsafe([])  # an older debt's frames not yet sent: withdrawn
             self.writes.failsafe(self.config.failsafe)
         if reason is not None:

@@ -391,14 +391,27 @@ class BoardClient:
         return self._submit(frame, frame.encode(), timeout, expect)
 
     def request(
-        self, frame: Request, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
+        self,
+        frame: Request,
+        timeout: float | None = None,
+        expect: Iterable[ErrorCode] = (),
+        read_at: int | None = None,
     ) -> Reply:
         """Send `frame`, wait for its reply and return it (ErrorReply included).
 
         Raises RequestTimeout, LinkDown, or EchoMismatch (an echo that differs).
-        `expect`: as `submit`'s (a mode probe expects 0xFE in MANUAL).
+        `expect`: as `submit`'s (a mode probe expects 0xFE in MANUAL). `read_at`: for a
+        probe re-sending values read from the board, `failsafes` when they were read; a
+        failsafe since then raises NotSent (nothing sent: those values would move a servo).
         """
-        return self._wait(self._submit(frame, frame.encode(), timeout, expect), timeout)
+        return self._wait(self._submit(frame, frame.encode(), timeout, expect, read_at), timeout)
+
+    @property
+    def failsafes(self) -> int:
+        """How many failsafes were owed so far (STOP, arming, disarming, the dead-man, a
+        lost link, closing); a value read from the board before the last may be stale."""
+        with self._lock:
+            return self._core.failsafes
 
     def request_raw(
         self, data: bytes, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
@@ -417,6 +430,7 @@ class BoardClient:
         data: bytes,
         timeout: float | None,
         expect: Iterable[ErrorCode] = (),
+        read_at: int | None = None,
     ) -> concurrent.futures.Future[Reply]:
         fut: concurrent.futures.Future[Reply] = concurrent.futures.Future()
 
@@ -435,7 +449,7 @@ class BoardClient:
                 self._futures.add(fut)
                 fut.add_done_callback(self._futures.discard)
                 out = Outgoing(Origin.EXPLICIT, frame, data, done, timeout, frozenset(expect))
-                self._core.submit(out)
+                self._core.submit(out, read_at)
                 self._changed()
                 queued = True
         self.settle()

@@ -74,6 +74,13 @@ def not_sent_disarmed(servo: int, value: int) -> str:
     return f"servo {servo} = {value} not sent: console is DISARMED"
 
 
+def stale_probe(frame: Request | None) -> str:
+    return (
+        f"{what(frame)} not sent: a failsafe went out since the board's values were read, "
+        "so it would move a servo"
+    )
+
+
 def no_response(timeouts: int) -> str:
     return f"the board does not answer ({timeouts} timeouts in a row)"
 

@@ -2,7 +2,9 @@
 
 A probe re-sends a value the board holds (read in AUTO, or echoed since), so in
 AUTO it moves nothing and in MANUAL the board refuses it (0xFE): the only
-servo commands the switch and stick steps send.
+servo commands the switch and stick steps send. A failsafe after the read (the
+console's STOP while a step probes) changes what the board holds: the client then
+refuses the probe (NotSent) instead of sending a value that would move the servo.
 """
 
 from __future__ import annotations
@@ -45,11 +47,22 @@ class Hands:
         self.check = check
         """Raises when the run is stopped (the TUI's STOP); called in every wait."""
         self.held: list[int | None] = [None] * SERVO_COUNT
+        self.read_at = 0
+        """The client's `failsafes` count when `held` was read: a failsafe since then (a
+        STOP the check did not see yet) changed what the board holds, and a probe with
+        `held` would move a servo, so the client does not send it."""
 
-    def _ask(self, frame: Any, expect: frozenset[ErrorCode] = frozenset()) -> Any:
+    def _ask(
+        self, frame: Any, expect: frozenset[ErrorCode] = frozenset(), probe: bool = False
+    ) -> Any:
         self.check()
         try:
-            return self.client.request(frame, timeout=REQUEST_TIMEOUT, expect=expect)
+            return self.client.request(
+                frame,
+                timeout=REQUEST_TIMEOUT,
+                expect=expect,
+                read_at=self.read_at if probe else None,
+            )
         except RequestTimeout:
             raise NoAnswer(f"no answer to {type(frame).__name__} (timeout)") from None
         except LinkDown as e:
@@ -70,7 +83,9 @@ class Hands:
             return None
         try:
             # 0xFE is how a probe finds MANUAL: an answer it asks for, not a board error.
-            reply = self._ask(SetServo(servo, value), frozenset({ErrorCode.SAFETY_PILOT}))
+            reply = self._ask(
+                SetServo(servo, value), frozenset({ErrorCode.SAFETY_PILOT}), probe=True
+            )
         except EchoMismatch:
             return AUTO  # accepted, if wrongly echoed: the servos step says so
         if reply == ErrorReply(ErrorCode.SAFETY_PILOT):
@@ -81,6 +96,7 @@ class Hands:
 
     def learn_held(self) -> str:
         """Read what the board holds and probe with it: AUTO (held known) or MANUAL."""
+        self.read_at = self.client.failsafes  # before the read: a failsafe during it counts
         values = self.read_all()
         self.held[0] = values[0]
         mode = self.probe(1)

@@ -19,7 +19,7 @@ from typing import Any, Protocol
 from .. import signals
 from ..client.messages import owed_words
 from ..config import ConsoleConfig
-from ..errors import FapError
+from ..errors import FapError, NotSent
 from ..events import ArmChanged
 from ..state import ArmState, LinkState
 from .model import ENTER, FAIL, PASS, SKIPPED, STEPS, TITLES, Limits, Report, StepReport
@@ -31,7 +31,15 @@ FAILSAFE_WAIT = 3.0
 
 
 class Stopped(Exception):
-    """The person stopped the run (STOP in the TUI, end of input headless)."""
+    """The person stopped the run (STOP in the TUI, end of input headless).
+
+    `since`: the client's event cursor just before a STOP already sent for it (the
+    console's STOP key, escape from a running check): the run reports how that STOP went
+    instead of sending a second one (two STOPs, two failsafes, twice the log lines)."""
+
+    def __init__(self, why: str, since: int | None = None) -> None:
+        super().__init__(why)
+        self.since = since
 
 
 class Person(Protocol):
@@ -100,6 +108,8 @@ class Preflight:
         self.hands = Hands(client, clock, person.check)
         self.report = Report(client.snapshot().port, wall())
         self.current: str | None = None
+        self._stopped_since: int | None = None
+        """Set when a STOP already sent ended the run: finish reports it, sends no other."""
         self.rearm = False
         """The person's y to repeating a failed armed step was the consent to arm again."""
 
@@ -169,6 +179,10 @@ class Preflight:
         started = self.clock()
         try:
             code(self, step)
+        except NotSent as e:  # a failsafe while it probed (nothing moved): STOP, or a fault
+            self.person.check()  # the console's STOP: Stopped, not a failed step
+            step.result, step.summary = FAIL, str(e)
+            step.evidence["error"] = str(e)
         except (NoAnswer, FapError) as e:  # a timeout, the link gone, an echo that differs
             step.result, step.summary = FAIL, f"the board stopped answering: {e}"
             step.evidence["error"] = str(e)
@@ -186,6 +200,8 @@ class Preflight:
         if isinstance(error, SystemExit) and isinstance(error.code, int) and error.code > 128:
             why = signals.name(error.code - 128)
         self.report.interrupted = why
+        if isinstance(error, Stopped):
+            self._stopped_since = error.since
         if self.current is not None and self.report.step(self.current) is None:
             step = StepReport(self.current, SKIPPED, f"interrupted ({why}) before it ended")
             step.evidence["interrupted"] = why
@@ -201,7 +217,7 @@ class Preflight:
         order = {n: i for i, n in enumerate(STEPS)}
         self.report.steps.sort(key=lambda s: order[s.name])
         if self.report.failsafe is None:
-            self.report.failsafe = self.stop()
+            self.report.failsafe = self.stop_outcome(self._stopped_since).line
         self.report.finished = self.wall()
         self.report.capture = str(self.client.capture_path) if self.client.capture_path else None
 
@@ -209,10 +225,14 @@ class Preflight:
         """STOP and the client's line on how the failsafe went (waits up to FAILSAFE_WAIT)."""
         return self.stop_outcome().line
 
-    def stop_outcome(self) -> StopOutcome:
-        """STOP and how the failsafe went, in the client's line and as values."""
-        cursor, _ = self.client.events_since(0)
-        self.client.stop()
+    def stop_outcome(self, since: int | None = None) -> StopOutcome:
+        """STOP and how the failsafe went, in the client's line and as values; with `since`
+        (the event cursor before a STOP already sent), how that STOP went."""
+        if since is None:
+            cursor, _ = self.client.events_since(0)
+            self.client.stop()
+        else:
+            cursor = since
         deadline = self.clock() + FAILSAFE_WAIT
         while self.clock() < deadline:
             cursor, events = self.client.events_since(cursor)

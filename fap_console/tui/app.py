@@ -116,6 +116,9 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self.session = session
         self._sessions = [session]
         """Every session this console had, for `capture_paths`."""
+        self.stopped_since: int | None = None
+        """The client's event cursor just before the last STOP (None: no STOP yet), so
+        what was running when it came (the pre-flight) reports it rather than STOP again."""
         self._opener = opener
         self._wall_clock = wall_clock
         self._refresh_hz = min(refresh_hz, 30.0)
@@ -301,6 +304,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         """STOP: failsafe values ahead of anything queued, then disarm; every dialog closes
         with no answer (a value typed before STOP is not sent after it), and the main
         screen shows what STOP did."""
+        self.stopped_since = self.client.events_since(0)[0]
         self.client.stop()
         if self.throttle.lock():
             self._throttle_changed()

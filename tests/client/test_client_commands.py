@@ -6,6 +6,7 @@ import pytest
 from benches import Bench, connected
 from waiting import DEADLINE
 
+from fap_console.errors import NotSent
 from fap_console.preflight.probes import MANUAL, Hands
 from fap_console.protocol import (
     ErrorCode,
@@ -108,3 +109,27 @@ def test_a_probe_refused_in_manual_is_an_answer_it_asked_for(fapemu, make_client
     assert counters.error_count(ErrorKind.SAFETY_PILOT) == 0
     assert c.request(SetServo(1, 11)) == ErrorReply(ErrorCode.SAFETY_PILOT)
     assert c.snapshot().counters.error_count(ErrorKind.SAFETY_PILOT) == 1
+
+
+def test_a_probe_read_before_a_failsafe_is_not_sent(bench: Bench, make_client) -> None:
+    """The pre-flight's probe re-sends what the board held when it was read; a STOP since
+    then put the failsafe values there, and the old value would move the servo away from
+    them (seen: the console's STOP mid-switch-step, then a probe drove servo 1 from its
+    failsafe 128 back to 0). The client refuses it, in the same lock as the STOP: nothing
+    is sent, and the board keeps the failsafe."""
+    c = make_client(bench.url)
+    c.wait_for(connected, DEADLINE)
+    assert c.request(SetServo(1, 0)) == ServoEcho(1, 0)
+    hands = Hands(c)
+    hands.learn_held()
+    assert hands.held[0] == 0
+    assert hands.probe(1) == "AUTO"  # read since the last failsafe: sent, moves nothing
+    c.stop()
+    c.wait_for(lambda s: s.servos[0].acknowledged == c.config.failsafe[0], DEADLINE)
+    sent = c.snapshot().counters.tx_frames
+    with pytest.raises(NotSent, match="servo 1 = 0 not sent: a failsafe went out"):
+        hands.probe(1)
+    assert c.snapshot().counters.tx_frames == sent
+    assert bench.commanded()[0] == c.config.failsafe[0]
+    hands.learn_held()  # read again: the failsafe value is what it re-sends now
+    assert hands.held[0] == c.config.failsafe[0] and hands.probe(1) == "AUTO"

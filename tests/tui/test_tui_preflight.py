@@ -108,14 +108,18 @@ def test_the_whole_check_passes_in_the_console() -> None:
     drive(app, scenario)
 
 
+@pytest.mark.parametrize("key", ["space", "escape"])
 @pytest.mark.parametrize("cue", ["switch to MANUAL", "Did servo 2"])
-def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str) -> None:
+def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str, key: str) -> None:
+    """STOP (space), or escape leaving a running check, ends it with one STOP: the run
+    reports how the console's STOP went instead of sending a second failsafe."""
     app = fast_app(emulator=RESTING)
 
     async def scenario(pilot: Pilot[Any]) -> None:
         screen = await open_check(pilot)
         await person(pilot, screen, until_text=cue)
-        await pilot.press("space")
+        before = log_text(app._errorlog)
+        await pilot.press(key)
         await until(pilot, lambda: not isinstance(app.screen, PreflightScreen), "screen closed")
 
         def noted() -> list[str]:
@@ -127,6 +131,9 @@ def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str) -> N
         assert "pre-flight INCOMPLETE (STOP): report: " in noted()[-1], steps
         assert report["complete"] is False and report["interrupted"] == "STOP"
         assert report["failsafe"] == "STOP: failsafe confirmed by the board"
+        after = log_text(app._errorlog)[len(before) :]
+        assert after.count("(STOP: sending failsafe values)") == 1, after
+        assert after.count("(STOP: failsafe confirmed by the board)") == 1, after
         board = app.session.board()
         assert board is not None and board.commanded == FAILSAFE
         assert app.client.snapshot().arm.value == "DISARMED"

@@ -62,6 +62,12 @@ class ScreenPerson:
         self.screen = screen
         self.answers: queue.Queue[str] = queue.Queue()
         self.stopped: str | None = None
+        self.stopped_since: int | None = None
+        """The event cursor before the console's STOP that stopped the run, if one did."""
+        self.console: ConsoleApp | None = None
+        self.opened_at = 0
+        """The console (set as the screen mounts), and its event cursor then: a STOP of
+        its after that cursor stopped this run."""
         self._shown = 0.0
 
     def _ui(self, method: Any, *args: Any) -> None:
@@ -103,8 +109,23 @@ class ScreenPerson:
         self._ui(self.screen.step_done, step)
 
     def check(self) -> None:
+        if self.stopped is None:
+            self._stop_seen()
         if self.stopped is not None:
-            raise Stopped(self.stopped)
+            raise Stopped(self.stopped, self.stopped_since)
+
+    def check_stop(self) -> None:
+        """The screen is gone: the run is stopped, by the console's STOP if it saw one."""
+        self._stop_seen()
+        self.stopped = self.stopped or "STOP"
+
+    def _stop_seen(self) -> None:
+        """The console's STOP, seen at once: it marks `stopped_since` before the client
+        sends the failsafe, so what the failsafe makes the client refuse (a probe) finds
+        the run stopped, not failed; the screen's removal comes a moment later."""
+        since = self.console.stopped_since if self.console is not None else None
+        if since is not None and since >= self.opened_at:
+            self.stopped, self.stopped_since = "STOP", since
 
 
 MIN_WIDTH = 40
@@ -208,6 +229,8 @@ class PreflightScreen(Screen[None]):
         yield ConsoleFooter(compact=True, show_command_palette=False)
 
     def on_mount(self) -> None:
+        self.person.console = self.console
+        self.person.opened_at = self.console.client.events_since(0)[0]
         self._paint()
         self.show_state()
         self.set_interval(0.25, self.show_state)
@@ -215,7 +238,11 @@ class PreflightScreen(Screen[None]):
             self.run_worker(self._run, thread=True, exit_on_error=False, name="preflight")
 
     def on_unmount(self) -> None:
-        self.person.stopped = self.person.stopped or "STOP"
+        if self.person.stopped is None:
+            # Removed by the console's STOP (space, or escape here), which has sent the
+            # failsafe already: the run reports how that went, and sends no other. Removed
+            # any other way (the app exiting): the run STOPs itself.
+            self.person.check_stop()
 
     def on_resize(self, event: events.Resize) -> None:
         width, height = event.size
