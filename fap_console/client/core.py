@@ -145,9 +145,6 @@ class ClientCore:
         self.link = LinkState.CONNECTING
         self.link_detail = ""
         self.safety = SafetyTable(config.failsafe, config.probe_hz)
-        self.failsafes = 0
-        """How many failsafes were owed (STOP, arming, disarming, the dead-man, a lost
-        link, closing): values read from the board before the last may be out of date."""
         """The arm state and the failsafe debt: the table every rule asks (safety.py)."""
         self.sched = Scheduler()
         self.matcher = Matcher(config.baud)
@@ -367,6 +364,13 @@ class ClientCore:
     def operator(self, now: float) -> None:
         """The person at the terminal did something (a key, a click, a paste)."""
         self.deadman.operator(now)
+
+    @property
+    def failsafes(self) -> int:
+        """How many failsafes were owed (the safety table's epochs: STOP, arming, disarming,
+        the dead-man, a lost link, closing): values read from the board before the last
+        may be out of date."""
+        return self.safety.epoch
 
     @property
     def failsafe_owed(self) -> bool:
@@ -683,7 +687,6 @@ class ClientCore:
             self.sched.drop_writes()
             self.control_rules.disarmed()
         if row.debt is Debt.OWE:
-            self.failsafes += 1
             self.sched.replace_failsafe([])  # an older debt's frames not yet sent: withdrawn
             self.writes.failsafe(self.config.failsafe)
         if reason is not None:

@@ -9,7 +9,8 @@ a bench team and a bad cable do: arm, disarm, move any servo (the throttle too),
 STOP, close (and a new console on the same board), pull the cable and plug it
 back (the board keeps its state; the pilot may take over meanwhile), a board
 silent for a while, the safety pilot's switch, the next N replies corrupted / 0xFF
-/ dropped / late, the next N servo commands damaged (0xFD), time passing. After
+/ dropped / late, the next N servo commands damaged (0xFD), time passing, and the
+pre-flight's probes (what the board holds, read, then re-sent while DISARMED). After
 every step its invariants hold:
 (a) whenever the console is not ARMED and the board has been in AUTO and
     answering cleanly for 1 s (from its first clean answer, and since the console
@@ -33,9 +34,10 @@ from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, 
 from emulator import BoardConfig, BoardModel, Mode
 from emulator.faults import Once
 from fap_console.client import ClientCore
+from fap_console.client.scheduler import Origin, Outgoing
 from fap_console.config import ConsoleConfig
 from fap_console.errors import LossKind
-from fap_console.protocol import FastWrite, RequestDecoder, SetServo
+from fap_console.protocol import ErrorCode, FastWrite, RequestDecoder, SetServo
 from fap_console.state import ArmState, LinkState
 from fap_console.tui.widgets.mode import debt_text
 
@@ -149,6 +151,8 @@ class FailsafeSearch(RuleBasedStateMachine):
         self.commanded_at = -math.inf
         """When the console last commanded anything (arming, a servo, a disarm)."""
         self.late_until = -math.inf
+        self.read: tuple[int, tuple[int, ...]] | None = None
+        """What the pre-flight read of the board: the client's failsafe count, the values."""
         self._hits = (0, 0)
         """(servo commands damaged, scripted replies still to come) at the last tick."""
 
@@ -296,6 +300,33 @@ class FailsafeSearch(RuleBasedStateMachine):
         COVERAGE["rule noise (0xFD)"] += 1
         self.line.model.injector.set("noise", n)
         self.settle()
+
+    @precondition(lambda self: not self.closed and self.line.up)
+    @rule()
+    def read_the_board(self) -> None:
+        """The pre-flight reads what the board holds, to probe with it (Hands.learn_held)."""
+        COVERAGE["rule read the board"] += 1
+        self.read = (self.line.core.failsafes, self.line.model.firmware.commanded)
+
+    @precondition(
+        lambda self: not self.closed
+        and self.line.up
+        and self.read is not None
+        and self.line.core.arm is not ArmState.ARMED
+    )
+    @rule(servo=st.integers(1, 4))
+    def probe(self, servo: int) -> None:
+        """A probe: the value read re-sent while DISARMED (AUTO echoes it, MANUAL refuses
+        it); a failsafe since the read makes it one the board no longer holds."""
+        COVERAGE["rule probe"] += 1
+        assert self.read is not None
+        read_at, values = self.read
+        frame = SetServo(servo, values[servo - 1])
+        probe = Outgoing(
+            Origin.EXPLICIT, frame, frame.encode(), expect=frozenset({ErrorCode.SAFETY_PILOT})
+        )
+        self.line.core.submit(probe, read_at)
+        self.settle(0.02)
 
     @precondition(lambda self: not self.closed)
     @rule(seconds=st.floats(0.01, 3.0))

@@ -95,3 +95,22 @@ def test_report_3_a_quiet_line_and_a_takeover() -> None:
             ("wait", {"seconds": 3.0}),
         ]
     )
+
+
+def test_a_probe_read_before_a_stop_moves_nothing() -> None:
+    """The pre-flight read the board (servo 1 at 0), the console STOPped, the step then
+    probed with what it had read: that probe drove servo 1 off its failsafe. The same
+    rules, played: the probe is not sent, the board keeps the failsafe (invariant (a))."""
+    m = play(
+        [
+            ("arm", {}),
+            ("set_servo", {"servo": 1, "value": 0}),
+            ("wait", {"seconds": 0.5}),
+            ("read_the_board", {}),
+            ("stop", {}),
+            ("wait", {"seconds": 1.5}),
+            ("probe", {"servo": 1}),
+            ("wait", {"seconds": 0.5}),
+        ]
+    )
+    assert m.line.model.firmware.outputs(m.line.t) == (128, 128, 0, 128)
