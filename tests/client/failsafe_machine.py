@@ -309,10 +309,12 @@ class FailsafeSearch(RuleBasedStateMachine):
         self.read = (self.line.core.failsafes, self.line.model.firmware.commanded)
 
     @precondition(
-        lambda self: not self.closed
-        and self.line.up
-        and self.read is not None
-        and self.line.core.arm is not ArmState.ARMED
+        lambda self: (
+            not self.closed
+            and self.line.up
+            and self.read is not None
+            and self.line.core.arm is not ArmState.ARMED
+        )
     )
     @rule(servo=st.integers(1, 4))
     def probe(self, servo: int) -> None:
