@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 from typing import IO
 
+from waiting import PROCESS_DEADLINE
+
 
 class EmulatorProcess:
     """`fap-emulator` (or `python -m emulator`) in a subprocess, with line-wise stdout/stderr."""
@@ -37,11 +39,13 @@ class EmulatorProcess:
         line, self._bufs[fd] = self._bufs[fd].split(b"\n", 1)
         return line.decode()
 
-    def line(self, timeout: float = 10) -> str:
+    # A new Python process's first line and its exit wait on a loaded machine's scheduler
+    # (seen: an emulator took over 10 s to exit after SIGTERM at load 8 on 2 cores).
+    def line(self, timeout: float = PROCESS_DEADLINE) -> str:
         """The next stdout line."""
         return self._line(self.proc.stdout, timeout)
 
-    def err_line(self, timeout: float = 10) -> str:
+    def err_line(self, timeout: float = PROCESS_DEADLINE) -> str:
         """The next stderr line."""
         return self._line(self.proc.stderr, timeout)
 
@@ -54,13 +58,13 @@ class EmulatorProcess:
         self.send(line)
         return self.line()
 
-    def wait(self, timeout: float = 10) -> int:
+    def wait(self, timeout: float = PROCESS_DEADLINE) -> int:
         return self.proc.wait(timeout)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
-        self.proc.wait(10)
+        self.proc.wait(PROCESS_DEADLINE)
         for f in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
             with contextlib.suppress(OSError):
                 f.close()
