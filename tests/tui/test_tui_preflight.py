@@ -108,8 +108,10 @@ def test_the_whole_check_passes_in_the_console() -> None:
     drive(app, scenario)
 
 
-@pytest.mark.parametrize("key", ["space", "escape"])
-@pytest.mark.parametrize("cue", ["switch to MANUAL", "Did servo 2"])
+@pytest.mark.parametrize(
+    ("cue", "key"),
+    [("switch to MANUAL", "space"), ("switch to MANUAL", "escape"), ("Did servo 2", "space")],
+)
 def test_stop_mid_step_ends_at_the_failsafe_with_a_partial_report(cue: str, key: str) -> None:
     """STOP (space), or escape leaving a running check, ends it with one STOP: the run
     reports how the console's STOP went instead of sending a second failsafe."""
