@@ -8,9 +8,10 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 
 from __future__ import annotations
 
+import bisect
 import time
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -25,7 +26,7 @@ from textual.widgets import Static
 
 from ..capture.records import shown
 from ..events import ClientEvent
-from ..replay.player import Player, span_text
+from ..replay.player import Mark, MarkKind, Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
 from .format import clock_time
@@ -64,10 +65,64 @@ def markdown_table() -> str:
     return "\n".join(rows)
 
 
-_MARK_BARS: weakref.WeakKeyDictionary[
-    Player, tuple[tuple[int, int, int, float, float], tuple[str, ...], tuple[str, ...]]
-] = weakref.WeakKeyDictionary()
-"""Each player's timeline marks as laid out last, and the marks and size they were for."""
+_GLYPHS: tuple[tuple[MarkKind, str, str], ...] = (
+    ("arm", "▲", "bold"),
+    ("control", "◆", "yellow"),
+    ("error", "!", "red"),
+)
+"""Each mark kind's glyph and style, each drawn over those before it in a cell."""
+
+
+class _MarkTimes:
+    """A player's marks' times by kind, sorted, as far as they are read (the list only
+    grows, while indexing): where each falls on a bar of any width is then a few
+    bisections a cell, not a pass over every mark."""
+
+    def __init__(self, marks: list[Mark]) -> None:
+        self.marks = marks
+        self.read = 0
+        self.times: dict[str, list[float]] = {kind: [] for kind, _, _ in _GLYPHS}
+
+    def update(self) -> None:
+        end = len(self.marks)
+        if end == self.read:
+            return
+        had = {kind: len(times) for kind, times in self.times.items()}
+        for m in self.marks[self.read : end]:
+            times = self.times.get(m.kind)
+            if times is not None:
+                times.append(m.t)
+        self.read = end
+        for kind, times in self.times.items():
+            new = range(max(had[kind] - 1, 0), len(times) - 1)
+            if any(times[i] > times[i + 1] for i in new):
+                times.sort()  # a capture's time may run back; the cells are the same
+
+    def cells(self, kind: str, cells: int, start: float, span: float) -> Iterator[int]:
+        """The cells of a `cells`-wide bar holding a mark of `kind`: each mark at
+        `int((t - start) / span * cells)`, within the bar (a cell index grows with the
+        time, so each next cell is a bisection away)."""
+        times = self.times[kind]
+        if not times:
+            return
+        if span <= 0:
+            yield 0
+            return
+
+        def place(t: float) -> float:
+            return (t - start) / span * cells
+
+        j = 0
+        while j < len(times):
+            i = min(cells - 1, max(0, int(place(times[j]))))
+            yield i
+            if i >= cells - 1:
+                return
+            j = bisect.bisect_left(times, float(i + 1), lo=j + 1, key=place)
+
+
+_MARK_TIMES: weakref.WeakKeyDictionary[Player, _MarkTimes] = weakref.WeakKeyDictionary()
+"""Each player's marks' times, as read so far."""
 
 
 def timeline(player: Player, width: int) -> Text:
@@ -85,29 +140,23 @@ def timeline(player: Player, width: int) -> Text:
     if not player.closed:
         tail += " (still written or ended early)" if width >= 100 else " (open)"
     cells = max(width - len(head) - len(tail), 4)
-    bar = ["─"] * cells
-    styles = [""] * cells
 
     def cell(t: float) -> int:
         return 0 if span <= 0 else min(cells - 1, max(0, int((t - player.start) / span * cells)))
 
+    # The marks' times are sorted once (and those added while indexing as they come),
+    # not laid out at each of the twenty repaints a second (an hour's 10,000 control
+    # changes took 0.2 s a repaint; a seek changes the bar's width twice).
     marks = player.marks
-    key = (id(marks), len(marks), cells, player.start, span)
-    cached = _MARK_BARS.get(player)
-    if cached is not None and cached[0] == key:
-        bar, styles = list(cached[1]), list(cached[2])
-    else:
-        # The marks only grow (while indexing): laid out once per size, not at each of the
-        # twenty repaints a second (an hour's 10,000 control changes: 0.2 s a repaint).
-        for kind, mark, style in (
-            ("arm", "▲", "bold"),
-            ("control", "◆", "yellow"),
-            ("error", "!", "red"),
-        ):
-            for m in marks:
-                if m.kind == kind:
-                    bar[cell(m.t)], styles[cell(m.t)] = mark, style
-        _MARK_BARS[player] = (key, tuple(bar), tuple(styles))
+    times = _MARK_TIMES.get(player)
+    if times is None or times.marks is not marks or times.read > len(marks):
+        times = _MARK_TIMES[player] = _MarkTimes(marks)
+    times.update()
+    bar = ["─"] * cells
+    styles = [""] * cells
+    for kind, mark, style in _GLYPHS:
+        for i in times.cells(kind, cells, player.start, span):
+            bar[i], styles[i] = mark, style
     here = cell(player.position)
     bar[here], styles[here] = "●", "bold reverse"
     text = Text(head)
@@ -350,9 +399,11 @@ class ReplayApp(ConsoleApp):
         """Badge, timeline line and panes at the player's position."""
         p = self.player
         badge = f" REPLAY {clock_time(p.position, millis=False)} "
-        if badge != self._badge_text:  # a Static's update lays the screen out again
+        if badge != self._badge_text:
+            # A Static's update lays the screen out again, unless told its width stays.
+            layout = len(badge) != len(self._badge_text)
             self._badge_text = badge
-            self._badge.update(badge)
+            self._badge.update(badge, layout=layout)
         self._line.show(timeline(p, self._line.size.width or 80))
         self.refresh_from_client()
 
