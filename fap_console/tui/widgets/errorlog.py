@@ -7,11 +7,13 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import ClassVar
 
+from rich.cells import cell_len
 from rich.segment import Segment
 from rich.text import Text
 from textual import events
-from textual.geometry import Region
+from textual.geometry import Region, Size
 from textual.strip import Strip
+from textual.timer import Timer
 from textual.widgets import RichLog
 
 from ...events import ArmChanged, ClientEvent, ControlChanged, LinkChanged, Problem
@@ -24,6 +26,17 @@ MAX_LINES = 500
 """Lines kept; older ones scroll away (the capture file keeps everything)."""
 
 _ORDER = {kind: i for i, kind in enumerate(ErrorKind)}
+
+FILL_SLICE = 25
+"""Entries rendered at a time while idle into a refilled log's scrollback."""
+FILL_EVERY = 0.1
+"""Seconds between those slices (off the path of a key: a slice takes a few ms)."""
+_TIME_CELLS = len(clock_time(0.0)) + 1
+"""`12:00:00.123 `: the cells before an entry's body."""
+_JOINERS = frozenset({"\u200d", "\ufe0f"})
+"""Characters whose width depends on the one before them (rich's `cell_len`)."""
+_PENDING = Strip([])
+"""A scrollback line not rendered yet (`ErrorLog` renders it before it is shown)."""
 
 
 SHORT_NAMES = {
@@ -174,6 +187,10 @@ class _Entry:
     def text(self, plain: bool = False) -> Text:
         return entry_text(self.t, self.body, self.kind, self.repeats, plain=plain)
 
+    def after_time(self) -> str:
+        """`text().plain` after the time and its space: the body, and the count."""
+        return self.body if self.repeats <= 1 else f"{self.body} (×{self.repeats})"
+
 
 class ErrorLog(RichLog):
     """The console's log pane. Long entries wrap at the pane's width, and wrap again
@@ -200,11 +217,23 @@ class ErrorLog(RichLog):
         self._last_problem = ""
         self.aliases: tuple[tuple[str, str], ...] = ()
         """Long names (the port URL) and what to call them instead."""
+        self._unrendered: list[_Entry] = []
+        """The oldest entries of a refill whose lines are not rendered yet, oldest first:
+        their lines are the first `_unrendered_lines` of `lines` (placeholders), the
+        newest entry's last."""
+        self._unrendered_lines = 0
+        self._filling: Timer | None = None
 
     @property
     def entry_texts(self) -> list[str]:
         """Every entry kept, as plain text on one line each (however it is wrapped)."""
         return [entry.text().plain for entry in self._entries]
+
+    @property
+    def unrendered(self) -> int:
+        """Lines of the scrollback not rendered yet (after a refill: rendered when shown,
+        or a few at a time while idle)."""
+        return self._unrendered_lines
 
     @property
     def caught_up(self) -> bool:
@@ -226,7 +255,8 @@ class ErrorLog(RichLog):
         # Into an empty log (a replay's seek refills it: a thousand entries at once), the
         # entries first and their lines once, only those kept, with one scroll to the end:
         # written one by one, each was rendered and scrolled to, dropped ones too (2.6 s of
-        # an hour-long capture's seek to its end).
+        # an hour-long capture's seek to its end). Only what the pane shows is rendered
+        # then (`_rewrap`).
         at_once = not self._entries and len(batch) > 1
         for event in batch:
             if isinstance(event, LinkChanged) and event.detail == self._last_problem:
@@ -238,9 +268,7 @@ class ErrorLog(RichLog):
             if entry is not None:
                 self.add(*entry, write=not at_once)
         if at_once and self._entries and self._wrapped_at:
-            self._rewrap()
-            if self._following:
-                self._follow()
+            self._rewrap()  # and at the newest line at once, if following
 
     def note(self, t: float, message: str) -> None:
         """A line from the console itself (e.g. a refused key), not from the client."""
@@ -281,6 +309,11 @@ class ErrorLog(RichLog):
         if len(self.lines) >= MAX_LINES:
             # The oldest lines were dropped to make room: count what this entry takes.
             added = len(self._strips(text, self._wrapped_at))
+            dropped = before + added - len(self.lines)
+            if dropped > 0 and self._unrendered_lines:
+                self._unrendered_lines = max(0, self._unrendered_lines - dropped)
+                if not self._unrendered_lines:
+                    self._unrendered.clear()
         self._last_lines = added
 
     def on_resize(self, event: events.Resize) -> None:
@@ -299,10 +332,89 @@ class ErrorLog(RichLog):
         self.scroll_end(animate=False, immediate=False, x_axis=False, force=True)
 
     def _rewrap(self) -> None:
+        """Every entry's lines again at the pane's width, the last MAX_LINES of them, as
+        writing the entries one by one leaves them. Only the newest that fill the pane
+        are rendered now: the lines above them are counted (an entry narrower than the
+        pane is one line), so the height and the scrollbar are right at once, and each
+        is rendered before it is shown (scrolled to) or, a few at a time, while idle.
+        An hour-long capture's seek spent most of its time rendering 500 entries."""
         RichLog.clear(self)  # the lines, not the entries (ErrorLog.clear drops those)
-        for entry in self._entries:
+        self._unrendered, self._unrendered_lines = [], 0
+        width = self._wrapped_at
+        entries = list(self._entries)
+        room = max(self.scrollable_content_region.height, 1)
+        tail, lines = len(entries), 0
+        while tail > 0 and lines < room:  # the newest entries, as many as fill the pane
+            tail -= 1
+            lines += self._height(entries[tail], width)[0]
+        older, widest = 0, 0
+        for entry in entries[:tail]:
+            height, cells = self._height(entry, width)
+            older += height
+            widest = max(widest, cells)
+        for entry in entries[tail:]:
             self._write(entry, scroll=False)
+        older = min(older, MAX_LINES - len(self.lines))
+        if older > 0:
+            self._unrendered, self._unrendered_lines = entries[:tail], older
+            self.lines[:0] = [_PENDING] * older
+            # The newest write's width, or wider: as if the older lines were written too.
+            self.virtual_size = Size(max(self.virtual_size.width, widest), len(self.lines))
+            self._fill_later()
         self.refresh()
+        if self._following:
+            # There at once: the next frame shows the newest lines, not the oldest (all
+            # of which it would render first, then scroll away from).
+            self.scroll_to(y=self.max_scroll_y, animate=False, immediate=True, force=True)
+
+    def _height(self, entry: _Entry, width: int) -> tuple[int, int]:
+        """(lines, widest line's cells) of `entry` wrapped at `width`; rendered only if it
+        does not fit on one line."""
+        rest = entry.after_time()
+        # The time is ASCII: the rest's cells (cached by rich for a body seen before)
+        # count, unless it starts with what joins onto the character before it.
+        if rest[:1] not in _JOINERS and "\n" not in rest and "\t" not in rest:
+            cells = _TIME_CELLS + cell_len(rest)
+            if cells <= width:
+                return 1, cells
+        lines = self._lines_of(entry.text(self.app.no_color), width)
+        return len(lines), max((sum(s.cell_length for s in line) for line in lines), default=0)
+
+    def render_line(self, y: int) -> Strip:
+        line = self.scroll_offset.y + y
+        if line < self._unrendered_lines:
+            self._render_unrendered(line)
+        return super().render_line(y)
+
+    def _render_unrendered(self, down_to: int = 0, most: int = MAX_LINES) -> None:
+        """Render the refill's unrendered lines from its newest entry back, until line
+        `down_to` is rendered (0: all), or `most` entries were."""
+        width, plain = self._wrapped_at, self.app.no_color
+        end = self._unrendered_lines
+        while self._unrendered and end > down_to and most > 0:
+            most -= 1
+            strips = self._strips(self._unrendered.pop().text(plain), width)
+            start = end - len(strips)
+            self.lines[max(start, 0) : end] = strips[max(-start, 0) :]
+            end = max(start, 0)
+        self._unrendered_lines = end if self._unrendered else 0
+        if not self._unrendered_lines:
+            self._unrendered.clear()
+
+    def _fill_later(self) -> None:
+        if self._filling is None:
+            self._filling = self.set_interval(FILL_EVERY, self._fill_some)
+        else:
+            self._filling.reset()
+            self._filling.resume()
+
+    def _fill_some(self) -> None:
+        """A slice of the scrollback rendered, while idle (a seek's refill renders only
+        what the pane shows)."""
+        if self._unrendered_lines:
+            self._render_unrendered(most=FILL_SLICE)
+        elif self._filling is not None:
+            self._filling.pause()
 
     def watch_show_vertical_scrollbar(self, shown: bool) -> None:
         # textual 8.2.8 moves the scrollbar's thumb on a scroll only while the bar is shown:
@@ -314,10 +426,13 @@ class ErrorLog(RichLog):
         super().watch_scroll_y(old_value, new_value)
         self._following = new_value >= self.max_scroll_y
 
-    def _strips(self, text: Text, width: int) -> list[Strip]:
+    def _lines_of(self, text: Text, width: int) -> list[list[Segment]]:
         options = self.app.console.options.update_width(width)
-        lines = Segment.split_lines(self.app.console.render(text, options))
-        strips = Strip.from_lines(list(lines))
+        return list(Segment.split_lines(self.app.console.render(text, options)))
+
+    def _strips(self, text: Text, width: int) -> list[Strip]:
+        """`text`'s lines as `write` makes them at `width`."""
+        strips = Strip.from_lines(self._lines_of(text, width))
         for strip in strips:
             strip.adjust_cell_length(width)
         return strips
@@ -343,5 +458,6 @@ class ErrorLog(RichLog):
     def clear(self) -> ErrorLog:
         self._entries.clear()
         self._last_lines = 0
+        self._unrendered, self._unrendered_lines = [], 0
         super().clear()
         return self
