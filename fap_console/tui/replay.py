@@ -38,6 +38,11 @@ from .widgets.slider import ServoSlider
 
 TICK_HZ = 20.0
 
+SEEKING_SAID_AFTER = 0.05
+"""Seconds a seek is under way before the timeline says `seeking...` (at the next tick):
+a seek done sooner shows its new moment with no frame of `seeking...` between, a frame
+that only flickered and held the seek's thread up while it was drawn."""
+
 REPLAY_KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("enter", "play / pause", "Replay"),
     KeyHelp("+ or = / -", "faster / slower (x0.25 to x64)", "Replay"),
@@ -125,10 +130,13 @@ _MARK_TIMES: weakref.WeakKeyDictionary[Player, _MarkTimes] = weakref.WeakKeyDict
 """Each player's marks' times, as read so far."""
 
 
-def timeline(player: Player, width: int) -> Text:
+def timeline(player: Player, width: int, *, seeking: bool | None = None) -> Text:
     """`playing x4 ──!──◆──●──── 0:12.3/1:05.0`: state, speed, marks, where the replay is;
-    `seeking...` while a seek is under way, `indexing 43 %` while the file is read."""
-    state = "seeking..." if player.seeking else ("playing" if player.playing else "paused")
+    `seeking...` while a seek is under way (`seeking`: whether to say so, if not simply
+    while the player is seeking), `indexing 43 %` while the file is read."""
+    if seeking is None:
+        seeking = player.seeking
+    state = "seeking..." if seeking else ("playing" if player.playing else "paused")
     head = f"{state} x{player.speed:g} "
     span = player.end - player.start
     tail = f" {span_text(player.position - player.start)}/{span_text(span)}"
@@ -341,6 +349,10 @@ class ReplayApp(ConsoleApp):
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
+        self.seek_clock: Callable[[], float] = time.monotonic
+        """Real seconds, to tell a seek that takes a while (a test moves it by hand)."""
+        self._seek_asked: float | None = None
+        """When the seek under way was asked for (`seek_clock`), None once it is done."""
         self._flaws_told = False
         self._last_tick = self._clock_of_play()
 
@@ -404,8 +416,23 @@ class ReplayApp(ConsoleApp):
             layout = len(badge) != len(self._badge_text)
             self._badge_text = badge
             self._badge.update(badge, layout=layout)
-        self._line.show(timeline(p, self._line.size.width or 80))
+        self._line.show(timeline(p, self._line.size.width or 80, seeking=self._say_seeking()))
         self.refresh_from_client()
+
+    def _say_seeking(self) -> bool:
+        if not self.player.seeking:
+            self._seek_asked = None
+            return False
+        now = self.seek_clock()
+        if self._seek_asked is None:  # a seek not asked by a key here (`--at`, a tick)
+            self._seek_asked = now
+        return now - self._seek_asked >= SEEKING_SAID_AFTER
+
+    def _seek(self, t: float) -> None:
+        """Ask the player for the moment `t` (on its thread)."""
+        if self._seek_asked is None:
+            self._seek_asked = self.seek_clock()
+        self.player.request_seek(t)
 
     def refresh_from_client(self) -> None:
         if self.player.epoch != self._epoch:
@@ -420,26 +447,26 @@ class ReplayApp(ConsoleApp):
         pass  # nobody is driving anything: no dead-man
 
     # -- replay keys ------------------------------------------------------------------
-    # Seeks run on the player's own thread (`seeking...` shows meanwhile); the keys aim
+    # Seeks run on the player's own thread (`seeking...` shows if it takes a while); the keys aim
     # from where the last one asked to go, so three presses of right go on 3 s.
     def action_play(self) -> None:
         p = self.player
         if not p.playing and p.aim >= p.end and p.closed:
-            p.request_seek(p.start)  # at the end: play again from the start
+            self._seek(p.start)  # at the end: play again from the start
         p.playing = not p.playing
         self._last_tick = self._clock_of_play()
         self.show_position()
 
     def action_step(self, seconds: float) -> None:
-        self.player.request_seek(self.player.aim + seconds)
+        self._seek(self.player.aim + seconds)
         self.show_position()
 
     def action_seek_start(self) -> None:
-        self.player.request_seek(self.player.start)
+        self._seek(self.player.start)
         self.show_position()
 
     def action_seek_end(self) -> None:
-        self.player.request_seek(self.player.end)
+        self._seek(self.player.end)
         self.show_position()
 
     def action_faster(self) -> None:
@@ -456,7 +483,7 @@ class ReplayApp(ConsoleApp):
             which = "error" if kind == "error" else "control change"
             self.note(f"replay: no {which} {'after' if forward else 'before'} this point")
         else:
-            self.player.request_seek(mark.t)
+            self._seek(mark.t)
         self.show_position()
 
     async def action_quit(self) -> None:

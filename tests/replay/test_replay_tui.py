@@ -16,7 +16,7 @@ from fap_console.config import ConsoleConfig
 from fap_console.replay.player import Player
 from fap_console.replay.source import CaptureSource
 from fap_console.testing import STEADY, is_current
-from fap_console.tui.replay import REFUSED, ReplayApp
+from fap_console.tui.replay import REFUSED, SEEKING_SAID_AFTER, ReplayApp, ReplayLine
 from fap_console.tui.widgets.errorlog import ErrorLog
 
 BENCH = Path(__file__).parent / "data" / "bench.jsonl"
@@ -227,3 +227,31 @@ def test_the_log_shows_its_newest_entry_when_entries_came_before_it_had_a_size()
         assert log.vertical_scrollbar.position == log.scroll_y
 
     run(app, scenario, size=(80, 20))  # the log's rows fewer than its lines at 1.0 s
+
+
+def test_a_seek_says_seeking_once_it_takes_a_while() -> None:
+    """A seek done at once shows its new moment with no `seeking...` frame between (it
+    only flickered, and held the seek's thread up while drawn); one that takes a while
+    says so from SEEKING_SAID_AFTER on, until it is done."""
+    player = Player(CaptureSource.open(BENCH), ConsoleConfig(), background=True)
+    app = ReplayApp(player, "bench", **{**STEADY, "spark_hz": 0})
+    now = [0.0]
+    app.seek_clock = lambda: now[0]
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        line = app.query_one(ReplayLine)
+        with player._lock:  # the seek's thread waits for it: the seek cannot end
+            await pilot.press("end")
+            assert player.seeking
+            app.show_position()
+            assert line.render().plain.startswith("paused")
+            now[0] += SEEKING_SAID_AFTER
+            app.show_position()
+            assert line.render().plain.startswith("seeking...")
+        await shown(pilot)
+        assert line.render().plain.startswith("paused") and player.position == player.end
+
+    try:
+        run(app, scenario)
+    finally:
+        player.close()
