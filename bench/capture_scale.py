@@ -228,7 +228,8 @@ def replay_once(
     term.start()
     state = Path(env["XDG_STATE_HOME"])
     t0 = time.perf_counter()
-    proc = start_console(term, [*CLI, "replay", str(path)], state)
+    # The tree this bench is in, whichever install the interpreter has (PYTHONPATH first).
+    proc = start_console(term, [*CLI, "replay", str(path)], state, PYTHONPATH=env["PYTHONPATH"])
     screen = Screen(term)
     out: dict[str, float] = {}
     try:
