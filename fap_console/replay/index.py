@@ -123,6 +123,25 @@ class Index:
         j = bisect.bisect_right(cps, need, hi=i + 1, key=lambda c: c.traffic) - 1
         return cps[j] if j >= 0 else None
 
+    def likely_checkpoint_for(self, t: float) -> Checkpoint | None:
+        """A checkpoint later than `checkpoint_for`'s, when the traffic between the
+        checkpoints around `t` (taken as steady) puts a traffic pane's worth, and a tenth
+        more, after it before `t`; else `checkpoint_for`'s. A seek from it must check
+        that it got that much (`History.traffic` full), and go back if not."""
+        cps = self.checkpoints
+        i = bisect.bisect_right(cps, t, key=lambda c: c.t) - 1
+        if i < 0:
+            return None
+        a, b = (cps[i], cps[i + 1]) if i + 1 < len(cps) else (cps[i - 1 if i else 0], cps[i])
+        rate = (b.traffic - a.traffic) / (b.t - a.t) if b.t > a.t else 0.0
+        traffic = cps[i].traffic + rate * (t - cps[i].t)
+        need = traffic - self.kept[1] * 1.1
+        j = bisect.bisect_right(cps, need, hi=i + 1, key=lambda c: c.traffic) - 1
+        safe = self.checkpoint_for(t)
+        if j < 0 or safe is None or cps[j].t <= safe.t:
+            return safe
+        return cps[j]
+
     def log_before(self, cp: Checkpoint) -> list[tuple[int, ClientEvent]]:
         """The log events a view shows at `cp` (the last LOG_KEPT before it)."""
         kept = self.log[max(0, cp.log - self.kept[0]) : cp.log]

@@ -20,7 +20,16 @@ from ..config import ConsoleConfig
 from ..events import ClientEvent
 from ..state import Snapshot
 from .engine import LOG_KEPT, TRAFFIC_KEPT, ReplayEngine
-from .index import CHECKPOINT_SECONDS, Index, Indexer, Mark, MarkKind, load_cached, save
+from .index import (
+    CHECKPOINT_SECONDS,
+    Checkpoint,
+    Index,
+    Indexer,
+    Mark,
+    MarkKind,
+    load_cached,
+    save,
+)
 from .source import CaptureSource, closing_record
 
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
@@ -277,25 +286,37 @@ class Player:
         t = min(t, self.end)
         with self._lock:
             engine = self.engine
-            cp = self.index.checkpoint_for(t)
+            index = self.index
+            cp = index.checkpoint_for(t)
+            # Most often a later checkpoint has a traffic pane's worth before `t` after it
+            # (half the records to play, or less); played from, that is checked.
+            likely = index.likely_checkpoint_for(t)
             behind = t < engine.now
-            far = cp is not None and cp.t > engine.now + 2 * self.index.every
+            far = likely is not None and likely.t > engine.now + 2 * index.every
             if behind or far:
-                engine = self._fresh_engine()
-                if cp is not None:
-                    engine.restore(cp.state, self.index.log_before(cp))
-                    lines = CaptureLines(self.source.path, cp.offset, cp.line, cp.t, final=False)
-                else:
-                    lines = self.source.lines()
-                self._drop_reader()
-                self._lines = lines
-                self._play_to(engine, t)
+                engine = self._restored(likely, t)
+                if likely is not cp and len(engine.history.traffic) < self.kept[1]:
+                    engine = self._restored(cp, t)  # too little traffic after it after all
                 self.engine = engine
                 self.epoch += 1
             else:
                 self._play_to(engine, t)
             self.position = t
             self._shown = None
+
+    def _restored(self, cp: Checkpoint | None, t: float) -> ReplayEngine:
+        """A new engine restored from `cp` (None: the start) and played to `t`, the file
+        read on from there."""
+        engine = self._fresh_engine()
+        if cp is not None:
+            engine.restore(cp.state, self.index.log_before(cp))
+            lines = CaptureLines(self.source.path, cp.offset, cp.line, cp.t, final=False)
+        else:
+            lines = self.source.lines()
+        self._drop_reader()
+        self._lines = lines
+        self._play_to(engine, t)
+        return engine
 
     def _drop_reader(self) -> None:
         items, self._items, self._ahead = self._items, None, None

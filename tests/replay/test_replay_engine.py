@@ -14,11 +14,12 @@ from hypothesis import strategies as st
 from replay_sessions import Live, record_short
 from waiting import DEADLINE
 
-from fap_console.capture.records import read_capture
+from fap_console.capture.records import CaptureRecord, read_capture
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.events import ClientEvent, Problem, Traffic
 from fap_console.replay.engine import ReplayEngine
+from fap_console.replay.index import Checkpoint
 from fap_console.replay.player import Player, parse_at, parse_speed
 from fap_console.replay.source import CaptureSource, NotACapture
 from fap_console.state import ErrorKind, Snapshot
@@ -131,6 +132,53 @@ def test_seek_lands_where_playing_gets(bench_session: Live, fractions: list[floa
         a, b = player.snapshot(), played.snapshot()
         assert dataclasses.replace(a, seq=0) == dataclasses.replace(b, seq=0)
         assert entries(player.engine.history.events()) == entries(played.history.events())
+
+
+def played_to(path: Path, records: list[CaptureRecord], at: float, end: float) -> ReplayEngine:
+    played = ReplayEngine(ConsoleConfig(), capture_path=str(path), kept=KEPT)
+    played.feed(r for r in records if r.t <= at)
+    if at >= end:
+        played.close()
+    played.advance(at)
+    return played
+
+
+def test_a_seek_from_a_checkpoint_with_too_little_traffic_after_it_goes_back(
+    bench_session: Live, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A seek starts from the checkpoint the traffic's rate says has a traffic pane's worth
+    after it; when it has less (a burst, a pause), the seek goes back to the checkpoint
+    that surely has, and lands where playing gets all the same."""
+    source = CaptureSource.open(bench_session.path)
+    records = list(read_capture(bench_session.path))
+    player = Player(source, ConsoleConfig(), every=0.005, kept=KEPT)
+    index = player.index
+
+    def latest(t: float) -> Checkpoint | None:  # the likeliest guess there is: often wrong
+        before = [c for c in index.checkpoints if c.t <= t]
+        return before[-1] if before else None
+
+    monkeypatch.setattr(index, "likely_checkpoint_for", latest)
+    restored: list[Checkpoint | None] = []
+    restore = player._restored
+
+    def counted(cp: Checkpoint | None, t: float) -> ReplayEngine:
+        restored.append(cp)
+        return restore(cp, t)
+
+    monkeypatch.setattr(player, "_restored", counted)
+    span, went_back = player.end - player.start, 0
+    for k in range(1, 40):
+        target = player.start + span * k / 40
+        player.seek(player.start)  # each seek below restores from a checkpoint
+        restored.clear()
+        player.seek(target)
+        went_back += len(restored) == 2
+        played = played_to(bench_session.path, records, target, player.end)
+        a, b = player.snapshot(), played.snapshot()
+        assert dataclasses.replace(a, seq=0) == dataclasses.replace(b, seq=0)
+        assert entries(player.engine.history.events()) == entries(played.history.events())
+    assert went_back, "no seek had to go back: the test shows nothing"
 
 
 def test_playing_in_ticks_reaches_the_end_and_stops(bench_session: Live) -> None:
