@@ -27,10 +27,10 @@ MAX_LINES = 500
 
 _ORDER = {kind: i for i, kind in enumerate(ErrorKind)}
 
-FILL_SLICE = 25
+FILL_SLICE = 10
 """Entries rendered at a time while idle into a refilled log's scrollback."""
-FILL_EVERY = 0.1
-"""Seconds between those slices (off the path of a key: a slice takes a few ms)."""
+FILL_EVERY = 0.05
+"""Seconds between those slices (off the path of a key: a slice takes about 2 ms)."""
 _TIME_CELLS = len(clock_time(0.0)) + 1
 """`12:00:00.123 `: the cells before an entry's body."""
 _JOINERS = frozenset({"\u200d", "\ufe0f"})
