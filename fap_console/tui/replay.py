@@ -8,9 +8,10 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 
 from __future__ import annotations
 
+import bisect
 import time
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -25,7 +26,7 @@ from textual.widgets import Static
 
 from ..capture.records import shown
 from ..events import ClientEvent
-from ..replay.player import Player, span_text
+from ..replay.player import Mark, MarkKind, Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
 from .format import clock_time
@@ -36,6 +37,11 @@ from .widgets.mode import ModeBar
 from .widgets.slider import ServoSlider
 
 TICK_HZ = 20.0
+
+SEEKING_SAID_AFTER = 0.05
+"""Seconds a seek is under way before the timeline says `seeking...` (at the next tick):
+a seek done sooner shows its new moment with no frame of `seeking...` between, a frame
+that only flickered and held the seek's thread up while it was drawn."""
 
 REPLAY_KEYS: tuple[KeyHelp, ...] = (
     KeyHelp("enter", "play / pause", "Replay"),
@@ -64,16 +70,73 @@ def markdown_table() -> str:
     return "\n".join(rows)
 
 
-_MARK_BARS: weakref.WeakKeyDictionary[
-    Player, tuple[tuple[int, int, int, float, float], tuple[str, ...], tuple[str, ...]]
-] = weakref.WeakKeyDictionary()
-"""Each player's timeline marks as laid out last, and the marks and size they were for."""
+_GLYPHS: tuple[tuple[MarkKind, str, str], ...] = (
+    ("arm", "▲", "bold"),
+    ("control", "◆", "yellow"),
+    ("error", "!", "red"),
+)
+"""Each mark kind's glyph and style, each drawn over those before it in a cell."""
 
 
-def timeline(player: Player, width: int) -> Text:
+class _MarkTimes:
+    """A player's marks' times by kind, sorted, as far as they are read (the list only
+    grows, while indexing): where each falls on a bar of any width is then a few
+    bisections a cell, not a pass over every mark."""
+
+    def __init__(self, marks: list[Mark]) -> None:
+        self.marks = marks
+        self.read = 0
+        self.times: dict[str, list[float]] = {kind: [] for kind, _, _ in _GLYPHS}
+
+    def update(self) -> None:
+        end = len(self.marks)
+        if end == self.read:
+            return
+        had = {kind: len(times) for kind, times in self.times.items()}
+        for m in self.marks[self.read : end]:
+            times = self.times.get(m.kind)
+            if times is not None:
+                times.append(m.t)
+        self.read = end
+        for kind, times in self.times.items():
+            new = range(max(had[kind] - 1, 0), len(times) - 1)
+            if any(times[i] > times[i + 1] for i in new):
+                times.sort()  # a capture's time may run back; the cells are the same
+
+    def cells(self, kind: str, cells: int, start: float, span: float) -> Iterator[int]:
+        """The cells of a `cells`-wide bar holding a mark of `kind`: each mark at
+        `int((t - start) / span * cells)`, within the bar (a cell index grows with the
+        time, so each next cell is a bisection away)."""
+        times = self.times[kind]
+        if not times:
+            return
+        if span <= 0:
+            yield 0
+            return
+
+        def place(t: float) -> float:
+            return (t - start) / span * cells
+
+        j = 0
+        while j < len(times):
+            i = min(cells - 1, max(0, int(place(times[j]))))
+            yield i
+            if i >= cells - 1:
+                return
+            j = bisect.bisect_left(times, float(i + 1), lo=j + 1, key=place)
+
+
+_MARK_TIMES: weakref.WeakKeyDictionary[Player, _MarkTimes] = weakref.WeakKeyDictionary()
+"""Each player's marks' times, as read so far."""
+
+
+def timeline(player: Player, width: int, *, seeking: bool | None = None) -> Text:
     """`playing x4 ──!──◆──●──── 0:12.3/1:05.0`: state, speed, marks, where the replay is;
-    `seeking...` while a seek is under way, `indexing 43 %` while the file is read."""
-    state = "seeking..." if player.seeking else ("playing" if player.playing else "paused")
+    `seeking...` while a seek is under way (`seeking`: whether to say so, if not simply
+    while the player is seeking), `indexing 43 %` while the file is read."""
+    if seeking is None:
+        seeking = player.seeking
+    state = "seeking..." if seeking else ("playing" if player.playing else "paused")
     head = f"{state} x{player.speed:g} "
     span = player.end - player.start
     tail = f" {span_text(player.position - player.start)}/{span_text(span)}"
@@ -85,29 +148,23 @@ def timeline(player: Player, width: int) -> Text:
     if not player.closed:
         tail += " (still written or ended early)" if width >= 100 else " (open)"
     cells = max(width - len(head) - len(tail), 4)
-    bar = ["─"] * cells
-    styles = [""] * cells
 
     def cell(t: float) -> int:
         return 0 if span <= 0 else min(cells - 1, max(0, int((t - player.start) / span * cells)))
 
+    # The marks' times are sorted once (and those added while indexing as they come),
+    # not laid out at each of the twenty repaints a second (an hour's 10,000 control
+    # changes took 0.2 s a repaint; a seek changes the bar's width twice).
     marks = player.marks
-    key = (id(marks), len(marks), cells, player.start, span)
-    cached = _MARK_BARS.get(player)
-    if cached is not None and cached[0] == key:
-        bar, styles = list(cached[1]), list(cached[2])
-    else:
-        # The marks only grow (while indexing): laid out once per size, not at each of the
-        # twenty repaints a second (an hour's 10,000 control changes: 0.2 s a repaint).
-        for kind, mark, style in (
-            ("arm", "▲", "bold"),
-            ("control", "◆", "yellow"),
-            ("error", "!", "red"),
-        ):
-            for m in marks:
-                if m.kind == kind:
-                    bar[cell(m.t)], styles[cell(m.t)] = mark, style
-        _MARK_BARS[player] = (key, tuple(bar), tuple(styles))
+    times = _MARK_TIMES.get(player)
+    if times is None or times.marks is not marks or times.read > len(marks):
+        times = _MARK_TIMES[player] = _MarkTimes(marks)
+    times.update()
+    bar = ["─"] * cells
+    styles = [""] * cells
+    for kind, mark, style in _GLYPHS:
+        for i in times.cells(kind, cells, player.start, span):
+            bar[i], styles[i] = mark, style
     here = cell(player.position)
     bar[here], styles[here] = "●", "bold reverse"
     text = Text(head)
@@ -292,6 +349,10 @@ class ReplayApp(ConsoleApp):
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
+        self.seek_clock: Callable[[], float] = time.monotonic
+        """Real seconds, to tell a seek that takes a while (a test moves it by hand)."""
+        self._seek_asked: float | None = None
+        """When the seek under way was asked for (`seek_clock`), None once it is done."""
         self._flaws_told = False
         self._last_tick = self._clock_of_play()
 
@@ -350,11 +411,28 @@ class ReplayApp(ConsoleApp):
         """Badge, timeline line and panes at the player's position."""
         p = self.player
         badge = f" REPLAY {clock_time(p.position, millis=False)} "
-        if badge != self._badge_text:  # a Static's update lays the screen out again
+        if badge != self._badge_text:
+            # A Static's update lays the screen out again, unless told its width stays.
+            layout = len(badge) != len(self._badge_text)
             self._badge_text = badge
-            self._badge.update(badge)
-        self._line.show(timeline(p, self._line.size.width or 80))
+            self._badge.update(badge, layout=layout)
+        self._line.show(timeline(p, self._line.size.width or 80, seeking=self._say_seeking()))
         self.refresh_from_client()
+
+    def _say_seeking(self) -> bool:
+        if not self.player.seeking:
+            self._seek_asked = None
+            return False
+        now = self.seek_clock()
+        if self._seek_asked is None:  # a seek not asked by a key here (`--at`, a tick)
+            self._seek_asked = now
+        return now - self._seek_asked >= SEEKING_SAID_AFTER
+
+    def _seek(self, t: float) -> None:
+        """Ask the player for the moment `t` (on its thread)."""
+        if self._seek_asked is None:
+            self._seek_asked = self.seek_clock()
+        self.player.request_seek(t)
 
     def refresh_from_client(self) -> None:
         if self.player.epoch != self._epoch:
@@ -369,26 +447,26 @@ class ReplayApp(ConsoleApp):
         pass  # nobody is driving anything: no dead-man
 
     # -- replay keys ------------------------------------------------------------------
-    # Seeks run on the player's own thread (`seeking...` shows meanwhile); the keys aim
+    # Seeks run on the player's own thread (`seeking...` shows if it takes a while); the keys aim
     # from where the last one asked to go, so three presses of right go on 3 s.
     def action_play(self) -> None:
         p = self.player
         if not p.playing and p.aim >= p.end and p.closed:
-            p.request_seek(p.start)  # at the end: play again from the start
+            self._seek(p.start)  # at the end: play again from the start
         p.playing = not p.playing
         self._last_tick = self._clock_of_play()
         self.show_position()
 
     def action_step(self, seconds: float) -> None:
-        self.player.request_seek(self.player.aim + seconds)
+        self._seek(self.player.aim + seconds)
         self.show_position()
 
     def action_seek_start(self) -> None:
-        self.player.request_seek(self.player.start)
+        self._seek(self.player.start)
         self.show_position()
 
     def action_seek_end(self) -> None:
-        self.player.request_seek(self.player.end)
+        self._seek(self.player.end)
         self.show_position()
 
     def action_faster(self) -> None:
@@ -405,7 +483,7 @@ class ReplayApp(ConsoleApp):
             which = "error" if kind == "error" else "control change"
             self.note(f"replay: no {which} {'after' if forward else 'before'} this point")
         else:
-            self.player.request_seek(mark.t)
+            self._seek(mark.t)
         self.show_position()
 
     async def action_quit(self) -> None:
