@@ -142,6 +142,10 @@ class ClientCore:
         self.port = port
         self._emit = emit
         self.seq = 0
+        self.view_seq = 0
+        """Grows with `seq` on every change but those a view shows at its own pace (the
+        traffic's counts and frames, the wire share, a round trip: `_counted`; a new
+        read-back value alone, which `readback` shows)."""
         self.link = LinkState.CONNECTING
         self.link_detail = ""
         self.safety = SafetyTable(config.failsafe, config.probe_hz)
@@ -235,6 +239,24 @@ class ClientCore:
     # -- helpers every rule uses ----------------------------------------------------
     def _changed(self) -> None:
         self.seq += 1
+        self.view_seq += 1
+
+    def _counted(self) -> None:
+        """A change only of the traffic's figures (bytes and frames counted, the wire
+        share, a round trip, Traffic events): `seq` grows, `view_seq` does not."""
+        self.seq += 1
+
+    def _view_key(self) -> tuple[object, ...]:
+        """What a reply may change that a view shows and no rule bumps `view_seq` for
+        (but the read-back values: see `view_seq`)."""
+        ctl = self.control_rules
+        return (
+            ctl.readback_stale,
+            ctl.probe_refusals,
+            tuple(ctl.acknowledged),
+            tuple(self.writes.commanded),
+            self.safety.unpaid,
+        )
 
     def _count(self, kind: ErrorKind, n: int = 1) -> None:
         self.errors[kind] = self.errors.get(kind, 0) + n
@@ -437,7 +459,7 @@ class ClientCore:
         share = round(self.wire.share(now), 3)
         if share != self._share:
             self._share = share
-            self._changed()
+            self._counted()
         booting, missed = self.boot.still_waiting(now)
         if missed is not None:
             self._set_link(wall, LinkState.NO_RESPONSE, missed)
@@ -547,7 +569,7 @@ class ClientCore:
             self.tx_frames += 1
             self._emit(Traffic(wall, "tx", o.data, o.frame))
         self._unsent.clear()
-        self._changed()
+        self._counted()
 
     @property
     def closed_by_client(self) -> bool:
@@ -564,6 +586,7 @@ class ClientCore:
         self.rx_bytes += len(data)
         self._rx_at = now
         self.matcher.received(now)
+        view_seq, key = self.view_seq, self._view_key()
         stray = not self.in_flight
         for ev in self._decoder.feed(data):
             if isinstance(ev, Skipped):
@@ -576,7 +599,10 @@ class ClientCore:
                 stray = stray or not answered
         if stray:
             self.matcher.stray(now)
-        self._changed()
+        if self.view_seq == view_seq and self._view_key() == key:
+            self._counted()  # the counts, the round trip, Traffic, read-backs: nothing else
+        else:
+            self._changed()
 
     def guard_time(self) -> float:
         """Seconds of quiet line wanted after a timeout before the next request goes out."""

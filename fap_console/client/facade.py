@@ -28,7 +28,7 @@ from ..capture.records import (
 )
 from ..config import ConsoleConfig
 from ..errors import LinkDown, LossKind, NotSent, RequestTimeout
-from ..events import ArmChanged, ClientEvent, LinkChanged, Problem
+from ..events import ArmChanged, ClientEvent, LinkChanged, Problem, Traffic
 from ..link.crash import write_crash_file
 from ..link.failsafe import NOT_OPEN, FaultReport, failsafe_frames
 from ..link.thread import Link, PortOpener, opener_for
@@ -122,6 +122,12 @@ class BoardClient:
             failsafe=failsafe_frames(config),
             on_fault=self._faulted,
         )
+        self._watcher: Callable[[], None] | None = None
+        self._watch_every = False
+        self._watch_readbacks = True
+        self._watch_key: tuple[object, ...] | None = None
+        self._view_events = 0
+        """Events other than Traffic so far (each one is news a view shows)."""
         self._started = False
         self._closed = False
         """close() began: intents are refused from here on."""
@@ -349,6 +355,23 @@ class BoardClient:
             events = list(self._events)[start - oldest :]
             return total, events
 
+    def watch_changes(
+        self, callback: Callable[[], None] | None, *, every: bool = False, readbacks: bool = True
+    ) -> None:
+        """Call `callback` when what a view shows may have changed, so the view need not
+        poll `snapshot()`: on any thread, under the client's lock, so it must only hand
+        the news on (post a message, set an event), never block or call the client.
+
+        Not for the traffic's own figures (the counts, the wire share, a round trip,
+        Traffic events: a view shows those at its own pace, e.g. once a second) unless
+        `every`, nor for a new read-back value unless `readbacks`; a new event of any
+        other kind, a fault, or any other change of the snapshot calls it. None: no
+        more calls."""
+        with self._lock:
+            self._watcher, self._watch_every, self._watch_key = callback, every, None
+            self._watch_readbacks = readbacks
+            self._changed()
+
     def wait_for(self, predicate: Callable[[Snapshot], bool], timeout: float) -> Snapshot:
         """Block until `predicate(snapshot)` holds; RequestTimeout after `timeout` seconds."""
         deadline = time.monotonic() + timeout
@@ -544,6 +567,8 @@ class BoardClient:
     def _emit(self, event: ClientEvent) -> None:
         self._events.append(event)
         self._event_count += 1
+        if not isinstance(event, Traffic):
+            self._view_events += 1
         self._note(event)
 
     def _note(self, event: ClientEvent | None) -> None:
@@ -570,6 +595,19 @@ class BoardClient:
 
     def _changed(self) -> None:
         self._cond.notify_all()
+        watcher = self._watcher
+        if watcher is None:
+            return
+        core = self._core
+        if self._watch_every:
+            key: tuple[object, ...] = (core.seq, self._view_events, self.faulted)
+        else:
+            key = (core.view_seq, self._view_events, self.faulted)
+            if self._watch_readbacks:
+                key += tuple(core.control_rules.readback)
+        if key != self._watch_key:
+            self._watch_key = key
+            watcher()
 
     def _record(self, direction: Literal["tx", "rx"], data: bytes, wall: float) -> None:
         cap = self._capture

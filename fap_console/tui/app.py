@@ -1,8 +1,13 @@
 """ConsoleApp, the Textual console, and `create_app`, the factory the CLI and tests call.
 
-The app is a view of a BoardClient: one timer reads `client.snapshot()` and drains
-`client.events_since()`, each pane repaints only its own changed slice, and keys
-become client intents (all non-blocking). The app never touches the port.
+The app is a view of a BoardClient: it reads `client.snapshot()` and drains
+`client.events_since()` when the client says something it shows changed
+(`BoardClient.watch_changes`, at most `refresh_hz` times a second) and on a slow tick
+for the throttled figures (the read-backs, the status line's round trip and wire
+share, the sparklines: one screen update for all of them); a client that cannot say
+(a replay's) is read by a timer instead. Each pane repaints only its own changed
+slice, and keys become client intents (all non-blocking). The app never touches the
+port.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ from textual.app import ComposeResult, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.command import CommandPalette
 from textual.containers import Horizontal, Vertical
+from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Input
 
@@ -48,6 +54,8 @@ from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
+    from textual.timer import Timer
+
     from ..client import ClientView
 
 STOP_KEY = "space"
@@ -63,6 +71,8 @@ WIDE = 110
 TALL = 22
 """Below this many rows an open traffic pane takes the read-back pane's rows (the tracks
 still show each read-back as ▲): at 60x16 the log and the traffic had none at all."""
+TICK_SLACK = 0.02
+"""Seconds a slow tick may come early (timer jitter) and still count as due."""
 PALETTE_PROMPT = "Search for a command… (space is STOP here too)"
 OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.MouseScrollUp)
 """What the person at the terminal does; the dead-man counts only these (and pastes)."""
@@ -71,6 +81,9 @@ __all__ = ["ConsoleApp", "create_app"]
 
 class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     """The console. Build it with `create_app`; it starts its client on mount, closes it on exit."""
+
+    class ClientChanged(Message):
+        """The client has news for the screen (posted from its link thread)."""
 
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
@@ -131,6 +144,16 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         object until something changes)."""
         self._shown_readbacks: tuple[int | None, ...] | None = None
         self._next_readback = float("-inf")
+        self._refreshed_at = float("-inf")
+        self._wake_posted = False
+        """A ClientChanged is on its way and not yet handled (the client's news coalesce)."""
+        self._due: Timer | None = None
+        """The one-shot refresh `refresh_hz` held back, if one is waiting."""
+        self._watching = False
+        """The client tells of its changes (`watch_changes`); else a timer reads it."""
+        self._ticks = 0
+        self._spark_every = 0
+        """Slow ticks per sparkline sample (0: the sparklines have a timer of their own)."""
         self._session_closed = False
         self._close_lock = threading.Lock()
         self.throttle = ThrottleLock(opener.config, enabled=self.MOTOR_LOCK)
@@ -197,15 +220,63 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._note_capture()
         self._start_client()
         self.refresh_from_client()
-        self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
-        if self._spark_hz > 0:
+        if not self._watching:
+            self.set_interval(1 / self._refresh_hz, self.refresh_from_client)
+        # The slow tick: the throttled figures shown together, one screen update for all.
+        tick = self._readback_period or self._status_period
+        if self._watching and tick > 0:
+            self.set_interval(tick, self._tick)
+            if self._spark_hz > 0:
+                every = round(1 / self._spark_hz / tick)
+                if every >= 1 and abs(every * tick - 1 / self._spark_hz) < 1e-6:
+                    self._spark_every = every
+        if self._spark_hz > 0 and not self._spark_every:
             self.set_interval(1 / self._spark_hz, self.sample_sparklines)
 
     def _start_client(self) -> None:
         """Start the session's client with the dead-man standing behind it (ticked on its
         link thread: a UI blocked on a terminal nobody reads still STOPs at the deadline)."""
         self.client.watch_operator(self.config.deadman)
+        self._watch_client()
         self.client.start()
+
+    def _watch_client(self) -> None:
+        """Have the client say when the screen has news: every change while the traffic
+        pane is open or the status line shows every figure at once, else all but the
+        traffic's figures and, throttled, the read-backs (the slow tick shows those)."""
+        watch = getattr(self.client, "watch_changes", None)
+        self._watching = watch is not None
+        if watch is not None:
+            every = self._status_period <= 0 or self._trafficpane.is_open
+            # Throttled read-backs show on the slow tick: a new value alone is no news.
+            watch(self._client_changed, every=every, readbacks=not self._readback_period)
+
+    def _client_changed(self) -> None:
+        # The client's thread, under its lock: hand the news to the loop, once.
+        if self._wake_posted:
+            return
+        self._wake_posted = True
+        with contextlib.suppress(RuntimeError):  # the loop is gone: the console is closing
+            self.post_message(self.ClientChanged())
+
+    def on_console_app_client_changed(self, _message: ClientChanged) -> None:
+        self._wake_posted = False  # news from here on is news again
+        wait = self._refreshed_at + 1 / self._refresh_hz - time.monotonic()
+        if wait <= 0:
+            self.refresh_from_client()
+        elif self._due is None:
+            self._due = self.set_timer(wait, self._due_refresh)
+
+    def _due_refresh(self) -> None:
+        self._due = None
+        self.refresh_from_client()
+
+    def _tick(self) -> None:
+        """The slow tick: the read-backs, the status line's figures, the sparklines."""
+        self._ticks += 1
+        if self._spark_every and self._ticks % self._spark_every == 0:
+            self.sample_sparklines()
+        self._mirror(tick=True)
 
     def sample_sparklines(self) -> None:
         """Advance every read-back sparkline by one sample (the timer calls this)."""
@@ -213,14 +284,21 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def refresh_from_client(self) -> None:
         """Mirror the client once: panes take the new snapshot, the log takes new events."""
+        self._mirror(tick=False)
+
+    def _mirror(self, *, tick: bool) -> None:
+        """`refresh_from_client`; `tick`: the slow tick's call. While the client tells of
+        its changes, throttled read-backs show only on the tick, so they repaint together
+        with the status line's figures and the sparklines."""
         if self._session_closed:
             return
+        now = time.monotonic()
+        self._refreshed_at = now
         snapshot = self.client.snapshot()
         if self.throttle.observe(snapshot.arm):
             self._throttle_changed()
         elif self.throttle.can_unlock(snapshot.arm) != self._unlock_offered:
             self.refresh_bindings()  # u comes and goes with arming
-        now = time.monotonic()
         readbacks = tuple(s.readback for s in snapshot.servos)
         if (
             snapshot is self._mirrored
@@ -241,13 +319,15 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._readbackpane.show(snapshot)
             self._errorlog.show(snapshot)
         self._modebar.warn(snapshot.deadman_warning)
-        if readbacks != self._shown_readbacks and now >= self._next_readback:
+        # While the client tells of its changes, the slow tick is the read-backs' throttle.
+        due = tick if self._watching and self._readback_period else now >= self._next_readback
+        if readbacks != self._shown_readbacks and due:
             # readback_hz 0: no throttle, each read-back shows at the next refresh.
             self._next_readback = now + self._readback_period
             self._shown_readbacks = readbacks
             self._servopane.show_readback(snapshot)
             self._readbackpane.show_readback(snapshot)
-        self._statusline.show(snapshot, now)
+        self._statusline.show(snapshot, now, slack=TICK_SLACK if tick else 0.0)
         self._drain_events()
 
     def shows(self, snapshot: Snapshot) -> bool:
@@ -377,6 +457,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     def action_traffic(self) -> None:
         self._trafficpane.set_open(not self._trafficpane.is_open)
         self._trafficpane.screen.set_class(self._trafficpane.is_open, "-traffic-open")
+        self._watch_client()  # open, it shows every frame: every change is news
 
     def action_flip_mode(self) -> None:
         board = self.session.board()

@@ -90,8 +90,9 @@ class StatusLine(Widget):
         self.deferred = False
         """The last `show` held a jitter-only change back: a later call must show it."""
 
-    def show(self, snapshot: Snapshot, now: float) -> None:
-        """Take the latest snapshot; `now` is the UI's monotonic time, for the throttle."""
+    def show(self, snapshot: Snapshot, now: float, slack: float = 0.0) -> None:
+        """Take the latest snapshot; `now` is the UI's monotonic time, for the throttle
+        (`slack`: how early a periodic caller may come and still find the period over)."""
         fields = status_fields(snapshot)
         old = self.fields
         self.deferred = False
@@ -101,7 +102,7 @@ class StatusLine(Widget):
             old.steady,
             old.capture,
         )
-        if jitter_only and now - self._painted_at < self._period:
+        if jitter_only and now + slack - self._painted_at < self._period:
             self.deferred = True
             return
         self._painted_at = now
