@@ -55,7 +55,7 @@ from . import messages, safety
 from .boot import Boot
 from .control import ControlRules
 from .deadman import Deadman, Fire, Warn
-from .matching import Late, Matched, Matcher, Pending, is_write, servos_of
+from .matching import Late, Matched, Matcher, Pending, is_write, reply_length, servos_of
 from .messages import Corruption
 from .safety import (
     Corrupted,
@@ -502,8 +502,14 @@ class ClientCore:
     @property
     def rx_wanted(self) -> int:
         """Bytes to come before the reply decoder can complete a frame (fewer, in any
-        chunks, complete none: `ReplyDecoder.wanted`)."""
-        return self._decoder.wanted
+        chunks, complete none: `ReplyDecoder.wanted`); with nothing held and a request
+        on the wire, the length of its answer (a 0x06 poll's 5 bytes in one read, not 3
+        and then 2: one wake-up and one service fewer a poll). An answer shorter than
+        that (an error) ends the read at the port's timeout, or at a wake."""
+        decoder = self._decoder
+        if decoder.pending or not self.in_flight:
+            return decoder.wanted
+        return max(decoder.wanted, reply_length(self.in_flight[0].out.frame))
 
     def next_service(self, now: float) -> float:
         """Seconds from `now` the link thread may wait for a byte before `service` has
