@@ -145,7 +145,7 @@ class ClientCore:
         self.view_seq = 0
         """Grows with `seq` on every change but those a view shows at its own pace (the
         traffic's counts and frames, the wire share, a round trip: `_counted`; a new
-        read-back value alone, which `readback` shows)."""
+        read-back value alone, which `readback` shows; a refused probe counted)."""
         self.link = LinkState.CONNECTING
         self.link_detail = ""
         self.safety = SafetyTable(config.failsafe, config.probe_hz)
@@ -248,11 +248,11 @@ class ClientCore:
 
     def _view_key(self) -> tuple[object, ...]:
         """What a reply may change that a view shows and no rule bumps `view_seq` for
-        (but the read-back values: see `view_seq`)."""
+        (but the read-back values, and the count of refused probes, a figure like the
+        traffic's: see `view_seq`)."""
         ctl = self.control_rules
         return (
             ctl.readback_stale,
-            ctl.probe_refusals,
             tuple(ctl.acknowledged),
             tuple(self.writes.commanded),
             self.safety.unpaid,
