@@ -15,6 +15,7 @@ import errno
 import functools
 import os
 import re
+import select
 import selectors
 import threading
 from collections.abc import Callable
@@ -394,8 +395,12 @@ class Link:
                 else:
                     wait, wanted = handler.next_read()
                     if self._readable(port, fds, wait):
-                        # The rest of a frame comes within its wire time; a wake
-                        # (cancel_read) or the port's timeout ends the read sooner.
+                        # The rest of a frame comes within its wire time: wait that
+                        # long (for a wake only), then read it; a wake (cancel_read)
+                        # or the port's timeout ends the read sooner.
+                        have = port.in_waiting
+                        if wanted > have:
+                            self._rest_on_wire(fds[1], wanted - have)
                         data = port.read(max(port.in_waiting, wanted, 1))
                     else:
                         data = b""
@@ -427,6 +432,13 @@ class Link:
                 while os.read(wake_r, 64):
                     pass
         return "port" in ready
+
+    def _rest_on_wire(self, wake_r: int, rest: int) -> None:
+        """Wait the wire time of `rest` more bytes at the baud, or until a wake: at 9600
+        baud a reply's bytes come one a millisecond, and a read of all of them woke
+        (select, read) once a byte; after this wait it mostly finds them all there."""
+        if self.baud > 0 and not self._wake_pending:
+            select.select([wake_r], [], [], rest * 10 / self.baud)
 
     def _check_failure(self) -> None:
         if self._failure is not None:
