@@ -71,6 +71,10 @@ WIDE = 110
 TALL = 22
 """Below this many rows an open traffic pane takes the read-back pane's rows (the tracks
 still show each read-back as ▲): at 60x16 the log and the traffic had none at all."""
+MOVE_YIELD = 0.015
+"""Seconds the screen's mirror of the client waits after a servo move was handed to it:
+the slider shows the move already, and the link thread is writing its frame meanwhile
+(a mirror at once held the interpreter while the link thread waited to write)."""
 TICK_SLACK = 0.02
 """Seconds a slow tick may come early (timer jitter) and still count as due."""
 PALETTE_PROMPT = "Search for a command… (space is STOP here too)"
@@ -145,6 +149,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self._shown_readbacks: tuple[int | None, ...] | None = None
         self._next_readback = float("-inf")
         self._refreshed_at = float("-inf")
+        self._moved_at = float("-inf")
         self._wake_posted = False
         """A ClientChanged is on its way and not yet handled (the client's news coalesce)."""
         self._due: Timer | None = None
@@ -261,7 +266,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def on_console_app_client_changed(self, _message: ClientChanged) -> None:
         self._wake_posted = False  # news from here on is news again
-        wait = self._refreshed_at + 1 / self._refresh_hz - time.monotonic()
+        due = max(self._refreshed_at + 1 / self._refresh_hz, self._moved_at + MOVE_YIELD)
+        wait = due - time.monotonic()
         if wait <= 0:
             self.refresh_from_client()
         elif self._due is None:
@@ -552,6 +558,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self._held(event.slider)  # a move that beat the lock's repaint: never sent
             return
         # Refused only in a race with a disarm; the client logs and counts that itself.
+        self._moved_at = time.monotonic()
         self.client.set_servo(event.slider.number, event.value)
 
     def on_servo_slider_refused(self, event: ServoSlider.Refused) -> None:
