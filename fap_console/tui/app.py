@@ -60,7 +60,8 @@ if TYPE_CHECKING:
 
 STOP_KEY = "space"
 REFRESH_HZ = 20.0
-"""Screen refreshes from the client's state per second (bounded at 30)."""
+"""At most this many mirrors of the client a second (bounded at 30): the client says when it
+has news (`BoardClient.watch_changes`); news coming faster waits for the next one."""
 READBACK_HZ = 2.0
 """Read-back repaints per second: a stick moves them at the poll rate, and every
 repaint costs bytes on a slow SSH link; two a second is what a person can read."""
@@ -261,7 +262,9 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         if self._wake_posted:
             return
         self._wake_posted = True
-        with contextlib.suppress(RuntimeError):  # the loop is gone: the console is closing
+        # Never raises into the client's thread (there it would be the link's own
+        # internal error): a loop already gone means the console is closing anyway.
+        with contextlib.suppress(Exception):
             self.post_message(self.ClientChanged())
 
     def on_console_app_client_changed(self, _message: ClientChanged) -> None:
