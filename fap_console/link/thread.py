@@ -434,11 +434,14 @@ class Link:
         return "port" in ready
 
     def _rest_on_wire(self, wake_r: int, rest: int) -> None:
-        """Wait the wire time of `rest` more bytes at the baud, or until a wake: at 9600
-        baud a reply's bytes come one a millisecond, and a read of all of them woke
-        (select, read) once a byte; after this wait it mostly finds them all there."""
-        if self.baud > 0 and not self._wake_pending:
-            select.select([wake_r], [], [], rest * 10 / self.baud)
+        """Wait the wire time of all but the last of `rest` more bytes at the baud, or
+        until a wake: at 9600 baud a reply's bytes come one a millisecond, and a read of
+        all of them woke (select, read) once a byte. The last byte is still waited for
+        on the port itself, so its arrival, not this timer, ends the read (a wait for
+        all of them came late by the thread's own wake-up: 0.5 ms a round trip in
+        stop-and-wait). A 3-byte frame, one byte in, is read as before."""
+        if rest >= 3 and self.baud > 0 and not self._wake_pending:
+            select.select([wake_r], [], [], (rest - 1) * 10 / self.baud)
 
     def _check_failure(self) -> None:
         if self._failure is not None:
