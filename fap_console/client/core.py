@@ -55,7 +55,7 @@ from . import messages, safety
 from .boot import Boot
 from .control import ControlRules
 from .deadman import Deadman, Fire, Warn
-from .matching import Late, Matched, Matcher, Pending, is_write, servos_of
+from .matching import Late, Matched, Matcher, Pending, is_write, reply_length, servos_of
 from .messages import Corruption
 from .safety import (
     Corrupted,
@@ -142,6 +142,10 @@ class ClientCore:
         self.port = port
         self._emit = emit
         self.seq = 0
+        self.view_seq = 0
+        """Grows with `seq` on every change but those a view shows at its own pace (the
+        traffic's counts and frames, the wire share, a round trip: `_counted`; a new
+        read-back value alone, which `readback` shows; a refused probe counted)."""
         self.link = LinkState.CONNECTING
         self.link_detail = ""
         self.safety = SafetyTable(config.failsafe, config.probe_hz)
@@ -235,6 +239,24 @@ class ClientCore:
     # -- helpers every rule uses ----------------------------------------------------
     def _changed(self) -> None:
         self.seq += 1
+        self.view_seq += 1
+
+    def _counted(self) -> None:
+        """A change only of the traffic's figures (bytes and frames counted, the wire
+        share, a round trip, Traffic events): `seq` grows, `view_seq` does not."""
+        self.seq += 1
+
+    def _view_key(self) -> tuple[object, ...]:
+        """What a reply may change that a view shows and no rule bumps `view_seq` for
+        (but the read-back values, and the count of refused probes, a figure like the
+        traffic's: see `view_seq`)."""
+        ctl = self.control_rules
+        return (
+            ctl.readback_stale,
+            tuple(ctl.acknowledged),
+            tuple(self.writes.commanded),
+            self.safety.unpaid,
+        )
 
     def _count(self, kind: ErrorKind, n: int = 1) -> None:
         self.errors[kind] = self.errors.get(kind, 0) + n
@@ -451,7 +473,7 @@ class ClientCore:
         share = round(self.wire.share(now), 3)
         if share != self._share:
             self._share = share
-            self._changed()
+            self._counted()
         booting, missed = self.boot.still_waiting(now)
         if missed is not None:
             self._set_link(wall, LinkState.NO_RESPONSE, missed)
@@ -494,8 +516,14 @@ class ClientCore:
     @property
     def rx_wanted(self) -> int:
         """Bytes to come before the reply decoder can complete a frame (fewer, in any
-        chunks, complete none: `ReplyDecoder.wanted`)."""
-        return self._decoder.wanted
+        chunks, complete none: `ReplyDecoder.wanted`); with nothing held and a request
+        on the wire, the length of its answer (a 0x06 poll's 5 bytes in one read, not 3
+        and then 2: one wake-up and one service fewer a poll). An answer shorter than
+        that (an error) ends the read at the port's timeout, or at a wake."""
+        decoder = self._decoder
+        if decoder.pending or not self.in_flight:
+            return decoder.wanted
+        return max(decoder.wanted, reply_length(self.in_flight[0].out.frame))
 
     def next_service(self, now: float) -> float:
         """Seconds from `now` the link thread may wait for a byte before `service` has
@@ -561,7 +589,7 @@ class ClientCore:
             self.tx_frames += 1
             self._emit(Traffic(wall, "tx", o.data, o.frame))
         self._unsent.clear()
-        self._changed()
+        self._counted()
 
     @property
     def closed_by_client(self) -> bool:
@@ -578,6 +606,7 @@ class ClientCore:
         self.rx_bytes += len(data)
         self._rx_at = now
         self.matcher.received(now)
+        view_seq, key = self.view_seq, self._view_key()
         stray = not self.in_flight
         for ev in self._decoder.feed(data):
             if isinstance(ev, Skipped):
@@ -590,7 +619,10 @@ class ClientCore:
                 stray = stray or not answered
         if stray:
             self.matcher.stray(now)
-        self._changed()
+        if self.view_seq == view_seq and self._view_key() == key:
+            self._counted()  # the counts, the round trip, Traffic, read-backs: nothing else
+        else:
+            self._changed()
 
     def guard_time(self) -> float:
         """Seconds of quiet line wanted after a timeout before the next request goes out."""

@@ -15,6 +15,7 @@ import errno
 import functools
 import os
 import re
+import select
 import selectors
 import threading
 from collections.abc import Callable
@@ -394,8 +395,12 @@ class Link:
                 else:
                     wait, wanted = handler.next_read()
                     if self._readable(port, fds, wait):
-                        # The rest of a frame comes within its wire time; a wake
-                        # (cancel_read) or the port's timeout ends the read sooner.
+                        # The rest of a frame comes within its wire time: wait that
+                        # long (for a wake only), then read it; a wake (cancel_read)
+                        # or the port's timeout ends the read sooner.
+                        have = port.in_waiting
+                        if wanted > have:
+                            self._rest_on_wire(fds[1], wanted - have)
                         data = port.read(max(port.in_waiting, wanted, 1))
                     else:
                         data = b""
@@ -427,6 +432,16 @@ class Link:
                 while os.read(wake_r, 64):
                     pass
         return "port" in ready
+
+    def _rest_on_wire(self, wake_r: int, rest: int) -> None:
+        """Wait the wire time of all but the last of `rest` more bytes at the baud, or
+        until a wake: at 9600 baud a reply's bytes come one a millisecond, and a read of
+        all of them woke (select, read) once a byte. The last byte is still waited for
+        on the port itself, so its arrival, not this timer, ends the read (a wait for
+        all of them came late by the thread's own wake-up: 0.5 ms a round trip in
+        stop-and-wait). A 3-byte frame, one byte in, is read as before."""
+        if rest >= 3 and self.baud > 0 and not self._wake_pending:
+            select.select([wake_r], [], [], (rest - 1) * 10 / self.baud)
 
     def _check_failure(self) -> None:
         if self._failure is not None:
