@@ -43,7 +43,7 @@ def create_app(
         record: Capture file path, None for the default location, False for none.
         client: A BoardClient you built; the app starts it and closes it on exit.
         emulator: Options for the built-in emulator's URL, e.g. "baud=0&rc=128,128,0,128".
-        refresh_hz: Screen refreshes per second from the client's state (at most 30).
+        refresh_hz: At most this many mirrors of the client's news a second (at most 30).
         spark_hz: Sparkline samples per second; 0 samples only on `sample_sparklines()`.
         animations: Textual's animations (False: none).
         blink_cursors: Text fields in dialogs blink their cursor.
