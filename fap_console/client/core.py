@@ -76,6 +76,9 @@ from .scheduler import Origin, Outgoing, Scheduler
 from .stats import RttStats, WireMeter
 from .writes import Writes
 
+LONGEST_WRITE = len(FastWrite((0, 0, 0)).encode())
+"""Bytes of the longest servo write (a 0x05): what a write beside the polls may add."""
+
 UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 """Link states in which frames go out."""
 
@@ -493,7 +496,10 @@ class ClientCore:
         silent = self.link is LinkState.NO_RESPONSE
         failsafe_only = guard or booting or (owed and silent)
         out = bytearray()
-        while len(self.in_flight) < self.config.window:
+        while True:
+            beside = len(self.in_flight) >= self.config.window
+            if beside and (failsafe_only or not self._room_beside_reads()):
+                break
             o: Outgoing | None
             if guard and not self.safety.urgent:
                 o = None
@@ -504,6 +510,7 @@ class ClientCore:
                     self.control_rules.probe,
                     failsafe_only=failsafe_only,
                     owed=owed,
+                    beside_reads=beside,
                 )
             if o is None and booting:
                 o = self.boot.probe(now, not self.in_flight and not self.matcher.guarding(now))
@@ -512,6 +519,18 @@ class ClientCore:
             self.put_on_wire(o, now)
             out += o.data
         return bytes(out)
+
+    def _room_beside_reads(self) -> bool:
+        """A full window of read-back polls alone does not hold back a failsafe frame or
+        an operator's servo write: one goes beside them, so a key waits for no poll's
+        round trip (issue 19). The board answers in order and an echo names its servo and
+        value, so matching stays exact (matching.py); the bytes stay within the board's
+        `max_in_flight_bytes` (counting the longest write, a 0x05's 5)."""
+        flight = self.in_flight
+        if not flight or any(p.out.origin is not Origin.POLL for p in flight):
+            return False
+        held = sum(len(p.out.data) for p in flight)
+        return held + LONGEST_WRITE <= self.config.max_in_flight_bytes
 
     @property
     def rx_wanted(self) -> int:
@@ -540,6 +559,7 @@ class ClientCore:
             or self.boot.waiting
             or self.safety.owed
             or (self.sched.pending() and len(self.in_flight) < self.config.window)
+            or ((self.sched.has_failsafe or bool(self.sched.writes)) and self._room_beside_reads())
             or self.matcher.guarding(now)
         ):
             return TICK

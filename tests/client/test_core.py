@@ -12,7 +12,7 @@ from fap_console.client.scheduler import FAST, Origin, Outgoing, Scheduler
 from fap_console.client.stats import RttStats, WireMeter
 from fap_console.config import ConsoleConfig
 from fap_console.events import ControlChanged, Problem, Traffic
-from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
+from fap_console.protocol import ErrorCode, ErrorReply, FastRead, ReadIn, SetServo, Skipped
 from fap_console.state import Control, ErrorKind, LinkState
 
 
@@ -217,3 +217,88 @@ def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> No
     refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
     assert refusals[-1].message == "board refused servo 1 = 200: safety pilot has control (0xFE)"
     assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 1
+
+
+def _a_poll_on_the_wire(v: VirtualBench) -> None:
+    """Run until the window holds a read-back poll alone, just sent."""
+    while not (v.core.in_flight and all(p.out.origin is Origin.POLL for p in v.core.in_flight)):
+        v.run(STEP)
+        assert v.t < 30.0
+
+
+def test_an_operators_write_goes_beside_a_poll_on_the_wire() -> None:
+    # Window 1: before, the write waited for the poll's round trip (a 0x06 and its
+    # 5-byte reply, 8.3 ms at 9600) and that was a key's p99 (issue 19).
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    t0 = v.t
+    assert v.core.set_servo(2, 200, t0, t0)
+    sent = v.core.service(t0, t0)
+    assert sent == SetServo(2, 200).encode()
+    v.core.sent(sent, t0, t0)
+    v.model.write(sent, t0)
+    assert [p.out.origin for p in v.core.in_flight] == [Origin.POLL, Origin.WRITE]
+    # Nothing else goes beside the pair: no second write, no poll, no probe.
+    assert v.core.set_servo(3, 10, t0, t0)
+    assert v.core.service(t0, t0) == b""
+    while v.core.acknowledged[1] != 200:
+        v.run(STEP)
+    # The write's echo came behind the poll's reply, in well under two round trips.
+    assert v.t - t0 < 2 * (8 + 6) * 10 / 9600
+    v.run(1.0)
+    assert v.core.acknowledged[2] == 10
+    assert v.core.errors == {}
+    assert not [e for e in v.events if isinstance(e, Problem)]
+
+
+def test_a_stops_failsafe_goes_beside_a_poll_on_the_wire() -> None:
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    t0 = v.t
+    v.core.stop(t0, t0)
+    sent = v.core.service(t0, t0)
+    assert sent and SetServo(1, v.core.config.servos[0].failsafe).encode() == sent
+    v.core.sent(sent, t0, t0)
+    v.model.write(sent, t0)
+    v.run(0.5)
+    assert not v.core.failsafe_owed
+    assert v.core.acknowledged == [s.failsafe for s in v.core.config.servos]
+    assert v.core.errors == {}
+
+
+def test_nothing_but_a_write_goes_beside_a_poll() -> None:
+    # Disarmed (writes held): an explicit read, an explicit write, raw bytes wait their turn.
+    v = VirtualBench()
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    for frame in (ReadIn(1), SetServo(1, 5)):
+        v.core.submit(Outgoing(Origin.EXPLICIT, frame, frame.encode()))
+    assert v.core.service(v.t, v.t) == b""
+    # A board with a small receive buffer: the write waits for the window.
+    v = VirtualBench(ConsoleConfig(probe_hz=0, max_in_flight_bytes=7))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    assert v.core.set_servo(2, 200, v.t, v.t)
+    assert v.core.service(v.t, v.t) == b""
+
+
+def test_a_refusal_behind_a_lost_poll_reply_answers_the_write_beside_it() -> None:
+    # The poll's reply is lost on the line; the board's 0xFE for the write beside it must
+    # not be taken for garbage: it says the safety pilot has the servos.
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    t0 = v.t
+    assert v.core.set_servo(2, 200, t0, t0)
+    v.core.sent(v.core.service(t0, t0), t0, t0)
+    assert len(v.core.in_flight) == 2
+    v.core.received(ErrorReply(ErrorCode.SAFETY_PILOT).encode(), t0 + 0.01, t0 + 0.01)
+    assert not v.core.in_flight
+    assert v.core.control is Control.SAFETY_PILOT
+    assert v.core.errors.get(ErrorKind.TIMEOUT) == 1  # the poll: lost, said so
