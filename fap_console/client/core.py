@@ -76,6 +76,10 @@ from .scheduler import Origin, Outgoing, Scheduler
 from .stats import RttStats, WireMeter
 from .writes import Writes
 
+BESIDE = (Origin.POLL, Origin.PROBE)
+"""What an operator's write or a failsafe frame may go beside on the wire: frames that
+move nothing and that no one waits on."""
+
 LONGEST_WRITE = len(FastWrite((0, 0, 0)).encode())
 """Bytes of the longest servo write (a 0x05): what a write beside the polls may add."""
 
@@ -521,13 +525,15 @@ class ClientCore:
         return bytes(out)
 
     def _room_beside_reads(self) -> bool:
-        """A full window of read-back polls alone does not hold back a failsafe frame or
-        an operator's servo write: one goes beside them, so a key waits for no poll's
-        round trip (issue 19). The board answers in order and an echo names its servo and
-        value, so matching stays exact (matching.py); the bytes stay within the board's
-        `max_in_flight_bytes` (counting the longest write, a 0x05's 5)."""
+        """A full window of read-back polls and mode probes alone (frames that move
+        nothing) does not hold back a failsafe frame or an operator's servo write: one
+        goes beside them, so a key waits for no poll's or probe's round trip (issue 19:
+        a poll is on the wire 15 % of the time, a probe 1 %). The board answers in order
+        and an echo names its servo and value, so matching stays exact (matching.py); a
+        write beside a probe of its own servo lands after it. The bytes stay within the
+        board's `max_in_flight_bytes` (counting the longest write, a 0x05's 5)."""
         flight = self.in_flight
-        if not flight or any(p.out.origin is not Origin.POLL for p in flight):
+        if not flight or any(p.out.origin not in BESIDE for p in flight):
             return False
         held = sum(len(p.out.data) for p in flight)
         return held + LONGEST_WRITE <= self.config.max_in_flight_bytes

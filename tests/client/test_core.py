@@ -219,9 +219,9 @@ def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> No
     assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 1
 
 
-def _a_poll_on_the_wire(v: VirtualBench) -> None:
-    """Run until the window holds a read-back poll alone, just sent."""
-    while not (v.core.in_flight and all(p.out.origin is Origin.POLL for p in v.core.in_flight)):
+def _a_poll_on_the_wire(v: VirtualBench, origin: Origin = Origin.POLL) -> None:
+    """Run until the window holds a read-back poll (or `origin`) alone, just sent."""
+    while not (v.core.in_flight and all(p.out.origin is origin for p in v.core.in_flight)):
         v.run(STEP)
         assert v.t < 30.0
 
@@ -302,3 +302,23 @@ def test_a_refusal_behind_a_lost_poll_reply_answers_the_write_beside_it() -> Non
     assert not v.core.in_flight
     assert v.core.control is Control.SAFETY_PILOT
     assert v.core.errors.get(ErrorKind.TIMEOUT) == 1  # the poll: lost, said so
+
+
+def test_an_operators_write_goes_beside_a_mode_probe_of_its_own_servo() -> None:
+    v = VirtualBench(ConsoleConfig(poll_hz=0, probe_hz=2))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.2)
+    _a_poll_on_the_wire(v, Origin.PROBE)
+    probe = v.core.in_flight[0].out.frame
+    assert isinstance(probe, SetServo)
+    t0 = v.t
+    assert v.core.set_servo(probe.servo, (probe.value + 50) % 256, t0, t0)
+    sent = v.core.service(t0, t0)
+    assert sent == SetServo(probe.servo, (probe.value + 50) % 256).encode()
+    v.core.sent(sent, t0, t0)
+    v.model.write(sent, t0)
+    v.run(0.1)
+    # The probe's echo and then the write's: the board holds the newer value.
+    assert v.core.acknowledged[probe.servo - 1] == (probe.value + 50) % 256
+    assert v.model.firmware.commanded[probe.servo - 1] == (probe.value + 50) % 256
+    assert v.core.errors == {}
