@@ -92,6 +92,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     CSS_PATH = "app.tcss"
     TITLE = "fap-console"
+    DRIVES: ClassVar[bool] = True
+    """This console drives a board (False: the replay, which names no key to arm)."""
     MOTOR_LOCK: ClassVar[bool] = True
     """Hold the motors LOCKED once armed until their own yes (False: a view that drives
     nothing, as the replay, has no lock to show or to open)."""
@@ -100,6 +102,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding(STOP_KEY, "stop", "STOP", priority=True),
         Binding("a", "arm", "Arm"),
+        Binding("a", "disarm", "Disarm"),  # a arms or disarms: the footer names which
         Binding(UNLOCK_KEY, "unlock", "Unlock"),
         Binding("f", "fast_write", "Fast"),
         Binding("r", "read_once", "Read"),
@@ -169,6 +172,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         """The motors' own lock, once armed (the console's gate: see throttle_lock.py)."""
         self._unlock_offered = False
         """Whether the footer was last told that u works (see check_action)."""
+        self._armed_shown = False
+        """Whether the footer was last told that a disarms (see check_action)."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
@@ -201,7 +206,7 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             aliases=self.session.aliases,
         )
         yield TooSmall("", id="too-small", markup=False)
-        yield ServoPane(snapshot, id="servos")
+        yield ServoPane(snapshot, arms=self.DRIVES, id="servos")
         yield ReadbackPane(snapshot, id="readback")
         log = ErrorLog(id="log")
         with Horizontal(id="panes"):
@@ -309,8 +314,11 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         snapshot = self.client.snapshot()
         if self.throttle.observe(snapshot.arm):
             self._throttle_changed()
-        elif self.throttle.can_unlock(snapshot.arm) != self._unlock_offered:
-            self.refresh_bindings()  # u comes and goes with arming
+        elif (
+            self.throttle.can_unlock(snapshot.arm) != self._unlock_offered
+            or (snapshot.arm is ArmState.ARMED) != self._armed_shown
+        ):
+            self.refresh_bindings()  # u comes and goes with arming, a says Arm or Disarm
         readbacks = tuple(s.readback for s in snapshot.servos)
         if (
             snapshot is self._mirrored
@@ -401,12 +409,16 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             self.screen.dismiss(None)
         self.refresh_from_client()
 
-    def action_arm(self) -> None:
-        snapshot = self.client.snapshot()
-        if snapshot.arm is ArmState.ARMED:
+    def action_disarm(self) -> None:
+        if self.client.snapshot().arm is ArmState.ARMED:
             self.client.disarm()
             if self.throttle.lock():
                 self._throttle_changed()
+
+    def action_arm(self) -> None:
+        snapshot = self.client.snapshot()
+        if snapshot.arm is ArmState.ARMED:
+            self.action_disarm()  # armed since the footer said Arm: a still disarms
             return
         if snapshot.link is LinkState.DISCONNECTED:
             # No board to send the failsafe values to: refuse now, not after the question.
@@ -454,6 +466,9 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         if action == "unlock":  # in the footer only when there is a lock to open
             self._unlock_offered = self.throttle.can_unlock(self.client.snapshot().arm)
             return self._unlock_offered
+        if action in ("arm", "disarm"):  # one of the two, so a key never does nothing
+            self._armed_shown = self.client.snapshot().arm is ArmState.ARMED
+            return self._armed_shown == (action == "disarm")
         return True
 
     def action_fast_write(self) -> None:

@@ -300,6 +300,7 @@ class ReplayApp(ConsoleApp):
     """The console's screens over a Player; see the module docstring."""
 
     MOTOR_LOCK = False  # a replay drives nothing: no throttle lock to show or to open
+    DRIVES = False
 
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("space", "stop", "STOP", show=False, priority=True),

@@ -104,6 +104,8 @@ def test_keys_that_would_drive_the_board_are_refused(keys: tuple[str, ...], what
         after = app.client.snapshot()
         assert after.servos == before.servos and after.arm == before.arm
         assert app.player.position == app.player.start + 1.0  # nor did the replay move
+        # Nor does the servos pane offer the key it refuses.
+        assert "a arms" not in str(app.query_one("#servos").border_title)
 
     run(app, scenario)
 

@@ -63,7 +63,10 @@ def console_screen(tmp_path: Path, **env: str) -> Grid:
         term.press(b"m")  # the safety pilot takes over; a servo command reveals it
         wait(lambda: shows(KINDS["note"]), "the console's note")
         term.press(b"1c")
-        wait(lambda: shows(KINDS["error"]) and shows(KINDS["control"]), "the refusal")
+        try:
+            wait(lambda: shows(KINDS["error"]) and shows(KINDS["control"]), "the refusal")
+        except AssertionError as e:
+            raise AssertionError(f"{e}; the screen:\n" + "\n".join(screen.display)) from None
         grid = [[screen.buffer[y][x] for x in range(COLS)] for y in range(ROWS)]
         term.press(b"q")
         wait(lambda: proc.poll() is not None, "the console to quit")

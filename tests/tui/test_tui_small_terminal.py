@@ -58,8 +58,8 @@ def test_at_60x16_every_key_that_matters_and_every_pane_has_room(tmp_path: Path)
         s.term.press(b"y")
         wait(lambda: "u Unlock" in s.lines()[-1], "armed, the unlock key in the footer")
         footer = s.lines()[-1]
-        for key in ("space STOP", "a Arm", "u Unlock", "? Help", "q Quit"):
-            assert key in footer, footer
+        for key in ("space STOP", "a Disarm", "u Unlock", "? Help", "q Quit"):
+            assert key in footer, footer  # armed, a disarms: the footer says so
         s.term.press(b"t")
         wait(s.shows("─Traffic"), "the traffic pane")
         wait(s.shows(" TX "), "traffic in it")

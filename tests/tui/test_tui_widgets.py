@@ -493,6 +493,10 @@ def test_every_binding_is_in_the_help_and_every_app_action_in_the_palette() -> N
             assert key in help_keys, key
     palette_actions = {action for _, _, action in PALETTE}
     for binding in ConsoleApp.BINDINGS:
+        if binding.action == "disarm":  # type: ignore[union-attr]
+            # a's second binding, for the footer's word: the palette's "Arm / disarm" does both.
+            assert "arm" in palette_actions
+            continue
         assert binding.action in palette_actions, binding.action  # type: ignore[union-attr]
     table = markdown_table()
     assert table.count("\n") == len(KEYS) + 1

@@ -40,8 +40,10 @@ class ServoPane(Vertical):
     ServoPane { height: auto; }
     """
 
-    def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
+    def __init__(self, snapshot: Snapshot, *, arms: bool = True, id: str | None = None) -> None:
+        """`arms` False: a view that drives nothing (the replay) names no key to arm."""
         super().__init__(id=id)
+        self._arms = arms
         self._title: str | None = None
         self._guarded: frozenset[int] = frozenset()
         """Servos held LOCKED even while armed (the motors, until unlocked)."""
@@ -105,7 +107,7 @@ class ServoPane(Vertical):
             if slider.readback_stale != snapshot.readback_stale:
                 slider.readback_stale = snapshot.readback_stale
         if not armed:
-            title = "Servos: LOCKED while DISARMED (a arms)"
+            title = "Servos: LOCKED while DISARMED" + (" (a arms)" if self._arms else "")
         elif snapshot.control is Control.SAFETY_PILOT:
             title = "Servos: ARMED, SAFETY PILOT has control"
         elif self._guarded:
