@@ -15,16 +15,18 @@ from .core import ClientCore
 from .facade import REQUEST_GRACE, BoardClient, Record
 from .faults import CLOSE_FAILSAFE_WAIT, FAULT_LOCK_WAIT
 from .matching import GUARD_TURNAROUND, REPLY_MARGIN, parse_raw
-from .safety import NO_RESPONSE_AFTER, SafetyTable
+from .safety import NEVER_READ, NO_RESPONSE_AFTER, ReadMark, SafetyTable
 from .view import ClientView
 
 __all__ = [
     "CLOSE_FAILSAFE_WAIT",
     "FAULT_LOCK_WAIT",
     "GUARD_TURNAROUND",
+    "NEVER_READ",
     "NO_RESPONSE_AFTER",
     "REPLY_MARGIN",
     "REQUEST_GRACE",
+    "ReadMark",
     "SafetyTable",
     "BoardClient",
     "ClientCore",

@@ -66,6 +66,7 @@ from .safety import (
     Garble,
     NotSent,
     Outcome,
+    ReadMark,
     Refused,
     Report,
     SafetyTable,
@@ -370,17 +371,19 @@ class ClientCore:
         """One read-back now: 0x06 for servos 1-3 and 0x04 for servo 4."""
         self.writes.read_once()
 
-    def submit(self, out: Outgoing, read_at: int | None = None) -> None:
+    def submit(self, out: Outgoing, read_at: ReadMark | None = None) -> None:
         """An explicit request (bypasses arming); fails at once if the link is down.
 
-        `read_at`: the `failsafes` count when the values `out` re-sends were read from the
-        board (a probe). A failsafe since then changed what the board holds, so re-sending
-        them would move a servo away from it (a STOP while the pre-flight probed): not sent."""
+        `read_at`: `read_mark` when the values `out` re-sends were read from the board (a
+        probe). A failsafe owed since then, or while they were read, may have changed what
+        the board holds, so re-sending them could move a servo away from it (a STOP while
+        the pre-flight probed): not sent."""
         if self.link is LinkState.DISCONNECTED:
             self._resolve(out, None, self._link_down_error(self.link_detail))
             return
-        if read_at is not None and read_at != self.failsafes:
-            self._resolve(out, None, errors.NotSent(messages.stale_probe(out.frame)))
+        if read_at is not None and not self.safety.still_held(read_at):
+            why = messages.stale_probe(out.frame, while_owed=read_at.owed)
+            self._resolve(out, None, errors.NotSent(why))
             return
         self.sched.add_explicit(out)
 
@@ -395,11 +398,11 @@ class ClientCore:
         self.deadman.operator(now)
 
     @property
-    def failsafes(self) -> int:
-        """How many failsafes were owed (the safety table's epochs: STOP, arming, disarming,
-        the dead-man, a lost link, closing): values read from the board before the last
-        may be out of date."""
-        return self.safety.epoch
+    def read_mark(self) -> ReadMark:
+        """Take it just before reading values a probe will re-send (`submit`'s `read_at`):
+        the failsafe's epoch (STOP, arming, disarming, the dead-man, a lost link, closing
+        each start one) and whether it was owed then."""
+        return self.safety.mark()
 
     @property
     def failsafe_owed(self) -> bool:

@@ -40,6 +40,7 @@ from .faults import CLOSE_FAILSAFE_WAIT, FAULT_LOCK_WAIT, REFUSAL, FaultState
 from .linkside import LinkSide
 from .matching import parse_raw
 from .notes import closing_counts, note_of
+from .safety import ReadMark
 from .scheduler import Origin, Outgoing
 
 EVENT_HISTORY = 4096
@@ -418,23 +419,23 @@ class BoardClient:
         frame: Request,
         timeout: float | None = None,
         expect: Iterable[ErrorCode] = (),
-        read_at: int | None = None,
+        read_at: ReadMark | None = None,
     ) -> Reply:
         """Send `frame`, wait for its reply and return it (ErrorReply included).
 
         Raises RequestTimeout, LinkDown, or EchoMismatch (an echo that differs).
         `expect`: as `submit`'s (a mode probe expects 0xFE in MANUAL). `read_at`: for a
-        probe re-sending values read from the board, `failsafes` when they were read; a
-        failsafe since then raises NotSent (nothing sent: those values would move a servo).
+        probe re-sending values read from the board, `read_mark` just before they were
+        read; a failsafe owed since then, or while they were read, raises NotSent (nothing
+        sent: those values could move a servo).
         """
         return self._wait(self._submit(frame, frame.encode(), timeout, expect, read_at), timeout)
 
     @property
-    def failsafes(self) -> int:
-        """How many failsafes were owed so far (STOP, arming, disarming, the dead-man, a
-        lost link, closing); a value read from the board before the last may be stale."""
+    def read_mark(self) -> ReadMark:
+        """Take it just before reading values a probe will re-send (`request`'s `read_at`)."""
         with self._lock:
-            return self._core.failsafes
+            return self._core.read_mark
 
     def request_raw(
         self, data: bytes, timeout: float | None = None, expect: Iterable[ErrorCode] = ()
@@ -453,7 +454,7 @@ class BoardClient:
         data: bytes,
         timeout: float | None,
         expect: Iterable[ErrorCode] = (),
-        read_at: int | None = None,
+        read_at: ReadMark | None = None,
     ) -> concurrent.futures.Future[Reply]:
         fut: concurrent.futures.Future[Reply] = concurrent.futures.Future()
 

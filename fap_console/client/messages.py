@@ -74,11 +74,13 @@ def not_sent_disarmed(servo: int, value: int) -> str:
     return f"servo {servo} = {value} not sent: console is DISARMED"
 
 
-def stale_probe(frame: Request | None) -> str:
-    return (
-        f"{what(frame)} not sent: a failsafe went out since the board's values were read, "
-        "so it would move a servo"
+def stale_probe(frame: Request | None, while_owed: bool = False) -> str:
+    when = (
+        "the board's values were read while a failsafe was still owed"
+        if while_owed
+        else "a failsafe went out since the board's values were read"
     )
+    return f"{what(frame)} not sent: {when}, so it could move a servo"
 
 
 def no_response(timeouts: int) -> str:

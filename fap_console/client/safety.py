@@ -181,6 +181,19 @@ class _Round:
     outcomes: dict[int, Outcome] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class ReadMark:
+    """When values were read from the board, for a probe that re-sends them: the epoch,
+    and whether its failsafe was still owed (the board may not have held it yet)."""
+
+    epoch: int
+    owed: bool
+
+
+NEVER_READ = ReadMark(-1, owed=True)
+"""The mark of values never read: no probe re-sends them."""
+
+
 class SafetyTable:
     """The arm state and the failsafe debt; see the module docstring."""
 
@@ -205,6 +218,18 @@ class SafetyTable:
         for (the owed failsafe): the core says why it goes first."""
 
     # -- questions the core asks ------------------------------------------------------
+    def mark(self) -> ReadMark:
+        """The mark to take just before reading values a probe may re-send."""
+        return ReadMark(self.epoch, self.owed)
+
+    def still_held(self, mark: ReadMark) -> bool:
+        """Are values read at `mark` still what the board holds, as far as the failsafe goes?
+        Not if a failsafe was owed since (a STOP, a lost link), nor if one was owed while
+        they were read: they may be the values the failsafe then replaced (the stateful
+        search: a STOP's frame damaged, the board read before its re-send landed, then the
+        probe drove servo 1 off its failsafe)."""
+        return not mark.owed and mark.epoch == self.epoch
+
     @staticmethod
     def can_arm(link: LinkState) -> bool:
         return link in ARM_NEEDS

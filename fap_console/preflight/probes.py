@@ -3,8 +3,9 @@
 A probe re-sends a value the board holds (read in AUTO, or echoed since), so in
 AUTO it moves nothing and in MANUAL the board refuses it (0xFE): the only
 servo commands the switch and stick steps send. A failsafe after the read (the
-console's STOP while a step probes) changes what the board holds: the client then
-refuses the probe (NotSent) instead of sending a value that would move the servo.
+console's STOP while a step probes), or one still owed while it read, changes what the
+board holds: the client then refuses the probe (NotSent) instead of sending a value that
+would move the servo. So the read waits for an owed failsafe to be paid first.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from ..client import NEVER_READ
 from ..errors import EchoMismatch, LinkDown, RequestTimeout
 from ..protocol import (
     SERVO_COUNT,
@@ -27,6 +29,9 @@ from ..protocol import (
 
 AUTO, MANUAL = "AUTO", "MANUAL"
 REQUEST_TIMEOUT = 0.5
+PAID_WAIT = 1.0
+"""Seconds a read for a probe waits for an owed failsafe to be paid (a round takes 25 ms
+at 9600 baud; one refused goes again every half second)."""
 
 
 class NoAnswer(Exception):
@@ -47,10 +52,10 @@ class Hands:
         self.check = check
         """Raises when the run is stopped (the TUI's STOP); called in every wait."""
         self.held: list[int | None] = [None] * SERVO_COUNT
-        self.read_at = 0
-        """The client's `failsafes` count when `held` was read: a failsafe since then (a
-        STOP the check did not see yet) changed what the board holds, and a probe with
-        `held` would move a servo, so the client does not send it."""
+        self.read_at = NEVER_READ
+        """The client's `read_mark` when `held` was read: a failsafe since then (a STOP
+        the check did not see yet), or one owed then, changed what the board holds, and a
+        probe with `held` would move a servo, so the client does not send it."""
 
     def _ask(
         self, frame: Any, expect: frozenset[ErrorCode] = frozenset(), probe: bool = False
@@ -96,7 +101,8 @@ class Hands:
 
     def learn_held(self) -> str:
         """Read what the board holds and probe with it: AUTO (held known) or MANUAL."""
-        self.read_at = self.client.failsafes  # before the read: a failsafe during it counts
+        self._wait_for_the_failsafe()
+        self.read_at = self.client.read_mark  # before the read: a failsafe during it counts
         values = self.read_all()
         self.held[0] = values[0]
         mode = self.probe(1)
@@ -105,6 +111,17 @@ class Hands:
         else:
             self.held = [None] * SERVO_COUNT
         return mode or MANUAL
+
+    def _wait_for_the_failsafe(self) -> None:
+        """Until the failsafe owed (a disarm just before, a reconnect) is paid, or PAID_WAIT:
+        values read before it lands are the ones it replaces."""
+        deadline = self.clock() + PAID_WAIT
+        while self.client.snapshot().failsafe_owed and self.clock() < deadline:
+            self.check()
+            try:
+                self.client.wait_for(lambda s: not s.failsafe_owed, 0.05)
+            except RequestTimeout:
+                continue
 
     def refusals(self) -> int:
         """Probe every servo with its held value: how many the board refused."""

@@ -33,7 +33,7 @@ from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, 
 
 from emulator import BoardConfig, BoardModel, Mode
 from emulator.faults import Once
-from fap_console.client import ClientCore
+from fap_console.client import ClientCore, ReadMark
 from fap_console.client.scheduler import Origin, Outgoing
 from fap_console.config import ConsoleConfig
 from fap_console.errors import LossKind
@@ -151,7 +151,7 @@ class FailsafeSearch(RuleBasedStateMachine):
         self.commanded_at = -math.inf
         """When the console last commanded anything (arming, a servo, a disarm)."""
         self.late_until = -math.inf
-        self.read: tuple[int, tuple[int, ...]] | None = None
+        self.read: tuple[ReadMark, tuple[int, ...]] | None = None
         """What the pre-flight read of the board: the client's failsafe count, the values."""
         self._hits = (0, 0)
         """(servo commands damaged, scripted replies still to come) at the last tick."""
@@ -306,7 +306,7 @@ class FailsafeSearch(RuleBasedStateMachine):
     def read_the_board(self) -> None:
         """The pre-flight reads what the board holds, to probe with it (Hands.learn_held)."""
         COVERAGE["rule read the board"] += 1
-        self.read = (self.line.core.failsafes, self.line.model.firmware.commanded)
+        self.read = (self.line.core.read_mark, self.line.model.firmware.commanded)
 
     @precondition(
         lambda self: (

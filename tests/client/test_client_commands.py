@@ -102,7 +102,7 @@ def test_a_probe_refused_in_manual_is_an_answer_it_asked_for(fapemu, make_client
     c = make_client(fapemu("mode=manual&rc=11,22,33,44").url)
     c.wait_for(connected, DEADLINE)
     hands = Hands(c)
-    hands.held[0] = 11
+    hands.held[0], hands.read_at = 11, c.read_mark  # as if read from the board just now
     assert hands.probe(1) == MANUAL
     counters = c.snapshot().counters
     assert counters.expected == {ErrorKind.SAFETY_PILOT: 1}
@@ -133,3 +133,18 @@ def test_a_probe_read_before_a_failsafe_is_not_sent(bench: Bench, make_client) -
     assert bench.commanded()[0] == c.config.failsafe[0]
     hands.learn_held()  # read again: the failsafe value is what it re-sends now
     assert hands.held[0] == c.config.failsafe[0] and hands.probe(1) == "AUTO"
+
+
+def test_the_pre_flights_read_waits_for_an_owed_failsafe(bench: Bench, make_client) -> None:
+    """Values read while a failsafe is owed may be the ones it replaces, and the client
+    refuses to re-send them; so the check's read waits for the debt to be paid (a disarm
+    just before, a reconnect) and then probes with the failsafe's values."""
+    c = make_client(bench.url)
+    c.wait_for(connected, DEADLINE)
+    assert c.request(SetServo(1, 0)) == ServoEcho(1, 0)
+    hands = Hands(c)
+    c.stop()
+    assert c.snapshot().failsafe_owed  # asked for, not paid yet: 25 ms of wire at 9600
+    assert hands.learn_held() == "AUTO"
+    assert hands.held[0] == c.config.failsafe[0]
+    assert bench.commanded()[0] == c.config.failsafe[0]

@@ -11,8 +11,17 @@ from fap_console.client import REPLY_MARGIN, ClientCore
 from fap_console.client.scheduler import FAST, Origin, Outgoing, Scheduler
 from fap_console.client.stats import RttStats, WireMeter
 from fap_console.config import ConsoleConfig
+from fap_console.errors import NotSent as FapNotSent
 from fap_console.events import ControlChanged, Problem, Traffic
-from fap_console.protocol import ErrorCode, ErrorReply, FastRead, ReadIn, SetServo, Skipped
+from fap_console.protocol import (
+    ErrorCode,
+    ErrorReply,
+    FastRead,
+    ReadIn,
+    ServoEcho,
+    SetServo,
+    Skipped,
+)
 from fap_console.state import Control, ErrorKind, LinkState
 
 
@@ -322,3 +331,43 @@ def test_an_operators_write_goes_beside_a_mode_probe_of_its_own_servo() -> None:
     assert v.core.acknowledged[probe.servo - 1] == (probe.value + 50) % 256
     assert v.model.firmware.commanded[probe.servo - 1] == (probe.value + 50) % 256
     assert v.core.errors == {}
+
+
+def test_a_probe_of_values_read_while_the_failsafe_was_owed_is_not_sent() -> None:
+    # The stateful search's find: a STOP's frame for servo 1 damaged on the line (0xFD),
+    # the board read before its re-send landed (servo 1 still at 0), then the probe
+    # re-sent 0 once the failsafe was paid: servo 1 off its failsafe, DISARMED.
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    assert v.ask([SetServo(1, 0)]) == [ServoEcho(1, 0)]
+    v.model.injector.set("noise", 1)
+    v.core.stop(v.t, v.t)
+    while not any(isinstance(e, Problem) and e.kind is ErrorKind.CHECKSUM for e in v.events):
+        v.run(STEP)
+        assert v.t < 5.0
+    assert v.core.failsafe_owed
+    mark = v.core.read_mark
+    held = v.model.firmware.commanded[0]
+    assert held == 0  # what a read now says: not the failsafe
+    v.run(1.0)
+    assert not v.core.failsafe_owed
+    failsafe = v.core.config.servos[0].failsafe
+    assert v.model.firmware.commanded[0] == failsafe
+    outcome: list[BaseException | None] = []
+    frame = SetServo(1, held)
+    v.core.submit(
+        Outgoing(Origin.EXPLICIT, frame, frame.encode(), lambda r, e: outcome.append(e)), mark
+    )
+    v.run(0.1)
+    assert isinstance(outcome[0], FapNotSent) and "while a failsafe was still owed" in str(
+        outcome[0]
+    )
+    assert v.model.firmware.commanded[0] == failsafe
+    # Read once it is paid: sent, and it moves nothing.
+    outcome.clear()
+    mark = v.core.read_mark
+    frame = SetServo(1, v.model.firmware.commanded[0])
+    v.core.submit(
+        Outgoing(Origin.EXPLICIT, frame, frame.encode(), lambda r, e: outcome.append(e)), mark
+    )
+    v.run(0.1)
+    assert outcome == [None]

@@ -55,6 +55,25 @@ def test_report_1_refused_after_a_pulled_cable_then_the_hand_back() -> None:
     assert m.line.model.firmware.outputs(m.line.t) == (128, 128, 0, 128)
 
 
+def test_a_probe_read_while_the_failsafe_is_owed_moves_nothing() -> None:
+    """Found by the search (bench/failsafe_search.py, 4,517 runs): the cable pulled and
+    back (a failsafe owed), a STOP whose frame for servo 1 the line damaged (0xFD), the
+    board read before that frame's re-send landed (servo 1 still at 0), then a probe
+    with it once the failsafe was paid: servo 1 at 0, DISARMED. The read waits for the
+    debt to be paid in the pre-flight (Hands), and the client refuses such a probe."""
+    m = play(
+        [
+            ("pull_the_cable", {"manual": False, "seconds": 1.0}),
+            ("noise", {"n": 1}),
+            ("stop", {}),
+            ("read_the_board", {}),
+            ("probe", {"servo": 1}),
+            ("wait", {"seconds": 2.0}),
+        ]
+    )
+    assert m.line.model.firmware.outputs(m.line.t) == (128, 128, 0, 128)
+
+
 def test_report_2_a_noisy_reconnect() -> None:
     for what in (Once.CORRUPT, Once.GENERAL, Once.DROP, Once.LATE):
         m = play(
