@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from virtual import STEP, VirtualBench
@@ -79,8 +80,10 @@ def test_takeover_while_idle_is_seen_within_half_a_second() -> None:
     assert worst <= 0.5 + 0.02  # half a second plus one round trip
 
 
-def test_a_1000_per_second_drag_sends_no_stale_command() -> None:
-    v = VirtualBench(ConsoleConfig(poll_hz=0, probe_hz=0))
+@pytest.mark.parametrize("poll_hz", [0.0, 10.0])
+def test_a_1000_per_second_drag_sends_no_stale_command(poll_hz: float) -> None:
+    # With polls, each write may go beside one (issue 19): still the latest value.
+    v = VirtualBench(ConsoleConfig(poll_hz=poll_hz, probe_hz=0))
     v.core.arm_now(0.0, 0.0)
     v.run(0.1)
     stale = []
@@ -102,7 +105,8 @@ def test_a_1000_per_second_drag_sends_no_stale_command() -> None:
     while v.core.acknowledged[0] != last:
         v.run(STEP)
     assert stale == []
-    assert v.t - end <= 2 * rtt
+    polls_ahead = (8 + 6) * 10 / 9600 if poll_hz else 0.0  # a 0x06 and a 0x04 before its echo
+    assert v.t - end <= 2 * rtt + polls_ahead
     writes = [f for f in v.tx() if isinstance(f, SetServo)][4:]
     assert len(writes) <= 2.0 / (6 * 10 / 9600) + 2  # at most one per round trip
 
