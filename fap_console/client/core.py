@@ -356,6 +356,7 @@ class ClientCore:
             self._problem(wall, ErrorKind.REFUSED, messages.not_sent_disarmed(servo, value))
             return False
         self.writes.command(servo, value)
+        self.control_rules.commanded([servo - 1])
         self._changed()
         return True
 
@@ -590,6 +591,7 @@ class ClientCore:
         """A write that went out (a recorded one) commands its values; `fast_write` what it
         shows of fast write (None: nothing)."""
         self.writes.commanded_by(frame, fast_write)
+        self.control_rules.commanded(servos_of(frame))
 
     def forget_close(self) -> None:
         """The DISCONNECT just counted was the client closing the link: not an error."""
