@@ -7,6 +7,7 @@ from typing import Any
 from textual.pilot import Pilot
 from tui_support import badge, drive, fast_app, until
 
+from fap_console.tui.textual_compat import screen_text
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.traffic import TrafficPane
 
@@ -64,3 +65,51 @@ def test_lines_wrapped_in_a_narrow_log_unwrap_when_it_widens() -> None:
         await until(pilot, on_one_line, "the note on one line again")
 
     drive(app, scenario, size=(120, 40))
+
+
+def log_rows(app: Any, log: ErrorLog) -> list[str]:
+    """What the log pane's text area shows, row by row (the scrollbar's column left out)."""
+    region = log.scrollable_content_region
+    rows = screen_text(app).splitlines()[region.y : region.bottom]
+    return [row[region.x : region.right] for row in rows]
+
+
+def test_a_line_as_wide_as_the_pane_wraps_once_the_scrollbar_takes_a_column() -> None:
+    # Issue 20's audit: the scrollbar shows after the log's last resize; lines kept
+    # wrapping at the width without it and each one's last character sat under the bar
+    # (`…/2026-12-21T14-10-36Z_fapemu-console-1` then ` report.md`: the `/` gone).
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        log = app.query_one(ErrorLog)
+        await pilot.pause()
+        width = log.scrollable_content_region.width
+        assert not log.show_vertical_scrollbar, "the test needs a log that fits at first"
+
+        def path(name: str) -> str:
+            # `12:00:00.123 ` and the path: exactly as wide as the pane without its bar.
+            head = f"report: /tmp/{name}/"
+            return head + "x" * (width - len(head) - 13 - len("report.md")) + "report.md"
+
+        before = path("before")
+        app.note(before)  # fits on one line while there is no scrollbar
+        n = 0
+        while not log.show_vertical_scrollbar:
+            n += 1
+            app.note(f"short note {n}")
+            await pilot.pause()
+        after = path("after")
+        app.note(after)
+        await until(pilot, lambda: log.caught_up, "the log at its newest line")
+        await pilot.pause()
+        assert log.scrollable_content_region.width < width
+        shown = "".join(row.strip() for row in log_rows(app, log))
+        assert after.replace(" ", "") in shown.replace(" ", ""), log_rows(app, log)
+        log.scroll_home(animate=False, immediate=True)
+        await until(pilot, lambda: log.scroll_y == 0 and not log.unrendered, "at the top")
+        await pilot.pause()
+        shown = "".join(row.strip() for row in log_rows(app, log))
+        assert before.replace(" ", "") in shown.replace(" ", ""), log_rows(app, log)
+
+    drive(app, scenario, size=(80, 24))

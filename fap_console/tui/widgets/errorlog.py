@@ -317,13 +317,18 @@ class ErrorLog(RichLog):
         self._last_lines = added
 
     def on_resize(self, event: events.Resize) -> None:
+        self._fit_width()
+        if self._following:
+            # Shrinking keeps the top line in view; the newest one is what matters.
+            self._follow()
+
+    def _fit_width(self) -> None:
+        """The lines wrapped again if the width they may take changed (a resize, or the
+        scrollbar shown or hidden). Only the lines in view are rendered (`_rewrap`)."""
         width = self.scrollable_content_region.width
         if width and width != self._wrapped_at:
             self._wrapped_at = width
             self._rewrap()
-        if self._following:
-            # Shrinking keeps the top line in view; the newest one is what matters.
-            self._follow()
 
     def _follow(self) -> None:
         # After the next refresh (the lines' new height is known then). Forced: until that
@@ -421,6 +426,10 @@ class ErrorLog(RichLog):
         # a scroll to the end before the layout that shows it left the thumb at the top.
         if shown:
             self.vertical_scrollbar.position = self.scroll_y
+        # The bar takes a column (or gives it back) without a resize of the pane: wrapped
+        # at the old width, each full line's last character sat under the bar. Called in
+        # the layout that shows the bar, so its first frame has the new lines.
+        self._fit_width()
 
     def watch_scroll_y(self, old_value: float, new_value: float) -> None:
         super().watch_scroll_y(old_value, new_value)
