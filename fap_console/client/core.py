@@ -538,6 +538,12 @@ class ClientCore:
         held = sum(len(p.out.data) for p in flight)
         return held + LONGEST_WRITE <= self.config.max_in_flight_bytes
 
+    def quiet(self, now: float) -> bool:
+        """No exchange under way at `now`: nothing on the wire awaits its reply, no reply
+        is half read and no late one may still come (the guard after a timeout). What
+        comes next answers only what is sent from now on."""
+        return not self.in_flight and not self._decoder.pending and not self.matcher.guarding(now)
+
     @property
     def rx_wanted(self) -> int:
         """Bytes to come before the reply decoder can complete a frame (fewer, in any

@@ -97,6 +97,10 @@ class MirrorCore:
         self._core.set_polling(on, t)
 
     # -- observation ----------------------------------------------------------------------
+    def quiet(self, t: float) -> bool:
+        """No exchange under way at `t` (`ClientCore.quiet`)."""
+        return self._core.quiet(t)
+
     @property
     def port(self) -> str:
         return self._core.port

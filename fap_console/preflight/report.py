@@ -6,12 +6,17 @@ import json
 import os
 import re
 import xml.etree.ElementTree as ET
+from collections import deque
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..errors import FapError
 from .model import FAIL, SKIPPED, Report
+
+if TYPE_CHECKING:
+    from ..capture.records import CaptureRecord
+    from ..config import ConsoleConfig
 
 
 class ReportUnwritable(FapError):
@@ -155,13 +160,31 @@ CAPTURE = "capture.jsonl"
 """The run's own capture, beside its report."""
 
 
-def slice_capture(source: Path, dest: Path, start: float, end: float) -> int:
+LOOKBACK = 3.0
+"""Seconds of the session before the check replayed to see what is under way when it
+starts: longer than any reply's deadline and the quiet after a timeout (a late reply's
+horizon, `client.matching.LATE_HORIZON`)."""
+
+
+def slice_capture(
+    source: Path, dest: Path, start: float, end: float, config: ConsoleConfig | None = None
+) -> int:
     """Copy the records of `source` (a capture still being written, perhaps) from `start`
     to `end` (unix seconds) into `dest`, closed; how many. The console's capture covers
     its whole session, and the check's report is about the check. The state notes from
-    before `start` (the link's port and baud, arming) open the slice, stamped `start`."""
-    from ..capture.records import CaptureError, encode_record, is_closing, parse_record
+    before `start` (the link's port and baud, arming) open the slice, stamped `start`.
 
+    The bytes start with the first request sent with no exchange under way (as the
+    replay of the session sees it, with `config`): cut between a poll and its reply, the
+    slice opened with a reply to nothing, an error in a clean check's capture."""
+    from ..capture.records import CaptureError, encode_record, is_closing, parse_record
+    from ..config import ConsoleConfig
+    from ..replay.engine import ReplayEngine
+
+    engine = ReplayEngine(config or ConsoleConfig())
+    recent: deque[CaptureRecord] = deque()
+    """The session's records in the LOOKBACK before `start`, for the engine."""
+    begun = False
     kept = 0
     notes: dict[str, str] = {}
     with source.open(encoding="utf-8", errors="replace") as f, dest.open("w") as out:
@@ -179,7 +202,23 @@ def slice_capture(source: Path, dest: Path, start: float, end: float) -> int:
                     notes[record.extra["note"]] = encode_record(
                         start, record.dir, b"", **record.extra
                     )
+                recent.append(record)
+                while recent[0].t < record.t - LOOKBACK:
+                    recent.popleft()
                 continue
+            if not begun:
+                engine.feed(recent)
+                recent.clear()
+                if record.data:
+                    # A board that never falls quiet: its bytes from LOOKBACK on.
+                    begun = record.dir == "tx" and (
+                        engine.quiet_before(record) or record.t - start > LOOKBACK
+                    )
+                    if not begun:
+                        engine.feed_one(record)
+                        continue
+                else:
+                    engine.feed_one(record)  # a note (the link going down) counts too
             for note in notes.values():
                 out.write(note + "\n")
                 kept += 1

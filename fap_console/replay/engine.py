@@ -352,6 +352,14 @@ class ReplayEngine:
         self._core.changed()
 
     # -- observation ------------------------------------------------------------------
+    def quiet_before(self, r: CaptureRecord) -> bool:
+        """Is no exchange under way just before `r` (not fed yet) is? The deadlines due by
+        then expire, as feeding it would expire them. A capture cut there replays with
+        no reply that answers nothing."""
+        t = max(r.t, self._last)
+        self._core.expire_until(t, strict=not (r.data and r.dir == "tx"))
+        return self._core.quiet(t)
+
     def readbacks(self) -> list[tuple[float, int | None]]:
         """(when last read, value) of each servo's read-back."""
         core = self._core

@@ -39,6 +39,7 @@ from ..widgets.footer import ConsoleFooter
 from .main import TooSmall, too_small_text
 
 if TYPE_CHECKING:
+    from ...config import ConsoleConfig
     from ..app import ConsoleApp
 
 SHOW_EVERY = 0.1
@@ -424,7 +425,7 @@ class PreflightScreen(Screen[None]):
             reports.check_base(base)
             folder = reports.run_folder(base, report.port, report.started)
             folder.mkdir(parents=True)
-            self._keep_the_checks_capture(report, folder)
+            self._keep_the_checks_capture(report, folder, app.config)
             path = reports.write(report, folder, junit=False, with_plot=False)
             self._to_ui(self._shown_if_attached, "finished", report, path, None, True)
             reports.add_plot(report, folder)
@@ -437,14 +438,16 @@ class PreflightScreen(Screen[None]):
         self._to_ui(self._after, report, path, error, line)
 
     @staticmethod
-    def _keep_the_checks_capture(report: Report, folder: Path) -> None:
+    def _keep_the_checks_capture(report: Report, folder: Path, config: ConsoleConfig) -> None:
         """The console's capture covers its whole session: the report keeps the check's part
         (its plot shows the check, not the session before it)."""
         if report.capture is None or report.finished is None:
             return
         mine = folder / reports.CAPTURE
         try:
-            reports.slice_capture(Path(report.capture), mine, report.started, report.finished)
+            reports.slice_capture(
+                Path(report.capture), mine, report.started, report.finished, config
+            )
         except OSError:
             return  # the session's capture stays named; the plot then shows all of it
         report.capture = str(mine)
