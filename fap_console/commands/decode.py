@@ -19,12 +19,14 @@ from ..capture.records import (
     RecordBlock,
     Said,
     TimeBack,
+    expect_codes,
     is_closing,
 )
 from ..client.matching import REPLY_MARGIN
 from ..config import ConsoleConfig
 from ..errors import CaptureError
 from ..protocol import (
+    ErrorCode,
     ErrorReply,
     FastRead,
     FastReadReply,
@@ -154,6 +156,25 @@ class Sent(NamedTuple):
     line: int
     request: Frame
     """The request, or a Skipped run for bytes that make none (a deliberately bad checksum)."""
+    expect: frozenset[ErrorCode]
+    """The error answers it was sent to get (the check's bad frames): no board errors."""
+
+
+_NONE: frozenset[ErrorCode] = frozenset()
+
+
+def sent_expects(extra: dict[str, Any], frames: int) -> list[frozenset[ErrorCode]]:
+    """The error answers each of the `frames` a tx record's bytes make was sent to get,
+    from its `expect` member (one string a frame sent, as `origin`); none for a record
+    without one (a hand-made or older capture's: its error answers are the board's)."""
+    expect = extra.get("expect")
+    if not isinstance(expect, list) or not expect:
+        return [_NONE] * frames
+    if len(expect) != frames:
+        if len(expect) != 1:
+            return [_NONE] * frames
+        expect = expect * frames  # one frame sent that decodes as more (a bad frame's bytes)
+    return [expect_codes(text) for text in expect]
 
 
 def answered_by(pending: Iterable[Sent], reply: Frame) -> Sent | None:
@@ -215,6 +236,9 @@ class Decoding:
         self.last_t: float | None = None
         self.frames = {"tx": 0, "rx": 0}
         self.errors: Counter[str] = Counter()
+        """Error answers by name, but those a request was sent to get (`expected`)."""
+        self.expected: Counter[str] = Counter()
+        """Error answers the check asked for (its bad frames, its probes in MANUAL)."""
         self.garbage = {"tx": 0, "rx": 0}
         """Skipped bytes each way."""
         self.gaps = 0
@@ -319,10 +343,11 @@ class Decoding:
                     assert isinstance(item, BadLine | TimeBack)
                     hand_over(item)
                     continue
-                for t, (direction, data, _), number in rows:
+                for t, (direction, data, extra), number in rows:
                     if (
                         started
                         and data
+                        and (direction == "rx" or "expect" not in extra)
                         and t - last_t <= gap
                         and t - oldest <= (REPLY_WINDOW if direction == "rx" else GIVEN_UP)
                     ):
@@ -427,6 +452,9 @@ class Decoding:
             # The console writes whole requests, so a tx line never ends mid-frame:
             # what is left over is a malformed request, shown now rather than later.
             events += self.decoders["tx"].flush()
+            for event, expect in zip(events, sent_expects(item.extra, len(events)), strict=True):
+                self._show(item.t, "tx", item.line, event, expect)
+            return
         for event in events:
             self._show(item.t, item.dir, item.line, event)
 
@@ -505,8 +533,16 @@ class Decoding:
     def _rel(self, t: float) -> str:
         return f"+{t - (self.start if self.start is not None else t):9.3f}"
 
-    def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
-        """Say `event`, the next frame (or skipped run) of the bytes not yet shown."""
+    def _show(
+        self,
+        t: float,
+        direction: str,
+        number: int,
+        event: FrameEvent,
+        expect: frozenset[ErrorCode] = _NONE,
+    ) -> None:
+        """Say `event`, the next frame (or skipped run) of the bytes not yet shown;
+        `expect`: the error answers a request was sent to get."""
         size = len(event.data) if isinstance(event, Skipped) else _SIZE[type(event)]
         unshown = self.unshown[direction]
         if len(unshown) == size:
@@ -515,10 +551,16 @@ class Decoding:
         else:
             data = bytes(unshown[:size])
             del unshown[:size]
-        self._show_as(t, direction, number, event, data)
+        self._show_as(t, direction, number, event, data, expect)
 
     def _show_as(
-        self, t: float, direction: str, number: int, event: FrameEvent, data: bytes
+        self,
+        t: float,
+        direction: str,
+        number: int,
+        event: FrameEvent,
+        data: bytes,
+        expect: frozenset[ErrorCode] = _NONE,
     ) -> None:
         """Say `event`, which crossed the wire as `data`."""
         kind = type(event)
@@ -536,7 +578,7 @@ class Decoding:
         answered: Sent | None = None
         text = frame.words
         if direction == "tx":
-            pending.append(_new_tuple(Sent, (t, number, frame)))
+            pending.append(_new_tuple(Sent, (t, number, frame, expect)))
         elif kind is not Skipped and pending:
             # Mostly the oldest request is the one: answered_by's rule, its first step.
             oldest = pending[0].request
@@ -554,12 +596,19 @@ class Decoding:
                 text = frame.answers.get(answered.request) or frame.answering(
                     answered.request, self.config
                 )
+        asked = False
+        """An error answer the request was sent to get: the check's, not the board's error."""
         if kind is Skipped:
             self.garbage[direction] += size
         else:
             self.frames[direction] += 1
             if frame.label is not None:
-                self.errors[frame.label] += 1
+                asked = (
+                    answered is not None
+                    and isinstance(event, ErrorReply)
+                    and event.code in answered.expect
+                )
+                (self.expected if asked else self.errors)[frame.label] += 1
         suffix = ""
         mismatch = False
         if answered is not None:
@@ -571,6 +620,8 @@ class Decoding:
                     if len(self._rtts) >= FRAMES_KEPT:
                         self._rtts.clear()
                     self._rtts[rtt] = suffix
+            if asked:
+                suffix = " (expected)" + suffix
             echo = answered.request.echo
             if echo is not None and frame.wire is not None and echo != frame.wire:
                 mismatch = True
@@ -584,6 +635,8 @@ class Decoding:
                 record.update(kind="skipped", bytes=size)
             elif isinstance(event, ErrorReply):
                 record.update(kind="error", code=event.code, error=frame.label)
+                if asked:
+                    record["expected"] = True
             else:
                 record.update(kind="frame", frame=kind.__name__)
             if answered is not None:
@@ -659,6 +712,7 @@ class Decoding:
             "seconds": round(duration, 6),
             "frames": {"tx": self.frames["tx"], "rx": self.frames["rx"]},
             "errors": dict(self.errors),
+            "expected": dict(self.expected),
             "skipped_bytes": {"tx": self.garbage["tx"], "rx": self.garbage["rx"]},
             "gaps": self.gaps,
             "no_reply": self.unanswered,
@@ -674,6 +728,10 @@ class Decoding:
         else:
             self.out.result({**summary, "ok": True})
         errors = ", ".join(f"{k} x{n}" for k, n in sorted(self.errors.items())) or "none"
+        if self.expected:
+            errors += "; expected in the check: " + ", ".join(
+                f"{k} x{n}" for k, n in sorted(self.expected.items())
+            )
         self._say(
             f"summary: {duration:.3f} s, {self.frames['tx']} frames tx, {self.frames['rx']} rx; "
             f"board errors: {errors}; no reply: {self.unanswered}; "

@@ -1,11 +1,13 @@
 """Error answers a request was sent to get (issue 20 item 6): the check's deliberate bad
 frames and, outside AUTO, its refused servo commands are counted apart from the board's
-errors, live and in every reading of the capture (`captures`, the replay, `plot`)."""
+errors, live and in every reading of the capture (`captures`, the replay, `plot`,
+`decode`)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -43,6 +45,22 @@ def listed_errors(capture: Path, capsys: pytest.CaptureFixture[str]) -> int:
     return int(row["errors"])
 
 
+def decoded(capture: Path, capsys: pytest.CaptureFixture[str]) -> tuple[str, dict[str, Any]]:
+    """`decode`'s summary line, and its JSON summary (`--json`)."""
+    capsys.readouterr()
+    assert main(["decode", str(capture)]) == 0
+    text = capsys.readouterr().out.splitlines()[-1]
+    assert main(["decode", str(capture), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert summary["kind"] == "summary"
+    return text, summary
+
+
+def by_name(counts: dict[ErrorKind, int]) -> dict[str, int]:
+    """Counts as `decode` names them: `checksum (0xFD)`."""
+    return {kind.value: n for kind, n in counts.items()}
+
+
 @pytest.mark.parametrize(
     ("query", "expected"),
     [
@@ -66,9 +84,15 @@ def test_the_checks_own_error_answers_are_no_board_errors(
     assert not {k: n for k, n in counters.errors.items() if n and k in expected}
     assert listed_errors(capture, capsys) == 0
     assert plot_data(CaptureSource.open(capture), ConsoleConfig()).errors == []
+    text, summary = decoded(capture, capsys)
+    assert summary["errors"] == {}
+    assert summary["expected"] == by_name(expected)
+    assert "board errors: none; expected in the check: " in text, text
 
 
-def test_an_unexpected_error_answer_still_counts(tmp_path: Path) -> None:
+def test_an_unexpected_error_answer_still_counts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """The same bad frames from a session that did not ask for them (an older capture, a
     hand-written script's raw bytes) are the board's errors, as before."""
     capture = checked(tmp_path, "mode=auto")
@@ -82,3 +106,6 @@ def test_an_unexpected_error_answer_still_counts(tmp_path: Path) -> None:
     assert counters.expected == {}
     assert {k: counters.errors.get(k, 0) for k in BAD_FRAMES} == BAD_FRAMES
     assert len(plot_data(CaptureSource.open(older), ConsoleConfig()).errors) >= 1
+    text, summary = decoded(older, capsys)
+    assert summary["errors"] == by_name(BAD_FRAMES) and summary["expected"] == {}
+    assert "expected in the check" not in text
