@@ -17,6 +17,7 @@ from fap_console.preflight import probes
 from fap_console.preflight.model import Limits, StepReport
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.screens.preflight import PreflightScreen
+from fap_console.tui.textual_compat import screen_text
 
 RESTING = "baud=0&rc=128,128,0,128"
 FAILSAFE = (128, 128, 0, 128)
@@ -239,3 +240,31 @@ def test_quitting_mid_check_writes_a_partial_report_that_says_so(
     )
     report = json.loads(found[0].read_text())
     assert report["interrupted"] == "the console quit" and report["complete"] is False
+
+
+def test_a_long_fail_reason_shows_whole_where_the_box_has_room() -> None:
+    """At 80x24 the step table took at most 40% of the box: a sticks FAIL naming each
+    stick's trouble was cut, under a scrollbar, above ten empty rows (issue 20's audit)."""
+    reason = "; ".join(
+        f"stick {n}: rests at {r} of 0-255, far from its centre 128 (more than 10% of travel)"
+        for n, r in ((1, 83), (2, 32), (4, 207))
+    )
+    from test_tui_snapshots import snap_app
+
+    app = snap_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+        screen = PreflightScreen(autostart=False)
+        await app.push_screen(screen)
+        for done in (DONE["link"], DONE["switch"], StepReport("sticks", "FAIL", reason)):
+            screen.step_begin(done.name)
+            screen.step_done(done)
+        screen.step_begin("servos")
+        screen.prompt(*AT["servos"][:2])
+        await pilot.pause()
+        shown = "".join("".join(row.strip("│ ").split()) for row in screen_text(app).splitlines())
+        assert "".join(reason.split()) in shown, screen_text(app)
+        assert "".join(AT["servos"][0].split()) in shown
+
+    drive(app, scenario, size=(80, 24))

@@ -22,7 +22,8 @@ from fap_console.preflight import report as reports
 from fap_console.preflight.model import STEPS, Limits
 from fap_console.testing import STEADY
 from fap_console.tui.app import ConsoleApp, create_app
-from fap_console.tui.screens.preflight import PreflightScreen
+from fap_console.tui.screens.preflight import MIN_HEIGHT, MIN_WIDTH, PreflightScreen
+from fap_console.tui.textual_compat import screen_text
 
 RESTING = "baud=0&rc=128,128,0,128"
 DEADLINE = 30.0
@@ -289,3 +290,46 @@ def test_the_emulators_keys_wait_for_their_prompt() -> None:
         await until(pilot, lambda: str(board.mode) == "manual", "m, now that it is asked for")
 
     drive(app, scenario)
+
+
+def squeezed(text: str) -> str:
+    """`text` with no white space: wrapped at any width, it reads the same."""
+    return "".join(text.split())
+
+
+def box_text(app: ConsoleApp) -> str:
+    """What the check's box shows, its borders left out, squeezed."""
+    return squeezed("".join(row.strip("│╭╮╰╯─ ") for row in screen_text(app).splitlines()))
+
+
+@pytest.mark.parametrize("size", [(MIN_WIDTH, MIN_HEIGHT), (80, 24)], ids=str)
+def test_at_the_least_size_each_prompt_shows_whole_with_its_countdown(
+    size: tuple[int, int],
+) -> None:
+    """Issue 20 item 5 at the pre-flight's own minimum (the audit, at 40x12: the switch's
+    prompt took 4 lines and pushed `waiting for MANUAL: N s left` off the box, the sticks
+    line was cut before `· N s left`, the verdict's report path was cut)."""
+    app = fast_app(emulator=RESTING)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        answered, waits = "", 0
+        while screen.verdict is None:
+            prompt = screen.text
+            key = the_key_for(screen)
+            if key is None or prompt == answered or not (screen.keys or key in "mw"):
+                await pilot.pause(0.02)
+                continue
+            await until(pilot, lambda p=prompt: squeezed(p) in box_text(app), f"all of {prompt!r}")
+            if key in "mw":  # a wait: its countdown shows beside its prompt
+                await until(pilot, lambda: "sleft" in box_text(app), f"the countdown: {prompt!r}")
+                waits += 1
+            answered = prompt
+            await pilot.press(key)
+        assert waits >= 6, "the switch's two waits, the sticks' MANUAL and its four sticks"
+        await until(pilot, lambda: screen.report_path is not None, "the report's path")
+        path = str(screen.report_path)
+        await until(pilot, lambda: squeezed(f"report: {path}") in box_text(app), "the whole path")
+        assert squeezed(f"Pre-flight {screen.verdict}.") in box_text(app)
+
+    drive(app, scenario, size=size)

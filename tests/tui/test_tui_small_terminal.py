@@ -87,8 +87,8 @@ def test_the_pre_flight_prompt_stays_on_a_small_screen_and_too_small_says_so(
         wait(s.shows("m flips the switch"), "the emulator's key for it")
         wait(s.shows(" s left"), "its countdown")
         assert "space STOP" in s.lines()[-1]
-        s.resize(50, 11)  # below the pre-flight's minimum, 40x12
-        wait(s.shows("terminal too small: 50x11, needs at least 40x12"), "too small")
+        s.resize(50, 15)  # below the pre-flight's minimum, 40x16
+        wait(s.shows("terminal too small: 50x15, needs at least 40x16"), "too small")
         s.resize(60, 16)
         wait(s.shows("switch to MANUAL now"), "the prompt back")
         s.term.press(b" ")  # STOP: the check ends, back on the main screen

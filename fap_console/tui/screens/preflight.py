@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, cast
 
+from rich.cells import cell_len
 from rich.table import Table
 from rich.text import Text
 from textual import events
@@ -44,6 +45,8 @@ if TYPE_CHECKING:
 
 SHOW_EVERY = 0.1
 """Seconds between live-value repaints (a stick read-back changes at every sample)."""
+COUNTDOWN_JOIN = " · "
+"""What the check puts between what it measures and a wait's countdown."""
 VERDICT_BEFORE = "Pre-flight "
 """The verdict line's words before its verdict (PASS, FAIL, INCOMPLETE)."""
 
@@ -131,9 +134,15 @@ class ScreenPerson:
 
 MIN_WIDTH = 40
 """Columns the check's screen needs: a step's name, its result and a few words of it."""
-MIN_HEIGHT = 12
-"""Rows it needs: border 2, state 1, two rows of the table, a prompt of 3, the live
-line, the footer. Below it (or MIN_WIDTH) only a line saying so, and the keys."""
+MIN_HEIGHT = 16
+"""Rows it needs for the step under way and all of its prompt at MIN_WIDTH (36 columns
+inside the box): border 2, state 2 (`control SAFETY PILOT   DISARMED` wraps), the step's
+row 1, the longest prompt 7 (a stick asked once more, with the emulator's key; no blank
+above it when SHORT), what is measured 2 and its countdown 1, the footer 1. Below it (or
+MIN_WIDTH) only a line saying so, and the keys: at 40x12 the countdown was pushed out of
+the box. Wider, the prompt takes fewer lines (60x16 has rows to spare)."""
+SHORT = 20
+"""Below this many rows the prompt has no blank line above it: its rows are the prompt's."""
 
 
 def emulator_hint(cue: str) -> str:
@@ -152,13 +161,14 @@ class PreflightScreen(Screen[None]):
     DEFAULT_CSS = """
     PreflightScreen { overflow: hidden hidden; }
     PreflightScreen #preflight-box { border: round $accent; height: 1fr; padding: 0 1; }
-    PreflightScreen #preflight-state { height: 1; }
-    PreflightScreen #preflight-table { height: auto; max-height: 40%; scrollbar-size-vertical: 1; }
+    PreflightScreen #preflight-state { height: auto; }
+    PreflightScreen #preflight-table { height: 1fr; min-height: 1; scrollbar-size-vertical: 1; }
     PreflightScreen .preflight-step { height: auto; }
     PreflightScreen #preflight-prompt {
         height: auto; min-height: 3; margin-top: 1; text-style: bold;
     }
-    PreflightScreen #preflight-live { height: 1; }
+    PreflightScreen.-short #preflight-prompt { margin-top: 0; }
+    PreflightScreen #preflight-live { height: auto; }
     PreflightScreen #too-small { display: none; height: auto; text-style: bold; }
     PreflightScreen.-too-small #too-small { display: block; }
     PreflightScreen.-too-small #preflight-box { display: none; }
@@ -212,6 +222,8 @@ class PreflightScreen(Screen[None]):
         self.report_path: Path | None = None
         self.verdict: str | None = None
         """PASS / FAIL / INCOMPLETE once the run has ended (the report may still be written)."""
+        self._live = ""
+        """What is being measured now, as the check said it (`live`)."""
 
     @property
     def console(self) -> ConsoleApp:
@@ -246,8 +258,10 @@ class PreflightScreen(Screen[None]):
             self.person.check_stop()
 
     def on_resize(self, event: events.Resize) -> None:
+        self.call_after_refresh(self._live_again)  # split for the new width, or joined
         width, height = event.size
         self.set_class(width < MIN_WIDTH or height < MIN_HEIGHT, "-too-small")
+        self.set_class(height < SHORT, "-short")
         self.query_one(TooSmall).update(
             too_small_text(width, height, MIN_WIDTH, MIN_HEIGHT) + " (space STOPs, q quits)"
         )
@@ -263,8 +277,18 @@ class PreflightScreen(Screen[None]):
         self.refresh_bindings()
 
     def live(self, text: str) -> None:
+        self._live = text
         with contextlib.suppress(Exception):
-            self.query_one("#preflight-live", Static).update(Text(text, style="dim"))
+            line = self.query_one("#preflight-live", Static)
+            if cell_len(text) > line.size.width > 0:
+                # Each part on a line of its own (`stick 1 ...: now 128, min 0, max 255 ·
+                # 12 s left`): wrapped, the countdown was cut or split.
+                text = text.replace(COUNTDOWN_JOIN, "\n")
+            line.update(Text(text, style="dim"))
+        self._show_current()  # the table is what the prompt and this line leave it
+
+    def _live_again(self) -> None:
+        self.live(self._live)
 
     def step_begin(self, name: str) -> None:
         """`name` is under way: the marker is on it (again, when a failed step repeats)."""
@@ -338,8 +362,15 @@ class PreflightScreen(Screen[None]):
                 self.query_one(f"#step-{name}", Static).update(row)
         with contextlib.suppress(Exception):
             self.query_one("#preflight-prompt", Static).update(self._prompt_text())
+        self._show_current()
+
+    def _show_current(self) -> None:
+        """The step under way in view in the table, after the layout (the table's height
+        is what the prompt and the live line below it leave)."""
+        with contextlib.suppress(Exception):
             if self.current is not None:
-                self.query_one(f"#step-{self.current}", Static).scroll_visible(animate=False)
+                row = self.query_one(f"#step-{self.current}", Static)
+                self.call_after_refresh(row.scroll_visible, animate=False)
 
     def show_state(self) -> None:
         """Who has the board, in words: the check arms, and the switch moves control."""
