@@ -303,12 +303,13 @@ def box_text(app: ConsoleApp) -> str:
 
 
 @pytest.mark.parametrize("size", [(MIN_WIDTH, MIN_HEIGHT), (80, 24)], ids=str)
-def test_at_the_least_size_each_prompt_shows_whole_with_its_countdown(
+def test_at_the_least_size_each_prompt_shows_whole_and_only_a_wait_a_countdown(
     size: tuple[int, int],
 ) -> None:
     """Issue 20 item 5 at the pre-flight's own minimum (the audit, at 40x12: the switch's
     prompt took 4 lines and pushed `waiting for MANUAL: N s left` off the box, the sticks
-    line was cut before `· N s left`, the verdict's report path was cut)."""
+    line was cut before `· N s left`, the verdict's report path was cut); a question
+    shows no countdown (the stick's stood still under `Did stick 1 ...? [y/n]`)."""
     app = fast_app(emulator=RESTING)
 
     async def scenario(pilot: Pilot[Any]) -> None:
@@ -324,6 +325,8 @@ def test_at_the_least_size_each_prompt_shows_whole_with_its_countdown(
             if key in "mw":  # a wait: its countdown shows beside its prompt
                 await until(pilot, lambda: "sleft" in box_text(app), f"the countdown: {prompt!r}")
                 waits += 1
+            else:  # a question waits for the person: the last wait's countdown stood still
+                await until(pilot, lambda: "sleft" not in box_text(app), f"none: {prompt!r}")
             answered = prompt
             await pilot.press(key)
         assert waits >= 6, "the switch's two waits, the sticks' MANUAL and its four sticks"

@@ -273,6 +273,10 @@ class PreflightScreen(Screen[None]):
             self._verdict_shown = False
             self.cue = cue
         self.keys = keys
+        if keys:
+            # A question waits for the person, not for a deadline: the last wait's
+            # countdown stood still under it (`Did stick 1 ...? [y/n]` over `24 s left`).
+            self.live(self._live.split(COUNTDOWN_JOIN)[0])
         self._paint()
         self.refresh_bindings()
 
