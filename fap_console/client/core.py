@@ -538,11 +538,13 @@ class ClientCore:
         held = sum(len(p.out.data) for p in flight)
         return held + LONGEST_WRITE <= self.config.max_in_flight_bytes
 
-    def quiet(self, now: float) -> bool:
+    def quiet(self, now: float, late: bool = True) -> bool:
         """No exchange under way at `now`: nothing on the wire awaits its reply, no reply
-        is half read and no late one may still come (the guard after a timeout). What
-        comes next answers only what is sent from now on."""
-        return not self.in_flight and not self._decoder.pending and not self.matcher.guarding(now)
+        is half read and (`late`) no late one may still come (the guard after a
+        timeout). What comes next answers only what is sent from now on."""
+        if self.in_flight or self._decoder.pending:
+            return False
+        return not (late and self.matcher.guarding(now))
 
     @property
     def rx_wanted(self) -> int:

@@ -97,9 +97,9 @@ class MirrorCore:
         self._core.set_polling(on, t)
 
     # -- observation ----------------------------------------------------------------------
-    def quiet(self, t: float) -> bool:
+    def quiet(self, t: float, late: bool = True) -> bool:
         """No exchange under way at `t` (`ClientCore.quiet`)."""
-        return self._core.quiet(t)
+        return self._core.quiet(t, late)
 
     @property
     def port(self) -> str:

@@ -174,17 +174,25 @@ def slice_capture(
     its whole session, and the check's report is about the check. The state notes from
     before `start` (the link's port and baud, arming) open the slice, stamped `start`.
 
-    The bytes start with the first request sent with no exchange under way (as the
-    replay of the session sees it, with `config`): cut between a poll and its reply, the
-    slice opened with a reply to nothing, an error in a clean check's capture."""
+    The bytes start with the first request sent with no exchange under way, and end
+    before the last one sent if one is under way at `end` (as the replay of the session
+    sees it, with `config`): cut between a poll and its reply, the slice opened with a
+    reply to nothing (an error in a clean check's capture), or closed on a request that
+    got no reply."""
     from ..capture.records import CaptureError, encode_record, is_closing, parse_record
     from ..config import ConsoleConfig
     from ..replay.engine import ReplayEngine
 
-    engine = ReplayEngine(config or ConsoleConfig())
+    config = config or ConsoleConfig()
+    engine = ReplayEngine(config)
     recent: deque[CaptureRecord] = deque()
     """The session's records in the LOOKBACK before `start`, for the engine."""
     begun = False
+    watching: ReplayEngine | None = None
+    """The engine fed the slice's last LOOKBACK, to see what is under way at `end`."""
+    held: list[tuple[str, CaptureRecord, bool]] = []
+    """Those records' lines, held back, each with whether no exchange was under way
+    just before it (a request sent then starts one)."""
     kept = 0
     notes: dict[str, str] = {}
     with source.open(encoding="utf-8", errors="replace") as f, dest.open("w") as out:
@@ -217,14 +225,31 @@ def slice_capture(
                     if not begun:
                         engine.feed_one(record)
                         continue
+                    if record.t >= end - LOOKBACK:
+                        watching = engine  # fed up to here already
                 else:
                     engine.feed_one(record)  # a note (the link going down) counts too
             for note in notes.values():
                 out.write(note + "\n")
                 kept += 1
             notes.clear()
+            if record.t >= end - LOOKBACK:
+                watching = watching or ReplayEngine(config)
+                # Nothing awaiting a reply (a late one may come: the timeout stays in).
+                tx = bool(record.data) and record.dir == "tx"
+                quiet = tx and watching.quiet_at(record.t, sending=True, late=False)
+                watching.feed_one(record)
+                held.append((text, record, quiet))
+                continue
             out.write(text)
             kept += 1
+        cut = len(held)
+        if watching is not None and not watching.quiet_at(end, late=False):
+            cut = max((i for i, (_, _, quiet) in enumerate(held) if quiet), default=cut)
+        for i, (text, record, _) in enumerate(held):
+            if i < cut or not record.data:  # the notes after the cut stay
+                out.write(text)
+                kept += 1
         out.write(encode_record(end, "rx", b"", end="closed", records=kept) + "\n")
     return kept
 

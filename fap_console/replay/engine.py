@@ -356,9 +356,17 @@ class ReplayEngine:
         """Is no exchange under way just before `r` (not fed yet) is? The deadlines due by
         then expire, as feeding it would expire them. A capture cut there replays with
         no reply that answers nothing."""
-        t = max(r.t, self._last)
-        self._core.expire_until(t, strict=not (r.data and r.dir == "tx"))
-        return self._core.quiet(t)
+        return self.quiet_at(r.t, sending=bool(r.data) and r.dir == "tx")
+
+    def quiet_at(self, t: float, sending: bool = False, late: bool = True) -> bool:
+        """Is no exchange under way at `t` (after what was fed)? The deadlines due by then
+        expire (at `t` too if a request is `sending` then, as the client's service does);
+        `late` False: a late reply that may still come does not count. A capture cut
+        there neither opens on a reply to nothing nor closes on a request still
+        awaiting its reply."""
+        t = max(t, self._last)
+        self._core.expire_until(t, strict=not sending)
+        return self._core.quiet(t, late)
 
     def readbacks(self) -> list[tuple[float, int | None]]:
         """(when last read, value) of each servo's read-back."""

@@ -1,15 +1,18 @@
 """The pre-flight report keeps the check's part of the console's capture; the part starts
-where no exchange is under way, so a clean check's slice replays with no errors (issue
-20's audit: a slice cut between a poll and its reply opened with `rx 06 00 00 00 aa ...
-(answers no request)`, counted as an error by `captures` and UNMATCHED by the replay)."""
+and ends where no exchange is under way, so a clean check's slice replays with no errors
+(issue 20's audit: a slice cut between a poll and its reply opened with `rx 06 00 00 00
+aa ... (answers no request)`, counted as an error by `captures` and UNMATCHED by the
+replay; it closed on `no reply to fast read servos 1-3 ... before the capture closed`)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from fap_console.capture.records import read_capture
+from fap_console.cli import main
 from fap_console.config import ConsoleConfig
 from fap_console.preflight import report as reports
 from fap_console.replay.summary import summarize
@@ -42,3 +45,26 @@ def test_a_slice_cut_mid_exchange_replays_with_no_errors(tmp_path: Path, start: 
     assert kept and kept[0][1] == "tx"
     assert kept == after[len(after) - len(kept) :]
     assert kept[0][0] - start < 0.5
+
+
+def decoded(capture: Path, capsys: pytest.CaptureFixture[str]) -> dict[str, object]:
+    capsys.readouterr()
+    assert main(["decode", str(capture), "--json"]) == 0
+    summary: dict[str, object] = json.loads(capsys.readouterr().out.splitlines()[-1])
+    return summary
+
+
+@pytest.mark.parametrize("end", CUTS)
+def test_a_slice_ended_mid_exchange_closes_on_no_request_unanswered(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], end: float
+) -> None:
+    start = RECORDS[1].t
+    mine = tmp_path / reports.CAPTURE
+    reports.slice_capture(SWEEP, mine, start, end)
+    summary = decoded(mine, capsys)
+    assert (summary["no_reply"], summary["unmatched_replies"], summary["errors"]) == (0, 0, {})
+    assert summarize(mine, ConsoleConfig()).errors == 0
+    kept = [r[:3] for r in read_capture(mine) if r.data]
+    before = [r[:3] for r in RECORDS if r.data and start <= r.t <= end]
+    # All but the request under way at the end (and its reply's first bytes).
+    assert kept == before[: len(kept)] and 1 <= len(before) - len(kept) <= 3
