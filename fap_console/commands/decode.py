@@ -158,6 +158,9 @@ class Sent(NamedTuple):
     """The request, or a Skipped run for bytes that make none (a deliberately bad checksum)."""
     expect: frozenset[ErrorCode]
     """The error answers it was sent to get (the check's bad frames): no board errors."""
+    probing: bool
+    """A mode probe or a failsafe frame: its 0xFE says the safety pilot has control (a
+    probe refused, as the console counts it), not a board error."""
 
 
 _NONE: frozenset[ErrorCode] = frozenset()
@@ -175,6 +178,24 @@ def sent_expects(extra: dict[str, Any], frames: int) -> list[frozenset[ErrorCode
             return [_NONE] * frames
         expect = expect * frames  # one frame sent that decodes as more (a bad frame's bytes)
     return [expect_codes(text) for text in expect]
+
+
+_PROBING = ("probe", "failsafe")
+"""The origins (`Origin`'s values) of a record's frames whose 0xFE is a probe refused."""
+
+
+def sent_probing(extra: dict[str, Any], frames: int) -> list[bool]:
+    """Which of the `frames` a tx record's bytes make went out as a mode probe or a failsafe
+    frame, from its `origin` member (one a frame sent); none for a record without one."""
+    origin = extra.get("origin")
+    if not isinstance(origin, list) or len(origin) not in (1, frames):
+        return [False] * frames
+    return [o in _PROBING for o in (origin * frames if len(origin) == 1 else origin)]
+
+
+def _probing(extra: dict[str, Any]) -> bool:
+    origin = extra.get("origin")
+    return isinstance(origin, list) and any(o in _PROBING for o in origin)
 
 
 def answered_by(pending: Iterable[Sent], reply: Frame) -> Sent | None:
@@ -238,6 +259,11 @@ class Decoding:
         self.errors: Counter[str] = Counter()
         """Error answers by name, but those a request was sent to get (`expected`)."""
         self.expected: Counter[str] = Counter()
+        self.probe_refusals = 0
+        """0xFE to a mode probe or a failsafe frame: the answer that says the safety pilot
+        has control (the console's `probes refused (0xFE)`). The console may count the
+        first one after a takeover it had not seen yet as an error (`board refused
+        probe ...`); decode cannot know what the console knew then."""
         """Error answers the check asked for (its bad frames, its probes in MANUAL)."""
         self.garbage = {"tx": 0, "rx": 0}
         """Skipped bytes each way."""
@@ -347,7 +373,7 @@ class Decoding:
                     if (
                         started
                         and data
-                        and (direction == "rx" or "expect" not in extra)
+                        and (direction == "rx" or not ("expect" in extra or _probing(extra)))
                         and t - last_t <= gap
                         and t - oldest <= (REPLY_WINDOW if direction == "rx" else GIVEN_UP)
                     ):
@@ -452,8 +478,14 @@ class Decoding:
             # The console writes whole requests, so a tx line never ends mid-frame:
             # what is left over is a malformed request, shown now rather than later.
             events += self.decoders["tx"].flush()
-            for event, expect in zip(events, sent_expects(item.extra, len(events)), strict=True):
-                self._show(item.t, "tx", item.line, event, expect)
+            kinds = zip(
+                events,
+                sent_expects(item.extra, len(events)),
+                sent_probing(item.extra, len(events)),
+                strict=True,
+            )
+            for event, expect, probing in kinds:
+                self._show(item.t, "tx", item.line, event, expect, probing)
             return
         for event in events:
             self._show(item.t, item.dir, item.line, event)
@@ -540,9 +572,11 @@ class Decoding:
         number: int,
         event: FrameEvent,
         expect: frozenset[ErrorCode] = _NONE,
+        probing: bool = False,
     ) -> None:
         """Say `event`, the next frame (or skipped run) of the bytes not yet shown;
-        `expect`: the error answers a request was sent to get."""
+        `expect`: the error answers a request was sent to get; `probing`: a mode probe
+        or a failsafe frame."""
         size = len(event.data) if isinstance(event, Skipped) else _SIZE[type(event)]
         unshown = self.unshown[direction]
         if len(unshown) == size:
@@ -551,7 +585,7 @@ class Decoding:
         else:
             data = bytes(unshown[:size])
             del unshown[:size]
-        self._show_as(t, direction, number, event, data, expect)
+        self._show_as(t, direction, number, event, data, expect, probing)
 
     def _show_as(
         self,
@@ -561,6 +595,7 @@ class Decoding:
         event: FrameEvent,
         data: bytes,
         expect: frozenset[ErrorCode] = _NONE,
+        probing: bool = False,
     ) -> None:
         """Say `event`, which crossed the wire as `data`."""
         kind = type(event)
@@ -578,7 +613,7 @@ class Decoding:
         answered: Sent | None = None
         text = frame.words
         if direction == "tx":
-            pending.append(_new_tuple(Sent, (t, number, frame, expect)))
+            pending.append(_new_tuple(Sent, (t, number, frame, expect, probing)))
         elif kind is not Skipped and pending:
             # Mostly the oldest request is the one: answered_by's rule, its first step.
             oldest = pending[0].request
@@ -608,7 +643,13 @@ class Decoding:
                     and isinstance(event, ErrorReply)
                     and event.code in answered.expect
                 )
-                (self.expected if asked else self.errors)[frame.label] += 1
+                refusal = isinstance(event, ErrorReply) and event.code == ErrorCode.SAFETY_PILOT
+                if asked:
+                    self.expected[frame.label] += 1
+                elif refusal and answered is not None and answered.probing:
+                    self.probe_refusals += 1
+                else:
+                    self.errors[frame.label] += 1
         suffix = ""
         mismatch = False
         if answered is not None:
@@ -713,6 +754,7 @@ class Decoding:
             "frames": {"tx": self.frames["tx"], "rx": self.frames["rx"]},
             "errors": dict(self.errors),
             "expected": dict(self.expected),
+            "probe_refusals": self.probe_refusals,
             "skipped_bytes": {"tx": self.garbage["tx"], "rx": self.garbage["rx"]},
             "gaps": self.gaps,
             "no_reply": self.unanswered,
@@ -732,6 +774,8 @@ class Decoding:
             errors += "; expected in the check: " + ", ".join(
                 f"{k} x{n}" for k, n in sorted(self.expected.items())
             )
+        if self.probe_refusals:
+            errors += f"; probes refused (0xFE): {self.probe_refusals}"
         self._say(
             f"summary: {duration:.3f} s, {self.frames['tx']} frames tx, {self.frames['rx']} rx; "
             f"board errors: {errors}; no reply: {self.unanswered}; "
