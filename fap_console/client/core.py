@@ -542,6 +542,14 @@ class ClientCore:
         held = sum(len(p.out.data) for p in flight)
         return held + LONGEST_WRITE <= self.config.max_in_flight_bytes
 
+    def quiet(self, now: float, late: bool = True) -> bool:
+        """No exchange under way at `now`: nothing on the wire awaits its reply, no reply
+        is half read and (`late`) no late one may still come (the guard after a
+        timeout). What comes next answers only what is sent from now on."""
+        if self.in_flight or self._decoder.pending:
+            return False
+        return not (late and self.matcher.guarding(now))
+
     @property
     def rx_wanted(self) -> int:
         """Bytes to come before the reply decoder can complete a frame (fewer, in any

@@ -19,12 +19,14 @@ from ..capture.records import (
     RecordBlock,
     Said,
     TimeBack,
+    expect_codes,
     is_closing,
 )
 from ..client.matching import REPLY_MARGIN
 from ..config import ConsoleConfig
 from ..errors import CaptureError
 from ..protocol import (
+    ErrorCode,
     ErrorReply,
     FastRead,
     FastReadReply,
@@ -154,6 +156,46 @@ class Sent(NamedTuple):
     line: int
     request: Frame
     """The request, or a Skipped run for bytes that make none (a deliberately bad checksum)."""
+    expect: frozenset[ErrorCode]
+    """The error answers it was sent to get (the check's bad frames): no board errors."""
+    probing: bool
+    """A mode probe or a failsafe frame: its 0xFE says the safety pilot has control (a
+    probe refused, as the console counts it), not a board error."""
+
+
+_NONE: frozenset[ErrorCode] = frozenset()
+
+
+def sent_expects(extra: dict[str, Any], frames: int) -> list[frozenset[ErrorCode]]:
+    """The error answers each of the `frames` a tx record's bytes make was sent to get,
+    from its `expect` member (one string a frame sent, as `origin`); none for a record
+    without one (a hand-made or older capture's: its error answers are the board's)."""
+    expect = extra.get("expect")
+    if not isinstance(expect, list) or not expect:
+        return [_NONE] * frames
+    if len(expect) != frames:
+        if len(expect) != 1:
+            return [_NONE] * frames
+        expect = expect * frames  # one frame sent that decodes as more (a bad frame's bytes)
+    return [expect_codes(text) for text in expect]
+
+
+_PROBING = ("probe", "failsafe")
+"""The origins (`Origin`'s values) of a record's frames whose 0xFE is a probe refused."""
+
+
+def sent_probing(extra: dict[str, Any], frames: int) -> list[bool]:
+    """Which of the `frames` a tx record's bytes make went out as a mode probe or a failsafe
+    frame, from its `origin` member (one a frame sent); none for a record without one."""
+    origin = extra.get("origin")
+    if not isinstance(origin, list) or len(origin) not in (1, frames):
+        return [False] * frames
+    return [o in _PROBING for o in (origin * frames if len(origin) == 1 else origin)]
+
+
+def _probing(extra: dict[str, Any]) -> bool:
+    origin = extra.get("origin")
+    return isinstance(origin, list) and any(o in _PROBING for o in origin)
 
 
 def answered_by(pending: Iterable[Sent], reply: Frame) -> Sent | None:
@@ -215,6 +257,14 @@ class Decoding:
         self.last_t: float | None = None
         self.frames = {"tx": 0, "rx": 0}
         self.errors: Counter[str] = Counter()
+        """Error answers by name, but those a request was sent to get (`expected`)."""
+        self.expected: Counter[str] = Counter()
+        self.probe_refusals = 0
+        """0xFE to a mode probe or a failsafe frame: the answer that says the safety pilot
+        has control (the console's `probes refused (0xFE)`). The console may count the
+        first one after a takeover it had not seen yet as an error (`board refused
+        probe ...`); decode cannot know what the console knew then."""
+        """Error answers the check asked for (its bad frames, its probes in MANUAL)."""
         self.garbage = {"tx": 0, "rx": 0}
         """Skipped bytes each way."""
         self.gaps = 0
@@ -319,10 +369,11 @@ class Decoding:
                     assert isinstance(item, BadLine | TimeBack)
                     hand_over(item)
                     continue
-                for t, (direction, data, _), number in rows:
+                for t, (direction, data, extra), number in rows:
                     if (
                         started
                         and data
+                        and (direction == "rx" or not ("expect" in extra or _probing(extra)))
                         and t - last_t <= gap
                         and t - oldest <= (REPLY_WINDOW if direction == "rx" else GIVEN_UP)
                     ):
@@ -427,6 +478,15 @@ class Decoding:
             # The console writes whole requests, so a tx line never ends mid-frame:
             # what is left over is a malformed request, shown now rather than later.
             events += self.decoders["tx"].flush()
+            kinds = zip(
+                events,
+                sent_expects(item.extra, len(events)),
+                sent_probing(item.extra, len(events)),
+                strict=True,
+            )
+            for event, expect, probing in kinds:
+                self._show(item.t, "tx", item.line, event, expect, probing)
+            return
         for event in events:
             self._show(item.t, item.dir, item.line, event)
 
@@ -505,8 +565,18 @@ class Decoding:
     def _rel(self, t: float) -> str:
         return f"+{t - (self.start if self.start is not None else t):9.3f}"
 
-    def _show(self, t: float, direction: str, number: int, event: FrameEvent) -> None:
-        """Say `event`, the next frame (or skipped run) of the bytes not yet shown."""
+    def _show(
+        self,
+        t: float,
+        direction: str,
+        number: int,
+        event: FrameEvent,
+        expect: frozenset[ErrorCode] = _NONE,
+        probing: bool = False,
+    ) -> None:
+        """Say `event`, the next frame (or skipped run) of the bytes not yet shown;
+        `expect`: the error answers a request was sent to get; `probing`: a mode probe
+        or a failsafe frame."""
         size = len(event.data) if isinstance(event, Skipped) else _SIZE[type(event)]
         unshown = self.unshown[direction]
         if len(unshown) == size:
@@ -515,10 +585,17 @@ class Decoding:
         else:
             data = bytes(unshown[:size])
             del unshown[:size]
-        self._show_as(t, direction, number, event, data)
+        self._show_as(t, direction, number, event, data, expect, probing)
 
     def _show_as(
-        self, t: float, direction: str, number: int, event: FrameEvent, data: bytes
+        self,
+        t: float,
+        direction: str,
+        number: int,
+        event: FrameEvent,
+        data: bytes,
+        expect: frozenset[ErrorCode] = _NONE,
+        probing: bool = False,
     ) -> None:
         """Say `event`, which crossed the wire as `data`."""
         kind = type(event)
@@ -536,7 +613,7 @@ class Decoding:
         answered: Sent | None = None
         text = frame.words
         if direction == "tx":
-            pending.append(_new_tuple(Sent, (t, number, frame)))
+            pending.append(_new_tuple(Sent, (t, number, frame, expect, probing)))
         elif kind is not Skipped and pending:
             # Mostly the oldest request is the one: answered_by's rule, its first step.
             oldest = pending[0].request
@@ -554,12 +631,25 @@ class Decoding:
                 text = frame.answers.get(answered.request) or frame.answering(
                     answered.request, self.config
                 )
+        asked = False
+        """An error answer the request was sent to get: the check's, not the board's error."""
         if kind is Skipped:
             self.garbage[direction] += size
         else:
             self.frames[direction] += 1
             if frame.label is not None:
-                self.errors[frame.label] += 1
+                asked = (
+                    answered is not None
+                    and isinstance(event, ErrorReply)
+                    and event.code in answered.expect
+                )
+                refusal = isinstance(event, ErrorReply) and event.code == ErrorCode.SAFETY_PILOT
+                if asked:
+                    self.expected[frame.label] += 1
+                elif refusal and answered is not None and answered.probing:
+                    self.probe_refusals += 1
+                else:
+                    self.errors[frame.label] += 1
         suffix = ""
         mismatch = False
         if answered is not None:
@@ -571,6 +661,8 @@ class Decoding:
                     if len(self._rtts) >= FRAMES_KEPT:
                         self._rtts.clear()
                     self._rtts[rtt] = suffix
+            if asked:
+                suffix = " (expected)" + suffix
             echo = answered.request.echo
             if echo is not None and frame.wire is not None and echo != frame.wire:
                 mismatch = True
@@ -584,6 +676,8 @@ class Decoding:
                 record.update(kind="skipped", bytes=size)
             elif isinstance(event, ErrorReply):
                 record.update(kind="error", code=event.code, error=frame.label)
+                if asked:
+                    record["expected"] = True
             else:
                 record.update(kind="frame", frame=kind.__name__)
             if answered is not None:
@@ -659,6 +753,8 @@ class Decoding:
             "seconds": round(duration, 6),
             "frames": {"tx": self.frames["tx"], "rx": self.frames["rx"]},
             "errors": dict(self.errors),
+            "expected": dict(self.expected),
+            "probe_refusals": self.probe_refusals,
             "skipped_bytes": {"tx": self.garbage["tx"], "rx": self.garbage["rx"]},
             "gaps": self.gaps,
             "no_reply": self.unanswered,
@@ -674,6 +770,12 @@ class Decoding:
         else:
             self.out.result({**summary, "ok": True})
         errors = ", ".join(f"{k} x{n}" for k, n in sorted(self.errors.items())) or "none"
+        if self.expected:
+            errors += "; expected in the check: " + ", ".join(
+                f"{k} x{n}" for k, n in sorted(self.expected.items())
+            )
+        if self.probe_refusals:
+            errors += f"; probes refused (0xFE): {self.probe_refusals}"
         self._say(
             f"summary: {duration:.3f} s, {self.frames['tx']} frames tx, {self.frames['rx']} rx; "
             f"board errors: {errors}; no reply: {self.unanswered}; "
