@@ -46,6 +46,7 @@ import tty
 from pathlib import Path
 
 from report import emit, table
+from term_bytes import ROWS_HEADERS, rows_table
 
 # The console's terminal harness is the TUI tests' own (one pty harness, not two).
 _TESTS = Path(__file__).resolve().parents[1] / "tests"
@@ -145,11 +146,17 @@ event loop: refreshes, repaints); the rest is the link thread and textual's inpu
 output threads."""
 
 
+PHASE_OUTPUT: list[tuple[bytes, float]] = []
+"""Per phase, what the console wrote to its terminal and over how many seconds (--by-row)."""
+
+
 def phase(term: Terminal, pid: int, seconds: float) -> tuple[float, float]:
     """(terminal bytes per second, CPU share of one core) over the next `seconds`."""
     start, cpu0, ui0 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
+    mark = term.mark()
     time.sleep(seconds)  # measuring a steady state: the interval is the point
     end, cpu1, ui1 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
+    PHASE_OUTPUT.append((term.output(mark), end - start))
     UI_SHARES.append((ui1 - ui0) / (end - start))
     return term.bytes_between(start, end) / (end - start), (cpu1 - cpu0) / (end - start)
 
@@ -223,6 +230,16 @@ def main() -> int:
         "--trace",
         action="store_true",
         help="stamp each key's path inside the console (key_trace.py) and print where it went",
+    )
+    parser.add_argument(
+        "--by-row",
+        action="store_true",
+        help="per phase, where the terminal bytes went: per screen row and kind (term_bytes.py)",
+    )
+    parser.add_argument(
+        "--dump",
+        type=Path,
+        help="write each phase's terminal bytes to DUMP-<phase>.bin (to replay or diff them)",
     )
     args = parser.parse_args()
 
@@ -355,6 +372,16 @@ def main() -> int:
     )
     if breakdown:
         table("where a key's time went (--trace)", BREAKDOWN, breakdown)
+    names = ("idle", "sticks-armed", "sticks-disarmed")
+    for name, (data, seconds) in zip(names, PHASE_OUTPUT, strict=True):
+        if args.by_row:
+            table(
+                f"terminal bytes, {name}, per row (--by-row)",
+                ROWS_HEADERS,
+                rows_table(data, seconds),
+            )
+        if args.dump:
+            Path(f"{args.dump}-{name}.bin").write_bytes(data)
     worst_bytes = max(manual_armed_bytes, manual_bytes)
     worst_cpu = max(manual_armed_cpu, manual_cpu)
     ratios = {
