@@ -16,12 +16,15 @@ from collections.abc import Iterator
 from importlib.metadata import version
 from typing import TYPE_CHECKING, Any
 
+from rich.color import ColorSystem
 from rich.console import Console
 from rich.control import Control
 from textual.app import App, ComposeResult
 from textual.screen import Screen
 from textual.widget import Widget
 from textual.widgets import Footer, RichLog
+
+from .sgr import PenWriter
 
 if TYPE_CHECKING:
     from textual._compositor import ChopsUpdate
@@ -44,21 +47,24 @@ def _cropping_compositor() -> object:
 
     class CroppedChopsUpdate(ChopsUpdate):
         def render_segments(self, console: Console) -> str:
+            # Each run through the pen (sgr.py), not `Strip.render`'s whole style and
+            # reset around every run; and no "\n" between rows as 8.2.8 writes (2 bytes
+            # on a pty): every span starts with a cursor move of its own.
+            pen = PenWriter(console._color_system or ColorSystem.TRUECOLOR)
             sequences: list[str] = []
             append = sequences.append
-            last_y = self.spans[-1][0]
             for y, x1, x2 in self.spans:  # x2 is exclusive (Compositor._regions_to_spans)
                 for end, (x, strip) in zip(self.chop_ends[y], self.chops[y].items(), strict=False):
                     if strip is None or x >= x2 or end <= x1:
                         continue
                     start, stop = max(x, x1), min(end, x2)
                     append(Control.move_to(start, y).segment.text)
-                    if start == x and stop == end:
-                        append(strip.render(console))
-                    else:
-                        append(strip.crop(start - x, stop - x).render(console))
-                if y != last_y:
-                    append("\n")
+                    if start != x or stop != end:
+                        strip = strip.crop(start - x, stop - x)
+                    for text, style, control in strip:
+                        if not control:
+                            append(pen.run(text, style))
+            append(pen.finish())
             return "".join(sequences)
 
     class CroppingCompositor(Compositor):
