@@ -48,22 +48,34 @@ def _cropping_compositor() -> object:
     class CroppedChopsUpdate(ChopsUpdate):
         def render_segments(self, console: Console) -> str:
             # Each run through the pen (sgr.py), not `Strip.render`'s whole style and
-            # reset around every run; and no "\n" between rows as 8.2.8 writes (2 bytes
-            # on a pty): every span starts with a cursor move of its own.
+            # reset around every run; no "\n" between rows as 8.2.8 writes (2 bytes on a
+            # pty: every span starts with a cursor move of its own); and a span further
+            # along the row the cursor is on moves it forward (`ESC[nC`, 3-5 bytes; a
+            # mark's old and new cell on one slider), or not at all when it is already there.
             pen = PenWriter(console._color_system or ColorSystem.TRUECOLOR)
             sequences: list[str] = []
             append = sequences.append
+            at: tuple[int, int] | None = None  # the cursor after the last run, if known
             for y, x1, x2 in self.spans:  # x2 is exclusive (Compositor._regions_to_spans)
+                row_end = self.chop_ends[y][-1]
                 for end, (x, strip) in zip(self.chop_ends[y], self.chops[y].items(), strict=False):
                     if strip is None or x >= x2 or end <= x1:
                         continue
                     start, stop = max(x, x1), min(end, x2)
-                    append(Control.move_to(start, y).segment.text)
+                    if at is not None and at[0] == y and start >= at[1]:
+                        gap = start - at[1]
+                        append("" if not gap else "\x1b[C" if gap == 1 else f"\x1b[{gap}C")
+                    else:
+                        append(Control.move_to(start, y).segment.text)
                     if start != x or stop != end:
                         strip = strip.crop(start - x, stop - x)
                     for text, style, control in strip:
                         if not control:
                             append(pen.run(text, style))
+                    right = start + strip.cell_length
+                    # On the row's last column a terminal keeps the cursor there, its wrap
+                    # pending: where it is then is not worth knowing.
+                    at = (y, right) if right < row_end else None
             append(pen.finish())
             return "".join(sequences)
 
