@@ -420,9 +420,10 @@ class ServoSlider(Widget, can_focus=True):
             self._hint = None
             return
         at, text = place
-        for i, ch in enumerate(f" {text} "):
-            track[at + i] = ch
-            kinds[at + i] = "slider--locked" if ch != " " else None
+        track[at : at + len(text) + 2] = f" {text} "
+        # One run for the words and the spaces between them: a space in the track's style
+        # cost two style changes on the terminal per gap, each time the hint moved.
+        kinds[at + 1 : at + len(text) + 1] = ["slider--locked"] * len(text)
         self._hint = (len(track), at, text)
 
     # -- mouse ----------------------------------------------------------------------
