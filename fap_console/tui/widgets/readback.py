@@ -14,7 +14,7 @@ from textual.widget import Widget
 
 from ...state import Control, ServoView, Snapshot
 from ..format import angle_text, value_text
-from .textline import TextLine, changed_span
+from .textline import TextLine, changed_spans
 
 HISTORY = 120
 """Samples kept per servo (at the sampling rate the app chooses, 1 Hz by default)."""
@@ -48,9 +48,13 @@ class Sparkline(Widget):
         self.samples = samples
 
     def watch_samples(self, old: tuple[int, ...], new: tuple[int, ...]) -> None:
-        span = changed_span(self._bars(old), self._bars(new))
-        if span is not None:
-            self.refresh(Region(span[0], 0, span[1] - span[0], 1))
+        # Each sample shifts every bar left, but a bar beside its equal (a stick held,
+        # a slow one) is the same cell after the shift: runs of changed cells, not one
+        # span from the first to the last. Two unchanged bars (6 bytes) cost more than the
+        # cursor move over them (3-5), so only gaps of one are repainted with the rest.
+        spans = changed_spans(self._bars(old), self._bars(new), gap=2)
+        if spans:
+            self.refresh(*(Region(start, 0, end - start, 1) for start, end in spans))
 
     def render(self) -> Text:
         return Text(self._bars(self.samples), no_wrap=True, end="")
