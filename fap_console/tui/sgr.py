@@ -85,6 +85,7 @@ def pen(style: Style, color_system: ColorSystem) -> Pen:
     return Pen(attributes, () if fg == ("39",) else fg, () if bg == ("49",) else bg)
 
 
+@lru_cache(maxsize=4096)  # a repaint changes between the same few pens again and again
 def change(old: Pen, new: Pen) -> str:
     """The shortest SGR sequence that turns pen `old` into `new` ("" when they are one)."""
     if old == new:
