@@ -73,7 +73,8 @@ def _text(out: Breakdown, row: int, chunk: bytes) -> None:
 
 
 def rows_table(data: bytes, seconds: float) -> list[list[str]]:
-    """Per row (B/s of each kind, spans written a second), the busiest rows first."""
+    """Per row, top to bottom, then all rows: B/s of each kind and the spans a second
+    (cursor moves onto the row: ESC[nC along a row is not one)."""
     result = breakdown(data)
     lines = []
     for row, counts in sorted(result.rows.items()):
