@@ -66,6 +66,7 @@ from .safety import (
     Garble,
     NotSent,
     Outcome,
+    ReadMark,
     Refused,
     Report,
     SafetyTable,
@@ -75,6 +76,13 @@ from .safety import (
 from .scheduler import Origin, Outgoing, Scheduler
 from .stats import RttStats, WireMeter
 from .writes import Writes
+
+BESIDE = (Origin.POLL, Origin.PROBE)
+"""What an operator's write or a failsafe frame may go beside on the wire: frames that
+move nothing and that no one waits on."""
+
+LONGEST_WRITE = len(FastWrite((0, 0, 0)).encode())
+"""Bytes of the longest servo write (a 0x05): what a write beside the polls may add."""
 
 UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 """Link states in which frames go out."""
@@ -363,17 +371,19 @@ class ClientCore:
         """One read-back now: 0x06 for servos 1-3 and 0x04 for servo 4."""
         self.writes.read_once()
 
-    def submit(self, out: Outgoing, read_at: int | None = None) -> None:
+    def submit(self, out: Outgoing, read_at: ReadMark | None = None) -> None:
         """An explicit request (bypasses arming); fails at once if the link is down.
 
-        `read_at`: the `failsafes` count when the values `out` re-sends were read from the
-        board (a probe). A failsafe since then changed what the board holds, so re-sending
-        them would move a servo away from it (a STOP while the pre-flight probed): not sent."""
+        `read_at`: `read_mark` when the values `out` re-sends were read from the board (a
+        probe). A failsafe owed since then, or while they were read, may have changed what
+        the board holds, so re-sending them could move a servo away from it (a STOP while
+        the pre-flight probed): not sent."""
         if self.link is LinkState.DISCONNECTED:
             self._resolve(out, None, self._link_down_error(self.link_detail))
             return
-        if read_at is not None and read_at != self.failsafes:
-            self._resolve(out, None, errors.NotSent(messages.stale_probe(out.frame)))
+        if read_at is not None and not self.safety.still_held(read_at):
+            why = messages.stale_probe(out.frame, while_owed=read_at.owed)
+            self._resolve(out, None, errors.NotSent(why))
             return
         self.sched.add_explicit(out)
 
@@ -388,11 +398,11 @@ class ClientCore:
         self.deadman.operator(now)
 
     @property
-    def failsafes(self) -> int:
-        """How many failsafes were owed (the safety table's epochs: STOP, arming, disarming,
-        the dead-man, a lost link, closing): values read from the board before the last
-        may be out of date."""
-        return self.safety.epoch
+    def read_mark(self) -> ReadMark:
+        """Take it just before reading values a probe will re-send (`submit`'s `read_at`):
+        the failsafe's epoch (STOP, arming, disarming, the dead-man, a lost link, closing
+        each start one) and whether it was owed then."""
+        return self.safety.mark()
 
     @property
     def failsafe_owed(self) -> bool:
@@ -493,7 +503,10 @@ class ClientCore:
         silent = self.link is LinkState.NO_RESPONSE
         failsafe_only = guard or booting or (owed and silent)
         out = bytearray()
-        while len(self.in_flight) < self.config.window:
+        while True:
+            beside = len(self.in_flight) >= self.config.window
+            if beside and (failsafe_only or not self._room_beside_reads()):
+                break
             o: Outgoing | None
             if guard and not self.safety.urgent:
                 o = None
@@ -504,6 +517,7 @@ class ClientCore:
                     self.control_rules.probe,
                     failsafe_only=failsafe_only,
                     owed=owed,
+                    beside_reads=beside,
                 )
             if o is None and booting:
                 o = self.boot.probe(now, not self.in_flight and not self.matcher.guarding(now))
@@ -512,6 +526,20 @@ class ClientCore:
             self.put_on_wire(o, now)
             out += o.data
         return bytes(out)
+
+    def _room_beside_reads(self) -> bool:
+        """A full window of read-back polls and mode probes alone (frames that move
+        nothing) does not hold back a failsafe frame or an operator's servo write: one
+        goes beside them, so a key waits for no poll's or probe's round trip (issue 19:
+        a poll is on the wire 15 % of the time, a probe 1 %). The board answers in order
+        and an echo names its servo and value, so matching stays exact (matching.py); a
+        write beside a probe of its own servo lands after it. The bytes stay within the
+        board's `max_in_flight_bytes` (counting the longest write, a 0x05's 5)."""
+        flight = self.in_flight
+        if not flight or any(p.out.origin not in BESIDE for p in flight):
+            return False
+        held = sum(len(p.out.data) for p in flight)
+        return held + LONGEST_WRITE <= self.config.max_in_flight_bytes
 
     @property
     def rx_wanted(self) -> int:
@@ -540,6 +568,7 @@ class ClientCore:
             or self.boot.waiting
             or self.safety.owed
             or (self.sched.pending() and len(self.in_flight) < self.config.window)
+            or ((self.sched.has_failsafe or bool(self.sched.writes)) and self._room_beside_reads())
             or self.matcher.guarding(now)
         ):
             return TICK

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from virtual import STEP, VirtualBench
@@ -11,8 +12,17 @@ from fap_console.client import REPLY_MARGIN, ClientCore
 from fap_console.client.scheduler import FAST, Origin, Outgoing, Scheduler
 from fap_console.client.stats import RttStats, WireMeter
 from fap_console.config import ConsoleConfig
+from fap_console.errors import NotSent as FapNotSent
 from fap_console.events import ControlChanged, Problem, Traffic
-from fap_console.protocol import FastRead, ReadIn, SetServo, Skipped
+from fap_console.protocol import (
+    ErrorCode,
+    ErrorReply,
+    FastRead,
+    ReadIn,
+    ServoEcho,
+    SetServo,
+    Skipped,
+)
 from fap_console.state import Control, ErrorKind, LinkState
 
 
@@ -70,8 +80,10 @@ def test_takeover_while_idle_is_seen_within_half_a_second() -> None:
     assert worst <= 0.5 + 0.02  # half a second plus one round trip
 
 
-def test_a_1000_per_second_drag_sends_no_stale_command() -> None:
-    v = VirtualBench(ConsoleConfig(poll_hz=0, probe_hz=0))
+@pytest.mark.parametrize("poll_hz", [0.0, 10.0])
+def test_a_1000_per_second_drag_sends_no_stale_command(poll_hz: float) -> None:
+    # With polls, each write may go beside one (issue 19): still the latest value.
+    v = VirtualBench(ConsoleConfig(poll_hz=poll_hz, probe_hz=0))
     v.core.arm_now(0.0, 0.0)
     v.run(0.1)
     stale = []
@@ -93,7 +105,8 @@ def test_a_1000_per_second_drag_sends_no_stale_command() -> None:
     while v.core.acknowledged[0] != last:
         v.run(STEP)
     assert stale == []
-    assert v.t - end <= 2 * rtt
+    polls_ahead = (8 + 6) * 10 / 9600 if poll_hz else 0.0  # a 0x06 and a 0x04 before its echo
+    assert v.t - end <= 2 * rtt + polls_ahead
     writes = [f for f in v.tx() if isinstance(f, SetServo)][4:]
     assert len(writes) <= 2.0 / (6 * 10 / 9600) + 2  # at most one per round trip
 
@@ -217,3 +230,148 @@ def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> No
     refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
     assert refusals[-1].message == "board refused servo 1 = 200: safety pilot has control (0xFE)"
     assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 1
+
+
+def _a_poll_on_the_wire(v: VirtualBench, origin: Origin = Origin.POLL) -> None:
+    """Run until the window holds a read-back poll (or `origin`) alone, just sent."""
+    while not (v.core.in_flight and all(p.out.origin is origin for p in v.core.in_flight)):
+        v.run(STEP)
+        assert v.t < 30.0
+
+
+def test_an_operators_write_goes_beside_a_poll_on_the_wire() -> None:
+    # Window 1: before, the write waited for the poll's round trip (a 0x06 and its
+    # 5-byte reply, 8.3 ms at 9600) and that was a key's p99 (issue 19).
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    t0 = v.t
+    assert v.core.set_servo(2, 200, t0, t0)
+    sent = v.core.service(t0, t0)
+    assert sent == SetServo(2, 200).encode()
+    v.core.sent(sent, t0, t0)
+    v.model.write(sent, t0)
+    assert [p.out.origin for p in v.core.in_flight] == [Origin.POLL, Origin.WRITE]
+    # Nothing else goes beside the pair: no second write, no poll, no probe.
+    assert v.core.set_servo(3, 10, t0, t0)
+    assert v.core.service(t0, t0) == b""
+    while v.core.acknowledged[1] != 200:
+        v.run(STEP)
+    # The write's echo came behind the poll's reply, in well under two round trips.
+    assert v.t - t0 < 2 * (8 + 6) * 10 / 9600
+    v.run(1.0)
+    assert v.core.acknowledged[2] == 10
+    assert v.core.errors == {}
+    assert not [e for e in v.events if isinstance(e, Problem)]
+
+
+def test_a_stops_failsafe_goes_beside_a_poll_on_the_wire() -> None:
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    t0 = v.t
+    v.core.stop(t0, t0)
+    sent = v.core.service(t0, t0)
+    assert sent and SetServo(1, v.core.config.servos[0].failsafe).encode() == sent
+    v.core.sent(sent, t0, t0)
+    v.model.write(sent, t0)
+    v.run(0.5)
+    assert not v.core.failsafe_owed
+    assert v.core.acknowledged == [s.failsafe for s in v.core.config.servos]
+    assert v.core.errors == {}
+
+
+def test_nothing_but_a_write_goes_beside_a_poll() -> None:
+    # Disarmed (writes held): an explicit read, an explicit write, raw bytes wait their turn.
+    v = VirtualBench()
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    for frame in (ReadIn(1), SetServo(1, 5)):
+        v.core.submit(Outgoing(Origin.EXPLICIT, frame, frame.encode()))
+    assert v.core.service(v.t, v.t) == b""
+    # A board with a small receive buffer: the write waits for the window.
+    v = VirtualBench(ConsoleConfig(probe_hz=0, max_in_flight_bytes=7))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    assert v.core.set_servo(2, 200, v.t, v.t)
+    assert v.core.service(v.t, v.t) == b""
+
+
+def test_a_refusal_behind_a_lost_poll_reply_answers_the_write_beside_it() -> None:
+    # The poll's reply is lost on the line; the board's 0xFE for the write beside it must
+    # not be taken for garbage: it says the safety pilot has the servos.
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.5)
+    _a_poll_on_the_wire(v)
+    t0 = v.t
+    assert v.core.set_servo(2, 200, t0, t0)
+    v.core.sent(v.core.service(t0, t0), t0, t0)
+    assert len(v.core.in_flight) == 2
+    v.core.received(ErrorReply(ErrorCode.SAFETY_PILOT).encode(), t0 + 0.01, t0 + 0.01)
+    assert not v.core.in_flight
+    assert v.core.control is Control.SAFETY_PILOT
+    assert v.core.errors.get(ErrorKind.TIMEOUT) == 1  # the poll: lost, said so
+
+
+def test_an_operators_write_goes_beside_a_mode_probe_of_its_own_servo() -> None:
+    v = VirtualBench(ConsoleConfig(poll_hz=0, probe_hz=2))
+    v.core.arm_now(0.0, 0.0)
+    v.run(0.2)
+    _a_poll_on_the_wire(v, Origin.PROBE)
+    probe = v.core.in_flight[0].out.frame
+    assert isinstance(probe, SetServo)
+    t0 = v.t
+    assert v.core.set_servo(probe.servo, (probe.value + 50) % 256, t0, t0)
+    sent = v.core.service(t0, t0)
+    assert sent == SetServo(probe.servo, (probe.value + 50) % 256).encode()
+    v.core.sent(sent, t0, t0)
+    v.model.write(sent, t0)
+    v.run(0.1)
+    # The probe's echo and then the write's: the board holds the newer value.
+    assert v.core.acknowledged[probe.servo - 1] == (probe.value + 50) % 256
+    assert v.model.firmware.commanded[probe.servo - 1] == (probe.value + 50) % 256
+    assert v.core.errors == {}
+
+
+def test_a_probe_of_values_read_while_the_failsafe_was_owed_is_not_sent() -> None:
+    # The stateful search's find: a STOP's frame for servo 1 damaged on the line (0xFD),
+    # the board read before its re-send landed (servo 1 still at 0), then the probe
+    # re-sent 0 once the failsafe was paid: servo 1 off its failsafe, DISARMED.
+    v = VirtualBench(ConsoleConfig(probe_hz=0))
+    assert v.ask([SetServo(1, 0)]) == [ServoEcho(1, 0)]
+    v.model.injector.set("noise", 1)
+    v.core.stop(v.t, v.t)
+    while not any(isinstance(e, Problem) and e.kind is ErrorKind.CHECKSUM for e in v.events):
+        v.run(STEP)
+        assert v.t < 5.0
+    assert v.core.failsafe_owed
+    mark = v.core.read_mark
+    held = v.model.firmware.commanded[0]
+    assert held == 0  # what a read now says: not the failsafe
+    v.run(1.0)
+    assert not v.core.failsafe_owed
+    failsafe = v.core.config.servos[0].failsafe
+    assert v.model.firmware.commanded[0] == failsafe
+    outcome: list[BaseException | None] = []
+    frame = SetServo(1, held)
+    v.core.submit(
+        Outgoing(Origin.EXPLICIT, frame, frame.encode(), lambda r, e: outcome.append(e)), mark
+    )
+    v.run(0.1)
+    assert isinstance(outcome[0], FapNotSent) and "while a failsafe was still owed" in str(
+        outcome[0]
+    )
+    assert v.model.firmware.commanded[0] == failsafe
+    # Read once it is paid: sent, and it moves nothing.
+    outcome.clear()
+    mark = v.core.read_mark
+    frame = SetServo(1, v.model.firmware.commanded[0])
+    v.core.submit(
+        Outgoing(Origin.EXPLICIT, frame, frame.encode(), lambda r, e: outcome.append(e)), mark
+    )
+    v.run(0.1)
+    assert outcome == [None]
