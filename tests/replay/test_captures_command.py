@@ -154,8 +154,17 @@ def test_decode_reads_a_capture_with_notes_as_before(
     def frames(lines: list[str]) -> list[str]:
         # Time of day, direction, bytes and words: the "+seconds" column starts at the
         # first record, which is now the link note.
-        return [re.sub(r"^(\S+)\s+\+\s*\S+", r"\1", x) for x in lines if " tx " in x or " rx " in x]
+        return [
+            re.sub(r"^(\S+)\s+\+\s*\S+", r"\1", x)
+            for x in lines
+            if (" tx " in x or " rx " in x) and not x.startswith("summary:")
+        ]
 
     assert frames(new) == frames(old) and len(frames(new)) > 50
+    # Only a capture that names each frame's origin tells a probe's 0xFE from a board error.
+    summary = {name: next(x for x in out if x.startswith("summary:")) for name, out in
+               (("new", new), ("old", old))}  # fmt: skip
+    assert "probes refused (0xFE): 2" in summary["new"] and "board errors: none" in summary["new"]
+    assert "board errors: safety pilot (0xFE) x2" in summary["old"]
     assert new[-2].startswith("--- capture closed")  # no "records were written" mismatch
     assert "this run has" not in new[-2]
