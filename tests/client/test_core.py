@@ -239,13 +239,18 @@ def _a_poll_on_the_wire(v: VirtualBench, origin: Origin = Origin.POLL) -> None:
         assert v.t < 30.0
 
 
-def test_an_operators_write_goes_beside_a_poll_on_the_wire() -> None:
-    # Window 1: before, the write waited for the poll's round trip (a 0x06 and its
-    # 5-byte reply, 8.3 ms at 9600) and that was a key's p99 (issue 19).
+def _armed_with_a_poll_on_the_wire() -> VirtualBench:
     v = VirtualBench(ConsoleConfig(probe_hz=0))
     v.core.arm_now(0.0, 0.0)
     v.run(0.5)
     _a_poll_on_the_wire(v)
+    return v
+
+
+def test_an_operators_write_goes_beside_a_poll_on_the_wire() -> None:
+    # Window 1: before, the write waited for the poll's round trip (a 0x06 and its
+    # 5-byte reply, 8.3 ms at 9600) and that was a key's p99 (issue 19).
+    v = _armed_with_a_poll_on_the_wire()
     t0 = v.t
     assert v.core.set_servo(2, 200, t0, t0)
     sent = v.core.service(t0, t0)
@@ -267,10 +272,7 @@ def test_an_operators_write_goes_beside_a_poll_on_the_wire() -> None:
 
 
 def test_a_stops_failsafe_goes_beside_a_poll_on_the_wire() -> None:
-    v = VirtualBench(ConsoleConfig(probe_hz=0))
-    v.core.arm_now(0.0, 0.0)
-    v.run(0.5)
-    _a_poll_on_the_wire(v)
+    v = _armed_with_a_poll_on_the_wire()
     t0 = v.t
     v.core.stop(t0, t0)
     sent = v.core.service(t0, t0)
@@ -303,10 +305,7 @@ def test_nothing_but_a_write_goes_beside_a_poll() -> None:
 def test_a_refusal_behind_a_lost_poll_reply_answers_the_write_beside_it() -> None:
     # The poll's reply is lost on the line; the board's 0xFE for the write beside it must
     # not be taken for garbage: it says the safety pilot has the servos.
-    v = VirtualBench(ConsoleConfig(probe_hz=0))
-    v.core.arm_now(0.0, 0.0)
-    v.run(0.5)
-    _a_poll_on_the_wire(v)
+    v = _armed_with_a_poll_on_the_wire()
     t0 = v.t
     assert v.core.set_servo(2, 200, t0, t0)
     v.core.sent(v.core.service(t0, t0), t0, t0)
