@@ -10,8 +10,7 @@ each byte the console writes is stamped as it comes out of the pty.
 
 - key -> wire: a right/left arrow written to the console's terminal, to the
   first byte of the servo frame it causes (armed, autopilot, polling at the
-  console's default rate: a press lands on a poll or a mode probe on the wire now and
-  then, and its frame goes beside it).
+  console's default rate, so a press may wait behind a poll on the wire).
   The console's share is the part up to the capture file's "tx" stamp, which the
   client takes just after write() returned; the rest is the pty and the wire.
   Since the board's own stamp is taken as the first byte arrives (during that

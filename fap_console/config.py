@@ -48,9 +48,7 @@ class ConsoleConfig:
     poll_hz: float = 10.0
     """Read-back polling rate (0x06 for servos 1-3 plus 0x04 for servo 4)."""
     window: int = 1
-    """Requests in flight at once; 1 = stop-and-wait. Read-back polls (the console's, not a
-    headless command's: those do not poll) do not hold back a failsafe frame or a servo
-    write: one goes beside a window full of polls, so a key never waits a poll's round trip."""
+    """Requests in flight at once; 1 = stop-and-wait."""
     max_in_flight_bytes: int = 32
     """Bytes an auto window (sweep's default) may have in flight: half of an ATmega's
     64-byte receive buffer; less for a board with a smaller one."""

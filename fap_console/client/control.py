@@ -140,12 +140,6 @@ class ControlRules:
         self._probe_wanted = False
         self._probe_read = None
 
-    def commanded(self, servos: list[int]) -> None:
-        """Servo indexes commanded since a hand-back (an operator's write, a failsafe frame):
-        a read-back that comes after is no longer adopted as what they stand at (a write
-        beside a poll, the poll's old value in after it)."""
-        self._adopt.difference_update(servos)
-
     def link_lost(self, now: float, wall: float) -> None:
         """The board may have been reset behind the lost link: nothing is known of it."""
         self._adopt.clear()

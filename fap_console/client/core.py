@@ -77,13 +77,6 @@ from .scheduler import Origin, Outgoing, Scheduler
 from .stats import RttStats, WireMeter
 from .writes import Writes
 
-BESIDE = (Origin.POLL, Origin.PROBE)
-"""What an operator's write or a failsafe frame may go beside on the wire: frames that
-move nothing and that no one waits on."""
-
-LONGEST_WRITE = len(FastWrite((0, 0, 0)).encode())
-"""Bytes of the longest servo write (a 0x05): what a write beside the polls may add."""
-
 UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 """Link states in which frames go out."""
 
@@ -356,7 +349,6 @@ class ClientCore:
             self._problem(wall, ErrorKind.REFUSED, messages.not_sent_disarmed(servo, value))
             return False
         self.writes.command(servo, value)
-        self.control_rules.commanded([servo - 1])
         self._changed()
         return True
 
@@ -504,10 +496,7 @@ class ClientCore:
         silent = self.link is LinkState.NO_RESPONSE
         failsafe_only = guard or booting or (owed and silent)
         out = bytearray()
-        while True:
-            beside = len(self.in_flight) >= self.config.window
-            if beside and (failsafe_only or not self._room_beside_reads()):
-                break
+        while len(self.in_flight) < self.config.window:
             o: Outgoing | None
             if guard and not self.safety.urgent:
                 o = None
@@ -518,7 +507,6 @@ class ClientCore:
                     self.control_rules.probe,
                     failsafe_only=failsafe_only,
                     owed=owed,
-                    beside_reads=beside,
                 )
             if o is None and booting:
                 o = self.boot.probe(now, not self.in_flight and not self.matcher.guarding(now))
@@ -527,20 +515,6 @@ class ClientCore:
             self.put_on_wire(o, now)
             out += o.data
         return bytes(out)
-
-    def _room_beside_reads(self) -> bool:
-        """A full window of read-back polls and mode probes alone (frames that move
-        nothing) does not hold back a failsafe frame or an operator's servo write: one
-        goes beside them, so a key waits for no poll's or probe's round trip (issue 19:
-        a poll is on the wire 15 % of the time, a probe 1 %). The board answers in order
-        and an echo names its servo and value, so matching stays exact (matching.py); a
-        write beside a probe of its own servo lands after it. The bytes stay within the
-        board's `max_in_flight_bytes` (counting the longest write, a 0x05's 5)."""
-        flight = self.in_flight
-        if not flight or any(p.out.origin not in BESIDE for p in flight):
-            return False
-        held = sum(len(p.out.data) for p in flight)
-        return held + LONGEST_WRITE <= self.config.max_in_flight_bytes
 
     def quiet(self, now: float, late: bool = True) -> bool:
         """No exchange under way at `now`: nothing on the wire awaits its reply, no reply
@@ -577,7 +551,6 @@ class ClientCore:
             or self.boot.waiting
             or self.safety.owed
             or (self.sched.pending() and len(self.in_flight) < self.config.window)
-            or ((self.sched.has_failsafe or bool(self.sched.writes)) and self._room_beside_reads())
             or self.matcher.guarding(now)
         ):
             return TICK
@@ -599,7 +572,6 @@ class ClientCore:
         """A write that went out (a recorded one) commands its values; `fast_write` what it
         shows of fast write (None: nothing)."""
         self.writes.commanded_by(frame, fast_write)
-        self.control_rules.commanded(servos_of(frame))
 
     def forget_close(self) -> None:
         """The DISCONNECT just counted was the client closing the link: not an error."""

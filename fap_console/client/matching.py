@@ -14,7 +14,7 @@ one (a board that answers would be shown as silent). By time:
   then it is that request's answer; otherwise it is the answer of the request in
   flight that it fits: an echo names its servo and value (one that equals a later
   write in flight means the replies before it were lost), anything else answers
-  the oldest request (a 0xFE the oldest write: reads before it lost their replies);
+  the oldest request;
 - an echo that equals an expired write and nothing in flight is that write's late
   reply however late (within LATE_HORIZON); only such exact echoes teach how late
   this board's replies come (an error frame cannot be pinned to its request);
@@ -321,13 +321,6 @@ class Matcher:
             # For an echo: the oldest write's, wrong (a board or line fault; the fixed
             # checksum cannot catch a damaged value byte).
             return self._matched(flight.popleft())
-        if candidate is None and isinstance(reply, ErrorReply):
-            # A 0xFE behind reads in flight (a write beside the polls): it answers the first
-            # write, and the reads' replies before it were lost.
-            for i, p in enumerate(flight):
-                if fits(p.out.frame, reply):
-                    lost = tuple(flight.popleft() for _ in range(i))
-                    return self._matched(flight.popleft(), lost)
         if self._since_expiry(now) is not None:
             return self._late(reply, now, None)
         return Unmatched(flight[0] if flight else None)

@@ -33,9 +33,6 @@ class Origin(StrEnum):
     """The boot wait's read after the port opened (boot.py)."""
 
 
-BuildWrite = Callable[[int], "Outgoing | None"]
-"""The frame for a write slot from the values commanded now (None: nothing to send)."""
-
 Done = Callable[[Reply | None, BaseException | None], None]
 """Called once with the reply (ErrorReply included) or the error that ended a request."""
 
@@ -142,20 +139,12 @@ class Scheduler:
         return taken
 
     # -- the next frame -----------------------------------------------------------
-    def next(self, build_write: BuildWrite | None) -> Outgoing | None:
+    def next(self, build_write: Callable[[int], Outgoing | None] | None) -> Outgoing | None:
         """Take the highest-priority frame; `build_write` None means writes are held."""
         if self.failsafe:
             return self.failsafe.popleft()
         if self.explicit:
             return self.explicit.popleft()
-        out = self._next_write(build_write)
-        if out is not None:
-            return out
-        if self.polls:
-            return self.polls.popleft()
-        return None
-
-    def _next_write(self, build_write: BuildWrite | None) -> Outgoing | None:
         if build_write is not None:
             while self._writes:
                 key = next(iter(self._writes))
@@ -163,15 +152,9 @@ class Scheduler:
                 out = build_write(key)
                 if out is not None:
                     return out
+        if self.polls:
+            return self.polls.popleft()
         return None
-
-    def next_beside_reads(self, build_write: BuildWrite | None) -> Outgoing | None:
-        """What may go beside read-back polls on the wire: a failsafe frame, else a servo
-        write (`build_write` None: writes are held). Explicit requests keep their order
-        behind what is on the wire, and polls and probes wait for the window."""
-        if self.failsafe:
-            return self.failsafe.popleft()
-        return self._next_write(build_write)
 
     def pending(self) -> int:
         return len(self.failsafe) + len(self.explicit) + len(self._writes) + len(self.polls)

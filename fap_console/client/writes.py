@@ -144,16 +144,12 @@ class Writes:
         probe: Callable[[float], Outgoing | None],
         failsafe_only: bool = False,
         owed: bool = False,
-        beside_reads: bool = False,
     ) -> Outgoing | None:
         """The next frame: only failsafe frames (`failsafe_only`), or while the failsafe
         is owed failsafe frames and reads, else by priority; armed, a `probe` when
-        nothing else waits. `beside_reads`: the window is full of read-back polls, and
-        only a failsafe frame or (armed, nothing owed) a servo write may go beside them."""
+        nothing else waits."""
         if failsafe_only:
             return self._sched.take_failsafe()
-        if beside_reads:
-            return self._sched.next_beside_reads(self._build_write if armed and not owed else None)
         if owed:
             out = self._sched.take_failsafe_or_read()
         else:

@@ -525,7 +525,6 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
             flight.append((t + timeout, t, not flight, request))
             for i, v in commands:
                 commanded[i].append((tt, v))
-                adopt.discard(i)  # ControlRules.commanded: no read-back adopted after it
         oldest = flight[0][0]
 
     def answered(t: float, replies: list[_Reply]) -> None:
@@ -735,8 +734,6 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                             tt = t - start
                             for i, v in request[3]:
                                 commanded[i].append((tt, v))
-                                if adopt:
-                                    adopt.discard(i)
                     else:
                         if not said[1] and END_KEY in said[2]:
                             break  # the closing record

@@ -15,8 +15,6 @@ from fap_console.config import ConsoleConfig
 from fap_console.errors import NotSent as FapNotSent
 from fap_console.events import ControlChanged, Problem, Traffic
 from fap_console.protocol import (
-    ErrorCode,
-    ErrorReply,
     FastRead,
     ReadIn,
     ServoEcho,
@@ -82,7 +80,7 @@ def test_takeover_while_idle_is_seen_within_half_a_second() -> None:
 
 @pytest.mark.parametrize("poll_hz", [0.0, 10.0])
 def test_a_1000_per_second_drag_sends_no_stale_command(poll_hz: float) -> None:
-    # With polls, each write may go beside one (issue 19): still the latest value.
+    # With polls on too: a write still carries the latest value.
     v = VirtualBench(ConsoleConfig(poll_hz=poll_hz, probe_hz=0))
     v.core.arm_now(0.0, 0.0)
     v.run(0.1)
@@ -230,110 +228,6 @@ def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> No
     refusals = [e for e in v.events if isinstance(e, Problem) and e.kind is ErrorKind.SAFETY_PILOT]
     assert refusals[-1].message == "board refused servo 1 = 200: safety pilot has control (0xFE)"
     assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 1
-
-
-def _a_poll_on_the_wire(v: VirtualBench, origin: Origin = Origin.POLL) -> None:
-    """Run until the window holds a read-back poll (or `origin`) alone, just sent."""
-    while not (v.core.in_flight and all(p.out.origin is origin for p in v.core.in_flight)):
-        v.run(STEP)
-        assert v.t < 30.0
-
-
-def _armed_with_a_poll_on_the_wire() -> VirtualBench:
-    v = VirtualBench(ConsoleConfig(probe_hz=0))
-    v.core.arm_now(0.0, 0.0)
-    v.run(0.5)
-    _a_poll_on_the_wire(v)
-    return v
-
-
-def test_an_operators_write_goes_beside_a_poll_on_the_wire() -> None:
-    # Window 1: before, the write waited for the poll's round trip (a 0x06 and its
-    # 5-byte reply, 8.3 ms at 9600) and that was a key's p99 (issue 19).
-    v = _armed_with_a_poll_on_the_wire()
-    t0 = v.t
-    assert v.core.set_servo(2, 200, t0, t0)
-    sent = v.core.service(t0, t0)
-    assert sent == SetServo(2, 200).encode()
-    v.core.sent(sent, t0, t0)
-    v.model.write(sent, t0)
-    assert [p.out.origin for p in v.core.in_flight] == [Origin.POLL, Origin.WRITE]
-    # Nothing else goes beside the pair: no second write, no poll, no probe.
-    assert v.core.set_servo(3, 10, t0, t0)
-    assert v.core.service(t0, t0) == b""
-    while v.core.acknowledged[1] != 200:
-        v.run(STEP)
-    # The write's echo came behind the poll's reply, in well under two round trips.
-    assert v.t - t0 < 2 * (8 + 6) * 10 / 9600
-    v.run(1.0)
-    assert v.core.acknowledged[2] == 10
-    assert v.core.errors == {}
-    assert not [e for e in v.events if isinstance(e, Problem)]
-
-
-def test_a_stops_failsafe_goes_beside_a_poll_on_the_wire() -> None:
-    v = _armed_with_a_poll_on_the_wire()
-    t0 = v.t
-    v.core.stop(t0, t0)
-    sent = v.core.service(t0, t0)
-    assert sent and SetServo(1, v.core.config.servos[0].failsafe).encode() == sent
-    v.core.sent(sent, t0, t0)
-    v.model.write(sent, t0)
-    v.run(0.5)
-    assert not v.core.failsafe_owed
-    assert v.core.acknowledged == [s.failsafe for s in v.core.config.servos]
-    assert v.core.errors == {}
-
-
-def test_nothing_but_a_write_goes_beside_a_poll() -> None:
-    # Disarmed (writes held): an explicit read, an explicit write, raw bytes wait their turn.
-    v = VirtualBench()
-    v.run(0.5)
-    _a_poll_on_the_wire(v)
-    for frame in (ReadIn(1), SetServo(1, 5)):
-        v.core.submit(Outgoing(Origin.EXPLICIT, frame, frame.encode()))
-    assert v.core.service(v.t, v.t) == b""
-    # A board with a small receive buffer: the write waits for the window.
-    v = VirtualBench(ConsoleConfig(probe_hz=0, max_in_flight_bytes=7))
-    v.core.arm_now(0.0, 0.0)
-    v.run(0.5)
-    _a_poll_on_the_wire(v)
-    assert v.core.set_servo(2, 200, v.t, v.t)
-    assert v.core.service(v.t, v.t) == b""
-
-
-def test_a_refusal_behind_a_lost_poll_reply_answers_the_write_beside_it() -> None:
-    # The poll's reply is lost on the line; the board's 0xFE for the write beside it must
-    # not be taken for garbage: it says the safety pilot has the servos.
-    v = _armed_with_a_poll_on_the_wire()
-    t0 = v.t
-    assert v.core.set_servo(2, 200, t0, t0)
-    v.core.sent(v.core.service(t0, t0), t0, t0)
-    assert len(v.core.in_flight) == 2
-    v.core.received(ErrorReply(ErrorCode.SAFETY_PILOT).encode(), t0 + 0.01, t0 + 0.01)
-    assert not v.core.in_flight
-    assert v.core.control is Control.SAFETY_PILOT
-    assert v.core.errors.get(ErrorKind.TIMEOUT) == 1  # the poll: lost, said so
-
-
-def test_an_operators_write_goes_beside_a_mode_probe_of_its_own_servo() -> None:
-    v = VirtualBench(ConsoleConfig(poll_hz=0, probe_hz=2))
-    v.core.arm_now(0.0, 0.0)
-    v.run(0.2)
-    _a_poll_on_the_wire(v, Origin.PROBE)
-    probe = v.core.in_flight[0].out.frame
-    assert isinstance(probe, SetServo)
-    t0 = v.t
-    assert v.core.set_servo(probe.servo, (probe.value + 50) % 256, t0, t0)
-    sent = v.core.service(t0, t0)
-    assert sent == SetServo(probe.servo, (probe.value + 50) % 256).encode()
-    v.core.sent(sent, t0, t0)
-    v.model.write(sent, t0)
-    v.run(0.1)
-    # The probe's echo and then the write's: the board holds the newer value.
-    assert v.core.acknowledged[probe.servo - 1] == (probe.value + 50) % 256
-    assert v.model.firmware.commanded[probe.servo - 1] == (probe.value + 50) % 256
-    assert v.core.errors == {}
 
 
 def test_a_probe_of_values_read_while_the_failsafe_was_owed_is_not_sent() -> None:
