@@ -100,7 +100,11 @@ class TestSettleWhileTheStateMoves:
                 # The state moves on by itself; settle catches the screen up with it.
                 await fap_console.wait_until(lambda s, p=previous: s.servos[0].readback != p)
                 snap = await fap_console.settle()
-                assert fap_console.app.shows(snap)
+                # Unless the client moved on since (its link thread runs on: a loaded CI run
+                # once saw a new event land between settle's look and this one).
+                assert (
+                    fap_console.app.shows(snap) or fap_console.app.client.snapshot().seq != snap.seq
+                )
                 value = _readback_on_screen(fap_console.screen_text(), 1)
                 shown.append((snap.servos[0].readback, value))
 
