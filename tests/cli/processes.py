@@ -10,20 +10,23 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from waiting import wait_for
+from waiting import PROCESS_DEADLINE, wait_for
 
 CONSOLE = [sys.executable, "-m", "fap_console.cli"]
 """The console's real entry point, as `python -m` runs it."""
 
 
 def console(*argv: str, env: dict[str, str] | None = None) -> subprocess.Popen[str]:
-    """`fap-console ARGV` in a subprocess, stdout and stderr piped as text."""
+    """`fap-console ARGV` in a subprocess, stdout and stderr piped as text.
+
+    Python's fault handler is on, so that `dump_and_kill` can show where a hung one was.
+    """
     return subprocess.Popen(
         [*CONSOLE, *argv],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, **(env or {})},
+        env={**os.environ, "PYTHONFAULTHANDLER": "1", **(env or {})},
     )
 
 
@@ -37,6 +40,13 @@ def reap(proc: subprocess.Popen[Any]) -> None:
     if proc.poll() is None:
         proc.kill()
         proc.communicate()
+
+
+def dump_and_kill(proc: subprocess.Popen[str], what: str) -> None:
+    """Fail saying `what` did not happen, with every thread's stack of the hung `proc`."""
+    proc.send_signal(signal.SIGABRT)  # the fault handler prints each thread's stack
+    out, err = proc.communicate()
+    pytest.fail(f"{what}; its threads:\n{err}\nits output:\n{out}")
 
 
 def stop_all(procs: list[subprocess.Popen[bytes]]) -> None:
@@ -73,9 +83,13 @@ def signal_after_lines(
 ) -> tuple[str, str]:
     """Once `proc` recorded `count` lines to `capture`, `sig` to it; its stdout and stderr."""
     try:
-        wait_for_lines(capture, count, proc, timeout=20)
+        wait_for_lines(capture, count, proc, timeout=PROCESS_DEADLINE)
         proc.send_signal(sig)
-        return proc.communicate(timeout=20)
+        try:
+            return proc.communicate(timeout=PROCESS_DEADLINE)
+        except subprocess.TimeoutExpired:
+            dump_and_kill(proc, f"the console did not end {PROCESS_DEADLINE} s after {sig.name}")
+            raise
     finally:
         reap(proc)
 

@@ -65,8 +65,11 @@ def armed_console(
 
 def failsafe_after(capture: Path, sent_before: int) -> None:
     """The failsafe went out after `sent_before` frames, and the board echoed it last."""
-    after = frames(capture, "tx")[sent_before:]
-    assert [f for f in after if isinstance(f, SetServo)] == FAILSAFE_FRAMES
+    sent = [f for f in frames(capture, "tx")[sent_before:] if isinstance(f, SetServo)]
+    # A frame whose echo came after its deadline (a loaded machine) is sent again before
+    # the next servo's: owed until echoed. Nothing else may go out, and in servo order.
+    once = [f for i, f in enumerate(sent) if i == 0 or f != sent[i - 1]]
+    assert once == FAILSAFE_FRAMES, sent
     assert frames(capture, "rx")[-4:] == [ServoEcho(n, v) for n, v in enumerate(FAILSAFE, 1)]
 
 
