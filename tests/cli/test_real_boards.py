@@ -110,9 +110,12 @@ def test_a_board_another_program_holds_is_refused_and_share_opens_it(
     real = os.path.realpath(pty_board)
     run = cli("read", "--port", pty_board, "--no-record")
     assert run.code == 1
-    assert run.error_line().startswith(
-        f"fap-console: port {pty_board} ({real}) is busy: already open in sleep (PID {other.pid})"
-    )
+    line = run.error_line()
+    assert line.startswith(f"fap-console: port {pty_board} ({real}) is busy: already open in ")
+    # The holder is named; a parallel test's process may be named beside it (seen once in a
+    # loaded CI run: a python that had the pty open for a moment).
+    assert f"sleep (PID {other.pid})" in line
+    assert line.endswith("; close it, or use --share")
     run = cli("read", "--port", pty_board, "--no-record", "--share", "--json")
     assert run.code == 0, run.err
     assert '"values": [0, 0, 0, 0]' in run.out

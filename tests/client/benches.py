@@ -56,6 +56,13 @@ class Bench:
 
     url: str
 
+    def requests(self) -> list[bytes]:
+        """The request frames the board decoded, oldest first (its `requests` control)."""
+        reply = self.control("requests")
+        assert reply == "requests" or reply.startswith("requests "), reply
+        listed = reply.removeprefix("requests").strip()  # none: the reply's space is stripped
+        return [bytes.fromhex(h) for h in listed.split(",")] if listed else []
+
     def set_mode(self, mode: str) -> None:
         raise NotImplementedError
 

@@ -138,9 +138,8 @@ def test_the_pty_emulator_killed_and_restarted_at_the_same_path(
     c.wait_for(lambda s: s.link is LinkState.DISCONNECTED, DEADLINE)
     emu.start()  # a new board process behind the same path
     wait_for_reason(c, CONFIRMED, 10)
-    reply = emu.control("requests")
-    got = [bytes.fromhex(h) for h in reply.removeprefix("requests ").split(",")]
-    assert got[:4] == FAILSAFE
+    got = emu.requests()
+    assert got[:4] == FAILSAFE, got
     assert c.snapshot().arm is ArmState.DISARMED
 
 
