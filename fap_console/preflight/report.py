@@ -78,6 +78,8 @@ def as_markdown(report: Report) -> str:
     out.append(f"- ended with: {report.failsafe}")
     if report.capture:
         out.append(f"- capture: `{report.capture}`")
+    else:  # a reader looking for the run's traffic or its plot learns why there is none
+        out.append("- capture: none, so no plot (the run was not recorded)")
     for step in report.steps:
         out += ["", f"## {step.name}: {step.result}", "", step.summary, ""]
         if step.table:

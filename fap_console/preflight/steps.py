@@ -360,9 +360,11 @@ def _one_servo(run: Preflight, step: StepReport, n: int) -> dict:
         "r if reversed [y/n]",
         "ynr",
     )
-    out["person"] = {"y": "moved freely, right way", "r": "reversed", "n": "did not"}.get(
-        answer, "no answer"
-    )
+    out["person"] = {
+        "y": "moved freely, right way",
+        "r": "reversed",
+        "n": "did not move freely or the right way",
+    }.get(answer, "no answer")
     if answer == "y":
         out["result"] = PASS
     else:

@@ -270,6 +270,8 @@ def test_a_silent_board_fails_the_link_step_and_says_the_failsafe_was_not_confir
     link = step(report, "link")
     assert link["result"] == "FAIL" and link["summary"].startswith("the board stopped answering")
     assert "NOT confirmed" in report["failsafe"]
+    markdown = Path(out.splitlines()[-1][8:]).read_text()
+    assert "- capture: none, so no plot (the run was not recorded)" in markdown
 
 
 def test_keys_typed_ahead_at_a_terminal_answer_no_question(bench, tmp_path: Path) -> None:

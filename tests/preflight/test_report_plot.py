@@ -23,7 +23,9 @@ def test_the_report_embeds_a_plot_of_its_capture(tmp_path: Path) -> None:
 def test_no_capture_no_plot(tmp_path: Path) -> None:
     md = reports.write(Report("fapemu://", 0.0), tmp_path, junit=False)
     assert not (tmp_path / reports.PLOT).exists()
-    assert "plot" not in md.read_text()
+    text = md.read_text()
+    assert "## The run, plotted" not in text
+    assert "- capture: none, so no plot (the run was not recorded)" in text  # says why
 
 
 def test_a_capture_that_cannot_be_plotted_still_leaves_the_report(tmp_path: Path) -> None:

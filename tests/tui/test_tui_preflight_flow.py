@@ -170,6 +170,9 @@ def test_a_failed_armed_step_stops_before_it_asks_and_keeps_its_marker() -> None
         await pilot.press("n")
         await answer_until(pilot, screen, "Repeat this step?")
         assert screen.current == "servos" and screen.results["servos"].result == "FAIL"
+        assert screen.results["servos"].summary == (
+            "servo 1 (rudder): the person says: did not move freely or the right way"
+        )
         assert app.client.snapshot().arm.value == "DISARMED"
         assert screen.text.startswith("servos: FAIL, so STOP: failsafe confirmed by the board")
         assert drawn(screen.query_one("#step-servos")).startswith("> servos")
