@@ -140,7 +140,21 @@ class PortSwitching(_Base):
             self.note(f"cannot use {port or 'the built-in emulator'}: {error}")
             return
         if stopped is None:
-            self._switch_to(session)
+            if not self.client.snapshot().owed:
+                self._switch_to(session)
+                return
+            # DISARMED, but a failsafe is still owed (the link was lost while armed): the
+            # old port gets it, and the log says how that went, before the new port says
+            # anything, as after a STOP.
+            self.note(f"closing {self.session.label} first: its failsafe is owed")
+            old_session = self.session
+
+            def close_then_switch() -> None:
+                lines = _closed(old_session)
+                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
+                    self.call_from_thread(self._switch_to, session, lines)
+
+            self.run_worker(close_then_switch, thread=True, exit_on_error=False)
             return
         old = self.client
 
@@ -153,8 +167,12 @@ class PortSwitching(_Base):
 
         self.run_worker(after_the_stop, thread=True, exit_on_error=False)
 
-    def _switch_to(self, session: Session) -> None:
+    def _switch_to(self, session: Session, closed: list[str] | None = None) -> None:
+        """Make `session` the console's; `closed`: the old one is closed already, and
+        these are its closing lines (else it is closed after the switch, off this thread)."""
         self._drain_events()  # what the old port said so far, before the switch
+        for line in closed or ():
+            self.note(line)
         old, self.session = self.session, session
         self._sessions.append(session)
         self._cursor, self._seq, self._shown_readbacks = 0, None, None
@@ -165,14 +183,24 @@ class PortSwitching(_Base):
         self._note_capture()
         self._start_client()
         self.refresh_from_client()  # the badges are the new port's at once, not the old's
+        if closed is not None:
+            return
 
         def close_old() -> None:
-            # Closing may wait for a failsafe echo: never on the UI thread.
-            outcome = old.close()
-            owed = owed_words(old.client.snapshot().owed)
-            for line in (outcome, f"{owed} on {old.label}, left behind" if owed else None):
-                if line:
-                    with contextlib.suppress(RuntimeError):  # the console quit meanwhile
-                        self.call_from_thread(self.note, line)
+            for line in _closed(old):
+                with contextlib.suppress(RuntimeError):  # the console quit meanwhile
+                    self.call_from_thread(self.note, line)
 
         self.run_worker(close_old, thread=True, exit_on_error=False)
+
+
+def _closed(session: Session) -> list[str]:
+    """Close `session` (its failsafe first, if owed); the lines that say how that went.
+    Closing may wait for a failsafe echo: never on the UI thread."""
+    outcome = session.close()
+    owed = owed_words(session.client.snapshot().owed)
+    return [
+        line
+        for line in (outcome, f"{owed} on {session.label}, left behind" if owed else None)
+        if line
+    ]

@@ -388,3 +388,34 @@ def test_the_capture_path_is_logged_in_full_and_kept_for_after_exit() -> None:
     drive(app, scenario)
     assert app.capture_path == path and path.exists()
     assert app.capture_paths == [path]
+
+
+def test_another_port_while_a_failsafe_is_owed_closes_the_old_first_and_says_so() -> None:
+    """DISARMED by a lost link with the failsafe still owed, then `o`: the old port gets its
+    failsafe (or is left owing it) and the log says which before the new port says anything."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        log = app.query_one(ErrorLog)
+        await armed(pilot)
+        board_of(app).unplug()
+        await until(pilot, lambda: badge(app, "arm") == "DISARMED", "DISARMED by the loss")
+        assert app.client.snapshot().owed, "the failsafe is owed"
+        old = app.session.label
+        await open_dialog(pilot, PortPicker, "o")
+        await pilot.press("tab")
+        await pilot.press(*f"fapemu://{SECOND}?baud=0", "enter")
+        await until(pilot, lambda: "switched to fapemu://" in log_text(log), "the switch")
+        await until(pilot, lambda: badge(app, "link") == "CONNECTED", "the new port CONNECTED")
+        lines = log.entry_texts
+        first = next(i for i, t in enumerate(lines) if f"closing {old} first" in t)
+        behind = next(i for i, t in enumerate(lines) if f"on {old}, left behind" in t)
+        switched = next(i for i, t in enumerate(lines) if "switched to fapemu://" in t)
+        connected = max(i for i, t in enumerate(lines) if "link CONNECTED" in t)
+        assert first < behind < switched < connected, "\n".join(lines)
+        assert badge(app, "arm") == "DISARMED"
+
+    try:
+        drive(app, scenario)
+    finally:
+        emulator.forget_board(SECOND)
