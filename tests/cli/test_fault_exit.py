@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import concurrent.futures
-import itertools
 import re
 import threading
 from pathlib import Path
@@ -31,14 +30,19 @@ POINTS: dict[str, tuple[Any, str]] = {
 
 
 def _raises_after(monkeypatch: pytest.MonkeyPatch, point: str, calls: int) -> None:
-    """`point` raises on the link thread once it was called `calls` times there."""
+    """`point` raises on the link thread once it was called `calls` times there (the reply
+    decoder: once it was fed `calls` frames' worth of bytes, since one read may hold many
+    frames: an unpaced board on a loaded machine answered a whole sweep in under 100 reads)."""
     cls, name = POINTS[point]
     original = getattr(cls, name)
-    seen = itertools.count()
+    seen = 0
 
     def patched(*args: Any, **kwargs: Any) -> Any:
-        if threading.current_thread().name == "fap-link" and next(seen) >= calls:
-            raise RuntimeError(f"injected fault in {point}")
+        nonlocal seen
+        if threading.current_thread().name == "fap-link":
+            if seen >= calls:
+                raise RuntimeError(f"injected fault in {point}")
+            seen += max(1, len(args[1]) // 3) if cls is ReplyDecoder else 1
         return original(*args, **kwargs)
 
     monkeypatch.setattr(cls, name, patched)
