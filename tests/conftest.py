@@ -10,12 +10,20 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+import textual.constants
 from hypothesis import HealthCheck, settings
 
 import emulator
 from fap_console.link.ports import register_emulator
 
 register_emulator()  # as the CLI and create_app do: fapemu:// opens like any port
+
+# In-process apps draw in truecolour whatever TERM the suite was started under (rich takes
+# TERM=xterm for 16 colours), as the snapshots' exports do: the first colour system a
+# shared Style object is rendered in is kept on it (textual's Strip.render_style), so two
+# systems in one process gave one screen two palettes (a terminal-vs-full-render test failed
+# by the order tests ran in). Subprocess consoles still see the environment they are given.
+textual.constants.COLOR_SYSTEM = "truecolor"  # type: ignore[misc]
 
 # Hypothesis's per-example deadline (200 ms) and its too-slow health check judge how fast
 # the machine is, not the code: a loaded machine failed decode properties at 218 ms.

@@ -60,9 +60,21 @@ def runs(names: tuple[str, ...]) -> st.SearchStrategy[list[tuple[int, int, str, 
 
 def textual_bytes(drawn: list[tuple[int, int, str, Style | None]], system: ColorSystem) -> str:
     return "".join(
-        f"\x1b[{y + 1};{x + 1}H" + (text if s is None else Strip.render_style(s, text, system))
+        f"\x1b[{y + 1};{x + 1}H"
+        + (text if s is None else Strip.render_style(_fresh(s), text, system))
         for y, x, text, s in drawn
     )
+
+
+def _fresh(style: Style) -> Style:
+    """`style`, its ANSI codes not yet worked out. textual's `render_style` keeps the codes
+    it first made on the Style object itself (rich's `_ansi`), whatever colour system asks
+    next, and rich shares Style objects across the process (its `+` is cached): a 16-colour
+    reference here left 16-colour codes on styles a later test's console drew in truecolour
+    (that test then saw two colour systems on one screen)."""
+    copy = style.copy()
+    copy._ansi = None
+    return copy
 
 
 def pen_bytes(drawn: list[tuple[int, int, str, Style | None]], system: ColorSystem) -> str:
