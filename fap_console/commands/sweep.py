@@ -286,7 +286,7 @@ def _sweep_auto(
     # `auto.size` are unanswered, and the client (its own window at the cap) sends it at
     # once. Each echo's round trip runs from that hand-off to the moment its future is
     # settled on the link thread (a done-callback's stamp, not when this thread wakes).
-    queued: deque[tuple[SetServo, Future[Reply], float, int, list[float]]] = deque()
+    queued: deque[tuple[SetServo, Future[Reply], float, int, int, list[float]]] = deque()
     clock = _round_trip_clock
     last_done = -float("inf")
     try:
@@ -295,10 +295,11 @@ def _sweep_auto(
                 last_done = _judge_auto(queued.popleft(), auto, tally, last_done)
                 advance(1)
             done_at: list[float] = []
+            number = auto.sent()
             sent_at = clock()
             future = client.submit(frame)
             future.add_done_callback(lambda _f, stamps=done_at: stamps.append(clock()))
-            queued.append((frame, future, sent_at, len(queued), done_at))
+            queued.append((frame, future, sent_at, number, len(queued), done_at))
         while queued:
             last_done = _judge_auto(queued.popleft(), auto, tally, last_done)
             advance(1)
@@ -322,18 +323,18 @@ def _hidden_latency(auto: AutoWindow, port: str, config: ConsoleConfig, echoes: 
 
 
 def _judge_auto(
-    item: tuple[SetServo, Future[Reply], float, int, list[float]],
+    item: tuple[SetServo, Future[Reply], float, int, int, list[float]],
     auto: AutoWindow,
     tally: Tally,
     last_done: float,
 ) -> float:
     """Judge the oldest frame and tell the window how its echo came back; its stamp."""
-    frame, future, sent_at, ahead, done_at = item
+    frame, future, sent_at, number, ahead, done_at = item
     outcome = _outcome(future)
     done = done_at[0] if done_at else _round_trip_clock()
     rtt = done - sent_at
     clean = not isinstance(outcome, BaseException) and outcome == echo_of(frame)
-    auto.observe(rtt, done >= last_done, auto.on_time(rtt, ahead), not clean)
+    auto.observe(number, rtt, done >= last_done, auto.on_time(rtt, ahead), not clean)
     tally.judge(frame, outcome)
     return done
 

@@ -116,3 +116,31 @@ def test_a_dropped_echo_fails_its_frame_and_the_window_grows_again(cli, tmp_path
     assert record["verified"] == record["frames"] - lost
     assert record["window_max"] > 1
     assert most_in_flight(capture) <= 32 // 3
+
+
+def test_over_a_slow_link_the_whole_window_goes_out_after_the_first_echo(
+    cli, tmp_path: Path
+) -> None:
+    """The board answers the sweep's first frame alone; its round trip (23 ms: 16 ms of
+    latency timer) wants 9 in flight, and those go out before the second echo is back:
+    the wire is busy from there, not after three more round trips of growing by one."""
+    capture = tmp_path / "sweep.jsonl"
+    run = cli(
+        "sweep", "--port", SLOW, "--record", str(capture), "--json", "--servo", "1",
+        "--step", "8",
+    )  # fmt: skip
+    assert run.code == 0, run.err
+    requests, replies = RequestDecoder(), ReplyDecoder()
+    echoes = 0
+    sent = [0, 0]  # servo frames sent before the first echo, and before the second
+    for record in read_capture(capture):
+        if record.dir == "tx":
+            sent[echoes] += sum(isinstance(f, SetServo) for f in requests.feed(record.data))
+        else:
+            echoes += sum(isinstance(r, ServoEcho) for r in replies.feed(record.data))
+        if echoes >= 2:
+            break
+    # ceil(23 ms / 3.125 ms) + 1 = 9 at the least (a loaded machine's slower first answer
+    # may want more), never past the cap of 10.
+    assert sent[0] == 1  # the board answers once before more is sent
+    assert 9 <= sent[1] <= 32 // 3
