@@ -97,11 +97,10 @@ def test_over_a_slow_link_the_first_echo_opens_the_whole_window() -> None:
     assert echo(window, SLOW_RTT, True, True, False) == 9
 
 
-def test_a_shorter_round_trip_later_does_not_close_the_window() -> None:
+def test_a_shorter_round_trip_wants_fewer_in_flight() -> None:
     window = AutoWindow(FRAME, BAUD, 32)
     assert echo(window, 0.040, True, True, False) == 10  # a slow first answer: the cap
-    assert echo(window, SLOW_RTT, True, True, False) == 10
-    assert window.wanted == 9
+    assert echo(window, SLOW_RTT, True, True, False) == 9
 
 
 def test_echoes_of_frames_sent_before_a_drop_do_not_grow_it_again() -> None:
@@ -184,9 +183,9 @@ class WindowMachine(RuleBasedStateMachine):
         if self.dropped_at is None and self.fresh_echoes == 1:
             assert after == wanted  # the first echo opens the whole window at once
         # At once to half the window of the last drop (the whole cap before any), one
-        # more an echo from there, never past what the round trip needs; never smaller.
+        # more an echo from there, never past what the round trip needs.
         jump = max(1, self.dropped_from // 2)
-        assert after == (min(wanted, max(jump, before + 1)) if before < wanted else before)
+        assert after == min(wanted, max(jump, before + 1))
 
     @precondition(lambda self: self.in_flight)
     @rule(

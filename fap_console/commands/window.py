@@ -15,9 +15,7 @@ rule (issue 19):
 - after a drop it goes at once only to half the window it was dropped from (that
   many frames in flight may have been the trouble), and from there by one for each
   echo, up to what the link needs;
-- once open it stays open while the echoes come back clean, even if a shorter
-  round trip wants fewer: the frame or two over it are slack for a loaded machine's
-  late wake-ups, and the byte cap still holds;
+- it follows the link's delay down: a shorter round trip wants fewer in flight;
 - it grows only on an echo that came back in order, on time and without error, of
   a frame sent since the last drop (the echoes of frames still in flight from before
   it say nothing about the window after it);
@@ -126,7 +124,6 @@ class AutoWindow:
         if frame < self._fresh_from:
             return self.size  # sent before the drop: no news about the window since
         self.base = rtt if self.base is None else min(self.base, rtt)
-        if self.size < self.wanted:
-            self.size = min(self.wanted, max(self.jump, self.size + 1))
+        self.size = min(self.wanted, max(self.jump, self.size + 1))
         self.peak = max(self.peak, self.size)
         return self.size
