@@ -20,6 +20,7 @@ from .sticks import (
     Sample,
     analyse,
     at_rest_after_travel,
+    first_read_late,
     kind_of,
     noisy_note,
 )
@@ -203,20 +204,24 @@ def sticks(run: Preflight, step: StepReport) -> None:
         name, kind = servo.name, kind_of(servo.name, servo.failsafe)
         prompt = stick_prompt(n, name, kind)
         for attempt in range(1 + STALLED_RETRIES):
+            prompted = run.clock()
             run.person.tell(prompt, f"stick {n} sweep {HAND_RESTS[kind]}")
             samples, rested = _read_stick(run, n, name)
-            seen = analyse(n, name, samples, run.limits, kind=kind, rested=rested)
+            seen = analyse(n, name, samples, run.limits, kind=kind, rested=rested, since=prompted)
             if seen.missed and attempt < STALLED_RETRIES:
                 # A stall in the reads (a loaded machine), or a movement begun before the
                 # first read, hid part of it: judged on what was seen, a good stick would
                 # fail, so the person moves it again.
-                late = seen.unseen <= UNSEEN
-                why = (
-                    "it was moving before the first read"
-                    if late
-                    else f"the reads stalled {seen.unseen:.1f} s while it moved"
-                )
-                prompt = f"{stick_prompt(n, name, kind)}, once more: {why} (its ends went unseen)"
+                if first_read_late(samples, prompted):
+                    why = "the first read came late (which way it went first went unseen)"
+                elif seen.unseen <= UNSEEN:
+                    why = "it was moving before the first read (its ends went unseen)"
+                else:
+                    why = (
+                        f"the reads stalled {seen.unseen:.1f} s while it moved "
+                        "(its ends went unseen)"
+                    )
+                prompt = f"{stick_prompt(n, name, kind)}, once more: {why}"
                 continue
             said = run.person.ask(
                 f"Did stick {n} ({name}) go to its high end first (right / up / open)? "
@@ -231,6 +236,7 @@ def sticks(run: Preflight, step: StepReport) -> None:
                 kind=kind,
                 said_high_first={"y": True, "n": False}.get(said),
                 rested=rested,
+                since=prompted,
             )
             break
         channels.append(channel)

@@ -103,6 +103,12 @@ def read_late(samples: Sequence[Sample], channel: int) -> bool:
     return bool(samples) and abs(samples[0].values[i] - samples[-1].values[i]) > REST_BAND
 
 
+def first_read_late(samples: Sequence[Sample], since: float | None) -> bool:
+    """True when the first read's values came over UNSEEN after `since` (the prompt): what
+    the stick did before them went unseen."""
+    return since is not None and bool(samples) and samples[0].answered - since > UNSEEN
+
+
 def moved_channel(samples: Sequence[Sample]) -> int | None:
     """The channel (1-4) whose values spread furthest, if that is a movement at all."""
     if not samples:
@@ -219,29 +225,50 @@ class Channel:
         }
 
 
-def first_direction(samples: Sequence[Sample], channel: int) -> str | None:
-    """ "high" or "low": which way channel `channel` (1-4) first left where it started;
-    None when it never did, when the reads stalled as it left (it may have gone the
-    other way and come back unseen), or when the first read is not where the stick came
-    to rest (the reads began after it had left: a person quick to the prompt, a loaded
-    machine slow to read).
+def first_direction(
+    samples: Sequence[Sample], channel: int, since: float | None = None
+) -> str | None:
+    """ "high" or "low": which end channel `channel` (1-4) reached first once it left where
+    it started (what the person is asked: "did it go to its high end first?"); None when
+    it never did, when the reads stalled before it got there (it may have gone the other
+    way and come back unseen), when the first read is not where the stick came to rest
+    (the reads began after it had left: a person quick to the prompt, a loaded machine
+    slow to read), or when the first read's values came over UNSEEN after `since` (the
+    prompt: a centring stick may have gone one way and come back through its centre
+    before it, and so seem to go the other way first).
 
-    Half of MOVED from the start counts as leaving it, or less for a stick that
-    rests near an end (a throttle at 0 can only go up, and not far from 250 up).
+    Half of MOVED from the start counts as leaving it, or less for a stick that rests
+    near an end (a throttle at 0 can only go up, and not far from 250 up). An end is
+    within a quarter of the travel seen of its extreme: a stick that wandered a little
+    one way before the person swept it the other (the quick-start emulator's drifting
+    sticks, a hand resting on one) went first to the end the sweep reached.
     """
     if not samples:
         return None
     i = channel - 1
     start = samples[0].values[i]
-    if read_late(samples, channel):
+    if read_late(samples, channel) or first_read_late(samples, since):
         return None
+    values = [s.values[i] for s in samples]
     threshold = max(2.0, min(MOVED / 2, min(start, 255 - start) / 2))
+    low, high = min(values), max(values)
+    band = (high - low) / 4
+    # Only an end it went away from its start to counts (a stick swept one way only, or a
+    # throttle from its low end: the end it started at is no end it went to).
+    high_end = max(high - band, start + threshold) if high - start >= threshold else math.inf
+    low_end = min(low + band, start - threshold) if start - low >= threshold else -math.inf
+    left = False
     for before, s in zip([None, *samples], samples, strict=False):
         v = s.values[i]
-        if abs(v - start) >= threshold:
-            if before is not None and s.answered - before.sent > UNSEEN:
-                return None
-            return "high" if v > start else "low"
+        left = left or abs(v - start) >= threshold
+        if not left:
+            continue
+        if before is not None and s.answered - before.sent > UNSEEN:
+            return None  # a stall on its way: the other end may have come and gone unseen
+        if v >= high_end:
+            return "high"
+        if v <= low_end:
+            return "low"
     return None
 
 
@@ -295,8 +322,10 @@ def analyse(
     kind: Kind = "centring",
     said_high_first: bool | None = None,
     rested: bool = True,
+    since: float | None = None,
 ) -> Channel:
-    """Stick `servo` (1-4), of `kind`, was moved while `samples` were read; judge it."""
+    """Stick `servo` (1-4), of `kind`, was moved while `samples` were read (from `since`,
+    the prompt, on the samples' clock, if known); judge it."""
     if not samples:
         return Channel(servo, name, 0, 0, 0, 0, 0.0, None, kind, problems=["no read-back at all"])
     i = servo - 1
@@ -314,7 +343,7 @@ def analyse(
         spread(values) / 255,
         moved,
         kind,
-        first=first_direction(samples, servo),
+        first=first_direction(samples, servo, since),
         unseen=unseen(samples),
     )
     ch.coupled, ch.noisy = others_moving(servo, samples, limits.coupling)
@@ -335,6 +364,14 @@ def analyse(
                     else "it was moving before the first read"
                 )
                 ch.problems[-1] += f", but {unseen_why}: its ends may have gone unseen"
+        if first_read_late(samples, since) and not read_late(samples, servo):
+            # Where it went first is the reversal check's evidence: seen too little to judge.
+            ch.missed = True
+            late = samples[0].answered - since if since is not None else 0.0
+            ch.problems.append(
+                f"which way it went first went unseen: the first read came {late:.1f} s "
+                "after the prompt"
+            )
         if ch.coupled:
             names = ", ".join(map(str, ch.coupled))
             ch.problems.append(f"channel {names} moved with it, in step: cross-coupled or mixed")

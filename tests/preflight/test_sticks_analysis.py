@@ -334,8 +334,46 @@ def test_which_way_it_went_first_is_unknown_across_a_stall() -> None:
     sticks.sweep(4, 0.1)
     seen = [at(0.0, sticks.at(0.0)), *reads(sticks, 0.05, SWEEP_SECONDS + 1.3, stall=(0.05, 1.4))]
     assert seen[1].values[3] < 128 - 16
-    assert analyse(4, "aux", [at(s.sent, s.values) for s in seen]).first == "low"  # was
     result = analyse(4, "aux", seen, said_high_first=True)
     assert result.first is None and result.reversed is None
     assert result.missed and not any("reversed" in p for p in result.problems)  # top unseen too
     assert analyse(4, "aux", reads(sticks, 0.0, SWEEP_SECONDS + 1.3)).first == "high"
+
+
+def test_which_way_it_went_first_is_unknown_when_its_first_read_came_late() -> None:
+    # Seen in a loaded CI run ("stick 1: reversed" for a stick moved the right way): the
+    # first read came after the stick had gone high and back through its centre, so it
+    # started at the rest and seemed to go low first. Only the prompt's time tells.
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(1, 0.0)  # at the prompt
+    back = next(
+        t / 1000 for t in range(1, 4000) if t > 100 and sticks.at(t / 1000)[0] <= 128
+    )  # the centre again, on the way down from 255
+    seen = reads(sticks, back, SWEEP_SECONDS + 1.3)
+    assert abs(seen[0].values[0] - 128) <= 2 and max(s.values[0] for s in seen) < 255
+    assert analyse(1, "rudder", seen, said_high_first=True).reversed is True  # without `since`
+    result = analyse(1, "rudder", seen, said_high_first=True, since=0.0)
+    assert result.first is None and result.reversed is None
+    assert result.missed  # the step asks for it once more
+    assert any(
+        p == f"which way it went first went unseen: the first read came {back + 0.02:.1f} s "
+        "after the prompt"
+        for p in result.problems
+    ), result.problems
+    # Read from the prompt on, it went high first, as the person says.
+    on_time = analyse(1, "rudder", reads(sticks, 0.0, SWEEP_SECONDS + 1.3), since=0.0)
+    assert on_time.first == "high" and not on_time.missed
+
+
+def test_a_stick_that_wandered_before_the_sweep_went_first_to_the_end_the_sweep_reached() -> None:
+    # The quick-start emulator's sticks drift until the person takes one: stick 1 drifted
+    # 20 below its rest before the sweep went up (a person slow to the prompt, a loaded
+    # machine), and its first 16 counts away were down: "reversed" for a stick swept right.
+    sticks = Sticks((128, 128, 0, 128))
+    wander = [Sample(t / 50, t / 50 + 0.02, (128 - t, 128, 0, 128)) for t in range(21)]
+    sticks.move(1, 108, 0.42)
+    sticks.sweep(1, 0.44)
+    seen = [*wander, *reads(sticks, 0.44, 0.44 + SWEEP_SECONDS + 1.3)]
+    result = analyse(1, "rudder", seen, said_high_first=True, since=0.0)
+    assert result.first == "high" and result.reversed is False, result.problems
+    assert analyse(1, "rudder", seen, said_high_first=False).reversed is True
