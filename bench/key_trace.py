@@ -102,9 +102,9 @@ def install() -> None:
 
     original_service = LinkSide.service
 
-    def service(self: Any) -> bytes:
+    def service(self: Any, waiting: Any) -> bytes:
         start = time.time()
-        out = original_service(self)
+        out = original_service(self, waiting)
         for i in range(0, len(out) - 2):
             v = servo_frames.get(out[i : i + 3])
             if v is not None:

@@ -186,6 +186,8 @@ class ClientCore:
         """The wall time of the latest call, for events raised where none is passed."""
         self._now = 0.0
         """The monotonic time of the latest call, for outcomes reached in a callback."""
+        self._judged: float | None = None
+        """The wall time deadlines were last judged (`_expire`)."""
         self._timeouts_in_row = 0
         self._rx_at = -math.inf
         """When the board last sent any byte."""
@@ -612,6 +614,14 @@ class ClientCore:
         """The frames `service` handed out whose bytes are not yet reported `sent`."""
         return tuple(self._unsent)
 
+    def judged_before(self, now: float) -> float | None:
+        """When (wall time) deadlines were last judged, if the oldest request's deadline
+        has passed since: bytes fed at `now` are judged by then, not by `now` (they came
+        before the next judgment, which will find its request answered)."""
+        if self.in_flight and self.in_flight[0].deadline < now:
+            return self._judged
+        return None
+
     def received(self, data: bytes, now: float, wall: float) -> None:
         self._at(now, wall)
         self.rx_bytes += len(data)
@@ -834,6 +844,7 @@ class ClientCore:
         self._expire(now, wall)
 
     def _expire(self, now: float, wall: float) -> None:
+        self._judged = wall
         while (p := self.matcher.expired(now)) is not None:
             if not self.in_flight:
                 # Whatever part of a reply came in is stale now: start the next

@@ -624,7 +624,9 @@ class BoardClient:
             self._watch_key = key
             watcher()
 
-    def _record(self, direction: Literal["tx", "rx"], data: bytes, wall: float) -> None:
+    def _record(
+        self, direction: Literal["tx", "rx"], data: bytes, wall: float, judged: float | None
+    ) -> None:
         cap = self._capture
         if cap is None:
             return
@@ -632,7 +634,11 @@ class BoardClient:
         # Why each frame went out (poll, write, failsafe...) and the error answers it was
         # sent to get (a replay counts those apart too), which the bytes do not say.
         unsent = self._core.unsent if direction == "tx" else []
-        extra: dict[str, list[str]] = {}
+        extra: dict[str, object] = {}
+        if judged is not None:
+            # Deadlines passed since they were last judged (then): a replay judges these
+            # bytes by then, as the console did, not by their own time.
+            extra["judged"] = round(judged, 6)
         if unsent:
             extra["origin"] = [o.origin.value for o in unsent]
             expect = [expect_text(o.expect) for o in unsent]

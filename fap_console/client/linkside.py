@@ -25,8 +25,10 @@ class LinkSide:
     core: ClientCore
     clock: Callable[[], float]
     wall: Callable[[], float]
-    record: Callable[[Literal["tx", "rx"], bytes, float], None]
-    """Writes bytes to the capture (under the lock, before the core hears of them)."""
+    record: Callable[[Literal["tx", "rx"], bytes, float, float | None], None]
+    """Writes bytes to the capture (under the lock, before the core hears of them), with
+    received bytes the time deadlines were judged before them if one passed since
+    (`ClientCore.judged_before`), else None."""
     changed: Callable[[], None]
     """Wakes whoever waits on the client's state (under the lock)."""
     settle: Callable[[], None]
@@ -47,10 +49,18 @@ class LinkSide:
             self.changed()
         self.settle()
 
-    def service(self) -> bytes:
+    def service(self, waiting: Callable[[], bytes]) -> bytes:
         with self.lock:
+            now, wall = self.clock(), self.wall()
+            # The bytes at the port by now came in time for any deadline judged by now, so
+            # they go first: a link thread descheduled past a deadline just after a reply's
+            # first byte judged the rest, waiting all along, as too late (a corrupted reply,
+            # then garbage and an unmatched one).
+            early = waiting()
+            if early:
+                self._feed(early, now, wall)
             seq = self.core.seq
-            out = self.core.service(self.clock(), self.wall())
+            out = self.core.service(now, wall)
             if self.core.seq != seq:
                 self.changed()
         self.settle()
@@ -69,14 +79,18 @@ class LinkSide:
             # the one the core acts on, or a replay orders a reply and a deadline otherwise
             # (a slow write on a loaded machine put a reply 'before' the deadline it missed).
             now, wall = self.clock(), self.wall()
-            self.record("tx", data, wall)
+            self.record("tx", data, wall, None)
             self.core.sent(data, now, wall)
             self.changed()
 
     def received(self, data: bytes) -> None:
         with self.lock:
-            now, wall = self.clock(), self.wall()
-            self.record("rx", data, wall)
-            self.core.received(data, now, wall)
-            self.changed()
+            self._feed(data, self.clock(), self.wall())
         self.settle()
+
+    def _feed(self, data: bytes, now: float, wall: float) -> None:
+        """Bytes read at `now`: to the capture, then to the core (a capture's record says
+        when deadlines were judged before them if one passed since, for a replay)."""
+        self.record("rx", data, wall, self.core.judged_before(now))
+        self.core.received(data, now, wall)
+        self.changed()

@@ -205,8 +205,10 @@ class LinkHandler(Protocol):
     def received(self, data: bytes) -> None:
         """Bytes read from the port."""
 
-    def service(self) -> bytes:
-        """Called after every read and every wake: bytes to write now (may be empty)."""
+    def service(self, waiting: Callable[[], bytes]) -> bytes:
+        """Called after every read and every wake: bytes to write now (may be empty).
+        `waiting()` reads what is already at the port, without waiting: the handler asks
+        for it after reading its clock and before judging any deadline by it."""
 
     def next_read(self) -> tuple[float, int]:
         """Seconds the thread may wait for a byte before `service()` is due again, and
@@ -376,13 +378,14 @@ class Link:
         then reads as many bytes as the handler wants (at most the port's timeout for the
         rest); without, in the port's read timeout (READ_TIMEOUT)."""
         handler = self._handler
+        waiting = functools.partial(_waiting, port)
         while True:
             self._check_failure()  # before stop: a failure found while closing is contained
             if self._stop.is_set():
                 break
             with self._lock:
                 self._wake_pending = False
-            out = handler.service()
+            out = handler.service(waiting)
             if out:
                 try:
                     port.write(out)
@@ -483,6 +486,23 @@ def _selectable(port: serial.Serial) -> int | None:
     except LINK_ERRORS:
         return None
     return fd if isinstance(fd, int) and fd >= 0 else None
+
+
+def _waiting(port: serial.Serial) -> bytes:
+    """The bytes already at `port`, read without waiting (`LinkHandler.service`). A lost
+    link reads as nothing here: the thread's own read next sees the loss."""
+    data = b""
+    try:
+        # A wake's cancel_read ends the first read at once with nothing (pyserial's POSIX
+        # ports look at it first): one more read takes the bytes.
+        for _ in range(2):
+            n = port.in_waiting
+            if not n:
+                break
+            data += port.read(n)
+    except LINK_ERRORS:
+        pass
+    return data
 
 
 def _write_bounded(port: serial.Serial, data: bytes, timeout: float) -> tuple[bool, str]:

@@ -62,6 +62,17 @@ def is_trouble(event: object) -> TypeGuard[Problem]:
     return event.loss is not LossKind.CLOSED
 
 
+def judged_by(r: CaptureRecord, t: float) -> tuple[float, bool]:
+    """The time deadlines were judged by before received bytes `r` (fed at `t`), and
+    whether strictly before it: by their time, or by when the console last judged them
+    before reading them if it noted that one had passed since (its "judged": the bytes
+    were waiting at the port when it judged next, so they came in time)."""
+    judged = r.extra.get("judged")
+    if type(judged) is float and judged < t:
+        return judged, False  # the console's service then judged them at that time too
+    return t, True
+
+
 def split_frames(data: bytes, count: int) -> list[bytes] | None:
     """`data` cut into `count` frames by their command bytes; None if it does not cut so."""
     parts, i = [], 0
@@ -295,17 +306,22 @@ class ReplayEngine:
                 core.expire_until(t, strict=False)  # service() runs before every write
                 self._sent(r, t)
             else:
-                core.expire_until(t)
+                core.expire_until(*judged_by(r, t))
                 core.received(r.data, t)
         else:
             core.expire_until(t)
             self._noted(r, t)
         self._last = self.now = t
 
-    def advance(self, t: float) -> None:
-        """Play on to time `t` with no record: deadlines that fall due expire."""
+    def advance(self, t: float, ahead: CaptureRecord | None = None) -> None:
+        """Play on to time `t` with no record: deadlines that fall due expire, but those the
+        next record (`ahead`) says were judged only after it came (`judged_by`)."""
         if t > self.now:
-            self._core.expire_until(t)  # as strict as before a record: seek and play agree
+            until = t
+            if ahead is not None and ahead.data and ahead.dir == "rx":
+                until = min(t, judged_by(ahead, max(ahead.t, self._last))[0])
+            # As strict as before a record: seek and play agree.
+            self._core.expire_until(until, strict=until == t)
             self.now = t
 
     def _sent(self, r: CaptureRecord, t: float) -> None:
@@ -356,6 +372,9 @@ class ReplayEngine:
         """Is no exchange under way just before `r` (not fed yet) is? The deadlines due by
         then expire, as feeding it would expire them. A capture cut there replays with
         no reply that answers nothing."""
+        if r.data and r.dir == "rx":
+            at, strict = judged_by(r, max(r.t, self._last))
+            return self.quiet_at(at, sending=not strict)
         return self.quiet_at(r.t, sending=bool(r.data) and r.dir == "tx")
 
     def quiet_at(self, t: float, sending: bool = False, late: bool = True) -> bool:

@@ -348,7 +348,7 @@ class Player:
                 break
             engine.feed_one(r)
             self._ahead = None
-        engine.advance(t)
+        engine.advance(t, r)
 
     def seek_offset(self, seconds: float) -> None:
         """`--at`: seconds from the start."""

@@ -13,6 +13,7 @@ import copy
 import os
 import threading
 import tty
+from collections.abc import Callable
 from dataclasses import replace
 
 import pytest
@@ -153,8 +154,9 @@ class SleepyHandler:
     def received(self, data: bytes) -> None:
         self.data += data
 
-    def service(self) -> bytes:
+    def service(self, waiting: Callable[[], bytes]) -> bytes:
         self.services += 1
+        self.data += waiting()
         return b""
 
     def next_read(self) -> tuple[float, int]:
