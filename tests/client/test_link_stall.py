@@ -86,9 +86,13 @@ def waiting_at(slave: int) -> int:
     return int.from_bytes(buf, "little")
 
 
+@pytest.mark.parametrize("first", [1, 0], ids=["after-its-first-byte", "after-the-request"])
 def test_a_reply_waiting_in_the_buffer_through_a_stall_answers_its_request(
-    pty: tuple[int, int, str], tmp_path: Path
+    pty: tuple[int, int, str], tmp_path: Path, first: int
 ) -> None:
+    # Held after the reply's first byte: it was a corrupted reply, garbage and an unmatched
+    # one. Held after writing the request (the whole reply waits): a timeout, then a late
+    # reply (armed, a failsafe frame the board had echoed went again).
     master, slave, path = pty
     now = [100.0]
     capture = tmp_path / "stall.jsonl"
@@ -103,22 +107,28 @@ def test_a_reply_waiting_in_the_buffer_through_a_stall_answers_its_request(
         reconnect=False,
     )
     stall = Stall()
-    stall.read = lambda: client.snapshot().counters.rx_bytes > 0  # (the thread holds the lock)
+    # (Asked on the link thread, which holds the client's lock then.)
+    if first:
+        stall.read = lambda: client.snapshot().counters.rx_bytes > 0
+    else:
+        stall.read = lambda: client.snapshot().counters.tx_frames > 0
     client.watch_changes(stall, every=True)
     client.start()
     try:
         client.wait_for(lambda s: s.link is LinkState.CONNECTED, DEADLINE)
+        stall.armed = not first
         future = client.submit(ReadIn(1))
         assert read_request(master) == ReadIn(1)
-        client.wait_for(lambda s: s.counters.tx_frames == 1, DEADLINE)
         reply = ReadInReply(77).encode()
-        stall.armed = True
-        os.write(master, reply[:1])
-        assert stall.holding.wait(DEADLINE), "the link thread never read the first byte"
-        # While the thread is held: the rest of the reply comes, and time passes well
+        if first:
+            client.wait_for(lambda s: s.counters.tx_frames == 1, DEADLINE)
+            stall.armed = True
+            os.write(master, reply[:1])
+        assert stall.holding.wait(DEADLINE), "the link thread was never held"
+        # While the thread is held: the (rest of the) reply comes, and time passes well
         # beyond the deadline before the thread runs again.
-        os.write(master, reply[1:])
-        wait_for(lambda: waiting_at(slave) == len(reply) - 1, "the rest in the port's buffer")
+        os.write(master, reply[first:])
+        wait_for(lambda: waiting_at(slave) == len(reply) - first, "the reply in the port's buffer")
         now[0] += 1.0
         stall.release.set()
         assert future.result(DEADLINE) == ReadInReply(77)
