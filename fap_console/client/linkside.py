@@ -16,6 +16,9 @@ from typing import Literal
 from ..errors import LossKind
 from .core import ClientCore
 
+DRAINS = 4
+"""Reads of the bytes waiting at most before a service judges and sends."""
+
 
 @dataclass(frozen=True)
 class LinkSide:
@@ -51,13 +54,18 @@ class LinkSide:
 
     def service(self, waiting: Callable[[], bytes]) -> bytes:
         with self.lock:
-            now, wall = self.clock(), self.wall()
-            # The bytes at the port by now came in time for any deadline judged by now, so
-            # they go first: a link thread descheduled past a deadline just after a reply's
-            # first byte judged the rest, waiting all along, as too late (a corrupted reply,
-            # then garbage and an unmatched one).
-            early = waiting()
-            if early:
+            # The bytes at the port by `now` came in time for any deadline judged by `now`,
+            # so they go first: a link thread descheduled past a deadline just after a
+            # reply's first byte judged the rest, waiting all along, as too late (a corrupted
+            # reply, then garbage and an unmatched one). Fed, the clock is read again, so
+            # the time the core judges and sends by is one with nothing waiting (a stall
+            # while feeding would shorten the next request's wait); a line that never falls
+            # quiet is still served.
+            for _ in range(DRAINS):
+                now, wall = self.clock(), self.wall()
+                early = waiting()
+                if not early:
+                    break
                 self._feed(early, now, wall)
             seq = self.core.seq
             out = self.core.service(now, wall)
