@@ -598,6 +598,7 @@ class ClientCore:
     def sent(self, data: bytes, now: float, wall: float) -> None:
         self.tx_bytes += len(data)
         self.wire.add(now, len(data))
+        self.matcher.written(self._unsent, now)
         for o in self._unsent:
             self.tx_frames += 1
             self._emit(Traffic(wall, "tx", o.data, o.frame))

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TypeGuard
 
@@ -256,6 +257,17 @@ class Matcher:
         if timeout is None:
             timeout = self.auto_timeout(out, ahead=len(self.in_flight))
         self.in_flight.append(Pending(out, now, now + timeout, alone=not self.in_flight))
+
+    def written(self, outs: Sequence[Outgoing], now: float) -> None:
+        """`outs`, in the window since `send`, reached the port only `now`: their waits
+        start now (a link thread descheduled between deciding and writing would count its
+        own stall against the board, and a replay, which has only the write's time,
+        would wait longer than it did)."""
+        ids = {id(o) for o in outs}
+        for p in self.in_flight:
+            if id(p.out) in ids and now > p.sent_at:
+                p.deadline += now - p.sent_at
+                p.sent_at = now
 
     def expired(self, now: float) -> Pending | None:
         """The oldest request whose deadline passed, taken out of the window."""

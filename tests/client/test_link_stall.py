@@ -21,12 +21,15 @@ import termios
 import threading
 import tty
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from virtual import VirtualBench
 from waiting import DEADLINE, wait_for
 
 from fap_console.client import BoardClient
+from fap_console.client.scheduler import Origin, Outgoing
 from fap_console.config import ConsoleConfig
 from fap_console.errors import LossKind
 from fap_console.link.thread import Link, open_port
@@ -216,3 +219,23 @@ def test_bytes_waiting_after_a_stall_are_read_before_the_service_even_after_a_wa
     finally:
         handler.release.set()
         link.stop()
+
+
+def test_a_stall_between_deciding_a_request_and_writing_it_does_not_shorten_its_wait() -> None:
+    # The link thread took a request from the core, then was descheduled a second before
+    # writing it: its wait starts at the write (the capture's time for it, which a replay
+    # waits from), so the board's prompt answer is no timeout and late reply.
+    v = VirtualBench(replace(CONFIG, boot_wait=0.0))
+    outcomes: list[object] = []
+    frame = ReadIn(1)
+    v.core.submit(
+        Outgoing(Origin.EXPLICIT, frame, frame.encode(), lambda r, e: outcomes.append(e or r))
+    )
+    out = v.core.service(0.0, 0.0)
+    assert out == frame.encode()
+    v.t = 1.0
+    v.model.write(out, v.t)
+    v.core.sent(out, v.t, v.t)
+    v.run(0.1)
+    assert len(outcomes) == 1 and isinstance(outcomes[0], ReadInReply), outcomes
+    assert v.core.errors == {}
