@@ -437,11 +437,15 @@ class ReplayApp(ConsoleApp):
 
     def refresh_from_client(self) -> None:
         if self.player.epoch != self._epoch:
-            # Replayed from the start (a seek back): the log and traffic start again too.
+            # Replayed from a checkpoint (a seek): the log and traffic start again too, the
+            # log's lines replaced in one go (cleared first, its size went to nothing and
+            # back: a layout of the whole screen at every seek).
             self._epoch = self.player.epoch
-            self._errorlog.clear()
+            self._cursor, events = self.client.events_since(0)
+            self._errorlog.restart(events)
             self._trafficpane.reset()
-            self._cursor, self._seq, self._shown_readbacks = 0, None, None
+            self._trafficpane.add_events(events)
+            self._seq, self._shown_readbacks = None, None
         super().refresh_from_client()
 
     def _check_deadman(self, snapshot: Snapshot) -> None:

@@ -258,6 +258,26 @@ class ErrorLog(RichLog):
         # an hour-long capture's seek to its end). Only what the pane shows is rendered
         # then (`_rewrap`).
         at_once = not self._entries and len(batch) > 1
+        self._take(batch, write=not at_once)
+        if at_once and self._entries and self._wrapped_at:
+            self._rewrap()  # and at the newest line at once, if following
+
+    def restart(self, events: Iterable[ClientEvent]) -> None:
+        """The log again from `events` alone (a replay's seek): what `clear()` then
+        `add_events(events)` leave, with the lines replaced in one go. Cleared first, the
+        pane's height of lines went to nothing and back, and each change of it lays the
+        whole screen out again; replaced, it changes (and asks for a layout) only if the
+        new lines' does: a seek in a long capture keeps the log full."""
+        if not self._wrapped_at or not can_edit_lines(self):
+            self.clear()
+            self.add_events(events)
+            return
+        self._entries.clear()
+        self._last_lines = 0
+        self._take(list(events), write=False)
+        self._rewrap()
+
+    def _take(self, batch: list[ClientEvent], *, write: bool) -> None:
         for event in batch:
             if isinstance(event, LinkChanged) and event.detail == self._last_problem:
                 # The disconnect itself was just logged with this reason: say it once.
@@ -266,9 +286,7 @@ class ErrorLog(RichLog):
                 self._last_problem = event.message
             entry = event_entry(event)
             if entry is not None:
-                self.add(*entry, write=not at_once)
-        if at_once and self._entries and self._wrapped_at:
-            self._rewrap()  # and at the newest line at once, if following
+                self.add(*entry, write=write)
 
     def note(self, t: float, message: str) -> None:
         """A line from the console itself (e.g. a refused key), not from the client."""
@@ -343,8 +361,6 @@ class ErrorLog(RichLog):
         pane is one line), so the height and the scrollbar are right at once, and each
         is rendered before it is shown (scrolled to) or, a few at a time, while idle.
         An hour-long capture's seek spent most of its time rendering 500 entries."""
-        RichLog.clear(self)  # the lines, not the entries (ErrorLog.clear drops those)
-        self._unrendered, self._unrendered_lines = [], 0
         width = self._wrapped_at
         entries = list(self._entries)
         room = max(self.scrollable_content_region.height, 1)
@@ -357,20 +373,60 @@ class ErrorLog(RichLog):
             height, cells = self._height(entry, width)
             older += height
             widest = max(widest, cells)
-        for entry in entries[tail:]:
-            self._write(entry, scroll=False)
-        older = min(older, MAX_LINES - len(self.lines))
-        if older > 0:
-            self._unrendered, self._unrendered_lines = entries[:tail], older
-            self.lines[:0] = [_PENDING] * older
-            # The newest write's width, or wider: as if the older lines were written too.
-            self.virtual_size = Size(max(self.virtual_size.width, widest), len(self.lines))
-            self._fill_later()
+        if can_edit_lines(self):
+            self._replace_lines(entries[:tail], older, widest, entries[tail:])
+        else:
+            RichLog.clear(self)  # the lines, not the entries (ErrorLog.clear drops those)
+            self._unrendered, self._unrendered_lines = [], 0
+            for entry in entries[tail:]:
+                self._write(entry, scroll=False)
+            older = min(older, MAX_LINES - len(self.lines))
+            if older > 0:
+                self._unrendered, self._unrendered_lines = entries[:tail], older
+                self.lines[:0] = [_PENDING] * older
+                # The newest write's width, or wider: as if the older lines were written too.
+                self.virtual_size = Size(max(self.virtual_size.width, widest), len(self.lines))
+                self._fill_later()
         self.refresh()
         if self._following:
             # There at once: the next frame shows the newest lines, not the oldest (all
             # of which it would render first, then scroll away from).
             self.scroll_to(y=self.max_scroll_y, animate=False, immediate=True, force=True)
+
+    def _replace_lines(
+        self, pending: list[_Entry], older: int, widest: int, newest: list[_Entry]
+    ) -> None:
+        """`_rewrap`'s lines in place of the old ones: the `newest` entries rendered as
+        `write` renders them, under `older` placeholder lines for the `pending` entries
+        (`widest` cells at most). The virtual size is set once, at the end: written
+        through `clear` and `write` it changed with every entry, and each change asks
+        for a layout of the whole screen (a replay's seek: two a seek, 8-10 ms each)."""
+        plain = self.app.no_color
+        shown: list[Strip] = []
+        drawn = 0
+        """The widest newest line's cells before padding, as `write` counts it."""
+        for entry in newest:
+            rendered = self._lines_of(entry.text(plain), self._wrapped_at)
+            strips = Strip.from_lines(rendered) or [Strip.blank(self._wrapped_at)]
+            for strip in strips:
+                strip.adjust_cell_length(self._wrapped_at)
+            shown.extend(strips)
+            cells = (sum(s.cell_length for s in line) for line in rendered)
+            drawn = max(drawn, max(cells, default=self._wrapped_at))
+            self._last_lines = len(strips)
+        shown = shown[-MAX_LINES:]
+        older = min(older, MAX_LINES - len(shown))
+        if older > 0:
+            self._unrendered, self._unrendered_lines = pending, older
+            self.lines = [_PENDING] * older + shown
+            drawn = max(drawn, widest)  # as if the older lines were written too
+        else:
+            self._unrendered, self._unrendered_lines = [], 0
+            self.lines = shown
+        forget_rendered_lines(self)
+        self.virtual_size = Size(drawn, len(self.lines))  # the same as before: no layout
+        if older > 0:
+            self._fill_later()
 
     def _height(self, entry: _Entry, width: int) -> tuple[int, int]:
         """(lines, widest line's cells) of `entry` wrapped at `width`; rendered only if it

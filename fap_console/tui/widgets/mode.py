@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rich.cells import cell_len
 from textual import events
 from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
@@ -67,6 +68,11 @@ _CONTROL_CLASS = {
 _ARM_CLASS = {ArmState.DISARMED: "-disarmed", ArmState.ARMED: "-armed"}
 
 
+def _one_line(text: str, width: int) -> bool:
+    """`text` takes exactly one line of a Static `width` cells wide (0: not laid out yet)."""
+    return width > 0 and bool(text) and "\n" not in text and cell_len(text) <= width
+
+
 class Badge(Static):
     """A word in a coloured box; the word alone carries the meaning (NO_COLOR, 16 colours)."""
 
@@ -92,11 +98,15 @@ class Badge(Static):
     def show(self, text: str, state_class: str) -> None:
         if self._shown == (text, state_class):
             return
-        if self._shown is not None:
-            self.remove_class(self._shown[1])
-        self._shown = (text, state_class)
-        self.add_class(state_class)
-        self.update(f" {text} ")
+        old, self._shown = self._shown, (text, state_class)
+        # One restyle for the class that goes and the one that comes (none if they are
+        # the same), and a layout only when the width changes: `update` lays the whole
+        # screen out again unless told the size stays.
+        classes = {state_class: True}
+        if old is not None and old[1] != state_class:
+            classes[old[1]] = False
+        self.update_classes(classes)
+        self.update(f" {text} ", layout=old is None or len(old[0]) != len(text))
 
 
 class ModeBar(Vertical):
@@ -180,10 +190,16 @@ class ModeBar(Vertical):
             text = shorten(self._detail_text(snapshot), self._aliases)
             detail = (text, "-trouble" if trouble else "")
         if detail != self._detail:
-            self._detail = detail
-            self._detail_line.update(detail[0])
-            self._detail_line.set_class(detail[1] == "-trouble", "-trouble")
-            self._detail_line.set_class(detail[1] == "-warning", "-warning")
+            old, self._detail = self._detail, detail
+            line = self._detail_line
+            # Its height is its text's (one line or two): laid out again only if that may
+            # change, not for every new word on one line (a replay's seek, the timeline).
+            width = line.size.width
+            same = old is not None and _one_line(old[0], width) and _one_line(detail[0], width)
+            line.update(detail[0], layout=not same)
+            line.update_classes(
+                {"-trouble": detail[1] == "-trouble", "-warning": detail[1] == "-warning"}
+            )
 
     def _detail_text(self, snapshot: Snapshot) -> str:
         if snapshot.link is LinkState.FAULT:

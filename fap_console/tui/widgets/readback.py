@@ -140,8 +140,13 @@ class ReadbackPane(Vertical):
         if title != self._title:
             self._title = title
             self.border_title = title
-            self.set_class(snapshot.control is Control.SAFETY_PILOT and not stale, "-safety-pilot")
-            self.set_class(stale, "-stale")
+            # One restyle of the pane and its rows for both classes, not one for each.
+            self.update_classes(
+                {
+                    "-safety-pilot": snapshot.control is Control.SAFETY_PILOT and not stale,
+                    "-stale": stale,
+                }
+            )
 
     def sample(self) -> None:
         """Advance every sparkline by one sample."""
