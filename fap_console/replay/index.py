@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import bisect
 import contextlib
-import hashlib
 import os
 import pickle
 import threading
@@ -281,6 +280,10 @@ class Indexer:
 
 # -- the cache ------------------------------------------------------------------------------
 def cache_path(path: Path) -> Path:
+    # Here, not at the top: OpenSSL's hashes load in 3-8 ms, and only the index's thread
+    # needs them, once the replay's first screen is up.
+    import hashlib
+
     key = hashlib.sha256(os.fsencode(path.resolve())).hexdigest()[:32]
     return state_dir() / "replay-index" / f"{key}.pickle"
 
