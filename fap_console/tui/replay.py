@@ -168,8 +168,13 @@ def timeline(player: Player, width: int, *, seeking: bool | None = None) -> Text
     here = cell(player.position)
     bar[here], styles[here] = "●", "bold reverse"
     text = Text(head)
-    for char, style in zip(bar, styles, strict=True):
-        text.append(char, style=style or "dim")
+    # A run of cells of one style is one span (a span a cell was 60 to make, and to
+    # render at every repaint: a seek, each tick while playing).
+    start = 0
+    for i in range(1, cells + 1):
+        if i == cells or styles[i] != styles[start]:
+            text.append("".join(bar[start:i]), style=styles[start] or "dim")
+            start = i
     text.append(tail)
     return text
 
@@ -374,6 +379,8 @@ class ReplayApp(ConsoleApp):
         # and it never waits on an app that is closing).
         self.player.on_seeked = self._seeked
         self._modebar.lost_hint = ""  # no port to pick in a replay
+        # A seek's new moment repaints the badges, never lays the screen out for them.
+        self._modebar.hold_badge_widths()
         self.note(
             f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
             "enter plays, ? lists the keys"

@@ -18,6 +18,7 @@ from fap_console.replay.source import CaptureSource
 from fap_console.testing import STEADY, is_current
 from fap_console.tui.replay import REFUSED, SEEKING_SAID_AFTER, ReplayApp, ReplayLine
 from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.mode import Badge
 
 BENCH = Path(__file__).parent / "data" / "bench.jsonl"
 SIZE = (80, 24)
@@ -45,6 +46,10 @@ async def shown(pilot: Pilot[Any]) -> None:
         if time.monotonic() > deadline:
             raise AssertionError("the screen never caught up with the replay")
         await pilot.pause(0.01)
+
+
+def badge(app: ReplayApp, name: str) -> str:
+    return str(app.query_one(f"#{name}-badge", Badge).render()).strip()
 
 
 def log_lines(app: ReplayApp) -> list[str]:
@@ -229,6 +234,26 @@ def test_the_log_shows_its_newest_entry_when_entries_came_before_it_had_a_size()
         assert log.vertical_scrollbar.position == log.scroll_y
 
     run(app, scenario, size=(80, 20))  # the log's rows fewer than its lines at 1.0 s
+
+
+def test_the_badges_and_the_port_stay_put_while_the_replay_moves() -> None:
+    """Each badge is as wide as its widest word: between moments whose words differ (the
+    start's CONNECTED, the end's DISCONNECTED) nothing on the mode bar moves, and a seek
+    only repaints it."""
+    app = replay_app()
+    names = ("#link-badge", "#control-badge", "#arm-badge", "#port")
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        def placed() -> list[object]:
+            return [app.query_one(name).region for name in names]
+
+        before, word = placed(), badge(app, "link")
+        await pilot.press("end")
+        await shown(pilot)
+        assert badge(app, "link") != word, "the words must differ for this test to mean anything"
+        assert placed() == before
+
+    run(app, scenario)
 
 
 def test_a_seek_says_seeking_once_it_takes_a_while() -> None:

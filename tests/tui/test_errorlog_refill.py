@@ -95,6 +95,13 @@ async def refill_and_compare(app: LogApp, batch: list[ClientEvent]) -> None:
     assert log.virtual_size.height == height
     log.scroll_end(animate=False, immediate=True)  # following the newest line again
     await pilot.pause()
+    # A replay's seek: the log again from the batch alone, over what it held.
+    log.restart(batch)
+    assert log.virtual_size.height == height
+    assert log.scroll_y == log.max_scroll_y
+    await until(pilot, lambda: not log.unrendered, "the rest rendered while idle")
+    assert lines(log) == one_by_one
+    await pilot.pause()
 
 
 def run(*batches: list[ClientEvent], size: tuple[int, int] = (60, 12)) -> None:

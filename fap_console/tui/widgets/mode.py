@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from rich.cells import cell_len
 from textual import events
 from textual.app import ComposeResult
@@ -94,6 +96,14 @@ class Badge(Static):
     def __init__(self, *, id: str) -> None:
         super().__init__("", markup=False, id=id)
         self._shown: tuple[str, str] | None = None
+        self._held = False
+
+    def hold_width(self, words: Iterable[str]) -> None:
+        """As wide as the widest of `words` from now on, the word centred: a new word then
+        repaints the badge and lays nothing out (nothing beside it moves)."""
+        self._held = True
+        self.styles.width = max(len(word) for word in words) + 2
+        self.styles.text_align = "center"
 
     def show(self, text: str, state_class: str) -> None:
         if self._shown == (text, state_class):
@@ -106,7 +116,8 @@ class Badge(Static):
         if old is not None and old[1] != state_class:
             classes[old[1]] = False
         self.update_classes(classes)
-        self.update(f" {text} ", layout=old is None or len(old[0]) != len(text))
+        resized = old is None or len(old[0]) != len(text)
+        self.update(f" {text} ", layout=resized and not self._held)
 
 
 class ModeBar(Vertical):
@@ -147,6 +158,17 @@ class ModeBar(Vertical):
             yield self._arm
             yield self._port
         yield self._detail_line
+
+    def hold_badge_widths(self) -> None:
+        """Each badge as wide as its widest word (a replay: a seek goes between moments whose
+        words differ, CONNECTED and DISCONNECTED, and a badge that changes width lays the
+        whole screen out, then again for the sizes that layout changed)."""
+        for badge, words in (
+            (self._link, LinkState),
+            (self._control, Control),
+            (self._arm, ArmState),
+        ):
+            badge.hold_width(word.value for word in words)
 
     def set_port(
         self, label: str, *, emulator: bool, aliases: tuple[tuple[str, str], ...] = ()
