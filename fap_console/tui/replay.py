@@ -87,6 +87,8 @@ class _MarkTimes:
         self.marks = marks
         self.read = 0
         self.times: dict[str, list[float]] = {kind: [] for kind, _, _ in _GLYPHS}
+        self.bar: tuple[tuple[object, ...], list[tuple[str, str]]] | None = None
+        """The last bar drawn, as runs of (cells, style), and what it was drawn for."""
 
     def update(self) -> None:
         end = len(self.marks)
@@ -160,23 +162,36 @@ def timeline(player: Player, width: int, *, seeking: bool | None = None) -> Text
     if times is None or times.marks is not marks or times.read > len(marks):
         times = _MARK_TIMES[player] = _MarkTimes(marks)
     times.update()
+    here = cell(player.position)
+    # Drawn again only when a cell can change: the ticks, twenty a second, mostly find
+    # the bar they drew last (placing an hour's marks took 0.3 ms a tick, paused too).
+    key = (cells, player.start, span, times.read, here)
+    if times.bar is None or times.bar[0] != key:
+        times.bar = key, _bar(times, cells, player.start, span, here)
+    text = Text(head)
+    for run, style in times.bar[1]:
+        text.append(run, style=style)
+    text.append(tail)
+    return text
+
+
+def _bar(
+    times: _MarkTimes, cells: int, start: float, span: float, here: int
+) -> list[tuple[str, str]]:
+    """The bar's cells as runs of one style: a run is one span (a span a cell was 60
+    to make, and to render at every repaint)."""
     bar = ["─"] * cells
     styles = [""] * cells
     for kind, mark, style in _GLYPHS:
-        for i in times.cells(kind, cells, player.start, span):
+        for i in times.cells(kind, cells, start, span):
             bar[i], styles[i] = mark, style
-    here = cell(player.position)
     bar[here], styles[here] = "●", "bold reverse"
-    text = Text(head)
-    # A run of cells of one style is one span (a span a cell was 60 to make, and to
-    # render at every repaint: a seek, each tick while playing).
-    start = 0
+    runs, first = [], 0
     for i in range(1, cells + 1):
-        if i == cells or styles[i] != styles[start]:
-            text.append("".join(bar[start:i]), style=styles[start] or "dim")
-            start = i
-    text.append(tail)
-    return text
+        if i == cells or styles[i] != styles[first]:
+            runs.append(("".join(bar[first:i]), styles[first] or "dim"))
+            first = i
+    return runs
 
 
 def flaws_text(player: Player) -> str | None:
