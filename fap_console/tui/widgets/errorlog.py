@@ -211,6 +211,8 @@ class ErrorLog(RichLog):
         """Every entry kept, so the lines can be wrapped again at a new width."""
         self._wrapped_at = 0
         """The width the lines are wrapped at; 0 until the pane has a size."""
+        self._written_at = 0
+        """The width `RichLog` wrote its lines at since its last `clear` (0: none yet)."""
         self._following = True
         """The view is at the newest entry and stays there (False once scrolled back)."""
         self._last_lines = 0
@@ -373,9 +375,12 @@ class ErrorLog(RichLog):
             height, cells = self._height(entry, width)
             older += height
             widest = max(widest, cells)
-        if can_edit_lines(self):
+        if can_edit_lines(self) and width == self._written_at:
             self._replace_lines(entries[:tail], older, widest, entries[tail:])
         else:
+            # A new width (a resize lays the screen out anyway): through `clear` and
+            # `write`, so that RichLog's own count of its widest line is this width's.
+            self._written_at = width
             RichLog.clear(self)  # the lines, not the entries (ErrorLog.clear drops those)
             self._unrendered, self._unrendered_lines = [], 0
             for entry in entries[tail:]:
