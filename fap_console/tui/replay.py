@@ -87,6 +87,8 @@ class _MarkTimes:
         self.marks = marks
         self.read = 0
         self.times: dict[str, list[float]] = {kind: [] for kind, _, _ in _GLYPHS}
+        self.bar: tuple[tuple[object, ...], list[tuple[str, str]]] | None = None
+        """The last bar drawn, as runs of (cells, style), and what it was drawn for."""
 
     def update(self) -> None:
         end = len(self.marks)
@@ -160,18 +162,36 @@ def timeline(player: Player, width: int, *, seeking: bool | None = None) -> Text
     if times is None or times.marks is not marks or times.read > len(marks):
         times = _MARK_TIMES[player] = _MarkTimes(marks)
     times.update()
+    here = cell(player.position)
+    # Drawn again only when a cell can change: the ticks, twenty a second, mostly find
+    # the bar they drew last (placing an hour's marks took 0.3 ms a tick, paused too).
+    key = (cells, player.start, span, times.read, here)
+    if times.bar is None or times.bar[0] != key:
+        times.bar = key, _bar(times, cells, player.start, span, here)
+    text = Text(head)
+    for run, style in times.bar[1]:
+        text.append(run, style=style)
+    text.append(tail)
+    return text
+
+
+def _bar(
+    times: _MarkTimes, cells: int, start: float, span: float, here: int
+) -> list[tuple[str, str]]:
+    """The bar's cells as runs of one style: a run is one span (a span a cell was 60
+    to make, and to render at every repaint)."""
     bar = ["─"] * cells
     styles = [""] * cells
     for kind, mark, style in _GLYPHS:
-        for i in times.cells(kind, cells, player.start, span):
+        for i in times.cells(kind, cells, start, span):
             bar[i], styles[i] = mark, style
-    here = cell(player.position)
     bar[here], styles[here] = "●", "bold reverse"
-    text = Text(head)
-    for char, style in zip(bar, styles, strict=True):
-        text.append(char, style=style or "dim")
-    text.append(tail)
-    return text
+    runs, first = [], 0
+    for i in range(1, cells + 1):
+        if i == cells or styles[i] != styles[first]:
+            runs.append(("".join(bar[first:i]), styles[first] or "dim"))
+            first = i
+    return runs
 
 
 def flaws_text(player: Player) -> str | None:
@@ -374,6 +394,8 @@ class ReplayApp(ConsoleApp):
         # and it never waits on an app that is closing).
         self.player.on_seeked = self._seeked
         self._modebar.lost_hint = ""  # no port to pick in a replay
+        # A seek's new moment repaints the badges, never lays the screen out for them.
+        self._modebar.hold_badge_widths()
         self.note(
             f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
             "enter plays, ? lists the keys"
@@ -437,11 +459,15 @@ class ReplayApp(ConsoleApp):
 
     def refresh_from_client(self) -> None:
         if self.player.epoch != self._epoch:
-            # Replayed from the start (a seek back): the log and traffic start again too.
+            # Replayed from a checkpoint (a seek): the log and traffic start again too, the
+            # log's lines replaced in one go (cleared first, its size went to nothing and
+            # back: a layout of the whole screen at every seek).
             self._epoch = self.player.epoch
-            self._errorlog.clear()
+            self._cursor, events = self.client.events_since(0)
+            self._errorlog.restart(events)
             self._trafficpane.reset()
-            self._cursor, self._seq, self._shown_readbacks = 0, None, None
+            self._trafficpane.add_events(events)
+            self._seq, self._shown_readbacks = None, None
         super().refresh_from_client()
 
     def _check_deadman(self, snapshot: Snapshot) -> None:
