@@ -171,10 +171,8 @@ STAGES = ("read", "queued", "app", "action", "intent", "woken", "service", "writ
 BREAKDOWN = ["from", "to", "p50 ms", "p90 ms", "p99 ms", "repaint ms (mean)", "mirror ms (mean)"]
 
 
-def key_breakdown(text: str, pressed_at: list[float]) -> list[list[str]]:
-    """Per stage of key_trace.py, the time from the stage before it (p50, p90, p99 over
-    the presses), and the part of it the event loop spent repainting (textual's
-    screen update) or mirroring the client (`refresh_from_client`) meanwhile."""
+def trace_stamps(text: str) -> tuple[list[tuple[float, str]], list[tuple[str, float, float]]]:
+    """key_trace.py's lines: the stages' (time, stage), sorted, and the busy spans."""
     stamps: list[tuple[float, str]] = []
     busy: list[tuple[str, float, float]] = []
     for line in text.splitlines():
@@ -186,14 +184,69 @@ def key_breakdown(text: str, pressed_at: list[float]) -> list[list[str]]:
         else:
             stamps.append((float(parts[0]), parts[1]))
     stamps.sort()
-    gaps: dict[tuple[str, str], list[float]] = {}
-    inside: dict[tuple[str, str], dict[str, list[float]]] = {}
+    return stamps, busy
+
+
+def press_stages(
+    stamps: list[tuple[float, str]], pressed_at: list[float]
+) -> list[dict[str, float]]:
+    """Per press, the first time each stage was stamped before the next press."""
+    out: list[dict[str, float]] = []
     ends = [*pressed_at[1:], float("inf")]
     for t0, t1 in zip(pressed_at, ends, strict=True):
         seen: dict[str, float] = {}
         for t, stage in stamps:
             if t0 <= t < t1 and stage not in seen:
                 seen[stage] = t
+        out.append(seen)
+    return out
+
+
+EXCHANGES = {0x06: "0x06 poll", 0x04: "0x04 read", 0x05: "0x05 write"}
+
+
+def in_flight_before(
+    records: list[tuple[float, str, bytes]], since: list[float], key_tx: list[float | None]
+) -> list[str | None]:
+    """Per press, the exchange the key's frame waited for: the one on the wire before it,
+    if its last reply byte came after `since` (the press, or the intent reaching the core
+    when traced); at window 1 the key's frame cannot go before that byte. None: the wire
+    was free. Named by its request (a 0x00-0x03 frame before the key's: a mode probe or
+    a failsafe frame)."""
+    out: list[str | None] = []
+    for t0, ts in zip(since, key_tx, strict=True):
+        if ts is None:
+            out.append(None)
+            continue
+        before = [r for r in records if r[1] == "tx" and r[0] < ts]
+        if not before:
+            out.append(None)
+            continue
+        tx_t, _, data = before[-1]
+        rx = [t for t, d, _ in records if d == "rx" and tx_t <= t <= ts]
+        if not rx or max(rx) <= t0:
+            out.append(None)
+        else:
+            out.append(EXCHANGES.get(data[0], f"0x{data[0]:02x} write"))
+    return out
+
+
+def key_breakdown(
+    stamps: list[tuple[float, str]],
+    busy: list[tuple[str, float, float]],
+    pressed_at: list[float],
+    only: list[bool] | None = None,
+) -> list[list[str]]:
+    """Per stage of key_trace.py, the time from the stage before it (p50, p90, p99 over
+    the presses, or those `only` marks), and the part of it the event loop spent
+    repainting (textual's screen update) or mirroring the client
+    (`refresh_from_client`) meanwhile."""
+    gaps: dict[tuple[str, str], list[float]] = {}
+    inside: dict[tuple[str, str], dict[str, list[float]]] = {}
+    per_press = press_stages(stamps, pressed_at)
+    for n, (t0, seen) in enumerate(zip(pressed_at, per_press, strict=True)):
+        if only is not None and not only[n]:
+            continue
         prev_name, prev_t = "key written", t0
         for stage in STAGES:
             if stage not in seen:
@@ -325,17 +378,35 @@ def main() -> int:
         term.join(2)
 
     # The console's share: key press -> its own "tx" stamp for that frame.
-    tx = [json.loads(line) for line in capture.read_text().splitlines()]
-    tx = [(rec["t"], rec["hex"]) for rec in tx if rec.get("dir") == "tx"]
+    lines = [json.loads(line) for line in capture.read_text().splitlines()]
+    records = [
+        (rec["t"], rec["dir"], bytes.fromhex(rec["hex"]))
+        for rec in lines
+        if rec.get("dir") in ("tx", "rx") and rec.get("hex")
+    ]
+    tx = [(t, data.hex()) for t, d, data in records if d == "tx"]
     console: list[float] = []
+    key_tx: list[float | None] = []
     value = 128
     for i, t0 in enumerate(pressed_at):
         value = value + 1 if i % 2 == 0 else value - 1
         wanted = SetServo(1, value).encode().hex()
         stamp = next((t for t, h in tx if t >= t0 and wanted in h), None)
+        key_tx.append(stamp)
         if stamp is not None:
             console.append(stamp - t0)
-    breakdown = key_breakdown(trace.read_text(), pressed_at) if args.trace else []
+    stamps, busy = trace_stamps(trace.read_text()) if args.trace else ([], [])
+    # Traced, the wait starts when the intent is in the core; else at the press.
+    since = [
+        seen.get("woken", t0)
+        for t0, seen in zip(pressed_at, press_stages(stamps, pressed_at), strict=True)
+    ]
+    waited = in_flight_before(records, since, key_tx)
+    # The read-backs while the keys came: the polls' rate and their longest gap.
+    polls = [t for t, d, data in records if d == "tx" and data[0] == 0x06]
+    polls = [t for t in polls if pressed_at[0] <= t <= pressed_at[-1]]
+    poll_rate = (len(polls) - 1) / (polls[-1] - polls[0]) if len(polls) > 1 else 0.0
+    poll_gap = max((b - a for a, b in zip(polls, polls[1:], strict=False)), default=0.0)
     tmp.cleanup()
 
     p50, p99 = pct(totals, 0.5), pct(totals, 0.99)
@@ -356,6 +427,11 @@ def main() -> int:
         ],
         ["  console's part, p50 / p99", f"{c50 * ms:.1f} / {c99 * ms:.1f} ms", ""],
         ["  console's share of the total (mean)", f"{share * 100:.0f} %", ""],
+        [
+            "  polls while the keys came: rate / longest gap",
+            f"{poll_rate:.1f}/s / {poll_gap * ms:.0f} ms",
+            "",
+        ],
         ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", f"<= {TARGET_CPU_IDLE:.0%}"],
         ["  of it the UI thread (event loop)", f"{UI_SHARES[0] * 100:.1f} %", ""],
         ["CPU, sticks moving (armed, SAFETY PILOT)", f"{manual_armed_cpu * 100:.1f} %", ""],
@@ -370,8 +446,37 @@ def main() -> int:
         ["measure", "value", "target"],
         rows,
     )
-    if breakdown:
-        table("where a key's time went (--trace)", BREAKDOWN, breakdown)
+    split_rows = []
+    for name in sorted({w for w in waited if w is not None}) + [None]:
+        group = [t for t, w in zip(totals, waited, strict=True) if w == name]
+        if group:
+            split_rows.append(
+                [
+                    name or "wire free",
+                    len(group),
+                    f"{pct(group, 0.5) * ms:.2f}",
+                    f"{pct(group, 0.9) * ms:.2f}",
+                    f"{pct(group, 0.99) * ms:.2f}",
+                ]
+            )
+    when = "the intent reached the core" if args.trace else "the key was pressed"
+    table(
+        f"key -> wire by what was on the wire when {when}",
+        ["exchange in flight", "presses", "p50 ms", "p90 ms", "p99 ms"],
+        split_rows,
+    )
+    if args.trace:
+        table(
+            "where a key's time went (--trace)", BREAKDOWN, key_breakdown(stamps, busy, pressed_at)
+        )
+        for label, want in (("a poll or probe in flight", True), ("the wire free", False)):
+            only = [(w is not None) == want for w in waited]
+            if any(only):
+                table(
+                    f"where a key's time went (--trace), {sum(only)} presses with {label}",
+                    BREAKDOWN,
+                    key_breakdown(stamps, busy, pressed_at, only),
+                )
     names = ("idle", "sticks-armed", "sticks-disarmed")
     for name, (data, seconds) in zip(names, PHASE_OUTPUT, strict=True):
         if args.by_row:
@@ -399,6 +504,8 @@ def main() -> int:
         key_to_wire_ms={"p50": round(p50 * ms, 2), "p99": round(p99 * ms, 2)},
         console_ms={"p50": round(c50 * ms, 2), "p99": round(c99 * ms, 2)},
         console_share=round(share, 3),
+        waited={str(w): waited.count(w) for w in set(waited)},
+        polls_while_pressing={"per_s": round(poll_rate, 2), "longest_gap_ms": round(poll_gap * ms)},
         cpu_ui_thread=[round(share, 4) for share in UI_SHARES],
         cpu={
             "idle": round(idle_cpu, 4),
