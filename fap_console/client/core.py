@@ -566,6 +566,7 @@ class ClientCore:
         """`out` goes on the wire at `now`: into the matcher's window with its deadline; its
         traffic event comes with the next `sent` (`service` calls it; a mirror too)."""
         self.matcher.send(out, now)
+        self.writes.on_wire(out, now)
         self._unsent.append(out)
 
     def commanded_by(self, frame: SetServo | FastWrite, fast_write: bool | None) -> None:
@@ -924,6 +925,7 @@ class ClientCore:
         """`reply` answers `p` (already taken out of the window)."""
         self._report_garbage(p)
         req = p.out.frame
+        self.writes.answered(p.out, refused=isinstance(reply, ErrorReply))
         self.rtt.add(now - p.sent_at)
         self._timeouts_in_row = 0
         # The board's first answer since the port opened ends the boot wait (CONNECTED).

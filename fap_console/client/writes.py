@@ -6,7 +6,15 @@ Rules kept here:
 - while armed and not SAFETY PILOT, an unconfirmed write that is still the
   latest value is sent again (one per timeout); a refused one never is (the
   failsafe's frames go again by the safety table's own rules);
-- polling never builds a backlog: a poll goes only once the last one is answered.
+- polling never builds a backlog: a poll goes only once the last one is answered;
+- a poll that falls due while the operator drives (a write of theirs went out in the
+  last DRIVING s and the board took it) waits for the gap just after a write's echo,
+  at most POLL_HOLD s: at window 1 a key that comes while a poll is on the wire waits
+  for its round trip (the 0x06's 10 bytes, 10.4 ms at 9600 baud), and just after a
+  key is when the next one is least likely. A poll is moved, never dropped: the
+  read-backs are at most a period and POLL_HOLD old. A refusal (0xFE: the safety
+  pilot has the aircraft) ends the driving at once, so their sticks' read-backs keep
+  the poll rate.
 
 `Writes` is a part the core owns: it holds the commanded values, the fast-write
 and polling settings, and changes the scheduler's write and poll queues through
@@ -23,6 +31,15 @@ from ..protocol import SERVO_COUNT, FastRead, FastWrite, ReadIn, Request, SetSer
 from .matching import Matcher, is_write, servos_of
 from .scheduler import FAST, Origin, Outgoing, Scheduler, write_frame
 
+DRIVING = 0.3
+"""Seconds after an operator's write goes out during which they count as driving: keys
+up to this far apart never find a poll on the wire (the bench's come 60-140 ms apart,
+a held key's repeats about 33 ms)."""
+POLL_HOLD = 0.3
+"""The longest a poll that fell due while the operator drives waits for the gap after a
+write's echo: the read-backs are never older than a poll period and this (0.4 s at 10
+Hz). No shorter than DRIVING, or a held poll would go just as a key at that pace comes."""
+
 
 class Writes:
     """The latest value per servo, and the frames that carry it (see the module docstring)."""
@@ -37,6 +54,10 @@ class Writes:
         self.polling = polling
         """Read-back polling on (set with `set_polling`)."""
         self._next_poll = -math.inf
+        self._driving_until = -math.inf
+        self._gap = False
+        """A write of the operator's was just echoed and nothing went since: the next
+        `schedule_poll` sends a due poll however they drive."""
 
     @property
     def commanded(self) -> list[int | None]:
@@ -103,10 +124,30 @@ class Writes:
         return True
 
     def poll_due(self) -> float:
-        """When the next poll is due (inf with polling off)."""
+        """When the next poll goes at the latest (inf with polling off): when it is due,
+        or if it fell due while the operator drives, when its wait for an echo ends."""
         if not self.polling or self._poll_hz <= 0:
             return math.inf
-        return self._next_poll
+        due = self._next_poll
+        if self._gap or due >= self._driving_until:
+            return due
+        return due + POLL_HOLD
+
+    def on_wire(self, out: Outgoing, now: float) -> None:
+        """`out` went on the wire at `now`: an operator's write means they are driving."""
+        self._gap = False
+        if out.origin is Origin.WRITE:
+            self._driving_until = now + DRIVING
+
+    def answered(self, out: Outgoing, refused: bool) -> None:
+        """`out`'s reply came: after a write's echo, the gap for a poll; a write `refused`
+        by the board (any error answer) ends the driving."""
+        if out.origin is not Origin.WRITE:
+            return
+        if refused:
+            self._driving_until = -math.inf
+        else:
+            self._gap = True
 
     def poll_from(self, now: float) -> None:
         """The link came up: the next poll is due now."""
@@ -122,9 +163,12 @@ class Writes:
         self._sched.add_polls([Outgoing(Origin.POLL, f, f.encode()) for f in frames])
 
     def schedule_poll(self, now: float) -> None:
-        """Queue a poll when one is due and the last one is answered."""
+        """Queue a poll when one is due (`poll_due`) and the last one is answered. Called
+        by every service: the first after a write's answer is that write's gap."""
         hz = self._poll_hz
-        if not self.polling or hz <= 0 or now < self._next_poll:
+        due = self.poll_due()
+        self._gap = False
+        if not self.polling or hz <= 0 or now < due:
             return
         if self._sched.has_polls or any(
             p.out.origin is Origin.POLL for p in self._matcher.in_flight
