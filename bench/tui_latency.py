@@ -294,6 +294,12 @@ def main() -> int:
         type=Path,
         help="write each phase's terminal bytes to DUMP-<phase>.bin (to replay or diff them)",
     )
+    parser.add_argument(
+        "--switch-interval",
+        type=float,
+        metavar="MS",
+        help="run the console with sys.setswitchinterval(MS / 1000) (the GIL's hand-over)",
+    )
     args = parser.parse_args()
 
     board, term = Board(), Terminal()
@@ -306,10 +312,15 @@ def main() -> int:
     console = ["--port", board.path, "--record", str(capture)]
     command = [sys.executable, "-m", "fap_console.cli", *console]
     trace = Path(tmp.name) / "trace.txt"
-    if args.trace:
-        env["FAP_KEY_TRACE"] = str(trace)
-        env["PYTHONPATH"] = os.pathsep.join([str(BENCH), env.get("PYTHONPATH", "")])
-        run = "import sys, key_trace; key_trace.install(); from fap_console.cli import main; "
+    if args.trace or args.switch_interval:
+        run = "import sys; "
+        if args.switch_interval:
+            run += f"sys.setswitchinterval({args.switch_interval / 1000!r}); "
+        if args.trace:
+            env["FAP_KEY_TRACE"] = str(trace)
+            env["PYTHONPATH"] = os.pathsep.join([str(BENCH), env.get("PYTHONPATH", "")])
+            run += "import key_trace; key_trace.install(); "
+        run += "from fap_console.cli import main; "
         command = [sys.executable, "-c", run + f"sys.exit(main({console!r}))"]
     proc = subprocess.Popen(
         command,
