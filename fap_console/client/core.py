@@ -525,6 +525,11 @@ class ClientCore:
         return not (late and self.matcher.guarding(now))
 
     @property
+    def window_free(self) -> bool:
+        """A frame handed out now would go on the wire at once: the window has room."""
+        return len(self.in_flight) < self.config.window
+
+    @property
     def rx_wanted(self) -> int:
         """Bytes to come before the reply decoder can complete a frame (fewer, in any
         chunks, complete none: `ReplyDecoder.wanted`); with nothing held and a request

@@ -46,6 +46,13 @@ from .scheduler import Origin, Outgoing
 EVENT_HISTORY = 4096
 """Events kept for `events_since`; a view that falls further behind skips ahead."""
 
+HAND_OVER = 0.002
+"""Seconds an intent (a key's servo write, STOP, arming) waits, GIL released, for the
+link thread to serve it, when the window has room for its frame: key -> wire p50
+3.5-4.3 -> 2.1-3.0 ms at load 7-9, three alternated pairs (docs/benchmarks.md).
+Bounded: a link thread that does not serve (a port reopening) holds a key's handler
+no longer than this."""
+
 REQUEST_GRACE = 30.0
 """Extra seconds a blocking request waits for its future beyond its own deadline
 (it may queue behind others); only a stalled link thread ever reaches it."""
@@ -264,7 +271,7 @@ class BoardClient:
         """Records written to the capture file in full (0 with capture off)."""
         return self._capture.records if self._capture is not None else 0
 
-    # -- intents (any thread, non-blocking) ---------------------------------------
+    # -- intents (any thread; each waits at most HAND_OVER for the link thread) -----
     def arm(self) -> None:
         """Arm from the failsafe values, which are sent first (a known starting point)."""
         self._intent(lambda now, wall: self._core.arm_now(now, wall), "cannot arm")
@@ -575,8 +582,11 @@ class BoardClient:
                 return False
             result = action(self._clock(), self._wall())
             self._changed()
+            # With the window full the frame goes after the reply anyway: no hand-over,
+            # and a burst of intents is still one wake (latest value wins).
+            hand_over = HAND_OVER if self._core.window_free else 0.0
         self.settle()
-        self._link.wake()
+        self._link.wake(hand_over)
         return result
 
     def _emit(self, event: ClientEvent) -> None:

@@ -255,6 +255,12 @@ class Link:
         self._lock = threading.Lock()
         self._port: serial.Serial | None = None
         self._wake_pending = False
+        self._woken = 0
+        """Wakes asked so far."""
+        self._served_upto = 0
+        """Wakes asked before the thread's latest service began, once what it handed out
+        was written: every intent those wakes stood for is on the wire or queued."""
+        self._served = threading.Condition(self._lock)
         self._wake_fd = -1
         """The write end of the wake pipe while a port is served by a selector, else -1."""
         self._stop = threading.Event()
@@ -273,20 +279,28 @@ class Link:
     def running(self) -> bool:
         return self._thread.is_alive()
 
-    def wake(self) -> None:
-        """Make the link thread call `service()` now instead of after its read timeout."""
+    def wake(self, hand_over: float = 0.0) -> None:
+        """Make the link thread call `service()` now instead of after its read timeout.
+
+        `hand_over`: then wait up to that many seconds for that service to have run and
+        what it handed out to be written. Waiting, the caller holds no GIL: the UI
+        thread, woken by a key, would go on rendering while the link thread, woken
+        too, waited for the GIL (up to the interpreter's 5 ms switch interval)."""
         with self._lock:
-            if self._wake_pending:
-                return  # one cancel_read is enough until the thread has looked
-            self._wake_pending = True
-            if self._wake_fd >= 0:
-                with contextlib.suppress(OSError):
-                    os.write(self._wake_fd, b"w")
-            port = self._port
-            if port is not None:
-                # A cancel on a port being lost is harmless: the thread sees the loss.
-                with contextlib.suppress(Exception):
-                    port.cancel_read()
+            self._woken += 1
+            mine = self._woken
+            if not self._wake_pending:  # one cancel_read is enough until the thread looked
+                self._wake_pending = True
+                if self._wake_fd >= 0:
+                    with contextlib.suppress(OSError):
+                        os.write(self._wake_fd, b"w")
+                port = self._port
+                if port is not None:
+                    # A cancel on a port being lost is harmless: the thread sees the loss.
+                    with contextlib.suppress(Exception):
+                        port.cancel_read()
+            if hand_over > 0 and self.running and threading.current_thread() is not self._thread:
+                self._served.wait_for(lambda: self._served_upto >= mine, hand_over)
 
     def fail(self, error: BaseException) -> None:
         """An internal error found elsewhere (the UI thread): the link thread contains it
@@ -382,6 +396,7 @@ class Link:
                 break
             with self._lock:
                 self._wake_pending = False
+                woken = self._woken
             out = handler.service()
             if out:
                 try:
@@ -389,6 +404,9 @@ class Link:
                 except LINK_ERRORS as e:
                     return loss_detail(self.url, e), LossKind.LOST
                 handler.sent(out)
+            with self._lock:
+                self._served_upto = woken
+                self._served.notify_all()
             try:
                 if fds is None:
                     data = port.read(port.in_waiting or 1)
