@@ -10,7 +10,7 @@ flushed, so a console killed at the end still leaves its stamps):
   app       the Key event reached the app (ConsoleApp.on_event)
   action    the slider ran its binding (ServoSlider.action_nudge)
   intent    the Changed message reached the app, client.set_servo called
-  woken     the intent is in the core and Link.wake returned
+  woken     the intent is in the core and Link.wake returned (after its hand-over)
   service   the link thread's service() began, for the call that hands the frame out
   written   the frame's write() returned (LinkSide.sent)
 

@@ -26,7 +26,16 @@ Targets (issue 19: at the wire's own speed): key -> wire p50 <= 3 ms and p99 <=
 terminal <= 1500 B/s while the sticks move. (Before issue 19: 30 / 100 ms, 25 %,
 2048 B/s.) Ratios are target / measured, so >= 1 meets the target.
 
---trace: where each key's time goes inside the console (key_trace.py).
+Each press is also put by what was on the wire when it came (a 0x06 poll, a 0x04 read,
+a write, or nothing), from the capture's tx/rx stamps: at window 1 a key's frame cannot
+go before the last reply byte of the exchange before it. The polls' rate while the keys
+come is printed too (the read-backs an operator sees while driving).
+
+--trace: where each key's time goes inside the console (key_trace.py), for all presses
+and apart for those that found a poll on the wire. "woken" is stamped when `set_servo`
+returns, after its hand-over to the link thread (`Link.wake`), so with the wire free the
+service may come before it.
+--switch-interval MS: the console with `sys.setswitchinterval` (the GIL's hand-over time).
 """
 
 from __future__ import annotations
