@@ -49,9 +49,9 @@ EVENT_HISTORY = 4096
 HAND_OVER = 0.002
 """Seconds an intent (a key's servo write, STOP, arming) waits, GIL released, for the
 link thread to serve it, when the window has room for its frame: key -> wire p50
-3.5-4.3 -> 2.1-3.0 ms at load 7-9, three alternated pairs (docs/benchmarks.md).
-Bounded: a link thread that does not serve (a port reopening) holds a key's handler
-no longer than this."""
+2.95-4.45 -> 2.14-3.02 ms, p99 12.3-17.4 -> 8.5-10.4 ms, three rounds alternated at
+load 6-8 (docs/benchmarks.md). Bounded: a link thread that does not serve (a port
+reopening) holds a key's handler no longer than this."""
 
 REQUEST_GRACE = 30.0
 """Extra seconds a blocking request waits for its future beyond its own deadline
