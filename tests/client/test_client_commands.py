@@ -125,7 +125,13 @@ def test_a_probe_read_before_a_failsafe_is_not_sent(bench: Bench, make_client) -
     assert hands.held[0] == 0
     assert hands.probe(1) == "AUTO"  # read since the last failsafe: sent, moves nothing
     c.stop()
-    c.wait_for(lambda s: s.servos[0].acknowledged == c.config.failsafe[0], DEADLINE)
+    # All four failsafe frames answered: servo 1's echo alone left the others going out
+    # while the count below was taken (1 run in 6-8 under load).
+    failsafe = tuple(c.config.failsafe)
+    c.wait_for(
+        lambda s: not s.failsafe_owed and tuple(v.acknowledged for v in s.servos) == failsafe,
+        DEADLINE,
+    )
     sent = c.snapshot().counters.tx_frames
     with pytest.raises(NotSent, match="servo 1 = 0 not sent: a failsafe went out"):
         hands.probe(1)
