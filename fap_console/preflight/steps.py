@@ -204,15 +204,17 @@ def sticks(run: Preflight, step: StepReport) -> None:
         name, kind = servo.name, kind_of(servo.name, servo.failsafe)
         prompt = stick_prompt(n, name, kind)
         for attempt in range(1 + STALLED_RETRIES):
-            prompted = run.clock()
             run.person.tell(prompt, f"stick {n} sweep {HAND_RESTS[kind]}")
+            prompted = run.clock()  # shown now: the person cannot have moved it before
             samples, rested = _read_stick(run, n, name)
             seen = analyse(n, name, samples, run.limits, kind=kind, rested=rested, since=prompted)
             if seen.missed and attempt < STALLED_RETRIES:
                 # A stall in the reads (a loaded machine), or a movement begun before the
                 # first read, hid part of it: judged on what was seen, a good stick would
                 # fail, so the person moves it again.
-                if first_read_late(samples, prompted):
+                if seen.moved is None:
+                    why = "the reads stalled while it may have moved"
+                elif first_read_late(samples, prompted):
                     why = "the first read came late (which way it went first went unseen)"
                 elif seen.unseen <= UNSEEN:
                     why = "it was moving before the first read (its ends went unseen)"

@@ -349,6 +349,10 @@ def analyse(
     ch.coupled, ch.noisy = others_moving(servo, samples, limits.coupling)
     if moved is None:
         ch.problems.append(f"no channel moved (largest spread under {MOVED})")
+        if ch.unseen > UNSEEN or first_read_late(samples, since):
+            # A sweep takes 2-3 s: reads stalled that long (a loaded machine) saw none of it.
+            ch.missed = True
+            ch.problems[-1] += ", but the reads stalled: it may have moved unseen"
     elif moved != servo:
         ch.problems.append(f"stick {servo} moved channel {moved}: wiring swapped?")
     else:

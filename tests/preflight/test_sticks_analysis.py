@@ -377,3 +377,19 @@ def test_a_stick_that_wandered_before_the_sweep_went_first_to_the_end_the_sweep_
     result = analyse(1, "rudder", seen, said_high_first=True, since=0.0)
     assert result.first == "high" and result.reversed is False, result.problems
     assert analyse(1, "rudder", seen, said_high_first=False).reversed is True
+
+
+def test_a_sweep_hidden_by_a_stall_is_asked_for_again_not_failed_as_still() -> None:
+    # Seen in a loaded run of the console's check: "stick 2: no channel moved" for a stick
+    # the person swept while the reads waited for their thread the whole 2.4 s.
+    sticks = Sticks((128, 128, 0, 128))
+    sticks.sweep(2, 0.1)
+    seen = reads(sticks, 0.0, SWEEP_SECONDS + 1.3, stall=(0.05, SWEEP_SECONDS + 0.2))
+    result = analyse(2, "elevator", seen)
+    assert result.moved is None and result.missed
+    assert result.problems[0] == (
+        "no channel moved (largest spread under 32), but the reads stalled: it may have "
+        "moved unseen"
+    )
+    still = analyse(2, "elevator", reads(Sticks((128, 128, 0, 128)), 0.0, 3.0))
+    assert still.moved is None and not still.missed  # a stick left alone is not "missed"
