@@ -38,7 +38,6 @@ from .screens.confirm import ArmConfirm, UnlockConfirm
 from .screens.dialog import held_for_a_dialog
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
-from .screens.preflight import PreflightScreen
 from .screens.value_entry import ValueEntry
 from .session import Opener, Session
 from .terminal_guard import TerminalGuard
@@ -307,8 +306,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         """`refresh_from_client`; `tick`: the slow tick's call. While the client tells of
         its changes, throttled read-backs show only on the tick, so they repaint together
         with the status line's figures and the sparklines."""
-        if self._session_closed:
-            return
+        if self._session_closed or not self.screen_stack:
+            return  # closed, or the app is ending: a timer's last tick found no screen
         now = time.monotonic()
         self._refreshed_at = now
         snapshot = self.client.snapshot()
@@ -507,6 +506,10 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
 
     def action_preflight(self) -> None:
         """The guided pre-flight check, with its report (it runs on the current port)."""
+        # Imported here: the check's screen and its steps are a twentieth of a second of
+        # every start (the replay's first paint too) for a screen most sessions never open.
+        from .screens.preflight import PreflightScreen
+
         if not isinstance(self.screen, PreflightScreen):
             self.push_screen(PreflightScreen())
 
