@@ -35,7 +35,7 @@ from .containment import contain
 from .palette import console_commands
 from .port_switch import PortSwitching
 from .screens.confirm import ArmConfirm, UnlockConfirm
-from .screens.dialog import held_for_a_dialog
+from .screens.dialog import Dialog, held_for_a_dialog, typed_before_it
 from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.value_entry import ValueEntry
@@ -173,6 +173,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         """Whether the footer was last told that u works (see check_action)."""
         self._armed_shown = False
         """Whether the footer was last told that a disarms (see check_action)."""
+        self._key_time: float | None = None
+        """When the key being handled was typed (textual's event clock), None between keys."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
@@ -391,9 +393,36 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
             self.action_stop()
             return
+        if typed_before_it(self, event):
+            assert isinstance(event, events.Key)
+            await self._as_typed(event)
+            return
         if held_for_a_dialog(self, event):
             return
-        await super().on_event(event)
+        if not isinstance(event, events.Key):
+            await super().on_event(event)
+            return
+        self._key_time = event.time  # a dialog this key opens knows what was typed before
+        try:
+            await super().on_event(event)
+        finally:
+            self._key_time = None
+
+    async def _as_typed(self, event: events.Key) -> None:
+        """Run the console's binding for `event`, a key typed on the main screen before a
+        key that opened a dialog overtook it (its priority binding ran first)."""
+        for binding in self.BINDINGS:
+            if not isinstance(binding, Binding) or binding.priority:
+                continue
+            if event.key in binding.key.split(",") and self.check_action(binding.action, ()):
+                await self.run_action(binding.action)
+                return
+
+    def push_screen(self, screen: Any, *args: Any, **kwargs: Any) -> Any:
+        if isinstance(screen, Dialog):
+            key = self._key_time
+            screen.opened_after = time.monotonic() if key is None else key
+        return super().push_screen(screen, *args, **kwargs)
 
     # -- intents ----------------------------------------------------------------------
     def action_stop(self) -> None:

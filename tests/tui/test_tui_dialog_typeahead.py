@@ -15,11 +15,12 @@ import pytest
 from pty_console import Terminal, arm, start_console, stop, wait
 from textual import events
 from textual.app import App
-from tui_support import fast_app, until
+from tui_support import badge, fast_app, log_text, until
 
 from fap_console.protocol import ServoRange
 from fap_console.tui.screens.dialog import held_for_a_dialog
 from fap_console.tui.screens.value_entry import ValueEntry
+from fap_console.tui.widgets.errorlog import ErrorLog
 
 RANGE = ServoRange(20.0, 80.0)
 
@@ -123,3 +124,25 @@ def test_select_and_value_in_one_packet_reach_that_servo(tmp_path: Path) -> None
         assert " 128  " in row_of("rudder"), "servo 1 untouched"
     finally:
         stop(proc, term)
+
+
+def test_a_key_typed_before_the_one_that_opens_the_entry_is_the_main_screen_s() -> None:
+    """`m1=77` and Enter in one burst: `1` and `=` are priority bindings and run as they
+    come, while `m` goes on through the screen's own queue, so it reached the value entry
+    `=` had opened (seen in a loaded run: the switch never flipped, the key went into the
+    value's field). Typed before `=`, it flips the switch; the entry takes only 77."""
+    app = fast_app()
+
+    async def scenario() -> None:
+        async with app.run_test() as pilot:
+            await until(pilot, lambda: badge(app, "link") == "CONNECTED", "CONNECTED")
+            for key, character in [("m", "m"), ("1", "1"), ("equals_sign", "="), *keys_of("77\r")]:
+                app.post_message(events.Key(key, character))
+            log = app.query_one(ErrorLog)
+            await until(pilot, lambda: "servo 1 = 77" in log_text(log), "the value entered")
+            await until(pilot, lambda: "switch set to manual" in log_text(log), "the switch")
+            assert not isinstance(app.screen, ValueEntry)
+            board = app.session.board()
+            assert board is not None and str(board.mode) == "manual"
+
+    asyncio.run(scenario())

@@ -56,6 +56,14 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
     def shows(text: str) -> Callable[[], bool]:
         return lambda: text in screen_text()
 
+    def see(text: str) -> None:
+        """Wait for `text` on the screen; a timeout shows the screen (a rare one under load
+        waiting for SAFETY PILOT gave no clue)."""
+        try:
+            wait(shows(text), text)
+        except AssertionError as error:
+            raise AssertionError(f"{error}; the screen:\n{screen_text()}") from None
+
     try:
         wait(shows(" CONNECTED "), "CONNECTED")
         term.press(b"a")
@@ -85,17 +93,20 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
         term.press(b"f")
         term.press(b"m")  # the safety pilot takes over: shown once a servo command answers
         enter(4, 99)
-        wait(shows("SAFETY PILOT"), "SAFETY PILOT")
+        see("SAFETY PILOT")
         enter(2, 128)
         time.sleep(1.0)  # the safety pilot's sticks move the read-backs meanwhile
         term.press(b"m")
         enter(1, 128)
-        wait(lambda: "SAFETY PILOT" not in screen_text().split("\n")[0], "AUTOPILOT again")
+        try:
+            wait(lambda: "SAFETY PILOT" not in screen_text().split("\n")[0], "AUTOPILOT again")
+        except AssertionError as error:
+            raise AssertionError(f"{error}; the screen:\n{screen_text()}") from None
         term.press(b"t")
         term.press(b" ")
-        wait(shows("DISARMED"), "STOP")
+        see("DISARMED")
         term.press(b"p")
-        wait(shows("poll off"), "polling off")
+        see("poll off")
         # With no polls the control word goes stale 2 s after the last answer: the last
         # change the screen makes by itself, waited for before the screen is still.
         wait(shows("control last seen"), "the control word stale")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar, TypeVar
 
 from textual import events
@@ -24,6 +25,10 @@ class Dialog(ModalScreen[ResultT]):
         # STOP first in the dialog's footer, and works when the footer is clicked.
         Binding("space", "app.stop", "STOP"),
     ]
+
+    opened_after: float = -math.inf
+    """When the key that opened this dialog was typed (textual's event clock), set as it is
+    pushed: a key typed before it was the screen's below (see `typed_before_it`)."""
 
     def compose(self) -> ComposeResult:
         yield from self.compose_dialog()
@@ -104,6 +109,19 @@ class DialogInput(Input):
 
     def check_consume_key(self, key: str, character: str | None) -> bool:
         return key != "space" and super().check_consume_key(key, character)
+
+
+def typed_before_it(app: App[Any], event: events.Event) -> bool:
+    """True if `event` is a key typed before the key that opened the dialog on top of
+    `app`'s screens: the screen below's, overtaken on its way. A key a screen has no
+    priority binding for goes to the focused widget through a queue of its own, while a
+    priority binding runs at once, so in a burst such as `m1=` (a fast typist, an SSH
+    link delivering keys together) `=` opened the value entry before `m` reached the
+    servo pane: `m` then went into the value's field, lost."""
+    if not isinstance(event, events.Key) or not event.is_forwarded or not app.screen_stack:
+        return False
+    top = app.screen_stack[-1]
+    return isinstance(top, Dialog) and event.time < top.opened_after
 
 
 def held_for_a_dialog(app: App[Any], event: events.Event) -> bool:
