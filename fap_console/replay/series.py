@@ -62,6 +62,10 @@ COMMANDING = (Origin.WRITE, Origin.FAILSAFE, Origin.EXPLICIT)
 COLUMNS = 1000
 """Columns of time a plot is reduced to (a 10-inch figure at 100 dpi)."""
 
+VECTORISED = True
+"""The lean pass takes runs of plain exchanges at once with numpy, where numpy is there
+(the tests run it both ways: the same data)."""
+
 _POINT = tuple[float, int]
 
 
@@ -117,22 +121,84 @@ class Series:
             elif v > cell[2][1]:
                 cell[2] = p
 
+    def extend_arrays(self, t: Any, v: Any) -> None:
+        """`add` each point of `t` and `v` (numpy arrays of seconds and values, `t` in time
+        order, after every point added before) in turn: the same cells and width, each
+        column's first, lowest, highest and last found with numpy.
+
+        The columns the points fill are counted at the width the adds would end at (the
+        narrowest width, doubled from this one, that holds the cells already kept and the
+        new ones in 2 x `columns`): a point's column at twice the width is its column at
+        the width halved (floor division is exact), so adding at the narrower width and
+        merging gives these cells."""
+        import numpy as np
+
+        n = len(t)
+        if not n:
+            return
+        cells = self._cells
+        keys = np.floor_divide(t, self.width).astype(np.int64)
+        top = max(cells) if cells else None
+        if top is not None and int(keys[0]) < top:
+            for p in zip(t.tolist(), v.tolist(), strict=True):  # (never in time order here)
+                self.add(*p)
+            return
+        most = 2 * self.columns
+        while True:
+            distinct = 1 + int(np.count_nonzero(keys[1:] != keys[:-1]))
+            if distinct + len(cells) - (top == int(keys[0])) <= most:
+                break
+            self._halve()
+            cells, top = self._cells, max(self._cells) if self._cells else None
+            keys = np.floor_divide(t, self.width).astype(np.int64)
+        self.count += n
+        starts = np.flatnonzero(np.concatenate(([True], keys[1:] != keys[:-1])))
+        ends = np.append(starts[1:], n) - 1
+        low = np.minimum.reduceat(v, starts)
+        high = np.maximum.reduceat(v, starts)
+        sizes = np.diff(np.append(starts, n))
+        # The first point of each column at its lowest (highest) value, as `add` keeps it.
+        at_low = np.flatnonzero(v == np.repeat(low, sizes))
+        at_high = np.flatnonzero(v == np.repeat(high, sizes))
+        lows = at_low[np.searchsorted(at_low, starts)]
+        highs = at_high[np.searchsorted(at_high, starts)]
+        picked = np.concatenate((starts, lows, highs, ends))
+        points = list(zip(t[picked].tolist(), v[picked].tolist(), strict=True))  # (Python's types)
+        m = len(starts)
+        for key, first, low_p, high_p, last in zip(
+            keys[starts].tolist(), points[:m], points[m : 2 * m], points[2 * m : 3 * m],
+            points[3 * m :], strict=True,
+        ):  # fmt: skip
+            cell = cells.get(key)
+            if cell is None:
+                cells[key] = [first, low_p, high_p, last]
+                continue
+            cell[3] = last
+            if low_p[1] < cell[1][1]:
+                cell[1] = low_p
+            if high_p[1] > cell[2][1]:
+                cell[2] = high_p
+
     def _widen(self) -> None:
         while len(self._cells) > 2 * self.columns:
-            self.width *= 2
-            merged: dict[int, list[_POINT]] = {}
-            for key in sorted(self._cells):
-                cell = self._cells[key]
-                into = merged.get(key // 2)
-                if into is None:
-                    merged[key // 2] = cell
-                    continue
-                into[3] = cell[3]
-                if cell[1][1] < into[1][1]:
-                    into[1] = cell[1]
-                if cell[2][1] > into[2][1]:
-                    into[2] = cell[2]
-            self._cells = merged
+            self._halve()
+
+    def _halve(self) -> None:
+        """Twice the width: each two columns merged into one."""
+        self.width *= 2
+        merged: dict[int, list[_POINT]] = {}
+        for key in sorted(self._cells):
+            cell = self._cells[key]
+            into = merged.get(key // 2)
+            if into is None:
+                merged[key // 2] = cell
+                continue
+            into[3] = cell[3]
+            if cell[1][1] < into[1][1]:
+                into[1] = cell[1]
+            if cell[2][1] > into[2][1]:
+                into[2] = cell[2]
+        self._cells = merged
 
     def points(self) -> list[_POINT]:
         """The kept points in time order (each at most once)."""
@@ -415,9 +481,32 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
         for points, series in zip(lists, (getattr(s, kind) for s in servos), strict=True)
     ]
 
-    def hand_over() -> None:
-        for points, series in pending:
-            if points:
+    fast: list[list[tuple[Any, Any]]] = [[] for _ in pending]
+    """Points of the plain exchanges taken at once (`_Exchanges.take`), as numpy arrays of
+    times and values, per series (`pending`'s order), after that series' points above."""
+    fast_sizes = [0] * len(pending)
+
+    def fast_points(k: int, t: Any, v: Any) -> None:
+        """Points `t`, `v` (arrays) for the series `pending[k]`, after those held for it."""
+        points = pending[k][0]
+        if points:
+            fast[k].append(_arrays(points))
+            points.clear()
+        fast[k].append((t, v))
+        fast_sizes[k] += len(t)
+
+    def hand_over(final: bool = False) -> None:
+        for k, (points, series) in enumerate(pending):
+            parts = fast[k]
+            if parts:
+                if points:
+                    parts.append(_arrays(points))
+                    points.clear()
+                if final or fast_sizes[k] >= _HAND_OVER:  # (a few hand-overs an hour)
+                    series.extend_arrays(*_joined(parts))
+                    parts.clear()
+                    fast_sizes[k] = 0
+            elif points:
                 series.extend(points)
                 points.clear()
 
@@ -445,10 +534,14 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
     memo: dict[bytes, list[_Reply]] = {}
     """What an empty decoder makes of each distinct run of bytes that leaves it empty."""
     ahead: dict[tuple[int, int, int], float] = {}
-    kinds: dict[int, object] = {}
-    """What each distinct `said` of the reader's blocks is (`what_of`), by its id."""
+    code_of: dict[int, int] = {}
+    """Each distinct `said` of the reader's blocks, by its id: its number here."""
+    what_by_code: list[object] = []
+    """What each of them is (`what_of`): bytes received, a sent record's requests, a note."""
     kept: list[Said] = []
     """Those `said`s, kept: an id stays its own."""
+    exchanges = _Exchanges.made(timeouts.baud)
+    """The plain exchanges of a block, found at once (None without numpy)."""
     last = start
     up = False
     """The core's link is no longer CONNECTING (never again once it is up)."""
@@ -655,7 +748,6 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
     def what_of(said: Said) -> object:
         """What the lean pass takes a block's `said` for: bytes received, the requests of a
         sent record, or a note."""
-        kept.append(said)
         direction, data, extra = said
         if not data:
             return _NOTE
@@ -664,87 +756,136 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
             raise NotPlain  # raw bytes sent
         return what
 
+    def code(said: Said) -> int:
+        """A number for a `said` not seen before (`what_by_code`'s index)."""
+        what = what_of(said)
+        kept.append(said)
+        what_by_code.append(what)
+        if exchanges is not None:
+            exchanges.add(said, what)
+        return len(what_by_code) - 1
+
     lines = source.lines(final=True)
+    closed = False
     with lines.open() as f:
         for item in lines.read_blocks(f):
             if type(item) is RecordBlock:
                 # A block's records are in time order, from the time of the last record
                 # read on: none is read at an earlier record's time.
-                whats = list(map(kinds.get, map(id, item.said)))
-                if None in whats:
-                    for i, known_said in enumerate(whats):
-                        if known_said is None:
-                            whats[i] = kinds[id(item.said[i])] = what_of(item.said[i])
-                for t, what, said in zip(item.t, whats, item.said, strict=True):
-                    if not up:  # the core's link comes up with the first bytes or note
-                        if not said[1] and END_KEY in said[2]:
-                            break  # the closing record
-                        one(t, said, what if type(what) is tuple else None)
-                        up = link_state is not LinkState.CONNECTING
-                    elif type(what) is bytes:
-                        # The common record: bytes received. Fewer than the decoder wants
-                        # are only held; whether a deadline passed before them is asked
-                        # at the next record that is more (times only grow here).
-                        held += what
-                        if len(held) >= want:
-                            if t > oldest:
-                                raise NotPlain  # the oldest request timed out before them
-                            chunk = bytes(held)
-                            held.clear()
-                            replies = memo.get(chunk) if empty else None
-                            if replies is None:
-                                replies = feed(chunk)  # (an empty decoder's, remembered)
-                            if len(replies) == 1 and flight:
-                                # The common answer: the one request's echo, its round
-                                # trip nothing the advisor keeps. As `answered` takes it.
-                                answer, pairs, echo, _ = replies[0]
-                                p = flight[0]
-                                request = p[3]
-                                if (
-                                    answer == _ECHO
-                                    and request[2] == echo
-                                    and request[1] == _WRITE
-                                    and not (p[2] and advising and advisor.note is None and (
-                                        streak or t - p[1] - request[7] > EXCESS
-                                    ))
-                                ):  # fmt: skip
-                                    del flight[0]
-                                    oldest = flight[0][0] if flight else _NEVER
-                                    tt = t - start
-                                    for i, v in pairs:
-                                        echoed[i].append((tt, v))
-                                        expected[i] = v
-                                        if adopt:
-                                            adopt.discard(i)
-                                    if ctl is not Control.AUTOPILOT:
-                                        control(t, Control.AUTOPILOT)
-                                    last = t
-                                    continue
-                            if replies:
-                                answered(t, replies)
-                    elif type(what) is tuple:
-                        if t >= oldest:  # (also asks it for the bytes held before)
-                            raise NotPlain
-                        if flight or len(what) != 1:
-                            sent(t, what)
-                        else:  # the common sent record: one frame, nothing on the wire
-                            request = what[0]
-                            oldest = t + request[6]
-                            flight.append((oldest, t, True, request))
-                            tt = t - start
-                            for i, v in request[3]:
-                                commanded[i].append((tt, v))
+                ts, saids = item.t, item.said
+                maybe = list(map(code_of.get, map(id, saids)))
+                if None in maybe:
+                    for i, known_code in enumerate(maybe):
+                        if known_code is None:
+                            said = saids[i]
+                            known_code = code_of.get(id(said))
+                            if known_code is None:
+                                known_code = code_of[id(said)] = code(said)
+                            maybe[i] = known_code
+                codes = cast(list[int], maybe)
+                n = len(ts)
+                found = exchanges.find(codes, ts) if exchanges else None
+                sent_at = [] if found is None else found.sent_at
+                units = len(sent_at)
+                u = pos = 0
+                while pos < n:
+                    if u < units and pos == sent_at[u]:
+                        assert found is not None
+                        advised = advising and advisor.note is None
+                        if (
+                            up and not flight and not held and empty and want == 3
+                            and ctl is Control.AUTOPILOT and not (advised and streak)
+                        ):  # fmt: skip
+                            # Plain exchanges from here, as the common record's path below
+                            # takes each of them: at once.
+                            r = found.run_end(u, advised)
+                            if r >= u:
+                                pos = found.take(u, r, start, fast_points, expected, adopt)
+                                last = ts[pos - 1]
+                                u = r + 1
+                                continue
+                        stop = found.done_at[u] + 1  # this one the record's way
+                        u += 1
                     else:
-                        if not said[1] and END_KEY in said[2]:
-                            break  # the closing record
-                        if t > oldest:
-                            raise NotPlain  # (for the bytes held before too)
-                        noted(t, said[2])
-                    last = t
-                else:
-                    hand_over()
-                    continue
-                break
+                        stop = sent_at[u] if u < units else n
+                    for t, what, said in zip(
+                        ts[pos:stop], map(what_by_code.__getitem__, codes[pos:stop]),
+                        saids[pos:stop], strict=True,
+                    ):  # fmt: skip
+                        if not up:  # the core's link comes up with the first bytes or note
+                            if not said[1] and END_KEY in said[2]:
+                                closed = True
+                                break  # the closing record
+                            one(t, said, what if type(what) is tuple else None)
+                            up = link_state is not LinkState.CONNECTING
+                        elif type(what) is bytes:
+                            # The common record: bytes received. Fewer than the decoder
+                            # wants are only held; whether a deadline passed before them is
+                            # asked at the next record that is more (times only grow here).
+                            held += what
+                            if len(held) >= want:
+                                if t > oldest:
+                                    raise NotPlain  # the oldest request timed out before them
+                                chunk = bytes(held)
+                                held.clear()
+                                replies = memo.get(chunk) if empty else None
+                                if replies is None:
+                                    replies = feed(chunk)  # (an empty decoder's, remembered)
+                                if len(replies) == 1 and flight:
+                                    # The common answer: the one request's echo, its round
+                                    # trip nothing the advisor keeps. As `answered` takes it.
+                                    answer, pairs, echo, _ = replies[0]
+                                    p = flight[0]
+                                    request = p[3]
+                                    if (
+                                        answer == _ECHO
+                                        and request[2] == echo
+                                        and request[1] == _WRITE
+                                        and not (p[2] and advising and advisor.note is None and (
+                                            streak or t - p[1] - request[7] > EXCESS
+                                        ))
+                                    ):  # fmt: skip
+                                        del flight[0]
+                                        oldest = flight[0][0] if flight else _NEVER
+                                        tt = t - start
+                                        for i, v in pairs:
+                                            echoed[i].append((tt, v))
+                                            expected[i] = v
+                                            if adopt:
+                                                adopt.discard(i)
+                                        if ctl is not Control.AUTOPILOT:
+                                            control(t, Control.AUTOPILOT)
+                                        last = t
+                                        continue
+                                if replies:
+                                    answered(t, replies)
+                        elif type(what) is tuple:
+                            if t >= oldest:  # (also asks it for the bytes held before)
+                                raise NotPlain
+                            if flight or len(what) != 1:
+                                sent(t, what)
+                            else:  # the common sent record: one frame, nothing on the wire
+                                request = what[0]
+                                oldest = t + request[6]
+                                flight.append((oldest, t, True, request))
+                                tt = t - start
+                                for i, v in request[3]:
+                                    commanded[i].append((tt, v))
+                        else:
+                            if not said[1] and END_KEY in said[2]:
+                                closed = True
+                                break  # the closing record
+                            if t > oldest:
+                                raise NotPlain  # (for the bytes held before too)
+                            noted(t, said[2])
+                        last = t
+                    if closed:
+                        break
+                    pos = stop
+                if closed:
+                    break
+                hand_over()
+                continue
             if isinstance(item, CaptureRecord):
                 if is_closing(item):
                     break
@@ -756,7 +897,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
                 collect.flaw(item)
     if last > oldest:
         raise NotPlain  # bytes held came after a deadline: the core timed it out
-    hand_over()
+    hand_over(final=True)
     # Bytes still held are what the core's decoder would hold: they make no event.
     end = last - start
     bands, errors = collect.finish(end)
@@ -767,6 +908,202 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
 
 
 _NOTE = 2
+_HAND_OVER = 1 << 16
+"""Points of plain exchanges gathered for a series before its cells take them."""
+
+
+def _arrays(points: list[_POINT]) -> tuple[Any, Any]:
+    import numpy as np
+
+    return (
+        np.array([p[0] for p in points], dtype=np.float64),
+        np.array([p[1] for p in points], dtype=np.int64),
+    )
+
+
+def _joined(parts: list[tuple[Any, Any]]) -> tuple[Any, Any]:
+    import numpy as np
+
+    if len(parts) == 1:
+        return parts[0]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+@dataclass
+class _Found:
+    """A block's plain exchanges (`_Exchanges.find`), each a sent record at `starts[u]`
+    and its echo complete at `ends[u]`, in order."""
+
+    starts: Any
+    ends: Any
+    code: Any
+    """Each one's sent record's number (`_Exchanges`' arrays)."""
+    over: Any
+    """Its round trip is more than EXCESS over the wire's time (the advisor keeps it)."""
+    next_after: Any
+    """Each one is followed at once (its sent record right after this one's echo) by
+    the plain exchange after it, up to the one at this index."""
+    times: Any
+    owner: _Exchanges
+    sent_at: list[int] = field(default_factory=list)
+    done_at: list[int] = field(default_factory=list)
+    """`starts` and `ends` as lists (read one at a time)."""
+
+    def run_end(self, u: int, advised: bool) -> int:
+        """The last exchange from `u` on, one right after another, that the plain path takes
+        whole (none the advisor keeps, when it is `advised`); u - 1 when `u` is not one."""
+        r = int(self.next_after[u])
+        if advised:
+            over = self.over[u : r + 1]
+            if over.any():
+                r = u + int(over.argmax()) - 1
+        return r
+
+    def take(
+        self, u: int, r: int, start: float, points: Any, expected: list[int | None],
+        adopt: set[int],
+    ) -> int:  # fmt: skip
+        """Exchanges `u` to `r` as the common record's path takes them, one by one: each
+        servo command's point and its echo's, the value the board holds; the record after
+        the last."""
+        ex = self.owner
+        sent, done, code = self.starts[u : r + 1], self.ends[u : r + 1], self.code[u : r + 1]
+        sent_t = self.times[sent] - start
+        echo_t = self.times[done] - start
+        for i, t, v in _by_servo(ex.command_servo[code], sent_t, ex.command_value[code]):
+            points(i, t, v)
+        for i, t, v in _by_servo(ex.echo_servo[code], echo_t, ex.echo_value[code]):
+            points(SERVO_COUNT + i, t, v)
+            expected[i] = int(v[-1])
+            adopt.discard(i)
+        return int(done[-1]) + 1
+
+
+def _by_servo(servo: Any, t: Any, v: Any) -> list[tuple[int, Any, Any]]:
+    """(servo index, times, values) of each servo in `servo` (-1: none), in order."""
+    low, high = int(servo.min()), int(servo.max())
+    if low == high:  # (a sweep commands one servo at a time)
+        return [] if low < 0 else [(low, t, v)]
+    out = []
+    for i in range(max(low, 0), high + 1):
+        mine = servo == i
+        if mine.any():
+            out.append((i, t[mine], v[mine]))
+    return out
+
+
+class _Exchanges:
+    """Finds the lean pass's most common run of records at once, with numpy: a sent
+    record of one servo command (its echo three bytes), nothing else on the wire, then
+    received records whose bytes are just its echo, before its deadline. Records are
+    numbered by their `said` (`add`); this holds what each number is."""
+
+    def __init__(self, np: Any, baud: int) -> None:
+        self.np = np
+        self.baud = baud
+        self.received: list[bytes] = []
+        """Each one's bytes received (none for the others)."""
+        self.plain: list[bool] = []
+        """It is such a sent record."""
+        self.echo: list[bytes] = []
+        self.timeout: list[float] = []
+        self.wire: list[float] = []
+        self.commands: list[tuple[int, int]] = []
+        """The servo index and value it commands ((-1, 0): none)."""
+        self.echoes: list[tuple[int, int]] = []
+        self._arrays = 0
+        """How many of them the arrays below hold."""
+
+    @classmethod
+    def made(cls, baud: int) -> _Exchanges | None:
+        if not VECTORISED:
+            return None
+        try:
+            import numpy as np
+        except ImportError:  # (the `plot` extra brings it): record by record
+            return None
+        return cls(np, baud)
+
+    def add(self, said: Said, what: object) -> None:
+        """The next number's `said`, which the lean pass takes for `what`."""
+        received = what if type(what) is bytes else b""
+        plain, echo, timeout, wire = False, b"\0\0\0", 0.0, 0.0
+        commands, echoes = (-1, 0), (-1, 0)
+        if type(what) is tuple and len(what) == 1:
+            request = cast(_Request, what[0])
+            _, kind, want, pairs, _, _, alone, wire_t = request
+            if kind == _WRITE and isinstance(want, bytes) and len(want) == 3 and len(pairs) <= 1:
+                replies = [_reply(ev) for ev in ReplyDecoder().feed(want)]
+                if len(replies) == 1 and replies[0][0] == _ECHO and replies[0][2] == want:
+                    plain, echo, timeout, wire = True, want, alone, wire_t
+                    commands = pairs[0] if pairs else (-1, 0)
+                    (echoes,) = replies[0][1]
+        self.received.append(received)
+        self.plain.append(plain)
+        self.echo.append(echo)
+        self.timeout.append(timeout)
+        self.wire.append(wire)
+        self.commands.append(commands)
+        self.echoes.append(echoes)
+
+    def _arrays_now(self) -> None:
+        if self._arrays == len(self.plain):
+            return
+        np = self.np
+        self.is_plain = np.array(self.plain, dtype=bool)
+        self.received_len = np.array([len(x) for x in self.received], dtype=np.int64)
+        self.echo_bytes = np.frombuffer(b"".join(self.echo), dtype=np.uint8).reshape(-1, 3)
+        self.timeouts = np.array(self.timeout, dtype=np.float64)
+        self.wires = np.array(self.wire, dtype=np.float64)
+        self.command_servo = np.array([c[0] for c in self.commands], dtype=np.int64)
+        self.command_value = np.array([c[1] for c in self.commands], dtype=np.int64)
+        self.echo_servo = np.array([c[0] for c in self.echoes], dtype=np.int64)
+        self.echo_value = np.array([c[1] for c in self.echoes], dtype=np.int64)
+        self._arrays = len(self.plain)
+
+    def find(self, codes: list[int], times: list[float]) -> _Found | None:
+        """The plain exchanges among records `codes` (numbers) at `times`: each sent
+        record whose next received records (with nothing else between) hold just its
+        echo's three bytes, the last of them by its deadline alone on the wire."""
+        np = self.np
+        self._arrays_now()
+        c = np.array(codes, dtype=np.intp)
+        sent = np.flatnonzero(self.is_plain[c])
+        if not len(sent):
+            return None
+        n = len(c)
+        size = self.received_len[c]
+        before = np.zeros(n + 1, dtype=np.int64)  # bytes received in the records before
+        np.cumsum(size, out=before[1:])
+        others = np.zeros(n + 1, dtype=np.int64)  # records before that are no bytes received
+        np.cumsum(size == 0, out=others[1:])
+        at = before[sent]
+        # The record after which three bytes came since the sent one (if just three).
+        past = np.minimum(np.searchsorted(before, at + 3), n)
+        ok = (before[past] == at + 3) & (others[past] == others[sent + 1])
+        stream = np.frombuffer(b"".join(map(self.received.__getitem__, codes)), dtype=np.uint8)
+        if len(stream) < 3:
+            return None
+        code = c[sent]
+        echo = self.echo_bytes[code]
+        first = np.minimum(at, len(stream) - 3)
+        for k in range(3):
+            ok &= stream[first + k] == echo[:, k]
+        t = np.array(times, dtype=np.float64)
+        done = past - 1
+        ok &= ~(t[done] > t[sent] + self.timeouts[code])  # as the core's deadline is asked
+        keep = np.flatnonzero(ok)
+        if not len(keep):
+            return None
+        sent, done, code = sent[keep], done[keep], code[keep]
+        over = (t[done] - t[sent]) - self.wires[code] > EXCESS
+        # Runs of exchanges one right after another: each one's last in the run.
+        gap = np.flatnonzero(sent[1:] != done[:-1] + 1)
+        ends_at = np.append(gap, len(sent) - 1)
+        next_after = ends_at[np.searchsorted(ends_at, np.arange(len(sent)))]
+        return _Found(sent, done, code, over, next_after, t, self, sent.tolist(), done.tolist())
+
+
 _LINK_UP = (LinkState.CONNECTED, LinkState.NO_RESPONSE)
 _ERROR_KINDS: dict[ErrorCode | None, ErrorKind] = {
     ErrorCode.GENERAL: ErrorKind.GENERAL,

@@ -19,6 +19,7 @@ from test_fast_reading import sessions
 from fap_console.capture import records as capture
 from fap_console.capture.records import encode_record
 from fap_console.config import ConsoleConfig
+from fap_console.replay import series
 from fap_console.replay.series import (
     NotPlain,
     PlotData,
@@ -156,6 +157,8 @@ relaxed = settings(
 )
 blocks = st.sampled_from([24, 100, 400, capture.BLOCK])
 """Bytes read at once: small, so a capture is many blocks (and lines read on their own)."""
+vectorised = st.booleans()
+"""The lean pass with numpy's runs of plain exchanges, or record by record."""
 
 
 def write(tmp_path: Path, data: bytes) -> Path:
@@ -165,11 +168,12 @@ def write(tmp_path: Path, data: bytes) -> Path:
 
 
 @relaxed
-@given(plain_sessions(), blocks)
+@given(plain_sessions(), blocks, vectorised)
 def test_a_plain_session_takes_the_lean_pass_to_the_core_s_data(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data: bytes, block: int
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data: bytes, block: int, numpy: bool
 ) -> None:
     monkeypatch.setattr(capture, "BLOCK", block)
+    monkeypatch.setattr(series, "VECTORISED", numpy)
     path = write(tmp_path, data)
     if not data:
         return
@@ -180,11 +184,12 @@ def test_a_plain_session_takes_the_lean_pass_to_the_core_s_data(
 
 
 @relaxed
-@given(plain_sessions(trouble=True) | sessions(), blocks)
+@given(plain_sessions(trouble=True) | sessions(), blocks, vectorised)
 def test_where_the_lean_pass_plots_it_plots_what_the_core_plots(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data: bytes, block: int
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, data: bytes, block: int, numpy: bool
 ) -> None:
     monkeypatch.setattr(capture, "BLOCK", block)
+    monkeypatch.setattr(series, "VECTORISED", numpy)
     path = write(tmp_path, data)
     try:
         source = CaptureSource.open(path)
@@ -243,3 +248,131 @@ def test_a_recorded_bench_session_plots_as_the_core_plots_it(bench_session: Live
     assert dump(plot_data(CaptureSource.open(bench_session.path), ConsoleConfig())) == dump(
         core_plot_data(CaptureSource.open(bench_session.path), ConsoleConfig())
     )
+
+
+@st.composite
+def sweeps(draw: st.DrawFn) -> bytes:
+    """A long run of servo commands each answered by its echo, as a sweep writes them (the
+    lean pass takes such runs at once with numpy), broken now and then: echoes in one to
+    three reads, round trips over the wire's time (the latency advisor) or near the
+    deadline (0.26875 s at 9600 baud), reads that leave or move what the board held,
+    refusals and the hand-back after them, two requests on the wire, probes, notes, the
+    link lost and back, equal times."""
+    t = T0
+    lines: list[str] = []
+
+    def put(direction: str, data: bytes, **extra: Any) -> None:
+        lines.append(encode_record(t, direction, data, **extra))  # type: ignore[arg-type]
+
+    def answer(data: bytes) -> None:
+        nonlocal t
+        at = 0
+        while at < len(data):
+            size = draw(st.integers(1, len(data) - at))
+            t += draw(st.sampled_from([0.0, 0.0005, 0.001, 0.001, 0.003, 0.012, 0.03]))
+            put("rx", data[at : at + size])
+            at += size
+
+    put("rx", b"", note="link", state="CONNECTED", detail="", port="/dev/ttyUSB0")
+    held = [128] * 4
+    for _ in range(draw(st.integers(1, 300))):
+        step = draw(
+            st.sampled_from(["write"] * 30 + ["read", "refuse", "two", "note", "down", "slow"])
+        )
+        servo = draw(st.integers(0, 3))
+        value = draw(st.sampled_from([0, 8, 128, 250]))
+        frame = bytes([servo, value, 0xAA])
+        origin = draw(st.sampled_from(["write"] * 6 + ["failsafe", "explicit", "probe", "poll"]))
+        if step == "write":
+            put("tx", frame, origin=[origin])
+            odd = draw(st.integers(0, 40))
+            if odd == 0:  # by the deadline, or just after it
+                t += draw(st.sampled_from([0.2685, 0.26875, 0.269]))
+                put("rx", frame)
+            elif odd == 1:  # not its echo: another value, or a checksum that is wrong
+                answer(draw(st.sampled_from([frame[:1] + b"\x07\xaa", frame[:2] + b"\xab"])))
+            else:
+                answer(frame)
+            held[servo] = value
+        elif step == "slow":  # the advisor's line, after which it keeps no round trip
+            for _ in range(11):
+                put("tx", frame, origin=["write"])
+                t += 0.03
+                put("rx", frame)
+                t += 0.001
+        elif step == "read":
+            put("tx", bytes([4, servo, 0xAA]), origin=["poll"])
+            answer(bytes([4, draw(st.sampled_from([held[servo], 3])), 0xAA]))
+        elif step == "refuse":
+            put("tx", frame, origin=[origin])
+            answer(b"\xff\xfe\xaa")
+        elif step == "two":
+            other = bytes([(servo + 1) % 4, value, 0xAA])
+            put("tx", frame, origin=[origin])
+            put("tx", other, origin=["write"])
+            answer(frame + other)
+        elif step == "note":
+            put("rx", b"", note="problem", kind="CONSOLE", message="m")
+        else:
+            put("rx", b"", note="link", state="DISCONNECTED", detail="port vanished")
+            t += 0.5
+            put("rx", b"", note="link", state="CONNECTED", detail="")
+        t += draw(st.sampled_from([0.0, 0.0001, 0.002]))
+    return "".join(x + "\n" for x in lines).encode()
+
+
+def lean_or_none(path: Path) -> object:
+    try:
+        return dump(lean_plot_data(CaptureSource.open(path), ConsoleConfig()))
+    except NotPlain:
+        return None
+
+
+@settings(max_examples=150, deadline=None)
+@given(sweeps(), st.sampled_from([400, 4096, capture.BLOCK]))
+def test_a_sweep_s_runs_taken_at_once_are_what_the_core_plots(data: bytes, block: int) -> None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as where:
+        path = Path(where) / "sweep.jsonl"
+        path.write_bytes(data)
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(capture, "BLOCK", block)
+            at_once = lean_or_none(path)
+            patch.setattr(series, "VECTORISED", False)
+            one_by_one = lean_or_none(path)
+            core = dump(core_plot_data(CaptureSource.open(path), ConsoleConfig()))
+    assert at_once == one_by_one  # (NotPlain both ways, or the same data)
+    if at_once is not None:
+        assert at_once == core
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.one_of(st.integers(0, 60).map(lambda x: x / 10), st.floats(0, 50)),
+            st.sampled_from([0, 1, 2, 255]) | st.integers(0, 255),
+        ),
+        max_size=300,
+    ),
+    st.sampled_from([1, 2, 3, 1000]),
+    st.sampled_from([0.001, 0.01, 0.3]),
+    st.lists(st.integers(1, 60), min_size=1, max_size=20),
+)
+def test_a_series_given_arrays_keeps_what_it_keeps_given_points_one_by_one(
+    points: list[tuple[float, int]], columns: int, width: float, cuts: list[int]
+) -> None:
+    import numpy as np
+
+    points.sort(key=lambda p: p[0])
+    one, many = Series(columns, width), Series(columns, width)
+    for t, v in points:
+        one.add(t, v)
+    at, k = 0, 0
+    while at < len(points):
+        part = points[at : at + cuts[k % len(cuts)]]
+        many.extend_arrays(np.array([p[0] for p in part]), np.array([p[1] for p in part]))
+        at, k = at + len(part), k + 1
+    assert series_of(many) == series_of(one)
+    assert all(type(t) is float and type(v) is int for t, v in many.points())
