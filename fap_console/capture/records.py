@@ -34,8 +34,6 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from datetime import datetime
-from itertools import islice
-from operator import le as _LE
 from pathlib import Path
 from typing import IO, Any, Literal, NamedTuple, cast
 
@@ -544,6 +542,8 @@ _SAID_KEPT = 4096
 def _said(rest: bytes) -> Said | None:
     """What a line `{"t": <time>, "dir": <rest>` says after its time, remembered; None
     unless that is a record's (with no second time in it)."""
+    if b"\n" in rest:
+        return None  # two lines, not one (`_block` counts the lines by their starts)
     try:
         obj = _loads(b'{"dir": ' + rest)  # the line's members after the time's
     except (ValueError, RecursionError):
@@ -708,8 +708,10 @@ class CaptureLines:
         pieces alternate and each line had the one separator. The times are then parsed
         as one JSON array, by the parser that parses a line, so they are what it makes
         of them; a time that is not one number spoils the array or its count."""
-        n = chunk.count(b"\n")
-        if not chunk.startswith(_PREFIX) or chunk.count(_EDGE) != n - 1:
+        # Lines by their starts: a newline that starts none stays in a piece below, where
+        # a time or a rest with a newline in it is no record's.
+        n = chunk.count(_EDGE) + 1
+        if not chunk.startswith(_PREFIX):
             return None
         pieces = chunk[len(_PREFIX) : -1].replace(_EDGE, _AFTER_EDGE).split(_SEP)
         if len(pieces) != 2 * n:
@@ -724,10 +726,13 @@ class CaptureLines:
             return None
         if type(ts) is not list or len(ts) != n or set(map(type, ts)) != _FLOATS:
             return None
-        if min(ts) < 0 or max(ts) > MAX_T:
+        if self.ordered:
+            if ts[0] < self.last_t or ts != sorted(ts):  # (sorted: n - 1 compares)
+                return None  # time goes back here: line by line, for the TimeBack
+            if ts[0] < 0 or ts[-1] > MAX_T:
+                return None
+        elif min(ts) < 0 or max(ts) > MAX_T:
             return None
-        if self.ordered and (ts[0] < self.last_t or not all(map(_LE, ts, islice(ts, 1, None)))):
-            return None  # time goes back here: line by line, for the TimeBack
         said: list[Said | None] = list(map(_SAID.get, rests))
         if None in said:  # a rest not seen before (or not a record's)
             for i, known in enumerate(said):

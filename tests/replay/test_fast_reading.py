@@ -74,6 +74,8 @@ ODD_LINES = [
     b'{"t": 1700000000.5, "dir": "rx", "hex": "000"}',
     b'{"t": 1700000000.5, "dir": "rx", "hex": "00", "end": "closed"}',
     b"[1, 2]", b"{}", b"not json", b"\x00\x00\x00", b"", b"   ",
+    b'{"t": 1700000000.5, "dir": "rx",\n "hex": "00"}',  # one record's JSON on two lines
+    b'{"t": 1700000000.5,\n "dir": "rx", "hex": "00"}',
     b'{"t": 1700000000.5, "dir": "rx", "hex": "", "note": "' + b"x" * 300 + b'"}',
     b'{"t": 1700000000.5, "dir": "rx", "hex": "", "note": "' + b"x" * MAX_LINE + b'"}',
 ]  # fmt: skip
