@@ -85,7 +85,7 @@ def draw(data: PlotData, servos: list[int], output: Path) -> None:
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        from matplotlib.collections import PolyCollection
+        from matplotlib.collections import PathCollection, PolyCollection
     except ImportError:
         raise CommandFailed(INSTALL) from None
     height = SIZE[1] * len(servos) + 1.0
@@ -96,17 +96,25 @@ def draw(data: PlotData, servos: list[int], output: Path) -> None:
     for band in data.bands:
         spans.setdefault(band.control.value, []).append((band.start, band.end))
     shapes = {name: rectangles(xs) for name, xs in spans.items()}
+    paths: dict[str, Any] = {}
+    """Each control's rectangles made into paths once, for the first row; the others draw
+    the same paths (a path each: an hour's 10,638 bands made 42,552 of them)."""
     errors = [t for t, _ in data.errors]
     for ax, number in zip(axes[:, 0], servos, strict=True):
         s = data.servos[number - 1]
         across = ax.get_xaxis_transform()  # x in data, y the axes' height (as axvspan)
         for name, shape in shapes.items():
-            ax.add_collection(
-                PolyCollection(
-                    shape, transform=across, color=BAND_COLOURS[name], alpha=0.15, lw=0,
-                    label=name,
-                )
-            )  # fmt: skip
+            style = {"transform": across, "color": BAND_COLOURS[name], "alpha": 0.15, "lw": 0}
+            if name in paths:
+                bands: Any = PathCollection(paths[name], label=name, **style)
+            else:
+                bands = PolyCollection(shape, label=name, **style)
+                paths[name] = bands.get_paths()
+            # Out of the data limits and the layout: the axes' limits are set below, and
+            # the bands never reach past the axes (their extents over thousands of paths
+            # were a tenth of the drawing's time, twice).
+            bands.set_in_layout(False)
+            ax.add_collection(bands, autolim=False)
         if errors:
             ax.vlines(errors, 0, 1, transform=across, color="#d62728", lw=0.8, alpha=0.7)
         if s.commanded.count:
@@ -134,6 +142,9 @@ def draw(data: PlotData, servos: list[int], output: Path) -> None:
     fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, bbox_to_anchor=(0.5, top))
     fig.suptitle(title(data), fontsize=10, y=1 - 0.1 / height)
     fig.tight_layout(rect=(0, 0, 1, top))
+    # Laid out once: with no layout engine left, savefig draws the figure once, not a
+    # second time first for a layout that has been done.
+    fig.set_layout_engine(None)
     try:
         fig.savefig(output, dpi=100)
     except OSError as e:
