@@ -116,7 +116,11 @@ def close_capture(path: Path, records: int) -> None:
     makes one (scanned once here, as `captures` would for a file without one)."""
     from fap_console.capture import records as capture
 
-    last = json.loads(path.read_bytes().rsplit(b"\n", 2)[-2])
+    # Only the file's tail: the whole hour read here (122 MB) would stay this process's
+    # peak, which a command started from it (fork, then exec) reports as its own.
+    with path.open("rb") as f:
+        f.seek(max(0, path.stat().st_size - 4096))
+        last = json.loads(f.read().rsplit(b"\n", 2)[-2])
     extra: dict[str, object] = {capture.END_KEY: "closed", "records": records}
     scan = getattr(__import__("fap_console.replay.summary", fromlist=["x"]), "scan_file", None)
     if scan is not None:
