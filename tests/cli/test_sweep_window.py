@@ -7,6 +7,7 @@ import json
 import re
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -37,13 +38,19 @@ def most_in_flight(capture: Path) -> int:
     return peak
 
 
-def test_auto_window_grows_over_a_slow_link_and_verifies_every_echo(cli, tmp_path: Path) -> None:
+def _slow_sweep(cli: Any, tmp_path: Path) -> tuple[Any, Path]:
+    """`sweep --servo 1 --step 8` over the slow link, recorded: its run and its capture."""
     capture = tmp_path / "sweep.jsonl"
     run = cli(
         "sweep", "--port", SLOW, "--record", str(capture), "--json", "--servo", "1",
         "--step", "8",
     )  # fmt: skip
     assert run.code == 0, run.err
+    return run, capture
+
+
+def test_auto_window_grows_over_a_slow_link_and_verifies_every_echo(cli, tmp_path: Path) -> None:
+    run, capture = _slow_sweep(cli, tmp_path)
     record = json.loads(run.out)
     assert record["ok"] is True and record["window"] == "auto"
     assert record["verified"] == record["frames"] and record["failed"] == {}
@@ -124,12 +131,7 @@ def test_over_a_slow_link_the_whole_window_goes_out_after_the_first_echo(
     """The board answers the sweep's first frame alone; its round trip (23 ms: 16 ms of
     latency timer) wants 9 in flight, and those go out before the second echo is back:
     the wire is busy from there, not after three more round trips of growing by one."""
-    capture = tmp_path / "sweep.jsonl"
-    run = cli(
-        "sweep", "--port", SLOW, "--record", str(capture), "--json", "--servo", "1",
-        "--step", "8",
-    )  # fmt: skip
-    assert run.code == 0, run.err
+    _, capture = _slow_sweep(cli, tmp_path)
     requests, replies = RequestDecoder(), ReplyDecoder()
     echoes = 0
     sent = [0, 0]  # servo frames sent before the first echo, and before the second
