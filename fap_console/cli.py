@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
+from . import collector
 from .cli_parser import (
     EXIT_FAILURE,
     EXIT_INTERRUPTED,
@@ -136,7 +137,14 @@ def _check_port(args: argparse.Namespace, config: ConsoleConfig) -> None:
     raise BadPortURL(config.port, problem, where)
 
 
+_SCREENS = {None, "replay"}
+"""The console's screen (no command) and the replay's: the collector stays held until the
+screen's first frame (the app releases it); every other command collects from its start."""
+
+
 def _run(args: argparse.Namespace, out: Output) -> int:
+    if args.command not in _SCREENS:
+        collector.release()
     config = _config(args)
     _check_port(args, config)
     if args.command is None:
@@ -146,6 +154,10 @@ def _run(args: argparse.Namespace, out: Output) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit code (the console script exits with it)."""
+    if argv is None:
+        # The process's own command line (not a script's or a test's call): no collection
+        # until its first screen is up, or its command runs (collector.py).
+        collector.hold()
     from .commands.common import Output
     from .link.ports import register_emulator
 
@@ -215,6 +227,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _fail(message, debug)
         _json_failure(out, command, message)
         return code
+    finally:
+        collector.release()  # the command is over (or never showed its screen)
 
 
 def _json_failure(out: Output, command: str | None, message: str) -> None:

@@ -29,6 +29,7 @@ from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Input
 
+from .. import collector
 from ..config import ConsoleConfig
 from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
@@ -247,6 +248,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
                     self._spark_every = every
         if self._spark_hz > 0 and not self._spark_every:
             self.set_interval(1 / self._spark_hz, self.sample_sparklines)
+        # Start-up's objects frozen and collection back once the first frame is drawn.
+        self.call_after_refresh(collector.release)
 
     def _start_client(self) -> None:
         """Start the session's client with the dead-man standing behind it (ticked on its
