@@ -145,6 +145,12 @@ screen's first frame (the app releases it); every other command collects from it
 def _run(args: argparse.Namespace, out: Output) -> int:
     if args.command not in _SCREENS:
         collector.release()
+    if args.command not in NO_BOARD:
+        from .link.ports import register_emulator
+
+        # fapemu:// is a pyserial URL like any other from here on. Not for a command that
+        # opens no port: a replay's first screen would wait for the emulator's import.
+        register_emulator()
     config = _config(args)
     _check_port(args, config)
     if args.command is None:
@@ -159,9 +165,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # until its first screen is up, or its command runs (collector.py).
         collector.hold()
     from .commands.common import Output
-    from .link.ports import register_emulator
 
-    register_emulator()  # fapemu:// is a pyserial URL like any other from here on
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     debug = "--debug" in argv
