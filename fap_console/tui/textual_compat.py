@@ -12,8 +12,8 @@ tests/test_private_textual.py keeps private names out of every other module.
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Iterator
-from importlib.metadata import version
 from typing import TYPE_CHECKING, Any
 
 from rich.color import ColorSystem
@@ -31,7 +31,35 @@ if TYPE_CHECKING:
 
 WRITTEN_FOR = "8.2.8"
 """The textual release whose source every private use below was read from."""
-INSTALLED = version("textual")
+
+
+def _installed_version() -> str:
+    """textual's version, from the one `textual-*.dist-info/METADATA` beside its package
+    (where pip puts it); `importlib.metadata` (it finds any layout) only if there is not
+    exactly one: its import (email, csv, zipfile) cost the replay's first screen 30 ms."""
+    import textual
+
+    site = os.path.dirname(os.path.dirname(textual.__file__))
+    found = [  # textual-8.2.8.dist-info, not textual-dev-1.0.dist-info
+        e.path
+        for e in os.scandir(site)
+        if e.name.startswith("textual-")
+        and e.name.endswith(".dist-info")
+        and "-" not in e.name[len("textual-") : -len(".dist-info")]
+    ]
+    if len(found) == 1:
+        with contextlib.suppress(OSError), open(os.path.join(found[0], "METADATA")) as f:
+            for line in f:
+                if line.startswith("Version:"):
+                    return line.split(":", 1)[1].strip()
+                if not line.strip():
+                    break  # the headers end at the first blank line
+    from importlib.metadata import version
+
+    return version("textual")
+
+
+INSTALLED = _installed_version()
 EXACT = INSTALLED == WRITTEN_FOR
 """True: the savings below are on; False: stock textual everywhere."""
 
