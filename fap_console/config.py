@@ -10,13 +10,15 @@ import math
 import os
 import re
 import stat
-import tomllib
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import display_text
 from .errors import FapError
 from .protocol import SERVO_COUNT, ServoRange
+
+if TYPE_CHECKING:
+    import tomllib
 
 
 @dataclass(frozen=True)
@@ -154,6 +156,8 @@ def load_config(path: str | os.PathLike[str], base: ConsoleConfig | None = None)
     a wrong type or a value out of range. Nothing is half-applied: either every
     key in the file is valid and a new config comes back, or nothing does.
     """
+    import tomllib  # only with a file to read: a start without one never waits for it
+
     base = base if base is not None else ConsoleConfig()
     name = os.fspath(path)
     raw = _read_config(name)
