@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 from ..commands.honesty import is_loopback, wire_baud
 from ..errors import EchoMismatch, LinkDown, RequestTimeout
 from ..events import ArmChanged, FailsafeNews, Problem, Subject
+from ..motors import Kind, kind_of
 from ..protocol import SERVO_COUNT, ErrorCode, ErrorReply, FastReadReply, ReadIn, ReadInReply
 from ..state import ErrorKind, LinkState
 from . import probes
@@ -16,12 +17,10 @@ from .runner import countdown
 from .sticks import (
     UNSEEN,
     Channel,
-    Kind,
     Sample,
     analyse,
     at_rest_after_travel,
     first_read_late,
-    kind_of,
     noisy_note,
 )
 

@@ -14,8 +14,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from statistics import fmean, median
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
+from ..motors import Kind
 from .model import Limits
 
 
@@ -36,8 +37,6 @@ def at(t: float, values: tuple[int, ...]) -> Sample:
     return Sample(t, t, values)
 
 
-Kind = Literal["centring", "motor"]
-
 MOVED = 32
 """A channel whose values spread this far has been moved (not jitter)."""
 REST_SECONDS = 1.0
@@ -54,16 +53,6 @@ IN_STEP = 0.9
 """|Pearson r| between the swept stick and another channel, over the sweep, from which
 the other channel is moving with it (a linear mix is 1.0; a wandering channel is far
 below it, because over the sweep the swept stick covers its whole travel)."""
-MOTOR_NAMES = ("throttle", "motor", "esc")
-
-
-def kind_of(name: str, failsafe: int) -> Kind:
-    """A motor when the console treats it as one (failsafe 0: --yes, [y/n], the LOCK), or
-    when its name says so: a config that once took a wrong rest as the throttle's failsafe
-    must not turn the throttle into a self-centring stick."""
-    if failsafe == 0 or any(word in name.lower() for word in MOTOR_NAMES):
-        return "motor"
-    return "centring"
 
 
 def spread(values: Sequence[int]) -> int:

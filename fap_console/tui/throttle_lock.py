@@ -11,7 +11,7 @@ reach the client at all.
 from __future__ import annotations
 
 from ..config import ConsoleConfig
-from ..preflight.sticks import kind_of
+from ..motors import kind_of
 from ..state import ArmState
 
 UNLOCK_KEY = "u"
