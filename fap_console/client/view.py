@@ -8,12 +8,14 @@ answers from a capture and refuses every intent; mypy checks both against it
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from ..capture.records import CaptureFailure
 from ..events import ClientEvent
-from ..link.failsafe import FaultReport
 from ..state import Snapshot
+
+if TYPE_CHECKING:
+    from ..link.failsafe import FaultReport
 
 
 class ClientView(Protocol):
