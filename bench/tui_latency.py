@@ -36,6 +36,14 @@ and apart for those that found a poll on the wire. "woken" is stamped when `set_
 returns, after its hand-over to the link thread (`Link.wake`), so with the wire free the
 service may come before it.
 --switch-interval MS: the console with `sys.setswitchinterval` (the GIL's hand-over time).
+--tree DIR: the console from another checkout (its `fap_console` first on the path), to
+alternate trees run by run with the same bench.
+
+The machine's floor: beside the console, on a terminal and a board of its own of the same
+kinds, runs bare_key.py (a key read from its terminal, the servo frame written with
+pyserial, nothing else). The presses alternate between the two, press by press (which goes
+first swaps each time), so both see the same machine; the bench prints the bare loop's
+p50 / p99 and the console's over it (ratio and difference).
 """
 
 from __future__ import annotations
@@ -309,15 +317,25 @@ def main() -> int:
         metavar="MS",
         help="run the console with sys.setswitchinterval(MS / 1000) (the GIL's hand-over)",
     )
+    parser.add_argument(
+        "--tree",
+        type=Path,
+        help="run the console from this checkout (its fap_console first on the path)",
+    )
     args = parser.parse_args()
 
     board, term = Board(), Terminal()
     board.start()
     term.start()
+    bare_board, bare_term = Board(), Terminal()
+    bare_board.start()
+    bare_term.start()
     tmp = tempfile.TemporaryDirectory(prefix="fap-tui-bench-")
     capture = Path(tmp.name) / "capture.jsonl"
     env = {**os.environ, "TERM": "xterm-256color", "COLORTERM": "", "XDG_STATE_HOME": tmp.name}
     env.pop("NO_COLOR", None)
+    if args.tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join([str(args.tree.resolve()), env.get("PYTHONPATH", "")])
     console = ["--port", board.path, "--record", str(capture)]
     command = [sys.executable, "-m", "fap_console.cli", *console]
     trace = Path(tmp.name) / "trace.txt"
@@ -340,8 +358,18 @@ def main() -> int:
         start_new_session=True,
     )
     os.close(term.slave)
+    bare = subprocess.Popen(
+        [sys.executable, str(BENCH / "bare_key.py"), bare_board.path],
+        stdin=bare_term.slave,
+        stdout=bare_term.slave,
+        stderr=bare_term.slave,
+        env=env,
+        start_new_session=True,
+    )
+    os.close(bare_term.slave)
     rng = random.Random(4)
     try:
+        wait(lambda: bare_term.seen(b"bare ready"), "the bare loop's start")
         wait(lambda: board.frames_since(0), "the console's first poll")
         wait(lambda: term.seen(b"CONNECTED"), "CONNECTED on the screen")
         time.sleep(1.0)  # let start-up drawing finish before measuring the idle screen
@@ -360,22 +388,35 @@ def main() -> int:
 
         totals: list[float] = []
         pressed_at: list[float] = []
+        bare_totals: list[float] = []
         value = 128
         for i in range(args.presses):
             key, value = (RIGHT, value + 1) if i % 2 == 0 else (LEFT, value - 1)
-            t0 = term.press(key)
             want = SetServo(1, value)
-            found: list[float] = []
+            # Which goes first swaps each press: neither always follows the other's wake.
+            order = ("console", "bare") if i % 4 < 2 else ("bare", "console")
+            for who in order:
+                on_term, on_board = (term, board) if who == "console" else (bare_term, bare_board)
+                t0 = on_term.press(key)
+                found: list[float] = []
 
-            def arrived(want: SetServo = want, t0: float = t0, found: list[float] = found) -> bool:
-                hits = [t for t, f in board.frames_since(t0) if f == want]
-                found[:] = hits[:1]
-                return bool(hits)
+                def arrived(
+                    want: SetServo = want,
+                    t0: float = t0,
+                    found: list[float] = found,
+                    on_board: Board = on_board,
+                ) -> bool:
+                    hits = [t for t, f in on_board.frames_since(t0) if f == want]
+                    found[:] = hits[:1]
+                    return bool(hits)
 
-            wait(arrived, f"servo 1 = {value} on the wire")
-            totals.append(found[0] - t0)
-            pressed_at.append(t0)
-            time.sleep(rng.uniform(0.06, 0.14))  # a human's pace, never in step with polls
+                wait(arrived, f"servo 1 = {value} on the wire ({who})")
+                if who == "console":
+                    totals.append(found[0] - t0)
+                    pressed_at.append(t0)
+                else:
+                    bare_totals.append(found[0] - t0)
+                time.sleep(rng.uniform(0.03, 0.07))  # with the other's press: a human's pace
 
         board.set_mode(Mode.MANUAL)
         mark = term.mark()
@@ -394,8 +435,16 @@ def main() -> int:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+        bare_term.press(b"q")
+        try:
+            bare.wait(5)
+        except subprocess.TimeoutExpired:
+            bare.kill()
+            bare.wait()
         board.stop()
         term.join(2)
+        bare_board.stop()
+        bare_term.join(2)
 
     # The console's share: key press -> its own "tx" stamp for that frame.
     lines = [json.loads(line) for line in capture.read_text().splitlines()]
@@ -430,6 +479,7 @@ def main() -> int:
     tmp.cleanup()
 
     p50, p99 = pct(totals, 0.5), pct(totals, 0.99)
+    b50, b99 = pct(bare_totals, 0.5), pct(bare_totals, 0.99)
     c50, c99 = pct(console, 0.5), pct(console, 0.99)
     share = statistics.mean(c / t for c, t in zip(console, totals, strict=False) if t > 0)
     ms = 1000.0
@@ -446,6 +496,17 @@ def main() -> int:
             f"<= {TARGET_P99 * ms:.0f} ms",
         ],
         ["  console's part, p50 / p99", f"{c50 * ms:.1f} / {c99 * ms:.1f} ms", ""],
+        [
+            "  bare pyserial loop beside it (the floor), p50 / p99",
+            f"{b50 * ms:.2f} / {b99 * ms:.2f} ms",
+            "",
+        ],
+        [
+            "  console over bare, p50 / p99",
+            f"{p50 / b50:.1f}x / {p99 / b99:.1f}x (+{(p50 - b50) * ms:.2f} / "
+            f"+{(p99 - b99) * ms:.2f} ms)",
+            "",
+        ],
         ["  console's share of the total (mean)", f"{share * 100:.0f} %", ""],
         [
             "  polls while the keys came: rate / longest gap",
@@ -523,6 +584,8 @@ def main() -> int:
         presses=len(totals),
         key_to_wire_ms={"p50": round(p50 * ms, 2), "p99": round(p99 * ms, 2)},
         console_ms={"p50": round(c50 * ms, 2), "p99": round(c99 * ms, 2)},
+        bare_ms={"p50": round(b50 * ms, 2), "p99": round(b99 * ms, 2)},
+        over_bare={"p50": round(p50 / b50, 2), "p99": round(p99 / b99, 2)},
         console_share=round(share, 3),
         waited={str(w): waited.count(w) for w in set(waited)},
         polls_while_pressing={"per_s": round(poll_rate, 2), "longest_gap_ms": round(poll_gap * ms)},
