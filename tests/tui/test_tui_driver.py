@@ -1,0 +1,96 @@
+"""The console's terminal read on its event loop (tui/driver.py), not on textual's input
+thread: what that thread did for the keys still happens, on a real terminal."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pyte
+import pytest
+from pty_console import Terminal, frames, start_console, stop, wait
+from textual.drivers.headless_driver import HeadlessDriver
+from textual.drivers.linux_driver import LinuxDriver
+
+from fap_console.protocol import SetServo
+from fap_console.tui import driver
+from fap_console.tui.driver import LoopInputDriver, driver_for
+
+
+def test_the_console_reads_its_terminal_on_the_loop_only_on_the_textual_it_was_read_from(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delenv("TEXTUAL_DRIVER", raising=False)
+    monkeypatch.setattr(driver, "EXACT", True)
+    assert driver_for(LinuxDriver) is LoopInputDriver
+    assert driver_for(HeadlessDriver) is HeadlessDriver, "another driver is left alone"
+    monkeypatch.setattr(driver, "EXACT", False)
+    assert driver_for(LinuxDriver) is LinuxDriver, "another textual: its own driver"
+    monkeypatch.setattr(driver, "EXACT", True)
+    monkeypatch.setenv("TEXTUAL_DRIVER", "textual.drivers.linux_driver:LinuxDriver")
+    assert driver_for(LinuxDriver) is LinuxDriver, "a driver asked for by name is that one"
+
+
+CONSOLE = """
+import sys
+from fap_console.tui.app import create_app
+app = create_app(None, record=sys.argv[1], spark_hz=0)
+app.run()
+"""
+
+
+@pytest.mark.pty
+def test_split_keys_a_lone_escape_a_paste_and_stop_on_a_real_terminal(tmp_path: Path) -> None:
+    capture = tmp_path / "capture.jsonl"
+    term = Terminal(24, 80)
+    term.start()
+    proc = start_console(term, ["-c", CONSOLE, str(capture)], tmp_path)
+    screen = pyte.Screen(80, 24)
+    stream = pyte.ByteStream(screen)
+    fed = 0
+
+    def text() -> str:
+        nonlocal fed
+        data = term.output(fed)
+        fed += len(data)
+        stream.feed(data)
+        return "\n".join(screen.display)
+
+    def sent(value: int) -> bool:
+        return SetServo(1, value) in frames(capture, "tx")
+
+    def shown(what: str, condition: object) -> None:
+        try:
+            wait(condition, what)  # type: ignore[arg-type]
+        except AssertionError as error:
+            raise AssertionError(f"{error}; the screen:\n{text()}") from None
+
+    try:
+        shown("CONNECTED", lambda: "CONNECTED" in text())
+        os.write(term.master, b"a")
+        shown("the arm question", lambda: "Press y to arm" in text())
+        os.write(term.master, b"y")
+        shown("ARMED", lambda: "Servos: ARMED" in text())
+        # A right arrow in two reads (an SSH link splits a burst anywhere): one key.
+        os.write(term.master, b"\x1b[")
+        time.sleep(0.02)  # the stimulus: the rest comes later, well inside ESCDELAY
+        os.write(term.master, b"C")
+        shown("servo 1 = 129 on the wire", lambda: sent(129))
+        # A lone escape is the Escape key once ESCDELAY passed: it cancels the entry.
+        os.write(term.master, b"=")
+        shown("the exact-value entry", lambda: "exact value" in text())
+        os.write(term.master, b"\x1b")
+        shown("the entry cancelled by escape alone", lambda: "exact value" not in text())
+        # A bracketed paste into the entry is its text, whole.
+        os.write(term.master, b"=")
+        shown("the exact-value entry again", lambda: "exact value" in text())
+        os.write(term.master, b"\x1b[200~99\x1b[201~")
+        os.write(term.master, b"\r")
+        shown("servo 1 = 99 on the wire, pasted", lambda: sent(99))
+        os.write(term.master, b" ")
+        shown("DISARMED after STOP", lambda: "DISARMED (STOP" in text())
+        os.write(term.master, b"q")
+        assert proc.wait(20) == 0
+    finally:
+        stop(proc, term)
