@@ -318,6 +318,11 @@ def main() -> int:
         help="run the console with sys.setswitchinterval(MS / 1000) (the GIL's hand-over)",
     )
     parser.add_argument(
+        "--presses-out",
+        type=Path,
+        help="write each press's key -> wire, console's and bare's, in ms (JSON), to pool runs",
+    )
+    parser.add_argument(
         "--tree",
         type=Path,
         help="run the console from this checkout (its fap_console first on the path)",
@@ -568,6 +573,15 @@ def main() -> int:
             )
         if args.dump:
             Path(f"{args.dump}-{name}.bin").write_bytes(data)
+    if args.presses_out:
+        args.presses_out.write_text(
+            json.dumps(
+                {
+                    "console": [round(t * ms, 3) for t in totals],
+                    "bare": [round(t * ms, 3) for t in bare_totals],
+                }
+            )
+        )
     worst_bytes = max(manual_armed_bytes, manual_bytes)
     worst_cpu = max(manual_armed_cpu, manual_cpu)
     ratios = {

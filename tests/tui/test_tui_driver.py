@@ -4,6 +4,7 @@ thread: what that thread did for the keys still happens, on a real terminal."""
 from __future__ import annotations
 
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -90,6 +91,38 @@ def test_split_keys_a_lone_escape_a_paste_and_stop_on_a_real_terminal(tmp_path: 
         shown("servo 1 = 99 on the wire, pasted", lambda: sent(99))
         os.write(term.master, b" ")
         shown("DISARMED after STOP", lambda: "DISARMED (STOP" in text())
+        os.write(term.master, b"q")
+        assert proc.wait(20) == 0
+    finally:
+        stop(proc, term)
+
+
+@pytest.mark.pty
+def test_keys_reach_the_console_after_a_suspend_and_resume(tmp_path: Path) -> None:
+    """SIGTSTP stops the console (textual leaves application mode, the reading stops);
+    SIGCONT brings it back, reading its terminal again."""
+    term = Terminal(24, 80)
+    term.start()
+    proc = start_console(term, ["-c", CONSOLE, str(tmp_path / "capture.jsonl")], tmp_path)
+    status = Path(f"/proc/{proc.pid}/status")
+
+    def state() -> str:
+        line = next(x for x in status.read_text().splitlines() if x.startswith("State:"))
+        return line.split()[1]
+
+    try:
+        wait(lambda: term.seen(b"CONNECTED"), "CONNECTED")
+        proc.send_signal(signal.SIGTSTP)
+        wait(lambda: state() == "T", "the console stopped")
+        mark = term.mark()
+        proc.send_signal(signal.SIGCONT)
+        wait(lambda: state() != "T", "the console running again")
+        wait(lambda: term.seen(b"CONNECTED", mark), "the screen drawn again")
+        mark = term.mark()
+        os.write(term.master, b"a")
+        wait(lambda: term.seen(b"Press y to arm", mark), "the arm question, asked by a key")
+        os.write(term.master, b"\x1b")  # a lone escape: no
+        wait(lambda: term.seen(b"arming cancelled", mark), "the question answered by escape")
         os.write(term.master, b"q")
         assert proc.wait(20) == 0
     finally:
