@@ -6,7 +6,7 @@ by their public names, the places a servo key passes through, and appends
 flushed, so a console killed at the end still leaves its stamps):
 
   read      textual's input thread got the key's bytes (XTermParser.feed)
-  queued    the driver has the parsed Key event, to hand to the app (Driver.process_message)
+  queued    the driver handed the Key event to the app's loop (Driver.send_message)
   app       the Key event reached the app (ConsoleApp.on_event)
   action    the slider ran its binding (ServoSlider.action_nudge)
   intent    the Changed message reached the app, client.set_servo called
@@ -89,7 +89,7 @@ def install() -> None:
             stamp("app")
 
     _wrap(XTermParser, "feed", before=on_feed)
-    _wrap(Driver, "process_message", before=on_send)
+    _wrap(Driver, "send_message", before=on_send)
     _wrap(ConsoleApp, "on_event", before=on_event)
     _wrap(ServoSlider, "action_nudge", before=lambda *a, **k: stamp("action"))
     _wrap(

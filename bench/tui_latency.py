@@ -1,6 +1,6 @@
 """The console's weight: key press -> first byte on the wire, CPU share, terminal bytes/s.
 
-Run: python bench/tui_latency.py [--presses N] [--seconds S]   (about 45 s)
+Run: python bench/tui_latency.py [--presses N] [--seconds S]   (about a minute)
 
 The real console (`python -m fap_console.cli`) runs in a subprocess on a
 pseudo-terminal of its own, 80x24, TERM=xterm-256color, exactly as over SSH.

@@ -1,6 +1,5 @@
-"""No module but tui/textual_compat.py, and tui/driver.py pinned to its version, touches
-textual's private names (issue 8): an upgrade of textual must be able to break the console
-in one place only, loudly."""
+"""No module but tui/textual_compat.py touches textual's private names (issue 8): an
+upgrade of textual must be able to break the console in one place only, loudly."""
 
 from __future__ import annotations
 
@@ -9,9 +8,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1] / "fap_console"
 COMPAT = ROOT / "tui" / "textual_compat.py"
-DRIVER = ROOT / "tui" / "driver.py"
-"""The terminal driver: textual's input thread replaced, pinned to the compat module's
-version (`textual_compat.EXACT`) as everything in it is."""
 
 PRIVATE_IMPORT = re.compile(r"^\s*(from|import)\s+textual(\.\w+)*\._\w*", re.M)
 """`from textual._compositor import ...`, `import textual._wait`."""
@@ -31,7 +27,7 @@ TEXTUAL_HOOKS = re.compile(
 def _offenders(pattern: re.Pattern[str]) -> list[str]:
     found = []
     for path in sorted(ROOT.rglob("*.py")):
-        if path in (COMPAT, DRIVER):
+        if path == COMPAT:
             continue
         for number, line in enumerate(path.read_text().splitlines(), 1):
             if pattern.search(line):

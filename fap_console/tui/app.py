@@ -53,7 +53,6 @@ from .widgets.status import VOLATILE_PERIOD, StatusLine, status_fields
 from .widgets.traffic import TrafficPane
 
 if TYPE_CHECKING:
-    from textual.driver import Driver
     from textual.timer import Timer
 
     from ..client import ClientView
@@ -194,14 +193,6 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
     @property
     def config(self) -> ConsoleConfig:
         return self._opener.config
-
-    def get_driver_class(self) -> type[Driver]:
-        # The keys read on the event loop, not handed over from textual's input thread
-        # (one thread fewer between a key and its frame: see driver.py). Imported here,
-        # as the factory is below: the driver module is this method's alone.
-        from .driver import driver_for
-
-        return driver_for(super().get_driver_class())
 
     # -- layout ---------------------------------------------------------------------
     def get_default_screen(self) -> Screen:

@@ -1,5 +1,8 @@
-"""The console's terminal read on its event loop (tui/driver.py), not on textual's input
-thread: what that thread did for the keys still happens, on a real terminal."""
+"""Keys on a real terminal as an SSH link delivers them: an arrow split over two reads, a
+lone escape (the Escape key once ESCDELAY passed), a bracketed paste, STOP; and the keys
+read again after the console was stopped (SIGTSTP) and resumed (SIGCONT). textual's
+driver does this reading; these hold it to what the console's keys depend on (they held
+for an event-loop reader tried in its place: docs/benchmarks.md, issue 19)."""
 
 from __future__ import annotations
 
@@ -11,27 +14,8 @@ from pathlib import Path
 import pyte
 import pytest
 from pty_console import Terminal, frames, start_console, stop, wait
-from textual.drivers.headless_driver import HeadlessDriver
-from textual.drivers.linux_driver import LinuxDriver
 
 from fap_console.protocol import SetServo
-from fap_console.tui import driver
-from fap_console.tui.driver import LoopInputDriver, driver_for
-
-
-def test_the_console_reads_its_terminal_on_the_loop_only_on_the_textual_it_was_read_from(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    monkeypatch.delenv("TEXTUAL_DRIVER", raising=False)
-    monkeypatch.setattr(driver, "EXACT", True)
-    assert driver_for(LinuxDriver) is LoopInputDriver
-    assert driver_for(HeadlessDriver) is HeadlessDriver, "another driver is left alone"
-    monkeypatch.setattr(driver, "EXACT", False)
-    assert driver_for(LinuxDriver) is LinuxDriver, "another textual: its own driver"
-    monkeypatch.setattr(driver, "EXACT", True)
-    monkeypatch.setenv("TEXTUAL_DRIVER", "textual.drivers.linux_driver:LinuxDriver")
-    assert driver_for(LinuxDriver) is LinuxDriver, "a driver asked for by name is that one"
-
 
 CONSOLE = """
 import sys
