@@ -21,7 +21,8 @@ timed from its start to its exit, with the CPU time it used and its peak residen
 - replay FILE on a pseudo-terminal of its own at 80x24 (TERM=xterm-256color), read with
   pyte: the first paint (the REPLAY badge and the timeline on screen), the index built
   (no `indexing` left on the screen), `end` and `shift+left` (back 10 s) each from the key
-  to the screen showing the new position, the resident memory after them, `q` to exit;
+  to the arrival of the bytes that show the new position (as the terminal's reader stamped
+  them), the resident memory after them, `q` to exit;
   then a second open of the same file (the cached index), `q` pressed at the first paint
   while a fresh index is being built, and the first paint of the 0.7 s source capture
   (what Python and textual's start-up alone cost here).
@@ -59,6 +60,8 @@ CLI = ["-m", "fap_console.cli"]
 END = b"\x1b[F"
 BACK_10 = b"\x1b[1;2D"
 QUIT = b"q"
+QUIET = 0.02
+"""Seconds of no output from the console before the bench reads what came (`Screen.arrived`)."""
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 LINKS = 20
 """Names of one closed capture in the folder `captures` lists: its time less an empty
@@ -196,6 +199,28 @@ class Screen:
                 raise SystemExit(f"replay: no {what} within {timeout:.0f} s:\n{self.text()}")
             time.sleep(0.001)
 
+    def arrived(
+        self, what: str, ok: Callable[[str], bool], since: float, timeout: float = 60.0
+    ) -> float:
+        """Seconds from `since` (`time.monotonic()`) to when the bytes that made the screen
+        satisfy `ok` reached the terminal (its reader's stamp of them).
+
+        Fed to pyte a read at a time, each checked, and only once the console has written
+        nothing for QUIET s: pyte is pure Python (a seek's frame, ~2.7 kB, is 4-9 ms of this
+        process on this machine), and fed while the frame still came it held up the
+        terminal's reader, so the stamps, and took a core from the console."""
+        while True:
+            if self.term.quiet_for() >= QUIET:
+                for t, data in self.term.chunks(self.fed):
+                    self.fed += len(data)
+                    self.stream.feed(data)
+                    self.shown = "\n".join(self.screen.display)
+                    if ok(self.shown):
+                        return t - since
+            if time.monotonic() - since > timeout:
+                raise SystemExit(f"replay: no {what} within {timeout:.0f} s:\n{self.text()}")
+            time.sleep(0.001)
+
 
 def position(text: str) -> tuple[float, float] | None:
     if "seeking" in text:
@@ -232,7 +257,8 @@ def replay_once(
     term.start()
     state = Path(env["XDG_STATE_HOME"])
     t0 = time.perf_counter()
-    # The tree this bench is in, whichever install the interpreter has (PYTHONPATH first).
+    # The tree asked for (`--tree`, else this bench's), whichever install the interpreter
+    # has (PYTHONPATH first).
     proc = start_console(term, [*CLI, "replay", str(path)], state, PYTHONPATH=env["PYTHONPATH"])
     screen = Screen(term)
     out: dict[str, float] = {}
@@ -249,20 +275,24 @@ def replay_once(
         screen.until("index", indexed)
         out["indexed_s"] = time.perf_counter() - t0
         time.sleep(0.5)  # let it settle after the index: the seeks are timed on their own
-        t1, c1 = time.perf_counter(), cpu_s(proc.pid)
+        # Each seek from its key to the moment the bytes that show the new position came
+        # (the CPU: until this process saw them, a few ms later).
+        c1, t1 = cpu_s(proc.pid), time.monotonic()
         term.press(END)
-        screen.until("end", lambda s: (p := position(s)) is not None and p[0] == p[1])
-        out["end_s"] = time.perf_counter() - t1
+        out["end_s"] = screen.arrived(
+            "end", lambda s: (p := position(s)) is not None and p[0] == p[1], t1
+        )
         out["end_cpu"] = cpu_s(proc.pid) - c1
         end = position(screen.text())
         assert end is not None
-        t1, c1 = time.perf_counter(), cpu_s(proc.pid)
+        time.sleep(0.5)  # the next seek on its own too
+        c1, t1 = cpu_s(proc.pid), time.monotonic()
         term.press(BACK_10)
-        screen.until(
+        out["back_s"] = screen.arrived(
             "back 10 s",
             lambda s: (p := position(s)) is not None and abs(p[0] - (end[0] - 10)) < 0.15,
+            t1,
         )
-        out["back_s"] = time.perf_counter() - t1
         out["back_cpu"] = cpu_s(proc.pid) - c1
         out["replay_rss_mb"] = rss_mb(proc.pid)
         t1 = time.perf_counter()
@@ -307,16 +337,28 @@ def main() -> int:
     parser.add_argument("--source", type=Path, default=SOURCE)
     parser.add_argument("--keep", type=Path, help="make the captures here and keep them")
     parser.add_argument("--sizes", default=",".join(SIZES), help="1 min,1 h")
+    parser.add_argument(
+        "--seeks",
+        action="store_true",
+        help="replay: the runs after the first use its index (seeks in seconds a run, not a "
+        "minute), and no second open, no q while indexing, no 0.7 s capture",
+    )
+    parser.add_argument(
+        "--tree",
+        type=Path,
+        default=ROOT,
+        help="the console's source tree to run (default: this bench's): one bench, two trees",
+    )
     opts = parser.parse_args()
     only = set(opts.only.split(","))
     work = Path(tempfile.mkdtemp(prefix="capture-scale-"))
     where = opts.keep or work
     where.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "XDG_STATE_HOME": str(work / "state"), "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "XDG_STATE_HOME": str(work / "state"), "PYTHONPATH": str(opts.tree)}
     # The console's bytecode, as an installed package has it: with PYTHONDONTWRITEBYTECODE
     # set (as on this machine) each start would compile its hundred modules again (0.3 s).
     subprocess.run(
-        [sys.executable, "-m", "compileall", "-q", str(ROOT / "fap_console")],
+        [sys.executable, "-m", "compileall", "-q", str(opts.tree / "fap_console")],
         check=True,
         stdout=subprocess.DEVNULL,
     )
@@ -348,10 +390,16 @@ def main() -> int:
                 shutil.rmtree(work / "state", ignore_errors=True)
                 runs = []
                 for _ in range(opts.runs):
-                    shutil.rmtree(work / "state", ignore_errors=True)  # a fresh index each run
+                    if not opts.seeks:
+                        shutil.rmtree(work / "state", ignore_errors=True)  # a fresh index each run
                     runs.append(replay_once(path, env))
                 for k in runs[0]:
                     r[k] = min(x[k] for x in runs)
+                for k in ("end_s", "back_s"):
+                    each = " / ".join(f"{x[k]:.3f}" for x in runs)
+                    print(f"  replay {k[:-2]}, each run: {each} s", flush=True)
+                if opts.seeks:
+                    continue  # the seeks alone (the first run built the index the others use)
                 again = replay_once(path, env)  # the index of the last run is cached
                 r["again_paint_s"], r["again_indexed_s"] = (
                     again["first_paint_s"],

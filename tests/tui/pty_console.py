@@ -70,6 +70,18 @@ class Terminal(threading.Thread):
         with self._lock:
             return sum(n for t, n in self._chunks if start <= t < end)
 
+    def chunks(self, since: int = 0) -> list[tuple[float, bytes]]:
+        """What was drawn from byte `since` on, as it came: (`time.monotonic()` when read,
+        the bytes of that read), the first cut to start at `since`."""
+        out, start = [], 0
+        with self._lock:
+            for t, n in self._chunks:
+                end = start + n
+                if end > since:
+                    out.append((t, bytes(self._screen[max(start, since) : end])))
+                start = end
+        return out
+
     def seen(self, text: bytes, since: int = 0) -> bool:
         with self._lock:
             return text in self._screen[since:]
