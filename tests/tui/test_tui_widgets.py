@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import random
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -15,10 +16,12 @@ from rich.segment import Segment
 from rich.style import Style
 from rich.text import Text
 from textual.app import App, ComposeResult
+from textual.color import Color
 from textual.geometry import Region
 from textual.widgets import Static
 from tui_support import until
 
+import fap_console.tui.app
 from fap_console.config import ConsoleConfig
 from fap_console.events import LinkChanged, Problem, Traffic
 from fap_console.protocol import ServoRange, SetServo
@@ -272,9 +275,11 @@ def test_panes_follow_the_client_state() -> None:
     readback_pane: list[ReadbackPane] = []
 
     class Panes(App[None]):
+        CSS_PATH = Path(fap_console.tui.app.__file__).with_name("app.tcss")  # their looks
+
         def compose(self) -> ComposeResult:
             servos_pane.append(ServoPane(snapshot()))
-            readback_pane.append(ReadbackPane(snapshot()))
+            readback_pane.append(ReadbackPane(snapshot(), id="readback"))
             yield servos_pane[0]
             yield readback_pane[0]
 
@@ -298,7 +303,17 @@ def test_panes_follow_the_client_state() -> None:
             read = tuple(replace(s, readback=40) for s in silent.servos)
             readback.show(replace(silent, servos=read))
             assert "OLD values" in str(readback.border_title)
-            assert readback.has_class("-stale")
+            await pilot.pause()
+            assert readback.look == "old"
+            muted = readback.app.theme_variables["foreground-muted"]
+            for part in readback.query("ReadbackRow > *"):  # the old values look old
+                assert part.styles.text_style.italic
+                assert part.styles.color == Color.parse(muted)
+            readback.show(state)
+            await pilot.pause()
+            assert readback.look == "safety-pilot"
+            assert readback.styles.border_top[0] == "heavy"
+            assert not any(p.styles.text_style.italic for p in readback.query("ReadbackRow > *"))
             # The marks' legend is in the title in every state, and fits 80 columns.
             for each in (snapshot(), snapshot(arm=ArmState.ARMED), state):
                 servos.show(each)

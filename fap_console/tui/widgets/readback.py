@@ -82,6 +82,11 @@ class ReadbackRow(Horizontal):
         yield self._value
         yield self._spark
 
+    @property
+    def parts(self) -> tuple[Widget, ...]:
+        """What shows the values (the pane's look for old values is theirs)."""
+        return self._value, self._spark
+
     def _label(self, servo: ServoView) -> str:
         return (
             f"{self.number} {servo.name[:9]:<9} "
@@ -104,11 +109,23 @@ class ReadbackRow(Horizontal):
 
 
 class ReadbackPane(Vertical):
-    """The board's read-backs; in SAFETY PILOT it says these are the safety pilot's inputs."""
+    """The board's read-backs; in SAFETY PILOT it says these are the safety pilot's inputs.
+
+    Its look in each state (plain, safety pilot, old values) is a component class's in the
+    app's CSS (`readback-pane--plain`, `--safety-pilot`, `--old`), worn as inline styles
+    of the pane and its rows' text: a CSS class on the pane made textual restyle it and
+    its 12 descendants at every change (4-10 ms on this machine, at a replay's seek
+    between a lost link and a live one), inline styles only repaint them."""
 
     DEFAULT_CSS = """
     ReadbackPane { height: auto; }
     """
+
+    COMPONENT_CLASSES: ClassVar[set[str]] = {
+        "readback-pane--plain",
+        "readback-pane--safety-pilot",
+        "readback-pane--old",
+    }
 
     TITLES: ClassVar[dict[Control, str]] = {
         Control.UNKNOWN: "Board read-back",
@@ -120,12 +137,45 @@ class ReadbackPane(Vertical):
     def __init__(self, snapshot: Snapshot, *, id: str | None = None) -> None:
         super().__init__(id=id)
         self._title: str | None = None
+        self._look = "plain"
+        self._worn: str | None = None
+        """The look the inline styles are of (None: none yet, the CSS's own)."""
+        self._styled = False
         self._rows = [ReadbackRow(n, servo) for n, servo in enumerate(snapshot.servos, start=1)]
         self.show(snapshot)
         self.show_readback(snapshot)
 
     def compose(self) -> ComposeResult:
         yield from self._rows
+
+    def on_mount(self) -> None:
+        self._styled = True  # its components have their styles (not yet `is_mounted`)
+        self._wear()
+        self.watch(self.app, "theme", self._rethemed, init=False)
+
+    def _rethemed(self) -> None:
+        # A new theme gives the components new colours: worn again once they have them.
+        self.call_after_refresh(self._wear, True)
+
+    @property
+    def look(self) -> str:
+        """`plain`, `safety-pilot` or `old` (values not read since the link was lost)."""
+        return self._look
+
+    def _wear(self, again: bool = False) -> None:
+        if not self._styled or (self._worn == self._look and not again):
+            return
+        self._worn = self._look
+        look = self.get_component_styles(f"readback-pane--{self._look}")
+        styles = self.styles
+        styles.border_top = look.border_top  # same edge, other type or colour: no layout
+        styles.border_title_color = look.border_title_color
+        styles.border_title_style = look.border_title_style
+        old = self._look == "old"
+        for row in self._rows:
+            for part in row.parts:
+                part.styles.color = look.color if old else None
+                part.styles.text_style = look.text_style if old else None
 
     def show_readback(self, snapshot: Snapshot) -> None:
         """The latest read-backs (the app calls this at the read-back rate)."""
@@ -140,13 +190,9 @@ class ReadbackPane(Vertical):
         if title != self._title:
             self._title = title
             self.border_title = title
-            # One restyle of the pane and its rows for both classes, not one for each.
-            self.update_classes(
-                {
-                    "-safety-pilot": snapshot.control is Control.SAFETY_PILOT and not stale,
-                    "-stale": stale,
-                }
-            )
+            sp = snapshot.control is Control.SAFETY_PILOT
+            self._look = "old" if stale else "safety-pilot" if sp else "plain"
+            self._wear()
 
     def sample(self) -> None:
         """Advance every sparkline by one sample."""
