@@ -396,6 +396,10 @@ class ReplayApp(ConsoleApp):
         self._modebar.lost_hint = ""  # no port to pick in a replay
         # A seek's new moment repaints the badges, never lays the screen out for them.
         self._modebar.hold_badge_widths()
+        # The log's column for its scrollbar kept, shown or not: a seek that fills the log
+        # (or empties it) shows (or hides) the bar, and the log was wrapped again at the
+        # new width inside the layout that followed (5-7 ms of a seek to the end).
+        self._errorlog.styles.scrollbar_gutter = "stable"
         self.note(
             f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
             "enter plays, ? lists the keys"
