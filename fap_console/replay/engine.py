@@ -183,6 +183,15 @@ class History:
         (self.traffic if isinstance(event, Traffic) else self.log).append((self.total, event))
         self.total += 1
 
+    def prepend_traffic(self, older: Iterable[tuple[int, ClientEvent]]) -> None:
+        """Traffic events numbered before the kept ones put before them, as playing from
+        further back would have kept them (a seek's traffic from before its checkpoint);
+        the newest kept as ever."""
+        first = self.traffic[0][0] if self.traffic else self.total
+        merged = [ne for ne in older if ne[0] < first]
+        merged.extend(self.traffic)
+        self.traffic = deque(merged, maxlen=self.traffic.maxlen)
+
     def since(self, cursor: int) -> list[ClientEvent]:
         """The kept events numbered `cursor` or later, in order."""
         merged = self._after(self.log, cursor) + self._after(self.traffic, cursor)

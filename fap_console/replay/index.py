@@ -29,9 +29,11 @@ from ..state import ArmState
 from .engine import LOG_KEPT, TRAFFIC_KEPT, EngineState, ReplayEngine, is_trouble
 from .source import CaptureSource
 
-CHECKPOINT_SECONDS = 1.0
-"""Capture seconds between checkpoints: a seek replays at most this much (plus the
-traffic pane's worth) from the checkpoint before it."""
+CHECKPOINT_SECONDS = 0.5
+"""Capture seconds between checkpoints: a seek replays at most this much before it shows
+the moment (the traffic pane's worth before the checkpoint comes after). Half a second:
+an hour's seek played up to ~575 records at 1 s (15 ms here) and plays up to ~290; the
+hour's checkpoints take 33 MB instead of 17."""
 
 VERSION = 2
 """Of the cached index's layout (and of what a checkpoint holds)."""
@@ -111,35 +113,18 @@ class Index:
         return min(self.offset / self.size, 1.0)
 
     def checkpoint_for(self, t: float) -> Checkpoint | None:
-        """The checkpoint to restore to show time `t` with the history a view needs: the
-        latest at or before `t` with a traffic pane's worth of traffic before `t` after it
-        (None: play from the start)."""
-        cps = self.checkpoints
-        i = bisect.bisect_right(cps, t, key=lambda c: c.t) - 1
-        if i < 0:
-            return None
-        need = cps[i].traffic - self.kept[1]
-        j = bisect.bisect_right(cps, need, hi=i + 1, key=lambda c: c.traffic) - 1
-        return cps[j] if j >= 0 else None
+        """The latest checkpoint at or before `t` (None: play from the start): a seek
+        restores it, plays the rest, and has what a view shows at `t` but for the
+        traffic before the checkpoint (`traffic_from`)."""
+        i = bisect.bisect_right(self.checkpoints, t, key=lambda c: c.t) - 1
+        return self.checkpoints[i] if i >= 0 else None
 
-    def likely_checkpoint_for(self, t: float) -> Checkpoint | None:
-        """A checkpoint later than `checkpoint_for`'s, when the traffic between the
-        checkpoints around `t` (taken as steady) puts a traffic pane's worth, and a tenth
-        more, after it before `t`; else `checkpoint_for`'s. A seek from it must check
-        that it got that much (`History.traffic` full), and go back if not."""
+    def traffic_from(self, cp: Checkpoint, need: int) -> Checkpoint | None:
+        """The latest checkpoint with at least `need` traffic events between it and `cp`
+        (None: the start), to play from to `cp` for the traffic before it."""
         cps = self.checkpoints
-        i = bisect.bisect_right(cps, t, key=lambda c: c.t) - 1
-        if i < 0:
-            return None
-        a, b = (cps[i], cps[i + 1]) if i + 1 < len(cps) else (cps[i - 1 if i else 0], cps[i])
-        rate = (b.traffic - a.traffic) / (b.t - a.t) if b.t > a.t else 0.0
-        traffic = cps[i].traffic + rate * (t - cps[i].t)
-        need = traffic - self.kept[1] * 1.1
-        j = bisect.bisect_right(cps, need, hi=i + 1, key=lambda c: c.traffic) - 1
-        safe = self.checkpoint_for(t)
-        if j < 0 or safe is None or cps[j].t <= safe.t:
-            return safe
-        return cps[j]
+        i = bisect.bisect_right(cps, cp.traffic - need, key=lambda c: c.traffic) - 1
+        return cps[i] if i >= 0 else None
 
     def log_before(self, cp: Checkpoint) -> list[tuple[int, ClientEvent]]:
         """The log events a view shows at `cp` (the last LOG_KEPT before it)."""

@@ -35,6 +35,10 @@ from .source import CaptureSource, closing_record
 SPEEDS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 """The speeds `faster` and `slower` step through."""
 
+PLAY_ON = 2.0
+"""Capture seconds a seek forward plays on from where the engine is rather than restore
+a checkpoint (it keeps the view's log as it is: its own notes too)."""
+
 GROW_CHECK = 0.5
 """Seconds between looks at a capture still being written."""
 
@@ -131,6 +135,14 @@ class Player:
         self.on_seeked: Callable[[], None] | None = None
         """Called on the player's thread when a requested seek is done (a view repaints)."""
         self._shown: Snapshot | None = None
+        self._short: tuple[ReplayEngine, Checkpoint] | None = None
+        """The engine a seek restored from a checkpoint with less than a traffic pane's
+        worth of traffic after it, and that checkpoint: the traffic before it is still to
+        be played (`complete_traffic`)."""
+        self._traffic_asked = False
+        self.traffic_epoch = 0
+        """Grows when a seek's traffic from before its checkpoint joins the history: a
+        view shows the traffic again."""
         self.engine = self._fresh_engine()
         self._lines = self.source.lines()
         self._items: Iterator[object] | None = None
@@ -233,17 +245,33 @@ class Player:
     def _seek_loop(self) -> None:
         while not self._closed:
             with self._wake:
-                while self._wanted is None and not self._closed:
+                while self._wanted is None and not self._traffic_asked and not self._closed:
                     self._wake.wait()
                 target, self._wanted = self._wanted, None
                 self._seeking = target is not None
+                if target is None:
+                    self._traffic_asked = False
             if target is not None:
+                # With a view, the moment first: it asks for the traffic before the
+                # checkpoint once the moment is on its screen (`request_traffic`).
                 try:
-                    self.seek(target)
+                    self.seek(target, complete=self.on_seeked is None)
                 finally:
                     self._seeking = False
                 if self._wanted is None and self.on_seeked is not None:
                     self.on_seeked()
+            elif not self._closed:
+                self.complete_traffic()
+
+    def request_traffic(self) -> None:
+        """Play the traffic a seek left out (`complete_traffic`) on the player's thread,
+        now that the moment is shown (at once without that thread)."""
+        if not any(thread.name == "replay-seek" for thread in self._threads):
+            self.complete_traffic()
+            return
+        with self._wake:
+            self._traffic_asked = True
+            self._wake.notify_all()
 
     def request_seek(self, t: float) -> None:
         """Seek to `t` on the player's thread (`seeking` until done); the latest wins.
@@ -279,8 +307,12 @@ class Player:
                     return
                 changed.wait(0.1)
 
-    def seek(self, t: float) -> None:
-        """Show the moment `t` (capture time, clamped to the capture)."""
+    def seek(self, t: float, *, complete: bool = True) -> None:
+        """Show the moment `t` (capture time, clamped to the capture). `complete` False:
+        the traffic from before the checkpoint restored may be left for
+        `complete_traffic`, so that the moment shows sooner (an hour's seek played ~550
+        records before it showed anything, ~430 of them for the traffic pane's kept
+        frames: about 290 traffic events a second there)."""
         t = min(max(t, self.start), self.end)
         self._wait_indexed(t)
         t = min(t, self.end)
@@ -288,21 +320,60 @@ class Player:
             engine = self.engine
             index = self.index
             cp = index.checkpoint_for(t)
-            # Most often a later checkpoint has a traffic pane's worth before `t` after it
-            # (half the records to play, or less); played from, that is checked.
-            likely = index.likely_checkpoint_for(t)
             behind = t < engine.now
-            far = likely is not None and likely.t > engine.now + 2 * index.every
+            far = cp is not None and cp.t > engine.now + PLAY_ON
             if behind or far:
-                engine = self._restored(likely, t)
-                if likely is not cp and len(engine.history.traffic) < self.kept[1]:
-                    engine = self._restored(cp, t)  # too little traffic after it after all
+                engine = self._restored(cp, t)
                 self.engine = engine
                 self.epoch += 1
+                short = cp is not None and len(engine.history.traffic) < self.kept[1]
+                self._short = (engine, cp) if short and cp is not None else None
             else:
                 self._play_to(engine, t)
             self.position = t
             self._shown = None
+        if complete:
+            self.complete_traffic()
+
+    def complete_traffic(self) -> bool:
+        """The traffic from before the checkpoint the last seek restored, played from an
+        earlier checkpoint (off the lock: the moment stays live) and put before the
+        engine's own: its history is then what playing there keeps. True if it came."""
+        short = self._short
+        if short is None:
+            return False
+        engine, cp = short
+        need = self.kept[1] - len(engine.history.traffic)
+        if engine is not self.engine or need <= 0:
+            with self._lock:
+                if self._short is short:
+                    self._short = None
+            return False
+        early = self.index.traffic_from(cp, need)
+        side = self._fresh_engine()
+        if early is not None:
+            side.restore(early.state)
+            lines = CaptureLines(self.source.path, early.offset, early.line, early.t, final=False)
+        else:
+            lines = self.source.lines()
+        for item in lines:
+            if self._closed or self._wanted is not None:
+                return False  # a new seek first (this engine, if kept, is still short)
+            if isinstance(item, CaptureRecord):
+                if is_closing(item):
+                    break
+                side.feed_one(item)
+                if lines.offset >= cp.offset:
+                    break  # the checkpoint's own record: what comes after, the engine has
+        with self._lock:
+            if self._short is not short:
+                return False
+            self._short = None
+            if engine is not self.engine:
+                return False
+            engine.history.prepend_traffic(side.history.traffic)
+            self.traffic_epoch += 1
+            return True
 
     def _restored(self, cp: Checkpoint | None, t: float) -> ReplayEngine:
         """A new engine restored from `cp` (None: the start) and played to `t`, the file

@@ -25,7 +25,7 @@ from textual.widget import Widget
 from textual.widgets import Static
 
 from ..capture.records import shown
-from ..events import ClientEvent
+from ..events import ClientEvent, Traffic
 from ..replay.player import Mark, MarkKind, Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
@@ -370,6 +370,7 @@ class ReplayApp(ConsoleApp):
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
+        self._traffic_epoch = player.traffic_epoch
         self.seek_clock: Callable[[], float] = time.monotonic
         """Real seconds, to tell a seek that takes a while (a test moves it by hand)."""
         self._seek_asked: float | None = None
@@ -416,6 +417,9 @@ class ReplayApp(ConsoleApp):
 
     def on_replay_app_seeked(self, _: ReplayApp.Seeked) -> None:
         self.show_position()
+        # The traffic from before the seek's checkpoint, once this moment is on the
+        # screen: played meanwhile, it shared the interpreter with drawing the moment.
+        self.call_after_refresh(self.player.request_traffic)
 
     # -- the clock --------------------------------------------------------------------
     def tick(self) -> None:
@@ -467,11 +471,22 @@ class ReplayApp(ConsoleApp):
             # log's lines replaced in one go (cleared first, its size went to nothing and
             # back: a layout of the whole screen at every seek).
             self._epoch = self.player.epoch
+            self._traffic_epoch = self.player.traffic_epoch
             self._cursor, events = self.client.events_since(0)
             self._errorlog.restart(events)
             self._trafficpane.reset()
             self._trafficpane.add_events(events)
             self._seq, self._shown_readbacks = None, None
+        elif self.player.traffic_epoch != self._traffic_epoch:
+            # The seek's traffic from before its checkpoint came (`Player.complete_traffic`):
+            # the traffic pane again, the log as it is.
+            epoch = self.player.traffic_epoch
+            self._drain_events()
+            total, events = self.client.events_since(0)
+            if total and total == self._cursor:  # else the player was busy: next refresh
+                self._traffic_epoch = epoch
+                self._trafficpane.reset()
+                self._trafficpane.add_events(e for e in events if isinstance(e, Traffic))
         super().refresh_from_client()
 
     def _check_deadman(self, snapshot: Snapshot) -> None:

@@ -14,12 +14,11 @@ from hypothesis import strategies as st
 from replay_sessions import Live, record_short
 from waiting import DEADLINE
 
-from fap_console.capture.records import CaptureRecord, read_capture
+from fap_console.capture.records import CaptureRecord, is_closing, read_capture
 from fap_console.client import BoardClient
 from fap_console.config import ConsoleConfig
 from fap_console.events import ClientEvent, Problem, Traffic
 from fap_console.replay.engine import ReplayEngine
-from fap_console.replay.index import Checkpoint
 from fap_console.replay.player import Player, parse_at, parse_speed
 from fap_console.replay.source import CaptureSource, NotACapture
 from fap_console.state import ErrorKind, Snapshot
@@ -122,7 +121,9 @@ def test_seek_lands_where_playing_gets(bench_session: Live, fractions: list[floa
     span = player.end - player.start
     for f in fractions:
         target = player.start + f * span
-        player.seek(target)
+        # The moment first (the traffic from before the checkpoint left for later), as the
+        # player's thread shows it, then that traffic: each as playing there has it.
+        player.seek(target, complete=False)
         played = ReplayEngine(ConsoleConfig(), capture_path=str(bench_session.path), kept=KEPT)
         at = min(max(target, player.start), player.end)
         played.feed(r for r in records if r.t <= at)
@@ -131,7 +132,14 @@ def test_seek_lands_where_playing_gets(bench_session: Live, fractions: list[floa
         played.advance(at)
         a, b = player.snapshot(), played.snapshot()
         assert dataclasses.replace(a, seq=0) == dataclasses.replace(b, seq=0)
+        assert logged_only(player.engine.history.events()) == logged_only(played.history.events())
+        player.complete_traffic()
         assert entries(player.engine.history.events()) == entries(played.history.events())
+
+
+def logged_only(events: list[ClientEvent]) -> list[tuple[str, tuple[object, ...]]]:
+    """`entries` of the events the log shows (the traffic pane's left out)."""
+    return entries([e for e in events if not isinstance(e, Traffic)])
 
 
 def played_to(path: Path, records: list[CaptureRecord], at: float, end: float) -> ReplayEngine:
@@ -143,42 +151,32 @@ def played_to(path: Path, records: list[CaptureRecord], at: float, end: float) -
     return played
 
 
-def test_a_seek_from_a_checkpoint_with_too_little_traffic_after_it_goes_back(
-    bench_session: Live, monkeypatch: pytest.MonkeyPatch
+def test_a_seek_shows_its_moment_from_the_latest_checkpoint_and_the_traffic_after(
+    bench_session: Live,
 ) -> None:
-    """A seek starts from the checkpoint the traffic's rate says has a traffic pane's worth
-    after it; when it has less (a burst, a pause), the seek goes back to the checkpoint
-    that surely has, and lands where playing gets all the same."""
+    """A seek restores the latest checkpoint before its moment and plays only from there:
+    the moment, the log and the newest traffic are then what playing there gets; the
+    traffic a view keeps from before that checkpoint is played after (from an earlier
+    one), and then the whole history is."""
     source = CaptureSource.open(bench_session.path)
     records = list(read_capture(bench_session.path))
     player = Player(source, ConsoleConfig(), every=0.005, kept=KEPT)
-    index = player.index
-
-    def latest(t: float) -> Checkpoint | None:  # the likeliest guess there is: often wrong
-        before = [c for c in index.checkpoints if c.t <= t]
-        return before[-1] if before else None
-
-    monkeypatch.setattr(index, "likely_checkpoint_for", latest)
-    restored: list[Checkpoint | None] = []
-    restore = player._restored
-
-    def counted(cp: Checkpoint | None, t: float) -> ReplayEngine:
-        restored.append(cp)
-        return restore(cp, t)
-
-    monkeypatch.setattr(player, "_restored", counted)
-    span, went_back = player.end - player.start, 0
+    span, completed = player.end - player.start, 0
     for k in range(1, 40):
         target = player.start + span * k / 40
-        player.seek(player.start)  # each seek below restores from a checkpoint
-        restored.clear()
-        player.seek(target)
-        went_back += len(restored) == 2
+        player.seek(player.end)  # each seek below goes back: it restores a checkpoint
+        player.seek(target, complete=False)
+        cp = player.index.checkpoint_for(target)
+        assert cp is not None
+        after = [r for r in records if r.line > cp.line and r.t <= target and not is_closing(r)]
+        assert player.engine.fed - cp.state.fed == len(after)  # from there, nothing more
         played = played_to(bench_session.path, records, target, player.end)
         a, b = player.snapshot(), played.snapshot()
         assert dataclasses.replace(a, seq=0) == dataclasses.replace(b, seq=0)
+        assert logged_only(player.engine.history.events()) == logged_only(played.history.events())
+        completed += player.complete_traffic()
         assert entries(player.engine.history.events()) == entries(played.history.events())
-    assert went_back, "no seek had to go back: the test shows nothing"
+    assert completed, "no seek left traffic for later: the test shows nothing"
 
 
 def test_playing_in_ticks_reaches_the_end_and_stops(bench_session: Live) -> None:

@@ -12,13 +12,17 @@ import pytest
 from textual.pilot import Pilot
 from waiting import DEADLINE
 
+from fap_console.capture.records import read_capture
 from fap_console.config import ConsoleConfig
+from fap_console.events import Traffic
+from fap_console.replay.engine import ReplayEngine
 from fap_console.replay.player import Player
 from fap_console.replay.source import CaptureSource
 from fap_console.testing import STEADY, is_current
 from fap_console.tui.replay import REFUSED, SEEKING_SAID_AFTER, ReplayApp, ReplayLine
 from fap_console.tui.widgets.errorlog import ErrorLog
 from fap_console.tui.widgets.mode import Badge
+from fap_console.tui.widgets.traffic import TrafficPane, traffic_line
 
 BENCH = Path(__file__).parent / "data" / "bench.jsonl"
 SIZE = (80, 24)
@@ -277,6 +281,41 @@ def test_a_seek_says_seeking_once_it_takes_a_while() -> None:
             assert line.render().plain.startswith("seeking...")
         await shown(pilot)
         assert line.render().plain.startswith("paused") and player.position == player.end
+
+    try:
+        run(app, scenario)
+    finally:
+        player.close()
+
+
+def test_the_traffic_pane_after_a_seek_shows_what_playing_there_keeps() -> None:
+    """A seek shows its moment from the latest checkpoint before it, and the traffic from
+    before that checkpoint once the moment is on the screen: the open traffic pane then
+    holds the frames playing there keeps, oldest first."""
+    kept = (5, 10)  # fewer frames kept than a checkpoint a few ms back has after it
+    player = Player(
+        CaptureSource.open(BENCH), ConsoleConfig(), background=True, every=0.005, kept=kept
+    )
+    app = ReplayApp(player, "bench", **{**STEADY, "spark_hz": 0})
+    records = list(read_capture(BENCH))
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await pilot.press("t", "end")
+        await shown(pilot)
+        completed = player.traffic_epoch
+        await pilot.press("left")  # back 1 s: restored from a checkpoint, not played on
+        await shown(pilot)
+        played = ReplayEngine(ConsoleConfig(), capture_path=str(BENCH), kept=kept)
+        played.feed(r for r in records if r.t <= player.position)
+        played.advance(player.position)
+        want = [traffic_line(e).plain for e in played.history.events() if isinstance(e, Traffic)]
+        assert len(want) == kept[1]
+        pane = app.query_one(TrafficPane)
+        deadline = time.monotonic() + DEADLINE
+        while [line.text for line in pane.lines] != want:
+            assert time.monotonic() < deadline, [line.text for line in pane.lines]
+            await pilot.pause(0.01)
+        assert player.traffic_epoch > completed  # it came after the moment
 
     try:
         run(app, scenario)
