@@ -9,6 +9,7 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 from __future__ import annotations
 
 import bisect
+import gc
 import time
 import weakref
 from collections.abc import Callable, Iterator
@@ -428,6 +429,10 @@ class ReplayApp(ConsoleApp):
         p = self.player
         if not self._flaws_told and p.index.done:
             self._flaws_told = True
+            # What is alive now (the index: marks, checkpoints, log events; the screens)
+            # stays: out of the collector's sight, a full collection no longer walks it
+            # all (40-150 ms of the UI thread here, a seek's whole margin when it fell in one).
+            gc.freeze()
             flaws = flaws_text(p)
             if flaws is not None:
                 self.note(f"replay: {flaws}")
