@@ -259,7 +259,13 @@ def replay_once(
     t0 = time.perf_counter()
     # The tree asked for (`--tree`, else this bench's), whichever install the interpreter
     # has (PYTHONPATH first).
-    proc = start_console(term, [*CLI, "replay", str(path)], state, PYTHONPATH=env["PYTHONPATH"])
+    proc = start_console(
+        term,
+        [*CLI, "replay", str(path)],
+        state,
+        PYTHONPATH=env["PYTHONPATH"],
+        PYTHONSAFEPATH=env["PYTHONSAFEPATH"],
+    )
     screen = Screen(term)
     out: dict[str, float] = {}
     try:
@@ -354,7 +360,14 @@ def main() -> int:
     work = Path(tempfile.mkdtemp(prefix="capture-scale-"))
     where = opts.keep or work
     where.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "XDG_STATE_HOME": str(work / "state"), "PYTHONPATH": str(opts.tree)}
+    # PYTHONSAFEPATH: `python -m` puts the current directory first on sys.path, ahead of
+    # PYTHONPATH; run from a tree, every `--tree` ran that directory's console.
+    env = {
+        **os.environ,
+        "XDG_STATE_HOME": str(work / "state"),
+        "PYTHONPATH": str(opts.tree),
+        "PYTHONSAFEPATH": "1",
+    }
     # The console's bytecode, as an installed package has it: with PYTHONDONTWRITEBYTECODE
     # set (as on this machine) each start would compile its hundred modules again (0.3 s).
     subprocess.run(
