@@ -408,7 +408,7 @@ def main() -> int:
                     runs.append(replay_once(path, env))
                 for k in runs[0]:
                     r[k] = min(x[k] for x in runs)
-                for k in ("end_s", "back_s"):
+                for k in ("end_s", "back_s", "indexed_s"):
                     each = " / ".join(f"{x[k]:.3f}" for x in runs)
                     print(f"  replay {k[:-2]}, each run: {each} s", flush=True)
                 if opts.seeks:
