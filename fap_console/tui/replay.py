@@ -9,6 +9,7 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 from __future__ import annotations
 
 import bisect
+import gc
 import time
 import weakref
 from collections.abc import Callable, Iterator
@@ -25,7 +26,7 @@ from textual.widget import Widget
 from textual.widgets import Static
 
 from ..capture.records import shown
-from ..events import ClientEvent
+from ..events import ClientEvent, Traffic
 from ..replay.player import Mark, MarkKind, Player, span_text
 from ..state import Snapshot
 from .app import ConsoleApp
@@ -370,6 +371,7 @@ class ReplayApp(ConsoleApp):
         # The console's own log lines are stamped with the capture's time, not today's.
         super().__init__(session, opener, wall_clock=lambda: player.position, **kwargs)
         self._epoch = player.epoch
+        self._traffic_epoch = player.traffic_epoch
         self.seek_clock: Callable[[], float] = time.monotonic
         """Real seconds, to tell a seek that takes a while (a test moves it by hand)."""
         self._seek_asked: float | None = None
@@ -396,6 +398,10 @@ class ReplayApp(ConsoleApp):
         self._modebar.lost_hint = ""  # no port to pick in a replay
         # A seek's new moment repaints the badges, never lays the screen out for them.
         self._modebar.hold_badge_widths()
+        # The log's column for its scrollbar kept, shown or not: a seek that fills the log
+        # (or empties it) shows (or hides) the bar, and the log was wrapped again at the
+        # new width inside the layout that followed (5-7 ms of a seek to the end).
+        self._errorlog.styles.scrollbar_gutter = "stable"
         self.note(
             f"replay of {self.player.source.path.name} (read-only: nothing is sent); "
             "enter plays, ? lists the keys"
@@ -412,6 +418,9 @@ class ReplayApp(ConsoleApp):
 
     def on_replay_app_seeked(self, _: ReplayApp.Seeked) -> None:
         self.show_position()
+        # The traffic from before the seek's checkpoint, once this moment is on the
+        # screen: played meanwhile, it shared the interpreter with drawing the moment.
+        self.call_after_refresh(self.player.request_traffic)
 
     # -- the clock --------------------------------------------------------------------
     def tick(self) -> None:
@@ -420,6 +429,10 @@ class ReplayApp(ConsoleApp):
         p = self.player
         if not self._flaws_told and p.index.done:
             self._flaws_told = True
+            # What is alive now (the index: marks, checkpoints, log events; the screens)
+            # stays: out of the collector's sight, a full collection no longer walks it
+            # all (40-150 ms of the UI thread here, a seek's whole margin when it fell in one).
+            gc.freeze()
             flaws = flaws_text(p)
             if flaws is not None:
                 self.note(f"replay: {flaws}")
@@ -463,11 +476,22 @@ class ReplayApp(ConsoleApp):
             # log's lines replaced in one go (cleared first, its size went to nothing and
             # back: a layout of the whole screen at every seek).
             self._epoch = self.player.epoch
+            self._traffic_epoch = self.player.traffic_epoch
             self._cursor, events = self.client.events_since(0)
             self._errorlog.restart(events)
             self._trafficpane.reset()
             self._trafficpane.add_events(events)
             self._seq, self._shown_readbacks = None, None
+        elif self.player.traffic_epoch != self._traffic_epoch:
+            # The seek's traffic from before its checkpoint came (`Player.complete_traffic`):
+            # the traffic pane again, the log as it is.
+            epoch = self.player.traffic_epoch
+            self._drain_events()
+            total, events = self.client.events_since(0)
+            if total and total == self._cursor:  # else the player was busy: next refresh
+                self._traffic_epoch = epoch
+                self._trafficpane.reset()
+                self._trafficpane.add_events(e for e in events if isinstance(e, Traffic))
         super().refresh_from_client()
 
     def _check_deadman(self, snapshot: Snapshot) -> None:
