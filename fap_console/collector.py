@@ -33,3 +33,9 @@ def release() -> None:
         _held = False
         gc.freeze()
         gc.enable()
+
+
+def settle() -> None:
+    """Put what is alive now out of the collector's sight (a long-lived structure just
+    built, such as a replay's index): later full collections no longer walk it."""
+    gc.freeze()

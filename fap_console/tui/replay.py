@@ -9,7 +9,6 @@ how fast it goes and the marks (errors, control changes, arming) along the captu
 from __future__ import annotations
 
 import bisect
-import gc
 import time
 import weakref
 from collections.abc import Callable, Iterator
@@ -25,6 +24,7 @@ from textual.message import Message
 from textual.widget import Widget
 from textual.widgets import Static
 
+from .. import collector
 from ..capture.records import shown
 from ..events import ClientEvent, Traffic
 from ..replay.player import Mark, MarkKind, Player, span_text
@@ -432,7 +432,7 @@ class ReplayApp(ConsoleApp):
             # What is alive now (the index: marks, checkpoints, log events; the screens)
             # stays: out of the collector's sight, a full collection no longer walks it
             # all (40-150 ms of the UI thread here, a seek's whole margin when it fell in one).
-            gc.freeze()
+            collector.settle()
             flaws = flaws_text(p)
             if flaws is not None:
                 self.note(f"replay: {flaws}")
