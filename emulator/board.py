@@ -92,6 +92,12 @@ class Board:
         with self._cond:
             self._model.firmware.sticks.move(channel, value, self._now())
 
+    def rest_sticks(self) -> None:
+        """The person's hands near the sticks: drifting sticks stop where they are now (a
+        transmitter's rest there while its pilot reads); held or moving ones go on."""
+        with self._cond:
+            self._model.firmware.sticks.rest(self._now())
+
     def sweep_stick(self, channel: int, end: int | None = None) -> None:
         """The person's hand: stick `channel` (1-4) through its full travel and back to where
         it rested, or to `end` (a self-centring stick's centre, a throttle's low end)."""

@@ -91,6 +91,12 @@ class Sticks:
         self._sweeps = {i: s for i, s in self._sweeps.items() if now - s[0] < SWEEP_SECONDS}
         return held
 
+    def rest(self, now: float) -> None:
+        """The person's hands near the sticks: drifting ones stop where they are at `now`
+        (held or moving ones go on as they were)."""
+        if self.fixed is None:
+            self.fixed = check_rc(self._hold(now))
+
     def move(self, channel: int, value: int, now: float) -> None:
         """Stick `channel` (1-4) to `value` at `now`; the others stay where they are."""
         held = self._hold(now)

@@ -71,6 +71,27 @@ def test_a_sweep_let_go_at_its_end_covers_the_travel_and_rests_there(
     assert sticks.at(SWEEP_SECONDS + 3) == (end, 100, 7, 7)
 
 
+@given(
+    now=st.floats(0, 1000, allow_nan=False),
+    later=st.floats(0, 100, allow_nan=False),
+)
+def test_sticks_at_rest_stay_where_they_drifted_to(now: float, later: float) -> None:
+    """`rest`: a drifting set stops where it is; a sweep under way goes on; held sticks
+    stay held (the pre-flight's hands near the sticks while the person reads)."""
+    drifting = Sticks()
+    there = drifting.at(now)
+    drifting.rest(now)
+    assert drifting.at(now + later) == there
+    sweeping = Sticks((128, 7, 7, 7))
+    sweeping.sweep(1, now)
+    swept = [sweeping.at(now + SWEEP_SECONDS * i / 10) for i in range(11)]
+    sweeping.rest(now)
+    assert [sweeping.at(now + SWEEP_SECONDS * i / 10) for i in range(11)] == swept
+    held = Sticks((1, 2, 3, 4))
+    held.rest(now)
+    assert held.at(now + later) == (1, 2, 3, 4)
+
+
 def test_the_control_line_sweeps_to_an_end_and_refuses_a_bad_one() -> None:
     board = Board("hands", parse_query("rc=40,40,40,40"))
     assert handle(board, "stick 3 sweep 0") == "stick 3 sweep 0"

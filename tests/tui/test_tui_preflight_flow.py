@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import threading
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -70,12 +71,14 @@ def the_key_for(screen: PreflightScreen) -> str | None:
     return None
 
 
-async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list[tuple[str, str]]:
-    """Answer each prompt once, with keys only, until the verdict shows; each key pressed,
-    with the prompt it answered."""
+async def person_at_the_keys(
+    pilot: Pilot[Any], screen: PreflightScreen, done: Callable[[], bool] | None = None
+) -> list[tuple[str, str]]:
+    """Answer each prompt once, with keys only, until the verdict shows (or `done`); each
+    key pressed, with the prompt it answered."""
     pressed: list[tuple[str, str]] = []
     answered = ""
-    while screen.verdict is None:
+    while screen.verdict is None and not (done is not None and done()):
         prompt = screen.text
         shown = " ".join(drawn(screen.query_one("#preflight-prompt")).split())
         if not shown.startswith(" ".join(prompt.split())[:30]):
@@ -88,6 +91,28 @@ async def person_at_the_keys(pilot: Pilot[Any], screen: PreflightScreen) -> list
             await pilot.press(key)
         await pilot.pause(0.02)
     return pressed
+
+
+def test_the_quick_start_emulator_s_sticks_rest_while_the_person_reads_a_stick_prompt() -> None:
+    """Its sticks drift until a hand takes them; a slow reader's stick 1 drifted up to 90
+    counts a second before `w` swept it, and went low before its sweep went high:
+    "reversed" for a stick moved the right way (a loaded CI run). At the prompt they rest
+    where they were, as a transmitter's do, until `w`."""
+    app = create_app(record=False, **STEADY)
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        screen = await open_check(pilot)
+        board = app.session.board()
+        assert board is not None
+        assert board.status()["rc"] is None  # drifting: the quick start's demo
+        await person_at_the_keys(pilot, screen, lambda: screen.cue.startswith("stick "))
+        assert screen.verdict is None, screen.text
+        held = board.status()["rc"]
+        assert held is not None, "the sticks still drift at the stick prompt"
+        assert board.sticks == tuple(held)
+        await pilot.press("space")  # STOP: the check ends at the failsafe
+
+    drive(app, scenario)
 
 
 def test_a_new_user_passes_the_check_on_the_quick_start_emulator_with_keys_alone() -> None:

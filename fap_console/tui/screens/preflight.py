@@ -272,6 +272,13 @@ class PreflightScreen(Screen[None]):
             self.text = text
             self._verdict_shown = False
             self.cue = cue
+            board = self._board() if cue.startswith("stick ") else None
+            if board is not None:
+                # The built-in emulator's sticks drift until a hand takes them; a
+                # transmitter's rest while its pilot reads the prompt. Drifting on (up to
+                # 90 counts a second) until `w`, stick 1 went low before its sweep went high:
+                # "reversed", a FAIL for a stick the person moved the right way.
+                board.rest_sticks()
         self.keys = keys
         if keys:
             # A question waits for the person, not for a deadline: the last wait's
