@@ -34,11 +34,23 @@ class Screen:
         self._stream = pyte.ByteStream(self.screen)
         self._fed = 0
 
-    def lines(self) -> list[str]:
+    def display(self) -> list[str]:
+        """Every row as it is now, trailing blanks kept (what arrived fed first)."""
         data = self.term.output(self._fed)
         self._fed += len(data)
         self._stream.feed(data)
-        return [line.rstrip() for line in self.screen.display]
+        return list(self.screen.display)
+
+    def lines(self) -> list[str]:
+        return [line.rstrip() for line in self.display()]
+
+    def text(self) -> str:
+        """The whole screen, its rows joined by newlines."""
+        return "\n".join(self.display())
+
+    def has(self, text: str) -> bool:
+        """`text` is within one row of the screen now."""
+        return any(text in line for line in self.display())
 
     def shows(self, *texts: str) -> bool:
         """Every one of `texts` is somewhere on the screen now (a log line wrapped onto

@@ -10,6 +10,7 @@ from pathlib import Path
 import pyte
 import pytest
 from pty_console import Terminal, start_console, stop, unlock_throttle, wait
+from pty_screen import Screen
 
 pytestmark = pytest.mark.pty
 
@@ -42,16 +43,8 @@ def console_screen(tmp_path: Path, **env: str) -> Grid:
     unset = ["COLORTERM"] + ([] if "NO_COLOR" in env else ["NO_COLOR"])
     argv = ["-m", "fap_console.cli", "--port", "fapemu://?baud=0", "--no-record"]
     proc = start_console(term, argv, tmp_path, unset=unset, **env)
-    screen = pyte.Screen(COLS, ROWS)
-    stream = pyte.ByteStream(screen)
-    fed = 0
-
-    def shows(text: str) -> bool:
-        nonlocal fed
-        data = term.output(fed)
-        fed += len(data)
-        stream.feed(data)
-        return any(text in line for line in screen.display)
+    view = Screen(term, COLS, ROWS)
+    shows = view.has
 
     try:
         wait(lambda: shows(KINDS["link"]), "link CONNECTED")
@@ -66,8 +59,8 @@ def console_screen(tmp_path: Path, **env: str) -> Grid:
         try:
             wait(lambda: shows(KINDS["error"]) and shows(KINDS["control"]), "the refusal")
         except AssertionError as e:
-            raise AssertionError(f"{e}; the screen:\n" + "\n".join(screen.display)) from None
-        grid = [[screen.buffer[y][x] for x in range(COLS)] for y in range(ROWS)]
+            raise AssertionError(f"{e}; the screen:\n" + "\n".join(view.lines())) from None
+        grid = [[view.screen.buffer[y][x] for x in range(COLS)] for y in range(ROWS)]
         term.press(b"q")
         wait(lambda: proc.poll() is not None, "the console to quit")
     finally:

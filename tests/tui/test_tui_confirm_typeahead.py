@@ -9,9 +9,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-import pyte
 import pytest
 from pty_console import Terminal, start_console, stop, wait
+from pty_screen import Screen
 from textual import events
 from textual.pilot import Pilot
 from textual.widgets import Static
@@ -58,16 +58,7 @@ def test_ay_in_one_packet_asks_and_does_not_arm(tmp_path: Path) -> None:
     term = Terminal(24, 80)
     term.start()
     proc = start_console(term, ["-c", CONSOLE], tmp_path)
-    screen = pyte.Screen(80, 24)
-    stream = pyte.ByteStream(screen)
-    fed = 0
-
-    def text() -> str:
-        nonlocal fed
-        data = term.output(fed)
-        fed += len(data)
-        stream.feed(data)
-        return "\n".join(screen.display)
+    text = Screen(term).text
 
     try:
         wait(lambda: "CONNECTED" in text(), "CONNECTED")

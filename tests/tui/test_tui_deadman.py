@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-import pyte
 import pytest
 from pty_console import arm, console_on_a_terminal, frames, stop, unlock_throttle, wait
+from pty_screen import Screen
 from textual.pilot import Pilot
 from textual.widgets import Static
 from tui_support import (
@@ -153,16 +153,7 @@ def _drive(app: ConsoleApp, scenario: Any) -> None:
 def test_the_real_console_stops_two_seconds_after_the_last_key(tmp_path: Path) -> None:
     capture = tmp_path / "capture.jsonl"
     term, proc = console_on_a_terminal(tmp_path, "fapemu://?baud=0", capture, "--deadman", "2")
-    screen = pyte.Screen(80, 24)
-    stream = pyte.ByteStream(screen)
-    fed = 0
-
-    def on_screen(text: str) -> bool:
-        nonlocal fed
-        data = term.output(fed)
-        fed += len(data)
-        stream.feed(data)
-        return any(text in line for line in screen.display)
+    on_screen = Screen(term).has
 
     try:
         arm(term)

@@ -10,9 +10,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-import pyte
 import pytest
 from pty_console import Terminal, arm, start_console, stop, wait
+from pty_screen import Screen
 from textual import events
 from textual.app import App
 from tui_support import badge, fast_app, log_text, until
@@ -98,16 +98,7 @@ def test_select_and_value_in_one_packet_reach_that_servo(tmp_path: Path) -> None
     term = Terminal(24, 80)
     term.start()
     proc = start_console(term, ["-c", CONSOLE], tmp_path)
-    screen = pyte.Screen(80, 24)
-    stream = pyte.ByteStream(screen)
-    fed = 0
-
-    def rows() -> list[str]:
-        nonlocal fed
-        data = term.output(fed)
-        fed += len(data)
-        stream.feed(data)
-        return list(screen.display)
+    rows = Screen(term).display
 
     def row_of(name: str) -> str:
         return next((row for row in rows() if name in row[:12]), "")

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pyte
 from pty_console import DEADLINE, Terminal, start_console, stop, wait
+from pty_screen import Screen
 
 QUIET = 1.5
 """Seconds without output that count as a still screen (the status line repaints its
@@ -42,16 +43,7 @@ def test_the_terminal_equals_a_full_repaint_after_a_busy_run(tmp_path: Path) -> 
     term.start()
     proc = start_console(term, ["-c", CONSOLE], tmp_path, unset=["NO_COLOR"], COLORTERM="truecolor")
 
-    live = pyte.Screen(WIDTH, HEIGHT)
-    stream = pyte.ByteStream(live)
-    fed = 0
-
-    def screen_text() -> str:
-        nonlocal fed
-        data = term.output(fed)
-        fed += len(data)
-        stream.feed(data)
-        return "\n".join(live.display)
+    screen_text = Screen(term, WIDTH, HEIGHT).text
 
     def shows(text: str) -> Callable[[], bool]:
         return lambda: text in screen_text()

@@ -11,9 +11,9 @@ import signal
 import time
 from pathlib import Path
 
-import pyte
 import pytest
 from pty_console import Terminal, frames, start_console, stop, wait
+from pty_screen import Screen
 
 from fap_console.protocol import SetServo
 
@@ -31,16 +31,7 @@ def test_split_keys_a_lone_escape_a_paste_and_stop_on_a_real_terminal(tmp_path: 
     term = Terminal(24, 80)
     term.start()
     proc = start_console(term, ["-c", CONSOLE, str(capture)], tmp_path)
-    screen = pyte.Screen(80, 24)
-    stream = pyte.ByteStream(screen)
-    fed = 0
-
-    def text() -> str:
-        nonlocal fed
-        data = term.output(fed)
-        fed += len(data)
-        stream.feed(data)
-        return "\n".join(screen.display)
+    text = Screen(term).text
 
     def sent(value: int) -> bool:
         return SetServo(1, value) in frames(capture, "tx")
