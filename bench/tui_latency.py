@@ -292,6 +292,20 @@ def key_breakdown(
     ]
 
 
+def on_terminal(command: list[str], term: Terminal, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    """`command` started with `term` as its controlling terminal's three streams."""
+    proc = subprocess.Popen(
+        command,
+        stdin=term.slave,
+        stdout=term.slave,
+        stderr=term.slave,
+        env=env,
+        start_new_session=True,
+    )
+    os.close(term.slave)
+    return proc
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presses", type=int, default=100)
@@ -354,24 +368,9 @@ def main() -> int:
             run += "import key_trace; key_trace.install(); "
         run += "from fap_console.cli import main; "
         command = [sys.executable, "-c", run + f"sys.exit(main({console!r}))"]
-    proc = subprocess.Popen(
-        command,
-        stdin=term.slave,
-        stdout=term.slave,
-        stderr=term.slave,
-        env=env,
-        start_new_session=True,
-    )
-    os.close(term.slave)
-    bare = subprocess.Popen(
-        [sys.executable, str(BENCH / "bare_key.py"), bare_board.path],
-        stdin=bare_term.slave,
-        stdout=bare_term.slave,
-        stderr=bare_term.slave,
-        env=env,
-        start_new_session=True,
-    )
-    os.close(bare_term.slave)
+    proc = on_terminal(command, term, env)
+    bare_command = [sys.executable, str(BENCH / "bare_key.py"), bare_board.path]
+    bare = on_terminal(bare_command, bare_term, env)
     rng = random.Random(4)
     try:
         wait(lambda: bare_term.seen(b"bare ready"), "the bare loop's start")
