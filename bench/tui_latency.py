@@ -71,7 +71,7 @@ sys.path.insert(0, str(_TESTS / "tui"))
 # The waiting module pty_console imports; the root first, or tests/emulator (a folder of
 # tests) would be taken for the emulator package.
 sys.path += [str(_TESTS.parent), str(_TESTS)]
-from pty_console import Terminal, wait  # noqa: E402
+from pty_console import Terminal, start_console, wait  # noqa: E402
 
 from emulator import BoardConfig, BoardModel, Mode  # noqa: E402
 from fap_console.protocol import RequestDecoder, SetServo  # noqa: E402
@@ -293,17 +293,10 @@ def key_breakdown(
 
 
 def on_terminal(command: list[str], term: Terminal, env: dict[str, str]) -> subprocess.Popen[bytes]:
-    """`command` started with `term` as its controlling terminal's three streams."""
-    proc = subprocess.Popen(
-        command,
-        stdin=term.slave,
-        stdout=term.slave,
-        stderr=term.slave,
-        env=env,
-        start_new_session=True,
-    )
-    os.close(term.slave)
-    return proc
+    """`command` (a Python program: `sys.executable` first) with `term` as its three
+    streams and exactly `env` (NO_COLOR left out), as the TUI tests start the console."""
+    assert command[0] == sys.executable
+    return start_console(term, command[1:], Path(env["XDG_STATE_HOME"]), unset=["NO_COLOR"], **env)
 
 
 def main() -> int:
