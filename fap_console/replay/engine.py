@@ -214,9 +214,9 @@ class History:
 
 @dataclasses.dataclass(frozen=True)
 class EngineState:
-    """An engine at a moment, as bytes and counts: what a checkpoint holds."""
+    """An engine at a moment but for its mirror core's bytes (`ReplayEngine.checkpoint`):
+    what a checkpoint holds in memory, its core's bytes kept apart (checkpoints.py)."""
 
-    core: bytes
     arm: ArmState
     fault: str | None
     now: float
@@ -280,9 +280,9 @@ class ReplayEngine:
         return self._core.port
 
     # -- checkpoints ----------------------------------------------------------------------
-    def checkpoint(self) -> EngineState:
-        return EngineState(
-            self._core.checkpoint(),
+    def checkpoint(self) -> tuple[bytes, EngineState]:
+        """The mirror core's bytes, and the rest of the engine."""
+        return self._core.checkpoint(), EngineState(
             self.arm,
             self.fault,
             self.now,
@@ -292,9 +292,12 @@ class ReplayEngine:
             self.emitted,
         )
 
-    def restore(self, state: EngineState, log: Iterable[tuple[int, ClientEvent]] = ()) -> None:
-        """Be the engine `state` was taken of; `log` the log events before it, numbered."""
-        self._core = MirrorCore.restore(state.core, self._emit)
+    def restore(
+        self, core: bytes, state: EngineState, log: Iterable[tuple[int, ClientEvent]] = ()
+    ) -> None:
+        """Be the engine `checkpoint` gave `core` and `state` of; `log` the log events
+        before it, numbered."""
+        self._core = MirrorCore.restore(core, self._emit)
         self.arm, self.fault, self.now, self._last = state.arm, state.fault, state.now, state.last
         self.fed, self.ended, self.emitted = state.fed, state.ended, state.events
         self.history = History(state.events, log, self.kept)

@@ -8,6 +8,14 @@ the state directory, keyed by the file's path, size and modification time, so th
 second open of a file is instant. The cache is this program's own pickle in the user's
 own state directory (a checkpoint is a pickled core): a file there that does not load,
 or is for another file, is ignored and made again.
+
+A checkpoint's core bytes are not in memory but in a `CheckpointStore` (checkpoints.py):
+a temporary file while the index is built, the cache file itself once it is read from
+there. The cache file is the header, the index's pickle, then the checkpoints' bytes
+(the region) as the store held them, so the refs hold in both; the header gives the
+region's length and CRC, and a file whose region is cut short or is not the one saved
+with the index is no cache. A later rewrite of the cache (another process's) replaces
+its name, not the file this process reads on the descriptor it holds.
 """
 
 from __future__ import annotations
@@ -26,6 +34,7 @@ from ..capture.records import BadLine, CaptureRecord, TimeBack, is_closing, stat
 from ..config import ConsoleConfig
 from ..events import ArmChanged, ClientEvent, ControlChanged, Traffic
 from ..state import ArmState
+from .checkpoints import CheckpointStore, Ref, StoreClosed
 from .engine import LOG_KEPT, TRAFFIC_KEPT, EngineState, ReplayEngine, is_trouble
 from .source import CaptureSource
 
@@ -35,7 +44,7 @@ the moment (the traffic pane's worth before the checkpoint comes after). Half a 
 an hour's seek played up to ~575 records at 1 s (15 ms here) and plays up to ~290; the
 hour's checkpoints take 33 MB instead of 17."""
 
-VERSION = 2
+VERSION = 3
 """Of the cached index's layout (and of what a checkpoint holds)."""
 
 MarkKind = Literal["error", "control", "arm"]
@@ -56,6 +65,8 @@ class Checkpoint:
     t: float
     offset: int
     line: int
+    core: Ref
+    """Where the mirror core's bytes are in the index's store (`Index.core`)."""
     state: EngineState
     traffic: int
     """Traffic events before it."""
@@ -105,6 +116,24 @@ class Index:
     """Capture seconds between checkpoints."""
     kept: tuple[int, int] = (LOG_KEPT, TRAFFIC_KEPT)
     """The log and traffic events a view keeps (engine.History)."""
+    store: CheckpointStore | None = field(default=None, repr=False, compare=False)
+    """The checkpoints' core bytes (none: an index with no checkpoints); not pickled
+    with the index (`save` writes its bytes after it)."""
+
+    def __getstate__(self) -> dict[str, object]:
+        state = dict(self.__dict__)
+        state["store"] = None
+        return state
+
+    def core(self, cp: Checkpoint) -> bytes:
+        """The mirror core's bytes of `cp` (StoreClosed once the index is closed)."""
+        assert self.store is not None, "an index with checkpoints has a store"
+        return self.store.get(cp.core)
+
+    def close(self) -> None:
+        """Let the checkpoints' file go; idempotent."""
+        if self.store is not None:
+            self.store.close()
 
     def progress(self) -> float:
         """How much of the file is indexed, 0 to 1."""
@@ -150,6 +179,10 @@ class Indexer:
         self.index = Index(
             source.path, source.size, source.mtime, start=source.start, every=every, kept=kept
         )
+        if checkpoints:
+            # Beside the cache the bytes are copied to (a disk; /tmp may be memory), else
+            # in the system's temporary directory; the store's file is made at the first.
+            self.index.store = CheckpointStore((cache_dir(), None))
         self._stop = threading.Event()
         self.changed = threading.Condition()
         """Notified whenever the index grows (a seek waits on it)."""
@@ -225,6 +258,8 @@ class Indexer:
                     if self._stop.is_set():
                         break
         except Exception as e:  # a thread has no one to raise to: the player says it
+            if self._stop.is_set():
+                return index  # closed under it (its store too): stopped, not failed
             self.failure = e
             index.done = True
             self._publish()
@@ -240,11 +275,14 @@ class Indexer:
         index = self.index
         self._next_checkpoint = record.t + index.every
         r = self._reader
+        core, state = self._engine.checkpoint()
+        assert index.store is not None
         cp = Checkpoint(
             record.t,
             r.offset,
             r.line,
-            self._engine.checkpoint(),
+            index.store.put(core),
+            state,
             self._traffic,
             len(index.log),
         )
@@ -264,30 +302,45 @@ class Indexer:
 
 
 # -- the cache ------------------------------------------------------------------------------
+def cache_dir() -> Path:
+    return state_dir() / "replay-index"
+
+
 def cache_path(path: Path) -> Path:
     # Here, not at the top: OpenSSL's hashes load in 3-8 ms, and only the index's thread
     # needs them, once the replay's first screen is up.
     import hashlib
 
     key = hashlib.sha256(os.fsencode(path.resolve())).hexdigest()[:32]
-    return state_dir() / "replay-index" / f"{key}.pickle"
+    return cache_dir() / f"{key}.pickle"
 
 
 def load_cached(source: CaptureSource, like: Index) -> Index | None:
     """The cached index of this very file (same size and time) made as `like` would
-    be (its checkpoints as often, as much history), if there is one."""
-    where = cache_path(source.path)
+    be (its checkpoints as often, as much history), if there is one; its checkpoints
+    are read from the cache file (held open: close the index)."""
     try:
-        with where.open("rb") as f:
-            header = pickle.load(f)  # noqa: S301 - this program's own cache (module docstring)
-            if header != (VERSION, os.fspath(source.path.resolve()), source.size, source.mtime):
-                return None
-            index = pickle.load(f)  # noqa: S301
-    except Exception:  # a missing, partial or foreign file: make it again
+        f = cache_path(source.path).open("rb")
+    except OSError:
         return None
-    if not isinstance(index, Index) or not index.done:
+    try:
+        header = pickle.load(f)  # noqa: S301 - this program's own cache (module docstring)
+        this = (VERSION, os.fspath(source.path.resolve()), source.size, source.mtime)
+        if not (isinstance(header, tuple) and len(header) == 6 and header[:4] == this):
+            raise ValueError("another file's index, or another layout")
+        length, crc = header[4:]
+        index = pickle.load(f)  # noqa: S301
+        if not isinstance(index, Index) or not index.done:
+            raise ValueError("not a whole index")
+        if (index.every, index.kept) != (like.every, like.kept):
+            raise ValueError("made with other settings")
+        if any(at < 0 or at + n > length for at, n in (cp.core for cp in index.checkpoints)):
+            raise ValueError("a checkpoint outside the region")
+        index.store = CheckpointStore.opened(f, f.tell(), length, crc)
+    except Exception:  # a partial, damaged or foreign file: make it again
+        f.close()
         return None
-    return index if (index.every, index.kept) == (like.every, like.kept) else None
+    return index
 
 
 def save(index: Index) -> None:
@@ -295,11 +348,23 @@ def save(index: Index) -> None:
     if not index.done:
         return
     where = cache_path(index.path)
-    header = (VERSION, os.fspath(index.path.resolve()), index.size, index.mtime)
-    with contextlib.suppress(OSError):
+    store = index.store or CheckpointStore()
+    header = (
+        VERSION,
+        os.fspath(index.path.resolve()),
+        index.size,
+        index.mtime,
+        store.length,
+        store.crc,
+    )
+    with contextlib.suppress(OSError, StoreClosed):  # StoreClosed: the player closed
         where.parent.mkdir(parents=True, exist_ok=True)
         part = where.with_suffix(f".{os.getpid()}.part")
-        with part.open("wb") as f:
-            pickle.dump(header, f, pickle.HIGHEST_PROTOCOL)
-            pickle.dump(index, f, pickle.HIGHEST_PROTOCOL)
-        os.replace(part, where)
+        try:
+            with part.open("wb") as f:
+                pickle.dump(header, f, pickle.HIGHEST_PROTOCOL)
+                pickle.dump(index, f, pickle.HIGHEST_PROTOCOL)
+                store.copy_to(f)
+            os.replace(part, where)
+        finally:
+            part.unlink(missing_ok=True)  # a full disk: no half-written file left

@@ -19,6 +19,7 @@ from ..capture.records import SUMMARY_KEY, CaptureLines, CaptureRecord, is_closi
 from ..config import ConsoleConfig
 from ..events import ClientEvent
 from ..state import Snapshot
+from .checkpoints import StoreClosed
 from .engine import LOG_KEPT, TRAFFIC_KEPT, ReplayEngine
 from .index import (
     CHECKPOINT_SECONDS,
@@ -119,6 +120,7 @@ class Player:
         # The cache of an hour-long capture takes a moment to load: in the background too.
         cached = None if background else load_cached(source, self.indexer.index)
         if cached is not None:
+            self.indexer.index.close()
             self.indexer.index = cached
         self.index: Index = self.indexer.index
         self.position = self.start
@@ -153,7 +155,8 @@ class Player:
             self._spawn(self._index_loop, "replay-index")
         elif cached is None:
             self.indexer.run()
-            save(self.index)
+            if self.indexer.failure is None:  # a bug's partial index is not the file's
+                save(self.index)
         if background:
             self._spawn(self._seek_loop, "replay-seek")
 
@@ -214,9 +217,12 @@ class Player:
         return self.indexer.failure
 
     def close(self) -> None:
-        """Stop indexing and seeking (the threads are daemons: nothing waits for them)."""
+        """Stop indexing and seeking (the threads are daemons: nothing waits for them),
+        and let the checkpoints' file go (a seek under way ends on StoreClosed)."""
         self._closed = True
         self.indexer.stop()
+        self.index.close()
+        self.indexer.index.close()
         with self._wake:
             self._wake.notify_all()
         with self.indexer.changed:
@@ -227,14 +233,18 @@ class Player:
         indexer = self.indexer
         cached = load_cached(self.source, indexer.index)
         if cached is not None:
-            self.index = indexer.index = cached
+            fresh, self.index = indexer.index, cached
+            indexer.index = cached
+            fresh.close()
+            if self._closed:  # closed while the cache loaded: it may not have seen this one
+                cached.close()
             with indexer.changed:
                 indexer.changed.notify_all()
             return  # the very file indexed before (same size and time): nothing more to read
         saved = False
         while not indexer.stopped:
             index = indexer.run()
-            if index.done and not saved:
+            if index.done and not saved and indexer.failure is None:
                 saved = True
                 save(index)
             if index.closed or indexer.failure is not None:
@@ -256,12 +266,17 @@ class Player:
                 # checkpoint once the moment is on its screen (`request_traffic`).
                 try:
                     self.seek(target, complete=self.on_seeked is None)
+                except StoreClosed:
+                    return  # the player closed under it: nothing is shown any more
                 finally:
                     self._seeking = False
                 if self._wanted is None and self.on_seeked is not None:
                     self.on_seeked()
             elif not self._closed:
-                self.complete_traffic()
+                try:
+                    self.complete_traffic()
+                except StoreClosed:
+                    return
 
     def request_traffic(self) -> None:
         """Play the traffic a seek left out (`complete_traffic`) on the player's thread,
@@ -313,6 +328,8 @@ class Player:
         `complete_traffic`, so that the moment shows sooner (an hour's seek played ~550
         records before it showed anything, ~430 of them for the traffic pane's kept
         frames: about 290 traffic events a second there)."""
+        if self._closed:
+            return  # its checkpoints are gone: nothing is shown any more
         t = min(max(t, self.start), self.end)
         self._wait_indexed(t)
         t = min(t, self.end)
@@ -352,7 +369,7 @@ class Player:
         early = self.index.traffic_from(cp, need)
         side = self._fresh_engine()
         if early is not None:
-            side.restore(early.state)
+            side.restore(self.index.core(early), early.state)
             lines = CaptureLines(self.source.path, early.offset, early.line, early.t, final=False)
         else:
             lines = self.source.lines()
@@ -380,7 +397,7 @@ class Player:
         read on from there."""
         engine = self._fresh_engine()
         if cp is not None:
-            engine.restore(cp.state, self.index.log_before(cp))
+            engine.restore(self.index.core(cp), cp.state, self.index.log_before(cp))
             lines = CaptureLines(self.source.path, cp.offset, cp.line, cp.t, final=False)
         else:
             lines = self.source.lines()
