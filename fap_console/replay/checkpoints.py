@@ -131,15 +131,19 @@ class CheckpointStore:
             return self._read(at, n)
 
     def copy_to(self, out: BinaryIO) -> None:
-        """Write the whole region to `out` (at its position)."""
-        with self._lock:
-            if self._closed:
-                raise StoreClosed("checkpoint store closed")
-            if self._memory is not None:
-                out.write(self._memory)
-                return
-            for at in range(0, self._length, CHUNK):
-                out.write(self._read(at, min(CHUNK, self._length - at)))
+        """Write the region as it is now to `out` (at its position); a chunk at a time
+        under the lock, so that a seek meanwhile waits for one chunk, not the whole."""
+        length = self._length
+        for at in range(0, length, CHUNK):
+            with self._lock:
+                if self._closed:
+                    raise StoreClosed("checkpoint store closed")
+                n = min(CHUNK, length - at)
+                if self._memory is not None:
+                    chunk = bytes(self._memory[at : at + n])
+                else:
+                    chunk = self._read(at, n)
+            out.write(chunk)
 
     def close(self) -> None:
         """Give the file back (a temporary one vanishes); idempotent. A `get` or `put`
