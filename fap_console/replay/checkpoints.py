@@ -44,20 +44,26 @@ class CheckpointStore:
     file to write to instead (the store owns it)."""
 
     def __init__(
-        self, dirs: Sequence[Path | None] = (None,), *, file: BinaryIO | None = None
+        self,
+        dirs: Sequence[Path | None] = (None,),
+        *,
+        file: BinaryIO | None = None,
+        region: tuple[int, int, int] | None = None,
     ) -> None:
         self._dirs = tuple(dirs)
         self._lock = threading.Lock()
         self._file: BinaryIO | None = file
         """The file the region is in (a temporary one made at the first `put`)."""
-        self._base = 0
+        base, length, crc = region or (0, 0, 0)
+        self._base = base
         """Where the region starts in it."""
         self._memory: bytearray | None = None
         """The region, when no file could hold it."""
-        self._length = 0
-        self._crc = 0
+        self._length = length
+        self._crc = crc
         """CRC-32 of the region so far (a cache file's region is checked against it)."""
-        self._writable = True
+        self._writable = region is None
+        """False: a region that is already there (`opened`), read only."""
         self._closed = False
 
     @classmethod
@@ -65,18 +71,22 @@ class CheckpointStore:
         """The store whose region is `length` bytes of `file` from `base`, read only; it
         owns `file` from now on. ValueError (and `file` closed) if the file does not hold
         that region, byte for byte (cut short, or other bytes)."""
-        store = cls(())
-        store._file, store._base, store._length, store._crc = file, base, length, crc
-        store._writable = False
+        store = cls((), file=file, region=(base, length, crc))
         try:
-            if os.fstat(file.fileno()).st_size != base + length:
-                raise ValueError("the checkpoints' region is not the length the index says")
-            if store._checksum() != crc:
-                raise ValueError("the checkpoints' region is not the one the index was saved with")
+            store.verify()
         except BaseException:
             store.close()
             raise
         return store
+
+    def verify(self) -> None:
+        """ValueError unless the file holds the region it was opened with, byte for byte
+        (its length, and its CRC-32)."""
+        if self._file is not None:
+            if os.fstat(self._file.fileno()).st_size != self._base + self._length:
+                raise ValueError("the checkpoints' region is not the length the index says")
+            if self._checksum() != self._crc:
+                raise ValueError("the checkpoints' region is not the one the index was saved with")
 
     @property
     def length(self) -> int:
