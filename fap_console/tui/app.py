@@ -33,6 +33,7 @@ from .. import collector
 from ..config import ConsoleConfig
 from ..state import ArmState, LinkState, Snapshot
 from .containment import contain
+from .job_control import JobControl
 from .palette import console_commands
 from .port_switch import PortSwitching
 from .screens.confirm import ArmConfirm, UnlockConfirm
@@ -41,6 +42,7 @@ from .screens.help import HelpScreen
 from .screens.main import MainScreen, TooSmall
 from .screens.value_entry import ValueEntry
 from .session import Opener, Session
+from .suspension import Suspending
 from .terminal_guard import TerminalGuard
 from .textual_compat import UnhandledExceptionHook
 from .throttle_lock import UNLOCK_KEY, ThrottleLock
@@ -84,7 +86,7 @@ OPERATOR_INPUT = (events.Key, events.MouseDown, events.MouseScrollDown, events.M
 __all__ = ["ConsoleApp", "create_app"]
 
 
-class ConsoleApp(PortSwitching, UnhandledExceptionHook):
+class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
     """The console. Build it with `create_app`; it starts its client on mount, closes it on exit."""
 
     class ClientChanged(Message):
@@ -184,6 +186,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
         self.exit_signal: int | None = None
         """The signal (SIGTERM, SIGHUP, SIGINT) that ended the console, if one did; then
         `return_code` is 128 + its number, as a shell reports a signalled process."""
+        self._job_control: JobControl | None = None
+        """On a real terminal (`run`): SIGTSTP and SIGCONT, taken from textual's driver on mount."""
         if not animations:
             self.animation_level = "none"
 
@@ -248,6 +252,8 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
                     self._spark_every = every
         if self._spark_hz > 0 and not self._spark_every:
             self.set_interval(1 / self._spark_hz, self.sample_sparklines)
+        if self._job_control is not None:
+            self.take_job_control(self._job_control)
         # Start-up's objects frozen and collection back once the first frame is drawn.
         self.call_after_refresh(collector.release)
 
@@ -578,9 +584,11 @@ class ConsoleApp(PortSwitching, UnhandledExceptionHook):
             # magenta (the arm lines' colour) and yellow bright red.
             self.ansi_color = True
         guard = TerminalGuard(self.close_session, self._exit_on_signal).start()
+        self._job_control = job = JobControl()
         try:
             return super().run(**kwargs)
         finally:
+            job.restore()
             guard.stop()
             if self.crash_message is not None:
                 with contextlib.suppress(OSError, ValueError):  # the terminal may be gone

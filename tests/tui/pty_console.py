@@ -154,16 +154,23 @@ def block_output(proc: subprocess.Popen[bytes], term: Terminal) -> None:
         seen = unread
 
 
-def frames(capture: Path, direction: str) -> list[object]:
-    """The frames the console sent ("tx") or the board answered ("rx"), from its capture."""
+def frames(capture: Path, direction: str, before: float | None = None) -> list[object]:
+    """The frames the console sent ("tx") or the board answered ("rx"), from its capture;
+    `before`: only those recorded before that wall time."""
     decoder = RequestDecoder() if direction == "tx" else ReplyDecoder()
     out: list[object] = []
     if not capture.exists():
         return out
     for record in read_capture(capture):
-        if record.dir == direction:
+        if record.dir == direction and (before is None or record.t < before):
             out.extend(decoder.feed(record.data))
     return out
+
+
+def process_state(proc: subprocess.Popen[bytes]) -> str:
+    """The process's state letter from /proc ("T": stopped by a signal, "S": sleeping)."""
+    status = Path(f"/proc/{proc.pid}/status").read_text()
+    return next(x for x in status.splitlines() if x.startswith("State:")).split()[1]
 
 
 def start_console(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import pytest
@@ -22,11 +23,13 @@ from pty_console import (
     arm,
     block_output,
     frames,
+    process_state,
     start_console,
     stop,
     unlock_throttle,
     wait,
 )
+from pty_screen import Screen
 
 from fap_console.config import ConsoleConfig
 from fap_console.protocol import ServoEcho, SetServo
@@ -128,6 +131,38 @@ def test_a_signal_ends_the_console_while_its_terminal_is_not_read(
     finally:
         stop(proc, term)
     failsafe_after(capture, sent_before)
+
+
+@pytest.mark.pty
+def test_a_suspend_while_armed_is_a_stop_before_the_console_stops(tmp_path: Path) -> None:
+    """SIGTSTP (`kill -TSTP`, a job-control shell) while ARMED: a stopped console reads no
+    STOP key, so the failsafe goes out, and is echoed, before it stops; SIGCONT brings it
+    back DISARMED, the log saying why."""
+    term = Terminal()
+    proc, capture = armed_console(tmp_path, term)
+    try:
+        sent_before = len(frames(capture, "tx"))
+        proc.send_signal(signal.SIGTSTP)
+        wait(lambda: process_state(proc) == "T", "the console stopped")
+        stopped = time.time()
+        mark = term.mark()
+        proc.send_signal(signal.SIGCONT)
+        wait(lambda: term.seen(b"CONNECTED", mark), "the console drawn again")
+        # What the board got and answered before the process stopped: the failsafe, whole.
+        sent = [f for f in frames(capture, "tx", stopped)[sent_before:] if isinstance(f, SetServo)]
+        assert [f for i, f in enumerate(sent) if i == 0 or f != sent[i - 1]] == FAILSAFE_FRAMES
+        assert frames(capture, "rx", stopped)[-4:] == [
+            ServoEcho(n, v) for n, v in enumerate(FAILSAFE, 1)
+        ]
+        screen = Screen(term)
+        wait(lambda: "resumed" in screen.text(), "the log's line on the resume")
+        log = screen.text()
+        assert "DISARMED (STOP" in log
+        assert log.index("STOP before the console stops") < log.index("stopped by SIGTSTP")
+        os.write(term.master, b"q")
+        assert proc.wait(DEADLINE) == 0
+    finally:
+        stop(proc, term)
 
 
 @pytest.mark.pty

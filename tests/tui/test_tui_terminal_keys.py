@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from pty_console import Terminal, frames, start_console, stop, wait
+from pty_console import Terminal, frames, process_state, start_console, stop, wait
 from pty_screen import Screen
 
 from fap_console.protocol import SetServo
@@ -79,19 +79,13 @@ def test_keys_reach_the_console_after_a_suspend_and_resume(tmp_path: Path) -> No
     term = Terminal(24, 80)
     term.start()
     proc = start_console(term, ["-c", CONSOLE, str(tmp_path / "capture.jsonl")], tmp_path)
-    status = Path(f"/proc/{proc.pid}/status")
-
-    def state() -> str:
-        line = next(x for x in status.read_text().splitlines() if x.startswith("State:"))
-        return line.split()[1]
-
     try:
         wait(lambda: term.seen(b"CONNECTED"), "CONNECTED")
         proc.send_signal(signal.SIGTSTP)
-        wait(lambda: state() == "T", "the console stopped")
+        wait(lambda: process_state(proc) == "T", "the console stopped")
         mark = term.mark()
         proc.send_signal(signal.SIGCONT)
-        wait(lambda: state() != "T", "the console running again")
+        wait(lambda: process_state(proc) != "T", "the console running again")
         wait(lambda: term.seen(b"CONNECTED", mark), "the screen drawn again")
         mark = term.mark()
         os.write(term.master, b"a")
