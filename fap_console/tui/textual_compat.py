@@ -232,15 +232,17 @@ def repaint_pending(screen: Screen[Any]) -> bool | None:
 
 
 def one_shot_timer_pending(screen: Screen[Any]) -> bool | None:
-    """True while a one-shot timer (`set_timer`) of `screen` or a widget on it has not fired
-    yet: textual's command palette changes its list 0.5 s after a search ("No matches
-    found"), so a screen with nothing to repaint can still be about to change. None
-    (unknown) on another textual version."""
+    """True while a one-shot timer (`set_timer`) of `screen`, a widget on it or the app has
+    not fired yet: textual's command palette changes its list 0.5 s after a search ("No
+    matches found"), and the app lays a resized terminal out 1/120 s after the Resize (its
+    own timer: a loaded machine checked the screen before it fired), so a screen with
+    nothing to repaint can still be about to change. None (unknown) on another textual
+    version."""
     if not EXACT:
         return None
     return any(
         timer._repeat == 0 and timer._task is not None and not timer._task.done()
-        for node in screen.walk_children(with_self=True)
+        for node in (screen.app, *screen.walk_children(with_self=True))
         for timer in node._timers
     )
 

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import asyncio
 from importlib.metadata import version
 
-from tui_support import drive, fast_app
+from tui_support import drive, fast_app, until
 
 from fap_console.tui import textual_compat
 
@@ -48,5 +49,34 @@ def test_on_another_version_everything_falls_back_to_stock(monkeypatch) -> None:
         shown = "\n".join(strip.text for strip in app.query_one("#log").lines)
         assert shown.count("same") == 1 and "same (×2)" in shown  # rebuilt, counted
         assert textual_compat.repaint_pending(app.screen) is None
+
+    drive(app, scenario)
+
+
+def test_a_resize_not_laid_out_yet_counts_as_pending() -> None:
+    """textual lays a resized terminal out on the app's own 1/120 s timer; until it fires
+    the screen has nothing to repaint, and a check then (tests/tui/replay.py's `settle`, on
+    a loaded machine) took the old layout for the new one."""
+    from textual.events import Resize
+    from textual.geometry import Size
+
+    app = fast_app()
+
+    async def scenario(pilot) -> None:
+        # Start-up's own one-shot timers (a held-back refresh) fired first.
+        pending = textual_compat.one_shot_timer_pending
+        await until(pilot, lambda: not pending(app.screen), "start-up's timers fired")
+        size = Size(70, 20)
+        app.post_message(Resize(size, size))
+        for _ in range(1000):  # the loop's turns only: the timer fires in 8 ms
+            await asyncio.sleep(0)
+            if textual_compat.one_shot_timer_pending(app.screen):
+                break
+        assert textual_compat.one_shot_timer_pending(app.screen)
+        await until(
+            pilot,
+            lambda: not textual_compat.one_shot_timer_pending(app.screen),
+            "the resize laid out",
+        )
 
     drive(app, scenario)
