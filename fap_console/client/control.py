@@ -199,11 +199,15 @@ class ControlRules:
         if reply.kind is not ErrorCode.SAFETY_PILOT:
             self._problem(wall, kind, messages.board_error(reply.label, asked), expected)
             return
-        if out.origin in (Origin.PROBE, Origin.FAILSAFE) and self.control is Control.SAFETY_PILOT:
+        if out.origin is Origin.PROBE or (
+            out.origin is Origin.FAILSAFE and self.control is Control.SAFETY_PILOT
+        ):
             # The expected answer: it confirms the mode (an owed failsafe goes again at
             # the probe rate: a probe too). Counted apart, so the user's own refused
             # commands stand out in the log and the count; the failsafe's round line
-            # says how it went.
+            # says how it went. A probe asks who has control, so its 0xFE is the answer
+            # even as the first news of a takeover (a loaded machine's probe can go
+            # before the poll whose read-back would have told it: CI counted it once).
             self.probe_refusals += 1
         else:
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")

@@ -261,9 +261,9 @@ class Decoding:
         self.expected: Counter[str] = Counter()
         self.probe_refusals = 0
         """0xFE to a mode probe or a failsafe frame: the answer that says the safety pilot
-        has control (the console's `probes refused (0xFE)`). The console may count the
-        first one after a takeover it had not seen yet as an error (`board refused
-        probe ...`); decode cannot know what the console knew then."""
+        has control (the console's `probes refused (0xFE)`). The console counts a failsafe
+        frame's, the first after a takeover it had not seen yet, as an error (`board
+        refused failsafe ...`); decode cannot know what the console knew then."""
         """Error answers the check asked for (its bad frames, its probes in MANUAL)."""
         self.garbage = {"tx": 0, "rx": 0}
         """Skipped bytes each way."""

@@ -391,7 +391,9 @@ def test_a_capture_cut_anywhere_never_claims_a_reply_missing_after_its_end(
     last = max((t for t, _, _ in timed[:keep]), default=0.0)
     for r in short:
         if r["kind"] == "not_recorded":
-            assert T0 + last - r["t"] <= 1.0  # only requests from the capture's last moments
+            # Only requests from the capture's last moments (decode prints times to the
+            # microsecond: a request 1 s before the end may read 1.0000005 s before it).
+            assert T0 + last - r["t"] <= 1.0 + 1e-6
     for direction in ("tx", "rx"):  # every recorded byte shown once, cut frames too
         got = "".join(r["hex"] for r in short if r.get("dir") == direction)
         assert got == "".join(h for _, d, h in timed[:keep] if d == direction)

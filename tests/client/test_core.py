@@ -230,6 +230,25 @@ def test_probes_confirming_the_safety_pilot_are_counted_apart_not_logged() -> No
     assert v.core.snapshot(v.t, None).counters.error_count(ErrorKind.SAFETY_PILOT) == 1
 
 
+def test_a_probe_that_brings_the_first_news_of_a_takeover_is_counted_apart_too() -> None:
+    """No poll shows the takeover first (polling off; on a loaded machine a probe can go
+    before the poll whose read-back would have): the probe asked who has control, and its
+    0xFE is the answer, not a board error (`decode` counts it so too)."""
+    v = VirtualBench(
+        ConsoleConfig(poll_hz=0), board=BoardConfig(rc=(11, 22, 33, 44), rc_given=True)
+    )
+    v.core.arm_now(0.0, 0.0)
+    v.run(1.0)
+    assert v.core.control is not Control.SAFETY_PILOT
+    v.model.firmware.set_mode(Mode.MANUAL)
+    v.run(3.0)
+    assert v.core.control is Control.SAFETY_PILOT
+    counters = v.core.snapshot(v.t, None).counters
+    assert counters.probe_refusals >= 3
+    assert counters.error_count(ErrorKind.SAFETY_PILOT) == 0
+    assert not [e for e in v.events if isinstance(e, Problem)]
+
+
 def test_a_probe_of_values_read_while_the_failsafe_was_owed_is_not_sent() -> None:
     # The stateful search's find: a STOP's frame for servo 1 damaged on the line (0xFD),
     # the board read before its re-send landed (servo 1 still at 0), then the probe
