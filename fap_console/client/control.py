@@ -66,6 +66,20 @@ Problem = Callable[[float, ErrorKind, str, bool], None]
 """Counts and logs a problem (wall time, kind, message, expected): the core's."""
 
 
+def refusal_counted_apart(origin: Origin, control: Control) -> bool:
+    """Whether a 0xFE to a frame sent as `origin`, with the console's word for who has
+    control `control` as it came, is the expected answer, counted apart (the log's
+    `probes refused (0xFE)`) rather than a problem.
+
+    A mode probe's always: it asks who has control, so its 0xFE is the answer even as
+    the first news of a takeover (a loaded machine's probe can go before the poll whose
+    read-back would have told it). A failsafe frame's once the console says SAFETY PILOT
+    (an owed failsafe goes again at the probe rate: a probe too); its first refusal, the
+    news, is a problem, and its round's line says how it went. The user's own refused
+    commands always stand out, in the log and the count."""
+    return origin is Origin.PROBE or (origin is Origin.FAILSAFE and control is Control.SAFETY_PILOT)
+
+
 class ControlRules:
     """Who has control, and what the board holds (see the module docstring)."""
 
@@ -199,15 +213,7 @@ class ControlRules:
         if reply.kind is not ErrorCode.SAFETY_PILOT:
             self._problem(wall, kind, messages.board_error(reply.label, asked), expected)
             return
-        if out.origin is Origin.PROBE or (
-            out.origin is Origin.FAILSAFE and self.control is Control.SAFETY_PILOT
-        ):
-            # The expected answer: it confirms the mode (an owed failsafe goes again at
-            # the probe rate: a probe too). Counted apart, so the user's own refused
-            # commands stand out in the log and the count; the failsafe's round line
-            # says how it went. A probe asks who has control, so its 0xFE is the answer
-            # even as the first news of a takeover (a loaded machine's probe can go
-            # before the poll whose read-back would have told it: CI counted it once).
+        if refusal_counted_apart(out.origin, self.control):
             self.probe_refusals += 1
         else:
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")

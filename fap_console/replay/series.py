@@ -30,6 +30,7 @@ from ..capture.records import (
     shown,
 )
 from ..client import messages
+from ..client.control import refusal_counted_apart
 from ..client.latency import EXCESS, SAMPLES, LatencyAdvisor, usb_device, wire_time
 from ..client.matching import Matcher, reply_length
 from ..client.scheduler import Origin, Outgoing
@@ -696,8 +697,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
         if reply.kind is not ErrorCode.SAFETY_PILOT:
             event(Problem(t, kind, messages.board_error(reply.label, asked), expected))
             return
-        probe = out.origin in (Origin.PROBE, Origin.FAILSAFE)
-        if not (probe and ctl is Control.SAFETY_PILOT):  # else a refusal, counted apart
+        if not refusal_counted_apart(out.origin, ctl):
             whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
             event(Problem(t, kind, messages.refused(whose, asked), expected))
         control(t, Control.SAFETY_PILOT)
