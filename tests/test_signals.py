@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
+from signal_handlers import kept
 
 from fap_console import signals
 
@@ -27,12 +28,8 @@ EXIT = signals.EXIT_SIGNALS
 def untouched() -> Iterator[None]:
     """Whatever a test does, the process's handlers end as they were (else a failing test
     could leave pytest killable by its own SIGINT handler gone)."""
-    before = {n: signal.getsignal(n) for n in EXIT}
-    try:
+    with kept(EXIT):
         yield
-    finally:
-        for number, handler in before.items():
-            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
 
 
 def handlers() -> dict[int, Any]:

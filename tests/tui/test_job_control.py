@@ -17,6 +17,7 @@ import threading
 from collections.abc import Iterator
 
 import pytest
+from signal_handlers import kept
 
 from fap_console.tui.job_control import JOB_SIGNALS, JobControl
 
@@ -25,12 +26,8 @@ pytestmark = pytest.mark.skipif(not JOB_SIGNALS, reason="no job control on this 
 
 @pytest.fixture(autouse=True)
 def untouched() -> Iterator[None]:
-    before = {n: signal.getsignal(n) for n in JOB_SIGNALS}
-    try:
+    with kept(JOB_SIGNALS):
         yield
-    finally:
-        for number, handler in before.items():
-            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
 
 
 def test_a_signal_while_the_interrupted_code_holds_a_lock_runs_its_call_after_it() -> None:
