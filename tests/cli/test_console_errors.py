@@ -10,7 +10,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from board_watch import wait_for_requests
+from board_watch import requests_served, wait_for_requests
 from processes import console, run_console, signal_after_lines
 
 from emulator import forget_board, get_board
@@ -110,10 +110,12 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
     name = f"cli-unplug-{os.getpid()}"
     board = get_board(name)
     unplugged = threading.Event()
+    served: list[int] = []
 
     def pull_the_cable() -> None:
         wait_for_requests(board, 20, 20)
         board.unplug()
+        served.append(requests_served(board))  # unplugged: no more come
         unplugged.set()
 
     puller = threading.Thread(target=pull_the_cable, daemon=True)
@@ -131,7 +133,11 @@ def test_a_board_unplugged_mid_sweep_fails_the_run_in_one_line(cli) -> None:
         )
         assert found, line
         verified = int(found.group(1))
-        assert 15 <= verified < 767
+        # Verified: echoed and read before the cable went, so at most what the board
+        # served by then; at least one, since the window holds at most 10 frames and
+        # the board served 20 requests. (How many of its echoes the sweep had read
+        # when the cable went is the machine's speed: 14 under load once.)
+        assert 1 <= verified <= served[0]
         # The partial summary, then the failsafe that could not reach the board.
         assert f"verified {verified}/767 frames in " in run.out
         assert "failsafe NOT confirmed: servo 1 (rudder) to 128" in run.out
