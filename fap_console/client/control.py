@@ -216,7 +216,7 @@ class ControlRules:
         if refusal_counted_apart(out.origin, self.control):
             self.probe_refusals += 1
         else:
-            whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
+            whose = "failsafe " if out.origin is Origin.FAILSAFE else ""
             self._problem(wall, kind, messages.refused(whose, asked), expected)
         self.set_control(now, wall, Control.SAFETY_PILOT)
 

@@ -698,7 +698,7 @@ def lean_plot_data(source: CaptureSource, config: ConsoleConfig) -> PlotData:
             event(Problem(t, kind, messages.board_error(reply.label, asked), expected))
             return
         if not refusal_counted_apart(out.origin, ctl):
-            whose = {Origin.PROBE: "probe ", Origin.FAILSAFE: "failsafe "}.get(out.origin, "")
+            whose = "failsafe " if out.origin is Origin.FAILSAFE else ""
             event(Problem(t, kind, messages.refused(whose, asked), expected))
         control(t, Control.SAFETY_PILOT)
 
