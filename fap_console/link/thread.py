@@ -158,6 +158,9 @@ def open_port(
     }
     target = url
     local = not is_url(url)
+    stale = ports.stale_link(url) if local else None
+    if stale is not None:
+        raise PortError(stale)
     if not local:
         _check_url(url)
         target = ports.rfc2217_url(url)

@@ -252,3 +252,29 @@ def test_share_reaches_the_port_through_the_client(pty_pair) -> None:
             c.close()
         holder.kill()
         holder.wait()
+
+
+def test_a_link_made_before_the_pty_it_names_is_refused_as_its_emulator_gone(
+    pty_pair, tmp_path
+) -> None:
+    """A killed emulator leaves its link; its pty's number goes to the next program that
+    makes one (an SSH login's terminal, another test's board). Opening the link then would
+    write servo frames into that terminal: a link older than its pty is refused in one
+    line, and a link made after its pty, as a running emulator makes it, opens."""
+    _, slave = pty_pair
+    link = tmp_path / "board"
+    link.symlink_to(slave)
+    assert ports.stale_link(str(link)) is None
+    port = open_port(str(link), share=True)
+    port.close()
+    pty_made = os.stat(slave).st_ctime_ns
+    os.utime(link, ns=(pty_made - 10**9, pty_made - 10**9), follow_symlinks=False)
+    line = ports.stale_link(str(link))
+    assert line == (
+        f"{link} points to {slave}, a pseudo-terminal made after the link: the emulator "
+        "that made it is gone (start it again)"
+    )
+    with pytest.raises(PortError) as refused:
+        open_port(str(link))
+    assert str(refused.value) == line
+    assert ports.stale_link(slave) is None  # the device itself: no link to be stale

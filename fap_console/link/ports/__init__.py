@@ -19,6 +19,7 @@ from .access import (
     hold_exclusively,
     holders,
     permission_message,
+    stale_link,
 )
 from .listing import (
     BY_ID_DIR,
@@ -66,6 +67,7 @@ __all__ = [
     "ports_hint",
     "rfc2217_url",
     "scheme",
+    "stale_link",
     "unknown_scheme",
     "url_problem",
     "vid_pid_of",

@@ -27,6 +27,30 @@ class Holder:
     name: str
 
 
+def stale_link(device: str) -> str | None:
+    """The one line to refuse `device` with when it is a symbolic link made before the
+    pseudo-terminal it names (else None): the emulator that made the link is gone (killed:
+    nothing removed it), and its pty's number now belongs to another program's terminal,
+    which the console would write servo frames into. A running emulator makes its pty
+    first and the link after, so a live link is never older than its pty."""
+    try:
+        if not os.path.islink(device):
+            return None
+        real = os.path.realpath(device)
+        if not real.startswith("/dev/pts/"):
+            return None
+        made = os.lstat(device).st_mtime_ns
+        pty_made = os.stat(real).st_ctime_ns
+    except OSError:
+        return None  # gone, or unreadable: opening it says why
+    if made >= pty_made:
+        return None
+    return (
+        f"{device} points to {real}, a pseudo-terminal made after the link: the emulator "
+        "that made it is gone (start it again)"
+    )
+
+
 def holders(device: str, proc: str = PROC) -> list[Holder]:
     """Other processes with `device` open (Linux /proc; best effort, unreadable ones skipped).
 
