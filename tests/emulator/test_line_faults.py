@@ -76,8 +76,8 @@ def test_unplug_on_a_pty_fails_the_open_port_and_keeps_the_board_s_state(
     assert "connect with: fap-console --port" in emu.err_line()  # the greeting, then replies
     port = serial.Serial(str(link), 9600, timeout=2)
     assert exchange(port, SetServo(3, 192).encode(), 3) == SetServo(3, 192).encode()
+    pulled = time.monotonic()  # before asking: the board unplugs before it answers
     assert emu.control("unplug 1.5s") == "unplugged for 1.5 s"
-    pulled = time.monotonic()
     with pytest.raises((serial.SerialException, OSError)):
         # The console's side: the device reports readiness to read but returns no
         # data (or EIO), as when a USB adapter is pulled.

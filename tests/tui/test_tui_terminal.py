@@ -151,6 +151,10 @@ async def _run(pilot: Pilot[Any], client: ScriptedClient, actions: list[tuple[An
             await pilot.resize_terminal(*action[1])
         else:
             _apply(app, client, action, t)
+        if app.client is not client:
+            # A port picked (`o`, Enter): a live board drives the screen from here on,
+            # so the terminal and a repaint a moment later may both be true and differ.
+            return
         app.refresh_from_client()
         await check_terminal(pilot, f"{action!r} (all: {actions!r})")
 
