@@ -151,9 +151,10 @@ def test_a_suspend_while_armed_is_a_stop_before_the_console_stops(tmp_path: Path
         # What the board got and answered before the process stopped: the failsafe, whole.
         sent = [f for f in frames(capture, "tx", stopped)[sent_before:] if isinstance(f, SetServo)]
         assert [f for i, f in enumerate(sent) if i == 0 or f != sent[i - 1]] == FAILSAFE_FRAMES
-        assert frames(capture, "rx", stopped)[-4:] == [
-            ServoEcho(n, v) for n, v in enumerate(FAILSAFE, 1)
-        ]
+        # Polls may be answered after the failsafe's echoes (the console goes on reading the
+        # board until it stops); no servo write is: the last four echoes are the failsafe's.
+        echoes = [f for f in frames(capture, "rx", stopped) if isinstance(f, ServoEcho)]
+        assert echoes[-4:] == [ServoEcho(n, v) for n, v in enumerate(FAILSAFE, 1)]
         screen = Screen(term)
         wait(lambda: "resumed" in screen.text(), "the log's line on the resume")
         log = screen.text()
