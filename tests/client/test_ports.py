@@ -260,7 +260,8 @@ def test_a_link_made_before_the_pty_it_names_is_refused_as_its_emulator_gone(
     """A killed emulator leaves its link; its pty's number goes to the next program that
     makes one (an SSH login's terminal, another test's board). Opening the link then would
     write servo frames into that terminal: a link older than its pty is refused in one
-    line, and a link made after its pty, as a running emulator makes it, opens."""
+    line, and a link made after its pty, as a running emulator makes it, opens, as does
+    one made just before its pty's last change (socat sets a pty's mode after its link)."""
     _, slave = pty_pair
     link = tmp_path / "board"
     link.symlink_to(slave)
@@ -268,7 +269,13 @@ def test_a_link_made_before_the_pty_it_names_is_refused_as_its_emulator_gone(
     port = open_port(str(link), share=True)
     port.close()
     pty_made = os.stat(slave).st_ctime_ns
-    os.utime(link, ns=(pty_made - 10**9, pty_made - 10**9), follow_symlinks=False)
+    # socat's `perm=` chmods the pty just after making its link: still its link.
+    settling = pty_made - int(ports.LINK_SETTLES_S * 1e9)
+    os.utime(link, ns=(settling, settling), follow_symlinks=False)
+    assert ports.stale_link(str(link)) is None
+    # An emulator that ran a few seconds, killed, its number taken since.
+    before = pty_made - 5 * 10**9
+    os.utime(link, ns=(before, before), follow_symlinks=False)
     line = ports.stale_link(str(link))
     assert line == (
         f"{link} points to {slave}, a pseudo-terminal made after the link: the emulator "

@@ -12,6 +12,7 @@ Windows.
 from __future__ import annotations
 
 from .access import (
+    LINK_SETTLES_S,
     MODEMMANAGER,
     PROC,
     Holder,
@@ -48,6 +49,7 @@ __all__ = [
     "BY_ID_DIR",
     "EMULATOR_URL",
     "IGNORE_SET_CONTROL",
+    "LINK_SETTLES_S",
     "MODEMMANAGER",
     "PROC",
     "SCHEMES_HELP",

@@ -27,12 +27,21 @@ class Holder:
     name: str
 
 
+# How much later than its link a pty may have changed and still be the one the link was
+# made for: socat with `perm=` or `user=` makes the link, then chmods and chowns the pty
+# (strace: symlink, chmod, chown), which moves the pty's ctime a tick or, on a loaded
+# machine, a scheduling delay past the link's. A reused number belongs to a pty made after
+# the emulator that made the link died: seconds later in any session that used the board.
+LINK_SETTLES_S = 1.0
+
+
 def stale_link(device: str) -> str | None:
     """The one line to refuse `device` with when it is a symbolic link made before the
     pseudo-terminal it names (else None): the emulator that made the link is gone (killed:
     nothing removed it), and its pty's number now belongs to another program's terminal,
     which the console would write servo frames into. A running emulator makes its pty
-    first and the link after, so a live link is never older than its pty."""
+    first and the link after, so a live link is never older than its pty by more than
+    the pty's own setting-up (`LINK_SETTLES_S`)."""
     try:
         if not os.path.islink(device):
             return None
@@ -40,10 +49,10 @@ def stale_link(device: str) -> str | None:
         if not real.startswith("/dev/pts/"):
             return None
         made = os.lstat(device).st_mtime_ns
-        pty_made = os.stat(real).st_ctime_ns
+        pty_changed = os.stat(real).st_ctime_ns
     except OSError:
         return None  # gone, or unreadable: opening it says why
-    if made >= pty_made:
+    if pty_changed - made <= LINK_SETTLES_S * 1e9:
         return None
     return (
         f"{device} points to {real}, a pseudo-terminal made after the link: the emulator "
