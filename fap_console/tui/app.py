@@ -12,6 +12,7 @@ port.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import os
 import sys
@@ -177,6 +178,9 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
         self._armed_shown = False
         """Whether the footer was last told that a disarms (see check_action)."""
         self._key_time: float | None = None
+        self._typed_after: collections.deque[events.Key] = collections.deque()
+        """Keys a closed dialog held as typed after its answer, not handed on yet; keys
+        typed meanwhile queue behind them."""
         """When the key being handled was typed (textual's event clock), None between keys."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
@@ -402,6 +406,12 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
         if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
             self.action_stop()
             return
+        if isinstance(event, events.Key) and not event.is_forwarded and self._typed_after:
+            self._typed_after.append(event)  # after keys a dialog held: in their turn
+            return
+        await self._dispatch_key(event)
+
+    async def _dispatch_key(self, event: events.Event) -> None:
         if typed_before_it(self, event):
             assert isinstance(event, events.Key)
             await self._as_typed(event)
@@ -427,6 +437,24 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
                 await self.run_action(binding.action)
                 return
 
+    def pop_screen(self) -> Any:
+        """As textual's; the keys a dialog held as typed after its answer (`1=99`, Enter,
+        `2` in one burst) go on to the screen now on top, ahead of any typed later."""
+        top = self.screen_stack[-1] if self.screen_stack else None
+        popped = super().pop_screen()
+        if isinstance(top, Dialog) and (keys := top.keys_after()):
+            if not self._typed_after:
+                # After the dialog's result callback, which textual calls next as well.
+                self.call_next(self._hand_on_typed_after)
+            # Ahead of any waiting: those were typed after every key the dialog took.
+            self._typed_after.extendleft(reversed(keys))
+        return popped
+
+    async def _hand_on_typed_after(self) -> None:
+        # A STOP in between (on_event takes it at once) clears what is left.
+        while self._typed_after:
+            await self._dispatch_key(self._typed_after.popleft())
+
     def push_screen(self, screen: Any, *args: Any, **kwargs: Any) -> Any:
         if isinstance(screen, Dialog):
             key = self._key_time
@@ -444,6 +472,7 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
             self._throttle_changed()
         while len(self.screen_stack) > 1:
             self.screen.dismiss(None)
+        self._typed_after.clear()  # typed before STOP: not acted on after it
         self.refresh_from_client()
 
     def action_disarm(self) -> None:

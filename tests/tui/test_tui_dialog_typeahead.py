@@ -15,12 +15,25 @@ from pty_console import Terminal, arm, start_console, stop, wait
 from pty_screen import Screen
 from textual import events
 from textual.app import App
-from tui_support import badge, fast_app, log_text, until
+from textual.pilot import Pilot
+from tui_support import (
+    armed,
+    badge,
+    cursor_now,
+    drive,
+    fast_app,
+    log_text,
+    open_dialog,
+    sent_writes,
+    until,
+)
 
 from fap_console.protocol import ServoRange
+from fap_console.tui.app import ConsoleApp
 from fap_console.tui.screens.dialog import held_for_a_dialog
 from fap_console.tui.screens.value_entry import ValueEntry
 from fap_console.tui.widgets.errorlog import ErrorLog
+from fap_console.tui.widgets.servos import ServoPane
 
 RANGE = ServoRange(20.0, 80.0)
 
@@ -71,7 +84,8 @@ def test_keys_held_before_the_entry_mounts_are_applied_in_order() -> None:
     assert not entry.type_ahead(events.Key("space", " "))
     assert not entry.type_ahead(events.Key("escape", None))
     assert all(entry.type_ahead(events.Key(k, c)) for k, c in keys_of("45<0\r"))
-    assert not entry.type_ahead(events.Key("7", "7")), "nothing after the Enter"
+    after = [events.Key("7", "7"), events.Key("escape", None)]
+    assert all(entry.type_ahead(key) for key in after), "typed after the Enter: held too"
     results: list[int | None] = []
 
     async def main() -> None:
@@ -82,6 +96,7 @@ def test_keys_held_before_the_entry_mounts_are_applied_in_order() -> None:
 
     asyncio.run(main())
     assert results == [40]
+    assert entry.keys_after() == after, "for the screen below, in order"
 
 
 CONSOLE = """
@@ -137,3 +152,79 @@ def test_a_key_typed_before_the_one_that_opens_the_entry_is_the_main_screen_s() 
             assert board is not None and str(board.mode) == "manual"
 
     asyncio.run(scenario())
+
+
+def acknowledged(app: ConsoleApp) -> tuple[int | None, ...]:
+    return tuple(s.acknowledged for s in app.client.snapshot().servos)
+
+
+async def burst(pilot: Pilot[Any], text: str) -> None:
+    """`text`'s keys posted in one turn of the app's loop, as one packet of an SSH link
+    brings them."""
+    names = {"=": "equals_sign", " ": "space"}
+    for key, character in keys_of(text):
+        pilot.app.post_message(events.Key(names.get(key, key), character))
+
+
+@pytest.mark.parametrize("opened", [False, True], ids=["entry-not-mounted", "entry-focused"])
+def test_keys_typed_after_the_entry_s_enter_reach_the_screen_below_in_order(
+    opened: bool,
+) -> None:
+    """`1=99`, Enter, `2=77`, Enter in one burst: both servos set. The keys after the first
+    Enter went to the entry about to close, and were lost (servo 2 untouched, or a second
+    entry left open with half a value). With the entry open first, only `99`, Enter and
+    what follows come in the burst."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        if opened:
+            await open_dialog(pilot, ValueEntry, "1", "equals_sign")
+            await burst(pilot, "99\r2=77\r")
+        else:
+            await burst(pilot, "1=99\r2=77\r")
+        await until(pilot, lambda: acknowledged(app)[:2] == (99, 77), "servos 1 and 2 set")
+        await until(pilot, lambda: not isinstance(app.screen, ValueEntry), "the entries closed")
+        assert [(f.servo, f.value) for f in sent_writes(app) if f.servo in (1, 2)][-2:] == [
+            (1, 99),
+            (2, 77),
+        ]
+
+    drive(app, scenario)
+
+
+def test_keys_typed_after_a_refused_value_go_on_into_the_entry() -> None:
+    """`999` is refused (over 255); the keys typed after its Enter in the same burst edit
+    the field as typed (two backspaces, a 9: 99) and the next Enter sets it; then `2`
+    selects servo 2 on the main screen."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        await burst(pilot, "1=999\r<<9\r2")
+        await until(pilot, lambda: acknowledged(app)[0] == 99, "servo 1 at 99")
+        await until(pilot, lambda: not isinstance(app.screen, ValueEntry), "the entry closed")
+        pane = app.query_one(ServoPane)
+        await until(pilot, lambda: pane.selected.number == 2, "servo 2 selected")
+        assert 999 not in [f.value for f in sent_writes(app)]
+
+    drive(app, scenario)
+
+
+def test_stop_in_a_burst_drops_the_keys_typed_before_it() -> None:
+    """`1=99`, Enter, `a`, space, `4` in one burst: STOP goes ahead of the keys the entry
+    held, and none of them acts after it (a value typed before STOP is not sent after it,
+    an arm typed before it asks nothing); `4`, typed after STOP, selects servo 4."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        mark = cursor_now(app)
+        await burst(pilot, "1=99\ra 4")
+        pane = app.query_one(ServoPane)
+        await until(pilot, lambda: pane.selected.number == 4, "servo 4 selected")
+        assert len(app.screen_stack) == 1, f"a dialog open: {app.screen}"
+        assert badge(app, "arm") == "DISARMED"
+        assert (1, 99) not in [(f.servo, f.value) for f in sent_writes(app, mark)]
+
+    drive(app, scenario)

@@ -43,6 +43,11 @@ class Dialog(ModalScreen[ResultT]):
         its own way (the app asks before it dispatches a key); here: it takes none."""
         return False
 
+    def keys_after(self) -> list[events.Key]:
+        """The keys it held that were typed after its answer, for the screen below (the
+        app takes them as the dialog closes, and hands them on in order); here: none."""
+        return []
+
 
 class InputDialog(Dialog[ResultT]):
     """A dialog with text fields: escape cancels (dismisses with None)."""
@@ -54,7 +59,8 @@ class InputDialog(Dialog[ResultT]):
 
 
 class FieldDialog(InputDialog[ResultT]):
-    """An input dialog with one text field, which takes the keys from the start.
+    """An input dialog with one text field, which takes the keys from the start and
+    hands on the keys typed after its Enter.
 
     Keys typed before the field has focus go into that field, in order. The dialog
     is on the screen stack (and may be drawn) before the field is mounted and focused; a
@@ -62,7 +68,12 @@ class FieldDialog(InputDialog[ResultT]):
     between two keys of one burst split them over two queues, out of order. Over a slow
     SSH link, or on a loaded machine, `99` and Enter come in one burst: the value entry
     stayed open and empty. So the app hands such keys to `type_ahead` in its own loop, in
-    the order typed, and the field takes them and the focus in one step (`on_mount`)."""
+    the order typed, and the field takes them and the focus in one step (`on_mount`).
+
+    Keys typed after an Enter (`1=99`, Enter, `2=77`, Enter in one burst) are held until
+    the Enter is answered: the dialog closes and they go to the screen below, in order
+    (`keys_after`), or the value is refused and they go on into the field. Dispatched as
+    they came, they reached the field of a dialog about to close, and were lost."""
 
     AUTO_FOCUS = None  # the field takes focus in on_mount, with the keys typed ahead
 
@@ -70,37 +81,93 @@ class FieldDialog(InputDialog[ResultT]):
         super().__init__()
         self._ahead: list[events.Key] | None = []
         """Keys held for the field; None once it has focus and takes them itself."""
+        self._after: list[events.Key] | None = None
+        """Keys typed after an Enter not answered yet; None when none is waiting."""
+
+    def answer(self, text: str) -> ResultT:
+        """What the dialog closes with for `text`; ValueError (its one line shown under
+        the field) if `text` answers nothing."""
+        raise NotImplementedError
+
+    def refused(self, reason: str) -> None:
+        """Show why the text typed answers nothing; the dialog stays open."""
 
     def type_ahead(self, event: events.Key) -> bool:
-        """Hold `event` for the field if the field has no focus yet; True if held.
+        """Hold `event` if it was typed after an Enter not answered yet, or for the field
+        if the field has no focus yet; True if held.
 
-        Text, backspace and Enter; nothing after an Enter (it submits); anything else
-        (escape, STOP's space) goes on as usual."""
-        held = self._ahead
+        For the field: text, backspace and Enter; anything else (escape, STOP's space)
+        goes on as usual. After an Enter: every key but STOP (the app takes that first)."""
         # A key forwarded already is on its way to a widget: not the app's to hand on.
-        if event.is_forwarded or held is None or any(key.key == "enter" for key in held):
+        if event.is_forwarded:
+            return False
+        if self._after is not None:
+            self._after.append(event)
+            return True
+        held = self._ahead
+        if held is None:
+            if event.key == "enter":
+                self._after = []  # it goes on to the field; what follows waits its answer
             return False
         if event.key in ("enter", "backspace") or (event.is_printable and event.key != "space"):
             held.append(event)
+            if event.key == "enter":
+                self._after = []
             return True
         return False
+
+    def keys_after(self) -> list[events.Key]:
+        keys, self._after = self._after or [], None
+        return keys
 
     async def on_mount(self) -> None:
         held, self._ahead = self._ahead or [], None
         field = self.query(DialogInput).first()
-        text = field.value
-        for key in held:
-            if key.key == "backspace":
-                text = text[:-1]
-            elif key.character is not None and key.key != "enter":
-                text += key.character
-        field.value = text
-        field.cursor_position = len(text)
-        # No await before this: the keys held and the focus change hands in one step, so
-        # every later key reaches the field after the ones held.
+        # No await before the focus: the keys held and the focus change hands in one
+        # step, so every later key reaches the field after the ones held (an Enter held
+        # is the last: `type_ahead` holds what follows it as typed after it).
+        _type(field, held)
         self.set_focus(field)
         if held and held[-1].key == "enter":
             await field.action_submit()
+
+    async def on_input_submitted(self, event: Input.Submitted) -> None:
+        event.stop()
+        try:
+            result = self.answer(event.value)
+        except ValueError as error:
+            self.refused(str(error))
+            await self._go_on(self.keys_after())
+            return
+        self.dismiss(result)
+
+    async def _go_on(self, after: list[events.Key]) -> None:
+        """The keys typed after an Enter that was refused: the field's, as if typed
+        there, up to the next Enter (which submits again) or escape (which cancels); what
+        follows that is typed after it."""
+        end = next((i for i, key in enumerate(after) if key.key in ("enter", "escape")), None)
+        field = self.query(DialogInput).first()
+        _type(field, after if end is None else after[:end])
+        if end is None:
+            return
+        self._after = after[end + 1 :]
+        if after[end].key == "escape":
+            self.action_cancel()
+        else:
+            await field.action_submit()
+
+
+def _type(field: Input, keys: list[events.Key]) -> None:
+    """Type `keys` into `field` as its own key handling would: text, and backspace;
+    nothing else (an Enter or escape among them is the caller's)."""
+    text = field.value
+    for key in keys:
+        if key.key == "backspace":
+            text = text[:-1]
+        elif key.is_printable and key.character is not None and key.key != "space":
+            text += key.character
+    field.value = text
+    field.cursor_position = len(text)
 
 
 class DialogInput(Input):

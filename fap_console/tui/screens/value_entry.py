@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from textual.app import ComposeResult
 from textual.containers import Vertical
-from textual.widgets import Input, Static
+from textual.widgets import Static
 
 from ... import typed_numbers
 from ...protocol import ServoRange
@@ -53,11 +53,8 @@ class ValueEntry(FieldDialog[int | None]):
             yield DialogInput(placeholder=f"value{now}", id="entry-input")
             yield Static("", id="entry-error", markup=False)
 
-    def on_input_submitted(self, event: Input.Submitted) -> None:
-        event.stop()
-        try:
-            value = parse_value(event.value, self._range)
-        except ValueError as error:
-            self.query_one("#entry-error", Static).update(str(error))
-            return
-        self.dismiss(value)
+    def answer(self, text: str) -> int | None:
+        return parse_value(text, self._range)
+
+    def refused(self, reason: str) -> None:
+        self.query_one("#entry-error", Static).update(reason)
