@@ -28,7 +28,7 @@ from tui_support import (
     until,
 )
 
-from fap_console.protocol import ServoRange
+from fap_console.protocol import ServoRange, SetServo
 from fap_console.tui.app import ConsoleApp
 from fap_console.tui.screens.dialog import held_for_a_dialog
 from fap_console.tui.screens.value_entry import ValueEntry
@@ -154,6 +154,11 @@ def test_a_key_typed_before_the_one_that_opens_the_entry_is_the_main_screen_s() 
     asyncio.run(scenario())
 
 
+def servo_writes(app: ConsoleApp, cursor: int = 0) -> list[tuple[int, int]]:
+    """(servo, value) of every servo frame sent after `cursor`."""
+    return [(f.servo, f.value) for f in sent_writes(app, cursor) if isinstance(f, SetServo)]
+
+
 def acknowledged(app: ConsoleApp) -> tuple[int | None, ...]:
     return tuple(s.acknowledged for s in app.client.snapshot().servos)
 
@@ -185,10 +190,7 @@ def test_keys_typed_after_the_entry_s_enter_reach_the_screen_below_in_order(
             await burst(pilot, "1=99\r2=77\r")
         await until(pilot, lambda: acknowledged(app)[:2] == (99, 77), "servos 1 and 2 set")
         await until(pilot, lambda: not isinstance(app.screen, ValueEntry), "the entries closed")
-        assert [(f.servo, f.value) for f in sent_writes(app) if f.servo in (1, 2)][-2:] == [
-            (1, 99),
-            (2, 77),
-        ]
+        assert [w for w in servo_writes(app) if w[0] in (1, 2)][-2:] == [(1, 99), (2, 77)]
 
     drive(app, scenario)
 
@@ -206,7 +208,7 @@ def test_keys_typed_after_a_refused_value_go_on_into_the_entry() -> None:
         await until(pilot, lambda: not isinstance(app.screen, ValueEntry), "the entry closed")
         pane = app.query_one(ServoPane)
         await until(pilot, lambda: pane.selected.number == 2, "servo 2 selected")
-        assert 999 not in [f.value for f in sent_writes(app)]
+        assert 999 not in [value for _, value in servo_writes(app)]
 
     drive(app, scenario)
 
@@ -225,6 +227,6 @@ def test_stop_in_a_burst_drops_the_keys_typed_before_it() -> None:
         await until(pilot, lambda: pane.selected.number == 4, "servo 4 selected")
         assert len(app.screen_stack) == 1, f"a dialog open: {app.screen}"
         assert badge(app, "arm") == "DISARMED"
-        assert (1, 99) not in [(f.servo, f.value) for f in sent_writes(app, mark)]
+        assert (1, 99) not in servo_writes(app, mark)
 
     drive(app, scenario)
