@@ -230,3 +230,18 @@ def test_stop_in_a_burst_drops_the_keys_typed_before_it() -> None:
         assert (1, 99) not in servo_writes(app, mark)
 
     drive(app, scenario)
+
+
+def test_an_enter_no_field_takes_holds_no_key() -> None:
+    """Focus off the field (a click elsewhere): its Enter submits nothing, so nothing is
+    waiting for an answer, and escape after it still cancels the entry."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        await armed(pilot)
+        await open_dialog(pilot, ValueEntry, "1", "equals_sign")
+        app.screen.set_focus(None)
+        await pilot.press("enter", "escape")
+        await until(pilot, lambda: len(app.screen_stack) == 1, "the entry cancelled")
+
+    drive(app, scenario)

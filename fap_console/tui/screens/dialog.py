@@ -106,7 +106,9 @@ class FieldDialog(InputDialog[ResultT]):
             return True
         held = self._ahead
         if held is None:
-            if event.key == "enter":
+            # Only an Enter the field takes is answered: one that reaches no field (focus
+            # moved off it) would hold every later key for good.
+            if event.key == "enter" and isinstance(self.focused, DialogInput):
                 self._after = []  # it goes on to the field; what follows waits its answer
             return False
         if event.key in ("enter", "backspace") or (event.is_printable and event.key != "space"):
