@@ -178,10 +178,10 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
         self._armed_shown = False
         """Whether the footer was last told that a disarms (see check_action)."""
         self._key_time: float | None = None
+        """When the key being handled was typed (textual's event clock), None between keys."""
         self._typed_after: collections.deque[events.Key] = collections.deque()
         """Keys a closed dialog held as typed after its answer, not handed on yet; keys
         typed meanwhile queue behind them."""
-        """When the key being handled was typed (textual's event clock), None between keys."""
         self.crash_message: str | None = None
         """After an internal error: the one line to print once the terminal is restored."""
         self.close_outcome: str | None = None
