@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from waiting import DEADLINE
+from waiting import DEADLINE, wait_for
 
 from fap_console.errors import PortError
 from fap_console.link import ports
@@ -285,3 +285,61 @@ def test_a_link_made_before_the_pty_it_names_is_refused_as_its_emulator_gone(
         open_port(str(link))
     assert str(refused.value) == line
     assert ports.stale_link(slave) is None  # the device itself: no link to be stale
+
+
+def test_a_fap_emulator_s_link_whose_emulator_is_gone_is_refused_by_its_lock(
+    pty_pair, tmp_path
+) -> None:
+    """`fap-emulator --pty PATH` writes its pid in PATH.lock: a link whose emulator is dead
+    (exited, or killed and not yet waited for, a zombie) is refused with that pid, however
+    new the link is; a live one's opens."""
+    _, slave = pty_pair
+    link = tmp_path / "board"
+    link.symlink_to(slave)
+    lock = tmp_path / "board.lock"
+    lock.write_text(f"{os.getpid()}\n")
+    assert ports.stale_link(str(link)) is None
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    try:
+        wait_for(lambda: proc_state(gone.pid) == "Z", "a zombie")
+        for pid in (gone.pid, dead.pid):
+            lock.write_text(f"{pid}\n")
+            line = ports.stale_link(str(link))
+            assert line == (
+                f"{link} is the link of a fap-emulator that is gone (pid {pid}): start it again"
+            )
+            with pytest.raises(PortError) as refused:
+                open_port(str(link))
+            assert str(refused.value) == line
+    finally:
+        gone.wait()
+    lock.write_text("")  # an emulator between its lock and its pid: the clocks decide
+    assert ports.stale_link(str(link)) is None
+
+
+@pytest.mark.pty
+def test_the_link_of_an_emulator_killed_with_sigkill_is_refused(tmp_path) -> None:
+    link = tmp_path / "board"
+    emu = subprocess.Popen(
+        [sys.executable, "-m", "emulator", "--pty", str(link), "--baud", "0"],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+    )
+    try:
+        lock = tmp_path / "board.lock"
+        wait_for(lambda: link.exists() and lock.read_text() != "", "the emulator's link")
+        open_port(str(link), share=True).close()
+    finally:
+        emu.kill()
+        emu.wait()
+    with pytest.raises(PortError) as refused:
+        open_port(str(link))
+    assert str(refused.value) == (
+        f"{link} is the link of a fap-emulator that is gone (pid {emu.pid}): start it again"
+    )
+
+
+def proc_state(pid: int) -> str:
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]

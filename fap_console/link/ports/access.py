@@ -36,18 +36,27 @@ LINK_SETTLES_S = 1.0
 
 
 def stale_link(device: str) -> str | None:
-    """The one line to refuse `device` with when it is a symbolic link made before the
-    pseudo-terminal it names (else None): the emulator that made the link is gone (killed:
-    nothing removed it), and its pty's number now belongs to another program's terminal,
-    which the console would write servo frames into. A running emulator makes its pty
-    first and the link after, so a live link is never older than its pty by more than
-    the pty's own setting-up (`LINK_SETTLES_S`)."""
+    """The one line to refuse `device` with when it is a symbolic link whose emulator is
+    gone (else None): killed, nothing removed the link, and its pty's number may belong
+    to another program's terminal by now, which the console would write servo frames
+    into.
+
+    A fap-emulator's link has `PATH.lock` beside it holding the emulator's pid
+    (emulator/linklock.py): a dead pid is a gone emulator, whatever the clocks say. Any
+    link (socat's too) to a pseudo-terminal made after it is stale: a running emulator
+    makes its pty first and the link after, so a live link is never older than its pty
+    by more than the pty's own setting-up (`LINK_SETTLES_S`)."""
     try:
         if not os.path.islink(device):
             return None
         real = os.path.realpath(device)
         if not real.startswith("/dev/pts/"):
             return None
+        owner = _lock_owner(device)
+        if owner is not None and not _alive(owner):
+            return (
+                f"{device} is the link of a fap-emulator that is gone (pid {owner}): start it again"
+            )
         made = os.lstat(device).st_mtime_ns
         pty_changed = os.stat(real).st_ctime_ns
     except OSError:
@@ -58,6 +67,33 @@ def stale_link(device: str) -> str | None:
         f"{device} points to {real}, a pseudo-terminal made after the link: the emulator "
         "that made it is gone (start it again)"
     )
+
+
+def _lock_owner(link: str) -> int | None:
+    """The pid in a fap-emulator's `LINK.lock`, or None (no lock: not an emulator's link,
+    or one being set up, whose pid is not written yet)."""
+    try:
+        with open(f"{link}.lock", encoding="ascii", errors="replace") as lock:
+            text = lock.read(32).strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() and int(text) > 0 else None
+
+
+def _alive(pid: int, proc: str = PROC) -> bool:
+    """Whether `pid` runs; a zombie (killed, its parent has not waited for it yet) does
+    not: its descriptors, the pty's master among them, are closed."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        pass  # another user's process: it exists
+    try:
+        with open(os.path.join(proc, str(pid), "stat"), encoding="ascii") as stat:
+            return stat.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True  # no /proc (macOS): it exists
 
 
 def holders(device: str, proc: str = PROC) -> list[Holder]:
