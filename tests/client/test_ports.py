@@ -290,14 +290,22 @@ def test_a_link_made_before_the_pty_it_names_is_refused_as_its_emulator_gone(
 def test_a_fap_emulator_s_link_whose_emulator_is_gone_is_refused_by_its_lock(
     pty_pair, tmp_path
 ) -> None:
-    """`fap-emulator --pty PATH` writes its pid in PATH.lock: a link whose emulator is dead
-    (exited, or killed and not yet waited for, a zombie) is refused with that pid, however
-    new the link is; a live one's opens."""
+    """`fap-emulator --pty PATH` writes its pid in PATH.lock, then makes the link: a link
+    whose emulator is dead (exited, or killed and not yet waited for, a zombie) is refused
+    with that pid, however new the link is; a live one's opens, and so does a link made
+    there since by another program beside the lock a killed emulator left."""
     _, slave = pty_pair
     link = tmp_path / "board"
     link.symlink_to(slave)
+    made = os.lstat(link).st_mtime_ns
     lock = tmp_path / "board.lock"
-    lock.write_text(f"{os.getpid()}\n")
+
+    def locked_by(pid: int | str, before_link: float = 0.001) -> None:
+        lock.write_text(f"{pid}\n")
+        written = made - int(before_link * 1e9)
+        os.utime(lock, ns=(written, written))
+
+    locked_by(os.getpid())
     assert ports.stale_link(str(link)) is None
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -305,7 +313,7 @@ def test_a_fap_emulator_s_link_whose_emulator_is_gone_is_refused_by_its_lock(
     try:
         wait_for(lambda: proc_state(gone.pid) == "Z", "a zombie")
         for pid in (gone.pid, dead.pid):
-            lock.write_text(f"{pid}\n")
+            locked_by(pid)
             line = ports.stale_link(str(link))
             assert line == (
                 f"{link} is the link of a fap-emulator that is gone (pid {pid}): start it again"
@@ -315,7 +323,9 @@ def test_a_fap_emulator_s_link_whose_emulator_is_gone_is_refused_by_its_lock(
             assert str(refused.value) == line
     finally:
         gone.wait()
-    lock.write_text("")  # an emulator between its lock and its pid: the clocks decide
+    locked_by(dead.pid, before_link=5)  # socat's link at the path since: the clocks decide
+    assert ports.stale_link(str(link)) is None
+    locked_by("")  # an emulator between its lock and its pid: the clocks decide
     assert ports.stale_link(str(link)) is None
 
 

@@ -52,12 +52,12 @@ def stale_link(device: str) -> str | None:
         real = os.path.realpath(device)
         if not real.startswith("/dev/pts/"):
             return None
-        owner = _lock_owner(device)
+        made = os.lstat(device).st_mtime_ns
+        owner = _lock_owner(device, made)
         if owner is not None and not _alive(owner):
             return (
                 f"{device} is the link of a fap-emulator that is gone (pid {owner}): start it again"
             )
-        made = os.lstat(device).st_mtime_ns
         pty_changed = os.stat(real).st_ctime_ns
     except OSError:
         return None  # gone, or unreadable: opening it says why
@@ -69,15 +69,20 @@ def stale_link(device: str) -> str | None:
     )
 
 
-def _lock_owner(link: str) -> int | None:
-    """The pid in a fap-emulator's `LINK.lock`, or None (no lock: not an emulator's link,
-    or one being set up, whose pid is not written yet)."""
+def _lock_owner(link: str, made: int) -> int | None:
+    """The pid in a fap-emulator's `LINK.lock` if that emulator made the link (its pid
+    written just before it made the link, at `made`, ns), else None: no lock (not an
+    emulator's link), no pid yet (one being set up), or a lock left by a killed emulator
+    beside a link another program made there since."""
     try:
         with open(f"{link}.lock", encoding="ascii", errors="replace") as lock:
             text = lock.read(32).strip()
+            written = os.fstat(lock.fileno()).st_mtime_ns
     except OSError:
         return None
-    return int(text) if text.isdigit() and int(text) > 0 else None
+    if not text.isdigit() or int(text) <= 0:
+        return None
+    return int(text) if 0 <= made - written <= LINK_SETTLES_S * 1e9 else None
 
 
 def _alive(pid: int, proc: str = PROC) -> bool:
