@@ -39,6 +39,10 @@ service may come before it.
 --tree DIR: the console from another checkout (its `fap_console` first on the path), to
 alternate trees run by run with the same bench.
 
+The idle CPU's floor: during the idle phase bare_poll.py (the console's poll with pyserial
+and nothing else) runs on a board of its own; its CPU share is printed beside the console's,
+so an hour whose every call costs more shows in both.
+
 The machine's floor: beside the console, on a terminal and a board of its own of the same
 kinds, runs bare_key.py (a key read from its terminal, the servo frame written with
 pyserial, nothing else). The presses alternate between the two, press by press (which goes
@@ -370,7 +374,31 @@ def main() -> int:
         wait(lambda: board.frames_since(0), "the console's first poll")
         wait(lambda: term.seen(b"CONNECTED"), "CONNECTED on the screen")
         time.sleep(1.0)  # let start-up drawing finish before measuring the idle screen
-        idle_bytes, idle_cpu = phase(term, proc.pid, args.seconds)
+        poll_board = Board()
+        poll_board.start()
+        poller = subprocess.Popen(
+            [sys.executable, str(BENCH / "bare_poll.py"), poll_board.path],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            env=env,
+        )
+        try:
+            assert poller.stdout is not None
+            if poller.stdout.readline() != b"bare poll ready\n":
+                raise RuntimeError("bare_poll.py did not start")
+            wait(lambda: poll_board.frames_since(0), "the bare loop's first poll")
+            bare_cpu0 = cpu_seconds(poller.pid)
+            idle_bytes, idle_cpu = phase(term, proc.pid, args.seconds)
+            bare_idle_cpu = (cpu_seconds(poller.pid) - bare_cpu0) / args.seconds
+        finally:
+            if poller.stdin is not None:
+                poller.stdin.close()  # EOF ends it
+            try:
+                poller.wait(5)
+            except subprocess.TimeoutExpired:
+                poller.kill()
+                poller.wait()
+            poll_board.stop()
 
         mark = term.mark()
         term.press(b"a")
@@ -512,6 +540,8 @@ def main() -> int:
         ],
         ["CPU, idle (disarmed, polling)", f"{idle_cpu * 100:.1f} %", f"<= {TARGET_CPU_IDLE:.0%}"],
         ["  of it the UI thread (event loop)", f"{UI_SHARES[0] * 100:.1f} %", ""],
+        ["  bare pyserial poll loop beside it (the floor)", f"{bare_idle_cpu * 100:.2f} %", ""],
+        ["  console over bare", f"{idle_cpu / bare_idle_cpu:.1f}x" if bare_idle_cpu else "-", ""],
         ["CPU, sticks moving (armed, SAFETY PILOT)", f"{manual_armed_cpu * 100:.1f} %", ""],
         ["  of it the UI thread (event loop)", f"{UI_SHARES[1] * 100:.1f} %", ""],
         ["CPU, sticks moving (disarmed)", f"{manual_cpu * 100:.1f} %", f"<= {TARGET_CPU:.0%}"],
@@ -598,6 +628,7 @@ def main() -> int:
         cpu_ui_thread=[round(share, 4) for share in UI_SHARES],
         cpu={
             "idle": round(idle_cpu, 4),
+            "idle_bare_poll": round(bare_idle_cpu, 4),
             "sticks_armed": round(manual_armed_cpu, 4),
             "sticks_disarmed": round(manual_cpu, 4),
         },
