@@ -62,6 +62,11 @@ if TYPE_CHECKING:
     from ..client import ClientView
 
 STOP_KEY = "space"
+KEYS_WHEN_TOO_SMALL = frozenset({STOP_KEY, "q", "escape", "ctrl+c", "ctrl+q"})
+"""The keys that act while the terminal is too small for the panes: what stops, quits or
+closes, never what moves or arms (see `ConsoleApp._unseen`)."""
+ACTIONS_WHEN_TOO_SMALL = frozenset({"stop", "quit"})
+"""The console's own actions offered then (the footer lists only these)."""
 REFRESH_HZ = 20.0
 """At most this many mirrors of the client a second (bounded at 30): the client says when it
 has news (`BoardClient.watch_changes`); news coming faster waits for the next one."""
@@ -406,10 +411,33 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
         if isinstance(event, events.Key) and not event.is_forwarded and event.key == STOP_KEY:
             self.action_stop()
             return
+        if isinstance(event, events.Key) and not event.is_forwarded and self._unseen(event):
+            return
         if isinstance(event, events.Key) and not event.is_forwarded and self._typed_after:
             self._typed_after.append(event)  # after keys a dialog held: in their turn
             return
         await self._dispatch_key(event)
+
+    def _unseen(self, event: events.Key) -> bool:
+        """True if `event` is refused because the terminal is too small to show what it
+        would act on: below the panes' size the servos, their values and any question are
+        not on the screen, and a key there moved a servo, or armed, blind. STOP, q (and
+        textual's quit keys) and escape still act; the log says why the rest did not."""
+        if event.key in KEYS_WHEN_TOO_SMALL:
+            return False
+        small = self._too_small()
+        if small is None:
+            return False
+        width, height = small.size
+        self.note(
+            f"terminal too small ({width}x{height}): only space (STOP) and q act until it is "
+            "large enough for the panes"
+        )
+        return True
+
+    def _too_small(self) -> Screen[Any] | None:
+        """The screen saying the terminal is too small for its panes, if one does."""
+        return next((s for s in self.screen_stack if s.has_class("-too-small")), None)
 
     async def _dispatch_key(self, event: events.Event) -> None:
         if typed_before_it(self, event):
@@ -529,6 +557,8 @@ class ConsoleApp(PortSwitching, Suspending, UnhandledExceptionHook):
         self.refresh_bindings()
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if action not in ACTIONS_WHEN_TOO_SMALL and self._too_small() is not None:
+            return False  # nothing it acts on is on the screen (see `_unseen`)
         if action == "unlock":  # in the footer only when there is a lock to open
             self._unlock_offered = self.throttle.can_unlock(self.client.snapshot().arm)
             return self._unlock_offered

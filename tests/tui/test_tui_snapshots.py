@@ -339,8 +339,14 @@ class TestHelpScreen:
 
 
 async def armed_small(pilot: Pilot[Any]) -> None:
+    """Armed where the arm question shows (no key arms on a screen too small for it),
+    then the terminal made small again."""
+    small = pilot.app.size
+    await pilot.resize_terminal(*SMALL)
     await connected(pilot)
     await arm(pilot)
+    await pilot.resize_terminal(small.width, small.height)
+    await settle(pilot)
 
 
 class TestSmallTerminals:

@@ -26,7 +26,8 @@ def too_small_text(
 
 class TooSmall(Static):
     """The line shown instead of the panes when the terminal cannot hold them. STOP
-    (space) and q work all the same: they are the app's keys, not a pane's."""
+    (space) and q work all the same; the keys that move or arm do nothing there (the app
+    refuses them: nothing they would act on is on the screen)."""
 
 
 class MainScreen(Screen[None]):
@@ -45,9 +46,11 @@ class MainScreen(Screen[None]):
         width, height = event.size
         small = width < MIN_WIDTH or height < MIN_HEIGHT
         self.set_class(width < CRAMPED_WIDTH, "-cramped")
-        self.set_class(small, "-too-small")
+        if small != self.has_class("-too-small"):
+            self.set_class(small, "-too-small")
+            self.app.refresh_bindings()  # the footer: only what acts at this size
         for line in self.query(TooSmall):
-            line.update(too_small_text(width, height))
+            line.update(too_small_text(width, height) + " (space STOPs, q quits)")
         if not small and self.focused is None:
             from ..widgets.slider import ServoSlider
 

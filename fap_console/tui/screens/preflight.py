@@ -260,7 +260,10 @@ class PreflightScreen(Screen[None]):
     def on_resize(self, event: events.Resize) -> None:
         self.call_after_refresh(self._live_again)  # split for the new width, or joined
         width, height = event.size
-        self.set_class(width < MIN_WIDTH or height < MIN_HEIGHT, "-too-small")
+        small = width < MIN_WIDTH or height < MIN_HEIGHT
+        if small != self.has_class("-too-small"):
+            self.set_class(small, "-too-small")
+            self.app.refresh_bindings()  # the footer: only what acts at this size
         self.set_class(height < SHORT, "-short")
         self.query_one(TooSmall).update(
             too_small_text(width, height, MIN_WIDTH, MIN_HEIGHT) + " (space STOPs, q quits)"
@@ -395,6 +398,8 @@ class PreflightScreen(Screen[None]):
 
     # -- keys -----------------------------------------------------------------------
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        if self.has_class("-too-small") and action in ("answer", "flip", "hand"):
+            return False  # the prompt is not on the screen: the app refuses these keys
         if action == "answer":
             key = str(parameters[0]) if parameters else ""
             return (key or "\n") in self.keys
