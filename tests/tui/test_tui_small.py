@@ -130,3 +130,19 @@ def test_stop_and_quit_work_when_too_small(key: str) -> None:
             await until(pilot, lambda: not app.is_running, "the console quit")
 
     _run((80, 24), scenario)
+
+
+@pytest.mark.parametrize("keys", [["end"], ["pagedown"] * 3, ["end", "home", "end"]])
+def test_the_help_scrolls_to_its_last_row_at_80x24(keys: list[str]) -> None:
+    """At 80x24 the help's last rows (the screen keys, the marks) are below the fold, and
+    only up and down scrolled it (a line a press): page down and end did nothing."""
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        app = pilot.app
+        await pilot.press("question_mark")
+        await _words_on_screen(pilot, "Keys (escape closes)")
+        assert "Marks" not in _screen_text(app)  # below the fold: something to scroll to
+        await pilot.press(*keys)
+        await _words_on_screen(pilot, "Marks", "old read-back")
+
+    _run((80, 24), scenario)
