@@ -7,12 +7,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from textual.command import CommandInput, CommandPalette
 from textual.pilot import Pilot
 from tui_support import armed, drive, fast_app, open_dialog, until
 
 from fap_console.state import ArmState
-from fap_console.tui.widgets.status import StatusLine
+from fap_console.tui.widgets.status import DATE_CELLS, StatusLine, elide_middle
 
 NAME = "20261221-043238-046037-fapemu-console-1-30295.jsonl"
 """A capture file name as the console makes them: date, time, port, process."""
@@ -36,7 +38,9 @@ def test_the_status_line_keeps_the_captures_file_name_whole_where_it_can(
     drive(app, scenario, size=(width, 24))
 
 
-def test_at_80_columns_the_name_keeps_its_date_and_its_end(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("width", "stamp"), [(80, "20261221-043238"), (60, "20261221")])
+def test_the_name_keeps_its_date_and_its_end(tmp_path: Path, width: int, stamp: str) -> None:
+    """At 60 columns the even split kept 7 of the date's 8 digits (`2026122…5.jsonl`)."""
     app = fast_app(record=str(tmp_path / NAME))
 
     async def scenario(pilot: Pilot[Any]) -> None:
@@ -45,9 +49,22 @@ def test_at_80_columns_the_name_keeps_its_date_and_its_end(tmp_path: Path) -> No
         shown = text.split("capture ", 1)[1].rstrip()
         head, _, tail = shown.partition("…")
         assert NAME.startswith(head) and NAME.endswith(tail)
-        assert head.startswith("20261221-043238") and tail.endswith(".jsonl"), text
+        assert head.startswith(stamp) and tail.endswith(".jsonl"), text
 
-    drive(app, scenario, size=(80, 24))
+    drive(app, scenario, size=(width, 24))
+
+
+@given(name=st.text(st.characters(codec="ascii"), min_size=1, max_size=80), room=st.integers(0, 90))
+def test_an_elided_name_fits_and_keeps_its_date_and_its_last_cell(name: str, room: int) -> None:
+    dated = "20261221-" + name
+    shown = elide_middle(dated, room)
+    assert len(shown) == min(len(dated), room if room >= 2 else 0)
+    if len(dated) <= room:
+        assert shown == dated
+    elif room >= DATE_CELLS + 2:
+        head, _, tail = shown.partition("…")
+        assert head.startswith("20261221") and dated.startswith(head)
+        assert tail and dated.endswith(tail)
 
 
 def test_the_palette_says_space_is_stop_and_space_stops() -> None:

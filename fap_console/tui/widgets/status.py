@@ -62,15 +62,22 @@ def status_fields(snapshot: Snapshot) -> StatusFields:
     return StatusFields(volatile, steady, capture, False, short, steady_short)
 
 
+DATE_CELLS = 8
+"""A capture's name starts with its session's date, `20261222`: the part kept longest."""
+
+
 def elide_middle(name: str, room: int) -> str:
     """`name` in `room` cells: its start (the session's date and time) and its end (the
-    process and the extension) around an ellipsis."""
+    process and the extension) around an ellipsis; the date whole while it fits beside
+    the ellipsis and a cell of the end (at 60 columns the even split cut it)."""
     if len(name) <= room:
         return name
     if room < 2:
         return ""
-    tail = min(len(name) // 3, (room - 1) // 2)
-    return name[: room - 1 - tail] + "…" + name[len(name) - tail :]
+    keep = room - 1
+    dated = DATE_CELLS if name[:DATE_CELLS].isdigit() else 0
+    tail = min(len(name) // 3, keep // 2, max(1, keep - dated))
+    return name[: keep - tail] + "…" + name[len(name) - tail :]
 
 
 class StatusLine(Widget):
