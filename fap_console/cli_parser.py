@@ -18,13 +18,12 @@ from .commands.args import (
     servo_value,
     window,
 )
+from .config import MAX_WINDOW
 
 PROG = "fap-console"
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
-
-MAX_WINDOW = 8  # same bound as a config file's `window`
 
 
 class UsageExit(SystemExit):

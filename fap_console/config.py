@@ -132,8 +132,10 @@ _TOP_KEYS = {
     "servo",
 }
 _SERVO_KEYS = {"name", "low", "high", "failsafe"}
-MAX_WINDOW = 8
-"""More frames in flight than this buys nothing at 9600 baud and hides a silent board."""
+MAX_WINDOW = 10
+"""The most frames a fixed window keeps in flight: as many 3-byte frames as the auto
+window's default cap allows (32 bytes, `max_in_flight_bytes`), so `window auto (1-10)` and
+`--window 10` say one thing; more buys nothing at 9600 baud and hides a silent board."""
 MIN_IN_FLIGHT_BYTES = 3
 """One 3-byte frame: the least an auto window can send."""
 MAX_IN_FLIGHT_BYTES = 1024

@@ -60,7 +60,7 @@ BAD = [
     ("\n\n[servo.1]\nname = 'a'\nfailsafe = 300\n", 5, "servo.1.failsafe", "0-255"),
     ("[servo]\n1 = { name = 'a', failsafe = 'x' }\n", 2, "servo.1.failsafe", "integer"),
     ("window = true\n", 1, "window", "integer"),
-    ("window = 9\n", 1, "window", "1-8"),
+    ("window = 11\n", 1, "window", "1-10"),
     ("max_in_flight_bytes = 2\n", 1, "max_in_flight_bytes", "3-1024"),
     ("max_in_flight_bytes = 'half'\n", 1, "max_in_flight_bytes", "integer"),
     ("baud = 0\n", 1, "baud", "1-4000000"),

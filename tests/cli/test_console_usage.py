@@ -48,7 +48,7 @@ USAGE = [
     (["sweep", "--port", URL], "required: --servo"),
     (["sweep", "--port", URL, "--servo", "1", "--step", "0"], "step must be 1-255, got 0"),
     (["sweep", "--port", URL, "--servo", "1", "--repeat", "0"], "repeat must be >= 1, got 0"),
-    (["sweep", "--port", URL, "--servo", "1", "--window", "9"], "window must be auto or 1-8"),
+    (["sweep", "--port", URL, "--servo", "1", "--window", "11"], "window must be auto or 1-10"),
     (["read", "--port", ""], "must be a device path or URL"),
     (["read", "--port", URL, "--baud", "fast"], "baud must be a decimal number"),
     (["read", "--port", URL, "--record", "x", "--no-record"], "not allowed with argument"),

@@ -146,3 +146,18 @@ def test_over_a_slow_link_the_whole_window_goes_out_after_the_first_echo(
     # may want more), never past the cap of 10.
     assert sent[0] == 1  # the board answers once before more is sent
     assert 9 <= sent[1] <= 32 // 3
+
+
+def test_a_fixed_window_may_be_as_large_as_the_auto_window_s_cap(cli) -> None:
+    """The summary said `window auto (1-10)` and `--window 10` was refused (`1-8`): the
+    largest fixed window is the auto window's cap at the default byte limit."""
+    auto = cli("sweep", "--port", "fapemu://?baud=0", "--no-record", "--servo", "1", "--step", "64")
+    assert auto.code == 0, auto.err
+    cap = re.search(r"window auto \(1-(\d+)\)", auto.out)
+    assert cap is not None, auto.out
+    fixed = cli(
+        "sweep", "--port", "fapemu://?baud=0", "--no-record", "--servo", "1", "--step", "64",
+        "--window", cap[1],
+    )  # fmt: skip
+    assert fixed.code == 0, fixed.err
+    assert f"window {cap[1]}:" in fixed.out
