@@ -315,9 +315,7 @@ def test_a_fap_emulator_s_link_whose_emulator_is_gone_is_refused_by_its_lock(
         for pid in (gone.pid, dead.pid):
             locked_by(pid)
             line = ports.stale_link(str(link))
-            assert line == (
-                f"{link} is the link of a fap-emulator that is gone (pid {pid}): start it again"
-            )
+            assert line == (f"{link}: its fap-emulator is gone (pid {pid}): start it again")
             with pytest.raises(PortError) as refused:
                 open_port(str(link))
             assert str(refused.value) == line
@@ -347,7 +345,7 @@ def test_the_link_of_an_emulator_killed_with_sigkill_is_refused(tmp_path) -> Non
     with pytest.raises(PortError) as refused:
         open_port(str(link))
     assert str(refused.value) == (
-        f"{link} is the link of a fap-emulator that is gone (pid {emu.pid}): start it again"
+        f"{link}: its fap-emulator is gone (pid {emu.pid}): start it again"
     )
 
 

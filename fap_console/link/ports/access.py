@@ -55,9 +55,7 @@ def stale_link(device: str) -> str | None:
         made = os.lstat(device).st_mtime_ns
         owner = _lock_owner(device, made)
         if owner is not None and not _alive(owner):
-            return (
-                f"{device} is the link of a fap-emulator that is gone (pid {owner}): start it again"
-            )
+            return f"{device}: its fap-emulator is gone (pid {owner}): start it again"
         pty_changed = os.stat(real).st_ctime_ns
     except OSError:
         return None  # gone, or unreadable: opening it says why
