@@ -134,6 +134,9 @@ class ServoView:
     """Latest value the board echoed."""
     readback: int | None = None
     """Latest value the board reported on a read (safety pilot's input in MANUAL)."""
+    readback_old: bool = False
+    """`readback` was not read again while the other servos were (its reads fail: a reply
+    damaged or lost each time), so it is old news, whatever the link says."""
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,10 @@ CONTROL_FRESH = 2.0
 """Seconds without evidence after which the control word is shown as last seen, not
 as now (at least 2.5 probe periods: armed, probes bring evidence in time)."""
 
+READBACK_OLD_POLLS = 3
+"""Polls in a row a servo's read may fail, the others answered, before its value is old."""
+READBACK_OLD_MIN = 1.0
+"""Seconds at least (a fast poll rate or a read's retry must not flicker the mark)."""
 TIMELINE = 8
 """Control changes kept in `Snapshot.control_timeline`."""
 
@@ -133,6 +137,19 @@ class ControlRules:
     def readback_at(self) -> tuple[float, ...]:
         """When each servo's read-back was last read (monotonic seconds)."""
         return tuple(self._readback_at)
+
+    def old_readbacks(self, poll_hz: float) -> tuple[bool, ...]:
+        """Per servo: is its read-back old news, not read for `READBACK_OLD_POLLS` poll
+        periods (at least `READBACK_OLD_MIN` s) before the newest read of any servo? A
+        pane of values the board sends in turn showed one that stopped coming (every
+        one of its replies damaged on a noisy line) as fresh for as long as it lasted."""
+        newest = max(self._readback_at)
+        period = READBACK_OLD_POLLS / poll_hz if poll_hz > 0 else 0.0
+        after = max(READBACK_OLD_MIN, period)
+        return tuple(
+            value is not None and newest - at > after
+            for value, at in zip(self.readback, self._readback_at, strict=True)
+        )
 
     @property
     def control_seen(self) -> float | None:

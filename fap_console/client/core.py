@@ -668,6 +668,7 @@ class ClientCore:
     # -- observation --------------------------------------------------------------
     def snapshot(self, now: float, capture_path: str | None) -> Snapshot:
         ctl = self.control_rules
+        old = ctl.old_readbacks(self.config.poll_hz)
         servos = tuple(
             ServoView(
                 name=cfg.name,
@@ -676,6 +677,7 @@ class ClientCore:
                 commanded=self.commanded[i],
                 acknowledged=ctl.acknowledged[i],
                 readback=ctl.readback[i],
+                readback_old=old[i],
             )
             for i, cfg in enumerate(self.config.servos)
         )

@@ -141,6 +141,8 @@ class ReadbackPane(Vertical):
         self._worn: str | None = None
         """The look the inline styles are of (None: none yet, the CSS's own)."""
         self._styled = False
+        self._old_rows: tuple[bool, ...] = ()
+        """Per row: its value is old while the others come in (`ServoView.readback_old`)."""
         self._rows = [ReadbackRow(n, servo) for n, servo in enumerate(snapshot.servos, start=1)]
         self.show(snapshot)
         self.show_readback(snapshot)
@@ -172,27 +174,38 @@ class ReadbackPane(Vertical):
         styles.border_title_color = look.border_title_color
         styles.border_title_style = look.border_title_style
         old = self._look == "old"
-        for row in self._rows:
+        aged = self.get_component_styles("readback-pane--old")
+        rows_old = self._old_rows or (False,) * len(self._rows)
+        for row, row_old in zip(self._rows, rows_old, strict=True):
+            worn = look if old else aged if row_old else None
             for part in row.parts:
-                part.styles.color = look.color if old else None
-                part.styles.text_style = look.text_style if old else None
+                part.styles.color = worn.color if worn is not None else None
+                part.styles.text_style = worn.text_style if worn is not None else None
 
     def show_readback(self, snapshot: Snapshot) -> None:
-        """The latest read-backs (the app calls this at the read-back rate)."""
+        """The latest read-backs (the app calls this at the read-back rate), and which of
+        them are old while the others come in (news only as they come)."""
         for row, servo in zip(self._rows, snapshot.servos, strict=True):
             row.show(servo)
+        self.show(snapshot)
 
     def show(self, snapshot: Snapshot) -> None:
         """Say whose values these are, or that they are old; changes with the state, at once."""
         # Old values, if there are any to call old (a port that never opened has none).
         stale = snapshot.readback_stale and any(s.readback is not None for s in snapshot.servos)
         title = self.STALE_TITLE if stale else self.TITLES[snapshot.control]
+        old_rows = () if stale else tuple(s.readback_old for s in snapshot.servos)
+        if any(old_rows):
+            numbers = ", ".join(str(n) for n, old in enumerate(old_rows, start=1) if old)
+            title += "; " if ":" in title else ": "
+            title += f"servo {numbers} OLD, not read while the others are"
         if title != self._title:
             self._title = title
             self.border_title = title
             sp = snapshot.control is Control.SAFETY_PILOT
             self._look = "old" if stale else "safety-pilot" if sp else "plain"
-            self._wear()
+            self._old_rows = old_rows
+            self._wear(again=True)
 
     def sample(self) -> None:
         """Advance every sparkline by one sample."""

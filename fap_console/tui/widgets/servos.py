@@ -104,8 +104,9 @@ class ServoPane(Vertical):
                 slider.value = servo.commanded
             if slider.acknowledged != servo.acknowledged:
                 slider.acknowledged = servo.acknowledged
-            if slider.readback_stale != snapshot.readback_stale:
-                slider.readback_stale = snapshot.readback_stale
+            stale = snapshot.readback_stale or servo.readback_old
+            if slider.readback_stale != stale:
+                slider.readback_stale = stale
         if not armed:
             title = "Servos: LOCKED while DISARMED" + (" (a arms)" if self._arms else "")
         elif snapshot.control is Control.SAFETY_PILOT:
@@ -125,3 +126,7 @@ class ServoPane(Vertical):
         for slider, servo in zip(self.sliders, snapshot.servos, strict=True):
             if slider.readback != servo.readback:
                 slider.readback = servo.readback
+            # One servo's reads failing is news only as the others' values come in.
+            stale = snapshot.readback_stale or servo.readback_old
+            if slider.readback_stale != stale:
+                slider.readback_stale = stale
