@@ -1,12 +1,13 @@
-"""One servo's read-back left behind while the others come in: its row and its slider's
-mark say it is old, the pane's title says which, in words (NO_COLOR)."""
+"""The read-back pane says whose values these are no more surely than the control badge
+does, and which of them are old: one servo's read-back left behind while the others come
+in has its row and its slider's mark say so, and the title says which, in words."""
 
 from __future__ import annotations
 
 from typing import Any
 
 from textual.pilot import Pilot
-from tui_support import badge, board_of, drive, fast_app, until
+from tui_support import armed, badge, board_of, drive, fast_app, until
 
 from fap_console.state import ServoView
 from fap_console.tui.app import ConsoleApp
@@ -40,5 +41,22 @@ def test_a_servo_whose_reads_all_fail_is_shown_old_until_read_again() -> None:
         board_of(app).clear_faults()
         await until(pilot, lambda: OLD not in str(pane.border_title), "fresh again")
         assert not any(s.readback_stale for s in sliders.values())
+
+    drive(app, scenario)
+
+
+def test_the_title_names_no_owner_while_the_badge_says_unknown() -> None:
+    """DISARMED after a STOP, no probe asks who has control: once that is old news the
+    badge says UNKNOWN, and the title said "the autopilot's commands" all the same."""
+    app = fast_app()
+
+    async def scenario(pilot: Pilot[Any]) -> None:
+        pane = app.query_one(ReadbackPane)
+        await armed(pilot)
+        await until(pilot, lambda: badge(app, "control") == "AUTOPILOT", "AUTOPILOT")
+        assert "the autopilot's commands" in str(pane.border_title)
+        await pilot.press("space")
+        await until(pilot, lambda: badge(app, "control") == "UNKNOWN", "UNKNOWN", timeout=10)
+        await until(pilot, lambda: str(pane.border_title) == "Board read-back", "no owner")
 
     drive(app, scenario)

@@ -14,6 +14,7 @@ from textual.widget import Widget
 
 from ...state import Control, ServoView, Snapshot
 from ..format import angle_text, value_text
+from .mode import control_word
 from .textline import TextLine, changed_spans
 
 HISTORY = 120
@@ -193,7 +194,10 @@ class ReadbackPane(Vertical):
         """Say whose values these are, or that they are old; changes with the state, at once."""
         # Old values, if there are any to call old (a port that never opened has none).
         stale = snapshot.readback_stale and any(s.readback is not None for s in snapshot.servos)
-        title = self.STALE_TITLE if stale else self.TITLES[snapshot.control]
+        # Whose values, as the control badge says it: not the last word seen once that is
+        # old news (the badge said UNKNOWN, this title "the autopilot's commands").
+        control = control_word(snapshot)
+        title = self.STALE_TITLE if stale else self.TITLES[control]
         old_rows = () if stale else tuple(s.readback_old for s in snapshot.servos)
         if any(old_rows):
             numbers = ", ".join(str(n) for n, old in enumerate(old_rows, start=1) if old)
@@ -202,7 +206,7 @@ class ReadbackPane(Vertical):
         if title != self._title:
             self._title = title
             self.border_title = title
-            sp = snapshot.control is Control.SAFETY_PILOT
+            sp = control is Control.SAFETY_PILOT
             self._look = "old" if stale else "safety-pilot" if sp else "plain"
             self._old_rows = old_rows
             self._wear(again=True)
