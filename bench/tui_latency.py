@@ -171,6 +171,15 @@ PHASE_OUTPUT: list[tuple[bytes, float]] = []
 """Per phase, what the console wrote to its terminal and over how many seconds (--by-row)."""
 
 
+def ended(proc: subprocess.Popen[bytes], grace: float = 5.0) -> None:
+    """Wait for `proc`, asked to end already, for `grace` seconds; then kill it."""
+    try:
+        proc.wait(grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def phase(term: Terminal, pid: int, seconds: float) -> tuple[float, float]:
     """(terminal bytes per second, CPU share of one core) over the next `seconds`."""
     start, cpu0, ui0 = time.monotonic(), cpu_seconds(pid), cpu_seconds(pid, pid)
@@ -393,11 +402,7 @@ def main() -> int:
         finally:
             if poller.stdin is not None:
                 poller.stdin.close()  # EOF ends it
-            try:
-                poller.wait(5)
-            except subprocess.TimeoutExpired:
-                poller.kill()
-                poller.wait()
+            ended(poller)
             poll_board.stop()
 
         mark = term.mark()
@@ -461,11 +466,7 @@ def main() -> int:
             proc.kill()
             proc.wait()
         bare_term.press(b"q")
-        try:
-            bare.wait(5)
-        except subprocess.TimeoutExpired:
-            bare.kill()
-            bare.wait()
+        ended(bare)
         board.stop()
         term.join(2)
         bare_board.stop()
