@@ -69,6 +69,8 @@ def run(args: argparse.Namespace, config: ConsoleConfig, out: Output) -> int:
                     "emulator": p is EMULATOR,
                 }
             )
+        # Every --json command ends with its "ok" object (README): a script reads to it.
+        out.result({"command": "ports", "ports": len(ports) + 1, "ok": True})
         return 0
     from rich.table import Table
 

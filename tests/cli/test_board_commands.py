@@ -14,10 +14,12 @@ FAST = "fapemu://?baud=0"
 def test_ports_lists_serial_ports_and_the_emulator(cli) -> None:
     run = cli("ports", "--json")
     assert run.code == 0
-    rows = [json.loads(line) for line in run.out.splitlines()]
+    *rows, final = [json.loads(line) for line in run.out.splitlines()]
     keys = {"device", "description", "vid_pid", "serial_number", "by_id", "latency_ms", "hwid"}
     assert all(set(r) == keys | {"emulator"} for r in rows)
     assert rows[-1]["device"] == "fapemu://" and rows[-1]["emulator"] is True
+    # Like every --json command, it ends with its "ok" object (a user trial: it did not).
+    assert final == {"command": "ports", "ports": len(rows), "ok": True}
     text = cli("ports")
     assert text.code == 0 and "fapemu://" in text.out
 
