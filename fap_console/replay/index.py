@@ -47,7 +47,7 @@ hour's checkpoints take 33 MB instead of 17."""
 VERSION = 3
 """Of the cached index's layout (and of what a checkpoint holds)."""
 
-MarkKind = Literal["error", "control", "arm"]
+MarkKind = Literal["error", "control", "arm", "disarm"]
 
 
 @dataclass(frozen=True)
@@ -220,7 +220,8 @@ class Indexer:
         elif isinstance(event, ArmChanged) and event.state is not self._armed:
             self._armed = event.state
             index.armed += event.state is ArmState.ARMED
-            index.marks.append(Mark(event.t, "arm", event.state.value))
+            armed = event.state is ArmState.ARMED
+            index.marks.append(Mark(event.t, "arm" if armed else "disarm", event.state.value))
 
     def run(self, final: bool = False) -> Index:
         """Index what the file holds now (to its end, or until stopped); `final` reads a

@@ -72,11 +72,14 @@ def markdown_table() -> str:
 
 
 _GLYPHS: tuple[tuple[MarkKind, str, str], ...] = (
-    ("arm", "▲", "bold"),
     ("control", "◆", "yellow"),
+    ("disarm", "▼", "bold"),
+    ("arm", "▲", "bold"),
     ("error", "!", "red"),
 )
-"""Each mark kind's glyph and style, each drawn over those before it in a cell."""
+"""Each mark kind's glyph and style, each drawn over those before it in a cell: an arming
+over the control change it brings (the board's first echo: AUTOPILOT, in the same cell),
+which hid it; a disarm (a STOP, a loss) apart from an arming."""
 
 
 class _MarkTimes:

@@ -1,7 +1,7 @@
-"""The replay's timeline draws each mark where its time falls on the bar, the error over
-the control change over the arming in a cell, whatever the bar's width, and as the marks
-grow while the capture is indexed (laid out by bisection over the marks' sorted times,
-issue 18: a pass over an hour's 10,638 marks at each change of width cost ~10 ms)."""
+"""The replay's timeline draws each mark where its time falls on the bar, an error over
+an arming over a disarm over a control change in a cell, whatever the bar's width, and as
+the marks grow while the capture is indexed (laid out by bisection over the marks' sorted
+times, issue 18: a pass over an hour's 10,638 marks at each change of width cost ~10 ms)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from fap_console.replay.index import Mark
 from fap_console.tui.replay import timeline
 
-GLYPHS = {"arm": "▲", "control": "◆", "error": "!"}
+GLYPHS = {"control": "◆", "disarm": "▼", "arm": "▲", "error": "!"}
 
 
 @dataclass(eq=False)
@@ -43,7 +43,7 @@ def drawn(player: Stub, width: int) -> str:
     def cell(t: float) -> int:
         return 0 if span <= 0 else min(cells - 1, max(0, int((t - player.start) / span * cells)))
 
-    for kind in ("arm", "control", "error"):
+    for kind in GLYPHS:  # in drawing order
         for m in player.marks:
             if m.kind == kind:
                 expect[cell(m.t)] = GLYPHS[kind]
@@ -53,7 +53,7 @@ def drawn(player: Stub, width: int) -> str:
 
 
 times = st.floats(-50, 4000, allow_nan=False)
-marks = st.lists(st.builds(Mark, times, st.sampled_from(["arm", "control", "error"]), st.just("")))
+marks = st.lists(st.builds(Mark, times, st.sampled_from(list(GLYPHS)), st.just("")))
 
 
 @settings(max_examples=60, deadline=None)
