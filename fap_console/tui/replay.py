@@ -3,7 +3,7 @@
 Read-only: no port is opened, the keys that would drive the board are refused with
 one line in the log, space does nothing but say so. A REPLAY badge with the
 capture's time sits on the mode bar, and a line below it shows where the replay is,
-how fast it goes and the marks (errors, control changes, arming) along the capture.
+how fast it goes and the marks (errors, control changes, arming, disarming) along the capture.
 """
 
 from __future__ import annotations
