@@ -236,7 +236,11 @@ class Indexer:
                 if isinstance(item, CaptureRecord):
                     if is_closing(item):
                         index.closed = True
-                        break
+                        # Read on: what follows (junk, a session appended with --record
+                        # to the same file) is the file's too, and a bad line there is
+                        # as broken as one before it (`captures` called such a file clean).
+                        continue
+                    index.closed = False
                     engine.feed_one(item)
                     index.records += 1
                     index.end = item.t

@@ -29,8 +29,9 @@ from .source import CaptureSource, NotACapture, closing_record, closing_summary
 _NAME = re.compile(r"^\d{8}-\d{6}-\d+-(?P<port>.+)-\d+$")
 """The default capture name: STAMP-PORTSLUG-PID (capture.default_capture_path)."""
 
-VERSION = 1
-"""Of the cached summaries' layout."""
+VERSION = 2
+"""Of the cached summaries' layout and the rules that made them (2: what follows a closing
+record is read too, so a summary cached by 1 may call a broken file clean)."""
 
 
 @dataclass(frozen=True)

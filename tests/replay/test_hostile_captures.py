@@ -294,3 +294,23 @@ def test_any_lines_at_all_never_break_a_reader(
     summarize(path)
     assert main(["decode", str(path)]) in (0, 1)
     no_traceback(capsys.readouterr().err)
+
+
+def test_what_follows_a_closing_record_is_read_too(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Junk after a clean close was called clean (the scan stopped at the closing record),
+    and a second session recorded into the same file (`--record FILE` appends) left out."""
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
+    one = tmp_path / "one.jsonl"
+    assert main(["read", "--port", "fapemu://?baud=0", "--record", str(one)]) == 0
+    frames = summarize(one).frames
+    junk = tmp_path / "junk.jsonl"
+    junk.write_bytes(one.read_bytes() + b"this is junk {{{\n")
+    two = tmp_path / "two.jsonl"
+    assert main(["read", "--port", "fapemu://?baud=0", "--record", str(two)]) == 0
+    assert main(["read", "--port", "fapemu://?baud=0", "--record", str(two)]) == 0
+    capsys.readouterr()
+    broken = summarize(junk)
+    assert (broken.bad_lines, broken.closed) == (1, True)
+    assert summarize(two).frames == 2 * frames
