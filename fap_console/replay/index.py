@@ -172,9 +172,13 @@ class Indexer:
         checkpoints: bool = True,
         every: float = CHECKPOINT_SECONDS,
         kept: tuple[int, int] = (LOG_KEPT, TRAFFIC_KEPT),
+        whole_file: bool = False,
     ) -> None:
         self.source = source
         self.checkpoints = checkpoints
+        self.whole_file = whole_file
+        """Read past a closing record (a summary of the file: junk after a clean close,
+        a session appended with --record); a replay's index ends where its playing does."""
         self.config = config
         self.index = Index(
             source.path, source.size, source.mtime, start=source.start, every=every, kept=kept
@@ -236,9 +240,11 @@ class Indexer:
                 if isinstance(item, CaptureRecord):
                     if is_closing(item):
                         index.closed = True
-                        # Read on: what follows (junk, a session appended with --record
-                        # to the same file) is the file's too, and a bad line there is
-                        # as broken as one before it (`captures` called such a file clean).
+                        if not self.whole_file:
+                            break
+                        # What follows (junk, a session appended with --record to the
+                        # same file) is the file's too, and a bad line there as broken
+                        # as one before it (`captures` called such a file clean).
                         continue
                     index.closed = False
                     engine.feed_one(item)

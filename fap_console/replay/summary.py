@@ -214,7 +214,7 @@ def scan_file(
 ) -> Scan:
     """Play `path` through the client's logic once (streamed, flat memory)."""
     source = source or CaptureSource.open(path)
-    indexer = Indexer(source, config or ConsoleConfig(), checkpoints=False)
+    indexer = Indexer(source, config or ConsoleConfig(), checkpoints=False, whole_file=True)
     index = indexer.run(final=True)
     if indexer.failure is not None:
         raise indexer.failure  # a bug, not the file's fault: the command says so as one

@@ -299,8 +299,9 @@ def test_any_lines_at_all_never_break_a_reader(
 def test_what_follows_a_closing_record_is_read_too(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Junk after a clean close was called clean (the scan stopped at the closing record),
-    and a second session recorded into the same file (`--record FILE` appends) left out."""
+    """By `captures`: junk after a clean close was called clean (the scan stopped at the
+    closing record), and a second session recorded into the same file (`--record FILE`
+    appends) left out. (A replay and a plot still end at the first close.)"""
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
     one = tmp_path / "one.jsonl"
     assert main(["read", "--port", "fapemu://?baud=0", "--record", str(one)]) == 0
