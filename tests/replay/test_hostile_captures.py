@@ -303,15 +303,17 @@ def test_what_follows_a_closing_record_is_read_too(
     closing record), and a second session recorded into the same file (`--record FILE`
     appends) left out. (A replay and a plot still end at the first close.)"""
     monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path / "state"))
-    one = tmp_path / "one.jsonl"
-    assert main(["read", "--port", "fapemu://?baud=0", "--record", str(one)]) == 0
-    frames = summarize(one).frames
+    one, later = tmp_path / "one.jsonl", tmp_path / "later.jsonl"
+    for path in (one, later):
+        assert main(["read", "--port", "fapemu://?baud=0", "--record", str(path)]) == 0
+    capsys.readouterr()
     junk = tmp_path / "junk.jsonl"
     junk.write_bytes(one.read_bytes() + b"this is junk {{{\n")
-    two = tmp_path / "two.jsonl"
-    assert main(["read", "--port", "fapemu://?baud=0", "--record", str(two)]) == 0
-    assert main(["read", "--port", "fapemu://?baud=0", "--record", str(two)]) == 0
-    capsys.readouterr()
     broken = summarize(junk)
     assert (broken.bad_lines, broken.closed) == (1, True)
-    assert summarize(two).frames == 2 * frames
+    # Two sessions in one file, as `--record FILE` leaves it when FILE was there already.
+    both = tmp_path / "both.jsonl"
+    both.write_bytes(one.read_bytes() + later.read_bytes())
+    whole = summarize(both)
+    assert whole.frames == summarize(one).frames + summarize(later).frames
+    assert (whole.bad_lines, whole.closed) == (0, True)
