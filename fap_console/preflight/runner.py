@@ -184,6 +184,10 @@ class Preflight:
             step.result, step.summary = FAIL, str(e)
             step.evidence["error"] = str(e)
         except (NoAnswer, FapError) as e:  # a timeout, the link gone, an echo that differs
+            # A request the console's STOP cancelled ("cancelled by STOP") is the STOP's:
+            # Stopped, not a board that stopped answering (loaded CI: the switch step's
+            # read was on the wire when escape came, and the run said FAIL).
+            self.person.check()
             step.result, step.summary = FAIL, f"the board stopped answering: {e}"
             step.evidence["error"] = str(e)
         step.seconds = self.clock() - started
