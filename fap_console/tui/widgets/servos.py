@@ -8,7 +8,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Vertical
 
-from ...state import ArmState, Control, Snapshot
+from ...state import ArmState, Control, ServoView, Snapshot
 from .slider import LEGEND, ServoSlider
 
 
@@ -104,9 +104,7 @@ class ServoPane(Vertical):
                 slider.value = servo.commanded
             if slider.acknowledged != servo.acknowledged:
                 slider.acknowledged = servo.acknowledged
-            stale = snapshot.readback_stale or servo.readback_old
-            if slider.readback_stale != stale:
-                slider.readback_stale = stale
+            _mark_old(slider, snapshot, servo)
         if not armed:
             title = "Servos: LOCKED while DISARMED" + (" (a arms)" if self._arms else "")
         elif snapshot.control is Control.SAFETY_PILOT:
@@ -126,7 +124,12 @@ class ServoPane(Vertical):
         for slider, servo in zip(self.sliders, snapshot.servos, strict=True):
             if slider.readback != servo.readback:
                 slider.readback = servo.readback
-            # One servo's reads failing is news only as the others' values come in.
-            stale = snapshot.readback_stale or servo.readback_old
-            if slider.readback_stale != stale:
-                slider.readback_stale = stale
+            _mark_old(slider, snapshot, servo)  # news too as the others' values come in
+
+
+def _mark_old(slider: ServoSlider, snapshot: Snapshot, servo: ServoView) -> None:
+    """The slider's read-back mark is old when every read-back is (the link lost) or this
+    servo's alone is (its reads fail while the others' come in)."""
+    stale = snapshot.readback_stale or servo.readback_old
+    if slider.readback_stale != stale:
+        slider.readback_stale = stale
